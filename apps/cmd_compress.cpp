@@ -4,6 +4,7 @@
 #include "common.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
+#include "jampack/soft/jamming_point.h"
 #include "soft_options.h"
 
 #include <cmath>
@@ -17,6 +18,8 @@ struct CompressArgs {
   std::string input;
   double phi = 0.0;
   double pressure = 0.0;
+  bool locate = false;
+  double phi_tol = 1e-6;
   SoftArgs soft;
   std::string output;
   bool json = false;
@@ -25,16 +28,42 @@ struct CompressArgs {
 void RunCompress(const CompressArgs& a) {
   if (a.pressure < 0.0 || !std::isfinite(a.pressure)) throw Error("--pressure must be a finite pressure > 0 [Pa]");
   if (a.phi < 0.0 || !std::isfinite(a.phi)) throw Error("--phi must be a packing fraction in (0, 0.9]");
-  if ((a.phi > 0.0) == (a.pressure > 0.0)) throw Error("give exactly one of --phi and --pressure");
+  if ((a.phi > 0.0) + (a.pressure > 0.0) + a.locate != 1)
+    throw Error("give exactly one of --phi, --pressure and --phi-c");
+  if (!(a.phi_tol > 0.0 && a.phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
   a.soft.Law();  // validate the options before reading the input
   a.soft.Minimizer();
   State state = ReadAnyState(a.input);
   LogReporter reporter(2.0);
   nlohmann::json opts = a.soft.ToJson();
   opts["input"] = a.input;
-  const CompressionSummary s = RunSoftTarget(a.soft, a.phi, a.pressure, state, &reporter, opts);
+  CompressionSummary s;
+  nlohmann::json jp;
+  if (a.locate) {
+    JammingPointOptions jo;
+    jo.phi_tolerance = a.phi_tol;
+    jo.law = a.soft.Law();
+    jo.minimizer = a.soft.Minimizer();
+    opts["locate_phi_c"] = true;
+    opts["phi_tolerance"] = a.phi_tol;
+    const JammingPointSummary j = LocateJammingPoint(jo, state, &reporter);
+    Log(j.BriefReport());
+    // The figures of the returned packing (just above phi_c), as for the other targets.
+    s = RunSoftTarget(a.soft, state.packing.PackingFraction(), 0.0, state, nullptr, opts);
+    s.termination = j.termination;
+    s.message = j.message;
+    s.wall_seconds += j.wall_seconds;
+    jp = {{"phi_c", j.phi_c}, {"phi_lo", j.phi_lo}, {"phi_hi", j.phi_hi},
+          {"minimizations", j.minimizations}, {"hypostatic_stalls", j.hypostatic_stalls}};
+  } else {
+    s = RunSoftTarget(a.soft, a.phi, a.pressure, state, &reporter, opts);
+  }
   Log(s.BriefReport());
   nlohmann::json js = CompressionJson(s);
+  if (!jp.is_null()) {
+    js["phi_c"] = jp["phi_c"];
+    js["jamming_point"] = jp;
+  }
   js["n"] = state.packing.size();
   nlohmann::json prev = state.meta;
   state.meta = nlohmann::json::object();
@@ -63,6 +92,10 @@ void AddCompressCommand(CLI::App& app) {
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (above the input's, at most 0.9)");
   auto* p = c->add_option("--pressure", args->pressure, "Target isotropic pressure [Pa]");
   phi->excludes(p);
+  auto* pc = c->add_flag("--phi-c", args->locate, "Locate the jamming point phi_c by bisection (O'Hern et al. 2003) and write the packing just above it");
+  pc->excludes(phi);
+  pc->excludes(p);
+  c->add_option("--phi-tol", args->phi_tol, "Bisection bracket width on phi_c (default 1e-6)");
   args->soft.AddTo(c);
   c->add_option("-o,--output", args->output, "Output state (written atomically); contacts carry normal forces");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");

@@ -138,10 +138,8 @@ void RunGenerate(GenerateArgs a) {
       throw Error("--phi " + std::to_string(a.phi) +
                   " is impossible for equal hard spheres (densest packing 0.7405); compress soft spheres further with `jampack compress`");
     if (a.phi >= 1.0) throw Error("--phi must be below 1");
-    Rng rng(a.seed);
-    const std::vector<double> radii = dist.Sample(static_cast<std::size_t>(a.n), rng);
     const double phi0 = a.phi > 0.0 ? std::min(a.initial_phi, a.phi) : a.initial_phi;
-    state = MakeRandomGas(radii, phi0, a.seed);
+    state = MakeRandomGas(dist, static_cast<std::size_t>(a.n), phi0, a.seed);
     opts["n"] = a.n;
     opts["size_dist"] = dist.Describe();
     opts["radius_m"] = a.radius;

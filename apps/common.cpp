@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <mutex>
 
 namespace jampack::app {
 namespace {
@@ -24,6 +25,8 @@ void Log(const std::string& line) {
   if (Flags().quiet) return;
   char buf[32];
   std::snprintf(buf, sizeof buf, "[%8.2fs] ", Elapsed());
+  static std::mutex mutex;
+  const std::lock_guard<std::mutex> lock(mutex);
   std::cerr << buf << line << '\n';
 }
 
@@ -55,7 +58,7 @@ bool LogReporter::OnProgress(const Progress& p) {
   const double t = Elapsed();
   if (t - last_ >= interval_s_) {
     last_ = t;
-    Log(p.stage + ": " + p.line);
+    Log(prefix_ + p.stage + ": " + p.line);
   }
   return true;
 }

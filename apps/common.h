@@ -6,10 +6,11 @@
 
 #include <chrono>
 #include <string>
+#include <utility>
 
 namespace jampack::app {
 
-// Human log line on stderr, prefixed with the elapsed wall time.
+// Human log line on stderr, prefixed with the elapsed wall time (thread-safe: whole lines).
 void Log(const std::string& line);
 // Global flags every subcommand honours.
 struct GlobalFlags {
@@ -31,11 +32,13 @@ nlohmann::json WithoutTimings(nlohmann::json summary);
 // Prints progress lines at most every `interval_s` seconds.
 class LogReporter : public Reporter {
  public:
-  explicit LogReporter(double interval_s = 2.0) : interval_s_(interval_s) {}
+  explicit LogReporter(double interval_s = 2.0, std::string prefix = std::string())
+      : interval_s_(interval_s), prefix_(std::move(prefix)) {}
   bool OnProgress(const Progress& p) override;
 
  private:
   double interval_s_;
+  std::string prefix_;  // e.g. "seed 3: " when several runs log at once
   double last_ = -1e30;
 };
 

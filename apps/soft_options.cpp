@@ -11,7 +11,7 @@ void SoftArgs::AddTo(CLI::App* c) {
   c->add_option("--epsilon", epsilon, "Harmonic law energy scale [J] (default 1e-9)");
   c->add_option("--minimizer", minimizer, "fire or lbfgs (default lbfgs)");
   c->add_option("--force-tol", force_tolerance, "Converged when max |F| / <F_n> is below this (default 1e-12)");
-  c->add_option("--max-step", max_step, "Largest affine compression step in phi (default 1e-3)");
+  c->add_option("--max-step", max_step, "Largest affine compression step in phi")->capture_default_str();
   c->add_option("--pressure-tol", pressure_tolerance, "Relative tolerance on a target pressure (default 1e-6)");
 }
 

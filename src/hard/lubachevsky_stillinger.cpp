@@ -902,6 +902,11 @@ HardSphereSummary RunHardSphere(const HardSphereOptions& options, State& state, 
   return sum;
 }
 
+State MakeRandomGas(const SizeDistribution& dist, std::size_t n, double phi, std::uint64_t seed) {
+  Rng rng(seed);
+  return MakeRandomGas(dist.Sample(n, rng), phi, seed);
+}
+
 State MakeRandomGas(const std::vector<double>& radii, double phi, std::uint64_t seed) {
   if (radii.empty()) throw Error("random gas: N must be > 0");
   if (!(phi > 0.0 && phi <= 0.3)) throw Error("random gas: initial phi must be in (0, 0.3]");

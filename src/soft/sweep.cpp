@@ -41,6 +41,8 @@ SweepRow MakeRow(int step, double target, const CompressionSummary& s) {
   r.rattler_fraction = s.rattler_fraction;
   r.energy = s.energy;
   r.residual = s.residual;
+  r.isostatic_excess = s.isostatic_excess;
+  r.nonrattlers = s.nonrattlers;
   return r;
 }
 
@@ -78,6 +80,11 @@ bool SweepOptions::IsValid(std::string* why) const {
     return fail("sweep: max step must be finite and > 0");
   if (max_minimizations < 1) return fail("sweep: max minimizations must be >= 1");
   if (fit.bootstrap < 0) return fail("sweep: fit bootstrap must be >= 0");
+  if (!std::isnan(phi_c) && !(phi_c > 0.0 && phi_c < kMaxProtocolPhi)) {
+    std::ostringstream m;
+    m << "sweep: phi_c must be in (0, " << kMaxProtocolPhi << ") or unset (got " << phi_c << ")";
+    return fail(m.str());
+  }
   return true;
 }
 
@@ -91,6 +98,15 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
   const std::vector<double>& ladder =
       out.pressure_ladder ? options.target_pressures : options.delta_phi;
   const double phi0 = start.packing.PackingFraction();
+  const bool have_phi_c = !std::isnan(options.phi_c);
+  const double phi_ref = have_phi_c ? options.phi_c : phi0;
+  if (!out.pressure_ladder && phi_ref + ladder.front() < phi0 * (1.0 - 1e-12)) {
+    std::ostringstream m;
+    m << "sweep: the first target phi_c + delta_phi = " << phi_ref + ladder.front()
+      << " is below the starting packing fraction " << phi0
+      << " (start from a packing at or below phi_c + delta_phi[0])";
+    throw Error(m.str());
+  }
   out.termination = Termination::kConverged;
   for (std::size_t k = 0; k < ladder.size(); ++k) {
     CompressionSummary s;
@@ -106,7 +122,7 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
       s = CompressToPressure(o, start, reporter);
     } else {
       CompressToPhiOptions o;
-      o.target_phi = target = phi0 + ladder[k];
+      o.target_phi = target = phi_ref + ladder[k];
       o.max_step = options.max_step;
       o.law = options.law;
       o.minimizer = options.minimizer;
@@ -135,22 +151,45 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
       phi.push_back(r.phi);
       p.push_back(r.pressure);
     }
-  if (phi.size() < 3) {
+  auto TryFit = [&](const char* what, const std::vector<double>& x, const std::vector<double>& y,
+                    double fixed_xc, PowerLawFit* fit, std::string* message) {
     std::ostringstream m;
-    m << "power-law fit skipped: " << phi.size() << " rows with p > 0 (need 3)";
-    out.fit_message = m.str();
-  } else {
-    try {
-      out.fit = FitPowerLaw(phi, p, options.fit);
-      out.fit_ok = true;
-      std::ostringstream m;
-      m << "p = A (phi - phi_c)^beta: beta = " << out.fit.b << " +- " << out.fit.b_error
-        << ", phi_c = " << out.fit.x_c << " +- " << out.fit.x_c_error << ", A = " << out.fit.A
-        << " Pa" << (out.fit.at_bound ? " (phi_c at the edge of the search range)" : "");
-      out.fit_message = m.str();
-    } catch (const Error& e) {
-      out.fit_message = std::string("power-law fit failed: ") + e.what();
+    if (x.size() < 3) {
+      m << what << " fit skipped: " << x.size() << " usable rows (need 3)";
+      *message = m.str();
+      return false;
     }
+    try {
+      *fit = std::isnan(fixed_xc) ? FitPowerLaw(x, y, options.fit)
+                                  : FitPowerLawFixedXc(x, y, fixed_xc, options.fit);
+    } catch (const Error& e) {
+      *message = std::string(what) + " fit failed: " + e.what();
+      return false;
+    }
+    m << what << ": exponent " << fit->b << " +- " << fit->b_error << ", phi_c = " << fit->x_c;
+    if (fit->x_c_fixed) m << " (fixed)";
+    else m << " +- " << fit->x_c_error << (fit->at_bound ? " (at the edge of the search range)" : "");
+    m << ", prefactor " << fit->A << ", rms log residual " << fit->rms_log_residual;
+    *message = m.str();
+    return true;
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  out.fit_ok = TryFit("p = A (phi - phi_c)^beta", phi, p, nan, &out.fit, &out.fit_message);
+  if (have_phi_c)
+    out.fit_fixed_ok = TryFit("p = A (phi - phi_c)^beta", phi, p, options.phi_c, &out.fit_fixed,
+                              &out.fit_fixed_message);
+  const double zc_phi = have_phi_c ? options.phi_c : (out.fit_ok ? out.fit.x_c : nan);
+  if (!std::isnan(zc_phi)) {
+    std::vector<double> zx, zy;
+    for (const SweepRow& r : out.rows)
+      if (r.isostatic_excess > 0 && r.nonrattlers > 0 && r.phi > zc_phi) {
+        zx.push_back(r.phi);
+        zy.push_back(2.0 * static_cast<double>(r.isostatic_excess) / static_cast<double>(r.nonrattlers));
+      }
+    out.z_fit_ok = TryFit("Z' - Z_iso = A (phi - phi_c)^theta", zx, zy, zc_phi, &out.z_fit,
+                          &out.z_fit_message);
+  } else {
+    out.z_fit_message = "Z fit skipped: no phi_c (neither given nor fitted)";
   }
   out.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -168,14 +207,16 @@ void WriteSweepCsv(const std::vector<SweepRow>& rows, const std::string& path,
     os << "# units: step [-], target [Pa] (pressure ladder) or [-] (phi ladder), phi [-], "
           "p [Pa], sigma_xx [Pa], sigma_yy [Pa], sigma_zz [Pa] (compressive positive), "
           "z_mean [-], z_nonrattler [-], rattler_fraction [-], energy [J], "
-          "residual [-] (max |F_i| / <F_n>)\n";
+          "residual [-] (max |F_i| / <F_n>), isostatic_excess [-] (N_c - [3 (N' - 1) + 1]), "
+          "nonrattlers [-] (N')\n";
     os << "step,target,phi,p,sigma_xx,sigma_yy,sigma_zz,z_mean,z_nonrattler,rattler_fraction,"
-          "energy,residual\n";
+          "energy,residual,isostatic_excess,nonrattlers\n";
     os.precision(std::numeric_limits<double>::max_digits10);
     for (const SweepRow& r : rows)
       os << r.step << "," << r.target << "," << r.phi << "," << r.pressure << "," << r.sigma_xx
          << "," << r.sigma_yy << "," << r.sigma_zz << "," << r.z_mean << "," << r.z_nonrattler
-         << "," << r.rattler_fraction << "," << r.energy << "," << r.residual << "\n";
+         << "," << r.rattler_fraction << "," << r.energy << "," << r.residual << "," << r.isostatic_excess << ","
+         << r.nonrattlers << "\n";
   });
 }
 

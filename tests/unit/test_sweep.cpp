@@ -121,13 +121,13 @@ TEST(Sweep, FccPressureLadderHertzExponent) {
   EXPECT_NE(lines[2].find("energy [J]"), std::string::npos);
   EXPECT_EQ(lines[3],
             "step,target,phi,p,sigma_xx,sigma_yy,sigma_zz,z_mean,z_nonrattler,rattler_fraction,"
-            "energy,residual");
+            "energy,residual,isostatic_excess,nonrattlers");
   for (std::size_t k = 0; k < 5; ++k) {
     std::istringstream in(lines[4 + k]);
     std::vector<double> v;
     std::string cell;
     while (std::getline(in, cell, ',')) v.push_back(std::strtod(cell.c_str(), nullptr));
-    ASSERT_EQ(v.size(), 12u) << lines[4 + k];
+    ASSERT_EQ(v.size(), 14u) << lines[4 + k];
     EXPECT_EQ(v[0], static_cast<double>(k));
     EXPECT_EQ(v[2], s.rows[k].phi);       // 17 significant digits round-trip
     EXPECT_EQ(v[3], s.rows[k].pressure);

@@ -10,6 +10,7 @@
 // the box and positions are rescaled on output so that the packing fraction is the reached one.
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
+#include "jampack/core/size_distribution.h"
 
 #include <cstdint>
 #include <limits>
@@ -113,5 +114,8 @@ HardSphereSummary RunHardSphere(const HardSphereOptions& options, State& state,
 // A random non-overlapping gas by random sequential addition (largest spheres first) in a cubic
 // box sized so that the packing fraction is `phi` (<= 0.3). Radii in metres.
 State MakeRandomGas(const std::vector<double>& radii, double phi, std::uint64_t seed);
+// The same with n radii drawn from `dist` by Rng(seed) first (what `jampack generate --seed`
+// does: one seed fixes sizes, positions and velocities).
+State MakeRandomGas(const SizeDistribution& dist, std::size_t n, double phi, std::uint64_t seed);
 
 }  // namespace jampack

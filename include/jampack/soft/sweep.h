@@ -5,15 +5,25 @@
 //
 // Ladder: exactly one of
 //   target_pressures  [Pa], strictly increasing, > 0: CompressToPressure per step;
-//   delta_phi         [-], strictly increasing, > 0, above the starting packing fraction phi_0:
-//                     CompressToPhi to phi_0 + delta_phi[k] per step.
+//   delta_phi         [-], strictly increasing, > 0, above phi_ref: CompressToPhi to
+//                     phi_ref + delta_phi[k] per step, with phi_ref = phi_c when given (the
+//                     start is then normally LocateJammingPoint's packing just above phi_c),
+//                     else the starting packing fraction phi_0. Targets must lie above phi_0.
 // LogSpaced(a, b, n) gives n values from a to b (0 < a < b, n >= 2) equally spaced in log.
 //
 // After every step the callback (if any) is called with the state and the step's summary, so
 // that the caller can write one state per step. A step that does not converge ends the sweep
-// (termination and message of that step; the rows so far are kept). The fit is attempted when
-// >= 3 rows have p > 0 (those rows only); a fit that throws leaves fit_ok false and says why
-// in fit_message.
+// (termination and message of that step; the rows so far are kept).
+//
+// Fits, over the rows with p > 0 (at least 3; a fit that throws leaves its *_ok false and says
+// why in its message):
+//   fit        p = A (phi - phi_c)^beta with phi_c free (FitPowerLaw);
+//   fit_fixed  the same with phi_c fixed at options.phi_c (only when phi_c is given);
+//   z_fit      Z' - Z_iso = A_z (phi - phi_c)^theta with phi_c fixed at options.phi_c, or at the
+//              free fit's phi_c when none is given. Z' = 2 N_c / N' over non-rattlers and
+//              Z_iso = 2 [3 (N' - 1) + 1] / N' (= 6 - 4/N', the isostatic count of a periodic
+//              packing, so Z' - Z_iso = 2 * isostatic_excess / N'); rows with excess <= 0 are
+//              left out.
 //
 // Inputs are rejected (Error) when the ladder is empty, both or neither kind is given, values
 // are not finite, not > 0 or not strictly increasing, or the per-step options are invalid
@@ -24,6 +34,7 @@
 #include "jampack/soft/protocols.h"
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -42,7 +53,10 @@ struct SweepOptions {
   double relative_tolerance = 1e-6;  // pressure ladder
   double max_step = 1e-3;            // both ladders
   int max_minimizations = 100;       // pressure ladder, per step
-  PowerLawOptions fit;               // bootstrap settings of the p(phi) fit
+  PowerLawOptions fit;               // bootstrap settings of the fits
+  // Jamming point of the start [-] (LocateJammingPoint), or NaN: unknown (the delta-phi ladder
+  // is then above the starting phi, and the fits use the free phi_c).
+  double phi_c = std::numeric_limits<double>::quiet_NaN();
   bool IsValid(std::string* why) const;
 };
 
@@ -55,6 +69,8 @@ struct SweepRow {
   double z_mean = 0.0, z_nonrattler = 0.0, rattler_fraction = 0.0;  // [-]
   double energy = 0.0;         // [J]
   double residual = 0.0;       // last minimisation's residual
+  long isostatic_excess = 0;   // N_c - [3 (N' - 1) + 1] among non-rattlers
+  std::size_t nonrattlers = 0; // N'
 };
 
 struct SweepSummary {
@@ -65,6 +81,12 @@ struct SweepSummary {
   bool fit_ok = false;
   std::string fit_message;
   PowerLawFit fit;             // p = A (phi - phi_c)^beta: beta = fit.b, phi_c = fit.x_c
+  bool fit_fixed_ok = false;   // same, phi_c = options.phi_c
+  std::string fit_fixed_message;
+  PowerLawFit fit_fixed;
+  bool z_fit_ok = false;       // Z' - Z_iso = A_z (phi - phi_c)^theta: theta = z_fit.b
+  std::string z_fit_message;
+  PowerLawFit z_fit;
   double wall_seconds = 0.0;
 };
 

@@ -1,0 +1,481 @@
+// jampack sweep: the jamming point and a compression ladder above it, for one packing or an
+// ensemble of seeds, with the power-law fits of p(phi) and Z(phi).
+//
+// Per packing (directory DIR for an input state, DIR/seed-NNNN for generated ones):
+//   start.jpk        the hard-sphere jammed packing (generated runs only)
+//   jammed.jpk       the packing just above phi_c (LocateJammingPoint), unless --no-locate
+//   step-KK.jpk      the minimised state of every ladder step (unless --no-states)
+//   sweep.csv        one row per step (units header; see soft/sweep.h)
+//   sweep.json       options, provenance, seed, jamming point, fits and rows (no timings)
+// Ensembles (--seeds with more than one seed) add DIR/ensemble.json and DIR/ensemble.csv with
+// the per-seed phi_c, beta and theta and their means and standard errors. --resume reuses every
+// seed whose sweep.json exists with the same options.
+#include "commands.h"
+#include "common.h"
+#include "jampack/analysis/statistics.h"
+#include "jampack/core/error.h"
+#include "jampack/core/parallel.h"
+#include "jampack/core/size_distribution.h"
+#include "jampack/hard/lubachevsky_stillinger.h"
+#include "jampack/io/atomic_file.h"
+#include "jampack/io/formats.h"
+#include "jampack/soft/jamming_point.h"
+#include "jampack/soft/sweep.h"
+#include "soft_options.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <sstream>
+
+namespace jampack::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SweepArgs {
+  std::string input;
+  long long n = 1000;
+  std::string seeds = "1";
+  int threads = 0;
+  double rate = 1e-2;
+  std::string size_dist = "mono";
+  double radius = 1e-4;
+  double initial_phi = 0.2;
+  SoftArgs soft;
+  std::string dphi = "1e-5:1e-1:20";
+  std::string pressures;
+  bool no_locate = false;
+  double phi_tol = 1e-6;
+  int bootstrap = 200;
+  std::string output;
+  bool no_states = false;
+  bool resume = false;
+  bool json = false;
+};
+
+// "A..B", "A,B,C" or "A" -> seeds (at most 10000).
+std::vector<std::uint64_t> ParseSeeds(const std::string& spec) {
+  std::vector<std::uint64_t> out;
+  auto number = [&](const std::string& t) {
+    std::size_t used = 0;
+    unsigned long long v = 0;
+    try {
+      v = std::stoull(t, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (t.empty() || used != t.size() || t[0] == '-')
+      throw Error("--seeds '" + spec + "': '" + t + "' is not a non-negative integer (use A..B or A,B,C)");
+    return static_cast<std::uint64_t>(v);
+  };
+  const auto dots = spec.find("..");
+  if (dots != std::string::npos) {
+    const std::uint64_t a = number(spec.substr(0, dots)), b = number(spec.substr(dots + 2));
+    if (b < a) throw Error("--seeds '" + spec + "': the range is empty (B < A)");
+    if (b - a >= 10000) throw Error("--seeds '" + spec + "': at most 10000 seeds");
+    for (std::uint64_t s = a; s <= b; ++s) out.push_back(s);
+  } else {
+    std::stringstream ss(spec);
+    std::string t;
+    while (std::getline(ss, t, ',')) out.push_back(number(t));
+  }
+  if (out.empty()) throw Error("--seeds '" + spec + "': no seed given");
+  return out;
+}
+
+// "A:B:N" -> N log-spaced values from A to B.
+std::vector<double> ParseLadder(const std::string& option, const std::string& spec) {
+  std::stringstream ss(spec);
+  std::string t;
+  std::vector<std::string> parts;
+  while (std::getline(ss, t, ':')) parts.push_back(t);
+  auto bad = [&](const std::string& why) {
+    return Error(option + " '" + spec + "': " + why + " (use FROM:TO:STEPS, e.g. 1e-5:1e-1:20)");
+  };
+  if (parts.size() != 3) throw bad("expected three fields");
+  double a = 0, b = 0;
+  long k = 0;
+  try {
+    std::size_t u1 = 0, u2 = 0, u3 = 0;
+    a = std::stod(parts[0], &u1);
+    b = std::stod(parts[1], &u2);
+    k = std::stol(parts[2], &u3);
+    if (u1 != parts[0].size() || u2 != parts[1].size() || u3 != parts[2].size()) throw bad("not a number");
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception&) {
+    throw bad("not a number");
+  }
+  if (!std::isfinite(a) || !std::isfinite(b) || !(a > 0.0) || !(b > a)) throw bad("need 0 < FROM < TO");
+  if (k < 2 || k > 1000) throw bad("STEPS must be in 2..1000");
+  return LogSpaced(a, b, static_cast<int>(k));
+}
+
+nlohmann::json FitJson(bool ok, const PowerLawFit& f, const std::string& message) {
+  nlohmann::json j;
+  j["ok"] = ok;
+  j["message"] = message;
+  if (!ok) return j;
+  j["exponent"] = f.b;
+  j["exponent_error"] = f.b_error;
+  j["prefactor"] = f.A;
+  j["prefactor_error"] = f.A_error;
+  j["phi_c"] = f.x_c;
+  j["phi_c_error"] = f.x_c_error;
+  j["phi_c_fixed"] = f.x_c_fixed;
+  j["at_bound"] = f.at_bound;
+  j["rms_log_residual"] = f.rms_log_residual;
+  j["points"] = f.points;
+  j["bootstrap_samples"] = f.bootstrap_samples;
+  return j;
+}
+
+nlohmann::json RowJson(const SweepRow& r) {
+  return {{"step", r.step},
+          {"target", r.target},
+          {"phi", r.phi},
+          {"pressure", r.pressure},
+          {"sigma", {r.sigma_xx, r.sigma_yy, r.sigma_zz}},
+          {"z_mean", r.z_mean},
+          {"z_nonrattler", r.z_nonrattler},
+          {"rattler_fraction", r.rattler_fraction},
+          {"energy", r.energy},
+          {"residual_force", r.residual},
+          {"isostatic_excess", r.isostatic_excess},
+          {"nonrattlers", r.nonrattlers}};
+}
+
+std::string StepName(std::size_t k) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "step-%02zu.jpk", k);
+  return buf;
+}
+
+// The options that decide a run's result (for provenance and --resume).
+nlohmann::json RunOptions(const SweepArgs& a) {
+  nlohmann::json o = a.soft.ToJson();
+  if (!a.input.empty()) o["input"] = a.input;
+  else {
+    o["n"] = a.n;
+    o["rate"] = a.rate;
+    o["size_dist"] = a.size_dist;
+    o["radius_m"] = a.radius;
+    o["initial_phi"] = a.initial_phi;
+  }
+  if (a.pressures.empty()) o["delta_phi"] = a.dphi;
+  else o["pressures_pa"] = a.pressures;
+  o["locate_phi_c"] = !a.no_locate;
+  o["phi_tolerance"] = a.phi_tol;
+  o["bootstrap"] = a.bootstrap;
+  return o;
+}
+
+// One packing: start, jamming point, sweep, files. Returns its sweep.json content; the
+// "wall_seconds" field is added after writing (files carry no timings).
+nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const State* input,
+                      std::uint64_t seed, const fs::path& dir, bool ensemble) {
+  const std::string prefix = ensemble ? "seed " + std::to_string(seed) + ": " : "";
+  LogReporter reporter(2.0, prefix);
+  const auto t0 = std::chrono::steady_clock::now();
+  fs::create_directories(dir);
+  nlohmann::json out;
+  out["provenance"] = Provenance();
+  out["options"] = options;
+  out["seed"] = seed;
+
+  auto meta_for = [&](const char* stage) {
+    nlohmann::json m;
+    m["provenance"] = Provenance();
+    m["seed"] = seed;
+    m["options"] = options;
+    m["stage"] = stage;
+    return m;
+  };
+
+  State state;
+  if (input) {
+    state = *input;
+  } else {
+    HardSphereOptions ho;
+    ho.growth_rate = a.rate;
+    ho.seed = seed;
+    state = MakeRandomGas(SizeDistribution::Parse(a.size_dist, a.radius), static_cast<std::size_t>(a.n),
+                          a.initial_phi, seed);
+    const HardSphereSummary hs = RunHardSphere(ho, state, &reporter);
+    Log(prefix + hs.BriefReport());
+    out["hard_sphere"] = {{"phi", hs.phi}, {"termination", TerminationName(hs.termination)},
+                          {"verdict", hs.verdict}, {"events", hs.events}};
+    state.meta = meta_for("hard-sphere jammed");
+    WriteState(state, (dir / "start.jpk").string(), FileFormat::kNative);
+    if (hs.termination != Termination::kConverged)
+      throw Error(prefix + "hard-sphere stage did not jam: " + hs.message);
+  }
+  out["n"] = state.packing.size();
+  out["phi_start"] = state.packing.PackingFraction();
+
+  const ContactLaw law = a.soft.Law();
+  const MinimizerOptions mo = a.soft.Minimizer();
+  SweepOptions so;
+  so.law = law;
+  so.minimizer = mo;
+  so.max_step = a.soft.max_step;
+  so.relative_tolerance = a.soft.pressure_tolerance;
+  so.fit.bootstrap = a.bootstrap;
+  so.fit.seed = seed;
+  if (a.pressures.empty()) so.delta_phi = ParseLadder("--dphi", a.dphi);
+  else so.target_pressures = ParseLadder("--pressures", a.pressures);
+
+  if (!a.no_locate) {
+    JammingPointOptions jo;
+    jo.phi_tolerance = a.phi_tol;
+    jo.law = law;
+    jo.minimizer = mo;
+    const JammingPointSummary js = LocateJammingPoint(jo, state, &reporter);
+    Log(prefix + js.BriefReport());
+    out["jamming_point"] = {{"termination", TerminationName(js.termination)},
+                            {"message", js.message},
+                            {"phi_c", js.phi_c},
+                            {"phi_lo", js.phi_lo},
+                            {"phi_hi", js.phi_hi},
+                            {"pressure", js.pressure},
+                            {"z_nonrattler", js.z_nonrattler},
+                            {"rattler_fraction", js.rattler_fraction},
+                            {"isostatic_excess", js.isostatic_excess},
+                            {"minimizations", js.minimizations},
+                            {"hypostatic_stalls", js.hypostatic_stalls}};
+    if (js.termination != Termination::kConverged)
+      throw Error(prefix + "the jamming point was not located: " + js.message);
+    out["phi_c"] = js.phi_c;
+    so.phi_c = js.phi_c;
+    state.meta = meta_for("just above the jamming point");
+    state.meta["jamming_point"] = out["jamming_point"];
+    WriteState(state, (dir / "jammed.jpk").string(), FileFormat::kNative);
+  }
+
+  std::size_t step = 0;
+  const SweepSummary s = RunSweep(
+      so, state,
+      [&](const State& st, const CompressionSummary& c) {
+        Log(prefix + "step " + std::to_string(step) + ": " + c.BriefReport());
+        if (!a.no_states) {
+          State copy = st;
+          copy.meta = meta_for("sweep step");
+          copy.meta["step"] = step;
+          copy.meta["compress"] = WithoutTimings(CompressionJson(c));
+          WriteState(copy, (dir / StepName(step)).string(), FileFormat::kNative);
+        }
+        ++step;
+      },
+      &reporter);
+  Log(prefix + s.message);
+  Log(prefix + s.fit_message);
+  if (s.fit_fixed_ok || !s.fit_fixed_message.empty()) Log(prefix + s.fit_fixed_message);
+  Log(prefix + s.z_fit_message);
+
+  out["termination"] = TerminationName(s.termination);
+  out["message"] = s.message;
+  out["ladder"] = s.pressure_ladder ? "pressure" : "delta_phi";
+  out["fit_p_free"] = FitJson(s.fit_ok, s.fit, s.fit_message);
+  out["fit_p_fixed"] = FitJson(s.fit_fixed_ok, s.fit_fixed, s.fit_fixed_message);
+  out["fit_z"] = FitJson(s.z_fit_ok, s.z_fit, s.z_fit_message);
+  // The exponents users quote: beta with phi_c fixed at the bisection value when located.
+  const bool fixed = s.fit_fixed_ok;
+  out["beta"] = fixed ? s.fit_fixed.b : (s.fit_ok ? s.fit.b : std::nan(""));
+  out["beta_error"] = fixed ? s.fit_fixed.b_error : (s.fit_ok ? s.fit.b_error : std::nan(""));
+  out["theta"] = s.z_fit_ok ? s.z_fit.b : std::nan("");
+  out["theta_error"] = s.z_fit_ok ? s.z_fit.b_error : std::nan("");
+  if (!out.contains("phi_c")) out["phi_c"] = s.fit_ok ? s.fit.x_c : std::nan("");
+  nlohmann::json rows = nlohmann::json::array();
+  for (const SweepRow& r : s.rows) rows.push_back(RowJson(r));
+  out["rows"] = rows;
+  if (!s.rows.empty()) {
+    const SweepRow& last = s.rows.back();
+    out["final"] = {{"phi", last.phi},
+                    {"pressure", last.pressure},
+                    {"sigma", {last.sigma_xx, last.sigma_yy, last.sigma_zz}},
+                    {"z_mean", last.z_mean},
+                    {"z_nonrattler", last.z_nonrattler},
+                    {"rattler_fraction", last.rattler_fraction},
+                    {"residual_force", last.residual}};
+  }
+
+  std::ostringstream header;
+  header << "jampack sweep " << Provenance()["version"].get<std::string>() << " ("
+         << Provenance()["git"].get<std::string>() << "), seed " << seed << "\n"
+         << "command: " << CommandLine() << "\n"
+         << "options: " << options.dump() << "\n";
+  if (out.contains("jamming_point")) header << "phi_c = " << std::setprecision(12) << out["phi_c"].get<double>() << " (bisection)\n";
+  header << s.fit_message << "\n" << (s.fit_fixed_message.empty() ? "" : s.fit_fixed_message + "\n")
+         << s.z_fit_message;
+  WriteSweepCsv(s.rows, (dir / "sweep.csv").string(), header.str());
+  WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+  out["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (s.termination != Termination::kConverged)
+    throw Error(prefix + "sweep did not finish: " + s.message);
+  return out;
+}
+
+double Number(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
+}
+
+nlohmann::json StatsJson(const SampleStatistics& s) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  return {{"n", s.n}, {"mean", num(s.mean)}, {"std", num(s.std)}, {"std_error", num(s.std_error)},
+          {"min", num(s.min)}, {"max", num(s.max)}};
+}
+
+void RunSweepCommand(const SweepArgs& a) {
+  if (a.output.empty()) throw Error("give an output directory with -o DIR");
+  a.soft.Law();
+  a.soft.Minimizer();
+  if (a.pressures.empty()) ParseLadder("--dphi", a.dphi);
+  else ParseLadder("--pressures", a.pressures);
+  if (!(a.phi_tol > 0.0) || !(a.phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
+  if (a.bootstrap < 0) throw Error("--bootstrap must be >= 0");
+  if (a.threads < 0) throw Error("--threads must be >= 0 (0 = one per core)");
+  std::vector<std::uint64_t> seeds = ParseSeeds(a.seeds);
+  std::unique_ptr<State> input;
+  if (!a.input.empty()) {
+    if (seeds.size() > 1) throw Error("--seeds runs several generated packings; it cannot be used with an input state");
+    input = std::make_unique<State>(ReadAnyState(a.input));
+  } else {
+    if (a.n <= 0) throw Error("--n must be a positive number of spheres");
+    if (!(a.radius > 0.0) || !std::isfinite(a.radius)) throw Error("--radius must be finite and > 0 [m]");
+    if (!(a.initial_phi > 0.0 && a.initial_phi <= 0.3)) throw Error("--initial-phi must be in (0, 0.3]");
+    if (!(a.rate > 0.0) || !std::isfinite(a.rate)) throw Error("--rate must be finite and > 0");
+    SizeDistribution::Parse(a.size_dist, a.radius);
+  }
+  const nlohmann::json options = RunOptions(a);
+  const fs::path root(a.output);
+  fs::create_directories(root);
+
+  std::vector<nlohmann::json> results(seeds.size());
+  std::vector<std::string> errors(seeds.size());
+  const int threads = ThreadsFor(seeds.size(), a.threads);
+  if (seeds.size() > 1) Log("ensemble of " + std::to_string(seeds.size()) + " packings on " + std::to_string(threads) + " threads");
+  ParallelFor(seeds.size(), threads, [&](std::size_t k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "seed-%04llu", static_cast<unsigned long long>(seeds[k]));
+    const fs::path dir = a.input.empty() ? root / name : root;
+    if (a.resume && fs::exists(dir / "sweep.json")) {
+      std::ifstream in(dir / "sweep.json");
+      nlohmann::json prev = nlohmann::json::parse(in, nullptr, false);
+      if (!prev.is_discarded() && prev.value("options", nlohmann::json()) == options &&
+          prev.value("termination", "") == "converged") {
+        Log("seed " + std::to_string(seeds[k]) + ": reusing " + (dir / "sweep.json").string());
+        results[k] = prev;
+        return;
+      }
+    }
+    try {
+      results[k] = RunOne(a, options, input.get(), seeds[k], dir, seeds.size() > 1);
+    } catch (const std::exception& e) {
+      errors[k] = e.what();
+      Log("seed " + std::to_string(seeds[k]) + ": failed: " + e.what());
+    }
+  });
+
+  nlohmann::json summary;
+  std::size_t failed = 0;
+  for (const std::string& e : errors) failed += !e.empty();
+  if (seeds.size() == 1) {
+    if (failed) throw Error(errors[0]);
+    summary = results[0];
+    summary.erase("rows");
+  } else {
+    std::vector<double> phi_c, beta, theta, beta_free, phi_c_free;
+    nlohmann::json per_seed = nlohmann::json::array();
+    std::ostringstream csv;
+    csv.precision(std::numeric_limits<double>::max_digits10);
+    csv << "# jampack sweep ensemble " << Provenance()["version"].get<std::string>() << "; options: " << options.dump() << "\n"
+        << "# units: seed [-], phi_c [-], beta [-], beta_error [-], theta [-], theta_error [-], "
+           "phi_c_free [-], beta_free [-] (p = A (phi - phi_c)^beta, Z' - Z_iso = A_z (phi - phi_c)^theta)\n"
+        << "seed,phi_c,beta,beta_error,theta,theta_error,phi_c_free,beta_free\n";
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      if (!errors[k].empty()) {
+        per_seed.push_back({{"seed", seeds[k]}, {"error", errors[k]}});
+        continue;
+      }
+      const nlohmann::json& r = results[k];
+      const nlohmann::json& ff = r["fit_p_free"];
+      const double pcf = ff.value("ok", false) ? Number(ff, "phi_c") : std::nan("");
+      const double bf = ff.value("ok", false) ? Number(ff, "exponent") : std::nan("");
+      phi_c.push_back(Number(r, "phi_c"));
+      beta.push_back(Number(r, "beta"));
+      theta.push_back(Number(r, "theta"));
+      phi_c_free.push_back(pcf);
+      beta_free.push_back(bf);
+      per_seed.push_back({{"seed", seeds[k]}, {"phi_c", phi_c.back()}, {"beta", beta.back()},
+                          {"beta_error", Number(r, "beta_error")}, {"theta", theta.back()},
+                          {"theta_error", Number(r, "theta_error")}, {"phi_c_free", pcf}, {"beta_free", bf}});
+      csv << seeds[k] << "," << phi_c.back() << "," << beta.back() << "," << Number(r, "beta_error") << ","
+          << theta.back() << "," << Number(r, "theta_error") << "," << pcf << "," << bf << "\n";
+    }
+    summary["provenance"] = Provenance();
+    summary["options"] = options;
+    summary["seeds"] = seeds;
+    summary["failed"] = failed;
+    summary["per_seed"] = per_seed;
+    summary["phi_c"] = StatsJson(Summarize(phi_c));
+    summary["beta"] = StatsJson(Summarize(beta));
+    summary["theta"] = StatsJson(Summarize(theta));
+    summary["phi_c_free"] = StatsJson(Summarize(phi_c_free));
+    summary["beta_free"] = StatsJson(Summarize(beta_free));
+    WriteFileAtomic((root / "ensemble.json").string(), [&](std::ostream& os) { os << summary.dump(2) << "\n"; });
+    WriteFileAtomic((root / "ensemble.csv").string(), [&](std::ostream& os) { os << csv.str(); });
+    auto line = [&](const char* name, const nlohmann::json& st) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s = %.6g +- %.2g (std error, %zu packings)", name,
+                    st["mean"].is_number() ? st["mean"].get<double>() : std::nan(""),
+                    st["std_error"].is_number() ? st["std_error"].get<double>() : std::nan(""),
+                    st["n"].get<std::size_t>());
+      Log(buf);
+    };
+    line("phi_c", summary["phi_c"]);
+    line("beta", summary["beta"]);
+    line("theta", summary["theta"]);
+    Log("wrote " + (root / "ensemble.json").string());
+  }
+  if (a.json) std::cout << summary.dump(2) << std::endl;
+  if (failed) throw Error(std::to_string(failed) + " of " + std::to_string(seeds.size()) + " packings failed (see the log; the others are in " + a.output + ")");
+}
+
+}  // namespace
+
+void AddSweepCommand(CLI::App& app) {
+  auto args = std::make_shared<SweepArgs>();
+  CLI::App* c = app.add_subcommand("sweep", "Locate the jamming point phi_c and compress through a ladder above it (one packing or an ensemble of seeds); fits p ~ (phi - phi_c)^beta and Z' - Z_iso ~ (phi - phi_c)^theta");
+  c->add_option("input", args->input, "Input state (.jpk, .xyz, .data); without it, packings are generated (hard-sphere jamming) per seed");
+  c->add_option("--n", args->n, "Spheres per generated packing (default 1000)");
+  c->add_option("--seeds", args->seeds, "Seeds of the generated packings: A..B, A,B,C or A (default 1)");
+  c->add_option("--threads", args->threads, "Packings run at once (default 0 = one per core); results do not depend on it");
+  c->add_option("--rate", args->rate, "Hard-sphere growth rate (default 1e-2)");
+  c->add_option("--size-dist", args->size_dist, "mono | bi:LARGE_FRACTION:RATIO | uniform:WIDTH | gauss:WIDTH (default mono)");
+  c->add_option("--radius", args->radius, "Radius [m] (default 1e-4)");
+  c->add_option("--initial-phi", args->initial_phi, "Packing fraction of the initial random gas (default 0.2)");
+  // A log-spaced ladder is quasi-static in log(phi - phi_c): each rung is one affine step of
+  // at most 0.62 (phi - phi_c) (20 rungs per 4 decades). Substeps of 1e-3 change no fitted
+  // exponent (measured: beta 1.5371 vs 1.5377, theta 0.543 vs 0.542, N = 500) at 1.6x the cost.
+  args->soft.max_step = 0.05;
+  args->soft.AddTo(c);
+  auto* d = c->add_option("--dphi", args->dphi, "Ladder phi - phi_c, log-spaced FROM:TO:STEPS (default 1e-5:1e-1:20)");
+  auto* p = c->add_option("--pressures", args->pressures, "Instead: a pressure ladder [Pa], log-spaced FROM:TO:STEPS");
+  d->excludes(p);
+  c->add_flag("--no-locate", args->no_locate, "Do not locate phi_c by bisection: the delta-phi ladder is then above the input phi and the fits use a free phi_c");
+  c->add_option("--phi-tol", args->phi_tol, "Bisection bracket width on phi_c (default 1e-6)");
+  c->add_option("--bootstrap", args->bootstrap, "Bootstrap resamples of the fits (default 200)");
+  c->add_option("-o,--output", args->output, "Output directory (created)")->required();
+  c->add_flag("--no-states", args->no_states, "Do not write the state of every step");
+  c->add_flag("--resume", args->resume, "Reuse the finished packings already in the output directory (same options)");
+  c->add_flag("--json", args->json, "Print the JSON summary (one packing's sweep.json without rows, or ensemble.json) on stdout");
+  c->callback([args] { RunSweepCommand(*args); });
+}
+
+}  // namespace jampack::app

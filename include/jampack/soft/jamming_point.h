@@ -1,0 +1,79 @@
+#pragma once
+// The jamming point phi_c of one packing, located by bisection between unjammed and jammed
+// minimised states, as in O'Hern, Silbert, Liu & Nagel, PRE 68, 011306 (2003).
+//
+// A trial at packing fraction phi scales a packing affinely to phi and minimises its energy
+// (minimizer.h). The trial is JAMMED when the minimised energy per particle stays above the
+// minimiser's unjammed_energy threshold (MinimizerOptions::unjammed_energy, in E* l^3 for Hertz
+// or epsilon for the harmonic law: 1e-25 by default, i.e. overlaps ~1e-10 R), otherwise
+// UNJAMMED. A minimisation that stalls on a hypostatic network (fewer contacts among
+// non-rattlers than 3 (N' - 1) + 1, a packing still unjamming critically slowly) counts as
+// unjammed.
+//
+// Protocol:
+//   1. minimise at the input phi_0; if unjammed, compress in steps of initial_step (each from
+//      the last unjammed packing) until a trial jams; if jammed, decompress from the jammed
+//      packing in steps of initial_step until a trial unjams;
+//   2. bisect [phi_lo, phi_hi] (phi_lo unjammed, phi_hi jammed), every trial starting from the
+//      JAMMED packing at phi_hi scaled down (a small decompression stays in the same basin,
+//      while re-jamming from below near phi_c is critically slow), until
+//      phi_hi - phi_lo <= phi_tolerance;
+//   3. check that the final jammed packing itself unjams at phi_lo (the phi_lo verdict came
+//      from an earlier, more compressed packing, which may have rearranged into a different
+//      basin on the way down). If it jams there instead, step down from it (steps doubling
+//      from the bracket width) until a trial unjams, and go back to 2 (counted in restarts).
+// phi_c = (phi_lo + phi_hi) / 2 with the bracket as its uncertainty. On return the state holds
+// the jammed packing at phi_hi (just above phi_c: the natural start of a sweep in phi - phi_c),
+// with its contact network and forces (State::contacts).
+//
+// Rejected (Error): invalid options (tolerance not in (0, 1e-2], initial step not in
+// (0, 0.05], budget < 1, invalid law or minimiser), invalid or empty state, non-orthorhombic
+// box, a Hertz input overlap delta/R > 0.1. A trial whose minimisation fails for another reason
+// ends the search (termination and message of that trial; the state is the last jammed packing
+// when there is one).
+#include "jampack/core/packing.h"
+#include "jampack/core/reporter.h"
+#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/soft/energy.h"
+#include "jampack/soft/minimizer.h"
+#include "jampack/soft/protocols.h"
+
+#include <cstdint>
+#include <string>
+
+namespace jampack {
+
+struct JammingPointOptions {
+  double phi_tolerance = 1e-6;   // final bracket width phi_hi - phi_lo [-]
+  double initial_step = 1e-3;    // bracketing step in phi [-]
+  int max_minimizations = 200;   // budget over all trials
+  ContactLaw law;                // default: Hertz, the seed's glass
+  MinimizerOptions minimizer = ProtocolMinimizerDefaults();
+  bool IsValid(std::string* why) const;
+};
+
+struct JammingPointSummary {
+  Termination termination = Termination::kFailure;
+  std::string message;
+  double phi_c = 0.0;              // (phi_lo + phi_hi) / 2 [-]
+  double phi_lo = 0.0;             // largest unjammed trial [-]
+  double phi_hi = 0.0;             // smallest jammed trial [-] (the returned packing)
+  double pressure = 0.0;           // virial pressure at phi_hi [Pa]
+  double energy_per_particle = 0.0;  // at phi_hi [J]
+  double z_nonrattler = 0.0;       // at phi_hi
+  double rattler_fraction = 0.0;   // at phi_hi
+  long isostatic_excess = 0;       // at phi_hi: N_c - [3 (N' - 1) + 1]
+  double residual = 0.0;           // of the phi_hi minimisation
+  std::int64_t minimizations = 0;
+  std::int64_t iterations = 0;
+  std::int64_t hypostatic_stalls = 0;  // trials counted unjammed because they stalled hypostatic
+  std::int64_t restarts = 0;       // step 3 found phi_lo stale and re-bracketed
+  double wall_seconds = 0.0;
+
+  std::string BriefReport() const;
+};
+
+JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State& state,
+                                       Reporter* reporter = nullptr);
+
+}  // namespace jampack

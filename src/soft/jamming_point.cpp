@@ -1,0 +1,234 @@
+// Jamming point by bisection (see jamming_point.h).
+#include "jampack/soft/jamming_point.h"
+
+#include "jampack/analysis/contacts.h"
+#include "jampack/core/error.h"
+#include "jampack/neighbor/verlet_list.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <utility>
+
+namespace jampack {
+namespace {
+
+bool Fail(std::string* why, const std::string& m) {
+  if (why) *why = m;
+  return false;
+}
+
+struct Trial {
+  Packing packing;
+  double phi = 0.0;
+  bool jammed = false;
+  bool ok = false;            // the minimisation ended in a usable verdict
+  MinimizerSummary m;
+  ContactNetwork net;
+};
+
+}  // namespace
+
+bool JammingPointOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (!std::isfinite(phi_tolerance) || !(phi_tolerance > 0.0) || phi_tolerance > 1e-2)
+    s << "jamming point: phi tolerance must be in (0, 1e-2] (got " << phi_tolerance << ")";
+  else if (!std::isfinite(initial_step) || !(initial_step > 0.0) || initial_step > 0.05)
+    s << "jamming point: initial step must be in (0, 0.05] (got " << initial_step << ")";
+  else if (max_minimizations < 1)
+    s << "jamming point: max minimizations must be >= 1 (got " << max_minimizations << ")";
+  else {
+    std::string w;
+    if (!law.IsValid(&w)) return Fail(why, "jamming point: " + w);
+    if (!minimizer.IsValid(&w)) return Fail(why, "jamming point: " + w);
+    return true;
+  }
+  return Fail(why, s.str());
+}
+
+std::string JammingPointSummary::BriefReport() const {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "jamming point: %s; phi_c = %.9f (bracket [%.9f, %.9f]), at phi_hi p = %.4g Pa, "
+                "z' = %.4f, excess %ld, rattlers %.2f %%, %lld minimisations (%lld hypostatic "
+                "stalls, %lld re-brackets), %.2f s",
+                TerminationName(termination), phi_c, phi_lo, phi_hi, pressure, z_nonrattler,
+                isostatic_excess, 100.0 * rattler_fraction, static_cast<long long>(minimizations),
+                static_cast<long long>(hypostatic_stalls), static_cast<long long>(restarts),
+                wall_seconds);
+  return buf;
+}
+
+JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State& state,
+                                       Reporter* reporter) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (!state.IsValid(&why)) throw Error("jamming point: " + why);
+  if (state.packing.size() == 0) throw Error("jamming point: the packing has no particles");
+  if (!state.packing.box.IsOrthorhombic())
+    throw Error("jamming point: only orthorhombic boxes are supported");
+  // The protocols' input checks (Hertz overlap bound): a zero-step CompressToPhi would minimise;
+  // check the overlap directly instead.
+  if (options.law.kind == ContactLaw::kHertz) {
+    VerletList list(0.0);
+    list.Build(state.packing);
+    const EnergyResult r = ComputeEnergy(state.packing, options.law, list, false);
+    if (r.max_overlap > kMaxHertzOverlap) {
+      std::ostringstream s;
+      s << "jamming point: input overlap delta/R = " << r.max_overlap << " exceeds "
+        << kMaxHertzOverlap << " (Hertz contact law invalid there)";
+      throw Error(s.str());
+    }
+  }
+
+  JammingPointSummary out;
+  std::ostringstream msg;
+  ContactNetworkOptions co;
+  co.gap_tolerance = 0.0;  // any overlap is a contact, as in the energy
+
+  // One trial: scale a copy of `from` to phi and minimise.
+  auto Run = [&](const Packing& from, double phi) {
+    Trial t;
+    t.packing = from;
+    ScaleToPhi(t.packing, phi);
+    t.phi = t.packing.PackingFraction();
+    t.m = Minimize(options.minimizer, options.law, t.packing, reporter);
+    ++out.minimizations;
+    out.iterations += t.m.iterations;
+    t.net = FindContacts(t.packing, co);
+    if (t.m.termination == Termination::kConverged) {
+      t.ok = true;
+      t.jammed = !t.m.unjammed;
+    } else if (t.m.termination == Termination::kFailure && t.m.stalled && t.net.isostatic_excess < 0) {
+      t.ok = true;  // hypostatic stall: still unjamming
+      t.jammed = false;
+      ++out.hypostatic_stalls;
+    }
+    if (reporter) {
+      char line[200];
+      std::snprintf(line, sizeof line, "phi %.10f: %s (p %.4g Pa, z' %.3f, residual %.2g)", t.phi,
+                    !t.ok ? "failed" : (t.jammed ? "jammed" : "unjammed"), t.m.pressure,
+                    t.net.z_nonrattler, t.m.residual);
+      if (!reporter->OnProgress(Progress{"jamming point", -1.0, line})) {
+        t.ok = false;
+        t.m.termination = Termination::kUserStopped;
+        t.m.message = "stopped by the reporter";
+      }
+    }
+    return t;
+  };
+
+  Trial hi, lo;
+  bool have_hi = false, have_lo = false;
+  auto Finish = [&](Termination term) {
+    out.termination = term;
+    if (have_hi) {
+      state.packing = hi.packing;
+      VerletList list(0.0);
+      list.Build(state.packing);
+      const EnergyResult r = ComputeEnergy(state.packing, options.law, list, true);
+      state.contacts = ToContacts(r);
+      out.phi_hi = hi.phi;
+      out.pressure = r.pressure;
+      out.energy_per_particle = r.energy / static_cast<double>(state.packing.size());
+      out.z_nonrattler = hi.net.z_nonrattler;
+      out.rattler_fraction = hi.net.rattler_fraction;
+      out.isostatic_excess = hi.net.isostatic_excess;
+      out.residual = hi.m.residual;
+    }
+    if (have_lo) out.phi_lo = lo.phi;
+    if (have_lo && have_hi) out.phi_c = 0.5 * (out.phi_lo + out.phi_hi);
+    out.message = msg.str();
+    out.wall_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  };
+  auto Budget = [&]() { return out.minimizations >= options.max_minimizations; };
+  auto Failed = [&](const Trial& t) {
+    msg << "minimisation at phi = " << t.phi << " failed: " << t.m.message;
+    return Finish(t.m.termination == Termination::kConverged ? Termination::kFailure : t.m.termination);
+  };
+
+  // 1. Bracket.
+  Trial cur = Run(state.packing, state.packing.PackingFraction());
+  if (!cur.ok) return Failed(cur);
+  const bool start_jammed = cur.jammed;
+  (start_jammed ? hi : lo) = std::move(cur);
+  (start_jammed ? have_hi : have_lo) = true;
+  while (!(have_hi && have_lo)) {
+    if (Budget()) {
+      msg << "minimisation budget exhausted while bracketing phi_c";
+      return Finish(Termination::kEventBudget);
+    }
+    const Trial& from = start_jammed ? hi : lo;
+    const double phi = from.phi + (start_jammed ? -1.0 : 1.0) * options.initial_step;
+    if (phi > kMaxProtocolPhi || phi < 0.05) {
+      msg << "no jamming transition found for phi in [0.05, " << kMaxProtocolPhi << "]";
+      return Finish(Termination::kFailure);
+    }
+    Trial t = Run(from.packing, phi);
+    if (!t.ok) return Failed(t);
+    if (t.jammed) {
+      hi = std::move(t);
+      have_hi = true;
+    } else {
+      lo = std::move(t);
+      have_lo = true;
+    }
+  }
+
+  // 2. Bisect, always from the jammed end; then check that the final jammed packing itself
+  //    unjams at phi_lo. The verdict at phi_lo came from an earlier (more compressed) jammed
+  //    packing, whose basin may differ: a packing that rearranged on the way down can jam again
+  //    below phi_lo. Then phi_lo is stale: step down from the packing that jammed there (steps
+  //    doubling from the bracket width) until one unjams, and bisect again.
+  for (;;) {
+    while (hi.phi - lo.phi > options.phi_tolerance) {
+      if (Budget()) {
+        msg << "minimisation budget exhausted with phi_c in [" << lo.phi << ", " << hi.phi << "]";
+        return Finish(Termination::kEventBudget);
+      }
+      const double mid = 0.5 * (lo.phi + hi.phi);
+      Trial t = Run(hi.packing, mid);
+      if (!t.ok) return Failed(t);
+      if (t.jammed)
+        hi = std::move(t);
+      else
+        lo = std::move(t);
+    }
+    if (Budget()) {
+      msg << "minimisation budget exhausted while checking phi_c in [" << lo.phi << ", " << hi.phi << "]";
+      return Finish(Termination::kEventBudget);
+    }
+    Trial check = Run(hi.packing, lo.phi);
+    if (!check.ok) return Failed(check);
+    if (!check.jammed) break;
+    ++out.restarts;
+    double step = 2.0 * (hi.phi - lo.phi);
+    hi = std::move(check);
+    for (;;) {
+      if (Budget()) {
+        msg << "minimisation budget exhausted while re-bracketing phi_c below " << hi.phi;
+        return Finish(Termination::kEventBudget);
+      }
+      if (hi.phi - step < 0.05) {
+        msg << "no unjammed packing found down to phi = 0.05";
+        return Finish(Termination::kFailure);
+      }
+      Trial t = Run(hi.packing, hi.phi - step);
+      if (!t.ok) return Failed(t);
+      if (!t.jammed) {
+        lo = std::move(t);
+        break;
+      }
+      hi = std::move(t);
+      step *= 2.0;
+    }
+  }
+  msg << "phi_c = " << 0.5 * (lo.phi + hi.phi) << " +- " << 0.5 * (hi.phi - lo.phi);
+  return Finish(Termination::kConverged);
+}
+
+}  // namespace jampack

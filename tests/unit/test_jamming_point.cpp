@@ -1,0 +1,135 @@
+// Jamming-point bisection oracles:
+//  - a perfect FCC crystal jams exactly where its spheres touch, phi = pi / (3 sqrt 2): the
+//    bisection from a compressed crystal brackets that value within the tolerance (1e-7 here);
+//  - a random packing (N = 256, Lubachevsky-Stillinger start) gives a bracket no wider than the
+//    tolerance, a returned packing that is jammed (p > 0) and at least isostatic among
+//    non-rattlers (a rigid frictionless packing has N_c >= 3 (N' - 1) + 1), and the same phi_c
+//    as a power-law fit of p(phi) over a sweep above it (two independent routes to phi_c);
+//  - the sweep above phi_c then has the Hertz exponent beta = 3/2 with phi_c fixed;
+//  - bad options throw Error with a message naming the problem.
+#include "jampack/soft/jamming_point.h"
+
+#include "jampack/core/error.h"
+#include "jampack/hard/lubachevsky_stillinger.h"
+#include "jampack/soft/sweep.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace jampack {
+namespace {
+
+const double kR = 1e-4;  // [m]
+
+State Fcc(int cells, double R) {
+  const double a = 2.0 * std::sqrt(2.0) * R;  // touching
+  State st;
+  st.packing.box = Box::Cubic(cells * a);
+  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0, 0.5, 0.5), Vec3(0.5, 0, 0.5), Vec3(0.5, 0.5, 0)};
+  for (int x = 0; x < cells; ++x)
+    for (int y = 0; y < cells; ++y)
+      for (int z = 0; z < cells; ++z)
+        for (const Vec3& b : basis) {
+          st.packing.position.push_back(a * (Vec3(x, y, z) + b + Vec3(0.25, 0.25, 0.25)));
+          st.packing.radius.push_back(R);
+        }
+  return st;
+}
+
+State LsJammed(std::size_t n, std::uint64_t seed) {
+  State st = MakeRandomGas(std::vector<double>(n, kR), 0.3, seed);
+  HardSphereOptions o;
+  o.seed = seed;
+  const HardSphereSummary s = RunHardSphere(o, st);
+  EXPECT_EQ(s.termination, Termination::kConverged) << s.message;
+  return st;
+}
+
+TEST(JammingPoint, FccJamsWhereSpheresTouch) {
+  State st = Fcc(3, kR);
+  const double phi_touch = M_PI / (3.0 * std::sqrt(2.0));
+  ScaleToPhi(st.packing, 0.745);
+  JammingPointOptions o;
+  o.phi_tolerance = 1e-7;
+  const JammingPointSummary s = LocateJammingPoint(o, st);
+  std::printf("  %s\n", s.BriefReport().c_str());
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  EXPECT_LE(s.phi_lo, phi_touch);
+  EXPECT_GE(s.phi_hi, phi_touch);
+  EXPECT_LE(s.phi_hi - s.phi_lo, 1e-7);
+  EXPECT_NEAR(s.phi_c, phi_touch, 0.5e-7);
+  EXPECT_GT(s.pressure, 0.0);
+  EXPECT_NEAR(st.packing.PackingFraction(), s.phi_hi, 1e-15);
+  EXPECT_EQ(st.contacts.size(), 6u * st.packing.size());  // 12 neighbours each
+}
+
+TEST(JammingPoint, RandomPackingBisectionAgreesWithPressureFit) {
+  State st = LsJammed(256, 7);
+  const double phi_ls = st.packing.PackingFraction();
+  JammingPointOptions o;
+  const JammingPointSummary s = LocateJammingPoint(o, st);
+  std::printf("  LS phi %.6f\n  %s\n  %s\n", phi_ls, s.BriefReport().c_str(), s.message.c_str());
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  EXPECT_LE(s.phi_hi - s.phi_lo, o.phi_tolerance);
+  EXPECT_GT(s.phi_c, 0.60);
+  EXPECT_LT(s.phi_c, 0.67);
+  EXPECT_GT(s.pressure, 0.0);
+  EXPECT_GE(s.isostatic_excess, 0);  // rigid => at least isostatic
+  EXPECT_EQ(s.termination, Termination::kConverged);
+
+  SweepOptions so;
+  so.delta_phi = LogSpaced(1e-5, 1e-2, 7);
+  so.phi_c = s.phi_c;
+  so.fit.bootstrap = 50;
+  const SweepSummary w = RunSweep(so, st);
+  std::printf("  %s\n  %s\n  %s\n  %s\n", w.message.c_str(), w.fit_message.c_str(),
+              w.fit_fixed_message.c_str(), w.z_fit_message.c_str());
+  for (const SweepRow& r : w.rows)
+    std::printf("    phi - phi_c %.3e  p %.5g Pa  z' %.4f  excess %ld\n", r.phi - s.phi_c, r.pressure,
+                r.z_nonrattler, r.isostatic_excess);
+  ASSERT_EQ(w.termination, Termination::kConverged) << w.message;
+  ASSERT_EQ(w.rows.size(), 7u);
+  EXPECT_NEAR(w.rows.front().phi, s.phi_c + 1e-5, 1e-12);
+  ASSERT_TRUE(w.fit_ok) << w.fit_message;
+  ASSERT_TRUE(w.fit_fixed_ok) << w.fit_fixed_message;
+  EXPECT_NEAR(w.fit.x_c, s.phi_c, 2e-5);
+  EXPECT_NEAR(w.fit_fixed.b, 1.5, 0.1);
+}
+
+TEST(JammingPoint, BadOptionsThrowClearly) {
+  State st = Fcc(2, kR);
+  ScaleToPhi(st.packing, 0.75);
+  auto expect_error = [&](JammingPointOptions o, const std::string& fragment) {
+    std::string why;
+    EXPECT_FALSE(o.IsValid(&why));
+    EXPECT_NE(why.find(fragment), std::string::npos) << why;
+    State copy = st;
+    EXPECT_THROW(LocateJammingPoint(o, copy), Error);
+  };
+  JammingPointOptions o;
+  o.phi_tolerance = 0.0;
+  expect_error(o, "phi tolerance");
+  o = JammingPointOptions();
+  o.phi_tolerance = std::nan("");
+  expect_error(o, "phi tolerance");
+  o = JammingPointOptions();
+  o.initial_step = 0.5;
+  expect_error(o, "initial step");
+  o = JammingPointOptions();
+  o.max_minimizations = 0;
+  expect_error(o, "max minimizations");
+  o = JammingPointOptions();
+  o.law.material.poisson = 0.7;
+  expect_error(o, "jamming point");
+  // A Hertz overlap beyond the law's validity is refused.
+  State squashed = Fcc(2, kR);
+  ScaleToPhi(squashed.packing, 0.9);
+  EXPECT_THROW(LocateJammingPoint(JammingPointOptions(), squashed), Error);
+}
+
+}  // namespace
+}  // namespace jampack
