@@ -1,5 +1,5 @@
-// jampack compress: quasi-static isotropic compression of an existing state (frictionless soft
-// spheres) to a target packing fraction or pressure.
+// jampack compress: quasi-static compression of an existing state (frictionless soft spheres):
+// isotropic to a target packing fraction or pressure, or uniaxial (z only) to a target sigma_zz.
 #include "commands.h"
 #include "common.h"
 #include "jampack/core/error.h"
@@ -17,6 +17,7 @@ struct CompressArgs {
   std::string input;
   double phi = 0.0;
   double pressure = 0.0;
+  double sigma_zz = 0.0;
   SoftArgs soft;
   std::string output;
   bool json = false;
@@ -25,14 +26,16 @@ struct CompressArgs {
 void RunCompress(const CompressArgs& a) {
   if (a.pressure < 0.0 || !std::isfinite(a.pressure)) throw Error("--pressure must be a finite pressure > 0 [Pa]");
   if (a.phi < 0.0 || !std::isfinite(a.phi)) throw Error("--phi must be a packing fraction in (0, 0.9]");
-  if ((a.phi > 0.0) == (a.pressure > 0.0)) throw Error("give exactly one of --phi and --pressure");
+  if (a.sigma_zz < 0.0 || !std::isfinite(a.sigma_zz)) throw Error("--sigma-zz must be a finite stress > 0 [Pa]");
+  if ((a.phi > 0.0) + (a.pressure > 0.0) + (a.sigma_zz > 0.0) != 1)
+    throw Error("give exactly one of --phi, --pressure and --sigma-zz");
   a.soft.Law();  // validate the options before reading the input
   a.soft.Minimizer();
   State state = ReadAnyState(a.input);
   LogReporter reporter(2.0);
   nlohmann::json opts = a.soft.ToJson();
   opts["input"] = a.input;
-  const CompressionSummary s = RunSoftTarget(a.soft, a.phi, a.pressure, state, &reporter, opts);
+  const CompressionSummary s = RunSoftTarget(a.soft, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
   Log(s.BriefReport());
   nlohmann::json js = CompressionJson(s);
   js["n"] = state.packing.size();
@@ -58,11 +61,14 @@ void RunCompress(const CompressArgs& a) {
 
 void AddCompressCommand(CLI::App& app) {
   auto args = std::make_shared<CompressArgs>();
-  CLI::App* c = app.add_subcommand("compress", "Quasi-static isotropic compression of a packing (frictionless Hertz or harmonic spheres): affine steps + energy minimisation to a target phi or pressure");
+  CLI::App* c = app.add_subcommand("compress", "Quasi-static compression of a packing (frictionless Hertz or harmonic spheres): affine steps + energy minimisation to a target phi or pressure (isotropic) or sigma_zz (uniaxial, z only)");
   c->add_option("input", args->input, "Input state (.jpk, .xyz, .data, x y z r table)")->required();
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (above the input's, at most 0.9)");
   auto* p = c->add_option("--pressure", args->pressure, "Target isotropic pressure [Pa]");
+  auto* szz = c->add_option("--sigma-zz", args->sigma_zz, "Target sigma_zz [Pa]: uniaxial compression, only the box height Lz and z coordinates are strained");
   phi->excludes(p);
+  szz->excludes(phi);
+  szz->excludes(p);
   args->soft.AddTo(c);
   c->add_option("-o,--output", args->output, "Output state (written atomically); contacts carry normal forces");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");

@@ -41,6 +41,7 @@ struct GenerateArgs {
   std::string checkpoint;
   double checkpoint_every = 300.0;
   double pressure = 0.0;  // soft stage target [Pa] (0 = none)
+  double sigma_zz = 0.0;  // soft stage uniaxial target [Pa] (0 = none)
   SoftArgs soft;
   std::string resume;
 };
@@ -166,11 +167,12 @@ void RunGenerate(GenerateArgs a) {
   const HardSphereSummary s = RunHardSphere(o, state, &reporter);
   Log(s.BriefReport());
   Log(s.verdict);
-  const bool soft = a.pressure > 0.0 || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12));
+  const bool stress_target = a.pressure > 0.0 || a.sigma_zz > 0.0;
+  const bool soft = stress_target || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12));
   CompressionSummary cs;
   if (soft) {
-    if (a.pressure == 0.0) Log("hard spheres jammed below the target phi: continuing as soft spheres");
-    cs = RunSoftTarget(a.soft, a.pressure > 0.0 ? 0.0 : a.phi, a.pressure, state, &reporter, opts);
+    if (!stress_target) Log("hard spheres jammed below the target phi: continuing as soft spheres");
+    cs = RunSoftTarget(a.soft, stress_target ? 0.0 : a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
     opts["soft"] = a.soft.ToJson();
     Log(cs.BriefReport());
   }
@@ -248,6 +250,7 @@ void AddGenerateCommand(CLI::App& app) {
   c->add_option("-o,--output", args->output, "Output file (.jpk native, .xyz, .data LAMMPS)");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");
   c->add_option("--pressure", args->pressure, "After the hard-sphere stage, compress the soft (Hertz) packing to this isotropic pressure [Pa]");
+  c->add_option("--sigma-zz", args->sigma_zz, "After the hard-sphere stage, compress the soft packing uniaxially (box height only) to this sigma_zz [Pa]");
   args->soft.AddTo(c);
   c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot to this file during the run (atomic)");
   c->add_option("--checkpoint-every", args->checkpoint_every, "Seconds between checkpoints (default 300)");
@@ -256,7 +259,9 @@ void AddGenerateCommand(CLI::App& app) {
     if (args->phi == 0.0) args->jam = true;
     if (!(args->checkpoint_every > 0.0)) throw Error("--checkpoint-every must be > 0 [s]");
     if (args->pressure < 0.0 || !std::isfinite(args->pressure)) throw Error("--pressure must be a finite pressure > 0 [Pa]");
-    if (args->pressure > 0.0 && args->phi > 0.0) throw Error("give --phi or --pressure, not both");
+    if (args->sigma_zz < 0.0 || !std::isfinite(args->sigma_zz)) throw Error("--sigma-zz must be a finite stress > 0 [Pa]");
+    if ((args->phi > 0.0) + (args->pressure > 0.0) + (args->sigma_zz > 0.0) > 1)
+      throw Error("give at most one of --phi, --pressure and --sigma-zz");
     args->soft.Law();        // validate before the (long) hard-sphere stage
     args->soft.Minimizer();
     RunGenerate(*args);

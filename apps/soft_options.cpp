@@ -12,7 +12,8 @@ void SoftArgs::AddTo(CLI::App* c) {
   c->add_option("--minimizer", minimizer, "fire or lbfgs (default lbfgs)");
   c->add_option("--force-tol", force_tolerance, "Converged when max |F| / <F_n> is below this (default 1e-12)");
   c->add_option("--max-step", max_step, "Largest affine compression step in phi (default 1e-3)");
-  c->add_option("--pressure-tol", pressure_tolerance, "Relative tolerance on a target pressure (default 1e-6)");
+  c->add_option("--max-strain-step", max_strain_step, "Largest step of the z strain 1 - Lz/Lz0 for --sigma-zz (default 1e-3)");
+  c->add_option("--pressure-tol", pressure_tolerance, "Relative tolerance on a target pressure or sigma_zz (default 1e-6)");
 }
 
 ContactLaw SoftArgs::Law() const {
@@ -42,11 +43,22 @@ MinimizerOptions SoftArgs::Minimizer() const {
 nlohmann::json SoftArgs::ToJson() const {
   return {{"law", law},           {"shear_modulus_pa", shear_modulus}, {"poisson", poisson},
           {"epsilon_j", epsilon}, {"minimizer", minimizer},           {"force_tolerance", force_tolerance},
-          {"max_step", max_step}, {"pressure_tolerance", pressure_tolerance}};
+          {"max_step", max_step}, {"max_strain_step", max_strain_step},
+          {"pressure_tolerance", pressure_tolerance}};
 }
 
-CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, State& state,
-                                 Reporter* reporter, nlohmann::json& opts) {
+CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
+                                 State& state, Reporter* reporter, nlohmann::json& opts) {
+  if (sigma_zz > 0.0) {
+    CompressUniaxialOptions o;
+    o.target_sigma_zz = sigma_zz;
+    o.relative_tolerance = soft.pressure_tolerance;
+    o.max_strain_step = soft.max_strain_step;
+    o.law = soft.Law();
+    o.minimizer = soft.Minimizer();
+    opts["target_sigma_zz_pa"] = sigma_zz;
+    return CompressUniaxial(o, state, reporter);
+  }
   if (pressure > 0.0) {
     CompressToPressureOptions o;
     o.target_pressure = pressure;
@@ -87,6 +99,7 @@ nlohmann::json CompressionJson(const CompressionSummary& s) {
   j["wall_seconds"] = s.wall_seconds;
   j["termination"] = TerminationName(s.termination);
   j["message"] = s.message;
+  if (s.uniaxial) j["strain_zz"] = s.strain_zz;  // 1 - Lz/Lz0, compressive positive
   j["phi_c"] = nullptr;  // not located by these protocols
   return j;
 }

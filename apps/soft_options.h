@@ -18,7 +18,8 @@ struct SoftArgs {
   std::string minimizer = "lbfgs";
   double force_tolerance = 1e-12;
   double max_step = 1e-3;        // largest affine step in phi
-  double pressure_tolerance = 1e-6;
+  double max_strain_step = 1e-3; // largest step of the z strain 1 - Lz/Lz0 (uniaxial)
+  double pressure_tolerance = 1e-6;  // relative, on a target pressure or sigma_zz
 
   void AddTo(CLI::App* c);
   ContactLaw Law() const;                 // validated
@@ -26,10 +27,12 @@ struct SoftArgs {
   nlohmann::json ToJson() const;
 };
 
-// Runs the soft stage to a target phi (pressure == 0) or pressure [Pa] (phi == 0) on `state`
-// with the options in `soft`; adds the target to `opts` (provenance).
-CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, State& state,
-                                 Reporter* reporter, nlohmann::json& opts);
+// Runs the soft stage on `state` with the options in `soft` to the one target that is > 0: an
+// isotropic pressure [Pa], a uniaxial sigma_zz [Pa] (z strained only), else the packing
+// fraction phi; adds the target to `opts` (provenance: target_pressure_pa, target_sigma_zz_pa
+// or target_phi).
+CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
+                                 State& state, Reporter* reporter, nlohmann::json& opts);
 
 // The summary fields every soft-stage command prints with --json.
 nlohmann::json CompressionJson(const CompressionSummary& s);

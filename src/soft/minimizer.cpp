@@ -699,6 +699,7 @@ MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law
     const EnergyResult r = ComputeEnergy(packing, law, list, true);
     sum.energy = r.energy;
     sum.pressure = r.pressure;
+    sum.stress = r.stress;
     sum.contacts = r.n_contacts;
     sum.max_overlap = r.max_overlap;
     double fsum = 0.0, fmax = 0.0;

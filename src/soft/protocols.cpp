@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <utility>
@@ -93,6 +94,7 @@ MinimizerSummary MinimizeHere(const MinimizerOptions& mo, const ContactLaw& law,
   CompressionPoint pt;
   pt.phi = packing.PackingFraction();
   pt.pressure = m.pressure;
+  pt.stress = m.stress;
   pt.residual = m.residual;
   pt.iterations = m.iterations;
   pt.termination = m.termination;
@@ -155,13 +157,20 @@ bool CompressToPressureOptions::IsValid(std::string* why) const {
 }
 
 std::string CompressionSummary::BriefReport() const {
-  char buf[640];
+  char stress_part[160];
+  if (uniaxial)
+    std::snprintf(stress_part, sizeof stress_part,
+                  "sigma_zz = %.9g Pa (sigma_xx %.6g, sigma_yy %.6g, p %.6g Pa), eps_zz = %.6e", stress(2, 2),
+                  stress(0, 0), stress(1, 1), pressure, strain_zz);
+  else
+    std::snprintf(stress_part, sizeof stress_part, "p = %.9g Pa", pressure);
+  char buf[768];
   std::snprintf(buf, sizeof buf,
-                "compress: %s; phi %.6f -> %.10f, p = %.9g Pa, z = %.4f (non-rattlers %.4f, "
+                "compress%s: %s; phi %.6f -> %.10f, %s, z = %.4f (non-rattlers %.4f, "
                 "rattlers %.2f %%, excess %ld), residual %.2g, %lld minimisations, %lld "
                 "iterations, %.2f s",
-                TerminationName(termination), phi_initial, phi, pressure, z_mean, z_nonrattler,
-                100.0 * rattler_fraction, isostatic_excess, residual,
+                uniaxial ? " (uniaxial)" : "", TerminationName(termination), phi_initial, phi, stress_part,
+                z_mean, z_nonrattler, 100.0 * rattler_fraction, isostatic_excess, residual,
                 static_cast<long long>(minimizations), static_cast<long long>(iterations), wall_seconds);
   return buf;
 }
@@ -216,45 +225,58 @@ CompressionSummary CompressToPhi(const CompressToPhiOptions& options, State& sta
   return sum;
 }
 
-// ------------------------------------------------------------------------ to pressure
+// ------------------------------------------------------------- to a target stress (shared)
 namespace {
 
+// Affine estimate of the strain delta/(2R) of a contact carrying the mean force of an isotropic
+// pressure p from zero (six contacts per grain, p = 6 phi F(delta) / (4 pi R^2)); only used to
+// size first steps.
+double AffineStrain(const ContactLaw& law, double R, double p, double phi) {
+  if (!(p > 0.0)) return 0.0;
+  const double F = p * 4.0 * M_PI * R * R / (6.0 * phi);
+  if (law.kind == ContactLaw::kHertz) {
+    const double estar = EffectiveYoungModulus(law.material);
+    const double delta = std::pow(F / ((4.0 / 3.0) * estar * std::sqrt(R / 2.0)), 2.0 / 3.0);
+    return delta / (2.0 * R);
+  }
+  return std::pow(F * 2.0 * R / law.epsilon, 1.0 / (law.alpha - 1.0));
+}
+
+// The one-parameter family of affine deformations a target search moves along, and the stress
+// it measures. The control x increases with compression.
+struct Control {
+  const char* target = "";    // the target's name in messages: "pressure", "sigma_zz"
+  const char* quantity = "";  // the measured stress's symbol: "p", "sigma_zz"
+  std::string range;          // the allowed range, in words ("phi in [0.05, 0.9]")
+  double x_min = 0.0, x_max = 0.0;
+  double x_scale = 0.0;       // x is resolved to 4e-16 * max(|x|, x_scale)
+  double max_step = 0.0;      // largest |change of x| in one bracketing step
+  std::function<double(const Packing&)> get;        // x of a packing
+  std::function<void(Packing&, double)> apply;      // deform a packing affinely to x
+  std::function<double(const MinimizerSummary&)> measure;  // [Pa]
+  // Estimated |change of x| from a point at x measuring m to the target (clamped by the caller).
+  std::function<double(double m, double x)> first_step;
+  // Affine dy/dx for a point at x (0 if unknown); stiffer than the relaxed packing.
+  std::function<double(double x)> affine_slope;
+  std::function<std::string(const Packing&)> where;  // "phi = 0.64", for messages
+};
+
 struct Sample {
-  double phi = 0.0, p = 0.0, g = 0.0;  // g = y(p) - y(target)
-  bool jammed = false;                 // the minimisation did not end unjammed and p > 0
+  double x = 0.0, m = 0.0, g = 0.0;  // control, measured stress [Pa], g = y(m) - y(target)
+  bool jammed = false;               // the minimisation did not end unjammed and m > 0
   Packing packing;
 };
 
-}  // namespace
-
-CompressionSummary CompressToPressure(const CompressToPressureOptions& options, State& state,
-                                      Reporter* reporter) {
-  const Clock::time_point t0 = Clock::now();
-  std::string why;
-  if (!options.IsValid(&why)) throw Error(why);
-  const double phi0 = CheckInput(state, options.law, "compress to pressure");
-  const ContactLaw& law = options.law;
-  const double pt = options.target_pressure;
+// Bracket + root find of m(x) = target from state.packing (see protocols.h). `sum` comes with
+// the protocol's own fields set; the caller validated the options and the input.
+CompressionSummary SolveForTarget(const Control& c, double target, double tolerance, int max_minimizations,
+                                  const ContactLaw& law, const MinimizerOptions& minimizer, State& state,
+                                  Reporter* reporter, CompressionSummary sum, Clock::time_point t0) {
   const double expo = 1.0 / ((law.kind == ContactLaw::kHertz ? 2.5 : law.alpha) - 1.0);
-  auto Y = [&](double p) { return p > 0.0 ? std::pow(p, expo) : 0.0; };
-  const double yt = Y(pt);
+  auto Y = [&](double m) { return m > 0.0 ? std::pow(m, expo) : 0.0; };
+  const double yt = Y(target);
+  auto Resolution = [&](double x) { return std::max(std::abs(x), c.x_scale); };
 
-  // Affine estimate of the strain delta/sigma needed for pressure p from zero (six contacts per
-  // grain, p = 6 phi F(delta) / (4 pi R^2)); only used to size the first bracketing step.
-  const double R = state.packing.MeanRadius();
-  auto Strain = [&](double p, double phi) {
-    if (!(p > 0.0)) return 0.0;
-    const double F = p * 4.0 * M_PI * R * R / (6.0 * phi);
-    if (law.kind == ContactLaw::kHertz) {
-      const double estar = EffectiveYoungModulus(law.material);
-      const double delta = std::pow(F / ((4.0 / 3.0) * estar * std::sqrt(R / 2.0)), 2.0 / 3.0);
-      return delta / (2.0 * R);
-    }
-    return std::pow(F * 2.0 * R / law.epsilon, 1.0 / (law.alpha - 1.0));
-  };
-
-  CompressionSummary sum;
-  sum.phi_initial = phi0;
   std::ostringstream msg;
   auto done = [&](Termination t, const Packing& best) {
     sum.termination = t;
@@ -266,82 +288,88 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
     return sum;
   };
 
-  // Minimise a copy of `from` scaled to phi; false (and the summary set up) if it did not converge.
+  // Minimise a copy of `from` deformed to x; false (and the summary set up) if it did not converge.
   MinimizerSummary last;
-  auto Try = [&](const Packing& from, double phi, Sample* out) {
+  auto Try = [&](const Packing& from, double x, Sample* out) {
     out->packing = from;
-    if (phi != out->packing.PackingFraction()) ScaleToPhi(out->packing, phi);
-    last = MinimizeHere(options.minimizer, law, out->packing, reporter, &sum);
-    out->phi = out->packing.PackingFraction();
-    out->p = last.pressure;
+    if (x != c.get(out->packing)) c.apply(out->packing, x);
+    last = MinimizeHere(minimizer, law, out->packing, reporter, &sum);
+    out->x = c.get(out->packing);
+    out->m = c.measure(last);
     // A minimisation that stalls on a hypostatic network (N_c < 3 (N' - 1) + 1 among
-    // non-rattlers) is a packing still unjamming, critically slowly, just below phi_J: its
-    // equilibrium pressure is 0. Count it as such instead of failing.
+    // non-rattlers) is a packing still unjamming, critically slowly, just below jamming: its
+    // equilibrium stress is 0. Count it as such instead of failing.
     bool hypostatic = false;
     if (last.termination == Termination::kFailure && last.stalled) {
       ContactNetworkOptions co;
       co.gap_tolerance = 0.0;
       if (FindContacts(out->packing, co).isostatic_excess < 0) {
         hypostatic = true;
-        out->p = 0.0;
+        out->m = 0.0;
         ++sum.hypostatic_stalls;
         last.termination = Termination::kConverged;
         last.unjammed = true;
       }
     }
-    out->g = Y(out->p) - yt;
-    out->jammed = !last.unjammed && out->p > 0.0;
-    if (hypostatic) sum.history.back().pressure = 0.0;
-    char line[160];
-    std::snprintf(line, sizeof line, "phi %.10f: p %.9g Pa (target %.9g), residual %.2g", out->phi,
-                  out->p, pt, last.residual);
+    out->g = Y(out->m) - yt;
+    out->jammed = !last.unjammed && out->m > 0.0;
+    if (hypostatic) {
+      sum.history.back().pressure = 0.0;
+      sum.history.back().stress = Mat3::Zero();
+    }
     if (last.termination != Termination::kConverged) {
-      msg << "minimisation at phi = " << out->phi << " did not converge: " << last.message;
+      msg << "minimisation at " << c.where(out->packing) << " did not converge: " << last.message;
       return false;
     }
+    char line[200];
+    std::snprintf(line, sizeof line, "%s: %s %.9g Pa (target %.9g), residual %.2g",
+                  c.where(out->packing).c_str(), c.quantity, out->m, target, last.residual);
     if (!Progressed(reporter, "compress", -1.0, line)) {
       last.termination = Termination::kUserStopped;
-      msg << "stopped by the reporter at phi = " << out->phi;
+      msg << "stopped by the reporter at " << c.where(out->packing);
       return false;
     }
     return true;
   };
-  auto Hit = [&](const Sample& s) { return std::abs(s.p - pt) <= options.relative_tolerance * pt; };
-  auto Budget = [&]() { return sum.minimizations >= options.max_minimizations; };
+  auto Hit = [&](const Sample& s) { return std::abs(s.m - target) <= tolerance * target; };
+  auto Budget = [&]() { return sum.minimizations >= max_minimizations; };
+  auto Closer = [&](const Sample& a, const Sample& b) -> const Packing& {
+    return std::abs(a.m - target) < std::abs(b.m - target) ? a.packing : b.packing;
+  };
 
   Sample cur;
-  if (!Try(state.packing, phi0, &cur)) return done(last.termination, cur.packing);
+  if (!Try(state.packing, c.get(state.packing), &cur)) return done(last.termination, cur.packing);
   if (Hit(cur)) {
-    msg << "input already at the target pressure";
+    msg << "input already at the target " << c.target;
     return done(Termination::kConverged, cur.packing);
   }
 
-  // Bracket: lo has p < target, hi has p > target.
+  // Bracket: lo has m < target, hi has m > target.
   Sample lo, hi;
   const bool up = cur.g < 0.0;
   {
     const double sgn = up ? 1.0 : -1.0;
-    double step = std::abs(Strain(pt, cur.phi) - Strain(cur.p, cur.phi)) * 3.0 * cur.phi;
-    step = std::clamp(step, 1e-9 * cur.phi, options.max_step);
+    double step = c.first_step(cur.m, cur.x);
+    step = std::clamp(step, 1e-9 * Resolution(cur.x), c.max_step);
     Sample prev = cur;
     bool have_prev2 = false;
     Sample prev2;
     for (;;) {
       if (Budget()) {
-        msg << "minimisation budget exhausted while bracketing the target pressure (phi = " << prev.phi
-            << ", p = " << prev.p << " Pa)";
+        msg << "minimisation budget exhausted while bracketing the target " << c.target << " ("
+            << c.where(prev.packing) << ", " << c.quantity << " = " << prev.m << " Pa)";
         return done(Termination::kEventBudget, prev.packing);
       }
-      const double phi = prev.phi + sgn * step;
-      if (phi > kMaxProtocolPhi || phi < 0.05) {
-        msg << "the target pressure is not reached for phi in [0.05, " << kMaxProtocolPhi
-            << "] (last p = " << prev.p << " Pa at phi = " << prev.phi << ")";
+      const double x = prev.x + sgn * step;
+      if (x > c.x_max || x < c.x_min) {
+        msg << "the target " << c.target << " is not reached for " << c.range << " (last " << c.quantity
+            << " = " << prev.m << " Pa at " << c.where(prev.packing) << ")";
         return done(Termination::kFailure, prev.packing);
       }
       Sample s;
-      if (!Try(prev.packing, phi, &s)) return done(last.termination, s.packing);
+      if (!Try(prev.packing, x, &s)) return done(last.termination, s.packing);
       if (Hit(s)) {
-        msg << "hit the target pressure while bracketing";
+        msg << "hit the target " << c.target << " while bracketing";
         return done(Termination::kConverged, s.packing);
       }
       if ((s.g > 0.0) == up) {  // crossed the target
@@ -360,72 +388,71 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
       have_prev2 = true;
       prev = std::move(s);
       double next = 2.0 * step;
-      if (have_prev2 && prev.p > 0.0 && prev2.p > 0.0 && prev.g != prev2.g) {
-        const double slope = (prev.g - prev2.g) / (prev.phi - prev2.phi);
-        const double guess = -prev.g / slope;  // phi change to the target from prev
+      if (have_prev2 && prev.m > 0.0 && prev2.m > 0.0 && prev.g != prev2.g) {
+        const double slope = (prev.g - prev2.g) / (prev.x - prev2.x);
+        const double guess = -prev.g / slope;  // change of x to the target from prev
         if (guess * sgn > 0.0) next = std::min(4.0 * step, 1.2 * std::abs(guess));
       }
-      step = std::min(std::max(next, 1e-12), options.max_step);
+      step = std::min(std::max(next, 1e-12), c.max_step);
     }
   }
 
   // Root of g in [lo, hi]. First choice: the linear model of y through the two jammed points
-  // closest to the target (y is ~linear in phi above jamming), or through the one jammed point
-  // with the affine slope dy/dphi (stiffer than the relaxed packing, so the estimate falls on
+  // closest to the target (y is ~linear in x above jamming), or through the one jammed point
+  // with the affine slope dy/dx (stiffer than the relaxed packing, so the estimate falls on
   // that point's side of the target). Otherwise, or when the closest |g| has not halved in three
   // evaluations, Illinois regula falsi / bisection.
-  std::vector<std::pair<double, double>> jammed;  // (phi, g) of jammed samples
-  for (const Sample* x : {&lo, &hi})
-    if (x->jammed) jammed.emplace_back(x->phi, x->g);
-  const double affine_slope = Strain(pt, hi.phi) > 0.0 ? yt / (3.0 * hi.phi * Strain(pt, hi.phi)) : 0.0;
+  std::vector<std::pair<double, double>> jammed;  // (x, g) of jammed samples
+  for (const Sample* s : {&lo, &hi})
+    if (s->jammed) jammed.emplace_back(s->x, s->g);
+  const double affine_slope = c.affine_slope(hi.x);
   double glo = lo.g, ghi = hi.g;
   int side = 0;
   std::vector<double> best_g;
   for (;;) {
     if (Budget()) {
-      msg << "minimisation budget exhausted: p in [" << lo.p << ", " << hi.p << "] Pa for phi in ["
-          << lo.phi << ", " << hi.phi << "]";
-      const bool lo_closer = std::abs(lo.p - pt) < std::abs(hi.p - pt);
-      return done(Termination::kEventBudget, lo_closer ? lo.packing : hi.packing);
+      msg << "minimisation budget exhausted: " << c.quantity << " in [" << lo.m << ", " << hi.m
+          << "] Pa between " << c.where(lo.packing) << " and " << c.where(hi.packing);
+      return done(Termination::kEventBudget, Closer(lo, hi));
     }
-    const double w = hi.phi - lo.phi;
-    if (!(w > 4e-16 * hi.phi)) {
-      msg << "p(phi) jumps across the target at phi = " << lo.phi << " (p from " << lo.p << " to " << hi.p
-          << " Pa within round-off of phi: a rearrangement); returning the closer end";
-      const bool lo_closer = std::abs(lo.p - pt) < std::abs(hi.p - pt);
-      return done(Termination::kFailure, lo_closer ? lo.packing : hi.packing);
+    const double w = hi.x - lo.x;
+    if (!(w > 4e-16 * Resolution(hi.x))) {
+      msg << c.quantity << " jumps across the target at " << c.where(lo.packing) << " (from " << lo.m
+          << " to " << hi.m << " Pa within round-off of the deformation: a rearrangement); returning the "
+          << "closer end";
+      return done(Termination::kFailure, Closer(lo, hi));
     }
     // Slow: the closest approach to the target has not halved over the last three points.
     best_g.push_back(std::min(std::abs(lo.g), std::abs(hi.g)));
     const bool slow = best_g.size() > 3 && best_g.back() > 0.5 * best_g[best_g.size() - 4];
-    double phi = std::numeric_limits<double>::quiet_NaN();
+    double x = std::numeric_limits<double>::quiet_NaN();
     if (!slow && !jammed.empty()) {
       std::sort(jammed.begin(), jammed.end(), [](const auto& a, const auto& b) {
         return std::abs(a.second) < std::abs(b.second);
       });
       if (jammed.size() >= 2 && jammed[0].first != jammed[1].first && jammed[0].second != jammed[1].second) {
         const double slope = (jammed[1].second - jammed[0].second) / (jammed[1].first - jammed[0].first);
-        if (slope > 0.0) phi = jammed[0].first - jammed[0].second / slope;
+        if (slope > 0.0) x = jammed[0].first - jammed[0].second / slope;
       } else if (affine_slope > 0.0) {
-        phi = jammed[0].first - jammed[0].second / affine_slope;
+        x = jammed[0].first - jammed[0].second / affine_slope;
       }
     }
-    if (!(phi > lo.phi && phi < hi.phi)) {
-      phi = slow ? 0.5 * (lo.phi + hi.phi) : (lo.phi * ghi - hi.phi * glo) / (ghi - glo);
-      if (!(phi > lo.phi && phi < hi.phi)) phi = 0.5 * (lo.phi + hi.phi);
+    if (!(x > lo.x && x < hi.x)) {
+      x = slow ? 0.5 * (lo.x + hi.x) : (lo.x * ghi - hi.x * glo) / (ghi - glo);
+      if (!(x > lo.x && x < hi.x)) x = 0.5 * (lo.x + hi.x);
     }
-    phi = std::clamp(phi, lo.phi + 1e-6 * w, hi.phi - 1e-6 * w);
+    x = std::clamp(x, lo.x + 1e-6 * w, hi.x - 1e-6 * w);
     // Start from the jammed upper end when there is one: decompressing a jammed packing a little
-    // stays in its basin, while re-jamming an unjammed one near phi_J is critically slow.
-    const Sample& from = hi.jammed ? hi : ((phi - lo.phi < hi.phi - phi) ? lo : hi);
+    // stays in its basin, while re-jamming an unjammed one near jamming is critically slow.
+    const Sample& from = hi.jammed ? hi : ((x - lo.x < hi.x - x) ? lo : hi);
     Sample s;
-    if (!Try(from.packing, phi, &s)) return done(last.termination, s.packing);
+    if (!Try(from.packing, x, &s)) return done(last.termination, s.packing);
     if (Hit(s)) {
-      msg << "reached p = " << s.p << " Pa (target " << pt << ", tolerance " << options.relative_tolerance
-          << ") at phi = " << s.phi;
+      msg << "reached " << c.quantity << " = " << s.m << " Pa (target " << target << ", tolerance "
+          << tolerance << ") at " << c.where(s.packing);
       return done(Termination::kConverged, s.packing);
     }
-    if (s.jammed) jammed.emplace_back(s.phi, s.g);
+    if (s.jammed) jammed.emplace_back(s.x, s.g);
     if (s.g < 0.0) {
       lo = std::move(s);
       glo = lo.g;
@@ -438,6 +465,136 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
       side = +1;
     }
   }
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------ to pressure
+CompressionSummary CompressToPressure(const CompressToPressureOptions& options, State& state,
+                                      Reporter* reporter) {
+  const Clock::time_point t0 = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  const double phi0 = CheckInput(state, options.law, "compress to pressure");
+  const ContactLaw& law = options.law;
+  const double pt = options.target_pressure;
+  const double R = state.packing.MeanRadius();
+  const double expo = 1.0 / ((law.kind == ContactLaw::kHertz ? 2.5 : law.alpha) - 1.0);
+  const double yt = std::pow(pt, expo);
+
+  // Control: phi, isotropic affine scaling. Affine response: each contact strain delta/(2R) is
+  // a third of the volumetric strain dphi/phi.
+  Control c;
+  c.target = "pressure";
+  c.quantity = "p";
+  std::ostringstream range;
+  range << "phi in [0.05, " << kMaxProtocolPhi << "]";
+  c.range = range.str();
+  c.x_min = 0.05;
+  c.x_max = kMaxProtocolPhi;
+  c.x_scale = 0.0;
+  c.max_step = options.max_step;
+  c.get = [](const Packing& p) { return p.PackingFraction(); };
+  c.apply = [](Packing& p, double phi) { ScaleToPhi(p, phi); };
+  c.measure = [](const MinimizerSummary& m) { return m.pressure; };
+  c.first_step = [&](double p, double phi) {
+    return std::abs(AffineStrain(law, R, pt, phi) - AffineStrain(law, R, p, phi)) * 3.0 * phi;
+  };
+  c.affine_slope = [&](double phi) {
+    const double e = AffineStrain(law, R, pt, phi);
+    return e > 0.0 ? yt / (3.0 * phi * e) : 0.0;
+  };
+  c.where = [](const Packing& p) {
+    std::ostringstream s;
+    s << "phi = " << p.PackingFraction();
+    return s.str();
+  };
+
+  CompressionSummary sum;
+  sum.phi_initial = phi0;
+  return SolveForTarget(c, pt, options.relative_tolerance, options.max_minimizations, law, options.minimizer,
+                        state, reporter, std::move(sum), t0);
+}
+
+// ------------------------------------------------------------------------ uniaxial
+void ScaleZTo(Packing& packing, double lz) {
+  if (!(lz > 0.0) || !std::isfinite(lz)) throw Error("scale z: the box height must be finite and > 0 [m]");
+  if (!packing.box.IsOrthorhombic()) throw Error("scale z: only orthorhombic boxes are supported");
+  Mat3 h = packing.box.h();
+  const double s = lz / h(2, 2);
+  h(2, 2) = lz;
+  packing.box = Box::FromMatrix(h);
+  for (Vec3& x : packing.position) x.z() *= s;
+}
+
+bool CompressUniaxialOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (!std::isfinite(target_sigma_zz) || !(target_sigma_zz > 0.0))
+    s << "compress uniaxial: target sigma_zz must be finite and > 0 Pa (got " << target_sigma_zz << ")";
+  else if (!std::isfinite(relative_tolerance) || !(relative_tolerance > 0.0 && relative_tolerance < 1.0))
+    s << "compress uniaxial: relative tolerance must be in (0, 1) (got " << relative_tolerance << ")";
+  else if (!std::isfinite(max_strain_step) || !(max_strain_step > 0.0 && max_strain_step < 0.5))
+    s << "compress uniaxial: max strain step must be in (0, 0.5) (got " << max_strain_step << ")";
+  else if (max_minimizations <= 0)
+    s << "compress uniaxial: max minimizations must be > 0 (got " << max_minimizations << ")";
+  else
+    return CheckCommon(law, minimizer, "compress uniaxial", why);
+  return Fail(why, s.str());
+}
+
+CompressionSummary CompressUniaxial(const CompressUniaxialOptions& options, State& state, Reporter* reporter) {
+  const Clock::time_point t0 = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  const double phi0 = CheckInput(state, options.law, "compress uniaxial");
+  const ContactLaw& law = options.law;
+  const double st = options.target_sigma_zz;
+  const double R = state.packing.MeanRadius();
+  const double lz0 = state.packing.box.h()(2, 2);
+  const double alpha = law.kind == ContactLaw::kHertz ? 2.5 : law.alpha;
+  const double yt = std::pow(st, 1.0 / (alpha - 1.0));
+  // Affine response of an isotropic network to a uniaxial strain eps from zero force: a contact
+  // along n is strained by eps n_z^2, so sigma_zz = (N_c/V) F(eps r) r <n_z^(2 alpha)> =
+  // 3/(2 alpha + 1) of the pressure of an isotropic contact strain eps. Hence eps for sigma_zz
+  // is the isotropic contact strain for p = (2 alpha + 1)/3 sigma_zz (2 sigma_zz for Hertz).
+  const double f = (2.0 * alpha + 1.0) / 3.0;
+  auto Phi = [=](double eps) { return phi0 / (1.0 - eps); };
+
+  Control c;
+  c.target = "sigma_zz";
+  c.quantity = "sigma_zz";
+  // phi = phi0 Lz0 / Lz = phi0 / (1 - eps), so phi in [0.05, 0.9] bounds eps.
+  c.x_min = 1.0 - phi0 / 0.05;
+  c.x_max = 1.0 - phi0 / kMaxProtocolPhi;
+  std::ostringstream range;
+  range << "phi in [0.05, " << kMaxProtocolPhi << "] (strain eps_zz in [" << c.x_min << ", " << c.x_max << "])";
+  c.range = range.str();
+  c.x_scale = 1.0;  // Lz ~ Lz0 is resolved to eps * Lz0
+  c.max_step = options.max_strain_step;
+  c.get = [=](const Packing& p) { return 1.0 - p.box.h()(2, 2) / lz0; };
+  c.apply = [=](Packing& p, double eps) { ScaleZTo(p, lz0 * (1.0 - eps)); };
+  c.measure = [](const MinimizerSummary& m) { return m.stress(2, 2); };
+  c.first_step = [&](double m, double eps) {
+    return std::abs(AffineStrain(law, R, f * st, Phi(eps)) - AffineStrain(law, R, f * m, Phi(eps)));
+  };
+  c.affine_slope = [&](double eps) {
+    const double e = AffineStrain(law, R, f * st, Phi(eps));
+    return e > 0.0 ? yt / e : 0.0;
+  };
+  c.where = [=](const Packing& p) {
+    std::ostringstream s;
+    s << "Lz = " << p.box.h()(2, 2) << " m (eps_zz = " << 1.0 - p.box.h()(2, 2) / lz0
+      << ", phi = " << p.PackingFraction() << ")";
+    return s.str();
+  };
+
+  CompressionSummary sum;
+  sum.phi_initial = phi0;
+  sum.uniaxial = true;
+  sum = SolveForTarget(c, st, options.relative_tolerance, options.max_minimizations, law, options.minimizer,
+                       state, reporter, std::move(sum), t0);
+  sum.strain_zz = 1.0 - state.packing.box.h()(2, 2) / lz0;
+  return sum;
 }
 
 }  // namespace jampack

@@ -116,6 +116,7 @@ struct MinimizerSummary {
   double mean_contact_force = 0.0;  // <F_n> [N]
   double roundoff_floor = 0.0;      // floor estimate eps * L * k_max / <F_n> at the end
   double pressure = 0.0;            // virial pressure [Pa]
+  Mat3 stress = Mat3::Zero();       // virial stress tensor [Pa] (energy.h), returned positions
   double max_overlap = 0.0;         // max delta / mean radius of the pair
   std::size_t contacts = 0;
   bool unjammed = false;

@@ -1,26 +1,45 @@
 #pragma once
-// Quasi-static isotropic compression protocols for frictionless soft spheres: affine steps
-// (box and positions scaled together) each followed by an energy minimisation (minimizer.h).
+// Quasi-static compression protocols for frictionless soft spheres: affine steps (box and
+// positions scaled together) each followed by an energy minimisation (minimizer.h).
 //
-//   CompressToPhi       affine steps from the current packing fraction to target_phi.
+//   CompressToPhi       affine isotropic steps from the current packing fraction to target_phi.
 //   CompressToPressure  the packing fraction at which the minimised virial pressure p(phi) equals
-//                       target_pressure. Bracket (steps of at most max_step, doubled or
-//                       extrapolated), then the root of the linear model of
-//                       y(phi) = p^(1/(alpha-1)) (linear in phi above jamming, p ~
-//                       (phi - phi_J)^(alpha-1), alpha = 5/2 Hertz) through the two jammed points
-//                       nearest the target (or one point and the affine slope), safeguarded by
-//                       Illinois regula falsi and bisection. Each new point starts from the
-//                       jammed upper end of the bracket when there is one (a small decompression
-//                       stays in the basin; re-jamming from below near phi_J is critically slow),
-//                       else from the nearer end. A minimisation that stalls on a hypostatic
-//                       network (still unjamming) counts as a p = 0 point.
+//                       target_pressure (isotropic affine steps).
+//   CompressUniaxial    the box height Lz at which the minimised virial sigma_zz equals
+//                       target_sigma_zz, straining z only (Makse, Johnson & Schwartz's uniaxial
+//                       protocol): Lz and every z coordinate are scaled by the same factor,
+//                       z -> z Lz'/Lz (about the origin), Lx and Ly are never touched (bit for
+//                       bit). The control variable is the compressive engineering strain
+//                       eps_zz = 1 - Lz/Lz0, Lz0 the input height (eps_zz < 0: the box is
+//                       stretched, when the input's sigma_zz is above the target). The full
+//                       stress tensor is in the summary: the uniaxial strain raises sigma_zz
+//                       more than sigma_xx, sigma_yy (an isotropic elastic solid has
+//                       d sigma_xx / d sigma_zz = (K - 2G/3) / (K + 4G/3) < 1). Near jamming,
+//                       where G/K -> 0, the difference is small (measured 2-7 % of the increase
+//                       at p ~ 1e5 Pa, glass) and finite-N scatter of the input's stress
+//                       (a few % at N ~ 1000) can hide it.
 //
-// Both end with State::contacts = the contact network with normal forces (ToContacts) and the
+// CompressToPressure and CompressUniaxial share one root finder on a scalar control x that
+// increases with compression (phi, resp. eps_zz) and a measured stress m (p, resp. sigma_zz,
+// compressive positive). Bracket (steps of at most max_step, doubled or extrapolated), then the
+// root of the linear model of y(x) = m^(1/(alpha-1)) (linear in x above jamming, m ~
+// (x - x_J)^(alpha-1), alpha = 5/2 Hertz: y = m^(2/3)) through the two jammed points nearest
+// the target (or one point and the affine slope), safeguarded by Illinois regula falsi and
+// bisection. Each new point starts from the jammed upper (more compressed) end of the bracket
+// when there is one (a small decompression stays in the basin; re-jamming from below near
+// jamming is critically slow), else from the nearer end. A minimisation that stalls on a
+// hypostatic network (still unjamming) counts as an m = 0 point. Both converge when
+// |m - target| <= relative_tolerance * target; they end kFailure when the target lies outside
+// phi in [0.05, 0.9] (last state returned) or m(x) jumps across it within round-off of x (a
+// rearrangement; the closer end returned), kEventBudget after max_minimizations.
+//
+// All end with State::contacts = the contact network with normal forces (ToContacts) and the
 // figures of the final packing in the summary. Velocities, rotations and meta are not touched.
 // Inputs are rejected (Error) when: options invalid (target phi below the current one or above
-// 0.9, pressure <= 0, invalid law or minimiser options), state invalid, box not orthorhombic, or
-// (Hertz) an input overlap delta/R > 0.1, where Hertz theory no longer applies. Overlaps
-// beyond 0.1 reached BY the compression are reported (max_overlap, message), not an error.
+// 0.9, pressure or sigma_zz <= 0 or not finite, strain step not in (0, 0.5), invalid law or
+// minimiser options), state invalid, box not orthorhombic, or (Hertz) an input overlap
+// delta/R > 0.1, where Hertz theory no longer applies. Overlaps beyond 0.1 reached BY the
+// compression are reported (max_overlap, message), not an error.
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
 #include "jampack/hard/lubachevsky_stillinger.h"  // Termination
@@ -70,10 +89,23 @@ struct CompressToPressureOptions {
   bool IsValid(std::string* why) const;
 };
 
+struct CompressUniaxialOptions {
+  double target_sigma_zz = 0.0;      // [Pa], required, > 0 (compressive positive)
+  double relative_tolerance = 1e-6;  // stop when |sigma_zz - target| <= tol * target
+  // Largest change of the engineering strain eps_zz = 1 - Lz/Lz0 in one bracketing step (the
+  // first step is an estimate from the Hertz/harmonic affine response, at most this). In (0, 0.5).
+  double max_strain_step = 1e-3;
+  int max_minimizations = 100;       // budget (one minimisation per Lz tried)
+  ContactLaw law;
+  MinimizerOptions minimizer = ProtocolMinimizerDefaults();
+  bool IsValid(std::string* why) const;
+};
+
 // One minimised point of a protocol.
 struct CompressionPoint {
   double phi = 0.0;
   double pressure = 0.0;   // [Pa]
+  Mat3 stress = Mat3::Zero();  // virial stress tensor [Pa]
   double residual = 0.0;
   std::int64_t iterations = 0;
   Termination termination = Termination::kFailure;
@@ -99,6 +131,10 @@ struct CompressionSummary {
   // critically slowly just below phi_J), counted as p = 0 points rather than failures.
   std::int64_t hypostatic_stalls = 0;
   double max_overlap = 0.0;       // delta / mean radius of the pair, final packing
+  // CompressUniaxial: true, and the final compressive strain eps_zz = 1 - Lz/Lz0 (Lz0 the input
+  // box height); BriefReport then also shows sigma_xx, sigma_yy, sigma_zz.
+  bool uniaxial = false;
+  double strain_zz = 0.0;
   std::int64_t iterations = 0;    // minimiser iterations, all minimisations
   std::int64_t minimizations = 0;
   std::vector<CompressionPoint> history;
@@ -111,8 +147,13 @@ CompressionSummary CompressToPhi(const CompressToPhiOptions& options, State& sta
                                  Reporter* reporter = nullptr);
 CompressionSummary CompressToPressure(const CompressToPressureOptions& options, State& state,
                                       Reporter* reporter = nullptr);
+CompressionSummary CompressUniaxial(const CompressUniaxialOptions& options, State& state,
+                                    Reporter* reporter = nullptr);
 
 // Scales box and positions (about the origin) so that the packing fraction becomes phi.
 void ScaleToPhi(Packing& packing, double phi);
+// Sets the box height to lz [m] (> 0) and scales every z coordinate by lz / (old height), about
+// the origin; the other box entries and coordinates are not touched. Orthorhombic boxes only.
+void ScaleZTo(Packing& packing, double lz);
 
 }  // namespace jampack
