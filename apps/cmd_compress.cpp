@@ -1,5 +1,5 @@
-// jampack compress: quasi-static isotropic compression of an existing state (frictionless soft
-// spheres) to a target packing fraction or pressure.
+// jampack compress: quasi-static compression of an existing state (frictionless soft spheres):
+// isotropic to a target packing fraction or pressure, or uniaxial (z only) to a target sigma_zz.
 #include "commands.h"
 #include "common.h"
 #include "jampack/core/error.h"
@@ -20,6 +20,7 @@ struct CompressArgs {
   double pressure = 0.0;
   bool locate = false;
   double phi_tol = 1e-6;
+  double sigma_zz = 0.0;
   SoftArgs soft;
   std::string output;
   bool json = false;
@@ -28,8 +29,9 @@ struct CompressArgs {
 void RunCompress(const CompressArgs& a) {
   if (a.pressure < 0.0 || !std::isfinite(a.pressure)) throw Error("--pressure must be a finite pressure > 0 [Pa]");
   if (a.phi < 0.0 || !std::isfinite(a.phi)) throw Error("--phi must be a packing fraction in (0, 0.9]");
-  if ((a.phi > 0.0) + (a.pressure > 0.0) + a.locate != 1)
-    throw Error("give exactly one of --phi, --pressure and --phi-c");
+  if (a.sigma_zz < 0.0 || !std::isfinite(a.sigma_zz)) throw Error("--sigma-zz must be a finite stress > 0 [Pa]");
+  if ((a.phi > 0.0) + (a.pressure > 0.0) + (a.sigma_zz > 0.0) + a.locate != 1)
+    throw Error("give exactly one of --phi, --pressure, --sigma-zz and --phi-c");
   if (!(a.phi_tol > 0.0 && a.phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
   a.soft.Law();  // validate the options before reading the input
   a.soft.Minimizer();
@@ -49,14 +51,14 @@ void RunCompress(const CompressArgs& a) {
     const JammingPointSummary j = LocateJammingPoint(jo, state, &reporter);
     Log(j.BriefReport());
     // The figures of the returned packing (just above phi_c), as for the other targets.
-    s = RunSoftTarget(a.soft, state.packing.PackingFraction(), 0.0, state, nullptr, opts);
+    s = RunSoftTarget(a.soft, state.packing.PackingFraction(), 0.0, 0.0, state, nullptr, opts);
     s.termination = j.termination;
     s.message = j.message;
     s.wall_seconds += j.wall_seconds;
     jp = {{"phi_c", j.phi_c}, {"phi_lo", j.phi_lo}, {"phi_hi", j.phi_hi},
           {"minimizations", j.minimizations}, {"hypostatic_stalls", j.hypostatic_stalls}};
   } else {
-    s = RunSoftTarget(a.soft, a.phi, a.pressure, state, &reporter, opts);
+    s = RunSoftTarget(a.soft, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
   }
   Log(s.BriefReport());
   nlohmann::json js = CompressionJson(s);
@@ -87,14 +89,18 @@ void RunCompress(const CompressArgs& a) {
 
 void AddCompressCommand(CLI::App& app) {
   auto args = std::make_shared<CompressArgs>();
-  CLI::App* c = app.add_subcommand("compress", "Quasi-static isotropic compression of a packing (frictionless Hertz or harmonic spheres): affine steps + energy minimisation to a target phi or pressure");
+  CLI::App* c = app.add_subcommand("compress", "Quasi-static compression of a packing (frictionless Hertz or harmonic spheres): affine steps + energy minimisation to a target phi or pressure (isotropic) or sigma_zz (uniaxial, z only)");
   c->add_option("input", args->input, "Input state (.jpk, .xyz, .data, x y z r table)")->required();
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (above the input's, at most 0.9)");
   auto* p = c->add_option("--pressure", args->pressure, "Target isotropic pressure [Pa]");
+  auto* szz = c->add_option("--sigma-zz", args->sigma_zz, "Target sigma_zz [Pa]: uniaxial compression, only the box height Lz and z coordinates are strained");
   phi->excludes(p);
+  szz->excludes(phi);
+  szz->excludes(p);
   auto* pc = c->add_flag("--phi-c", args->locate, "Locate the jamming point phi_c by bisection (O'Hern et al. 2003) and write the packing just above it");
   pc->excludes(phi);
   pc->excludes(p);
+  pc->excludes(szz);
   c->add_option("--phi-tol", args->phi_tol, "Bisection bracket width on phi_c (default 1e-6)");
   args->soft.AddTo(c);
   c->add_option("-o,--output", args->output, "Output state (written atomically); contacts carry normal forces");

@@ -119,6 +119,7 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
       o.max_minimizations = options.max_minimizations;
       o.law = options.law;
       o.minimizer = options.minimizer;
+      o.refuse_large_input_overlap = k == 0;
       s = CompressToPressure(o, start, reporter);
     } else {
       CompressToPhiOptions o;
@@ -126,6 +127,7 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
       o.max_step = options.max_step;
       o.law = options.law;
       o.minimizer = options.minimizer;
+      o.refuse_large_input_overlap = k == 0;
       s = CompressToPhi(o, start, reporter);
     }
     out.rows.push_back(MakeRow(static_cast<int>(k), target, s));

@@ -158,6 +158,28 @@ TEST(Sweep, DeltaPhiLadder) {
   EXPECT_TRUE(s.fit_ok) << s.fit_message;
 }
 
+// A sweep may compress beyond the Hertz validity bound delta/R = 0.1 on its own (reported, not
+// refused): FCC at phi_0 + 0.13 has delta/R = 2 (1 - (phi_0/phi)^(1/3)) = 0.105, and the next
+// step starts from there. With phi_c given, the ladder is above phi_c, not the start.
+TEST(Sweep, PassesTheHertzOverlapBoundAndUsesPhiC) {
+  State st = Fcc(2, kR);
+  SweepOptions o;
+  o.delta_phi = {0.13, 0.15};
+  o.phi_c = kPhi0 - 1e-3;  // any reference below the start
+  o.max_step = 0.05;
+  const SweepSummary s = RunSweep(o, st);
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  ASSERT_EQ(s.rows.size(), 2u);
+  EXPECT_NEAR(s.rows[0].phi, o.phi_c + 0.13, 1e-14);
+  EXPECT_NEAR(s.rows[1].phi, o.phi_c + 0.15, 1e-14);
+  // The first step's input is checked as usual.
+  State squashed = Fcc(2, kR);
+  ScaleToPhi(squashed.packing, 0.89);
+  SweepOptions o2;
+  o2.delta_phi = {0.001};
+  EXPECT_THROW(RunSweep(o2, squashed), Error);
+}
+
 TEST(Sweep, LogSpaced) {
   const std::vector<double> v = LogSpaced(1.0, 1000.0, 4);
   ASSERT_EQ(v.size(), 4u);
