@@ -148,7 +148,8 @@ nlohmann::json RowJson(const SweepRow& r) {
           {"energy", r.energy},
           {"residual_force", r.residual},
           {"isostatic_excess", r.isostatic_excess},
-          {"nonrattlers", r.nonrattlers}};
+          {"nonrattlers", r.nonrattlers},
+          {"iterations", r.iterations}};
 }
 
 std::string StepName(std::size_t k) {
@@ -281,6 +282,11 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   out["termination"] = TerminationName(s.termination);
   out["message"] = s.message;
   out["ladder"] = s.pressure_ladder ? "pressure" : "delta_phi";
+  out["branch_rows"] = s.branch_rows;    // rows used by the fits (continuous branch)
+  out["stress_drops"] = s.stress_drops;  // rearrangements that released stress
+  if (s.stress_drops > 0)
+    Log(prefix + std::to_string(s.stress_drops) + " stress drop(s) along the ladder; the fits use the first " +
+        std::to_string(s.branch_rows) + " rows (the continuous branch)");
   out["fit_p_free"] = FitJson(s.fit_ok, s.fit, s.fit_message);
   out["fit_p_fixed"] = FitJson(s.fit_fixed_ok, s.fit_fixed, s.fit_fixed_message);
   out["fit_z"] = FitJson(s.z_fit_ok, s.z_fit, s.z_fit_message);
@@ -294,6 +300,9 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   nlohmann::json rows = nlohmann::json::array();
   for (const SweepRow& r : s.rows) rows.push_back(RowJson(r));
   out["rows"] = rows;
+  std::int64_t iterations = 0;
+  for (const SweepRow& r : s.rows) iterations += r.iterations;
+  out["iterations"] = iterations;  // minimiser iterations over the ladder (not the bisection)
   if (!s.rows.empty()) {
     const SweepRow& last = s.rows.back();
     out["final"] = {{"phi", last.phi},
@@ -311,6 +320,8 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
          << "command: " << CommandLine() << "\n"
          << "options: " << options.dump() << "\n";
   if (out.contains("jamming_point")) header << "phi_c = " << std::setprecision(12) << out["phi_c"].get<double>() << " (bisection)\n";
+  header << "fits over rows 0.." << (s.branch_rows ? s.branch_rows - 1 : 0) << " (continuous branch; "
+         << s.stress_drops << " stress drops)\n";
   header << s.fit_message << "\n" << (s.fit_fixed_message.empty() ? "" : s.fit_fixed_message + "\n")
          << s.z_fit_message;
   WriteSweepCsv(s.rows, (dir / "sweep.csv").string(), header.str());

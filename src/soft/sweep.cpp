@@ -43,6 +43,7 @@ SweepRow MakeRow(int step, double target, const CompressionSummary& s) {
   r.residual = s.residual;
   r.isostatic_excess = s.isostatic_excess;
   r.nonrattlers = s.nonrattlers;
+  r.iterations = s.iterations;
   return r;
 }
 
@@ -86,6 +87,19 @@ bool SweepOptions::IsValid(std::string* why) const {
     return fail(m.str());
   }
   return true;
+}
+
+std::size_t ContinuousBranch(const std::vector<SweepRow>& rows, std::size_t* drops) {
+  std::size_t end = rows.size(), n = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const SweepRow &a = rows[k - 1], &b = rows[k];
+    if (!(b.pressure > a.pressure) || !(b.phi > a.phi)) {
+      ++n;
+      if (end == rows.size()) end = k;
+    }
+  }
+  if (drops) *drops = n;
+  return end;
 }
 
 SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCallback& callback,
@@ -147,8 +161,12 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
     out.message = m.str();
   }
 
+  // The continuous compression branch: rows up to (not including) the first whose p or phi
+  // does not increase (a rearrangement that released stress, or an unjamming).
+  out.branch_rows = ContinuousBranch(out.rows, &out.stress_drops);
+  const std::vector<SweepRow> branch(out.rows.begin(), out.rows.begin() + out.branch_rows);
   std::vector<double> phi, p;
-  for (const SweepRow& r : out.rows)
+  for (const SweepRow& r : branch)
     if (r.pressure > 0.0) {
       phi.push_back(r.phi);
       p.push_back(r.pressure);
@@ -183,7 +201,7 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
   const double zc_phi = have_phi_c ? options.phi_c : (out.fit_ok ? out.fit.x_c : nan);
   if (!std::isnan(zc_phi)) {
     std::vector<double> zx, zy;
-    for (const SweepRow& r : out.rows)
+    for (const SweepRow& r : branch)
       if (r.isostatic_excess > 0 && r.nonrattlers > 0 && r.phi > zc_phi) {
         zx.push_back(r.phi);
         zy.push_back(2.0 * static_cast<double>(r.isostatic_excess) / static_cast<double>(r.nonrattlers));

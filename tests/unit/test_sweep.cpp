@@ -180,6 +180,25 @@ TEST(Sweep, PassesTheHertzOverlapBoundAndUsesPhiC) {
   EXPECT_THROW(RunSweep(o2, squashed), Error);
 }
 
+// The fits use the rows before the first stress drop (or phi not increasing).
+TEST(Sweep, ContinuousBranchEndsAtTheFirstStressDrop) {
+  auto rows = [](std::vector<std::pair<double, double>> v) {
+    std::vector<SweepRow> r(v.size());
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      r[k].phi = v[k].first;
+      r[k].pressure = v[k].second;
+    }
+    return r;
+  };
+  std::size_t drops = 99;
+  EXPECT_EQ(ContinuousBranch(rows({{0.64, 1}, {0.65, 2}, {0.66, 3}}), &drops), 3u);
+  EXPECT_EQ(drops, 0u);
+  EXPECT_EQ(ContinuousBranch(rows({{0.64, 1}, {0.65, 2}, {0.66, 1.5}, {0.67, 4}, {0.68, 0}}), &drops), 2u);
+  EXPECT_EQ(drops, 2u);
+  EXPECT_EQ(ContinuousBranch(rows({{0.64, 1}, {0.64, 2}}), &drops), 1u);  // phi did not increase
+  EXPECT_EQ(ContinuousBranch({}, &drops), 0u);
+}
+
 TEST(Sweep, LogSpaced) {
   const std::vector<double> v = LogSpaced(1.0, 1000.0, 4);
   ASSERT_EQ(v.size(), 4u);

@@ -2,10 +2,12 @@
 # Validation of the frictionless quasi-static stage against the published jamming exponents
 # (O'Hern, Silbert, Liu & Nagel, PRE 68, 011306 (2003); physics.md), through the command line:
 # an ensemble of SEEDS monodisperse packings of N = 1000 from a fast hard-sphere start
-# (Lubachevsky-Stillinger, rate 1e-2), phi_c located by bisection to 1e-6, then a ladder
-# phi - phi_c = 1e-5 ... 1e-1 (16 log-spaced steps), for the Hertz law (glass) and the harmonic
-# law. Asserted on the ensemble means:
+# (Lubachevsky-Stillinger at rate 0.03; phi_c depends on the rate, docs/validation.md), phi_c
+# located by bisection to 1e-6, then a ladder phi - phi_c = 1e-5 ... 1e-2 (13 log-spaced
+# steps: the asymptotic range; towards 1e-1 the local slopes rise, e.g. harmonic from 1.03 to
+# 1.18, see docs/validation.md), for the Hertz law (glass) and the harmonic law. Asserted:
 #   phi_c in [0.634, 0.645] (every packing);
+#   isostatic at phi_c: N_c - [3 (N' - 1) + 1] in {0, 1, 2} among non-rattlers (every packing);
 #   p ~ (phi - phi_c)^beta:  beta = 1.50 +- 0.08 (Hertz), 1.00 +- 0.06 (harmonic);
 #   Z' - Z_iso ~ (phi - phi_c)^theta: theta = 0.50 +- 0.06 (both laws).
 # SEEDS (default 4) and N (default 1000) can be raised for a study (docs/validation.md).
@@ -20,7 +22,7 @@ rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
 failures=0
 fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
 
-run=(sweep --n "$N" --seeds "1..$SEEDS" --threads 2 --dphi 1e-5:1e-1:16 --no-states --bootstrap 100)
+run=(sweep --n "$N" --seeds "1..$SEEDS" --rate 0.03 --threads 2 --dphi 1e-5:1e-2:13 --no-states --bootstrap 100)
 "$JAMPACK" -q "${run[@]}" -o hertz 2> hertz.err || fail "Hertz ensemble exited $? ($(tail -1 hertz.err))"
 "$JAMPACK" -q "${run[@]}" --law harmonic --epsilon 1e-6 -o harmonic 2> harmonic.err || fail "harmonic ensemble exited $? ($(tail -1 harmonic.err))"
 
@@ -31,7 +33,7 @@ def check(name, value, lo, hi):
     global bad
     ok = lo <= value <= hi
     bad += not ok
-    print("%s %s = %.4f (allowed [%.3f, %.3f])" % ("ok  " if ok else "FAIL", name, value, lo, hi))
+    print("%s %s = %.6g (allowed [%g, %g])" % ("ok  " if ok else "FAIL", name, value, lo, hi))
 for path, law, beta in ((sys.argv[1], "Hertz", 1.50), (sys.argv[2], "harmonic", 1.00)):
     e = json.load(open(path))
     assert e["failed"] == 0, e["per_seed"]
@@ -40,6 +42,8 @@ for path, law, beta in ((sys.argv[1], "Hertz", 1.50), (sys.argv[2], "harmonic", 
             law, s["seed"], s["phi_c"], s["beta"], s["beta_error"], s["theta"], s["theta_error"],
             s["phi_c_free"], s["beta_free"]))
         check("%s seed %d phi_c" % (law, s["seed"]), s["phi_c"], 0.634, 0.645)
+        jp = json.load(open(path.replace("ensemble.json", "seed-%04d/sweep.json" % s["seed"])))["jamming_point"]
+        check("%s seed %d isostatic excess at phi_c" % (law, s["seed"]), jp["isostatic_excess"], 0, 2)
     print("     %s: beta %.4f +- %.4f, theta %.4f +- %.4f, phi_c %.6f +- %.6f (mean +- std error, %d packings)" % (
         law, e["beta"]["mean"], e["beta"]["std_error"], e["theta"]["mean"], e["theta"]["std_error"],
         e["phi_c"]["mean"], e["phi_c"]["std_error"], e["beta"]["n"]))

@@ -15,8 +15,13 @@
 // that the caller can write one state per step. A step that does not converge ends the sweep
 // (termination and message of that step; the rows so far are kept).
 //
-// Fits, over the rows with p > 0 (at least 3; a fit that throws leaves its *_ok false and says
-// why in its message):
+// Fits, over the rows with p > 0 on the continuous compression branch (at least 3; a fit that
+// throws leaves its *_ok false and says why in its message). The branch ends before the first
+// row whose p or phi does not increase over the previous row's: a rearrangement that released
+// stress (or an unjamming), after which the packing has a different jamming point, so a power
+// law in phi - phi_c no longer describes it. Such rows are kept in the table and counted in
+// stress_drops. (Measured: 2 of 4 Hertz packings of N = 1000 from a rate-0.03 start, with
+// L-BFGS, at phi - phi_c ~ 1e-4 to 1e-3.)
 //   fit        p = A (phi - phi_c)^beta with phi_c free (FitPowerLaw);
 //   fit_fixed  the same with phi_c fixed at options.phi_c (only when phi_c is given);
 //   z_fit      Z' - Z_iso = A_z (phi - phi_c)^theta with phi_c fixed at options.phi_c, or at the
@@ -33,6 +38,7 @@
 #include "jampack/core/reporter.h"
 #include "jampack/soft/protocols.h"
 
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <string>
@@ -71,6 +77,7 @@ struct SweepRow {
   double residual = 0.0;       // last minimisation's residual
   long isostatic_excess = 0;   // N_c - [3 (N' - 1) + 1] among non-rattlers
   std::size_t nonrattlers = 0; // N'
+  std::int64_t iterations = 0; // minimiser iterations of the step
 };
 
 struct SweepSummary {
@@ -78,6 +85,8 @@ struct SweepSummary {
   std::string message;
   bool pressure_ladder = true;
   std::vector<SweepRow> rows;
+  std::size_t branch_rows = 0;   // rows[0, branch_rows): the continuous branch used by the fits
+  std::size_t stress_drops = 0;  // rows whose p or phi did not increase over the previous one
   bool fit_ok = false;
   std::string fit_message;
   PowerLawFit fit;             // p = A (phi - phi_c)^beta: beta = fit.b, phi_c = fit.x_c
@@ -89,6 +98,11 @@ struct SweepSummary {
   PowerLawFit z_fit;
   double wall_seconds = 0.0;
 };
+
+// The length of the continuous branch: the index of the first row whose pressure or phi does
+// not increase over the previous row's (rows.size() if none); *drops (if given) = the number of
+// such rows.
+std::size_t ContinuousBranch(const std::vector<SweepRow>& rows, std::size_t* drops = nullptr);
 
 using SweepCallback = std::function<void(const State&, const CompressionSummary&)>;
 
