@@ -74,42 +74,8 @@ ContactNetwork FindContacts(const Packing& packing, const ContactNetworkOptions&
     ++net.degree[f.j];
   }
 
-  // Adjacency in CSR form for the recursive rattler removal.
-  std::vector<std::size_t> start(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) start[i + 1] = start[i] + static_cast<std::size_t>(net.degree[i]);
-  std::vector<std::size_t> adj(start[n]);
-  {
-    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-    for (const auto& p : net.pairs) {
-      adj[fill[p.first]++] = p.second;
-      adj[fill[p.second]++] = p.first;
-    }
-  }
-
-  // A particle with fewer than min_contacts contacts among current non-rattlers is a rattler.
-  // Removing one lowers its neighbours' counts; each particle enters the queue at most once.
-  net.rattler.assign(n, 0);
-  std::vector<int> live(net.degree);
-  std::vector<std::size_t> queue;
-  queue.reserve(n);
-  for (std::size_t i = 0; i < n; ++i)
-    if (live[i] < options.min_contacts) {
-      net.rattler[i] = 1;
-      queue.push_back(i);
-    }
-  for (std::size_t q = 0; q < queue.size(); ++q) {
-    const std::size_t r = queue[q];
-    for (std::size_t k = start[r]; k < start[r + 1]; ++k) {
-      const std::size_t j = adj[k];
-      if (net.rattler[j]) continue;
-      if (--live[j] < options.min_contacts) {
-        net.rattler[j] = 1;
-        queue.push_back(j);
-      }
-    }
-  }
-
-  net.n_rattlers = queue.size();
+  net.rattler = RecursiveRattlers(n, net.pairs, options.min_contacts);
+  net.n_rattlers = static_cast<std::size_t>(std::count(net.rattler.begin(), net.rattler.end(), char(1)));
   net.n_nonrattlers = n - net.n_rattlers;
   std::size_t nc = 0;
   for (const auto& p : net.pairs)
@@ -126,6 +92,54 @@ ContactNetwork FindContacts(const Packing& packing, const ContactNetworkOptions&
     net.isostatic_excess = 0;
   }
   return net;
+}
+
+std::vector<char> RecursiveRattlers(std::size_t n, const std::vector<std::pair<std::size_t, std::size_t>>& pairs,
+                                    int min_contacts) {
+  if (min_contacts < 0) throw Error("rattlers: minimum contacts must be >= 0");
+  std::vector<int> degree(n, 0);
+  for (const auto& p : pairs) {
+    if (p.first >= n || p.second >= n) {
+      std::ostringstream s;
+      s << "rattlers: contact (" << p.first << ", " << p.second << ") names a particle >= n = " << n;
+      throw Error(s.str());
+    }
+    ++degree[p.first];
+    ++degree[p.second];
+  }
+  // Adjacency in CSR form.
+  std::vector<std::size_t> start(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] = start[i] + static_cast<std::size_t>(degree[i]);
+  std::vector<std::size_t> adj(start[n]);
+  {
+    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+    for (const auto& p : pairs) {
+      adj[fill[p.first]++] = p.second;
+      adj[fill[p.second]++] = p.first;
+    }
+  }
+  // Each particle enters the queue at most once.
+  std::vector<char> rattler(n, 0);
+  std::vector<int> live(degree);
+  std::vector<std::size_t> queue;
+  queue.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (live[i] < min_contacts) {
+      rattler[i] = 1;
+      queue.push_back(i);
+    }
+  for (std::size_t q = 0; q < queue.size(); ++q) {
+    const std::size_t r = queue[q];
+    for (std::size_t k = start[r]; k < start[r + 1]; ++k) {
+      const std::size_t j = adj[k];
+      if (rattler[j]) continue;
+      if (--live[j] < min_contacts) {
+        rattler[j] = 1;
+        queue.push_back(j);
+      }
+    }
+  }
+  return rattler;
 }
 
 GapReport MinimumGap(const Packing& packing) {

@@ -38,6 +38,14 @@ struct ContactNetwork {
 
 ContactNetwork FindContacts(const Packing& packing, const ContactNetworkOptions& options = {});
 
+// Recursive rattler removal on any contact list (pairs of particle indices < n): a particle with
+// fewer than min_contacts contacts among the current non-rattlers is a rattler; removing one
+// lowers its neighbours' counts, until no particle is below the threshold. Returns 1 for
+// rattlers. Used by FindContacts (geometric contacts) and by stiffness/ (force-bearing contacts).
+// Throws Error if a pair index is >= n or min_contacts < 0.
+std::vector<char> RecursiveRattlers(std::size_t n, const std::vector<std::pair<std::size_t, std::size_t>>& pairs,
+                                    int min_contacts);
+
 // Smallest relative gap over all pairs (gap / (R_i+R_j)); with the pair. +inf if no pair is
 // within 1.5 max diameters.
 struct GapReport {

@@ -1,0 +1,69 @@
+#pragma once
+// RAII wrapper around SuiteSparse CHOLMOD (the 64-bit "cholmod_l_" interface) for symmetric
+// positive definite sparse matrices: analyse once, factorise (optionally A + shift I), solve for
+// many right-hand sides.
+//
+// The one error boundary: every CHOLMOD status code is checked right after the call that set it.
+// Errors (out of memory, integer overflow, invalid input) become jampack::Error with CHOLMOD's
+// message; the warning "not positive definite" is returned as `false` from Factorize() (with the
+// failing column in info().minor) so that callers can fall back; CHOLMOD never prints (its print
+// level is 0 and its error handler only records the message). The cholmod_common workspace is
+// started in the constructor and finished in the destructor; the factor is freed with it.
+//
+// CHOLMOD chooses a supernodal or simplicial factorisation and the fill-reducing ordering (AMD or
+// METIS, whichever fills less) itself; both are reported. CHOLMOD uses the system BLAS (Debian:
+// reference BLAS unless OpenBLAS is installed, which may run several threads: set
+// OPENBLAS_NUM_THREADS=1 for one core).
+#include "jampack/stiffness/block_assembler.h"
+
+#include <Eigen/Dense>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace jampack {
+
+struct CholeskyInfo {
+  std::int64_t n = 0;              // matrix size
+  std::int64_t matrix_nonzeros = 0;  // stored entries of the upper triangle
+  double factor_nonzeros = 0.0;    // entries of L (CHOLMOD's lnz)
+  double flops = 0.0;              // floating-point operations of the factorisation (CHOLMOD's fl)
+  bool supernodal = false;
+  std::string ordering;            // "amd", "metis", "nesdis", "natural", ...
+  double shift = 0.0;              // the factorisation was of A + shift I
+  bool positive_definite = false;  // of the last Factorize()
+  std::int64_t minor = 0;          // first column where it failed (== n when positive definite)
+  // Smallest / largest pivot of a successful factorisation (CHOLMOD's rcond: (min/max diag L)^2
+  // for LL^T, min/max |D| for LDL^T); a rough reciprocal condition number. 0 if it failed.
+  double pivot_ratio = 0.0;
+  double peak_memory_bytes = 0.0;  // CHOLMOD's own peak memory use
+  double analyze_seconds = 0.0, factorize_seconds = 0.0, solve_seconds = 0.0;  // wall time
+};
+
+class SparseCholesky {
+ public:
+  SparseCholesky();   // Error if CHOLMOD cannot start
+  ~SparseCholesky();
+  SparseCholesky(const SparseCholesky&) = delete;
+  SparseCholesky& operator=(const SparseCholesky&) = delete;
+  SparseCholesky(SparseCholesky&&) noexcept;
+  SparseCholesky& operator=(SparseCholesky&&) noexcept;
+
+  // Symbolic analysis of the pattern of `upper` (square, compressed, upper triangle stored).
+  void Analyze(const SparseMatrix& upper);
+  // Numeric factorisation of upper + shift * I (shift >= 0; the pattern of the analysed matrix).
+  // Analyses first if not done. Returns true if positive definite; false if CHOLMOD reports the
+  // matrix not positive definite (then Solve() throws until a factorisation succeeds).
+  bool Factorize(const SparseMatrix& upper, double shift = 0.0);
+  // Solves (A + shift I) X = B for every column of B (rows = n).
+  Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) const;
+
+  const CholeskyInfo& info() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace jampack

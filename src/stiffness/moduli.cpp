@@ -1,0 +1,384 @@
+#include "jampack/stiffness/moduli.h"
+
+#include "jampack/core/error.h"
+#include "jampack/neighbor/verlet_list.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseCholesky>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+
+namespace jampack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// One factorisation back end: factorise upper + shift I, then solve.
+class Factorizer {
+ public:
+  virtual ~Factorizer() = default;
+  // True if positive definite; *pivot_ratio = smallest / largest pivot (0 if not).
+  virtual bool Factor(const SparseMatrix& upper, double shift, double* pivot_ratio) = 0;
+  virtual Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) = 0;
+  virtual CholeskyInfo Info() const { return {}; }
+  virtual std::string Describe() const = 0;
+};
+
+class CholmodFactorizer : public Factorizer {
+ public:
+  bool Factor(const SparseMatrix& upper, double shift, double* ratio) override {
+    const bool ok = chol_.Factorize(upper, shift);
+    *ratio = ok ? chol_.info().pivot_ratio : 0.0;
+    return ok;
+  }
+  Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) override { return chol_.Solve(b); }
+  CholeskyInfo Info() const override { return chol_.info(); }
+  std::string Describe() const override {
+    const CholeskyInfo& i = chol_.info();
+    return std::string("cholmod ") + (i.supernodal ? "supernodal" : "simplicial") + ", " + i.ordering;
+  }
+
+ private:
+  SparseCholesky chol_;
+};
+
+class EigenLdltFactorizer : public Factorizer {
+ public:
+  bool Factor(const SparseMatrix& upper, double shift, double* ratio) override {
+    ldlt_.setShift(shift);
+    ldlt_.compute(upper);
+    *ratio = 0.0;
+    if (ldlt_.info() != Eigen::Success) return false;
+    const Eigen::VectorXd d = ldlt_.vectorD();
+    if (d.size() == 0) return true;
+    if (!(d.minCoeff() > 0.0)) return false;
+    *ratio = d.minCoeff() / d.maxCoeff();
+    nnz_ = static_cast<double>(ldlt_.matrixL().nestedExpression().nonZeros()) + static_cast<double>(d.size());
+    return true;
+  }
+  Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) override { return ldlt_.solve(b); }
+  CholeskyInfo Info() const override {
+    CholeskyInfo i;
+    i.factor_nonzeros = nnz_;
+    i.ordering = "amd";
+    return i;
+  }
+  std::string Describe() const override { return "eigen SimplicialLDLT, amd"; }
+
+ private:
+  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::AMDOrdering<std::int64_t>> ldlt_;
+  double nnz_ = 0.0;
+};
+
+class DenseFactorizer : public Factorizer {
+ public:
+  bool Factor(const SparseMatrix& upper, double shift, double* ratio) override {
+    if (upper.rows() > 20000) throw Error("moduli: the dense solver is for small systems (at most 20000 rows)");
+    Eigen::MatrixXd a = FullFromUpper(upper).toDense();
+    a.diagonal().array() += shift;
+    ldlt_.compute(a);
+    *ratio = 0.0;
+    if (ldlt_.info() != Eigen::Success) return false;
+    const Eigen::VectorXd d = ldlt_.vectorD();
+    if (d.size() == 0) return true;
+    if (!(d.minCoeff() > 0.0)) return false;
+    *ratio = d.minCoeff() / d.maxCoeff();
+    return true;
+  }
+  Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) override { return ldlt_.solve(b); }
+  std::string Describe() const override { return "dense LDLT"; }
+
+ private:
+  Eigen::LDLT<Eigen::MatrixXd> ldlt_;
+};
+
+std::unique_ptr<Factorizer> MakeFactorizer(ModuliOptions::Solver s) {
+  switch (s) {
+    case ModuliOptions::Solver::kCholmod: return std::make_unique<CholmodFactorizer>();
+    case ModuliOptions::Solver::kEigenLdlt: return std::make_unique<EigenLdltFactorizer>();
+    case ModuliOptions::Solver::kDense: return std::make_unique<DenseFactorizer>();
+  }
+  throw Error("moduli: unknown solver");
+}
+
+double Delta(int a, int b) { return a == b ? 1.0 : 0.0; }
+
+std::string Fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+}  // namespace
+
+const char* SolverName(ModuliOptions::Solver s) {
+  switch (s) {
+    case ModuliOptions::Solver::kCholmod: return "cholmod";
+    case ModuliOptions::Solver::kEigenLdlt: return "eigen-ldlt";
+    case ModuliOptions::Solver::kDense: return "dense";
+  }
+  return "unknown";
+}
+
+bool ModuliOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  std::string lw;
+  if (!law.IsValid(&lw))
+    s << lw;
+  else if (min_contacts < 0)
+    s << "moduli: rattler threshold (minimum contacts) must be >= 0 (got " << min_contacts << ")";
+  else if (!std::isfinite(max_residual) || !(max_residual > 0.0))
+    s << "moduli: max residual must be finite and > 0 (got " << max_residual << ")";
+  else if (!std::isfinite(regularization) || !(regularization > 0.0) || regularization >= 1.0)
+    s << "moduli: regularization must be in (0, 1) (got " << regularization << ")";
+  else if (!std::isfinite(rigidity_tolerance) || !(rigidity_tolerance > 0.0) || rigidity_tolerance >= 1.0)
+    s << "moduli: rigidity tolerance must be in (0, 1) (got " << rigidity_tolerance << ")";
+  else if (!std::isfinite(singular_pivot_ratio) || !(singular_pivot_ratio >= 0.0) || singular_pivot_ratio >= 1.0)
+    s << "moduli: singular pivot ratio must be in [0, 1) (got " << singular_pivot_ratio << ")";
+  else
+    return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+double IsotropicBulk(const Matrix6& c) { return c.topLeftCorner<3, 3>().sum() / 9.0; }
+
+double IsotropicShear(const Matrix6& c) {
+  const Matrix6 s = 0.5 * (c + c.transpose());
+  return ((s(0, 0) + s(1, 1) + s(2, 2)) - (s(0, 1) + s(0, 2) + s(1, 2)) + 3.0 * (s(3, 3) + s(4, 4) + s(5, 5))) /
+         15.0;
+}
+
+ShearComponents ShearModes(const Matrix6& c) {
+  const Matrix6 s = 0.5 * (c + c.transpose());
+  ShearComponents g;
+  g.yz = s(3, 3);
+  g.xz = s(4, 4);
+  g.xy = s(5, 5);
+  g.xx_yy = (s(0, 0) + s(1, 1) - 2.0 * s(0, 1)) / 4.0;
+  g.yy_zz = (s(1, 1) + s(2, 2) - 2.0 * s(1, 2)) / 4.0;
+  g.xx_zz = (s(0, 0) + s(2, 2) - 2.0 * s(0, 2)) / 4.0;
+  return g;
+}
+
+Matrix6 MandelSymmetric(const Matrix6& c) {
+  Vector6 w;
+  w << 1.0, 1.0, 1.0, std::sqrt(2.0), std::sqrt(2.0), std::sqrt(2.0);
+  const Matrix6 s = 0.5 * (c + c.transpose());
+  return w.asDiagonal() * s * w.asDiagonal();
+}
+
+double ResidualForce(const std::vector<PairContact>& contacts, std::size_t n) {
+  if (contacts.empty()) return 0.0;
+  std::vector<Vec3> f(n, Vec3::Zero());
+  double sum = 0.0;
+  for (const PairContact& c : contacts) {
+    if (c.i >= n || c.j >= n) throw Error("moduli: a contact names a particle beyond n");
+    const Vec3 fj = (c.normal_force / c.branch.norm()) * c.branch;  // on j from i
+    f[c.j] += fj;
+    f[c.i] -= fj;
+    sum += c.normal_force;
+  }
+  const double mean = sum / static_cast<double>(contacts.size());
+  double mx = 0.0;
+  for (const Vec3& v : f) mx = std::max(mx, v.norm());
+  return mean > 0.0 ? mx / mean : 0.0;
+}
+
+std::vector<PairContact> ForceContacts(const Packing& packing, const ContactLaw& law) {
+  std::string why;
+  if (!packing.IsValid(&why)) throw Error("moduli: " + why);
+  if (!law.IsValid(&why)) throw Error("moduli: " + why);
+  if (!packing.box.IsOrthorhombic()) throw Error("moduli: only orthorhombic boxes are supported for packings");
+  VerletList list(0.05 * packing.MinRadius());
+  list.Build(packing);
+  return ComputeEnergy(packing, law, list, true).contacts;
+}
+
+ModuliSummary ComputeModuli(const ModuliOptions& options, const Packing& packing) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  const std::vector<PairContact> contacts = ForceContacts(packing, options.law);
+  return ComputeModuliFromContacts(options, contacts, packing.size(), packing.box.Volume(),
+                                   packing.PackingFraction());
+}
+
+ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std::vector<PairContact>& contacts,
+                                        std::size_t n, double volume, double phi) {
+  const auto t_start = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (n == 0) throw Error("moduli: the packing has no particles");
+  if (!std::isfinite(volume) || !(volume > 0.0)) throw Error("moduli: the cell volume must be finite and > 0 m^3");
+  ModuliSummary s;
+  s.n = n;
+  s.volume = volume;
+  s.phi = phi;
+  s.contacts = contacts.size();
+  s.solver = SolverName(options.solver);
+
+  // Force balance first: the formulae below hold in equilibrium only.
+  s.residual = ResidualForce(contacts, n);
+  if (options.require_equilibrium && s.residual > options.max_residual) {
+    std::ostringstream m;
+    m << "moduli: the state is not in force balance: residual max|F_i|/<F_n> = " << s.residual
+      << " is above the tolerance " << options.max_residual
+      << " (minimise it first; the linear-response formulae assume equilibrium)";
+    throw Error(m.str());
+  }
+  std::vector<std::string> notes;
+  if (s.residual > options.max_residual) {
+    std::ostringstream m;
+    m << "WARNING not in force balance (residual " << Fmt("%.2e", s.residual) << "): moduli are approximate";
+    notes.push_back(m.str());
+  }
+
+  // Assembly.
+  auto t0 = Clock::now();
+  StiffnessOptions so;
+  so.min_contacts = options.min_contacts;
+  so.pin_one_particle = true;
+  const StiffnessSystem sys = AssembleStiffness(contacts, n, so);
+  s.assembly_seconds = Since(t0);
+  s.n_rattlers = sys.n_rattlers;
+  s.n_nonrattlers = n - sys.n_rattlers;
+  s.contacts_nonrattler = sys.kept.size();
+  s.z_nonrattler = s.n_nonrattlers ? 2.0 * static_cast<double>(sys.kept.size()) / static_cast<double>(s.n_nonrattlers) : 0.0;
+  s.pinned = sys.pinned;
+  s.dofs = sys.dofs();
+  s.hessian_nonzeros = sys.hessian.nonZeros();
+
+  // Stresses, Born term and affine coefficients from the contacts.
+  double mean_force = 0.0;
+  for (const PairContact& c : contacts) {
+    const double r = c.branch.norm();
+    s.stress += (c.normal_force / r) * c.branch * c.branch.transpose();
+    mean_force += c.normal_force;
+  }
+  s.stress /= volume;
+  s.pressure = s.stress.trace() / 3.0;
+  if (!contacts.empty()) mean_force /= static_cast<double>(contacts.size());
+  {
+    std::vector<char> kept(contacts.size(), 0);
+    for (std::size_t c : sys.kept) kept[c] = 1;
+    double removed = 0.0;
+    for (std::size_t c = 0; c < contacts.size(); ++c)
+      if (!kept[c]) removed = std::max(removed, contacts[c].normal_force);
+    s.removed_force = mean_force > 0.0 ? removed / mean_force : 0.0;
+  }
+  for (std::size_t c : sys.kept) {
+    const PairContact& pc = contacts[c];
+    const double r = pc.branch.norm();
+    const Vec3 nv = pc.branch / r;
+    s.stress_kept += (pc.normal_force * r) * nv * nv.transpose();
+    const double w = (pc.stiffness + pc.normal_force / r) * r * r;
+    Vector6 q;  // n_i n_j in Voigt order
+    for (int a = 0; a < 6; ++a) {
+      int i, j;
+      VoigtPair(a, &i, &j);
+      q[a] = nv[i] * nv[j];
+    }
+    s.c_born += w * q * q.transpose();
+  }
+  s.stress_kept /= volume;
+  s.c_born /= volume;
+  const Mat3 tension = -s.stress_kept;
+  for (int a = 0; a < 6; ++a)
+    for (int b = 0; b < 6; ++b) {
+      int i, j, k, l;
+      VoigtPair(a, &i, &j);
+      VoigtPair(b, &k, &l);
+      const double pre = 0.5 * (Delta(i, k) * tension(j, l) + Delta(i, l) * tension(j, k) +
+                                Delta(j, k) * tension(i, l) + Delta(j, l) * tension(i, k)) -
+                         tension(i, j) * Delta(k, l);
+      s.c_affine(a, b) = s.c_born(a, b) + pre;
+    }
+
+  // Non-affine relaxation: X = H^-1 Xi, correction (1/V) Xi^T X.
+  Matrix6 correction = Matrix6::Zero();
+  if (sys.dofs() > 0) {
+    std::unique_ptr<Factorizer> f = MakeFactorizer(options.solver);
+    t0 = Clock::now();
+    double ratio = 0.0;
+    bool ok = f->Factor(sys.hessian, 0.0, &ratio);
+    if (ok && ratio < options.singular_pivot_ratio) ok = false;
+    s.positive_definite = ok;
+    if (!ok) {
+      const double mean_diag = sys.hessian.diagonal().mean();
+      s.shift = options.regularization * mean_diag;
+      s.regularized = true;
+      const bool ok2 = f->Factor(sys.hessian, s.shift, &ratio);
+      if (!ok2) {
+        std::ostringstream m;
+        m << "moduli: the Hessian is not positive semi-definite (factorisation of H + " << s.shift
+          << " N/m I failed): the state is not a stable energy minimum";
+        throw Error(m.str());
+      }
+      std::ostringstream m;
+      m << "Hessian singular beyond the 3 translations (zero modes): regularised solve with H + "
+        << Fmt("%.3g", s.shift) << " N/m I";
+      notes.push_back(m.str());
+    }
+    s.factor_seconds = Since(t0);
+    t0 = Clock::now();
+    const Eigen::MatrixXd x = f->Solve(sys.xi);
+    s.solve_seconds = Since(t0);
+    s.factor = f->Info();
+    s.solver = f->Describe();
+    correction = (sys.xi.transpose() * x) / volume;
+    correction = 0.5 * (correction + correction.transpose()).eval();
+  } else {
+    s.positive_definite = false;
+    notes.push_back("no rigid network: every particle is a rattler");
+  }
+  s.c_relaxed = s.c_affine - correction;
+
+  // Averages, components, rigidity.
+  s.bulk_affine = IsotropicBulk(s.c_affine);
+  s.bulk = IsotropicBulk(s.c_relaxed);
+  s.shear_affine = IsotropicShear(s.c_affine);
+  s.shear = IsotropicShear(s.c_relaxed);
+  s.shear_components = ShearModes(s.c_relaxed);
+  s.shear_components_affine = ShearModes(s.c_affine);
+  s.g_over_k = s.bulk != 0.0 ? s.shear / s.bulk : 0.0;
+  s.g_over_k_affine = s.bulk_affine != 0.0 ? s.shear_affine / s.bulk_affine : 0.0;
+  {
+    Eigen::SelfAdjointEigenSolver<Matrix6> es(MandelSymmetric(s.c_relaxed), Eigen::EigenvaluesOnly);
+    s.min_eigenvalue = es.eigenvalues().minCoeff();
+    s.max_eigenvalue = es.eigenvalues().maxCoeff();
+    s.rigid = s.max_eigenvalue > 0.0 && s.min_eigenvalue > options.rigidity_tolerance * s.max_eigenvalue;
+  }
+  if (options.law.kind == ContactLaw::kHertz && phi > 0.0 && s.pressure > 0.0) {
+    const double g = options.law.material.shear_modulus, nu = options.law.material.poisson;
+    const double z = s.z_nonrattler;
+    s.emt_available = true;
+    s.bulk_emt = std::cbrt(z * z * phi * phi * g * g * s.pressure / (18.0 * M_PI * M_PI * (1.0 - nu) * (1.0 - nu)));
+    s.shear_emt = 0.6 * s.bulk_emt;
+    s.shear_emt_noslip = 3.0 * (5.0 - 4.0 * nu) / (5.0 * (2.0 - nu)) * s.bulk_emt;
+  }
+  s.wall_seconds = Since(t_start);
+
+  std::ostringstream m;
+  m << (s.rigid ? "rigid" : "NOT rigid") << (s.positive_definite ? ", Hessian positive definite" : "")
+    << "; " << s.solver;
+  for (const std::string& note : notes) m << "; " << note;
+  s.message = m.str();
+  return s;
+}
+
+std::string ModuliSummary::BriefReport() const {
+  std::ostringstream s;
+  s << "moduli: K = " << Fmt("%.6g", bulk) << " Pa (affine " << Fmt("%.6g", bulk_affine) << "), G = "
+    << Fmt("%.6g", shear) << " Pa (affine " << Fmt("%.6g", shear_affine) << "), G/K = " << Fmt("%.4g", g_over_k)
+    << ", p = " << Fmt("%.6g", pressure) << " Pa, N' = " << n_nonrattlers << ", Z' = " << Fmt("%.4f", z_nonrattler)
+    << "; " << message << "; " << Fmt("%.3g", wall_seconds) << " s";
+  return s.str();
+}
+
+}  // namespace jampack
