@@ -9,4 +9,5 @@ void AddGenerateCommand(CLI::App& app);
 void AddConvertCommand(CLI::App& app);
 void AddInfoCommand(CLI::App& app);
 void AddCompressCommand(CLI::App& app);
+void AddModuliCommand(CLI::App& app);
 }  // namespace jampack::app

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   jampack::app::AddConvertCommand(app);
   jampack::app::AddInfoCommand(app);
   jampack::app::AddCompressCommand(app);
+  jampack::app::AddModuliCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

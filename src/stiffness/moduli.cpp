@@ -365,8 +365,12 @@ ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std:
   s.wall_seconds = Since(t_start);
 
   std::ostringstream m;
-  m << (s.rigid ? "rigid" : "NOT rigid") << (s.positive_definite ? ", Hessian positive definite" : "")
-    << "; " << s.solver;
+  if (s.rigid)
+    m << "rigid";
+  else
+    m << "NOT rigid (a homogeneous strain costs no energy or lowers it: smallest eigenvalue of C "
+      << Fmt("%.3g", s.min_eigenvalue) << " Pa)";
+  m << (s.positive_definite ? "; Hessian positive definite" : "; Hessian NOT positive definite") << "; " << s.solver;
   for (const std::string& note : notes) m << "; " << note;
   s.message = m.str();
   return s;

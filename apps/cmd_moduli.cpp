@@ -1,0 +1,279 @@
+// jampack moduli: elastic moduli of a frictionless packing from its stiffness matrix (affine and
+// relaxed C_ijkl, K, G, shear components, G/K, EMT, rigidity). See stiffness/moduli.h.
+#include "commands.h"
+#include "common.h"
+#include "jampack/core/error.h"
+#include "jampack/io/formats.h"
+#include "jampack/stiffness/moduli.h"
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+namespace jampack::app {
+namespace {
+
+struct ModuliArgs {
+  std::string input;
+  bool json = false;
+  bool force = false;
+  double max_residual = 1e-6;
+  std::string law = "hertz";
+  double shear_modulus = 29e9;
+  double poisson = 0.2;
+  double epsilon = 1e-9;
+  std::string solver = "cholmod";
+  int min_contacts = 4;
+  double regularization = 1e-10;
+  double rigidity_tolerance = 1e-6;
+  // Which law options were given on the command line (the others come from the file, if any).
+  bool law_given = false, shear_given = false, poisson_given = false, epsilon_given = false;
+};
+
+std::string Fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+// The contact law recorded by `compress` (meta.options) or `generate` (meta.options.soft).
+const nlohmann::json* RecordedLaw(const nlohmann::json& meta) {
+  if (!meta.is_object() || !meta.contains("options") || !meta["options"].is_object()) return nullptr;
+  const nlohmann::json& o = meta["options"];
+  if (o.contains("law")) return &o;
+  if (o.contains("soft") && o["soft"].is_object() && o["soft"].contains("law")) return &o["soft"];
+  return nullptr;
+}
+
+ContactLaw MakeLaw(const ModuliArgs& a, const nlohmann::json& meta, std::string* source) {
+  std::string law = a.law;
+  double g = a.shear_modulus, nu = a.poisson, eps = a.epsilon;
+  const nlohmann::json* rec = RecordedLaw(meta);
+  bool used = false;
+  if (rec) {
+    auto take = [&](const char* key, bool given, auto& dst) {
+      if (!given && rec->contains(key)) {
+        dst = (*rec)[key].get<std::decay_t<decltype(dst)>>();
+        used = true;
+      }
+    };
+    take("law", a.law_given, law);
+    take("shear_modulus_pa", a.shear_given, g);
+    take("poisson", a.poisson_given, nu);
+    take("epsilon_j", a.epsilon_given, eps);
+  }
+  *source = used ? "from the file's provenance" : (rec ? "from the command line" : "defaults / command line");
+  ContactLaw l;
+  if (law == "hertz") l.kind = ContactLaw::kHertz;
+  else if (law == "harmonic") l.kind = ContactLaw::kHarmonic;
+  else throw Error("--law '" + law + "': use hertz or harmonic");
+  l.material.shear_modulus = g;
+  l.material.poisson = nu;
+  l.epsilon = eps;
+  std::string why;
+  if (!l.IsValid(&why)) throw Error(why);
+  return l;
+}
+
+nlohmann::json MatrixJson(const Matrix6& m) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < 6; ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int c = 0; c < 6; ++c) row.push_back(m(r, c));
+    a.push_back(row);
+  }
+  return a;
+}
+
+nlohmann::json ShearJson(const ShearComponents& g) {
+  return {{"yz", g.yz}, {"xz", g.xz}, {"xy", g.xy}, {"xx_yy", g.xx_yy}, {"yy_zz", g.yy_zz}, {"xx_zz", g.xx_zz}};
+}
+
+nlohmann::json SummaryJson(const ModuliSummary& s) {
+  nlohmann::json j;
+  j["n"] = s.n;
+  j["n_rattlers"] = s.n_rattlers;
+  j["n_nonrattlers"] = s.n_nonrattlers;
+  j["contacts"] = s.contacts;
+  j["contacts_nonrattler"] = s.contacts_nonrattler;
+  j["z_nonrattler"] = s.z_nonrattler;
+  j["pinned"] = s.pinned;
+  j["volume_m3"] = s.volume;
+  j["phi"] = s.phi;
+  j["pressure"] = s.pressure;
+  nlohmann::json sig = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r) sig.push_back({s.stress(r, 0), s.stress(r, 1), s.stress(r, 2)});
+  j["sigma"] = sig;
+  j["residual_force"] = s.residual;
+  j["removed_force"] = s.removed_force;
+  j["dofs"] = s.dofs;
+  j["hessian_nonzeros"] = s.hessian_nonzeros;
+  j["factor_nonzeros"] = s.factor.factor_nonzeros;
+  j["factor_flops"] = s.factor.flops;
+  j["factor_peak_memory_bytes"] = s.factor.peak_memory_bytes;
+  j["solver"] = s.solver;
+  j["positive_definite"] = s.positive_definite;
+  j["regularized"] = s.regularized;
+  j["shift_n_per_m"] = s.shift;
+  j["voigt_order"] = {"xx", "yy", "zz", "yz", "xz", "xy"};
+  j["c_affine"] = MatrixJson(s.c_affine);
+  j["c_relaxed"] = MatrixJson(s.c_relaxed);
+  j["c_born"] = MatrixJson(s.c_born);
+  j["bulk_affine"] = s.bulk_affine;
+  j["bulk"] = s.bulk;
+  j["shear_affine"] = s.shear_affine;
+  j["shear"] = s.shear;
+  j["shear_components"] = ShearJson(s.shear_components);
+  j["shear_components_affine"] = ShearJson(s.shear_components_affine);
+  j["g_over_k"] = s.g_over_k;
+  j["g_over_k_affine"] = s.g_over_k_affine;
+  if (s.emt_available) {
+    j["emt"] = {{"bulk", s.bulk_emt}, {"shear_frictionless", s.shear_emt}, {"shear_noslip", s.shear_emt_noslip}};
+  } else {
+    j["emt"] = nullptr;
+  }
+  j["rigid"] = s.rigid;
+  j["min_eigenvalue"] = s.min_eigenvalue;
+  j["max_eigenvalue"] = s.max_eigenvalue;
+  j["assembly_seconds"] = s.assembly_seconds;
+  j["factor_seconds"] = s.factor_seconds;
+  j["solve_seconds"] = s.solve_seconds;
+  j["wall_seconds"] = s.wall_seconds;
+  j["message"] = s.message;
+  return j;
+}
+
+void PrintText(const std::string& file, const std::string& law, const ModuliSummary& s) {
+  auto row = [](const char* name, double aff, double rel, const std::string& emt) {
+    std::printf("%-16s %14.6g %14.6g %14s\n", name, aff, rel, emt.c_str());
+  };
+  auto matrix = [](const char* title, const Matrix6& m) {
+    std::printf("%s\n", title);
+    for (int r = 0; r < 6; ++r) {
+      std::printf("  ");
+      for (int c = 0; c < 6; ++c) std::printf(" %13.5e", m(r, c));
+      std::printf("\n");
+    }
+  };
+  std::printf("file             %s\n", file.c_str());
+  std::printf("law              %s\n", law.c_str());
+  std::printf("particles        %zu (%zu rattlers removed, particle %zu pinned)\n", s.n, s.n_rattlers, s.pinned);
+  std::printf("contacts         %zu (%zu among non-rattlers, Z' = %.4f)\n", s.contacts, s.contacts_nonrattler,
+              s.z_nonrattler);
+  std::printf("phi              %.9f\n", s.phi);
+  std::printf("pressure         %.6g Pa (residual force %.2e, largest removed force %.2e of <F_n>)\n", s.pressure,
+              s.residual, s.removed_force);
+  std::printf("solver           %s; %zu dofs, nnz(H) %lld, nnz(L) %.4g; %s\n", s.solver.c_str(), s.dofs,
+              static_cast<long long>(s.hessian_nonzeros), s.factor.factor_nonzeros,
+              s.positive_definite ? "positive definite" : "NOT positive definite");
+  if (s.regularized) std::printf("                 REGULARISED: solved with H + %.3g N/m I\n", s.shift);
+  std::printf("\n%-16s %14s %14s %14s\n", "[Pa]", "affine", "relaxed", "EMT");
+  const std::string na = "-";
+  row("K", s.bulk_affine, s.bulk, s.emt_available ? Fmt("%.6g", s.bulk_emt) : na);
+  row("G", s.shear_affine, s.shear, s.emt_available ? Fmt("%.6g", s.shear_emt) : na);
+  if (s.emt_available) std::printf("%-16s %14s %14s %14.6g\n", "G (EMT no-slip)", "", "", s.shear_emt_noslip);
+  std::printf("%-16s %14.6g %14.6g %14s\n", "G/K", s.g_over_k_affine, s.g_over_k, s.emt_available ? "0.6" : "-");
+  const ShearComponents& a = s.shear_components_affine;
+  const ShearComponents& r = s.shear_components;
+  row("C44 (yz)", a.yz, r.yz, "");
+  row("C55 (xz)", a.xz, r.xz, "");
+  row("C66 (xy)", a.xy, r.xy, "");
+  row("(C11+C22-2C12)/4", a.xx_yy, r.xx_yy, "");
+  row("(C22+C33-2C23)/4", a.yy_zz, r.yy_zz, "");
+  row("(C11+C33-2C13)/4", a.xx_zz, r.xx_zz, "");
+  std::printf("\n");
+  matrix("C relaxed [Pa] (Voigt xx yy zz yz xz xy; stress-strain coefficients, tension positive)", s.c_relaxed);
+  matrix("C affine [Pa] (Born + pre-stress)", s.c_affine);
+  std::printf("\nverdict          %s (smallest / largest eigenvalue of C, Mandel form: %.4g / %.4g Pa)\n",
+              s.rigid ? "RIGID" : "NOT RIGID", s.min_eigenvalue, s.max_eigenvalue);
+  std::printf("note             %s\n", s.message.c_str());
+  std::printf("time             assembly %.3g s, factorisation %.3g s, solve %.3g s, total %.3g s\n",
+              s.assembly_seconds, s.factor_seconds, s.solve_seconds, s.wall_seconds);
+}
+
+void RunModuli(const ModuliArgs& a) {
+  ModuliOptions o;
+  if (a.solver == "cholmod") o.solver = ModuliOptions::Solver::kCholmod;
+  else if (a.solver == "eigen") o.solver = ModuliOptions::Solver::kEigenLdlt;
+  else if (a.solver == "dense") o.solver = ModuliOptions::Solver::kDense;
+  else throw Error("--solver '" + a.solver + "': use cholmod, eigen or dense");
+  o.max_residual = a.max_residual;
+  o.min_contacts = a.min_contacts;
+  o.regularization = a.regularization;
+  o.rigidity_tolerance = a.rigidity_tolerance;
+  o.require_equilibrium = false;  // checked below, with the command-line wording
+  {
+    std::string why;
+    if (!o.IsValid(&why)) throw Error(why);
+  }
+  const State state = ReadAnyState(a.input);
+  std::string source;
+  o.law = MakeLaw(a, state.meta, &source);
+  const std::string law_text =
+      o.law.kind == ContactLaw::kHertz
+          ? "hertz (G = " + Fmt("%.6g", o.law.material.shear_modulus) + " Pa, nu = " + Fmt("%.6g", o.law.material.poisson) +
+                "), " + source
+          : "harmonic (epsilon = " + Fmt("%.6g", o.law.epsilon) + " J, alpha = 2), " + source;
+  Log("moduli: " + a.input + ", law " + law_text);
+
+  const std::vector<PairContact> contacts = ForceContacts(state.packing, o.law);
+  const double residual = ResidualForce(contacts, state.packing.size());
+  if (residual > a.max_residual) {
+    std::ostringstream m;
+    m << a.input << ": the state is not in force balance: residual max|F_i|/<F_n> = " << Fmt("%.3g", residual)
+      << " exceeds --max-residual " << a.max_residual;
+    if (!a.force) {
+      m << " (minimise it first, e.g. jampack compress; or pass --force to compute approximate moduli anyway)";
+      throw Error(m.str());
+    }
+    Log("WARNING " + m.str() + "; computing anyway (--force)");
+  }
+  const ModuliSummary s = ComputeModuliFromContacts(o, contacts, state.packing.size(), state.packing.box.Volume(),
+                                                    state.packing.PackingFraction());
+  Log(s.BriefReport());
+  if (a.json) {
+    nlohmann::json j = SummaryJson(s);
+    j["file"] = a.input;
+    j["law"] = law_text;
+    j["forced"] = residual > a.max_residual;
+    std::cout << j.dump(2) << std::endl;
+  } else {
+    PrintText(a.input, law_text, s);
+  }
+}
+
+}  // namespace
+
+void AddModuliCommand(CLI::App& app) {
+  auto a = std::make_shared<ModuliArgs>();
+  CLI::App* c = app.add_subcommand(
+      "moduli", "Elastic moduli of a frictionless packing from its stiffness matrix: affine and relaxed C_ijkl, K, G, "
+                "shear components, G/K, EMT, rigidity");
+  c->add_option("input", a->input, "State in force balance (.jpk, .xyz, .data)")->required();
+  c->add_flag("--json", a->json, "Print the summary as JSON on stdout (else a text table)");
+  c->add_flag("--force", a->force, "Compute even if the state is not in force balance (approximate moduli)");
+  c->add_option("--max-residual", a->max_residual,
+                "Refuse states with max|F_i|/<F_n> above this unless --force (default 1e-6)");
+  auto* law = c->add_option("--law", a->law, "Contact law: hertz or harmonic (default: the file's, else hertz)");
+  auto* g = c->add_option("--shear-modulus", a->shear_modulus, "Grain shear modulus G [Pa] (default: the file's, else 29e9)");
+  auto* nu = c->add_option("--poisson", a->poisson, "Grain Poisson ratio (default: the file's, else 0.2)");
+  auto* eps = c->add_option("--epsilon", a->epsilon, "Harmonic energy scale [J] (default: the file's, else 1e-9)");
+  c->add_option("--solver", a->solver, "cholmod (default), eigen (SimplicialLDLT) or dense (small N)");
+  c->add_option("--min-contacts", a->min_contacts, "Rattler rule: fewer contacts, removed recursively (default 4)");
+  c->add_option("--regularization", a->regularization,
+                "Relative shift for a singular Hessian (times its mean diagonal; default 1e-10)");
+  c->add_option("--rigidity-tol", a->rigidity_tolerance,
+                "Rigid when the smallest eigenvalue of C exceeds this times the largest (default 1e-6)");
+  c->callback([a, law, g, nu, eps] {
+    ModuliArgs args = *a;
+    args.law_given = law->count() > 0;
+    args.shear_given = g->count() > 0;
+    args.poisson_given = nu->count() > 0;
+    args.epsilon_given = eps->count() > 0;
+    RunModuli(args);
+  });
+}
+
+}  // namespace jampack::app
