@@ -10,4 +10,5 @@ void AddConvertCommand(CLI::App& app);
 void AddInfoCommand(CLI::App& app);
 void AddCompressCommand(CLI::App& app);
 void AddSweepCommand(CLI::App& app);
+void AddModuliCommand(CLI::App& app);
 }  // namespace jampack::app

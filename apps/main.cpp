@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   jampack::app::AddInfoCommand(app);
   jampack::app::AddCompressCommand(app);
   jampack::app::AddSweepCommand(app);
+  jampack::app::AddModuliCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
