@@ -7,6 +7,9 @@
 //   step-KK.jpk      the minimised state of every ladder step (unless --no-states)
 //   sweep.csv        one row per step (units header; see soft/sweep.h)
 //   sweep.json       options, provenance, seed, jamming point, fits and rows (no timings)
+//   moduli.csv       with --moduli: K, G (affine and relaxed), G/K and rigidity per step
+//                    (stiffness/moduli.h), and in sweep.json the onset of shear rigidity: the
+//                    first step from which every later step has G above round-off
 // Ensembles (--seeds with more than one seed) add DIR/ensemble.json and DIR/ensemble.csv with
 // the per-seed phi_c, beta and theta and their means and standard errors. --resume reuses every
 // seed whose sweep.json exists with the same options.
@@ -21,6 +24,7 @@
 #include "jampack/io/formats.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/sweep.h"
+#include "jampack/stiffness/moduli.h"
 #include "soft_options.h"
 
 #include <cmath>
@@ -55,6 +59,7 @@ struct SweepArgs {
   int bootstrap = 200;
   std::string output;
   bool no_states = false;
+  bool moduli = false;
   bool resume = false;
   bool json = false;
 };
@@ -174,6 +179,7 @@ nlohmann::json RunOptions(const SweepArgs& a) {
   o["locate_phi_c"] = !a.no_locate;
   o["phi_tolerance"] = a.phi_tol;
   o["bootstrap"] = a.bootstrap;
+  if (a.moduli) o["moduli"] = true;
   return o;
 }
 
@@ -260,6 +266,9 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   }
 
   std::size_t step = 0;
+  std::vector<ModuliSummary> moduli;
+  ModuliOptions mod;
+  mod.law = law;
   const SweepSummary s = RunSweep(
       so, state,
       [&](const State& st, const CompressionSummary& c) {
@@ -270,6 +279,10 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
           copy.meta["step"] = step;
           copy.meta["compress"] = WithoutTimings(CompressionJson(c));
           WriteState(copy, (dir / StepName(step)).string(), FileFormat::kNative);
+        }
+        if (a.moduli && c.termination == Termination::kConverged) {
+          moduli.push_back(ComputeModuli(mod, st.packing));
+          Log(prefix + "step " + std::to_string(step) + ": " + moduli.back().BriefReport());
         }
         ++step;
       },
@@ -312,6 +325,44 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
                     {"z_nonrattler", last.z_nonrattler},
                     {"rattler_fraction", last.rattler_fraction},
                     {"residual_force", last.residual}};
+  }
+
+  if (a.moduli && !moduli.empty()) {
+    // Onset of shear rigidity: the first step from which every later step has G above
+    // round-off (G > 1e-8 G_affine; the solve's own error is ~1e-10 G_affine). The stricter
+    // verdict (every homogeneous strain costs energy, ModuliSummary::rigid) is counted beside.
+    std::size_t onset = moduli.size();
+    for (std::size_t k = moduli.size(); k-- > 0;) {
+      if (!(moduli[k].shear > 1e-8 * moduli[k].shear_affine)) break;
+      onset = k;
+    }
+    nlohmann::json mj;
+    mj["steps"] = moduli.size();
+    mj["rigid_steps"] = 0;
+    for (const ModuliSummary& m : moduli) mj["rigid_steps"] = mj["rigid_steps"].get<int>() + (m.rigid ? 1 : 0);
+    if (onset < moduli.size()) {
+      mj["onset_step"] = onset;
+      mj["onset_phi"] = s.rows[onset].phi;
+      mj["onset_pressure"] = s.rows[onset].pressure;
+      if (out.contains("jamming_point")) mj["onset_phi_minus_phi_c"] = s.rows[onset].phi - out["phi_c"].get<double>();
+    } else {
+      mj["onset_step"] = nullptr;
+    }
+    out["rigidity"] = mj;
+    WriteFileAtomic((dir / "moduli.csv").string(), [&](std::ostream& os) {
+      os.precision(std::numeric_limits<double>::max_digits10);
+      os << "# jampack sweep moduli, seed " << seed << "; options: " << options.dump() << "\n"
+         << "# units: step [-], phi [-], p [Pa], K, K_affine, G, G_affine [Pa] (isotropic averages of the "
+            "stress-strain coefficients, stiffness/moduli.h), G_over_K [-], rigid [0/1], positive_definite [0/1], "
+            "z_nonrattler [-]\n"
+         << "step,phi,p,K,K_affine,G,G_affine,G_over_K,rigid,positive_definite,z_nonrattler\n";
+      for (std::size_t k = 0; k < moduli.size(); ++k) {
+        const ModuliSummary& m = moduli[k];
+        os << k << "," << s.rows[k].phi << "," << s.rows[k].pressure << "," << m.bulk << "," << m.bulk_affine << ","
+           << m.shear << "," << m.shear_affine << "," << m.g_over_k << "," << m.rigid << "," << m.positive_definite
+           << "," << m.z_nonrattler << "\n";
+      }
+    });
   }
 
   std::ostringstream header;
@@ -484,6 +535,7 @@ void AddSweepCommand(CLI::App& app) {
   c->add_option("--bootstrap", args->bootstrap, "Bootstrap resamples of the fits (default 200)");
   c->add_option("-o,--output", args->output, "Output directory (created)")->required();
   c->add_flag("--no-states", args->no_states, "Do not write the state of every step");
+  c->add_flag("--moduli", args->moduli, "Elastic moduli (stiffness matrix, CHOLMOD) at every step: moduli.csv, and the rigidity onset in sweep.json");
   c->add_flag("--resume", args->resume, "Reuse the finished packings already in the output directory (same options)");
   c->add_flag("--json", args->json, "Print the JSON summary (one packing's sweep.json without rows, or ensemble.json) on stdout");
   c->callback([args] { RunSweepCommand(*args); });

@@ -8,6 +8,7 @@
 #  - the result does not depend on the thread count: --threads 1 and --threads 2 give
 #    byte-identical CSV and state files;
 #  - --resume reuses finished seeds (no new files, same ensemble numbers);
+#  - --moduli writes K, G per step within the affine bounds and the onset of shear rigidity;
 #  - `compress --phi-c` locates the jamming point of a state and reports it in its JSON;
 #  - bad input fails with one error line, a non-zero exit and no output directory.
 # Usage: sweep_cli.sh <jampack binary> <scratch dir>
@@ -80,6 +81,26 @@ assert abs(d["phi_c"] - s["phi_c"]) < 1e-15, (d["phi_c"], s["phi_c"])   # same p
 assert d["jamming_point"]["phi_lo"] <= d["phi_c"] <= d["jamming_point"]["phi_hi"]
 assert d["pressure"] > 0 and d["isostatic_excess"] >= 0
 print("ok   compress --phi-c: phi_c = %.9f, p = %.3g Pa at phi_hi" % (d["phi_c"], d["pressure"]))
+PY
+
+# --moduli: a moduli table per step with K <= K_affine and G <= G_affine (the non-affine
+# relaxation only lowers them), and the onset of shear rigidity in sweep.json
+"$JAMPACK" -q sweep --n 150 --seeds 3 --dphi 1e-4:1e-2:3 --bootstrap 10 --moduli --no-states -o mod > /dev/null 2> mod.err || fail "sweep --moduli exited $? ($(tail -1 mod.err))"
+$PY - mod/seed-0003 <<'PY' || fail "sweep --moduli outputs"
+import json, os, sys
+d = sys.argv[1]
+lines = [l for l in open(os.path.join(d, "moduli.csv")).read().splitlines() if not l.startswith("#")]
+assert lines[0].startswith("step,phi,p,K,K_affine,G,G_affine"), lines[0]
+rows = [list(map(float, l.split(","))) for l in lines[1:]]
+assert len(rows) == 3, len(rows)
+for r in rows:
+    K, Ka, G, Ga = r[3], r[4], r[5], r[6]
+    assert 0 < K <= Ka * (1 + 1e-9) and G <= Ga * (1 + 1e-9), r
+assert all(rows[k + 1][3] > rows[k][3] for k in range(2)), "K must grow with compression"
+js = json.load(open(os.path.join(d, "sweep.json")))
+rg = js["rigidity"]
+assert rg["steps"] == 3 and "onset_step" in rg, rg
+print("ok   sweep --moduli: K = %.3g .. %.3g Pa, G/K at the top %.3g, onset step %s" % (rows[0][3], rows[-1][3], rows[-1][7], rg["onset_step"]))
 PY
 
 expect_failure() {  # name keyword args...
