@@ -389,7 +389,7 @@ double Number(const nlohmann::json& j, const char* key) {
 
 nlohmann::json StatsJson(const SampleStatistics& s) {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  return {{"n", s.n}, {"mean", num(s.mean)}, {"std", num(s.std)}, {"std_error", num(s.std_error)},
+  return {{"n", s.n}, {"mean", num(s.mean)}, {"std", num(s.std)}, {"std_error", num(s.std_error)}, {"median", num(s.median)},
           {"min", num(s.min)}, {"max", num(s.max)}};
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 namespace jampack {
 
@@ -23,10 +24,16 @@ SampleStatistics Summarize(const std::vector<double>& values) {
     s.max = std::max(s.max, v);
   }
   if (s.n == 0) {
-    s.mean = s.std = s.std_error = s.min = s.max = nan;
+    s.mean = s.std = s.std_error = s.min = s.max = s.median = nan;
     return s;
   }
   s.mean = sum / static_cast<double>(s.n);
+  std::vector<double> sorted;
+  for (double v : values)
+    if (std::isfinite(v)) sorted.push_back(v);
+  std::sort(sorted.begin(), sorted.end());
+  const std::size_t h = sorted.size() / 2;
+  s.median = sorted.size() % 2 ? sorted[h] : 0.5 * (sorted[h - 1] + sorted[h]);
   if (s.n < 2) {
     s.std = s.std_error = nan;
     return s;

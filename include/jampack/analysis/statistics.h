@@ -1,6 +1,7 @@
 #pragma once
 // Ensemble statistics of one quantity over independent samples (e.g. packings of different
-// seeds): mean, sample standard deviation (n - 1) and standard error of the mean std / sqrt(n).
+// seeds): mean, sample standard deviation (n - 1), standard error of the mean std / sqrt(n),
+// and the median (robust against one outlying packing).
 // Non-finite values are left out and counted. n < 2 gives std = stderr = NaN.
 #include <cstddef>
 #include <vector>
@@ -13,6 +14,7 @@ struct SampleStatistics {
   double mean = 0.0;
   double std = 0.0;             // sample standard deviation
   double std_error = 0.0;       // std / sqrt(n)
+  double median = 0.0;           // middle value (mean of the two middle ones for even n)
   double min = 0.0, max = 0.0;
 };
 
