@@ -4,6 +4,8 @@
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 
+#include "support/lattice.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,20 +16,7 @@ namespace jampack {
 namespace {
 
 // FCC crystal at contact: lattice constant a = 2 sqrt(2) R, cells^3 cubic cells, 4 per cell.
-Packing Fcc(int cells, double R) {
-  const double a = 2.0 * std::sqrt(2.0) * R;
-  Packing p;
-  p.box = Box::Cubic(cells * a);
-  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0, 0.5, 0.5), Vec3(0.5, 0, 0.5), Vec3(0.5, 0.5, 0)};
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z)
-        for (const Vec3& b : basis) {
-          p.position.push_back(a * (Vec3(x, y, z) + b));
-          p.radius.push_back(R);
-        }
-  return p;
-}
+Packing Fcc(int cells, double R) { return testing_support::Fcc(cells, testing_support::FccTouching(R), R, 0.0); }
 
 TEST(Contacts, FccAtContact) {
   const Packing p = Fcc(4, 1e-4);

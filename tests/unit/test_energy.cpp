@@ -5,6 +5,8 @@
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 
+#include "support/lattice.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,19 +18,7 @@ namespace {
 const double kR0 = 1e-4;  // grain radius [m]
 
 // FCC crystal of cells^3 cubic cells (4 grains each), lattice constant a [m], radius R.
-Packing Fcc(int cells, double a, double R) {
-  Packing p;
-  p.box = Box::Cubic(cells * a);
-  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0, 0.5, 0.5), Vec3(0.5, 0, 0.5), Vec3(0.5, 0.5, 0)};
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z)
-        for (const Vec3& b : basis) {
-          p.position.push_back(a * (Vec3(x, y, z) + b));
-          p.radius.push_back(R);
-        }
-  return p;
-}
+Packing Fcc(int cells, double a, double R) { return testing_support::Fcc(cells, a, R, 0.0); }
 
 // A disordered overlapping packing, 108 grains: FCC compressed so that the mean nearest-neighbour
 // overlap is 2e-3 R0, then radii varied by +-5e-4 and positions by ~5e-4 R0 (so overlaps range

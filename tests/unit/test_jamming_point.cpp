@@ -13,6 +13,8 @@
 #include "jampack/hard/lubachevsky_stillinger.h"
 #include "jampack/soft/sweep.h"
 
+#include "support/lattice.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -25,20 +27,7 @@ namespace {
 
 const double kR = 1e-4;  // [m]
 
-State Fcc(int cells, double R) {
-  const double a = 2.0 * std::sqrt(2.0) * R;  // touching
-  State st;
-  st.packing.box = Box::Cubic(cells * a);
-  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0, 0.5, 0.5), Vec3(0.5, 0, 0.5), Vec3(0.5, 0.5, 0)};
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z)
-        for (const Vec3& b : basis) {
-          st.packing.position.push_back(a * (Vec3(x, y, z) + b + Vec3(0.25, 0.25, 0.25)));
-          st.packing.radius.push_back(R);
-        }
-  return st;
-}
+State Fcc(int cells, double R) { return testing_support::FccState(cells, testing_support::FccTouching(R), R); }
 
 State LsJammed(std::size_t n, std::uint64_t seed) {
   State st = MakeRandomGas(std::vector<double>(n, kR), 0.3, seed);

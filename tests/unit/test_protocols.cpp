@@ -12,6 +12,8 @@
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 
+#include "support/lattice.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -23,19 +25,7 @@ namespace {
 
 const double kR = 1e-4;  // [m]
 
-Packing Fcc(int cells, double a, double R) {
-  Packing p;
-  p.box = Box::Cubic(cells * a);
-  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0, 0.5, 0.5), Vec3(0.5, 0, 0.5), Vec3(0.5, 0.5, 0)};
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z)
-        for (const Vec3& b : basis) {
-          p.position.push_back(a * (Vec3(x, y, z) + b + Vec3(0.25, 0.25, 0.25)));
-          p.radius.push_back(R);
-        }
-  return p;
-}
+Packing Fcc(int cells, double a, double R) { return testing_support::Fcc(cells, a, R); }
 
 // 100 equal spheres placed at random at phi = 0.55 and relaxed with the Hertz law: below
 // jamming every overlap opens, leaving a random unjammed packing (overlaps < 1e-9 R).

@@ -24,6 +24,8 @@
 #include "jampack/soft/minimizer.h"
 #include "jampack/soft/protocols.h"
 
+#include "support/lattice.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -40,19 +42,7 @@ const double kR = 1e-4;  // [m]
 // ---------------------------------------------------------------------------------------------
 // Lattices
 
-Packing Fcc(int cells, double a, double R) {
-  Packing p;
-  p.box = Box::Cubic(cells * a);
-  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0, 0.5, 0.5), Vec3(0.5, 0, 0.5), Vec3(0.5, 0.5, 0)};
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z)
-        for (const Vec3& b : basis) {
-          p.position.push_back(a * (Vec3(x, y, z) + b + Vec3(0.25, 0.25, 0.25)));
-          p.radius.push_back(R);
-        }
-  return p;
-}
+Packing Fcc(int cells, double a, double R) { return testing_support::Fcc(cells, a, R); }
 
 Packing SimpleCubic(int cells, double a, double R) {
   Packing p;

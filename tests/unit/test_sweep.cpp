@@ -11,6 +11,8 @@
 #include "jampack/analysis/power_law.h"
 #include "jampack/core/error.h"
 
+#include "support/lattice.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -29,21 +31,7 @@ const double kR = 1e-4;  // [m]
 const double kPhi0 = M_PI / (3.0 * std::sqrt(2.0));
 
 // FCC with lattice constant a (touching at a = 2 sqrt 2 R), as in test_protocols.cpp.
-State Fcc(int cells, double R) {
-  const double a = 2.0 * std::sqrt(2.0) * R;
-  State st;
-  Packing& p = st.packing;
-  p.box = Box::Cubic(cells * a);
-  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0, 0.5, 0.5), Vec3(0.5, 0, 0.5), Vec3(0.5, 0.5, 0)};
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z)
-        for (const Vec3& b : basis) {
-          p.position.push_back(a * (Vec3(x, y, z) + b + Vec3(0.25, 0.25, 0.25)));
-          p.radius.push_back(R);
-        }
-  return st;
-}
+State Fcc(int cells, double R) { return testing_support::FccState(cells, testing_support::FccTouching(R), R); }
 
 std::vector<std::string> ReadLines(const std::string& path) {
   std::ifstream in(path);
