@@ -55,8 +55,7 @@ void RunCompress(const CompressArgs& a) {
     s.termination = j.termination;
     s.message = j.message;
     s.wall_seconds += j.wall_seconds;
-    jp = {{"phi_c", j.phi_c}, {"phi_lo", j.phi_lo}, {"phi_hi", j.phi_hi},
-          {"minimizations", j.minimizations}, {"hypostatic_stalls", j.hypostatic_stalls}};
+    jp = JammingPointJson(j);
   } else {
     s = RunSoftTarget(a.soft, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
   }

@@ -1,6 +1,7 @@
 // jampack moduli: elastic moduli of a frictionless packing from its stiffness matrix (affine and
 // relaxed C_ijkl, K, G, shear components, G/K, EMT, rigidity). See stiffness/moduli.h.
 #include "commands.h"
+#include "soft_options.h"
 #include "common.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
@@ -65,16 +66,7 @@ ContactLaw MakeLaw(const ModuliArgs& a, const nlohmann::json& meta, std::string*
     take("epsilon_j", a.epsilon_given, eps);
   }
   *source = used ? "from the file's provenance" : (rec ? "from the command line" : "defaults / command line");
-  ContactLaw l;
-  if (law == "hertz") l.kind = ContactLaw::kHertz;
-  else if (law == "harmonic") l.kind = ContactLaw::kHarmonic;
-  else throw Error("--law '" + law + "': use hertz or harmonic");
-  l.material.shear_modulus = g;
-  l.material.poisson = nu;
-  l.epsilon = eps;
-  std::string why;
-  if (!l.IsValid(&why)) throw Error(why);
-  return l;
+  return LawFromOptions(law, g, nu, eps);
 }
 
 nlohmann::json MatrixJson(const Matrix6& m) {

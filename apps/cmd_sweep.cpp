@@ -245,17 +245,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
     jo.minimizer = mo;
     const JammingPointSummary js = LocateJammingPoint(jo, state, &reporter);
     Log(prefix + js.BriefReport());
-    out["jamming_point"] = {{"termination", TerminationName(js.termination)},
-                            {"message", js.message},
-                            {"phi_c", js.phi_c},
-                            {"phi_lo", js.phi_lo},
-                            {"phi_hi", js.phi_hi},
-                            {"pressure", js.pressure},
-                            {"z_nonrattler", js.z_nonrattler},
-                            {"rattler_fraction", js.rattler_fraction},
-                            {"isostatic_excess", js.isostatic_excess},
-                            {"minimizations", js.minimizations},
-                            {"hypostatic_stalls", js.hypostatic_stalls}};
+    out["jamming_point"] = JammingPointJson(js);
     if (js.termination != Termination::kConverged)
       throw Error(prefix + "the jamming point was not located: " + js.message);
     out["phi_c"] = js.phi_c;

@@ -16,7 +16,7 @@ void SoftArgs::AddTo(CLI::App* c) {
   c->add_option("--pressure-tol", pressure_tolerance, "Relative tolerance on a target pressure or sigma_zz (default 1e-6)");
 }
 
-ContactLaw SoftArgs::Law() const {
+ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double poisson, double epsilon) {
   ContactLaw l;
   if (law == "hertz") l.kind = ContactLaw::kHertz;
   else if (law == "harmonic") l.kind = ContactLaw::kHarmonic;
@@ -27,6 +27,23 @@ ContactLaw SoftArgs::Law() const {
   std::string why;
   if (!l.IsValid(&why)) throw Error(why);
   return l;
+}
+
+ContactLaw SoftArgs::Law() const { return LawFromOptions(law, shear_modulus, poisson, epsilon); }
+
+nlohmann::json JammingPointJson(const JammingPointSummary& s) {
+  return {{"termination", TerminationName(s.termination)},
+          {"message", s.message},
+          {"phi_c", s.phi_c},
+          {"phi_lo", s.phi_lo},
+          {"phi_hi", s.phi_hi},
+          {"pressure", s.pressure},
+          {"z_nonrattler", s.z_nonrattler},
+          {"rattler_fraction", s.rattler_fraction},
+          {"isostatic_excess", s.isostatic_excess},
+          {"minimizations", s.minimizations},
+          {"hypostatic_stalls", s.hypostatic_stalls},
+          {"restarts", s.restarts}};
 }
 
 MinimizerOptions SoftArgs::Minimizer() const {

@@ -1,5 +1,6 @@
 #pragma once
 // Command-line options of the quasi-static soft stage, shared by `generate` and `compress`.
+#include "jampack/soft/jamming_point.h"
 #include "jampack/soft/protocols.h"
 
 #include <CLI/CLI.hpp>
@@ -33,6 +34,13 @@ struct SoftArgs {
 // or target_phi).
 CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
                                  State& state, Reporter* reporter, nlohmann::json& opts);
+
+// The contact law from its command-line names: law "hertz" | "harmonic", grain shear modulus
+// [Pa], Poisson ratio, harmonic energy scale [J]; validated (Error with the option's name).
+ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double poisson, double epsilon);
+
+// The jamming-point figures every command prints and records (sweep.json, compress --phi-c).
+nlohmann::json JammingPointJson(const JammingPointSummary& s);
 
 // The summary fields every soft-stage command prints with --json.
 nlohmann::json CompressionJson(const CompressionSummary& s);

@@ -4,6 +4,7 @@
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
+#include "input_checks.h"
 
 #include <chrono>
 #include <cmath>
@@ -65,23 +66,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   const auto t0 = std::chrono::steady_clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
-  if (!state.IsValid(&why)) throw Error("jamming point: " + why);
-  if (state.packing.size() == 0) throw Error("jamming point: the packing has no particles");
-  if (!state.packing.box.IsOrthorhombic())
-    throw Error("jamming point: only orthorhombic boxes are supported");
-  // The protocols' input checks (Hertz overlap bound): a zero-step CompressToPhi would minimise;
-  // check the overlap directly instead.
-  if (options.law.kind == ContactLaw::kHertz) {
-    VerletList list(0.0);
-    list.Build(state.packing);
-    const EnergyResult r = ComputeEnergy(state.packing, options.law, list, false);
-    if (r.max_overlap > kMaxHertzOverlap) {
-      std::ostringstream s;
-      s << "jamming point: input overlap delta/R = " << r.max_overlap << " exceeds "
-        << kMaxHertzOverlap << " (Hertz contact law invalid there)";
-      throw Error(s.str());
-    }
-  }
+  CheckProtocolInput(state, options.law, true, "jamming point");
 
   JammingPointSummary out;
   std::ostringstream msg;

@@ -4,6 +4,7 @@
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
+#include "input_checks.h"
 
 #include <algorithm>
 #include <chrono>
@@ -44,27 +45,6 @@ EnergyResult Evaluate(const Packing& p, const ContactLaw& law) {
   return ComputeEnergy(p, law, list, true);
 }
 
-// Input checks shared by both protocols; returns the input packing fraction.
-double CheckInput(const State& state, const ContactLaw& law, bool refuse_overlap, const char* who) {
-  std::string why;
-  if (!state.IsValid(&why)) throw Error(std::string(who) + ": " + why);
-  if (state.packing.size() == 0) throw Error(std::string(who) + ": the packing has no particles");
-  if (!state.packing.box.IsOrthorhombic())
-    throw Error(std::string(who) + ": only orthorhombic boxes are supported");
-  const double phi = state.packing.PackingFraction();
-  if (!(phi > 0.0) || !std::isfinite(phi))
-    throw Error(std::string(who) + ": input packing fraction is not positive");
-  if (law.kind == ContactLaw::kHertz && refuse_overlap) {
-    const EnergyResult r = Evaluate(state.packing, law);
-    if (r.max_overlap > kMaxHertzOverlap) {
-      std::ostringstream s;
-      s << who << ": input overlap delta/R = " << r.max_overlap << " exceeds " << kMaxHertzOverlap
-        << " (Hertz contact law invalid there); start from a less compressed packing";
-      throw Error(s.str());
-    }
-  }
-  return phi;
-}
 
 // Fills the summary figures from the final packing and writes the contact network to the state.
 void Finish(const ContactLaw& law, State& state, CompressionSummary* s) {
@@ -120,6 +100,27 @@ std::string OverlapNote(double max_overlap, const ContactLaw& law) {
 }
 
 }  // namespace
+
+double CheckProtocolInput(const State& state, const ContactLaw& law, bool refuse_overlap, const char* who) {
+  std::string why;
+  if (!state.IsValid(&why)) throw Error(std::string(who) + ": " + why);
+  if (state.packing.size() == 0) throw Error(std::string(who) + ": the packing has no particles");
+  if (!state.packing.box.IsOrthorhombic())
+    throw Error(std::string(who) + ": only orthorhombic boxes are supported");
+  const double phi = state.packing.PackingFraction();
+  if (!(phi > 0.0) || !std::isfinite(phi))
+    throw Error(std::string(who) + ": input packing fraction is not positive");
+  if (law.kind == ContactLaw::kHertz && refuse_overlap) {
+    const EnergyResult r = Evaluate(state.packing, law);
+    if (r.max_overlap > kMaxHertzOverlap) {
+      std::ostringstream s;
+      s << who << ": input overlap delta/R = " << r.max_overlap << " exceeds " << kMaxHertzOverlap
+        << " (Hertz contact law invalid there); start from a less compressed packing";
+      throw Error(s.str());
+    }
+  }
+  return phi;
+}
 
 void ScaleToPhi(Packing& packing, double phi) {
   if (!(phi > 0.0) || !std::isfinite(phi)) throw Error("scale to phi: target must be finite and > 0");
@@ -180,7 +181,7 @@ CompressionSummary CompressToPhi(const CompressToPhiOptions& options, State& sta
   const Clock::time_point t0 = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
-  const double phi0 = CheckInput(state, options.law, options.refuse_large_input_overlap, "compress to phi");
+  const double phi0 = CheckProtocolInput(state, options.law, options.refuse_large_input_overlap, "compress to phi");
   if (options.target_phi < phi0 * (1.0 - 1e-12)) {
     std::ostringstream s;
     s << "compress to phi: target phi " << options.target_phi << " is below the current packing fraction "
@@ -475,7 +476,7 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
   const Clock::time_point t0 = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
-  const double phi0 = CheckInput(state, options.law, options.refuse_large_input_overlap, "compress to pressure");
+  const double phi0 = CheckProtocolInput(state, options.law, options.refuse_large_input_overlap, "compress to pressure");
   const ContactLaw& law = options.law;
   const double pt = options.target_pressure;
   const double R = state.packing.MeanRadius();
@@ -546,7 +547,7 @@ CompressionSummary CompressUniaxial(const CompressUniaxialOptions& options, Stat
   const Clock::time_point t0 = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
-  const double phi0 = CheckInput(state, options.law, options.refuse_large_input_overlap, "compress uniaxial");
+  const double phi0 = CheckProtocolInput(state, options.law, options.refuse_large_input_overlap, "compress uniaxial");
   const ContactLaw& law = options.law;
   const double st = options.target_sigma_zz;
   const double R = state.packing.MeanRadius();
