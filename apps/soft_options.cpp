@@ -1,5 +1,7 @@
 #include "soft_options.h"
 
+#include <cstdio>
+
 #include "jampack/core/error.h"
 
 namespace jampack::app {
@@ -27,6 +29,62 @@ ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double p
   std::string why;
   if (!l.IsValid(&why)) throw Error(why);
   return l;
+}
+
+namespace {
+// The contact law recorded by `compress`/`sweep` (meta.options) or `generate` (meta.options.soft).
+const nlohmann::json* RecordedLaw(const nlohmann::json& meta) {
+  if (!meta.is_object() || !meta.contains("options") || !meta["options"].is_object()) return nullptr;
+  const nlohmann::json& o = meta["options"];
+  if (o.contains("law")) return &o;
+  if (o.contains("soft") && o["soft"].is_object() && o["soft"].contains("law")) return &o["soft"];
+  return nullptr;
+}
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+}  // namespace
+
+void StateLawArgs::AddTo(CLI::App* c) {
+  law_opt_ = c->add_option("--law", law, "Contact law: hertz or harmonic (default: the file's, else hertz)");
+  g_opt_ = c->add_option("--shear-modulus", shear_modulus, "Grain shear modulus G [Pa] (default: the file's, else 29e9)");
+  nu_opt_ = c->add_option("--poisson", poisson, "Grain Poisson ratio (default: the file's, else 0.2)");
+  eps_opt_ = c->add_option("--epsilon", epsilon, "Harmonic energy scale [J] (default: the file's, else 1e-9)");
+}
+
+ContactLaw StateLawArgs::Resolve(const nlohmann::json& meta, std::string* description) const {
+  std::string l = law;
+  double g = shear_modulus, nu = poisson, eps = epsilon;
+  const nlohmann::json* rec = RecordedLaw(meta);
+  bool used = false;
+  if (rec) {
+    auto take = [&](const char* key, const CLI::Option* opt, auto& dst) {
+      if (!(opt && opt->count() > 0) && rec->contains(key)) {
+        try {
+          dst = (*rec)[key].get<std::decay_t<decltype(dst)>>();
+        } catch (const nlohmann::json::exception&) {
+          throw Error(std::string("the file's provenance has a malformed '") + key + "' (give it on the command line)");
+        }
+        used = true;
+      }
+    };
+    take("law", law_opt_, l);
+    take("shear_modulus_pa", g_opt_, g);
+    take("poisson", nu_opt_, nu);
+    take("epsilon_j", eps_opt_, eps);
+  }
+  const ContactLaw result = LawFromOptions(l, g, nu, eps);
+  if (description) {
+    const std::string source = used ? "from the file's provenance" : (rec ? "from the command line" : "defaults / command line");
+    *description = result.kind == ContactLaw::kHertz
+                       ? "hertz (G = " + Num(result.material.shear_modulus) + " Pa, nu = " + Num(result.material.poisson) +
+                             "), " + source
+                       : "harmonic (epsilon = " + Num(result.epsilon) + " J, alpha = 2), " + source;
+  }
+  return result;
 }
 
 ContactLaw SoftArgs::Law() const { return LawFromOptions(law, shear_modulus, poisson, epsilon); }

@@ -39,6 +39,25 @@ CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressu
 // [Pa], Poisson ratio, harmonic energy scale [J]; validated (Error with the option's name).
 ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double poisson, double epsilon);
 
+// Contact-law options of the commands that read a state (moduli, analyze, report, convert --to
+// vtk): a value given on the command line wins, else the law recorded in the state's provenance
+// (by compress, generate or sweep), else the default.
+struct StateLawArgs {
+  std::string law = "hertz";
+  double shear_modulus = 29e9;   // [Pa]
+  double poisson = 0.2;
+  double epsilon = 1e-9;         // harmonic energy scale [J]
+
+  // Adds --law, --shear-modulus, --poisson, --epsilon (remembers which were given).
+  void AddTo(CLI::App* c);
+  // The law for a state with provenance `meta`; *description (if given) reads e.g.
+  // "hertz (G = 2.9e+10 Pa, nu = 0.2), from the file's provenance".
+  ContactLaw Resolve(const nlohmann::json& meta, std::string* description = nullptr) const;
+
+ private:
+  CLI::Option *law_opt_ = nullptr, *g_opt_ = nullptr, *nu_opt_ = nullptr, *eps_opt_ = nullptr;
+};
+
 // The jamming-point figures every command prints and records (sweep.json, compress --phi-c).
 nlohmann::json JammingPointJson(const JammingPointSummary& s);
 
