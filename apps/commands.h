@@ -11,4 +11,5 @@ void AddInfoCommand(CLI::App& app);
 void AddCompressCommand(CLI::App& app);
 void AddSweepCommand(CLI::App& app);
 void AddModuliCommand(CLI::App& app);
+void AddAnalyzeCommand(CLI::App& app);
 }  // namespace jampack::app

@@ -1,11 +1,14 @@
 #include "common.h"
 
+#include "jampack/core/error.h"
+#include "jampack/io/atomic_file.h"
 #include "jampack/version.h"
 
 #include <cstdio>
 #include <ctime>
 #include <iostream>
 #include <mutex>
+#include <sstream>
 
 namespace jampack::app {
 namespace {
@@ -61,6 +64,29 @@ bool LogReporter::OnProgress(const Progress& p) {
     Log(prefix_ + p.stage + ": " + p.line);
   }
   return true;
+}
+
+void WriteCsvTable(const std::string& path, const std::vector<std::string>& comments,
+                   const std::vector<std::string>& columns, const std::vector<std::vector<double>>& rows) {
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    if (rows[r].size() != columns.size()) {
+      std::ostringstream m;
+      m << path << ": row " << r << " has " << rows[r].size() << " values for " << columns.size() << " columns";
+      throw Error(m.str());
+    }
+  WriteFileAtomic(path, [&](std::ostream& os) {
+    for (const std::string& c : comments) os << "# " << c << "\n";
+    for (std::size_t k = 0; k < columns.size(); ++k) os << (k ? "," : "") << columns[k];
+    os << "\n";
+    char buf[32];
+    for (const auto& row : rows) {
+      for (std::size_t k = 0; k < row.size(); ++k) {
+        std::snprintf(buf, sizeof buf, "%.17g", row[k]);
+        os << (k ? "," : "") << buf;
+      }
+      os << "\n";
+    }
+  });
 }
 
 }  // namespace jampack::app

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace jampack::app {
 
@@ -28,6 +29,12 @@ nlohmann::json Provenance();
 // A summary without its timing fields (wall_seconds, events_per_second), for file headers: the
 // same seed and build must give byte-identical files.
 nlohmann::json WithoutTimings(nlohmann::json summary);
+
+// A CSV table, written atomically: each comment line prefixed "# ", then the column names (units
+// in brackets, e.g. "r [m]"), then the rows at full double precision (17 significant digits).
+// Error if a row's length differs from the number of columns.
+void WriteCsvTable(const std::string& path, const std::vector<std::string>& comments,
+                   const std::vector<std::string>& columns, const std::vector<std::vector<double>>& rows);
 
 // Prints progress lines at most every `interval_s` seconds.
 class LogReporter : public Reporter {

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   jampack::app::AddCompressCommand(app);
   jampack::app::AddSweepCommand(app);
   jampack::app::AddModuliCommand(app);
+  jampack::app::AddAnalyzeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,39 @@
+#pragma once
+// The analysis of one state, shared by `jampack analyze` and `jampack report`: computes what
+// the options ask for, writes the tables (CSV with a units header) into a directory and returns
+// the JSON summary (also written there as analysis.json).
+#include "soft_options.h"
+
+#include "jampack/analysis/force_chains.h"
+#include "jampack/analysis/force_statistics.h"
+#include "jampack/core/packing.h"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace jampack::app {
+
+struct AnalyzeArgs {
+  bool forces = false, chains = false, gr = false, sk = false, order = false;  // none given: all
+  StateLawArgs law;
+  ForceStatisticsOptions force_stats;
+  ForceChainOptions chain_options;
+  std::string axis = "z";        // chains: direction of "down"
+  double gr_bin = 0.002;         // g(r) bin width [mean diameters]
+  double gr_rmax = 3.0;          // g(r) range [mean diameters]
+  int sk_grid = 128;             // FFT grid points per side for S(k)
+  double bond_cutoff = 1.2;      // Q4/Q6 bonds: r < cutoff (R_i + R_j)
+
+  void AddTo(CLI::App* c);       // the analysis options (not the input/output)
+  void SelectAllIfNoneGiven();
+  nlohmann::json ToJson() const;
+};
+
+// Runs the analysis of `state` (read from `source`, for messages and provenance) and writes
+// the tables and analysis.json into `dir` (created if missing). Throws Error on bad input.
+nlohmann::json AnalyzeState(const State& state, const std::string& source, AnalyzeArgs args,
+                            const std::string& dir);
+
+}  // namespace jampack::app

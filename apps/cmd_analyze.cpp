@@ -1,0 +1,307 @@
+// jampack analyze: force statistics, force chains, structure and order of one state. Tables go
+// to the output directory (CSV with units), the summary to analysis.json (and stdout with --json).
+//
+//   forces_normal_linear.csv, forces_normal_log.csv   P(f/<f>) of the normal contact forces
+//   forces_tangential_*.csv, forces_total_*.csv       the same when the state carries tangential forces
+//   coordination.csv                                   contact-number distribution
+//   chains.csv, chain_segments.csv                     percolating force chains (and their geometry)
+//   particles.csv                                      per grain: radius, coordination, rattler, chain, q4, q6
+#include "analyze.h"
+#include "commands.h"
+#include "common.h"
+
+#include "jampack/analysis/bond_order.h"
+#include "jampack/analysis/contacts.h"
+#include "jampack/core/error.h"
+#include "jampack/io/atomic_file.h"
+#include "jampack/io/formats.h"
+#include "jampack/stiffness/moduli.h"
+
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+namespace jampack::app {
+namespace fs = std::filesystem;
+
+namespace {
+
+nlohmann::json FitJson(const ForceFit& f) {
+  if (!f.valid) return {{"valid", false}, {"bins", f.bins}};
+  return {{"valid", true}, {"amplitude", f.amplitude}, {"rate", f.rate}, {"centre", f.centre},
+          {"width", f.width}, {"reduced_chi2", std::isfinite(f.quality) ? nlohmann::json(f.quality) : nlohmann::json()},
+          {"bins", f.bins}};
+}
+
+void WriteHistogram(const ForceHistogram& h, const std::string& path, const std::string& what,
+                    const std::string& provenance) {
+  std::vector<std::vector<double>> rows;
+  for (std::size_t k = 0; k < h.count.size(); ++k)
+    rows.push_back({h.lo[k], h.hi[k], h.centre[k], h.density[k], static_cast<double>(h.count[k])});
+  WriteCsvTable(path, {"jampack analyze: " + what + "; x = f/<f>, P normalised over all contacts", provenance},
+                {"x_lo [1]", "x_hi [1]", "x [1]", "P [1]", "count [1]"}, rows);
+}
+
+// Statistics of one kind of force: JSON summary and its two histogram tables.
+nlohmann::json ForceBlock(const std::vector<double>& f, const ForceStatisticsOptions& o, const std::string& kind,
+                          const fs::path& dir, const std::string& provenance) {
+  const ForceStatistics st = ComputeForceStatistics(f, o);
+  WriteHistogram(st.linear, (dir / ("forces_" + kind + "_linear.csv")).string(), kind + " forces, linear bins", provenance);
+  WriteHistogram(st.log, (dir / ("forces_" + kind + "_log.csv")).string(), kind + " forces, logarithmic bins", provenance);
+  return {{"contacts", st.m},
+          {"mean_n", st.mean},
+          {"max_n", st.max},
+          {"f2_over_f_squared", st.ratio},
+          {"participation", st.participation},
+          {"exponential_tail", FitJson(st.exponential)},
+          {"gaussian", FitJson(st.gaussian)},
+          {"better_fit", st.BetterFit()}};
+}
+
+int AxisIndex(const std::string& a) {
+  if (a == "x") return 0;
+  if (a == "y") return 1;
+  if (a == "z") return 2;
+  throw Error("--axis '" + a + "': use x, y or z");
+}
+
+}  // namespace
+
+void AnalyzeArgs::AddTo(CLI::App* c) {
+  c->add_flag("--forces", forces, "Force statistics: P(f/<f>) (linear and log bins), exponential and Gaussian fits, Pi");
+  c->add_flag("--chains", chains, "Percolating force chains (seed paper's rule) along --axis");
+  c->add_flag("--order", order, "Bond orientational order Q4, Q6 (global and local) and contact-number distribution");
+  c->add_option("--axis", axis, "Force chains: direction of 'down' (x, y or z; default z)");
+  c->add_option("--layer", chain_options.layer, "Force chains: top/bottom layer thickness [mean diameters] (default 1)");
+  c->add_option("--bins", force_stats.linear_bins, "P(f): linear bins (default 25)");
+  c->add_option("--fmax", force_stats.linear_max, "P(f): linear bins cover [0, fmax <f>) (default 5)");
+  c->add_option("--log-bins", force_stats.log_bins, "P(f): logarithmic bins (default 20)");
+  c->add_option("--tail-from", force_stats.tail_from, "P(f): exponential fit over f/<f> >= this (default 1)");
+  c->add_option("--bond-cutoff", bond_cutoff, "Q4/Q6: bond when r < cutoff (R_i + R_j) (default 1.2)");
+  law.AddTo(c);
+}
+
+void AnalyzeArgs::SelectAllIfNoneGiven() {
+  if (!(forces || chains || gr || sk || order)) forces = chains = gr = sk = order = true;
+}
+
+nlohmann::json AnalyzeArgs::ToJson() const {
+  return {{"forces", forces},
+          {"chains", chains},
+          {"gr", gr},
+          {"sk", sk},
+          {"order", order},
+          {"axis", axis},
+          {"layer_diameters", chain_options.layer},
+          {"bins", force_stats.linear_bins},
+          {"fmax", force_stats.linear_max},
+          {"log_bins", force_stats.log_bins},
+          {"tail_from", force_stats.tail_from},
+          {"bond_cutoff", bond_cutoff}};
+}
+
+nlohmann::json AnalyzeState(const State& state, const std::string& source, AnalyzeArgs args, const std::string& dir) {
+  args.SelectAllIfNoneGiven();
+  args.chain_options.axis = AxisIndex(args.axis);
+  std::string why;
+  if (!args.force_stats.IsValid(&why)) throw Error(why);
+  if (!args.chain_options.IsValid(&why)) throw Error(why);
+  if (!state.packing.IsValid(&why)) throw Error(source + ": " + why);
+  const Packing& p = state.packing;
+  const std::size_t n = p.size();
+
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) throw Error("cannot create output directory " + dir + ": " + ec.message());
+  const fs::path out(dir);
+
+  nlohmann::json j;
+  j["provenance"] = Provenance();
+  j["input"] = source;
+  j["input_meta"] = state.meta;
+  j["options"] = args.ToJson();
+  const std::string provenance = "input " + source + "; " + Provenance()["program"].get<std::string>() + " " +
+                                 Provenance()["version"].get<std::string>() + " (" +
+                                 Provenance()["git"].get<std::string>() + ")";
+  std::string law_text;
+  const ContactLaw law = args.law.Resolve(state.meta, &law_text);
+  j["law"] = law_text;
+
+  // The force-bearing contact network, its stress, coordination and rattlers.
+  const std::vector<PairContact> contacts = ForceContacts(p, law);
+  if (contacts.empty())
+    throw Error(source + ": no overlapping contacts under the " + law_text +
+                " (a hard-sphere state? compress it first, e.g. jampack compress --pressure)");
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  std::vector<int> degree(n, 0);
+  Mat3 sigma = Mat3::Zero();
+  std::vector<double> fn;
+  for (const PairContact& c : contacts) {
+    pairs.push_back({c.i, c.j});
+    ++degree[c.i];
+    ++degree[c.j];
+    const Vec3 f = c.normal_force * c.branch / c.branch.norm();
+    sigma += f * c.branch.transpose();
+    fn.push_back(c.normal_force);
+  }
+  sigma /= p.box.Volume();
+  const std::vector<char> rattler = RecursiveRattlers(n, pairs, 4);
+  std::size_t n_rattlers = 0;
+  for (char r : rattler) n_rattlers += r;
+  j["n"] = n;
+  j["phi"] = p.PackingFraction();
+  j["contacts"] = contacts.size();
+  j["z_mean"] = 2.0 * contacts.size() / static_cast<double>(n);
+  j["rattler_fraction"] = static_cast<double>(n_rattlers) / static_cast<double>(n);
+  j["pressure_pa"] = sigma.trace() / 3.0;
+  j["sigma_pa"] = {{sigma(0, 0), sigma(0, 1), sigma(0, 2)}, {sigma(1, 0), sigma(1, 1), sigma(1, 2)},
+                   {sigma(2, 0), sigma(2, 1), sigma(2, 2)}};
+  j["residual_force"] = ResidualForce(contacts, n);
+
+  if (args.forces) {
+    nlohmann::json fj;
+    fj["normal"] = ForceBlock(fn, args.force_stats, "normal", out, provenance);
+    // Tangential forces exist only in states that carry them (frictional stages, imports).
+    std::vector<double> ft, ftot;
+    for (const Contact& c : state.contacts) {
+      ft.push_back(c.tangential.norm());
+      ftot.push_back(std::hypot(c.normal_force, c.tangential.norm()));
+    }
+    bool any_tangential = false;
+    for (double v : ft) any_tangential = any_tangential || v > 0.0;
+    if (any_tangential) {
+      fj["tangential"] = ForceBlock(ft, args.force_stats, "tangential", out, provenance);
+      fj["total"] = ForceBlock(ftot, args.force_stats, "total", out, provenance);
+    } else {
+      fj["tangential"] = nullptr;
+      fj["note"] = "no tangential forces in this state (frictionless): normal = total";
+    }
+    j["forces"] = fj;
+  }
+
+  std::vector<char> on_chain(n, 0);
+  if (args.chains) {
+    const ForceChains fc = FindForceChains(p, contacts, fn, args.chain_options);
+    on_chain = fc.on_chain;
+    std::vector<std::vector<double>> rows, segments;
+    for (std::size_t k = 0; k < fc.chains.size(); ++k) {
+      const ForceChain& ch = fc.chains[k];
+      rows.push_back({static_cast<double>(k), static_cast<double>(ch.grains.front()), static_cast<double>(ch.grains.size()),
+                      ch.total_force, ch.mean_force});
+      // Unwrapped geometry: start at the wrapped top grain, add the branch vectors followed.
+      Vec3 x = p.box.Wrap(p.position[ch.grains.front()]);
+      for (std::size_t s = 0; s < ch.contacts.size(); ++s) {
+        const PairContact& c = contacts[ch.contacts[s]];
+        const Vec3 d = (c.i == ch.grains[s]) ? Vec3(c.branch) : Vec3(-c.branch);
+        const Vec3 y = x + d;
+        segments.push_back({static_cast<double>(k), x(0), x(1), x(2), y(0), y(1), y(2), fn[ch.contacts[s]],
+                            ch.total_force});
+        x = y;
+      }
+    }
+    WriteCsvTable((out / "chains.csv").string(), {"jampack analyze: percolating force chains along " + args.axis, provenance},
+                  {"chain [1]", "top_grain [1]", "grains [1]", "total_force [N]", "mean_force [N]"}, rows);
+    WriteCsvTable((out / "chain_segments.csv").string(),
+                  {"jampack analyze: force-chain segments, unwrapped from the top grain", provenance},
+                  {"chain [1]", "x1 [m]", "y1 [m]", "z1 [m]", "x2 [m]", "y2 [m]", "z2 [m]", "force [N]",
+                   "chain_total_force [N]"},
+                  segments);
+    j["chains"] = {{"axis", args.axis},
+                   {"count", fc.chains.size()},
+                   {"top_grains", fc.top_grains},
+                   {"mean_length_grains", fc.mean_length},
+                   {"grain_fraction", fc.grain_fraction},
+                   {"load_fraction", fc.load_fraction},
+                   {"chain_grains", fc.chain_grains},
+                   {"chain_contacts", fc.chain_contacts}};
+  }
+
+  BondOrder bo;
+  if (args.order) {
+    BondOrderOptions bopt;
+    bopt.cutoff_factor = args.bond_cutoff;
+    bo = ComputeBondOrder(p, bopt);
+    j["order"] = {{"q4", bo.q4}, {"q6", bo.q6}, {"mean_local_q4", bo.mean_local_q4},
+                  {"mean_local_q6", bo.mean_local_q6}, {"bonds", bo.bonds}, {"bond_cutoff", args.bond_cutoff}};
+    int zmax = 0;
+    for (int d : degree) zmax = std::max(zmax, d);
+    std::vector<double> all(zmax + 1, 0.0), kept(zmax + 1, 0.0);
+    std::size_t n_kept = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      all[degree[i]] += 1.0;
+      if (!rattler[i]) {
+        kept[degree[i]] += 1.0;
+        ++n_kept;
+      }
+    }
+    std::vector<std::vector<double>> rows;
+    nlohmann::json dist = nlohmann::json::object();
+    for (int z = 0; z <= zmax; ++z) {
+      rows.push_back({static_cast<double>(z), all[z], all[z] / n, kept[z], n_kept ? kept[z] / n_kept : 0.0});
+      if (all[z] > 0) dist[std::to_string(z)] = all[z] / n;
+    }
+    WriteCsvTable((out / "coordination.csv").string(),
+                  {"jampack analyze: contact-number distribution (force-bearing contacts)", provenance},
+                  {"z [1]", "grains [1]", "fraction [1]", "nonrattler_grains [1]", "nonrattler_fraction [1]"}, rows);
+    j["coordination_distribution"] = dist;
+  }
+
+  // Per-grain table (OVITO/ParaView users join it on the index).
+  {
+    std::vector<std::vector<double>> rows;
+    for (std::size_t i = 0; i < n; ++i)
+      rows.push_back({static_cast<double>(i), p.radius[i], static_cast<double>(degree[i]), static_cast<double>(rattler[i]),
+                      static_cast<double>(on_chain[i]), args.order ? bo.local_q4[i] : 0.0,
+                      args.order ? bo.local_q6[i] : 0.0});
+    WriteCsvTable((out / "particles.csv").string(), {"jampack analyze: per grain (q4, q6 are 0 without --order)", provenance},
+                  {"id [1]", "radius [m]", "coordination [1]", "rattler [1]", "chain [1]", "q4 [1]", "q6 [1]"}, rows);
+  }
+
+  WriteFileAtomic((out / "analysis.json").string(), [&](std::ostream& os) { os << j.dump(2) << "\n"; });
+  return j;
+}
+
+namespace {
+
+struct AnalyzeCommandArgs {
+  std::string input, output;
+  bool json = false;
+  AnalyzeArgs analysis;
+};
+
+void RunAnalyze(const AnalyzeCommandArgs& a) {
+  const State state = ReadAnyState(a.input);
+  std::string dir = a.output;
+  if (dir.empty()) dir = (fs::path(a.input).parent_path() / (fs::path(a.input).stem().string() + "-analysis")).string();
+  const nlohmann::json j = AnalyzeState(state, a.input, a.analysis, dir);
+  std::string line = "analyze: " + a.input + ": N = " + std::to_string(j["n"].get<std::size_t>()) + ", " +
+                     std::to_string(j["contacts"].get<std::size_t>()) + " contacts";
+  if (j.contains("forces")) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, ", Pi = %.4f, <f^2>/<f>^2 = %.4f, P(f) closer to %s",
+                  j["forces"]["normal"]["participation"].get<double>(), j["forces"]["normal"]["f2_over_f_squared"].get<double>(),
+                  j["forces"]["normal"]["better_fit"].get<std::string>().c_str());
+    line += buf;
+  }
+  if (j.contains("chains")) line += ", " + std::to_string(j["chains"]["count"].get<std::size_t>()) + " spanning chains";
+  Log(line);
+  Log("analyze: tables and analysis.json in " + dir);
+  if (a.json) std::cout << j.dump(2) << std::endl;
+}
+
+}  // namespace
+
+void AddAnalyzeCommand(CLI::App& app) {
+  auto a = std::make_shared<AnalyzeCommandArgs>();
+  CLI::App* c = app.add_subcommand(
+      "analyze", "Analysis of a state: force statistics and participation number, force chains, g(r), S(k), Q4/Q6 "
+                 "(no selection: all)");
+  c->add_option("input", a->input, "State (.jpk, .xyz, .data) with overlapping contacts")->required();
+  c->add_option("-o,--output", a->output, "Output directory (default: <input stem>-analysis next to the input)");
+  c->add_flag("--json", a->json, "Print the summary as JSON on stdout");
+  a->analysis.AddTo(c);
+  c->callback([a] { RunAnalyze(*a); });
+}
+
+}  // namespace jampack::app
