@@ -48,6 +48,8 @@ file(GLOB JAMPACK_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps
 add_executable(jampack ${JAMPACK_APP_SOURCES})
 target_link_libraries(jampack PRIVATE jampack_lib CLI11::CLI11)
 target_compile_options(jampack PRIVATE -Wall -Wextra)
+# `jampack report` runs scripts/report.py from the source tree (or $JAMPACK_SCRIPTS).
+target_compile_definitions(jampack PRIVATE JAMPACK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(JAMPACK_BUILD_TESTS)
   enable_testing()

@@ -12,4 +12,5 @@ void AddCompressCommand(CLI::App& app);
 void AddSweepCommand(CLI::App& app);
 void AddModuliCommand(CLI::App& app);
 void AddAnalyzeCommand(CLI::App& app);
+void AddReportCommand(CLI::App& app);
 }  // namespace jampack::app

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   jampack::app::AddSweepCommand(app);
   jampack::app::AddModuliCommand(app);
   jampack::app::AddAnalyzeCommand(app);
+  jampack::app::AddReportCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,158 @@
+// jampack report: the seed paper's figures from a sweep directory (jampack sweep -o DIR).
+//
+// For every packing of the sweep (DIR itself, or DIR/seed-NNNN/ of an ensemble) and every state
+// in it (jammed.jpk, step-KK.jpk), runs the force analysis (statistics and chains) into
+// OUT/data/<packing>/<state>/, writes OUT/data/index.json listing them with the sweep's fits,
+// then draws the figures with scripts/report.py (Debian's python3-matplotlib):
+//   fig1_stress_coordination.png/.svg   p(phi - phi_c) and Z'(phi) with the fits and phi_c
+//   fig2_force_distribution.png/.svg    P(f/<f>) at several stresses with exponential / Gaussian fits
+//   fig2_participation.png/.svg         Pi(p)
+//   fig3_force_chains.png/.svg          percolating force chains, lowest and highest stress, coloured by force
+//   report.md, report.html              the fitted numbers next to the paper's
+#include "analyze.h"
+#include "commands.h"
+#include "common.h"
+
+#include "jampack/core/error.h"
+#include "jampack/io/atomic_file.h"
+#include "jampack/io/formats.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#ifndef JAMPACK_SOURCE_DIR
+#define JAMPACK_SOURCE_DIR "."
+#endif
+
+namespace jampack::app {
+namespace {
+namespace fs = std::filesystem;
+
+struct ReportArgs {
+  std::string input, output = "report";
+  std::string python;          // default: /usr/bin/python3 if present, else python3
+  std::string script;          // default: $JAMPACK_SCRIPTS/report.py or the source tree's scripts/report.py
+  AnalyzeArgs analysis;
+};
+
+nlohmann::json ReadJson(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": not valid JSON (" + e.what() + ")");
+  }
+}
+
+// The packings of a sweep directory: DIR itself (it has sweep.json) or its seed-*/ subdirectories.
+std::vector<fs::path> SweepPackings(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a directory (give the output directory of jampack sweep)");
+  if (fs::exists(dir / "sweep.json")) return {dir};
+  std::vector<fs::path> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_directory() && e.path().filename().string().rfind("seed-", 0) == 0 && fs::exists(e.path() / "sweep.json"))
+      out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  if (out.empty()) throw Error(dir.string() + ": no sweep.json here or in seed-*/ (is it a jampack sweep directory?)");
+  return out;
+}
+
+// The states of one packing in order: jammed.jpk then step-KK.jpk.
+std::vector<fs::path> SweepStates(const fs::path& dir) {
+  std::vector<fs::path> steps;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("step-", 0) == 0 && e.path().extension() == ".jpk") steps.push_back(e.path());
+  }
+  std::sort(steps.begin(), steps.end());
+  if (fs::exists(dir / "jammed.jpk")) steps.insert(steps.begin(), dir / "jammed.jpk");
+  return steps;
+}
+
+std::string DefaultPython() { return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3"; }
+
+std::string DefaultScript() {
+  if (const char* env = std::getenv("JAMPACK_SCRIPTS")) return (fs::path(env) / "report.py").string();
+  return (fs::path(JAMPACK_SOURCE_DIR) / "scripts" / "report.py").string();
+}
+
+std::string Quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+void RunReport(const ReportArgs& a) {
+  const fs::path in(a.input), out(a.output);
+  const std::vector<fs::path> packings = SweepPackings(in);
+  const std::string script = a.script.empty() ? DefaultScript() : a.script;
+  if (!fs::exists(script)) throw Error("report script " + script + " not found (set JAMPACK_SCRIPTS or --script)");
+  std::error_code ec;
+  fs::create_directories(out / "data", ec);
+  if (ec || !fs::is_directory(out)) throw Error("cannot create output directory " + out.string() + ": " + ec.message());
+
+  AnalyzeArgs analysis = a.analysis;
+  analysis.forces = analysis.chains = true;  // the figures need both
+  nlohmann::json index;
+  index["provenance"] = Provenance();
+  index["sweep_dir"] = fs::absolute(in).string();
+  index["packings"] = nlohmann::json::array();
+  for (const fs::path& pk : packings) {
+    const std::string name = pk == in ? std::string("packing") : pk.filename().string();
+    nlohmann::json pj;
+    pj["name"] = name;
+    pj["sweep_json"] = fs::absolute(pk / "sweep.json").string();
+    const nlohmann::json sweep = ReadJson(pk / "sweep.json");
+    pj["phi_c"] = sweep.value("phi_c", nlohmann::json());
+    pj["states"] = nlohmann::json::array();
+    const std::vector<fs::path> states = SweepStates(pk);
+    if (states.empty()) throw Error(pk.string() + ": no states (jammed.jpk, step-KK.jpk); was the sweep run with --no-states?");
+    for (const fs::path& st : states) {
+      const fs::path dir = out / "data" / name / st.stem();
+      const nlohmann::json j = AnalyzeState(ReadAnyState(st.string()), st.string(), analysis, dir.string());
+      pj["states"].push_back({{"state", st.string()},
+                              {"analysis", fs::absolute(dir).string()},
+                              {"phi", j["phi"]},
+                              {"pressure_pa", j["pressure_pa"]},
+                              {"sigma_zz_pa", j["sigma_pa"][2][2]},
+                              {"z_mean", j["z_mean"]},
+                              {"participation", j["forces"]["normal"]["participation"]},
+                              {"better_fit", j["forces"]["normal"]["better_fit"]},
+                              {"chains", j["chains"]["count"]}});
+    }
+    Log("report: " + name + ": analysed " + std::to_string(states.size()) + " states");
+    index["packings"].push_back(pj);
+  }
+  const fs::path index_path = out / "data" / "index.json";
+  WriteFileAtomic(index_path.string(), [&](std::ostream& os) { os << index.dump(2) << "\n"; });
+
+  const std::string python = a.python.empty() ? DefaultPython() : a.python;
+  const std::string cmd = Quote(python) + " " + Quote(script) + " " + Quote(index_path.string()) + " " + Quote(out.string());
+  Log("report: drawing figures: " + cmd);
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0)
+    throw Error("report: the figure script failed (exit status " + std::to_string(rc) + "): " + cmd +
+                " (needs python3-matplotlib: bash scripts/setup.sh installs it)");
+  Log("report: " + (out / "report.md").string() + " and figures in " + out.string());
+}
+
+}  // namespace
+
+void AddReportCommand(CLI::App& app) {
+  auto a = std::make_shared<ReportArgs>();
+  CLI::App* c = app.add_subcommand(
+      "report", "The seed paper's figures (stress and coordination vs phi, P(f), participation number, force chains) "
+                "and a one-page report from a sweep directory");
+  c->add_option("input", a->input, "Sweep directory (jampack sweep -o DIR): one packing or an ensemble of seed-*/")->required();
+  c->add_option("-o,--output", a->output, "Output directory (default report)");
+  c->add_option("--python", a->python, "Python interpreter with matplotlib (default /usr/bin/python3)");
+  c->add_option("--script", a->script, "Figure script (default scripts/report.py of the source tree, or $JAMPACK_SCRIPTS)");
+  a->analysis.AddTo(c);
+  c->callback([a] { RunReport(*a); });
+}
+
+}  // namespace jampack::app
