@@ -12,6 +12,7 @@
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 
+#include "support/expect_error.h"
 #include "support/lattice.h"
 
 #include <gtest/gtest.h>
@@ -179,14 +180,7 @@ TEST(Protocols, PressureIncreasesAlongLadder) {
   }
 }
 
-void ExpectThrowWith(const std::function<void()>& f, const std::string& needle) {
-  try {
-    f();
-    ADD_FAILURE() << "expected an Error mentioning '" << needle << "'";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-  }
-}
+using testing_support::ExpectThrowWith;
 
 TEST(Protocols, BadInputsThrowClearly) {
   State base;

@@ -9,6 +9,7 @@
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 #include "jampack/hard/lubachevsky_stillinger.h"
+#include "support/expect_error.h"
 #include "support/lattice.h"
 
 #include <gtest/gtest.h>
@@ -40,15 +41,7 @@ Packing Rsa(std::size_t n, std::uint64_t seed) {
   return MakeRandomGas(std::vector<double>(n, 1e-3), 0.3, seed).packing;
 }
 
-template <class F>
-void ExpectThrowsWith(F f, const std::string& part) {
-  try {
-    f();
-    ADD_FAILURE() << "no Error thrown, expected one containing '" << part << "'";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-  }
-}
+using testing_support::ExpectThrowWith;
 
 // ---------------------------------------------------------------------------------------------
 // g(r)
@@ -348,7 +341,7 @@ TEST(StructureFactor, FccBraggPeaksFftMatchWindowPrediction) {
 // FFT route against the direct sum
 
 TEST(StructureFactor, FftAgreesWithDirectBelowHalfNyquist) {
-  // RSA to phi = 0.3 (structured: S(k_min) ~ 0.1, a peak near k d ~ 7). M = 128: half the grid
+  // RSA to phi = 0.3 (structured: S(k_min) ~ 0.05, a peak near k d ~ 7). M = 128: half the grid
   // Nyquist is 32 (2 pi / L); both routes see the same vectors in every complete shell, so the
   // difference is the assignment's aliasing alone, <= 1.5 % at half Nyquist for CIC.
   const Packing p = Rsa(2000, 7);
@@ -396,18 +389,18 @@ TEST(StructureFactor, Reproducible) {
 TEST(Structure, BadInputThrows) {
   const Packing good = Rsa(300, 1);
   Packing empty;
-  ExpectThrowsWith([&] { ComputeRadialDistribution(empty); }, "N = 0");
-  ExpectThrowsWith([&] { ComputeStructureFactor(empty); }, "N = 0");
+  ExpectThrowWith([&] { ComputeRadialDistribution(empty); }, "N = 0");
+  ExpectThrowWith([&] { ComputeStructureFactor(empty); }, "N = 0");
   Packing bad = good;
   bad.radius[7] = std::nan("");
-  ExpectThrowsWith([&] { ComputeRadialDistribution(bad); }, "particle 7");
-  ExpectThrowsWith([&] { ComputeStructureFactor(bad); }, "particle 7");
+  ExpectThrowWith([&] { ComputeRadialDistribution(bad); }, "particle 7");
+  ExpectThrowWith([&] { ComputeStructureFactor(bad); }, "particle 7");
   Packing tri = good;
   Mat3 h = tri.box.h();
   h(0, 1) = 0.1 * h(0, 0);
   tri.box = Box::FromMatrix(h);
-  ExpectThrowsWith([&] { ComputeRadialDistribution(tri); }, "orthorhombic");
-  ExpectThrowsWith([&] { ComputeStructureFactor(tri); }, "orthorhombic");
+  ExpectThrowWith([&] { ComputeRadialDistribution(tri); }, "orthorhombic");
+  ExpectThrowWith([&] { ComputeStructureFactor(tri); }, "orthorhombic");
 
   auto gr = [&](double bin, double rmax) {
     RadialDistributionOptions o;
@@ -415,12 +408,12 @@ TEST(Structure, BadInputThrows) {
     o.r_max = rmax;
     return ComputeRadialDistribution(good, o);
   };
-  ExpectThrowsWith([&] { gr(0, 3); }, "bin width");
-  ExpectThrowsWith([&] { gr(std::nan(""), 3); }, "bin width");
-  ExpectThrowsWith([&] { gr(0.01, -1); }, "r_max");
-  ExpectThrowsWith([&] { gr(0.01, INFINITY); }, "r_max");
-  ExpectThrowsWith([&] { gr(1e-9, 3); }, "exceeds the limit");
-  ExpectThrowsWith([&] { gr(0.01, 100); }, "half the shortest box length");
+  ExpectThrowWith([&] { gr(0, 3); }, "bin width");
+  ExpectThrowWith([&] { gr(std::nan(""), 3); }, "bin width");
+  ExpectThrowWith([&] { gr(0.01, -1); }, "r_max");
+  ExpectThrowWith([&] { gr(0.01, INFINITY); }, "r_max");
+  ExpectThrowWith([&] { gr(1e-9, 3); }, "exceeds the limit");
+  ExpectThrowWith([&] { gr(0.01, 100); }, "half the shortest box length");
 
   auto sk = [&](auto edit) {
     StructureFactorOptions o;
@@ -428,16 +421,16 @@ TEST(Structure, BadInputThrows) {
     edit(o);
     return ComputeStructureFactor(good, o);
   };
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.grid = 7; }); }, "FFT grid");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.grid = 6; }); }, "FFT grid");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.grid = 33; }); }, "FFT grid");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.k_max = std::nan(""); }); }, "k_max");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.k_max = 0.5; }); }, "k_max");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.k_max = 1e6; }); }, "wave vectors");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.bin_width = 0; }); }, "shell width");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.fit_shells = 1; }); }, "at least 2 shells");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.k_max = 2; }); }, "raise k_max");
-  ExpectThrowsWith([&] { sk([](StructureFactorOptions& o) { o.window = static_cast<MassAssignment>(5); }); },
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.grid = 7; }); }, "FFT grid");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.grid = 6; }); }, "FFT grid");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.grid = 33; }); }, "FFT grid");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.k_max = std::nan(""); }); }, "k_max");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.k_max = 0.5; }); }, "k_max");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.k_max = 1e6; }); }, "wave vectors");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.bin_width = 0; }); }, "shell width");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.fit_shells = 1; }); }, "at least 2 shells");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.k_max = 2; }); }, "raise k_max");
+  ExpectThrowWith([&] { sk([](StructureFactorOptions& o) { o.window = static_cast<MassAssignment>(5); }); },
                    "window");
   // The defaults are valid.
   std::string why;

@@ -16,6 +16,7 @@
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 
+#include "support/expect_error.h"
 #include "support/lattice.h"
 
 #include <gtest/gtest.h>
@@ -223,14 +224,7 @@ TEST(Uniaxial, ScaleZToTouchesOnlyZ) {
   EXPECT_THROW(ScaleZTo(p, std::numeric_limits<double>::quiet_NaN()), Error);
 }
 
-void ExpectThrowWith(const std::function<void()>& f, const std::string& needle) {
-  try {
-    f();
-    ADD_FAILURE() << "expected an Error mentioning '" << needle << "'";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-  }
-}
+using testing_support::ExpectThrowWith;
 
 void ExpectInvalid(const CompressUniaxialOptions& o, const std::string& needle) {
   std::string why;
