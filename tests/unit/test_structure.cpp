@@ -371,6 +371,28 @@ TEST(StructureFactor, FftAgreesWithDirectBelowHalfNyquist) {
   }
 }
 
+TEST(StructureFactor, FftAgreesWithDirectInOrthorhombicBox) {
+  // The same RSA packing stretched to Lx : Ly : Lz = 1.3 : 1 : 0.8 (a different grid spacing per
+  // axis). Half the Nyquist pi M / (2 L_max) is 32 * 0.8 / 1.3 = 19.7 (2 pi / L_min).
+  Packing p = Rsa(2000, 8);
+  const double L = p.box.Lengths()[0];
+  p.box = Box::Orthorhombic(1.3 * L, L, 0.8 * L);
+  for (Vec3& x : p.position) x = Vec3(1.3 * x[0], x[1], 0.8 * x[2]);
+  StructureFactorOptions o;
+  o.k_max = 20;
+  o.grid = 128;
+  const StructureFactor s = ComputeStructureFactor(p, o);
+  EXPECT_NEAR(s.k_min, 2 * M_PI / (1.3 * L), 1e-12 * s.k_min);
+  std::size_t compared = 0;
+  for (std::size_t b = 0; b < s.direct.k.size() && b < s.fft.k.size(); ++b) {
+    if (s.direct.k[b] + s.bin_width > 0.5 * s.fft_nyquist) break;
+    ASSERT_EQ(s.direct.count[b], s.fft.count[b]);
+    EXPECT_NEAR(s.fft.s[b] / s.direct.s[b], 1.0, 0.02) << "k = " << s.direct.k[b];
+    ++compared;
+  }
+  EXPECT_GE(compared, 15u);
+}
+
 TEST(StructureFactor, Reproducible) {
   const Packing p = Rsa(400, 9);
   StructureFactorOptions o;

@@ -87,7 +87,7 @@ const char* MassAssignmentName(MassAssignment w);  // "CIC" or "TSC"
 struct StructureFactorOptions {
   // Direct sum over every reciprocal-lattice vector with 0 < |k| <= k_max, k_max in units of
   // 2 pi / L_min. Cost ~ N (2 pi / 3) (k_max L / 2 pi)^3 complex multiply-adds: the default 10
-  // (about 2100 vectors in a cubic box) covers the small-k figures in ~0.2 s per 10^5 particles.
+  // (about 2100 vectors in a cubic box) covers the small-k figures in ~0.4 s per 10^5 particles.
   // Raise it to compare with the FFT route at larger k.
   double k_max = 10.0;
   // Shell width dk in units of 2 pi / L_min (shells centred on multiples of dk), both routes.
