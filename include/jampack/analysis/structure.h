@@ -49,7 +49,8 @@ struct RadialDistributionOptions {
   // Largest distance in units of d; must be <= half the shortest box length. Bins cover
   // [0, floor(r_max / bin_width) * bin_width): a last partial bin is dropped.
   double r_max = 3.0;
-  // Empty if valid, else a one-line reason (bin width and r_max finite and > 0, bin_width <= r_max).
+  // True if valid (bin width and r_max finite and > 0, bin_width <= r_max), else false with a
+  // one-line reason in *why.
   bool IsValid(std::string* why) const;
 };
 
@@ -100,7 +101,7 @@ struct StructureFactorOptions {
   int fit_shells = 5;
   // Skip the FFT route (fft_* left empty) when only the direct sum is wanted.
   bool fft = true;
-  // Empty if valid, else a one-line reason.
+  // True if valid, else false with a one-line reason in *why.
   bool IsValid(std::string* why) const;
 };
 
