@@ -6,6 +6,7 @@
 
 #include "jampack/analysis/force_chains.h"
 #include "jampack/analysis/force_statistics.h"
+#include "jampack/analysis/structure.h"
 #include "jampack/core/packing.h"
 
 #include <CLI/CLI.hpp>
@@ -21,9 +22,10 @@ struct AnalyzeArgs {
   ForceStatisticsOptions force_stats;
   ForceChainOptions chain_options;
   std::string axis = "z";        // chains: direction of "down"
-  double gr_bin = 0.002;         // g(r) bin width [mean diameters]
-  double gr_rmax = 3.0;          // g(r) range [mean diameters]
-  int sk_grid = 128;             // FFT grid points per side for S(k)
+  RadialDistributionOptions gr_options;  // bin 0.002 d, r_max 3 d (clamped to L/2 unless given)
+  bool gr_rmax_given = false;
+  StructureFactorOptions sk_options;     // k_max 10 (2 pi/L), grid 128, CIC
+  std::string sk_window = "cic";
   double bond_cutoff = 1.2;      // Q4/Q6 bonds: r < cutoff (R_i + R_j)
 
   void AddTo(CLI::App* c);       // the analysis options (not the input/output)

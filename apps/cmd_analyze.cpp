@@ -71,6 +71,8 @@ int AxisIndex(const std::string& a) {
 void AnalyzeArgs::AddTo(CLI::App* c) {
   c->add_flag("--forces", forces, "Force statistics: P(f/<f>) (linear and log bins), exponential and Gaussian fits, Pi");
   c->add_flag("--chains", chains, "Percolating force chains (seed paper's rule) along --axis");
+  c->add_flag("--gr", gr, "Radial distribution g(r) with the contact peak and the split second peak");
+  c->add_flag("--sk", sk, "Structure factor S(k): direct sum at small k and FFT on a density grid; S(k_min), small-k slope");
   c->add_flag("--order", order, "Bond orientational order Q4, Q6 (global and local) and contact-number distribution");
   c->add_option("--axis", axis, "Force chains: direction of 'down' (x, y or z; default z)");
   c->add_option("--layer", chain_options.layer, "Force chains: top/bottom layer thickness [mean diameters] (default 1)");
@@ -78,6 +80,12 @@ void AnalyzeArgs::AddTo(CLI::App* c) {
   c->add_option("--fmax", force_stats.linear_max, "P(f): linear bins cover [0, fmax <f>) (default 5)");
   c->add_option("--log-bins", force_stats.log_bins, "P(f): logarithmic bins (default 20)");
   c->add_option("--tail-from", force_stats.tail_from, "P(f): exponential fit over f/<f> >= this (default 1)");
+  c->add_option("--gr-bin", gr_options.bin_width, "g(r): bin width [mean diameters] (default 0.002)");
+  c->add_option("--gr-rmax", gr_options.r_max, "g(r): range [mean diameters] (default 3, or half the box if smaller)")
+      ->each([this](const std::string&) { gr_rmax_given = true; });
+  c->add_option("--sk-grid", sk_options.grid, "S(k): FFT grid points per side (even, >= 8; default 128)");
+  c->add_option("--sk-kmax", sk_options.k_max, "S(k): direct sum up to |k| = kmax 2 pi / L (default 10)");
+  c->add_option("--sk-window", sk_window, "S(k): mass assignment cic or tsc (default cic)");
   c->add_option("--bond-cutoff", bond_cutoff, "Q4/Q6: bond when r < cutoff (R_i + R_j) (default 1.2)");
   law.AddTo(c);
 }
@@ -98,7 +106,12 @@ nlohmann::json AnalyzeArgs::ToJson() const {
           {"fmax", force_stats.linear_max},
           {"log_bins", force_stats.log_bins},
           {"tail_from", force_stats.tail_from},
-          {"bond_cutoff", bond_cutoff}};
+          {"bond_cutoff", bond_cutoff},
+          {"gr_bin_diameters", gr_options.bin_width},
+          {"gr_rmax_diameters", gr_options.r_max},
+          {"sk_grid", sk_options.grid},
+          {"sk_kmax", sk_options.k_max},
+          {"sk_window", sk_window}};
 }
 
 nlohmann::json AnalyzeState(const State& state, const std::string& source, AnalyzeArgs args, const std::string& dir) {
@@ -215,6 +228,44 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
                    {"load_fraction", fc.load_fraction},
                    {"chain_grains", fc.chain_grains},
                    {"chain_contacts", fc.chain_contacts}};
+  }
+
+  const double d = 2.0 * p.MeanRadius();
+  if (args.gr) {
+    RadialDistributionOptions go = args.gr_options;
+    const double half = p.box.Lengths().minCoeff() / 2.0 / d;
+    if (!args.gr_rmax_given && go.r_max > half) go.r_max = half;
+    const RadialDistribution g = ComputeRadialDistribution(p, go);
+    std::vector<std::vector<double>> rows;
+    for (std::size_t k = 0; k < g.r.size(); ++k) rows.push_back({g.r[k], g.r[k] / d, g.g[k], g.cumulative[k]});
+    WriteCsvTable((out / "gr.csv").string(), {"jampack analyze: radial distribution function; d = mean diameter", provenance},
+                  {"r [m]", "r_over_d [1]", "g [1]", "neighbours_within [1]"}, rows);
+    auto peak = [d](const GrPeak& pk) {
+      return pk.found ? nlohmann::json{{"r_m", pk.r}, {"r_over_d", pk.r / d}, {"g", pk.g}} : nlohmann::json();
+    };
+    j["gr"] = {{"bin_diameters", go.bin_width}, {"r_max_diameters", go.r_max}, {"mean_diameter_m", g.mean_diameter},
+               {"number_density_m3", g.number_density}, {"contact_peak", peak(g.contact)},
+               {"second_peak_sqrt3", peak(g.second_sqrt3)}, {"second_peak_two", peak(g.second_two)}};
+  }
+  if (args.sk) {
+    StructureFactorOptions so = args.sk_options;
+    if (args.sk_window == "cic") so.window = MassAssignment::kCic;
+    else if (args.sk_window == "tsc") so.window = MassAssignment::kTsc;
+    else throw Error("--sk-window '" + args.sk_window + "': use cic or tsc");
+    const StructureFactor sf = ComputeStructureFactor(p, so);
+    auto table = [&](const StructureFactorShells& sh, const std::string& file, const std::string& what) {
+      std::vector<std::vector<double>> rows;
+      for (std::size_t k = 0; k < sh.k.size(); ++k)
+        rows.push_back({sh.k[k], sh.k[k] * d, sh.s[k], static_cast<double>(sh.count[k])});
+      WriteCsvTable((out / file).string(), {"jampack analyze: structure factor, " + what + "; d = mean diameter", provenance},
+                    {"k [1/m]", "k_times_d [1]", "S [1]", "vectors [1]"}, rows);
+    };
+    table(sf.direct, "sk_direct.csv", "exact direct sum on the reciprocal lattice");
+    table(sf.fft, "sk_fft.csv", std::string("FFT on a density grid, ") + sf.window + " window deconvolved");
+    j["sk"] = {{"grid", sf.grid}, {"window", sf.window}, {"fft_nyquist_1_m", sf.fft_nyquist},
+               {"k_min_1_m", sf.k_min}, {"s_kmin", sf.s_kmin}, {"small_k_slope_m", sf.slope},
+               {"small_k_intercept", sf.intercept}, {"fit_shells", so.fit_shells}};
+    Log("analyze: S(k) FFT route on a " + std::to_string(sf.grid) + "^3 grid took " + std::to_string(sf.fft_seconds) + " s");
   }
 
   BondOrder bo;
