@@ -19,6 +19,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <memory>
 
@@ -27,35 +28,53 @@ namespace fs = std::filesystem;
 
 namespace {
 
-nlohmann::json FitJson(const ForceFit& f) {
+// The tables of one analysis, written only once everything has been computed, so that a bad
+// input or option leaves no output directory behind.
+struct PendingTables {
+  std::vector<std::function<void()>> writes;
+  void Csv(const std::string& path, std::vector<std::string> comments, std::vector<std::string> columns,
+           std::vector<std::vector<double>> rows) {
+    writes.push_back([path, comments = std::move(comments), columns = std::move(columns), rows = std::move(rows)] {
+      WriteCsvTable(path, comments, columns, rows);
+    });
+  }
+};
+
+nlohmann::json FitJson(const ForceFit& f, bool gaussian) {
   if (!f.valid) return {{"valid", false}, {"bins", f.bins}};
-  return {{"valid", true}, {"amplitude", f.amplitude}, {"rate", f.rate}, {"centre", f.centre},
-          {"width", f.width}, {"reduced_chi2", std::isfinite(f.quality) ? nlohmann::json(f.quality) : nlohmann::json()},
-          {"bins", f.bins}};
+  nlohmann::json j = {{"valid", true}, {"amplitude", f.amplitude}, {"bins", f.bins},
+                      {"reduced_chi2", std::isfinite(f.quality) ? nlohmann::json(f.quality) : nlohmann::json()}};
+  if (gaussian) {
+    j["centre"] = f.centre;
+    j["width"] = f.width;
+  } else {
+    j["rate"] = f.rate;
+  }
+  return j;
 }
 
-void WriteHistogram(const ForceHistogram& h, const std::string& path, const std::string& what,
+void WriteHistogram(PendingTables& tables, const ForceHistogram& h, const std::string& path, const std::string& what,
                     const std::string& provenance) {
   std::vector<std::vector<double>> rows;
   for (std::size_t k = 0; k < h.count.size(); ++k)
     rows.push_back({h.lo[k], h.hi[k], h.centre[k], h.density[k], static_cast<double>(h.count[k])});
-  WriteCsvTable(path, {"jampack analyze: " + what + "; x = f/<f>, P normalised over all contacts", provenance},
+  tables.Csv(path, {"jampack analyze: " + what + "; x = f/<f>, P normalised over all contacts", provenance},
                 {"x_lo [1]", "x_hi [1]", "x [1]", "P [1]", "count [1]"}, rows);
 }
 
 // Statistics of one kind of force: JSON summary and its two histogram tables.
-nlohmann::json ForceBlock(const std::vector<double>& f, const ForceStatisticsOptions& o, const std::string& kind,
+nlohmann::json ForceBlock(PendingTables& tables, const std::vector<double>& f, const ForceStatisticsOptions& o, const std::string& kind,
                           const fs::path& dir, const std::string& provenance) {
   const ForceStatistics st = ComputeForceStatistics(f, o);
-  WriteHistogram(st.linear, (dir / ("forces_" + kind + "_linear.csv")).string(), kind + " forces, linear bins", provenance);
-  WriteHistogram(st.log, (dir / ("forces_" + kind + "_log.csv")).string(), kind + " forces, logarithmic bins", provenance);
+  WriteHistogram(tables, st.linear, (dir / ("forces_" + kind + "_linear.csv")).string(), kind + " forces, linear bins", provenance);
+  WriteHistogram(tables, st.log, (dir / ("forces_" + kind + "_log.csv")).string(), kind + " forces, logarithmic bins", provenance);
   return {{"contacts", st.m},
           {"mean_n", st.mean},
           {"max_n", st.max},
           {"f2_over_f_squared", st.ratio},
           {"participation", st.participation},
-          {"exponential_tail", FitJson(st.exponential)},
-          {"gaussian", FitJson(st.gaussian)},
+          {"exponential_tail", FitJson(st.exponential, false)},
+          {"gaussian", FitJson(st.gaussian, true)},
           {"better_fit", st.BetterFit()}};
 }
 
@@ -115,6 +134,7 @@ nlohmann::json AnalyzeArgs::ToJson() const {
 }
 
 nlohmann::json AnalyzeState(const State& state, const std::string& source, AnalyzeArgs args, const std::string& dir) {
+  const bool everything = !(args.forces || args.chains || args.gr || args.sk || args.order);
   args.SelectAllIfNoneGiven();
   args.chain_options.axis = AxisIndex(args.axis);
   std::string why;
@@ -124,10 +144,8 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
   const Packing& p = state.packing;
   const std::size_t n = p.size();
 
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir)) throw Error("cannot create output directory " + dir + ": " + ec.message());
   const fs::path out(dir);
+  PendingTables tables;
 
   nlohmann::json j;
   j["provenance"] = Provenance();
@@ -141,11 +159,30 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
   const ContactLaw law = args.law.Resolve(state.meta, &law_text);
   j["law"] = law_text;
 
-  // The force-bearing contact network, its stress, coordination and rattlers.
-  const std::vector<PairContact> contacts = ForceContacts(p, law);
-  if (contacts.empty())
-    throw Error(source + ": no overlapping contacts under the " + law_text +
-                " (a hard-sphere state? compress it first, e.g. jampack compress --pressure)");
+  // The force-bearing contact network, its stress, coordination and rattlers. A state whose
+  // overlaps are all below kHardOverlap of R_i + R_j (round-off of an event-driven packing) has
+  // no forces: its network is the geometric one and only the structure is analysed.
+  constexpr double kHardOverlap = 1e-10;
+  std::vector<PairContact> contacts = ForceContacts(p, law);
+  bool soft = false;
+  for (const PairContact& c : contacts) soft = soft || c.overlap > kHardOverlap * (p.radius[c.i] + p.radius[c.j]);
+  if (!soft) {
+    if (!everything && (args.forces || args.chains))
+      throw Error(source + ": no overlapping contacts under the " + law_text +
+                  " (a hard-sphere state has no contact forces; compress it first, e.g. jampack compress --pressure)");
+    args.forces = args.chains = false;
+    contacts.clear();
+    const ContactNetwork net = FindContacts(p);
+    for (const auto& [a, b] : net.pairs) {
+      PairContact c;
+      c.i = a;
+      c.j = b;
+      c.branch = p.box.MinimumImage(p.position[b] - p.position[a]);
+      contacts.push_back(c);
+    }
+    j["note"] = "hard-sphere state (no overlap above 1e-10 of R_i + R_j): geometric contacts, no force analysis";
+  }
+  j["has_forces"] = soft;
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
   std::vector<int> degree(n, 0);
   Mat3 sigma = Mat3::Zero();
@@ -164,17 +201,18 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
   for (char r : rattler) n_rattlers += r;
   j["n"] = n;
   j["phi"] = p.PackingFraction();
+  j["box_m"] = {p.box.Lengths()(0), p.box.Lengths()(1), p.box.Lengths()(2)};
   j["contacts"] = contacts.size();
   j["z_mean"] = 2.0 * contacts.size() / static_cast<double>(n);
   j["rattler_fraction"] = static_cast<double>(n_rattlers) / static_cast<double>(n);
   j["pressure_pa"] = sigma.trace() / 3.0;
   j["sigma_pa"] = {{sigma(0, 0), sigma(0, 1), sigma(0, 2)}, {sigma(1, 0), sigma(1, 1), sigma(1, 2)},
                    {sigma(2, 0), sigma(2, 1), sigma(2, 2)}};
-  j["residual_force"] = ResidualForce(contacts, n);
+  j["residual_force"] = soft ? nlohmann::json(ResidualForce(contacts, n)) : nlohmann::json();
 
   if (args.forces) {
     nlohmann::json fj;
-    fj["normal"] = ForceBlock(fn, args.force_stats, "normal", out, provenance);
+    fj["normal"] = ForceBlock(tables, fn, args.force_stats, "normal", out, provenance);
     // Tangential forces exist only in states that carry them (frictional stages, imports).
     std::vector<double> ft, ftot;
     for (const Contact& c : state.contacts) {
@@ -184,8 +222,8 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
     bool any_tangential = false;
     for (double v : ft) any_tangential = any_tangential || v > 0.0;
     if (any_tangential) {
-      fj["tangential"] = ForceBlock(ft, args.force_stats, "tangential", out, provenance);
-      fj["total"] = ForceBlock(ftot, args.force_stats, "total", out, provenance);
+      fj["tangential"] = ForceBlock(tables, ft, args.force_stats, "tangential", out, provenance);
+      fj["total"] = ForceBlock(tables, ftot, args.force_stats, "total", out, provenance);
     } else {
       fj["tangential"] = nullptr;
       fj["note"] = "no tangential forces in this state (frictionless): normal = total";
@@ -213,9 +251,9 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
         x = y;
       }
     }
-    WriteCsvTable((out / "chains.csv").string(), {"jampack analyze: percolating force chains along " + args.axis, provenance},
+    tables.Csv((out / "chains.csv").string(), {"jampack analyze: percolating force chains along " + args.axis, provenance},
                   {"chain [1]", "top_grain [1]", "grains [1]", "total_force [N]", "mean_force [N]"}, rows);
-    WriteCsvTable((out / "chain_segments.csv").string(),
+    tables.Csv((out / "chain_segments.csv").string(),
                   {"jampack analyze: force-chain segments, unwrapped from the top grain", provenance},
                   {"chain [1]", "x1 [m]", "y1 [m]", "z1 [m]", "x2 [m]", "y2 [m]", "z2 [m]", "force [N]",
                    "chain_total_force [N]"},
@@ -238,7 +276,7 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
     const RadialDistribution g = ComputeRadialDistribution(p, go);
     std::vector<std::vector<double>> rows;
     for (std::size_t k = 0; k < g.r.size(); ++k) rows.push_back({g.r[k], g.r[k] / d, g.g[k], g.cumulative[k]});
-    WriteCsvTable((out / "gr.csv").string(), {"jampack analyze: radial distribution function; d = mean diameter", provenance},
+    tables.Csv((out / "gr.csv").string(), {"jampack analyze: radial distribution function; d = mean diameter", provenance},
                   {"r [m]", "r_over_d [1]", "g [1]", "neighbours_within [1]"}, rows);
     auto peak = [d](const GrPeak& pk) {
       return pk.found ? nlohmann::json{{"r_m", pk.r}, {"r_over_d", pk.r / d}, {"g", pk.g}} : nlohmann::json();
@@ -257,7 +295,7 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
       std::vector<std::vector<double>> rows;
       for (std::size_t k = 0; k < sh.k.size(); ++k)
         rows.push_back({sh.k[k], sh.k[k] * d, sh.s[k], static_cast<double>(sh.count[k])});
-      WriteCsvTable((out / file).string(), {"jampack analyze: structure factor, " + what + "; d = mean diameter", provenance},
+      tables.Csv((out / file).string(), {"jampack analyze: structure factor, " + what + "; d = mean diameter", provenance},
                     {"k [1/m]", "k_times_d [1]", "S [1]", "vectors [1]"}, rows);
     };
     table(sf.direct, "sk_direct.csv", "exact direct sum on the reciprocal lattice");
@@ -292,7 +330,7 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
       rows.push_back({static_cast<double>(z), all[z], all[z] / n, kept[z], n_kept ? kept[z] / n_kept : 0.0});
       if (all[z] > 0) dist[std::to_string(z)] = all[z] / n;
     }
-    WriteCsvTable((out / "coordination.csv").string(),
+    tables.Csv((out / "coordination.csv").string(),
                   {"jampack analyze: contact-number distribution (force-bearing contacts)", provenance},
                   {"z [1]", "grains [1]", "fraction [1]", "nonrattler_grains [1]", "nonrattler_fraction [1]"}, rows);
     j["coordination_distribution"] = dist;
@@ -305,10 +343,14 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
       rows.push_back({static_cast<double>(i), p.radius[i], static_cast<double>(degree[i]), static_cast<double>(rattler[i]),
                       static_cast<double>(on_chain[i]), args.order ? bo.local_q4[i] : 0.0,
                       args.order ? bo.local_q6[i] : 0.0});
-    WriteCsvTable((out / "particles.csv").string(), {"jampack analyze: per grain (q4, q6 are 0 without --order)", provenance},
+    tables.Csv((out / "particles.csv").string(), {"jampack analyze: per grain (q4, q6 are 0 without --order)", provenance},
                   {"id [1]", "radius [m]", "coordination [1]", "rattler [1]", "chain [1]", "q4 [1]", "q6 [1]"}, rows);
   }
 
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec || !fs::is_directory(out)) throw Error("cannot create output directory " + dir + ": " + ec.message());
+  for (const auto& write : tables.writes) write();
   WriteFileAtomic((out / "analysis.json").string(), [&](std::ostream& os) { os << j.dump(2) << "\n"; });
   return j;
 }

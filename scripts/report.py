@@ -1,0 +1,315 @@
+#!/usr/bin/env python3
+"""Figures and a one-page report for `jampack report` (Debian's python3-matplotlib, numpy).
+
+usage: report.py OUT/data/index.json OUT
+
+Reads the index written by `jampack report` (the sweep's fits from each sweep.json, and one
+analysis directory per state with analysis.json, forces_normal_linear.csv, chain_segments.csv)
+and writes into OUT:
+  fig1_stress_coordination.{png,svg}  p vs phi - phi_c (log-log, fit) and Z' vs phi (phi_c marked)
+  fig2_force_distribution.{png,svg}   P(f/<f>) at several stresses, log scale, exponential and Gaussian fits
+  fig2_participation.{png,svg}        participation number vs pressure
+  fig3_force_chains.{png,svg}         3-D force chains at the lowest and highest stress, coloured by force
+  report.md, report.html              fitted numbers next to the seed paper's
+Exit status non-zero with one line on stderr when an input is missing or malformed.
+"""
+import csv
+import html
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import cm, colors  # noqa: E402
+
+# Seed paper (Makse, Johnson & Schwartz 2000; physics.md section 6) and theory for comparison.
+PAPER = {
+    "phi_c_frictionless": "0.634(4)",
+    "beta_frictionless": "2.0(2) (paper, DEM)",
+    "beta_hertz_theory": "1.5 (Hertz: p ~ delta^(3/2))",
+    "theta_frictionless": "0.94(5) (paper); 0.5 (O'Hern et al. 2003)",
+    "z_c_frictionless": "6",
+    "pi_saturation": "0.62 (above 2.1 MPa)",
+}
+
+
+def fail(msg):
+    sys.stderr.write("report.py: error: %s\n" % msg)
+    sys.exit(1)
+
+
+def read_csv(path):
+    """Numeric table with '#' comments and one header line -> (names, 2-D array)."""
+    if not os.path.exists(path):
+        fail("%s: missing" % path)
+    with open(path) as f:
+        lines = [ln for ln in f if not ln.startswith("#")]
+    if not lines:
+        fail("%s: empty table" % path)
+    names = [c.strip() for c in lines[0].split(",")]
+    rows = [[float(v) for v in r] for r in csv.reader(lines[1:]) if r]
+    data = np.array(rows, dtype=float).reshape(-1, len(names))
+    return names, data
+
+
+def read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        fail("%s: %s" % (path, e))
+
+
+def save(fig, out, name):
+    for ext in ("png", "svg"):
+        fig.savefig(os.path.join(out, "%s.%s" % (name, ext)), dpi=130, bbox_inches="tight")
+    plt.close(fig)
+
+
+def fig1(packings, out):
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4))
+    for pk in packings:
+        sw = pk["sweep"]
+        phi_c = sw.get("phi_c")
+        rows = sw.get("rows", [])
+        phi = np.array([r["phi"] for r in rows])
+        p = np.array([r["pressure"] for r in rows])
+        z = np.array([r["z_nonrattler"] for r in rows])
+        label = pk["name"]
+        if phi_c is not None and len(phi):
+            dphi = phi - phi_c
+            ok = dphi > 0
+            a.loglog(dphi[ok], p[ok], "o", ms=4, label="%s" % label)
+            fit = sw.get("fit_p_fixed") or {}
+            if fit.get("ok"):
+                x = np.logspace(np.log10(dphi[ok].min()), np.log10(dphi[ok].max()), 50)
+                a.loglog(x, fit["prefactor"] * x ** fit["exponent"], "-", lw=1,
+                         label=r"fit $\beta$ = %.3f $\pm$ %.3f" % (fit["exponent"], fit["exponent_error"]))
+        b.plot(phi, z, "o-", ms=4, lw=0.8, label=label)
+        fz = sw.get("fit_z") or {}
+        if fz.get("ok") and phi_c is not None and len(phi):
+            n_kept = rows[0]["nonrattlers"]
+            z_iso = 2.0 * (3.0 * (n_kept - 1) + 1) / n_kept
+            x = np.linspace(phi_c, phi.max(), 200)
+            b.plot(x, z_iso + fz["prefactor"] * (x - phi_c) ** fz["exponent"], "-", lw=1,
+                   label=r"$Z_{iso} + A(\phi-\phi_c)^\theta$, $\theta$ = %.3f" % fz["exponent"])
+        if phi_c is not None:
+            b.axvline(phi_c, color="grey", ls=":", lw=1)
+    b.axhline(6.0, color="k", ls="--", lw=0.8, label="$Z_c$ = 6 (isostatic)")
+    if packings and packings[0]["sweep"].get("phi_c") is not None:
+        b.text(packings[0]["sweep"]["phi_c"], b.get_ylim()[1], r" $\phi_c$", va="top", color="grey")
+    a.set_xlabel(r"$\phi - \phi_c$")
+    a.set_ylabel("pressure p [Pa]")
+    a.set_title(r"(a) stress vs density: $p = A(\phi-\phi_c)^\beta$")
+    a.legend(fontsize=7)
+    a.grid(True, which="both", alpha=0.3)
+    b.set_xlabel(r"packing fraction $\phi$")
+    b.set_ylabel("coordination Z' (non-rattlers)")
+    b.set_title(r"(b) coordination vs density")
+    b.legend(fontsize=7)
+    b.grid(True, alpha=0.3)
+    save(fig, out, "fig1_stress_coordination")
+
+
+def pick_states(states, k=4):
+    """Up to k states spread over the pressure range (lowest and highest included)."""
+    order = sorted(range(len(states)), key=lambda i: states[i]["pressure_pa"])
+    if len(order) <= k:
+        return [states[i] for i in order]
+    idx = np.unique(np.round(np.linspace(0, len(order) - 1, k)).astype(int))
+    return [states[order[i]] for i in idx]
+
+
+def fig2(pk, out):
+    fig, ax = plt.subplots(figsize=(6.2, 4.8))
+    chosen = pick_states(pk["states"])
+    for n, st in enumerate(chosen):
+        an = read_json(os.path.join(st["analysis"], "analysis.json"))
+        _, h = read_csv(os.path.join(st["analysis"], "forces_normal_linear.csv"))
+        shift = 10.0 ** (-n)  # shift down for clarity, as in the paper's Fig. 2
+        x, P, count = h[:, 2], h[:, 3], h[:, 4]
+        ok = count > 0
+        line, = ax.semilogy(x[ok], P[ok] * shift, "o", ms=4,
+                            label="p = %.3g Pa (x%g)" % (st["pressure_pa"], shift))
+        fits = an["forces"]["normal"]
+        xx = np.linspace(0, x.max(), 200)
+        e = fits["exponential_tail"]
+        if e.get("valid"):
+            xe = xx[xx >= an["options"]["tail_from"]]
+            ax.semilogy(xe, e["amplitude"] * np.exp(-e["rate"] * xe) * shift, "-", color=line.get_color(), lw=1)
+        g = fits["gaussian"]
+        if g.get("valid"):
+            ax.semilogy(xx, g["amplitude"] * np.exp(-(xx - g["centre"]) ** 2 / (2 * g["width"] ** 2)) * shift,
+                        "--", color=line.get_color(), lw=1)
+    ax.set_xlabel(r"$f / \langle f \rangle$")
+    ax.set_ylabel(r"$P(f/\langle f\rangle)$ (shifted)")
+    ax.set_title("force distribution: exponential (solid) and Gaussian (dashed) fits")
+    ax.set_ylim(bottom=1e-6)
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    save(fig, out, "fig2_force_distribution")
+
+    fig, ax = plt.subplots(figsize=(6.2, 4.4))
+    sts = sorted(pk["states"], key=lambda s: s["pressure_pa"])
+    ax.semilogx([s["pressure_pa"] for s in sts], [s["participation"] for s in sts], "o-", ms=4)
+    ax.axhline(0.62, color="grey", ls="--", lw=0.8, label="paper's saturation 0.62")
+    ax.axhline(0.5, color="grey", ls=":", lw=0.8, label="exponential P(f): 1/2")
+    ax.set_xlabel("pressure p [Pa]")
+    ax.set_ylabel(r"participation number $\Pi$")
+    ax.set_title(r"(c) $\Pi = \langle f\rangle^2 / \langle f^2 \rangle$ vs stress")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    save(fig, out, "fig2_participation")
+
+
+def fig3(pk, out):
+    sts = sorted(pk["states"], key=lambda s: s["pressure_pa"])
+    chosen = [sts[0], sts[-1]] if len(sts) > 1 else sts
+    segs = []
+    for st in chosen:
+        _, s = read_csv(os.path.join(st["analysis"], "chain_segments.csv"))
+        segs.append(s)
+    fig = plt.figure(figsize=(11, 5.4))
+    for n, (st, s) in enumerate(zip(chosen, segs)):
+        ax = fig.add_subplot(1, len(chosen), n + 1, projection="3d")
+        if len(s):
+            tot = s[:, 8]
+            norm = colors.Normalize(vmin=tot.min(), vmax=tot.max() if tot.max() > tot.min() else tot.min() * 1.001)
+            cmap = cm.get_cmap("plasma")
+            scale = 1e3  # mm
+            for row in s:
+                ax.plot([row[1] * scale, row[4] * scale], [row[2] * scale, row[5] * scale],
+                        [row[3] * scale, row[6] * scale], color=cmap(norm(row[8])), lw=2.0)
+            sm = cm.ScalarMappable(norm=norm, cmap=cmap)
+            sm.set_array([])
+            fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.08, label="total force carried by the chain [N]")
+        an = read_json(os.path.join(st["analysis"], "analysis.json"))
+        L = np.array(an["box_m"]) * 1e3
+        for a0 in (0, L[0]):  # box edges
+            for b0 in (0, L[1]):
+                ax.plot([a0, a0], [b0, b0], [0, L[2]], color="0.7", lw=0.6)
+        for c0 in (0, L[2]):
+            ax.plot([0, L[0], L[0], 0, 0], [0, 0, L[1], L[1], 0], [c0] * 5, color="0.7", lw=0.6)
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_zlabel("z [mm]")
+        ax.set_title("p = %.3g Pa: %d percolating chains" % (st["pressure_pa"], st["chains"]), fontsize=10)
+    save(fig, out, "fig3_force_chains")
+
+
+def fmt(v, e=None, digits=4):
+    if v is None:
+        return "-"
+    if e is None:
+        return "%.*g" % (digits, v)
+    return "%.*g ± %.2g" % (digits, v, e)
+
+
+def report_md(packings, out):
+    lines = ["# jampack report", ""]
+    lines.append("Sweep: `%s`" % packings[0]["sweep_dir"])
+    lines.append("")
+    lines.append("| packing | N | φ_c | β (φ_c fixed) | β (φ_c free) | θ | Z' at φ_c | Π lowest p | Π highest p |"
+                 " P(f) lowest p | P(f) highest p |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    for pk in packings:
+        sw = pk["sweep"]
+        fp, ff, fz = sw.get("fit_p_fixed") or {}, sw.get("fit_p_free") or {}, sw.get("fit_z") or {}
+        sts = sorted(pk["states"], key=lambda s: s["pressure_pa"])
+        z_c = sw["rows"][0]["z_nonrattler"] if sw.get("rows") else None
+        lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            pk["name"], sw.get("n", "-"), fmt(sw.get("phi_c"), None, 6),
+            fmt(fp.get("exponent"), fp.get("exponent_error")) if fp.get("ok") else "-",
+            fmt(ff.get("exponent"), ff.get("exponent_error")) if ff.get("ok") else "-",
+            fmt(fz.get("exponent"), fz.get("exponent_error")) if fz.get("ok") else "-",
+            fmt(z_c), fmt(sts[0]["participation"]), fmt(sts[-1]["participation"]),
+            sts[0]["better_fit"], sts[-1]["better_fit"]))
+    lines += ["", "Seed paper (Makse, Johnson & Schwartz 2000) and theory, frictionless:", ""]
+    lines.append("| quantity | reference |")
+    lines.append("|---|---|")
+    for k, v in PAPER.items():
+        lines.append("| %s | %s |" % (k, v))
+    lines += ["", "## Figures", ""]
+    figs = [("fig1_stress_coordination", "Fig. 1: stress and coordination vs packing fraction"),
+            ("fig2_force_distribution", "Fig. 2a: force distribution at several stresses"),
+            ("fig2_participation", "Fig. 2c: participation number vs stress"),
+            ("fig3_force_chains", "Fig. 3: percolating force chains")]
+    for f, cap in figs:
+        lines.append("![%s](%s.png)" % (cap, f))
+        lines.append("")
+    lines += ["## Per state (%s)" % packings[0]["name"], "",
+              "| state | φ | p [Pa] | σ_zz [Pa] | Z | Π | P(f) closer to | chains |", "|---|---|---|---|---|---|---|---|"]
+    for st in sorted(packings[0]["states"], key=lambda s: s["pressure_pa"]):
+        lines.append("| %s | %.6f | %.4g | %.4g | %.3f | %.4f | %s | %d |" % (
+            os.path.basename(st["state"]), st["phi"], st["pressure_pa"], st["sigma_zz_pa"], st["z_mean"],
+            st["participation"], st["better_fit"], st["chains"]))
+    text = "\n".join(lines) + "\n"
+    with open(os.path.join(out, "report.md.tmp"), "w") as f:
+        f.write(text)
+    os.replace(os.path.join(out, "report.md.tmp"), os.path.join(out, "report.md"))
+    return lines, figs
+
+
+def report_html(lines, out):
+    """Minimal HTML rendering of report.md (tables, headings, images)."""
+    body, table = [], []
+
+    def flush():
+        if table:
+            rows = [r for r in table if not set(r.replace("|", "").strip()) <= set("-")]
+            body.append("<table border=1 cellpadding=4 style='border-collapse:collapse'>")
+            for n, r in enumerate(rows):
+                cells = [c.strip() for c in r.strip().strip("|").split("|")]
+                tag = "th" if n == 0 else "td"
+                body.append("<tr>" + "".join("<%s>%s</%s>" % (tag, html.escape(c), tag) for c in cells) + "</tr>")
+            body.append("</table>")
+            table.clear()
+
+    for ln in lines:
+        if ln.startswith("|"):
+            table.append(ln)
+            continue
+        flush()
+        if ln.startswith("## "):
+            body.append("<h2>%s</h2>" % html.escape(ln[3:]))
+        elif ln.startswith("# "):
+            body.append("<h1>%s</h1>" % html.escape(ln[2:]))
+        elif ln.startswith("!["):
+            cap, src = ln[2:].split("](")
+            body.append("<figure><img src='%s' style='max-width:100%%'><figcaption>%s</figcaption></figure>"
+                        % (html.escape(src.rstrip(")")), html.escape(cap)))
+        elif ln:
+            body.append("<p>%s</p>" % html.escape(ln))
+    flush()
+    doc = "<!DOCTYPE html><html><head><meta charset='utf-8'><title>jampack report</title></head><body>%s</body></html>\n" % "\n".join(body)
+    with open(os.path.join(out, "report.html.tmp"), "w") as f:
+        f.write(doc)
+    os.replace(os.path.join(out, "report.html.tmp"), os.path.join(out, "report.html"))
+
+
+def main():
+    if len(sys.argv) != 3:
+        fail("usage: report.py OUT/data/index.json OUT")
+    index = read_json(sys.argv[1])
+    out = sys.argv[2]
+    packings = index.get("packings", [])
+    if not packings:
+        fail("%s: no packings" % sys.argv[1])
+    for pk in packings:
+        pk["sweep"] = read_json(pk["sweep_json"])
+        pk["sweep_dir"] = index.get("sweep_dir", "")
+        if not pk.get("states"):
+            fail("%s: no analysed states" % pk["name"])
+    fig1(packings, out)
+    fig2(packings[0], out)
+    fig3(packings[0], out)
+    lines, _ = report_md(packings, out)
+    report_html(lines, out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,41 @@
+# Shared helpers of the command-line test scripts (tests/scripts/*.sh source this file).
+# The sourcing script sets JAMPACK (the binary) and runs in its scratch directory.
+failures=0
+
+# fail MESSAGE...: count a failure and say why.
+fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
+
+# expect_failure NAME OUTPUT KEYWORD ARGS...: runs jampack ARGS, which must exit non-zero with
+# exactly one "jampack: error: " line on stderr mentioning KEYWORD (case-insensitive; "" = any),
+# must not create OUTPUT ("-" = no output to check) and must leave no temporary file behind.
+expect_failure() {
+  local name=$1 out=$2 keyword=$3
+  shift 3
+  "$JAMPACK" "$@" > "$name.stdout" 2> "$name.stderr"
+  local rc=$?
+  local problems=""
+  [ "$rc" -ne 0 ] || problems+=" exit status 0;"
+  [ "$(wc -l < "$name.stderr")" -eq 1 ] || problems+=" stderr has $(wc -l < "$name.stderr") lines;"
+  head -n 1 "$name.stderr" | grep -q '^jampack: error: ' || problems+=" stderr does not start with 'jampack: error: ';"
+  [ -z "$keyword" ] || grep -qiF -- "$keyword" "$name.stderr" || problems+=" message does not mention '$keyword';"
+  [ "$out" = "-" ] || [ ! -e "$out" ] || problems+=" output $out exists;"
+  local tmps
+  tmps=$(find . -name '*.tmp.*')
+  [ -z "$tmps" ] || problems+=" temporary files left: $tmps;"
+  if [ -n "$problems" ]; then
+    echo "FAIL $name (jampack $*):$problems" >&2
+    sed 's/^/  stderr: /' "$name.stderr" >&2
+    failures=$((failures + 1))
+  else
+    echo "ok   $name: $(cat "$name.stderr")"
+  fi
+}
+
+# finish: the script's exit status (0 only without failures).
+finish() {
+  if [ "$failures" -ne 0 ]; then
+    echo "$failures failure(s)" >&2
+    exit 1
+  fi
+  echo "all checks passed"
+}
