@@ -91,6 +91,16 @@ void RunReport(const ReportArgs& a) {
   const std::vector<fs::path> packings = SweepPackings(in);
   const std::string script = a.script.empty() ? DefaultScript() : a.script;
   if (!fs::exists(script)) throw Error("report script " + script + " not found (set JAMPACK_SCRIPTS or --script)");
+  // Everything that can be checked before writing is checked first: the sweep files and states.
+  std::vector<std::vector<fs::path>> states_of;
+  for (const fs::path& pk : packings) {
+    std::vector<fs::path> states = SweepStates(pk);
+    if (states.size() < 2)
+      throw Error(pk.string() + ": " + std::to_string(states.size()) +
+                  " saved state(s); the figures need the states of the steps (step-KK.jpk): run the sweep without --no-states");
+    ReadJson(pk / "sweep.json");
+    states_of.push_back(std::move(states));
+  }
   std::error_code ec;
   fs::create_directories(out / "data", ec);
   if (ec || !fs::is_directory(out)) throw Error("cannot create output directory " + out.string() + ": " + ec.message());
@@ -101,7 +111,8 @@ void RunReport(const ReportArgs& a) {
   index["provenance"] = Provenance();
   index["sweep_dir"] = fs::absolute(in).string();
   index["packings"] = nlohmann::json::array();
-  for (const fs::path& pk : packings) {
+  for (std::size_t k = 0; k < packings.size(); ++k) {
+    const fs::path& pk = packings[k];
     const std::string name = pk == in ? std::string("packing") : pk.filename().string();
     nlohmann::json pj;
     pj["name"] = name;
@@ -109,8 +120,7 @@ void RunReport(const ReportArgs& a) {
     const nlohmann::json sweep = ReadJson(pk / "sweep.json");
     pj["phi_c"] = sweep.value("phi_c", nlohmann::json());
     pj["states"] = nlohmann::json::array();
-    const std::vector<fs::path> states = SweepStates(pk);
-    if (states.empty()) throw Error(pk.string() + ": no states (jammed.jpk, step-KK.jpk); was the sweep run with --no-states?");
+    const std::vector<fs::path>& states = states_of[k];
     for (const fs::path& st : states) {
       const fs::path dir = out / "data" / name / st.stem();
       const nlohmann::json j = AnalyzeState(ReadAnyState(st.string()), st.string(), analysis, dir.string());
