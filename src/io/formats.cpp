@@ -1,5 +1,6 @@
 #include "jampack/io/formats.h"
 
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/state_file.h"
@@ -512,6 +513,144 @@ State ReadXyzrTable(const std::string& path, std::optional<Vec3> box_lengths) {
   return state;
 }
 
+// ---------------------------------------------------------------- LAMMPS dump
+
+void CheckNamedArrays(const NamedArrays& arrays, std::size_t count, const char* items,
+                      const std::vector<std::string>& reserved, const std::string& path) {
+  std::vector<std::string> seen = reserved;
+  for (const auto& [name, values] : arrays) {
+    const std::string head = "cannot write " + path + ": array '" + name + "' ";
+    const bool word = !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+    });
+    if (!word) throw Error(head + "needs a name of letters, digits and '_'");
+    if (std::find(seen.begin(), seen.end(), name) != seen.end())
+      throw Error(head + "repeats the name of another array");
+    seen.push_back(name);
+    if (values.size() != count)
+      throw Error(head + "has " + std::to_string(values.size()) + " values for " + std::to_string(count) + " " +
+                  items);
+    for (std::size_t k = 0; k < values.size(); ++k)
+      if (!std::isfinite(values[k])) throw Error(head + "has a non-finite value at " + std::to_string(k));
+  }
+}
+
+void WriteLammpsDump(const State& state, const std::string& path, const std::vector<PairContact>& contacts,
+                     const NamedArrays& extra, std::int64_t timestep) {
+  CheckWritable(state, path);
+  const Packing& p = state.packing;
+  if (!p.box.IsOrthorhombic()) throw Error("cannot write " + path + ": LAMMPS dumps need an orthorhombic box here");
+  CheckNamedArrays(extra, p.size(), "particles",
+                   {"id", "type", "radius", "x", "y", "z", "coordination", "rattler"}, path);
+  const std::vector<int> z = ContactCoordination(p.size(), contacts);
+  const std::vector<char> rattler = ContactRattlers(p.size(), contacts);
+  WriteFileAtomic(path, [&](std::ostream& out) {
+    out << "ITEM: TIMESTEP\n" << timestep << "\nITEM: NUMBER OF ATOMS\n" << p.size() << "\nITEM: BOX BOUNDS pp pp pp\n";
+    for (int k = 0; k < 3; ++k) out << "0 " << Dec17(p.box.h()(k, k)) << '\n';
+    out << "ITEM: ATOMS id type radius x y z coordination rattler";
+    for (const auto& column : extra) out << ' ' << column.first;
+    out << '\n';
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec3 x = p.box.Wrap(p.position[i]);
+      std::string line = std::to_string(i + 1) + " 1 " + Dec17(p.radius[i]) + ' ' + Dec17(x[0]) + ' ' + Dec17(x[1]) +
+                         ' ' + Dec17(x[2]) + ' ' + std::to_string(z[i]) + ' ' + std::to_string(int(rattler[i]));
+      for (const auto& column : extra) line += ' ' + Dec17(column.second[i]);
+      out << line << '\n';
+    }
+  });
+}
+
+State ReadLammpsDump(const std::string& path) {
+  LineReader in(path, io_detail::ReadWholeFile(path));
+  State state;
+  state.meta = SourceMeta(path, FileFormat::kLammpsDump);
+  std::string_view line;
+  // The ITEM line that follows, with its words after "ITEM:".
+  auto item = [&](const char* expected) {
+    const std::string want = std::string("ITEM: ") + expected;
+    bool got = false;
+    while ((got = in.Next(&line)) && Trim(line).empty()) {
+    }
+    if (!got) in.FailAt(in.line_number() + 1, "unexpected end of file, expected '" + want + "'");
+    if (Trim(line).substr(0, want.size()) != want) in.Fail("expected '" + want + "', found " + Quote(line));
+    return Tokens(Trim(line).substr(want.size()));
+  };
+  auto next = [&](const std::string& what) {
+    if (!in.Next(&line)) in.FailAt(in.line_number() + 1, "unexpected end of file, expected " + what);
+    return Tokens(line);
+  };
+  item("TIMESTEP");
+  auto t = next("the timestep");
+  if (t.size() != 1) in.Fail("the timestep must be one integer, found " + Quote(line));
+  state.meta["timestep"] = ParseInt(in, t[0], "timestep");
+  item("NUMBER OF ATOMS");
+  t = next("the number of atoms");
+  if (t.size() != 1) in.Fail("the number of atoms must be one integer, found " + Quote(line));
+  const std::size_t n = ParseCount(in, t[0], "number of atoms");
+  const auto flags = item("BOX BOUNDS");
+  if (!flags.empty() && flags[0] == "xy") in.Fail("triclinic dump boxes are not supported");
+  if (!flags.empty() && flags != std::vector<std::string_view>{"pp", "pp", "pp"})
+    in.Fail("only fully periodic boxes (pp pp pp) are supported");
+  double lo[3], len[3];
+  for (int k = 0; k < 3; ++k) {
+    t = next("the box bounds");
+    if (t.size() != 2) in.Fail("box bounds need two numbers (lo hi), found " + Quote(line));
+    lo[k] = ParseFinite(in, t[0], "box bound");
+    len[k] = ParseFinite(in, t[1], "box bound") - lo[k];
+    if (!(len[k] > 0.0)) in.Fail("box bounds: upper bound must exceed lower bound");
+  }
+  state.packing.box = Box::Orthorhombic(len[0], len[1], len[2]);
+  const auto columns = item("ATOMS");
+  int id_col = -1, pos_col[3] = {-1, -1, -1}, radius_col = -1;
+  double radius_factor = 1.0;
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    const std::string name(columns[c]);
+    if (name == "id") id_col = int(c);
+    for (int k = 0; k < 3; ++k)
+      if (name == std::string(1, char('x' + k)) || name == std::string(1, char('x' + k)) + "u") pos_col[k] = int(c);
+    if (name == "radius") radius_col = int(c), radius_factor = 1.0;
+    if (name == "diameter" && radius_col < 0) radius_col = int(c), radius_factor = 0.5;
+  }
+  if (id_col < 0) in.Fail("the ATOMS columns have no 'id'");
+  for (int k = 0; k < 3; ++k)
+    if (pos_col[k] < 0) in.Fail(std::string("the ATOMS columns have no '") + char('x' + k) + "' (or '" + char('x' + k) + "u')");
+  if (radius_col < 0) in.Fail("the ATOMS columns have no 'radius' (or 'diameter')");
+
+  std::vector<std::pair<std::int64_t, std::size_t>> order;  // (id, row)
+  std::unordered_map<std::int64_t, int> id_line;
+  Packing& p = state.packing;
+  for (std::size_t i = 0; i < n; ++i) {
+    t = next("atom " + std::to_string(i + 1) + " of " + std::to_string(n) + " (truncated?)");
+    if (t.size() != columns.size())
+      in.Fail("expected " + std::to_string(columns.size()) + " columns, found " + std::to_string(t.size()));
+    const std::int64_t id = ParseInt(in, t[id_col], "atom id");
+    if (!id_line.emplace(id, in.line_number()).second)
+      in.Fail("duplicate atom id " + std::to_string(id) + " (first on line " + std::to_string(id_line[id]) + ")");
+    const std::string who = " of atom " + std::to_string(id);
+    const double r = radius_factor * ParseFinite(in, t[radius_col], "radius" + who);
+    if (!(r > 0.0)) in.Fail("atom " + std::to_string(id) + ": radius must be > 0");
+    Vec3 x;
+    for (int k = 0; k < 3; ++k) x[k] = ParseFinite(in, t[pos_col[k]], "position" + who) - lo[k];
+    p.radius.push_back(r);
+    p.position.push_back(x);
+    order.emplace_back(id, i);
+  }
+  while (in.Next(&line))
+    if (!Trim(line).empty()) in.Fail("unexpected content after the " + std::to_string(n) +
+                                     " atoms (multi-frame dumps are not supported)");
+  std::sort(order.begin(), order.end());
+  Packing sorted;
+  sorted.box = p.box;
+  for (const auto& [id, row] : order) {
+    sorted.radius.push_back(p.radius[row]);
+    sorted.position.push_back(p.position[row]);
+  }
+  p = std::move(sorted);
+  std::string why;
+  if (!state.IsValid(&why)) throw Error(path + ": " + why);
+  return state;
+}
+
 // ---------------------------------------------------------------- dispatch
 
 FileFormat FormatFromPath(const std::string& path) {
@@ -524,8 +663,9 @@ FileFormat FormatFromPath(const std::string& path) {
   if (ext == "xyz" || ext == "extxyz") return FileFormat::kExtendedXyz;
   if (ext == "data" || ext == "lmp") return FileFormat::kLammpsData;
   if (ext == "txt" || ext == "dat" || ext == "xyzr") return FileFormat::kXyzrTable;
+  if (ext == "dump" || ext == "lammpstrj") return FileFormat::kLammpsDump;
   throw Error("cannot tell the format of " + path +
-              " from its extension (use .jpk, .xyz, .data/.lmp or .txt/.dat/.xyzr)");
+              " from its extension (use .jpk, .xyz, .data/.lmp, .txt/.dat/.xyzr or .dump/.lammpstrj)");
 }
 
 std::string FormatName(FileFormat f) {
@@ -534,6 +674,7 @@ std::string FormatName(FileFormat f) {
     case FileFormat::kExtendedXyz: return "xyz";
     case FileFormat::kLammpsData: return "lammps-data";
     case FileFormat::kXyzrTable: return "xyzr";
+    case FileFormat::kLammpsDump: return "lammps-dump";
   }
   return "unknown";
 }
@@ -544,7 +685,8 @@ FileFormat ParseFormatName(const std::string& name) {
   if (s == "xyz" || s == "extxyz") return FileFormat::kExtendedXyz;
   if (s == "lammps-data" || s == "lammps") return FileFormat::kLammpsData;
   if (s == "xyzr") return FileFormat::kXyzrTable;
-  throw Error("unknown format '" + name + "' (expected native, xyz, lammps-data or xyzr)");
+  if (s == "lammps-dump" || s == "dump") return FileFormat::kLammpsDump;
+  throw Error("unknown format '" + name + "' (expected native, xyz, lammps-data, xyzr or lammps-dump)");
 }
 
 State ReadAnyState(const std::string& path) {
@@ -562,6 +704,7 @@ State ReadAnyState(const std::string& path) {
     case FileFormat::kExtendedXyz: return ReadExtendedXyz(path);
     case FileFormat::kLammpsData: return ReadLammpsData(path);
     case FileFormat::kXyzrTable: return ReadXyzrTable(path);
+    case FileFormat::kLammpsDump: return ReadLammpsDump(path);
   }
   throw Error(path + ": unsupported format");
 }
@@ -572,6 +715,7 @@ void WriteState(const State& state, const std::string& path, FileFormat format) 
     case FileFormat::kExtendedXyz: return WriteExtendedXyz(state, path);
     case FileFormat::kLammpsData: return WriteLammpsData(state, path);
     case FileFormat::kXyzrTable: return WriteXyzrTable(state, path);
+    case FileFormat::kLammpsDump: return WriteLammpsDump(state, path, GeometricContacts(state.packing));
   }
   throw Error("cannot write " + path + ": unsupported format");
 }
