@@ -1,10 +1,21 @@
 // jampack convert: read any supported packing file, write it in another format (atomically).
+// --to vtk writes a directory instead: OUT/particles.vtp and OUT/contacts.vtp for one state
+// (io/vtk.h; forces by StateContactForces with the contact-law options), or for a sweep
+// directory (cmd_sweep.cpp's layout) OUT/<name>/particles.vtp, OUT/<name>/contacts.vtp for
+// jammed.jpk and every step-KK.jpk, plus OUT/sweep.pvd and OUT/sweep-contacts.pvd with the
+// packing fraction as the time value; an ensemble directory (seed-NNNN/ subdirectories) gives
+// OUT/seed-NNNN/ for each seed.
 #include "commands.h"
 #include "common.h"
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
+#include "jampack/io/vtk.h"
+#include "soft_options.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -13,14 +24,109 @@
 namespace jampack::app {
 namespace {
 
+namespace fs = std::filesystem;
+
 struct ConvertOptions {
   std::string input, output, to;
   std::vector<double> box;  // LX LY LZ for x y z r tables without a "# box" comment
   double density = 2500.0;  // [kg/m^3], LAMMPS per-atom density column
+  // Contact law for the forces of --to vtk (apps/soft_options.h LawFromOptions).
+  std::string law = "hertz";
+  double shear_modulus = 29e9;  // [Pa]
+  double poisson = 0.2;
+  double epsilon = 1e-9;        // [J]
   bool json = false;
 };
 
+// OUT/particles.vtp and OUT/contacts.vtp of one state; returns the number of contacts.
+std::size_t WriteVtkPair(const State& state, const ContactLaw& law, const fs::path& out) {
+  fs::create_directories(out);
+  const std::vector<PairContact> contacts = StateContactForces(state, law);
+  WriteVtkParticles(state.packing, contacts, (out / "particles.vtp").string());
+  WriteVtkContacts(state.packing, contacts, (out / "contacts.vtp").string());
+  return contacts.size();
+}
+
+// A directory that exists or can be created (Error if the path is a file).
+void CheckOutputDirectory(const fs::path& out) {
+  if (fs::exists(out) && !fs::is_directory(out))
+    throw Error("-o " + out.string() + ": exists and is not a directory (--to vtk writes a directory)");
+}
+
+// The states of one sweep directory in ladder order: jammed.jpk, then step-*.jpk by name.
+std::vector<fs::path> SweepStates(const fs::path& dir) {
+  std::vector<fs::path> steps;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (e.is_regular_file() && name.rfind("step-", 0) == 0 && e.path().extension() == ".jpk") steps.push_back(e.path());
+  }
+  std::sort(steps.begin(), steps.end());
+  if (fs::is_regular_file(dir / "jammed.jpk")) steps.insert(steps.begin(), dir / "jammed.jpk");
+  return steps;
+}
+
+// One sweep directory -> OUT/<state>/{particles,contacts}.vtp + OUT/sweep.pvd, sweep-contacts.pvd.
+nlohmann::json ConvertSweepToVtk(const fs::path& dir, const ContactLaw& law, const fs::path& out) {
+  const std::vector<fs::path> states = SweepStates(dir);
+  if (states.empty()) throw Error(dir.string() + ": no jammed.jpk or step-*.jpk (not a sweep directory?)");
+  std::vector<PvdEntry> particles, contacts;
+  nlohmann::json rows = nlohmann::json::array();
+  for (const fs::path& file : states) {
+    const State state = ReadAnyState(file.string());
+    const std::string name = file.stem().string();
+    const double phi = state.packing.PackingFraction();
+    const std::size_t m = WriteVtkPair(state, law, out / name);
+    particles.push_back({phi, name + "/particles.vtp"});
+    contacts.push_back({phi, name + "/contacts.vtp"});
+    rows.push_back({{"state", file.string()}, {"phi", phi}, {"n", state.packing.size()}, {"contacts", m}});
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%zu spheres, %zu contacts, phi = %.9f", state.packing.size(), m, phi);
+    Log("convert: " + file.string() + " -> " + (out / name).string() + "/ (vtk): " + buf);
+  }
+  WritePvd(particles, (out / "sweep.pvd").string());
+  WritePvd(contacts, (out / "sweep-contacts.pvd").string());
+  return rows;
+}
+
+// --to vtk: a state file, a sweep directory or an ensemble directory (seed-*/ sweeps).
+void RunConvertVtk(const ConvertOptions& o) {
+  const ContactLaw law = LawFromOptions(o.law, o.shear_modulus, o.poisson, o.epsilon);
+  const fs::path in(o.input), out(o.output);
+  CheckOutputDirectory(out);
+  if (!fs::exists(in)) throw Error(o.input + ": no such file or directory");
+  nlohmann::json j;
+  j["input"] = o.input;
+  j["output"] = o.output;
+  j["format"] = "vtk";
+  if (!fs::is_directory(in)) {
+    const State state = ReadAnyState(o.input);
+    const std::size_t m = WriteVtkPair(state, law, out);
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%zu spheres, %zu contacts, phi = %.6f", state.packing.size(), m,
+                  state.packing.PackingFraction());
+    Log("convert: " + o.input + " -> " + (out / "particles.vtp").string() + ", contacts.vtp: " + buf);
+    j["states"] = {{{"state", o.input}, {"phi", state.packing.PackingFraction()}, {"n", state.packing.size()},
+                    {"contacts", m}}};
+  } else {
+    std::vector<fs::path> seeds;
+    for (const auto& e : fs::directory_iterator(in))
+      if (e.is_directory() && e.path().filename().string().rfind("seed-", 0) == 0) seeds.push_back(e.path());
+    std::sort(seeds.begin(), seeds.end());
+    if (seeds.empty()) {
+      j["states"] = ConvertSweepToVtk(in, law, out);
+    } else {
+      j["seeds"] = nlohmann::json::object();
+      for (const fs::path& seed : seeds)
+        j["seeds"][seed.filename().string()] = ConvertSweepToVtk(seed, law, out / seed.filename());
+    }
+  }
+  if (o.json) std::cout << j.dump() << '\n';
+}
+
 void RunConvert(const ConvertOptions& o) {
+  if (o.to == "vtk") return RunConvertVtk(o);
+  if (std::filesystem::is_directory(o.input))
+    throw Error(o.input + ": is a directory (only --to vtk converts sweep directories)");
   // Everything that can be checked without reading the input is checked first.
   const FileFormat to = o.to.empty() ? FormatFromPath(o.output) : ParseFormatName(o.to);
   if (!(o.density > 0.0)) throw Error("--density must be > 0");
@@ -66,12 +172,25 @@ void RunConvert(const ConvertOptions& o) {
 
 void AddConvertCommand(CLI::App& app) {
   auto o = std::make_shared<ConvertOptions>();
-  CLI::App* cmd = app.add_subcommand("convert", "Convert a packing file between formats");
-  cmd->add_option("input", o->input, "Input file (.jpk, .xyz, .data/.lmp, .txt/.dat/.xyzr)")->required();
-  cmd->add_option("-o,--output", o->output, "Output file (written atomically)")->required();
-  cmd->add_option("--to", o->to, "Output format: native, xyz, lammps-data or xyzr (default: from -o)");
+  CLI::App* cmd = app.add_subcommand(
+      "convert",
+      "Convert a packing file between formats; --to vtk: a state or a sweep directory to ParaView files");
+  cmd->add_option("input", o->input,
+                  "Input file (.jpk, .xyz, .data/.lmp, .txt/.dat/.xyzr, .dump/.lammpstrj); with --to vtk also a "
+                  "sweep directory (jammed.jpk, step-KK.jpk) or an ensemble of seed-NNNN/ sweeps")
+      ->required();
+  cmd->add_option("-o,--output", o->output,
+                  "Output file (written atomically); with --to vtk a directory: particles.vtp, contacts.vtp "
+                  "(sweeps: one subdirectory per state, sweep.pvd, sweep-contacts.pvd)")
+      ->required();
+  cmd->add_option("--to", o->to,
+                  "Output format: native, xyz, lammps-data, xyzr, lammps-dump (OVITO) or vtk (default: from -o)");
   cmd->add_option("--box", o->box, "Box lengths LX LY LZ [m] for x y z r tables")->expected(3);
   cmd->add_option("--density", o->density, "Particle density [kg/m^3] for LAMMPS data (default 2500)");
+  cmd->add_option("--law", o->law, "vtk: contact law of the forces, hertz (default) or harmonic");
+  cmd->add_option("--shear-modulus", o->shear_modulus, "vtk: grain shear modulus G [Pa] (default 29e9, glass)");
+  cmd->add_option("--poisson", o->poisson, "vtk: grain Poisson ratio (default 0.2)");
+  cmd->add_option("--epsilon", o->epsilon, "vtk: harmonic law energy scale [J] (default 1e-9)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->callback([o] { RunConvert(*o); });
 }

@@ -31,12 +31,13 @@ std::vector<PairContact> StoredForceContacts(const State& state) {
   std::vector<PairContact> out;
   for (const Contact& s : state.contacts) {
     if (!(s.normal_force > 0.0)) continue;
-    if (s.i >= p.size() || s.j >= p.size() || s.i == s.j)
+    const Index n = static_cast<Index>(p.size());
+    if (s.i < 0 || s.j < 0 || s.i >= n || s.j >= n || s.i == s.j)
       throw Error("contact forces: stored contact (" + std::to_string(s.i) + ", " + std::to_string(s.j) +
-                  ") names a particle >= n = " + std::to_string(p.size()) + " or itself");
+                  ") names a particle outside 0..N-1 = " + std::to_string(n - 1) + " or itself");
     PairContact c;
-    c.i = std::min(s.i, s.j);
-    c.j = std::max(s.i, s.j);
+    c.i = static_cast<std::size_t>(std::min(s.i, s.j));
+    c.j = static_cast<std::size_t>(std::max(s.i, s.j));
     const Vec3 shift = s.i < s.j ? s.shift : Vec3(-s.shift);  // keep r_j(image) - r_i for i < j
     c.shift = shift;
     c.branch = p.position[c.j] + p.box.h() * shift - p.position[c.i];
