@@ -5,6 +5,7 @@
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
 #include "jampack/io/state_file.h"
+#include "jampack/io/vtk.h"
 
 #include <gtest/gtest.h>
 
@@ -570,9 +571,159 @@ TEST_F(io, FormatNamesAndExtensions) {
   EXPECT_EQ(FormatFromPath("b.xyzr"), FileFormat::kXyzrTable);
   EXPECT_THROW(FormatFromPath("b.pdb"), Error);
   EXPECT_THROW(FormatFromPath("dir.xyz/file"), Error);
-  for (FileFormat f : {FileFormat::kNative, FileFormat::kExtendedXyz, FileFormat::kLammpsData, FileFormat::kXyzrTable})
+  EXPECT_EQ(FormatFromPath("b.dump"), FileFormat::kLammpsDump);
+  EXPECT_EQ(FormatFromPath("b.lammpstrj"), FileFormat::kLammpsDump);
+  for (FileFormat f : {FileFormat::kNative, FileFormat::kExtendedXyz, FileFormat::kLammpsData, FileFormat::kXyzrTable,
+                       FileFormat::kLammpsDump})
     EXPECT_EQ(ParseFormatName(FormatName(f)), f);
   EXPECT_THROW(ParseFormatName("pdb"), Error);
+}
+
+// ------------------------------------------------------------------ LAMMPS dump, VTK
+
+TEST_F(io, LammpsDumpRoundTrip) {
+  const State s = PlainState(40, false, false, 31);
+  const std::string p = Path("s.dump");
+  WriteState(s, p, FileFormat::kLammpsDump);
+  const std::string text = ReadText(p);
+  EXPECT_EQ(text.rfind("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n40\nITEM: BOX BOUNDS pp pp pp\n0 ", 0), 0u) << text;
+  EXPECT_NE(text.find("ITEM: ATOMS id type radius x y z coordination rattler\n1 1 "), std::string::npos);
+  ExpectGeometryClose(s, ReadAnyState(p), false);
+  EXPECT_EQ(ReadAnyState(p).meta["source"]["format"], "lammps-dump");
+
+  // Coordination and rattler columns from the given contacts; extra columns after them; a
+  // reader takes the columns by name, in any order, diameter for radius, ids in any order.
+  std::vector<PairContact> contacts(1);
+  contacts[0].i = 0;
+  contacts[0].j = 2;
+  WriteLammpsDump(s, p, contacts, {{"chain", std::vector<double>(40, 0.5)}}, 7);
+  const std::string t2 = ReadText(p);
+  EXPECT_NE(t2.find("coordination rattler chain\n1 1 "), std::string::npos);
+  EXPECT_NE(t2.find(" 1 1 0.5\n2 1 "), std::string::npos);  // particle 1: 1 contact, rattler, chain 0.5
+  EXPECT_EQ(ReadLammpsDump(p).meta["timestep"], 7);
+  WriteText(p, "ITEM: TIMESTEP\n3\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n-1 1\n0 2\n0 3\n"
+               "ITEM: ATOMS x y z diameter type id\n0.5 1 1 0.5 1 9\n-0.5 1 2 0.25 1 4\n");
+  const State r = ReadLammpsDump(p);
+  ASSERT_EQ(r.packing.size(), 2u);
+  EXPECT_EQ(r.packing.box.h()(0, 0), 2.0);
+  EXPECT_EQ(r.packing.position[0], Vec3(0.5, 1, 2));  // id 4 first, x - xlo
+  EXPECT_EQ(r.packing.radius[0], 0.125);
+  EXPECT_EQ(r.packing.radius[1], 0.25);
+}
+
+TEST_F(io, LammpsDumpBadInput) {
+  const std::string p = Path("bad.dump");
+  const std::string head = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\n";
+  const std::string box = "ITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\n";
+  struct Case {
+    std::string text;
+    int line;
+    std::string what;
+  } cases[] = {
+      {"ITEM: TIMESTEP\n", 2, "expected the timestep"},
+      {"ITEM: NUMBER OF ATOMS\n1\n", 1, "expected 'ITEM: TIMESTEP'"},
+      {head + "ITEM: BOX BOUNDS xy xz yz pp pp pp\n", 5, "triclinic"},
+      {head + "ITEM: BOX BOUNDS pp ff pp\n", 5, "fully periodic"},
+      {head + "ITEM: BOX BOUNDS pp pp pp\n0 1\n1 1\n", 7, "upper bound"},
+      {head + box + "ITEM: ATOMS id x y z\n", 9, "no 'radius'"},
+      {head + box + "ITEM: ATOMS id x z radius\n", 9, "no 'y'"},
+      {head + box + "ITEM: ATOMS x y z radius\n", 9, "no 'id'"},
+      {head + box + "ITEM: ATOMS id x y z radius\n", 10, "truncated"},
+      {head + box + "ITEM: ATOMS id x y z radius\n1 0 0 0\n", 10, "expected 5 columns"},
+      {head + box + "ITEM: ATOMS id x y z radius\n1 0 0 0 -1\n", 10, "radius must be > 0"},
+      {head + box + "ITEM: ATOMS id x y z radius\n1 0 nan 0 1\n", 10, "non-finite"},
+      {head + box + "ITEM: ATOMS id x y z radius\n1 0 0 0 1\nITEM: TIMESTEP\n", 11, "multi-frame"},
+  };
+  for (const Case& c : cases) {
+    WriteText(p, c.text);
+    ExpectErrorAt([&] { ReadLammpsDump(p); }, p, c.line, c.what);
+  }
+  WriteText(p, head + "ITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id x y z radius\n1 0 0 0 1\n");
+  EXPECT_NO_THROW(ReadAnyState(p));
+}
+
+// The whitespace-separated values of the DataArray Name="name" in a VTK XML file; name
+// "<Points>" for the point coordinates.
+std::vector<double> VtkArray(const std::string& text, const std::string& name) {
+  const std::size_t a = name == "<Points>" ? text.find("<DataArray", text.find(name)) : text.find("Name=\"" + name + "\"");
+  if (a == std::string::npos) return {};
+  const std::size_t b = text.find('>', a) + 1, e = text.find("</DataArray>", b);
+  std::istringstream in(text.substr(b, e - b));
+  std::vector<double> v;
+  for (double x; in >> x;) v.push_back(x);
+  return v;
+}
+
+TEST_F(io, VtkParticlesContactsAndCollection) {
+  State s = PlainState(5, false, false, 41);
+  s.packing.position[3] += s.packing.box.h().col(0);  // outside the box: written wrapped
+  std::vector<PairContact> c(4);
+  const std::pair<std::size_t, std::size_t> pairs[] = {{0, 1}, {0, 2}, {1, 2}, {3, 4}};
+  for (std::size_t k = 0; k < 4; ++k) {
+    c[k].i = pairs[k].first;
+    c[k].j = pairs[k].second;
+    c[k].normal_force = 0.5 * (k + 1);
+    c[k].overlap = 1e-7 * (k + 1);
+    c[k].branch = Vec3(1e-4, 2e-5 * k, -3e-5);
+  }
+  const std::string pp = Path("particles.vtp"), pc = Path("contacts.vtp");
+  WriteVtkParticles(s.packing, c, pp, {{"chain", {1, 0, 1, 0, 0}}});
+  const std::string t = ReadText(pp);
+  EXPECT_NE(t.find("<VTKFile type=\"PolyData\""), std::string::npos);
+  EXPECT_NE(t.find("NumberOfPoints=\"5\" NumberOfVerts=\"5\" NumberOfLines=\"0\""), std::string::npos);
+  EXPECT_EQ(VtkArray(t, "coordination"), (std::vector<double>{2, 2, 2, 1, 1}));
+  EXPECT_EQ(VtkArray(t, "rattler"), (std::vector<double>{1, 1, 1, 1, 1}));
+  EXPECT_EQ(VtkArray(t, "id"), (std::vector<double>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(VtkArray(t, "radius"), s.packing.radius);
+  EXPECT_EQ(VtkArray(t, "chain"), (std::vector<double>{1, 0, 1, 0, 0}));
+  const std::vector<double> x = VtkArray(t, "<Points>");
+  ASSERT_EQ(x.size(), 15u);
+  const double L = s.packing.box.h()(0, 0);  // round-off of the wrap and of x_i + branch: ulps of L
+  EXPECT_NEAR(x[9], s.packing.position[3][0] - L, 1e-15 * L);
+
+  WriteVtkContacts(s.packing, c, pc, {{"sliding", {0, 1, 0, 1}}});
+  const std::string u = ReadText(pc);
+  EXPECT_NE(u.find("NumberOfPoints=\"8\" NumberOfVerts=\"0\" NumberOfLines=\"4\""), std::string::npos);
+  EXPECT_EQ(VtkArray(u, "force"), (std::vector<double>{0.5, 1.0, 1.5, 2.0}));
+  EXPECT_EQ(VtkArray(u, "overlap").size(), 4u);
+  EXPECT_EQ(VtkArray(u, "j"), (std::vector<double>{1, 2, 2, 4}));
+  EXPECT_EQ(VtkArray(u, "offsets"), (std::vector<double>{2, 4, 6, 8}));
+  EXPECT_EQ(VtkArray(u, "sliding"), (std::vector<double>{0, 1, 0, 1}));
+  const std::vector<double> y = VtkArray(u, "<Points>");
+  ASSERT_EQ(y.size(), 24u);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(y[3 * 7 + k] - y[3 * 6 + k], c[3].branch[k], 1e-15 * L);
+
+  WritePvd({{0.64, "step-00/particles.vtp"}, {0.65, "a&b.vtp"}}, Path("sweep.pvd"));
+  const std::string v = ReadText(Path("sweep.pvd"));
+  EXPECT_NE(v.find("<DataSet timestep=\"0.64000000000000001\" group=\"\" part=\"0\" file=\"step-00/particles.vtp\"/>"),
+            std::string::npos) << v;
+  EXPECT_NE(v.find("file=\"a&amp;b.vtp\""), std::string::npos);
+}
+
+TEST_F(io, VtkAndDumpRejectBadArrays) {
+  const State s = PlainState(5, false, false, 43);
+  auto expect = [&](const std::function<void()>& fn, const std::string& what) {
+    try {
+      fn();
+      ADD_FAILURE() << "no error, expected " << what;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  const std::string p = Path("x.vtp");
+  expect([&] { WriteVtkParticles(s.packing, {}, p, {{"chain", {1, 2}}}); }, "array 'chain' has 2 values for 5 particles");
+  expect([&] { WriteVtkParticles(s.packing, {}, p, {{"radius", {1, 2, 3, 4, 5}}}); }, "array 'radius' repeats");
+  expect([&] { WriteVtkParticles(s.packing, {}, p, {{"a b", {1, 2, 3, 4, 5}}}); }, "array 'a b' needs a name");
+  expect([&] { WriteVtkContacts(s.packing, {}, p, {{"f", {1.0}}}); }, "array 'f' has 1 values for 0 contacts");
+  expect([&] { WriteLammpsDump(s, Path("x.dump"), {}, {{"q", {1, 2, 3, 4, NAN}}}); }, "array 'q' has a non-finite value at 4");
+  PairContact bad;
+  bad.j = 9;
+  expect([&] { WriteVtkContacts(s.packing, {bad}, p); }, "contact 0 names a particle >= N = 5");
+  expect([&] { WritePvd({}, Path("e.pvd")); }, "no datasets");
+  expect([&] { WritePvd({{NAN, "a.vtp"}}, Path("e.pvd")); }, "non-finite time");
+  EXPECT_EQ(Files().size(), 0u);  // nothing written
+  const State tri = PlainState(5, true, false, 44);
+  expect([&] { WriteState(tri, Path("t.dump"), FileFormat::kLammpsDump); }, "orthorhombic");
 }
 
 // ------------------------------------------------------------------ atomic writes
