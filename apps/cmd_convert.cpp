@@ -1,6 +1,7 @@
 // jampack convert: read any supported packing file, write it in another format (atomically).
 // --to vtk writes a directory instead: OUT/particles.vtp and OUT/contacts.vtp for one state
-// (io/vtk.h; forces by StateContactForces with the contact-law options), or for a sweep
+// (io/vtk.h; forces by StateContactForces with the contact law of each file's provenance unless
+// given on the command line; soft_options.h StateLawArgs), or for a sweep
 // directory (cmd_sweep.cpp's layout) OUT/<name>/particles.vtp, OUT/<name>/contacts.vtp for
 // jammed.jpk and every step-KK.jpk, plus OUT/sweep.pvd and OUT/sweep-contacts.pvd with the
 // packing fraction as the time value; an ensemble directory (seed-NNNN/ subdirectories) gives
@@ -30,16 +31,17 @@ struct ConvertOptions {
   std::string input, output, to;
   std::vector<double> box;  // LX LY LZ for x y z r tables without a "# box" comment
   double density = 2500.0;  // [kg/m^3], LAMMPS per-atom density column
-  // Contact law for the forces of --to vtk (apps/soft_options.h LawFromOptions).
-  std::string law = "hertz";
-  double shear_modulus = 29e9;  // [Pa]
-  double poisson = 0.2;
-  double epsilon = 1e-9;        // [J]
+  StateLawArgs law;  // contact law of the forces for --to vtk (default: each file's)
   bool json = false;
 };
 
-// OUT/particles.vtp and OUT/contacts.vtp of one state; returns the number of contacts.
-std::size_t WriteVtkPair(const State& state, const ContactLaw& law, const fs::path& out) {
+// OUT/particles.vtp and OUT/contacts.vtp of one state (read from `file`); returns the number of
+// contacts and logs the law.
+std::size_t WriteVtkPair(const State& state, const StateLawArgs& law_args, const std::string& file,
+                         const fs::path& out) {
+  std::string law_text;
+  const ContactLaw law = law_args.ForState(state.meta, &law_text);
+  Log("convert: " + file + ": law " + law_text);
   fs::create_directories(out);
   const std::vector<PairContact> contacts = StateContactForces(state, law);
   WriteVtkParticles(state.packing, contacts, (out / "particles.vtp").string());
@@ -66,7 +68,7 @@ std::vector<fs::path> SweepStates(const fs::path& dir) {
 }
 
 // One sweep directory -> OUT/<state>/{particles,contacts}.vtp + OUT/sweep.pvd, sweep-contacts.pvd.
-nlohmann::json ConvertSweepToVtk(const fs::path& dir, const ContactLaw& law, const fs::path& out) {
+nlohmann::json ConvertSweepToVtk(const fs::path& dir, const StateLawArgs& law, const fs::path& out) {
   const std::vector<fs::path> states = SweepStates(dir);
   if (states.empty()) throw Error(dir.string() + ": no jammed.jpk or step-*.jpk (not a sweep directory?)");
   std::vector<PvdEntry> particles, contacts;
@@ -75,7 +77,7 @@ nlohmann::json ConvertSweepToVtk(const fs::path& dir, const ContactLaw& law, con
     const State state = ReadAnyState(file.string());
     const std::string name = file.stem().string();
     const double phi = state.packing.PackingFraction();
-    const std::size_t m = WriteVtkPair(state, law, out / name);
+    const std::size_t m = WriteVtkPair(state, law, file.string(), out / name);
     particles.push_back({phi, name + "/particles.vtp"});
     contacts.push_back({phi, name + "/contacts.vtp"});
     rows.push_back({{"state", file.string()}, {"phi", phi}, {"n", state.packing.size()}, {"contacts", m}});
@@ -90,7 +92,8 @@ nlohmann::json ConvertSweepToVtk(const fs::path& dir, const ContactLaw& law, con
 
 // --to vtk: a state file, a sweep directory or an ensemble directory (seed-*/ sweeps).
 void RunConvertVtk(const ConvertOptions& o) {
-  const ContactLaw law = LawFromOptions(o.law, o.shear_modulus, o.poisson, o.epsilon);
+  o.law.CommandLineLaw();  // bad law values fail before any input is read
+  const StateLawArgs& law = o.law;
   const fs::path in(o.input), out(o.output);
   CheckOutputDirectory(out);
   if (!fs::exists(in)) throw Error(o.input + ": no such file or directory");
@@ -100,7 +103,7 @@ void RunConvertVtk(const ConvertOptions& o) {
   j["format"] = "vtk";
   if (!fs::is_directory(in)) {
     const State state = ReadAnyState(o.input);
-    const std::size_t m = WriteVtkPair(state, law, out);
+    const std::size_t m = WriteVtkPair(state, law, o.input, out);
     char buf[96];
     std::snprintf(buf, sizeof buf, "%zu spheres, %zu contacts, phi = %.6f", state.packing.size(), m,
                   state.packing.PackingFraction());
@@ -187,10 +190,7 @@ void AddConvertCommand(CLI::App& app) {
                   "Output format: native, xyz, lammps-data, xyzr, lammps-dump (OVITO) or vtk (default: from -o)");
   cmd->add_option("--box", o->box, "Box lengths LX LY LZ [m] for x y z r tables")->expected(3);
   cmd->add_option("--density", o->density, "Particle density [kg/m^3] for LAMMPS data (default 2500)");
-  cmd->add_option("--law", o->law, "vtk: contact law of the forces, hertz (default) or harmonic");
-  cmd->add_option("--shear-modulus", o->shear_modulus, "vtk: grain shear modulus G [Pa] (default 29e9, glass)");
-  cmd->add_option("--poisson", o->poisson, "vtk: grain Poisson ratio (default 0.2)");
-  cmd->add_option("--epsilon", o->epsilon, "vtk: harmonic law energy scale [J] (default 1e-9)");
+  o->law.AddTo(cmd, "vtk: ");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->callback([o] { RunConvert(*o); });
 }

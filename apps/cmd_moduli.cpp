@@ -21,52 +21,17 @@ struct ModuliArgs {
   bool json = false;
   bool force = false;
   double max_residual = 1e-6;
-  std::string law = "hertz";
-  double shear_modulus = 29e9;
-  double poisson = 0.2;
-  double epsilon = 1e-9;
+  StateLawArgs law;  // --law, --shear-modulus, --poisson, --epsilon (default: the file's)
   std::string solver = "cholmod";
   int min_contacts = 4;
   double regularization = 1e-10;
   double rigidity_tolerance = 1e-6;
-  // Which law options were given on the command line (the others come from the file, if any).
-  bool law_given = false, shear_given = false, poisson_given = false, epsilon_given = false;
 };
 
 std::string Fmt(const char* f, double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, v);
   return buf;
-}
-
-// The contact law recorded by `compress` (meta.options) or `generate` (meta.options.soft).
-const nlohmann::json* RecordedLaw(const nlohmann::json& meta) {
-  if (!meta.is_object() || !meta.contains("options") || !meta["options"].is_object()) return nullptr;
-  const nlohmann::json& o = meta["options"];
-  if (o.contains("law")) return &o;
-  if (o.contains("soft") && o["soft"].is_object() && o["soft"].contains("law")) return &o["soft"];
-  return nullptr;
-}
-
-ContactLaw MakeLaw(const ModuliArgs& a, const nlohmann::json& meta, std::string* source) {
-  std::string law = a.law;
-  double g = a.shear_modulus, nu = a.poisson, eps = a.epsilon;
-  const nlohmann::json* rec = RecordedLaw(meta);
-  bool used = false;
-  if (rec) {
-    auto take = [&](const char* key, bool given, auto& dst) {
-      if (!given && rec->contains(key)) {
-        dst = (*rec)[key].get<std::decay_t<decltype(dst)>>();
-        used = true;
-      }
-    };
-    take("law", a.law_given, law);
-    take("shear_modulus_pa", a.shear_given, g);
-    take("poisson", a.poisson_given, nu);
-    take("epsilon_j", a.epsilon_given, eps);
-  }
-  *source = used ? "from the file's provenance" : (rec ? "from the command line" : "defaults / command line");
-  return LawFromOptions(law, g, nu, eps);
 }
 
 nlohmann::json MatrixJson(const Matrix6& m) {
@@ -201,13 +166,8 @@ void RunModuli(const ModuliArgs& a) {
     if (!o.IsValid(&why)) throw Error(why);
   }
   const State state = ReadAnyState(a.input);
-  std::string source;
-  o.law = MakeLaw(a, state.meta, &source);
-  const std::string law_text =
-      o.law.kind == ContactLaw::kHertz
-          ? "hertz (G = " + Fmt("%.6g", o.law.material.shear_modulus) + " Pa, nu = " + Fmt("%.6g", o.law.material.poisson) +
-                "), " + source
-          : "harmonic (epsilon = " + Fmt("%.6g", o.law.epsilon) + " J, alpha = 2), " + source;
+  std::string law_text;
+  o.law = a.law.ForState(state.meta, &law_text);
   Log("moduli: " + a.input + ", law " + law_text);
 
   const std::vector<PairContact> contacts = ForceContacts(state.packing, o.law);
@@ -248,24 +208,14 @@ void AddModuliCommand(CLI::App& app) {
   c->add_flag("--force", a->force, "Compute even if the state is not in force balance (approximate moduli)");
   c->add_option("--max-residual", a->max_residual,
                 "Refuse states with max|F_i|/<F_n> above this unless --force (default 1e-6)");
-  auto* law = c->add_option("--law", a->law, "Contact law: hertz or harmonic (default: the file's, else hertz)");
-  auto* g = c->add_option("--shear-modulus", a->shear_modulus, "Grain shear modulus G [Pa] (default: the file's, else 29e9)");
-  auto* nu = c->add_option("--poisson", a->poisson, "Grain Poisson ratio (default: the file's, else 0.2)");
-  auto* eps = c->add_option("--epsilon", a->epsilon, "Harmonic energy scale [J] (default: the file's, else 1e-9)");
+  a->law.AddTo(c);
   c->add_option("--solver", a->solver, "cholmod (default), eigen (SimplicialLDLT) or dense (small N)");
   c->add_option("--min-contacts", a->min_contacts, "Rattler rule: fewer contacts, removed recursively (default 4)");
   c->add_option("--regularization", a->regularization,
                 "Relative shift for a singular Hessian (times its mean diagonal; default 1e-10)");
   c->add_option("--rigidity-tol", a->rigidity_tolerance,
                 "Rigid when the smallest eigenvalue of C exceeds this times the largest (default 1e-6)");
-  c->callback([a, law, g, nu, eps] {
-    ModuliArgs args = *a;
-    args.law_given = law->count() > 0;
-    args.shear_given = g->count() > 0;
-    args.poisson_given = nu->count() > 0;
-    args.epsilon_given = eps->count() > 0;
-    RunModuli(args);
-  });
+  c->callback([a] { RunModuli(*a); });
 }
 
 }  // namespace jampack::app

@@ -2,7 +2,59 @@
 
 #include "jampack/core/error.h"
 
+#include <cstdio>
+
 namespace jampack::app {
+namespace {
+
+// The contact law recorded by `compress`/`sweep` (meta.options) or `generate` (meta.options.soft).
+const nlohmann::json* RecordedLaw(const nlohmann::json& meta) {
+  if (!meta.is_object() || !meta.contains("options") || !meta["options"].is_object()) return nullptr;
+  const nlohmann::json& o = meta["options"];
+  if (o.contains("law")) return &o;
+  if (o.contains("soft") && o["soft"].is_object() && o["soft"].contains("law")) return &o["soft"];
+  return nullptr;
+}
+
+}  // namespace
+
+void StateLawArgs::AddTo(CLI::App* c, const std::string& prefix) {
+  law_opt_ = c->add_option("--law", law, prefix + "contact law: hertz or harmonic (default: the file's, else hertz)");
+  shear_opt_ = c->add_option("--shear-modulus", shear_modulus,
+                             prefix + "grain shear modulus G [Pa] (default: the file's, else 29e9)");
+  poisson_opt_ = c->add_option("--poisson", poisson, prefix + "grain Poisson ratio (default: the file's, else 0.2)");
+  epsilon_opt_ = c->add_option("--epsilon", epsilon, prefix + "harmonic energy scale [J] (default: the file's, else 1e-9)");
+}
+
+ContactLaw StateLawArgs::ForState(const nlohmann::json& meta, std::string* description) const {
+  std::string l = law;
+  double g = shear_modulus, nu = poisson, eps = epsilon;
+  const nlohmann::json* rec = RecordedLaw(meta);
+  bool used = false;
+  if (rec) {
+    auto take = [&](const char* key, const CLI::Option* given, auto& dst) {
+      if (!(given && given->count() > 0) && rec->contains(key)) {
+        dst = (*rec)[key].get<std::decay_t<decltype(dst)>>();
+        used = true;
+      }
+    };
+    take("law", law_opt_, l);
+    take("shear_modulus_pa", shear_opt_, g);
+    take("poisson", poisson_opt_, nu);
+    take("epsilon_j", epsilon_opt_, eps);
+  }
+  const ContactLaw out = LawFromOptions(l, g, nu, eps);
+  if (description) {
+    char buf[128];
+    if (out.kind == ContactLaw::kHertz)
+      std::snprintf(buf, sizeof buf, "hertz (G = %.6g Pa, nu = %.6g)", g, nu);
+    else
+      std::snprintf(buf, sizeof buf, "harmonic (epsilon = %.6g J, alpha = 2)", eps);
+    *description = std::string(buf) + ", " +
+                   (used ? "from the file's provenance" : (rec ? "from the command line" : "defaults / command line"));
+  }
+  return out;
+}
 
 void SoftArgs::AddTo(CLI::App* c) {
   c->add_option("--law", law, "Contact law: hertz (default) or harmonic");

@@ -39,6 +39,28 @@ CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressu
 // [Pa], Poisson ratio, harmonic energy scale [J]; validated (Error with the option's name).
 ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double poisson, double epsilon);
 
+// Contact-law options of the commands that evaluate the forces of a given state (moduli,
+// convert --to vtk). A value not given on the command line comes from the law recorded in the
+// file's provenance (meta.options of `compress` and `sweep` states, meta.options.soft of
+// `generate`), else from the defaults below.
+struct StateLawArgs {
+  std::string law = "hertz";
+  double shear_modulus = 29e9;  // [Pa]
+  double poisson = 0.2;
+  double epsilon = 1e-9;        // harmonic energy scale [J]
+
+  // Registers --law, --shear-modulus, --poisson, --epsilon; `prefix` starts each help text.
+  void AddTo(CLI::App* c, const std::string& prefix = "");
+  // The command-line values alone, validated (to fail before reading any input).
+  ContactLaw CommandLineLaw() const { return LawFromOptions(law, shear_modulus, poisson, epsilon); }
+  // The law for a state with provenance `meta` (validated); *description says which law and
+  // where it came from, e.g. "hertz (G = 2.9e+10 Pa, nu = 0.2), from the file's provenance".
+  ContactLaw ForState(const nlohmann::json& meta, std::string* description) const;
+
+ private:
+  CLI::Option *law_opt_ = nullptr, *shear_opt_ = nullptr, *poisson_opt_ = nullptr, *epsilon_opt_ = nullptr;
+};
+
 // The jamming-point figures every command prints and records (sweep.json, compress --phi-c).
 nlohmann::json JammingPointJson(const JammingPointSummary& s);
 

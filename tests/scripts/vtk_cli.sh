@@ -7,6 +7,8 @@
 #    `generate` report to 1e-10; coordinations sum to twice the lines; every rattler has fewer
 #    than 4 contacts among non-rattlers and every other particle at least 4 (recursive rule),
 #    and the rattlers are as many as `moduli` removes;
+#  - the contact law comes from the file's provenance (a harmonic state: F = (eps/s)(delta/s),
+#    s = R_i + R_j) unless given on the command line (--epsilon twice as large doubles F);
 #  - a sweep directory and an ensemble directory give one VTK pair per state and sweep.pvd /
 #    sweep-contacts.pvd with one entry per state, phi (= sweep.csv) increasing;
 #  - `convert in.jpk -o out.dump` writes positions, radii (1e-12) and box bounds of the XYZ export,
@@ -95,6 +97,25 @@ assert np.all(d[:, 6] == z) and np.all(d[:, 7] == r), "dump coordination/rattler
 L2, pos2, rad2 = xyz("back.xyz")
 assert np.all(L2 == L) and np.all(np.abs(rad2 / rad - 1) <= 1e-15) and np.all(np.abs(pos2 - wrapped) <= 1e-15 * L)
 print("ok   dump: %d atoms, box, positions, radii and coordination agree; reads back" % n)
+PY
+
+# The law of the file's provenance, or of the command line.
+"$JAMPACK" -q compress p.jpk --phi 0.70 --law harmonic --epsilon 1e-6 -o h.jpk || fail "compress harmonic exited $?"
+"$JAMPACK" -q convert h.jpk --to vtk -o hv || fail "convert harmonic exited $?"
+"$JAMPACK" -q convert h.jpk --to vtk --epsilon 2e-6 -o hv2 || fail "convert --epsilon exited $?"
+$PY - <<'PY' || fail "contact law from the provenance"
+import xml.etree.ElementTree as ET
+import numpy as np
+def cells(path):
+    return {a.get("Name"): np.array(a.text.split(), dtype=float) for a in ET.parse(path).iter("DataArray") if a.get("Name")}
+lines = open("p.xyz").read().splitlines()  # same radii as h.jpk
+rad = np.array([float(l.split()[4]) for l in lines[2:]])
+C, C2 = cells("hv/contacts.vtp"), cells("hv2/contacts.vtp")
+s = rad[C["i"].astype(int)] + rad[C["j"].astype(int)]
+f = 1e-6 / s * (C["overlap"] / s)
+assert len(f) > 0 and np.all(np.abs(C["force"] / f - 1) < 1e-12), "forces are not harmonic with epsilon 1e-6"
+assert np.all(np.abs(C2["force"] / (2 * C["force"]) - 1) < 1e-12), "--epsilon 2e-6 does not double the forces"
+print("ok   law from the provenance: %d harmonic contacts (epsilon 1e-6 J); --epsilon 2e-6 doubles them" % len(f))
 PY
 
 # Sweeps: one packing's directory and an ensemble of two.
