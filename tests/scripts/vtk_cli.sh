@@ -12,7 +12,8 @@
 #  - a sweep directory and an ensemble directory give one VTK pair per state and sweep.pvd /
 #    sweep-contacts.pvd with one entry per state, phi (= sweep.csv) increasing;
 #  - `convert in.jpk -o out.dump` writes positions, radii (1e-12) and box bounds of the XYZ export,
-#    and coordination columns equal to the VTK ones; the dump reads back (`convert` to XYZ);
+#    and coordination columns equal to the VTK ones; the dump reads back (`convert` to XYZ), and
+#    LAMMPS' read_dump (box yes) takes the same box and positions from it;
 #  - bad input fails with one error line, a non-zero exit and no output.
 # Usage: vtk_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
@@ -99,9 +100,37 @@ assert np.all(L2 == L) and np.all(np.abs(rad2 / rad - 1) <= 1e-15) and np.all(np
 print("ok   dump: %d atoms, box, positions, radii and coordination agree; reads back" % n)
 PY
 
+# LAMMPS reads the dump into another packing (h.data: the harmonic state, another box).
+cat > in.read_dump <<'LMP'
+units si
+atom_style sphere
+boundary p p p
+read_data h.data
+read_dump p.dump 0 x y z box yes
+write_dump all custom lmp.dump id x y z modify sort id format float %.17g
+LMP
+
 # The law of the file's provenance, or of the command line.
 "$JAMPACK" -q compress p.jpk --phi 0.70 --law harmonic --epsilon 1e-6 -o h.jpk || fail "compress harmonic exited $?"
 "$JAMPACK" -q convert h.jpk --to vtk -o hv || fail "convert harmonic exited $?"
+"$JAMPACK" -q convert h.jpk -o h.data || fail "convert to LAMMPS data exited $?"
+if ! command -v lmp > /dev/null; then
+  fail "lmp (Debian lammps) not found"
+elif ! lmp -in in.read_dump -log none -screen none > lmp.out 2>&1; then
+  fail "LAMMPS read_dump: $(tail -3 lmp.out)"
+else
+  $PY - <<'PY' || fail "LAMMPS read_dump of the dump"
+import numpy as np
+ours = open("p.dump").read().splitlines()
+theirs = open("lmp.dump").read().splitlines()
+for k in range(3):
+    lo, hi = map(float, theirs[5 + k].split())
+    assert lo == 0.0 and hi == float(ours[5 + k].split()[1]), (k, theirs[5 + k], ours[5 + k])
+a, b = np.loadtxt("p.dump", skiprows=9), np.loadtxt("lmp.dump", skiprows=9)
+assert len(b) == len(a) and np.all(b[:, 0] == a[:, 0]) and np.all(b[:, 1:4] == a[:, 3:6]), "positions differ"
+print("ok   LAMMPS read_dump: box and %d positions identical" % len(a))
+PY
+fi
 "$JAMPACK" -q convert h.jpk --to vtk --epsilon 2e-6 -o hv2 || fail "convert --epsilon exited $?"
 $PY - <<'PY' || fail "contact law from the provenance"
 import xml.etree.ElementTree as ET
