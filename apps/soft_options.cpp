@@ -2,6 +2,7 @@
 
 #include "jampack/core/error.h"
 
+#include <cctype>
 #include <cstdio>
 
 namespace jampack::app {
@@ -19,11 +20,15 @@ const nlohmann::json* RecordedLaw(const nlohmann::json& meta) {
 }  // namespace
 
 void StateLawArgs::AddTo(CLI::App* c, const std::string& prefix) {
-  law_opt_ = c->add_option("--law", law, prefix + "contact law: hertz or harmonic (default: the file's, else hertz)");
+  auto help = [&](std::string text) {  // "Contact law ..." alone, "vtk: contact law ..." after a prefix
+    if (!prefix.empty()) text[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(text[0])));
+    return prefix + text;
+  };
+  law_opt_ = c->add_option("--law", law, help("Contact law: hertz or harmonic (default: the file's, else hertz)"));
   shear_opt_ = c->add_option("--shear-modulus", shear_modulus,
-                             prefix + "grain shear modulus G [Pa] (default: the file's, else 29e9)");
-  poisson_opt_ = c->add_option("--poisson", poisson, prefix + "grain Poisson ratio (default: the file's, else 0.2)");
-  epsilon_opt_ = c->add_option("--epsilon", epsilon, prefix + "harmonic energy scale [J] (default: the file's, else 1e-9)");
+                             help("Grain shear modulus G [Pa] (default: the file's, else 29e9)"));
+  poisson_opt_ = c->add_option("--poisson", poisson, help("Grain Poisson ratio (default: the file's, else 0.2)"));
+  epsilon_opt_ = c->add_option("--epsilon", epsilon, help("Harmonic energy scale [J] (default: the file's, else 1e-9)"));
 }
 
 ContactLaw StateLawArgs::ForState(const nlohmann::json& meta, std::string* description) const {
