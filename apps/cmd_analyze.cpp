@@ -11,6 +11,7 @@
 #include "common.h"
 
 #include "jampack/analysis/bond_order.h"
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
 #include "jampack/io/atomic_file.h"
@@ -156,47 +157,34 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
                                  Provenance()["version"].get<std::string>() + " (" +
                                  Provenance()["git"].get<std::string>() + ")";
   std::string law_text;
-  const ContactLaw law = args.law.Resolve(state.meta, &law_text);
+  const ContactLaw law = args.law.ForState(state.meta, &law_text);
   j["law"] = law_text;
 
-  // The force-bearing contact network, its stress, coordination and rattlers. A state whose
-  // overlaps are all below kHardOverlap of R_i + R_j (round-off of an event-driven packing) has
-  // no forces: its network is the geometric one and only the structure is analysed.
-  constexpr double kHardOverlap = 1e-10;
-  std::vector<PairContact> contacts = ForceContacts(p, law);
+  // The contact network and its forces by the one rule of StateContactForces: the law's forces
+  // if the state overlaps, else forces stored in the state, else the geometric contacts of a
+  // hard-sphere state without forces (then only the structure is analysed).
+  const std::vector<PairContact> contacts = StateContactForces(state, law);
   bool soft = false;
-  for (const PairContact& c : contacts) soft = soft || c.overlap > kHardOverlap * (p.radius[c.i] + p.radius[c.j]);
+  for (const PairContact& c : contacts) soft = soft || c.normal_force > 0.0;
   if (!soft) {
     if (!everything && (args.forces || args.chains))
-      throw Error(source + ": no overlapping contacts under the " + law_text +
-                  " (a hard-sphere state has no contact forces; compress it first, e.g. jampack compress --pressure)");
+      throw Error(source + ": no contact forces under the " + law_text +
+                  " (a hard-sphere state without overlaps; compress it first, e.g. jampack compress --pressure)");
     args.forces = args.chains = false;
-    contacts.clear();
-    const ContactNetwork net = FindContacts(p);
-    for (const auto& [a, b] : net.pairs) {
-      PairContact c;
-      c.i = a;
-      c.j = b;
-      c.branch = p.box.MinimumImage(p.position[b] - p.position[a]);
-      contacts.push_back(c);
-    }
-    j["note"] = "hard-sphere state (no overlap above 1e-10 of R_i + R_j): geometric contacts, no force analysis";
+    j["note"] = "hard-sphere state (no overlap above 1e-10 of R_i + R_j, no stored forces): geometric contacts, "
+                "no force analysis";
   }
   j["has_forces"] = soft;
-  std::vector<std::pair<std::size_t, std::size_t>> pairs;
-  std::vector<int> degree(n, 0);
+  const std::vector<int> degree = ContactCoordination(n, contacts);
+  const std::vector<char> rattler = ContactRattlers(n, contacts);
   Mat3 sigma = Mat3::Zero();
   std::vector<double> fn;
   for (const PairContact& c : contacts) {
-    pairs.push_back({c.i, c.j});
-    ++degree[c.i];
-    ++degree[c.j];
     const Vec3 f = c.normal_force * c.branch / c.branch.norm();
     sigma += f * c.branch.transpose();
     fn.push_back(c.normal_force);
   }
   sigma /= p.box.Volume();
-  const std::vector<char> rattler = RecursiveRattlers(n, pairs, 4);
   std::size_t n_rattlers = 0;
   for (char r : rattler) n_rattlers += r;
   j["n"] = n;

@@ -21,7 +21,7 @@ struct ModuliArgs {
   bool json = false;
   bool force = false;
   double max_residual = 1e-6;
-  StateLawArgs law;
+  StateLawArgs law;  // --law, --shear-modulus, --poisson, --epsilon (default: the file's)
   std::string solver = "cholmod";
   int min_contacts = 4;
   double regularization = 1e-10;
@@ -167,7 +167,7 @@ void RunModuli(const ModuliArgs& a) {
   }
   const State state = ReadAnyState(a.input);
   std::string law_text;
-  o.law = a.law.Resolve(state.meta, &law_text);
+  o.law = a.law.ForState(state.meta, &law_text);
   Log("moduli: " + a.input + ", law " + law_text);
 
   const std::vector<PairContact> contacts = ForceContacts(state.packing, o.law);

@@ -103,7 +103,7 @@ print("ok   analyze: %d chains, %.1f%% of grains carry %.1f%% of the load" % (
 PY
 
 "$JAMPACK" -q generate --n 100 --seed 2 -o hard.jpk || fail "generate (hard spheres) exited $?"
-expect_failure hard_sphere_forces bad1 "no overlapping contacts" analyze hard.jpk --forces -o bad1
+expect_failure hard_sphere_forces bad1 "no contact forces" analyze hard.jpk --forces -o bad1
 "$JAMPACK" -q analyze hard.jpk -o hard --json > hard.json || fail "analyze of a hard-sphere state exited $?"
 $PY -c "import json; a = json.load(open(\"hard.json\")); assert not a[\"has_forces\"] and \"forces\" not in a and a[\"gr\"][\"contact_peak\"][\"g\"] > 10, a.get(\"note\")" && echo "ok   hard-sphere state: structure only" || fail "hard-sphere analysis"
 expect_failure missing_file bad2 "missing.jpk" analyze missing.jpk -o bad2
