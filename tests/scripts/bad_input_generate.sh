@@ -6,41 +6,18 @@
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
+SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
 PY=/usr/bin/python3
 rm -rf "$DIR"
 mkdir -p "$DIR"
 cd "$DIR" || exit 1
+source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
 
 printf '1e-4\n1.2e-4\nnan\n1e-4\n' > radii_nan.txt
 printf '1e-4\n# a comment\n1.2e-4\n-1e-4\n' > radii_negative.txt
 # two overlapping spheres (centres 5e-5 m apart, radii 1e-4 m) and a state file cut short
 printf '# box 1e-3 1e-3 1e-3\n1e-4 1e-4 1e-4 1e-4\n1.5e-4 1e-4 1e-4 1e-4\n5e-4 5e-4 5e-4 1e-4\n' > overlap.xyzr
 
-failures=0
-# expect_failure NAME OUTPUT KEYWORD ARGS...: runs jampack ARGS, which must fail with one error
-# line containing KEYWORD and must not create OUTPUT (or any temporary file).
-expect_failure() {
-  local name=$1 out=$2 keyword=$3
-  shift 3
-  "$JAMPACK" "$@" > "$name.stdout" 2> "$name.stderr"
-  local rc=$?
-  local problems=""
-  [ "$rc" -ne 0 ] || problems+=" exit status 0;"
-  [ "$(wc -l < "$name.stderr")" -eq 1 ] || problems+=" stderr has $(wc -l < "$name.stderr") lines;"
-  head -n 1 "$name.stderr" | grep -q '^jampack: error: ' || problems+=" stderr does not start with 'jampack: error: ';"
-  grep -qF -- "$keyword" "$name.stderr" || problems+=" message does not mention '$keyword';"
-  [ ! -e "$out" ] || problems+=" output $out exists;"
-  local tmps
-  tmps=$(find . -name '*.tmp.*')
-  [ -z "$tmps" ] || problems+=" temporary files left: $tmps;"
-  if [ -n "$problems" ]; then
-    echo "FAIL $name (jampack $*):$problems" >&2
-    sed 's/^/  stderr: /' "$name.stderr" >&2
-    failures=$((failures + 1))
-  else
-    echo "ok   $name: $(cat "$name.stderr")"
-  fi
-}
 
 expect_failure n_zero out_n0.jpk "--n" generate --n 0 -o out_n0.jpk
 expect_failure n_negative out_nneg.jpk "--n" generate --n -5 -o out_nneg.jpk

@@ -5,9 +5,11 @@
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
+SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
 rm -rf "$DIR"
 mkdir -p "$DIR"
 cd "$DIR" || exit 1
+source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
 
 printf '# box 1 1 1\n0.5 0.5 0.5 0.1\n0.2 0.2 0.2 0.1\n' > good.xyzr
 printf '# box 1 1 1\n0.5 0.5 0.5 0.1\n0.2 0.2 0.2 nan\n' > nan.xyzr
@@ -16,39 +18,16 @@ printf '# box 1 1 1\n0.5 0.5 0.5 0.1\n0.2 0.2 0.2 -0.1\n' > negative.xyzr
 size=$(stat -c %s good.jpk)
 head -c $((size - 12)) good.jpk > truncated.jpk
 
-failures=0
-# expect_failure NAME OUTPUT ARGS...: runs jampack ARGS, which must fail and must not create OUTPUT.
-expect_failure() {
-  local name=$1 out=$2
-  shift 2
-  "$JAMPACK" "$@" > "$name.stdout" 2> "$name.stderr"
-  local rc=$?
-  local problems=""
-  [ "$rc" -ne 0 ] || problems+=" exit status 0;"
-  [ "$(wc -l < "$name.stderr")" -eq 1 ] || problems+=" stderr has $(wc -l < "$name.stderr") lines;"
-  head -n 1 "$name.stderr" | grep -q '^jampack: error: ' || problems+=" stderr does not start with 'jampack: error: ';"
-  [ ! -e "$out" ] || problems+=" output $out exists;"
-  local tmps
-  tmps=$(find . -name '*.tmp.*')
-  [ -z "$tmps" ] || problems+=" temporary files left: $tmps;"
-  if [ -n "$problems" ]; then
-    echo "FAIL $name:$problems" >&2
-    sed 's/^/  stderr: /' "$name.stderr" >&2
-    failures=$((failures + 1))
-  else
-    echo "ok   $name: $(cat "$name.stderr")"
-  fi
-}
 
-expect_failure nan_radius out_nan.xyz convert nan.xyzr --to xyz -o out_nan.xyz
-expect_failure negative_radius out_neg.data convert negative.xyzr --to lammps-data -o out_neg.data
-expect_failure truncated_native out_trunc.xyz convert truncated.jpk --to xyz -o out_trunc.xyz
-expect_failure missing_file out_missing.xyz convert no_such_file.jpk --to xyz -o out_missing.xyz
-expect_failure unknown_format out_unknown.pdb convert good.xyzr --to pdb -o out_unknown.pdb
-expect_failure missing_dir no_such_dir/out.xyz convert good.xyzr --to xyz -o no_such_dir/out.xyz
+expect_failure nan_radius out_nan.xyz "" convert nan.xyzr --to xyz -o out_nan.xyz
+expect_failure negative_radius out_neg.data "" convert negative.xyzr --to lammps-data -o out_neg.data
+expect_failure truncated_native out_trunc.xyz "" convert truncated.jpk --to xyz -o out_trunc.xyz
+expect_failure missing_file out_missing.xyz "" convert no_such_file.jpk --to xyz -o out_missing.xyz
+expect_failure unknown_format out_unknown.pdb "" convert good.xyzr --to pdb -o out_unknown.pdb
+expect_failure missing_dir no_such_dir/out.xyz "" convert good.xyzr --to xyz -o no_such_dir/out.xyz
 grep -v '^#' good.xyzr > nobox.txt
-expect_failure no_box out_nobox.xyz convert nobox.txt --to xyz -o out_nobox.xyz
-expect_failure missing_output out_none.xyz convert good.xyzr --to xyz
+expect_failure no_box out_nobox.xyz "" convert nobox.txt --to xyz -o out_nobox.xyz
+expect_failure missing_output out_none.xyz "" convert good.xyzr --to xyz
 
 # A failed conversion must not touch an existing output either.
 cp good.jpk existing.jpk

@@ -7,10 +7,10 @@
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
+SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
 PY=/usr/bin/python3
 rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-failures=0
-fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
+source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
 
 "$JAMPACK" -q generate --n 300 --pressure 1e5 --seed 5 -o p.jpk || fail "generate exited $?"
 "$JAMPACK" -q moduli p.jpk --json > m.json || fail "moduli --json exited $?"

@@ -8,10 +8,10 @@
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
+SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
 PY=/usr/bin/python3
 rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-failures=0
-fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
+source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
 
 # generate: hard spheres to jamming, then Hertz glass to p = 2e4 Pa
 "$JAMPACK" -q generate --n 300 --pressure 2e4 --seed 5 -o p.jpk --json > p.json 2> p.err || fail "generate --pressure exited $?"
@@ -93,17 +93,6 @@ assert meta["options"]["target_sigma_zz_pa"] == 2e4, meta["options"]
 assert "target_pressure_pa" not in meta["options"], meta["options"]
 print("ok   generate --sigma-zz: sigma_zz = %.9g Pa, p = %.6g Pa" % (sig[2][2], s["pressure"]))
 PY
-
-expect_failure() {  # name output keyword args...
-  local name=$1 out=$2 keyword=$3; shift 3
-  "$JAMPACK" "$@" > "$name.out" 2> "$name.err"; local rc=$?
-  if [ "$rc" -eq 0 ] || [ "$(wc -l < "$name.err")" -ne 1 ] || ! grep -q '^jampack: error: ' "$name.err" \
-     || ! grep -qF -- "$keyword" "$name.err" || [ -e "$out" ] || [ -n "$(find . -name '*.tmp.*')" ]; then
-    fail "$name: rc=$rc stderr: $(cat "$name.err")"
-  else
-    echo "ok   $name: $(cat "$name.err")"
-  fi
-}
 expect_failure negative_pressure x1.jpk "pressure" compress p.jpk --pressure -5 -o x1.jpk
 expect_failure phi_above_09 x2.jpk "0.9" compress p.jpk --phi 0.95 -o x2.jpk
 expect_failure phi_below_input x3.jpk "phi" compress p.jpk --phi 0.5 -o x3.jpk

@@ -15,10 +15,10 @@
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
+SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
 PY=/usr/bin/python3
 rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-failures=0
-fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
+source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
 
 common=(--n 150 --seeds 3..4 --dphi 1e-4:1e-2:4 --bootstrap 20)
 "$JAMPACK" -q sweep "${common[@]}" --threads 2 -o t2 --json > t2.json 2> t2.err || fail "sweep --threads 2 exited $? ($(tail -1 t2.err))"
@@ -102,23 +102,14 @@ rg = js["rigidity"]
 assert rg["steps"] == 3 and "onset_step" in rg, rg
 print("ok   sweep --moduli: K = %.3g .. %.3g Pa, G/K at the top %.3g, onset step %s" % (rows[0][3], rows[-1][3], rows[-1][7], rg["onset_step"]))
 PY
-
-expect_failure() {  # name keyword args...
-  local name=$1 keyword=$2; shift 2
-  "$JAMPACK" "$@" > "$name.out" 2> "$name.err"; local rc=$?
-  if [ $rc -eq 0 ]; then fail "$name: exit 0"; return; fi
-  if [ "$(wc -l < "$name.err")" -ne 1 ]; then fail "$name: expected one error line, got: $(cat "$name.err")"; return; fi
-  grep -qi -- "$keyword" "$name.err" || { fail "$name: error does not mention '$keyword': $(cat "$name.err")"; return; }
-  echo "ok   $name: $(cat "$name.err")"
-}
-expect_failure seeds_backwards "range is empty" sweep --n 50 --seeds 5..1 -o bad1
-expect_failure seeds_text "not a non-negative integer" sweep --n 50 --seeds a..b -o bad2
-expect_failure dphi_fields "three fields" sweep --n 50 --dphi 1e-5:1e-1 -o bad3
-expect_failure dphi_order "FROM < TO" sweep --n 50 --dphi 1e-1:1e-5:5 -o bad4
-expect_failure phi_tol "phi-tol" sweep --n 50 --phi-tol 0 -o bad5
-expect_failure input_and_seeds "cannot be used with an input" sweep t2/seed-0003/start.jpk --seeds 1..2 -o bad6
-expect_failure negative_n "--n" sweep --n -5 -o bad7
-expect_failure no_output "output" sweep --n 50
+expect_failure seeds_backwards - "range is empty" sweep --n 50 --seeds 5..1 -o bad1
+expect_failure seeds_text - "not a non-negative integer" sweep --n 50 --seeds a..b -o bad2
+expect_failure dphi_fields - "three fields" sweep --n 50 --dphi 1e-5:1e-1 -o bad3
+expect_failure dphi_order - "FROM < TO" sweep --n 50 --dphi 1e-1:1e-5:5 -o bad4
+expect_failure phi_tol - "phi-tol" sweep --n 50 --phi-tol 0 -o bad5
+expect_failure input_and_seeds - "cannot be used with an input" sweep t2/seed-0003/start.jpk --seeds 1..2 -o bad6
+expect_failure negative_n - "--n" sweep --n -5 -o bad7
+expect_failure no_output - "output" sweep --n 50
 for d in bad1 bad2 bad3 bad4 bad5 bad6 bad7; do [ -e "$d" ] && fail "$d was created by a failing run"; done
 
 [ $failures -eq 0 ] && echo "sweep_cli: all passed" || { echo "sweep_cli: $failures failure(s)"; exit 1; }

@@ -19,10 +19,10 @@
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
+SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
 PY=/usr/bin/python3
 rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-failures=0
-fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
+source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
 
 "$JAMPACK" -q generate --n 100 --pressure 1e5 --seed 1 -o p.jpk --json > g.json || fail "generate exited $?"
 "$JAMPACK" -q convert p.jpk --to vtk -o v/ || fail "convert --to vtk exited $?"
