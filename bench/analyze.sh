@@ -11,6 +11,7 @@ J=$(realpath "${JAMPACK:-./build/jampack}")
 PY=/usr/bin/python3
 source bench/lib.sh  # replicate
 mkdir -p "$WORK"
+CORES=$(nproc)
 export OMP_NUM_THREADS=1
 if [ ! -s "$WORK/c100000.jpk" ]; then
   if [ ! -s "$WORK/c12500.jpk" ]; then
@@ -19,9 +20,9 @@ if [ ! -s "$WORK/c100000.jpk" ]; then
   fi
   "$J" -q convert "$WORK/c12500.jpk" -o "$WORK/c12500.xyz"
   replicate "$WORK/c12500.xyz" "$WORK/c100000.xyz"
-  "$J" -q compress "$WORK/c100000.xyz" --phi 0.66 -o "$WORK/c100000.jpk"  # already there: re-minimised in place
+  "$J" -q convert "$WORK/c100000.xyz" -o "$WORK/c100000.jpk"  # the replica is in force balance already
 fi
-echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'), $(date -u +%Y-%m-%d), one thread"
+echo "machine: $CORES cores, $(lscpu | sed -n 's/^Model name: *//p'), $(date -u +%Y-%m-%d), one thread"
 echo
 echo "| analysis | N | options | wall [s] | CPU user [s] | peak RSS [MiB] |"
 echo "|---|---|---|---|---|---|"
