@@ -7,8 +7,10 @@
 // packing fraction as the time value; an ensemble directory (seed-NNNN/ subdirectories) gives
 // OUT/seed-NNNN/ for each seed.
 #include "commands.h"
+#include "sweep_dirs.h"
 #include "common.h"
 #include "jampack/analysis/contact_forces.h"
+#include "jampack/analysis/force_chains.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
 #include "jampack/io/vtk.h"
@@ -44,8 +46,23 @@ std::size_t WriteVtkPair(const State& state, const StateLawArgs& law_args, const
   Log("convert: " + file + ": law " + law_text);
   fs::create_directories(out);
   const std::vector<PairContact> contacts = StateContactForces(state, law);
-  WriteVtkParticles(state.packing, contacts, (out / "particles.vtp").string());
-  WriteVtkContacts(state.packing, contacts, (out / "contacts.vtp").string());
+  // Percolating force chains along z (analysis/force_chains.h) as 0/1 arrays `chain`, so that a
+  // Threshold on chain = 1 shows the seed paper's Fig. 3; all 0 without forces.
+  std::vector<double> force;
+  bool any_force = false;
+  for (const PairContact& c : contacts) {
+    force.push_back(c.normal_force);
+    any_force = any_force || c.normal_force > 0.0;
+  }
+  std::vector<double> grain_chain(state.packing.size(), 0.0), contact_chain(contacts.size(), 0.0);
+  if (any_force) {
+    const ForceChains fc = FindForceChains(state.packing, contacts, force);
+    for (std::size_t i = 0; i < grain_chain.size(); ++i) grain_chain[i] = fc.on_chain[i];
+    for (const ForceChain& ch : fc.chains)
+      for (std::size_t c : ch.contacts) contact_chain[c] = 1.0;
+  }
+  WriteVtkParticles(state.packing, contacts, (out / "particles.vtp").string(), {{"chain", grain_chain}});
+  WriteVtkContacts(state.packing, contacts, (out / "contacts.vtp").string(), {{"chain", contact_chain}});
   return contacts.size();
 }
 
@@ -53,18 +70,6 @@ std::size_t WriteVtkPair(const State& state, const StateLawArgs& law_args, const
 void CheckOutputDirectory(const fs::path& out) {
   if (fs::exists(out) && !fs::is_directory(out))
     throw Error("-o " + out.string() + ": exists and is not a directory (--to vtk writes a directory)");
-}
-
-// The states of one sweep directory in ladder order: jammed.jpk, then step-*.jpk by name.
-std::vector<fs::path> SweepStates(const fs::path& dir) {
-  std::vector<fs::path> steps;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (e.is_regular_file() && name.rfind("step-", 0) == 0 && e.path().extension() == ".jpk") steps.push_back(e.path());
-  }
-  std::sort(steps.begin(), steps.end());
-  if (fs::is_regular_file(dir / "jammed.jpk")) steps.insert(steps.begin(), dir / "jammed.jpk");
-  return steps;
 }
 
 // One sweep directory -> OUT/<state>/{particles,contacts}.vtp + OUT/sweep.pvd, sweep-contacts.pvd.
@@ -111,10 +116,7 @@ void RunConvertVtk(const ConvertOptions& o) {
     j["states"] = {{{"state", o.input}, {"phi", state.packing.PackingFraction()}, {"n", state.packing.size()},
                     {"contacts", m}}};
   } else {
-    std::vector<fs::path> seeds;
-    for (const auto& e : fs::directory_iterator(in))
-      if (e.is_directory() && e.path().filename().string().rfind("seed-", 0) == 0) seeds.push_back(e.path());
-    std::sort(seeds.begin(), seeds.end());
+    const std::vector<fs::path> seeds = EnsembleSeeds(in);
     if (seeds.empty()) {
       j["states"] = ConvertSweepToVtk(in, law, out);
     } else {

@@ -11,6 +11,7 @@
 //   report.md, report.html              the fitted numbers next to the paper's
 #include "analyze.h"
 #include "commands.h"
+#include "sweep_dirs.h"
 #include "common.h"
 
 #include "jampack/core/error.h"
@@ -53,24 +54,10 @@ std::vector<fs::path> SweepPackings(const fs::path& dir) {
   if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a directory (give the output directory of jampack sweep)");
   if (fs::exists(dir / "sweep.json")) return {dir};
   std::vector<fs::path> out;
-  for (const auto& e : fs::directory_iterator(dir))
-    if (e.is_directory() && e.path().filename().string().rfind("seed-", 0) == 0 && fs::exists(e.path() / "sweep.json"))
-      out.push_back(e.path());
-  std::sort(out.begin(), out.end());
+  for (const fs::path& seed : EnsembleSeeds(dir))
+    if (fs::exists(seed / "sweep.json")) out.push_back(seed);
   if (out.empty()) throw Error(dir.string() + ": no sweep.json here or in seed-*/ (is it a jampack sweep directory?)");
   return out;
-}
-
-// The states of one packing in order: jammed.jpk then step-KK.jpk.
-std::vector<fs::path> SweepStates(const fs::path& dir) {
-  std::vector<fs::path> steps;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind("step-", 0) == 0 && e.path().extension() == ".jpk") steps.push_back(e.path());
-  }
-  std::sort(steps.begin(), steps.end());
-  if (fs::exists(dir / "jammed.jpk")) steps.insert(steps.begin(), dir / "jammed.jpk");
-  return steps;
 }
 
 std::string DefaultPython() { return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3"; }

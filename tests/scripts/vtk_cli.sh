@@ -30,6 +30,7 @@ source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
 "$JAMPACK" -q convert p.jpk -o p.dump || fail "convert to dump exited $?"
 "$JAMPACK" -q convert p.dump -o back.xyz || fail "convert dump to xyz exited $?"
 "$JAMPACK" -q moduli p.jpk --json > m.json || fail "moduli exited $?"
+"$JAMPACK" -q analyze p.jpk --chains -o an/ || fail "analyze exited $?"
 
 $PY - <<'PY' || fail "vtk files of one state"
 import json, math
@@ -98,6 +99,15 @@ assert np.all(d[:, 6] == z) and np.all(d[:, 7] == r), "dump coordination/rattler
 L2, pos2, rad2 = xyz("back.xyz")
 assert np.all(L2 == L) and np.all(np.abs(rad2 / rad - 1) <= 1e-15) and np.all(np.abs(pos2 - wrapped) <= 1e-15 * L)
 print("ok   dump: %d atoms, box, positions, radii and coordination agree; reads back" % n)
+# force-chain flags: the particles' `chain` array equals analyze's per-grain flag, and the
+# contacts flagged are exactly analyze's chain contacts (count) with forces above the mean
+an = np.loadtxt("an/particles.csv", delimiter=",", comments="#", skiprows=3)
+assert np.all(P["chain"] == an[:, 4]), "vtk chain flags differ from analyze"
+import json
+ch = json.load(open("an/analysis.json"))["chains"]
+assert int(C["chain"].sum()) == ch["chain_contacts"], (C["chain"].sum(), ch["chain_contacts"])
+assert np.all(C["force"][C["chain"] == 1] > C["force"].mean()), "a chain contact below the mean force"
+print("ok   vtk chain arrays: %d grains, %d contacts on %d chains, as analyze" % (P["chain"].sum(), C["chain"].sum(), ch["count"]))
 PY
 
 # LAMMPS reads the dump into another packing (h.data: the harmonic state, another box).
