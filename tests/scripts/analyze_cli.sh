@@ -7,12 +7,7 @@
 # per-grain chain flags agree with the summary. Bad input: one error line, non-zero exit.
 # Usage: analyze_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 "$JAMPACK" -q generate --n 400 --pressure 1e6 --seed 3 -o p.jpk || fail "generate exited $?"
 "$JAMPACK" -q convert p.jpk -o p.xyz || fail "convert exited $?"

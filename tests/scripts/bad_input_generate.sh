@@ -4,14 +4,7 @@
 # good run: exit 0, a JSON summary on stdout with the documented keys, and the output file.
 # Usage: bad_input_generate.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"
-mkdir -p "$DIR"
-cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 printf '1e-4\n1.2e-4\nnan\n1e-4\n' > radii_nan.txt
 printf '1e-4\n# a comment\n1.2e-4\n-1e-4\n' > radii_negative.txt

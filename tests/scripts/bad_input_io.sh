@@ -3,13 +3,7 @@
 # no output file and no temporary file left behind.
 # Usage: bad_input_io.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-rm -rf "$DIR"
-mkdir -p "$DIR"
-cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 printf '# box 1 1 1\n0.5 0.5 0.5 0.1\n0.2 0.2 0.2 0.1\n' > good.xyzr
 printf '# box 1 1 1\n0.5 0.5 0.5 0.1\n0.2 0.2 0.2 nan\n' > nan.xyzr

@@ -5,12 +5,7 @@
 # message that says so (and names --force), and --force computes it with a warning.
 # Usage: moduli_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 "$JAMPACK" -q generate --n 300 --pressure 1e5 --seed 5 -o p.jpk || fail "generate exited $?"
 "$JAMPACK" -q moduli p.jpk --json > m.json || fail "moduli --json exited $?"

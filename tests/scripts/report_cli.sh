@@ -6,12 +6,7 @@
 # with --no-states.
 # Usage: report_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 "$JAMPACK" -q sweep --n 200 --seeds 1..1 --dphi 1e-3:1e-1:5 --bootstrap 20 -o sw || fail "sweep exited $?"
 "$JAMPACK" -q report sw -o rep || fail "report exited $?"

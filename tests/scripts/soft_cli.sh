@@ -6,12 +6,7 @@
 # line and no output file.
 # Usage: soft_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 # generate: hard spheres to jamming, then Hertz glass to p = 2e4 Pa
 "$JAMPACK" -q generate --n 300 --pressure 2e4 --seed 5 -o p.jpk --json > p.json 2> p.err || fail "generate --pressure exited $?"

@@ -13,12 +13,7 @@
 #  - bad input fails with one error line, a non-zero exit and no output directory.
 # Usage: sweep_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 common=(--n 150 --seeds 3..4 --dphi 1e-4:1e-2:4 --bootstrap 20)
 "$JAMPACK" -q sweep "${common[@]}" --threads 2 -o t2 --json > t2.json 2> t2.err || fail "sweep --threads 2 exited $? ($(tail -1 t2.err))"

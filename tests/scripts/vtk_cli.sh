@@ -17,12 +17,7 @@
 #  - bad input fails with one error line, a non-zero exit and no output.
 # Usage: vtk_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
-SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"  # fail, expect_failure, finish
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 "$JAMPACK" -q generate --n 100 --pressure 1e5 --seed 1 -o p.jpk --json > g.json || fail "generate exited $?"
 "$JAMPACK" -q convert p.jpk --to vtk -o v/ || fail "convert --to vtk exited $?"

@@ -1,6 +1,17 @@
 # Shared helpers of the command-line test scripts (tests/scripts/*.sh source this file).
-# The sourcing script sets JAMPACK (the binary) and runs in its scratch directory.
+#   source "$(dirname "$0")/../support/cli.sh" "$1" "$2"
+# with the script's two arguments (the jampack binary and a scratch directory) sets JAMPACK (absolute
+# path), DIR and PY (/usr/bin/python3: Debian's, with numpy and matplotlib), empties DIR and
+# changes into it. Sourced without arguments it only defines the helpers (the caller sets JAMPACK).
 failures=0
+if [ $# -ge 2 ]; then
+  JAMPACK=$(realpath "$1")
+  DIR=$2
+  PY=/usr/bin/python3
+  rm -rf "$DIR"
+  mkdir -p "$DIR"
+  cd "$DIR" || exit 1
+fi
 
 # fail MESSAGE...: count a failure and say why.
 fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
