@@ -44,7 +44,8 @@ struct PendingTables {
 nlohmann::json FitJson(const ForceFit& f, bool gaussian) {
   if (!f.valid) return {{"valid", false}, {"bins", f.bins}};
   nlohmann::json j = {{"valid", true}, {"amplitude", f.amplitude}, {"bins", f.bins},
-                      {"reduced_chi2", std::isfinite(f.quality) ? nlohmann::json(f.quality) : nlohmann::json()}};
+                      {"reduced_chi2", std::isfinite(f.quality) ? nlohmann::json(f.quality) : nlohmann::json()},
+                      {"tail_reduced_chi2", std::isfinite(f.tail_quality) ? nlohmann::json(f.tail_quality) : nlohmann::json()}};
   if (gaussian) {
     j["centre"] = f.centre;
     j["width"] = f.width;

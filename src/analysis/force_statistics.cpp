@@ -93,6 +93,18 @@ ForceFit FitGaussian(const ForceHistogram& h) {
   return f;
 }
 
+// Reduced chi-square of ln P against the fitted form over the bins with centre >= from.
+template <class Form>
+double TailQuality(const ForceHistogram& h, double from, int parameters, Form ln_p) {
+  std::vector<double> x, y, w;
+  NonEmpty(h, from, x, y, w);
+  const int dof = static_cast<int>(x.size()) - parameters;
+  if (dof <= 0) return std::numeric_limits<double>::quiet_NaN();
+  double chi2 = 0.0;
+  for (std::size_t k = 0; k < x.size(); ++k) chi2 += w[k] * (y[k] - ln_p(x[k])) * (y[k] - ln_p(x[k]));
+  return chi2 / dof;
+}
+
 }  // namespace
 
 bool ForceStatisticsOptions::IsValid(std::string* why) const {
@@ -109,9 +121,9 @@ bool ForceStatisticsOptions::IsValid(std::string* why) const {
 }
 
 std::string ForceStatistics::BetterFit() const {
-  const bool e = exponential.valid && std::isfinite(exponential.quality);
-  const bool g = gaussian.valid && std::isfinite(gaussian.quality);
-  if (e && g) return exponential.quality <= gaussian.quality ? "exponential" : "gaussian";
+  const bool e = exponential.valid && std::isfinite(exponential.tail_quality);
+  const bool g = gaussian.valid && std::isfinite(gaussian.tail_quality);
+  if (e && g) return exponential.tail_quality <= gaussian.tail_quality ? "exponential" : "gaussian";
   if (e) return "exponential";
   if (g) return "gaussian";
   return "none";
@@ -189,6 +201,14 @@ ForceStatistics ComputeForceStatistics(const std::vector<double>& forces, const 
   }
   st.exponential = FitExponential(st.linear, options.tail_from);
   st.gaussian = FitGaussian(st.linear);
+  const ForceFit& e = st.exponential;
+  const ForceFit& g = st.gaussian;
+  st.exponential.tail_quality = e.valid ? TailQuality(st.linear, options.tail_from, 2, [&](double x) {
+    return std::log(e.amplitude) - e.rate * x;
+  }) : std::numeric_limits<double>::quiet_NaN();
+  st.gaussian.tail_quality = g.valid ? TailQuality(st.linear, options.tail_from, 3, [&](double x) {
+    return std::log(g.amplitude) - (x - g.centre) * (x - g.centre) / (2.0 * g.width * g.width);
+  }) : std::numeric_limits<double>::quiet_NaN();
   return st;
 }
 

@@ -52,6 +52,11 @@ TEST(ForceStatistics, ExponentialSamplesHaveParticipationOneHalf) {
   EXPECT_NEAR(st.exponential.rate, 1.0, 0.02);
   EXPECT_NEAR(st.exponential.amplitude, 1.0, 0.03);
   EXPECT_LT(st.exponential.quality, 3.0);  // reduced chi-square ~ 1: the form fits
+  EXPECT_NEAR(st.exponential.tail_quality, st.exponential.quality, 1e-12);  // fitted over the tail itself
+  // ln P is a straight line: the quadratic fit has no downward curvature (no Gaussian) or, if
+  // it finds one, describes the tail far worse.
+  EXPECT_TRUE(!st.gaussian.valid || st.gaussian.tail_quality > 10.0 * st.exponential.tail_quality)
+      << st.gaussian.tail_quality;
   EXPECT_EQ(st.BetterFit(), "exponential");
 }
 
@@ -67,6 +72,7 @@ TEST(ForceStatistics, GaussianSamplesPreferTheGaussianFit) {
   EXPECT_NEAR(st.gaussian.width, 0.3, 0.01);
   EXPECT_LT(st.gaussian.quality, 3.0);
   EXPECT_GT(st.exponential.quality, 10.0 * st.gaussian.quality);
+  EXPECT_GT(st.exponential.tail_quality, 10.0 * st.gaussian.tail_quality);
   EXPECT_EQ(st.BetterFit(), "gaussian");
   EXPECT_NEAR(st.participation, 1.0 / (1.0 + 0.09), 0.003);  // <x>^2/<x^2> = 1/(1 + w^2)
 }

@@ -14,6 +14,9 @@
 // of ln P is 1/count), so quality = sum count (ln P - fit)^2 / (bins - parameters) is a reduced
 // chi-square: about 1 when the form describes the data, much larger when it does not.
 // A Gaussian fit whose ln P curves upwards has no width: valid = false.
+// The verdict (BetterFit) compares the two forms where the seed paper tells them apart, on the
+// tail: tail_quality is the same reduced chi-square of each fitted form over the bins with
+// x_centre >= tail_from (degrees of freedom = tail bins - the form's parameters).
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -40,7 +43,8 @@ struct ForceFit {
   double rate = 0.0;         // b of the exponential
   double centre = 0.0;       // x0 of the Gaussian
   double width = 0.0;        // w of the Gaussian
-  double quality = 0.0;      // reduced chi-square of ln P (see above); NaN with < 1 degree of freedom
+  double quality = 0.0;      // reduced chi-square of ln P over the fitted bins; NaN with < 1 degree of freedom
+  double tail_quality = 0.0; // reduced chi-square over the tail bins (x >= tail_from); NaN likewise
   std::size_t bins = 0;      // bins used
 };
 
@@ -53,7 +57,7 @@ struct ForceStatistics {
   double participation = 0.0;     // Pi
   ForceHistogram linear, log;
   ForceFit exponential, gaussian;
-  // "exponential" or "gaussian": the valid fit with the smaller quality; "none" without one.
+  // "exponential" or "gaussian": the valid fit with the smaller tail_quality; "none" without one.
   std::string BetterFit() const;
 };
 
