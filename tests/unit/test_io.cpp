@@ -622,7 +622,7 @@ TEST_F(io, LammpsDumpBadInput) {
   } cases[] = {
       {"ITEM: TIMESTEP\n", 2, "expected the timestep"},
       {"ITEM: NUMBER OF ATOMS\n1\n", 1, "expected 'ITEM: TIMESTEP'"},
-      {head + "ITEM: BOX BOUNDS xy xz yz pp pp pp\n", 5, "triclinic"},
+      {head + "ITEM: BOX BOUNDS xy xz yz pp pp pp\n0 1 0.5\n", 6, "triclinic"},
       {head + "ITEM: BOX BOUNDS pp ff pp\n", 5, "fully periodic"},
       {head + "ITEM: BOX BOUNDS pp pp pp\n0 1\n1 1\n", 7, "upper bound"},
       {head + box + "ITEM: ATOMS id x y z\n", 9, "no 'radius'"},
