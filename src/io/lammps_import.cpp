@@ -505,10 +505,8 @@ PairLocalSummary ReadLammpsPairLocal(const std::string& path, LammpsFrame& frame
       total[c.i] -= fj;
     }
     double worst = 0.0, scale = 0.0;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      worst = std::max(worst, (frame.force[i] - total[i]).norm());
-      scale = std::max(scale, frame.force[i].norm());
-    }
+    for (std::size_t i = 0; i < p.size(); ++i) worst = std::max(worst, (frame.force[i] - total[i]).norm());
+    for (const Contact& c : contacts) scale = std::max(scale, std::hypot(c.normal_force, c.tangential.norm()));
     sum.force_mismatch = scale > 0.0 ? worst / scale : worst;
   }
   frame.state.contacts = std::move(contacts);

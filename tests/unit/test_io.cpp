@@ -4,8 +4,10 @@
 #include "jampack/core/rng.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
+#include "jampack/io/lammps_import.h"
 #include "jampack/io/state_file.h"
 #include "jampack/io/vtk.h"
+#include "support/expect_error.h"
 
 #include <gtest/gtest.h>
 
@@ -25,6 +27,7 @@ namespace jampack {
 namespace {
 
 namespace fs = std::filesystem;
+using testing_support::ExpectThrowWith;
 
 // Each test gets its own scratch directory (ctest runs tests in parallel processes). The suite is
 // called "io" (lower case) so that `ctest -R io` selects all of these tests.
@@ -773,6 +776,230 @@ TEST_F(io, AtomicWriteIntoMissingDirectoryFails) {
     EXPECT_EQ(std::string(e.what()).rfind("cannot write " + p + ": ", 0), 0u) << e.what();
   }
   EXPECT_TRUE(Files().empty());
+}
+
+// ------------------------------------------------------------------ LAMMPS import (import-lammps)
+
+namespace lammps_import {
+
+std::string G17(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string Head(long long timestep, int n, const std::string& columns, const std::string& box = "pp pp pp\n0 10\n0 10\n0 10\n") {
+  return "ITEM: TIMESTEP\n" + std::to_string(timestep) + "\nITEM: NUMBER OF ATOMS\n" + std::to_string(n) +
+         "\nITEM: BOX BOUNDS " + box + "ITEM: ATOMS " + columns + "\n";
+}
+
+}  // namespace lammps_import
+
+TEST_F(io, LammpsImportFramesColumnsAndIds) {
+  using namespace lammps_import;
+  // Two frames, shuffled columns and ids; lower bounds not at 0.
+  const std::string cols = "vz radius fx y omegaz id type x fy z vx vy fz omegax omegay junk";
+  const std::string box = "pp pp pp\n-1 9\n-2 8\n-3 7\n";
+  const std::string text =
+      Head(100, 3, cols, box) +
+      "0 0.5 0 1 0 12 2 1 0 1 0 0 0 0 0 9\n"
+      "0 0.5 0 2 0 3 1 2 0 2 0 0 0 0 0 9\n"
+      "0 0.5 0 3 0 7 1 3 0 3 0 0 0 0 0 9\n" +
+      Head(200, 3, cols, box) +
+      "3 0.25 7 1.5 9 12 2 1.25 8 1.75 1 2 -9 4 5 9\n"
+      "0 0.5 0 2 0 3 1 2 0 2 0 0 0 0 0 9\n"
+      "0 0.75 0 3 0 7 1 3 0 3 0 0 0 0 0 9\n";
+  const std::string p = Path("traj.dump");
+  WriteText(p, text);
+  const LammpsFrame last = ReadLammpsDumpFrame(p);
+  EXPECT_EQ(last.frame, 1u);
+  EXPECT_EQ(last.frames, 2u);
+  EXPECT_EQ(last.timestep, 200);
+  EXPECT_EQ(last.ids, (std::vector<std::int64_t>{3, 7, 12}));
+  const State& s = last.state;
+  ASSERT_EQ(s.packing.size(), 3u);
+  EXPECT_EQ(s.packing.box.h()(0, 0), 10.0);
+  EXPECT_EQ(s.packing.position[0], Vec3(3, 4, 5));         // id 3: (2, 2, 2) - lo
+  EXPECT_EQ(s.packing.position[2], Vec3(2.25, 3.5, 4.75));  // id 12
+  EXPECT_EQ(s.packing.radius, (std::vector<double>{0.5, 0.75, 0.25}));
+  ASSERT_EQ(s.velocity.size(), 3u);
+  EXPECT_EQ(s.velocity[2], Vec3(1, 2, 3));
+  EXPECT_EQ(s.angular_velocity[2], Vec3(4, 5, 9));
+  ASSERT_EQ(last.force.size(), 3u);
+  EXPECT_EQ(last.force[2], Vec3(7, 8, -9));
+  EXPECT_EQ(s.meta["lammps"]["types"], nlohmann::json({1, 1, 2}));
+  EXPECT_EQ(s.meta["lammps"]["ids"], nlohmann::json({3, 7, 12}));
+  EXPECT_EQ(s.meta["lammps"]["ignored_columns"], nlohmann::json({"junk"}));
+  EXPECT_EQ(s.meta["source"]["timestep"], 200);
+  EXPECT_EQ(s.meta["lammps"]["units"], "si");
+
+  LammpsFrameOptions first;
+  first.frame = 0;
+  const LammpsFrame f0 = ReadLammpsDumpFrame(p, first);
+  EXPECT_EQ(f0.timestep, 100);
+  EXPECT_EQ(f0.state.packing.position[2], Vec3(2, 3, 4));
+  first.frame = 2;
+  ExpectThrowWith([&] { ReadLammpsDumpFrame(p, first); }, "frame 2 asked for, the file has 2 frame(s)");
+  // ReadLammpsDump (ReadAnyState of a .dump) stays one-frame.
+  ExpectErrorAt([&] { ReadLammpsDump(p); }, p, 13, "multi-frame");
+
+  // cgs: cm, g, s, dyne -> SI; the dump's own ITEM: UNITS is used and must agree with a request.
+  LammpsFrameOptions cgs;
+  cgs.units = "cgs";
+  const LammpsFrame c = ReadLammpsDumpFrame(p, cgs);
+  EXPECT_DOUBLE_EQ(c.state.packing.position[0][0], 0.03);
+  EXPECT_DOUBLE_EQ(c.state.packing.radius[1], 0.0075);
+  EXPECT_DOUBLE_EQ(c.state.velocity[2][1], 0.02);
+  EXPECT_DOUBLE_EQ(c.force[2][0], 7e-5);
+  EXPECT_EQ(c.state.meta["lammps"]["to_si"]["force_n"], 1e-5);
+  WriteText(p, "ITEM: UNITS\ncgs\nITEM: TIME\n0.5\n" + Head(0, 1, "id x y z radius") + "1 1 2 3 0.5\n");
+  const LammpsFrame u = ReadLammpsDumpFrame(p);
+  EXPECT_EQ(u.units.style, "cgs");
+  EXPECT_DOUBLE_EQ(u.state.packing.position[0][2], 0.03);
+  LammpsFrameOptions si;
+  si.units = "si";
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p, si); }, p, 2, "the dump says units 'cgs'");
+  WriteText(p, "ITEM: UNITS\nlj\n" + Head(0, 1, "id x y z radius") + "1 1 2 3 0.5\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 2, "LAMMPS unit style 'lj' is not supported (si, cgs or micro)");
+  EXPECT_DOUBLE_EQ(LammpsUnitStyle("micro").Force(), 1e-9);
+  EXPECT_DOUBLE_EQ(LammpsUnitStyle("micro").Velocity(), 1.0);
+}
+
+TEST_F(io, LammpsImportScaledDiameterAndBoxes) {
+  using namespace lammps_import;
+  const std::string p = Path("s.dump");
+  // Scaled positions times the box lengths (from any lower bound); diameter halves.
+  WriteText(p, Head(5, 2, "id diameter xs ys zs", "pp pp pp\n-1 1\n0 4\n2 10\n") + "2 0.5 0.25 0.5 0.75\n1 1 0 1 0.5\n");
+  const LammpsFrame f = ReadLammpsDumpFrame(p);
+  EXPECT_EQ(f.state.packing.position[1], Vec3(0.5, 2, 6));
+  EXPECT_EQ(f.state.packing.position[0], Vec3(0, 4, 4));
+  EXPECT_EQ(f.state.packing.radius, (std::vector<double>{0.5, 0.25}));
+  // Zero tilts are an orthorhombic box; a nonzero tilt or a non-periodic boundary is an Error.
+  WriteText(p, Head(0, 1, "id x y z radius", "xy xz yz pp pp pp\n0 2 0\n0 3 0\n0 4 0\n") + "1 1 1 1 0.5\n");
+  EXPECT_EQ(ReadLammpsDumpFrame(p).state.packing.box.h()(2, 2), 4.0);
+  WriteText(p, Head(0, 1, "id x y z radius", "xy xz yz pp pp pp\n0 2 0\n0 3 0.5\n0 4 0\n") + "1 1 1 1 0.5\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 7, "triclinic dump boxes are not supported (tilt factor 0.5");
+  WriteText(p, Head(0, 1, "id x y z radius", "pp ff pp\n0 1\n0 1\n0 1\n") + "1 0 0 0 0.5\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 5, "boundary 'pp ff pp'");
+  // Missing or mixed position columns, partial vectors.
+  WriteText(p, Head(0, 1, "id x ys z radius") + "1 0 0 0 0.5\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 9, "mix position kinds");
+  WriteText(p, Head(0, 1, "id x y z radius vx vy") + "1 0 0 0 0.5 1 1\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 9, "no 'vz'");
+  WriteText(p, Head(0, 2, "id x y z radius") + "1 0 0 0 0.5\n1 1 1 1 0.5\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 11, "duplicate atom id 1 (first on line 10)");
+}
+
+TEST_F(io, LammpsImportTruncatedFrames) {
+  using namespace lammps_import;
+  const std::string p = Path("t.dump");
+  const std::string f0 = Head(0, 3, "id x y z radius") + "1 1 1 1 0.5\n2 2 2 2 0.5\n3 3 3 3 0.5\n";
+  // The last frame stops after 2 of 3 atom lines: reading it says so; frame 0 still reads.
+  WriteText(p, f0 + Head(10, 3, "id x y z radius") + "1 1 1 1 0.5\n2 2 2 2 0.5\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 24,
+                "frame 1 (line 13, timestep 10) is truncated: 2 of 3 atom lines (1 missing); --frame 0 reads the frame before it");
+  LammpsFrameOptions o;
+  o.frame = 0;
+  const LammpsFrame r = ReadLammpsDumpFrame(p, o);
+  EXPECT_EQ(r.state.packing.size(), 3u);
+  ASSERT_EQ(r.notes.size(), 1u);
+  EXPECT_NE(r.notes[0].find("frame 1 (line 13, timestep 10) is truncated"), std::string::npos) << r.notes[0];
+  // A frame cut short in the middle of the file (the next TIMESTEP comes early): the later one reads.
+  WriteText(p, Head(0, 3, "id x y z radius") + "1 1 1 1 0.5\n" + f0);
+  ExpectErrorAt([&] { o.frame = 0, ReadLammpsDumpFrame(p, o); }, p, 11, "1 of 3 atom lines (2 missing)");
+  EXPECT_EQ(ReadLammpsDumpFrame(p).frames, 2u);
+  // Cut inside the header of a later frame.
+  WriteText(p, f0 + "ITEM: TIMESTEP\n10\nITEM: NUMBER OF ATOMS\n");
+  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 13, "frame 1 (line 13) is truncated inside its header");
+  EXPECT_EQ(ReadLammpsDumpFrame(p, LammpsFrameOptions{std::size_t(0), std::nullopt}).state.packing.size(), 3u);
+}
+
+TEST_F(io, LammpsImportPairLocalDecomposition) {
+  using namespace lammps_import;
+  // Four atoms in a 10^3 box; ids 40, 10, 30, 20 -> ranks 3, 0, 2, 1.
+  const std::string dump = Path("p.dump");
+  const Vec3 x10(1, 1, 1), x20(4, 5, 1), x30(1, 1, 4), x40(9.5, 1, 1);
+  auto atom = [&](int id, const Vec3& x, const Vec3& f) {
+    return std::to_string(id) + " " + G17(x[0]) + " " + G17(x[1]) + " " + G17(x[2]) + " 3 " + G17(f[0]) + " " +
+           G17(f[1]) + " " + G17(f[2]) + "\n";
+  };
+  // Contacts (ranks): 0-1 (ids 10, 20), branch (3, 4, 0); 0-2 (ids 10, 30), branch (0, 0, 3);
+  // 0-3 (ids 10, 40) across the x boundary, branch (-1.5, 0, 0), shift -1.
+  const Vec3 n01 = Vec3(3, 4, 0) / 5.0, n02(0, 0, 1), n03(-1, 0, 0);
+  const double a01 = 0.7303, a02 = 1.25e-3, a03 = 2.5;
+  const Vec3 t01 = 0.31 * Vec3(-0.8, 0.6, 0) + 0.17 * Vec3(0, 0, 1), t02(0.01, -0.02, 0), t03(0, 0.3, 0);
+  // Force on j of each contact: a n + t. Rows name the pair in either order; the row's forces
+  // are on patom1: normal part fx fy fz, tangential part p1 p2 p3.
+  const Vec3 fj01 = a01 * n01 + t01, fj02 = a02 * n02 + t02, fj03 = a03 * n03 + t03;
+  std::vector<Vec3> f(4, Vec3::Zero());  // per rank
+  f[1] += fj01, f[0] -= fj01, f[2] += fj02, f[0] -= fj02, f[3] += fj03, f[0] -= fj03;
+  WriteText(dump, Head(7, 4, "id x y z radius fx fy fz") + atom(40, x40, f[3]) + atom(10, x10, f[0]) +
+                      atom(30, x30, f[2]) + atom(20, x20, f[1]));
+  LammpsFrame frame = ReadLammpsDumpFrame(dump);
+  auto row = [&](int id1, int id2, const Vec3& fn1, const Vec3& ft1, double dist) {
+    return std::to_string(id1) + " " + std::to_string(id2) + " " + G17(dist) + " " + G17(fn1[0]) + " " + G17(fn1[1]) +
+           " " + G17(fn1[2]) + " " + G17(ft1[0]) + " " + G17(ft1[1]) + " " + G17(ft1[2]) + "\n";
+  };
+  const std::string local = Path("p.local");
+  auto entries = [](int n) {
+    return "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ENTRIES\n" + std::to_string(n) +
+           "\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\n"
+           "ITEM: ENTRIES c_a[1] c_a[2] c_b[1] c_b[2] c_b[3] c_b[4] c_b[5] c_b[6] c_b[7]\n";
+  };
+  const std::vector<std::string> columns = {"patom1", "patom2", "dist", "fx", "fy", "fz", "p1", "p2", "p3"};
+  WriteText(local, "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n0\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\n"
+                   "ITEM: ENTRIES c_a[1] c_a[2] c_b[1] c_b[2] c_b[3] c_b[4] c_b[5] c_b[6] c_b[7]\n" +
+                   entries(4) +
+                   row(20, 10, a01 * n01, t01, 5.0) +                 // patom1 = j: force on j as is
+                   row(10, 30, -a02 * n02, -t02, 3.0) +               // patom1 = i: force on i = -(on j)
+                   row(20, 30, Vec3::Zero(), Vec3::Zero(), 4.0) +     // inside the cutoff, no force: skipped
+                   row(40, 10, a03 * n03, t03, 1.5));
+  const PairLocalSummary sum = ReadLammpsPairLocal(local, frame, columns);
+  EXPECT_EQ(sum.rows, 4u);
+  EXPECT_EQ(sum.contacts, 3u);
+  EXPECT_EQ(sum.skipped, 1u);
+  EXPECT_TRUE(sum.tangential);
+  EXPECT_LE(sum.force_mismatch, 1e-15);
+  const std::vector<Contact>& c = frame.state.contacts;
+  ASSERT_EQ(c.size(), 3u);
+  const double an[3] = {a01, a02, a03};
+  const Vec3 tn[3] = {t01, t02, t03};
+  const Vec3 shift[3] = {Vec3::Zero(), Vec3::Zero(), Vec3(-1, 0, 0)};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(c[k].i, 0);
+    EXPECT_EQ(c[k].j, k + 1);
+    const double scale = std::hypot(an[k], tn[k].norm());
+    EXPECT_LE(std::fabs(c[k].normal_force - an[k]), 1e-15 * scale) << k << ": " << c[k].normal_force;
+    EXPECT_LE((c[k].tangential - tn[k]).norm(), 1e-15 * scale) << k << ": " << c[k].tangential.transpose();
+    EXPECT_EQ(c[k].shift, shift[k]);
+  }
+  EXPECT_EQ(frame.state.meta["lammps"]["pair_local"]["contacts"], 3);
+
+  // Without p1..p3 the rows are normal forces only; the file's own names are used when no
+  // meanings are given.
+  WriteText(local, "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ENTRIES\n1\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\n"
+                   "ITEM: ENTRIES patom1 patom2 fx fy fz\n20 10 " + G17(fj01[0]) + " " + G17(fj01[1]) + " " + G17(fj01[2]) + "\n");
+  const PairLocalSummary s1 = ReadLammpsPairLocal(local, frame);
+  EXPECT_FALSE(s1.tangential);
+  ASSERT_EQ(frame.state.contacts.size(), 1u);
+  EXPECT_LE(std::fabs(frame.state.contacts[0].normal_force - a01), 1e-15 * fj01.norm());
+  EXPECT_LE((frame.state.contacts[0].tangential - t01).norm(), 1e-15 * fj01.norm());
+
+  // Bad rows: unknown id, dist from another geometry, repeated pair, no frame at the timestep,
+  // unnamed columns.
+  auto bad = [&](int n, const std::string& rows, int line, const std::string& what,
+                 const std::vector<std::string>& names = {"patom1", "patom2", "dist", "fx", "fy", "fz", "p1", "p2", "p3"}) {
+    WriteText(local, entries(n) + rows);
+    ExpectErrorAt([&] { ReadLammpsPairLocal(local, frame, names); }, local, line, what);
+  };
+  bad(1, row(20, 99, n01, t01, 5.0), 10, "patom2 = 99: no atom with this id");
+  bad(1, row(20, 10, n01, t01, 5.1), 10, "dist 5.0999999999999996 m but the dump's positions are 5 m apart");
+  bad(2, row(20, 10, n01, t01, 5.0) + row(10, 20, n01, t01, 5.0), 11, "pair 10 20 given twice (first on line 10)");
+  bad(1, row(20, 10, n01, t01, 5.0), 9, "unknown pair/local column 'c_a[1]'", {});
+  bad(1, row(20, 10, n01, t01, 5.0), 9, "no 'fz'", {"patom1", "patom2", "dist", "fx", "fy", "-", "p1", "p2", "p3"});
+  bad(1, row(20, 10, n01, t01, 5.0), 9, "8 column meanings given for 9", {"patom1", "patom2", "dist", "fx", "fy", "fz", "p1", "p2"});
+  frame.timestep = 8;
+  ExpectThrowWith([&] { ReadLammpsPairLocal(local, frame, columns); }, "no frame at timestep 8");
 }
 
 }  // namespace

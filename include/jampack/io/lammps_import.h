@@ -93,8 +93,9 @@ struct PairLocalSummary {
   std::size_t contacts = 0;    // contacts stored
   std::size_t skipped = 0;     // rows with zero force
   bool tangential = false;     // p1 p2 p3 were given
-  // With per-particle forces in the frame: max_i |F_i(dump) - sum of its contact forces| /
-  // max_i |F_i(dump)| (0 for a consistent pair of files; NaN without dump forces).
+  // With per-particle forces in the frame: max_i |F_i(dump) - sum of its contact forces| / the
+  // largest contact force (round-off for pair forces alone; NaN without dump forces). Relative
+  // to the contact forces, not to F_i: in a packing in force balance F_i is round-off itself.
   double force_mismatch = 0.0;
 };
 
