@@ -369,6 +369,9 @@ LammpsFrame ReadFrame(const std::string& path, const LammpsFrameOptions& options
 
 // ------------------------------------------------------------------ pair/local
 
+// Tangential remainders below this fraction of the pair force are round-off (set to zero).
+constexpr double kRoundOffTangential = 1e-12;
+
 // An integer id, also when written as a float ("3" or "3.0", as dump local may print it).
 std::int64_t ParseId(const LineReader& in, std::string_view token, const std::string& what) {
   const double v = ParseFinite(in, token, what);
@@ -489,6 +492,9 @@ PairLocalSummary ReadLammpsPairLocal(const std::string& path, LammpsFrame& frame
     const Vec3 fj = std::size_t(c.i) == a[0] ? Vec3(-f1) : f1;  // the force on j
     c.normal_force = fj.dot(n);
     c.tangential = fj - c.normal_force * n;
+    // A purely normal pair force (frictionless LAMMPS run) leaves a remainder of round-off, from
+    // the branch vector recomputed here: it is no tangential force.
+    if (c.tangential.norm() <= kRoundOffTangential * fj.norm()) c.tangential = Vec3::Zero();
     contacts.push_back(c);
   }
   std::sort(contacts.begin(), contacts.end(),

@@ -120,6 +120,8 @@ extra = ""
 if cmd == "moduli":
     assert abs(a["bulk"] - b["bulk"]) <= 1e-9 * abs(a["bulk"]), (a["bulk"], b["bulk"])
     extra = ", K = %.6g Pa" % b["bulk"]
+if cmd == "analyze":
+    assert b["forces"]["tangential"] is None, "frictionless LAMMPS contacts imported with tangential forces"
 print("ok   %s: imported state p = %.10g Pa, %d contacts%s, as p.jpk" % (cmd, b[key], b["contacts"], extra))
 PY
 done

@@ -985,6 +985,15 @@ TEST_F(io, LammpsImportPairLocalDecomposition) {
   EXPECT_LE(std::fabs(frame.state.contacts[0].normal_force - a01), 1e-15 * fj01.norm());
   EXPECT_LE((frame.state.contacts[0].tangential - t01).norm(), 1e-15 * fj01.norm());
 
+  // A purely normal force (frictionless LAMMPS) leaves no tangential round-off behind.
+  const Vec3 pure = -a01 * Vec3(3.0 / 5.0, 4.0 / 5.0, 0);  // on patom1 = id 10 = i
+  WriteText(local, "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ENTRIES\n1\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\n"
+                   "ITEM: ENTRIES patom1 patom2 fx fy fz\n10 20 " + G17(pure[0]) + " " + G17(pure[1]) + " " + G17(pure[2]) + "\n");
+  ReadLammpsPairLocal(local, frame);
+  ASSERT_EQ(frame.state.contacts.size(), 1u);
+  EXPECT_EQ(frame.state.contacts[0].tangential, Vec3::Zero());
+  EXPECT_LE(std::fabs(frame.state.contacts[0].normal_force - a01), 1e-15 * a01);
+
   // Bad rows: unknown id, dist from another geometry, repeated pair, no frame at the timestep,
   // unnamed columns.
   auto bad = [&](int n, const std::string& rows, int line, const std::string& what,
