@@ -1,0 +1,173 @@
+#pragma once
+// Cundall–Strack discrete element method (DEM) for frictional Hertz–Mindlin spheres in a
+// periodic orthorhombic box. SI units at the interface (m, s, kg, N, J, Pa).
+//
+// The model is LAMMPS's (29 Sep 2021) `pair_style granular` with
+//   pair_coeff * * hertz/material E c_n nu tangential mindlin/force NULL x_t mu damping tsuji
+// integrated like `fix nve/sphere` (the exact deck lives in ONE place: io/lammps_deck.h,
+// LammpsPairCoeff()). Per contact i-j (n = (x_i - x_j)/r, unit vector from j to i, the
+// branch convention of LAMMPS; delta = R_i + R_j - r the total overlap; R*, E*, G* from
+// contact/material.h; one HertzEvaluator serves forces, stiffnesses and energies):
+//   normal   F_ne = (4/3) E* sqrt(R*) delta^(3/2)                    (HertzEvaluator::Force)
+//            F_nd = -c_n v_n,  v_n = (v_i - v_j).n,   F_n = F_ne + F_nd   (force on i: F_n n)
+//   damping  a = sqrt(R* delta), m* = m_i m_j/(m_i+m_j);
+//            kLogarithmic (default, physics.md §1): c_n = -2 sqrt(5/6) ln e / sqrt(ln^2 e + pi^2)
+//              sqrt(m* k_n), k_n = 2 E* a: measured restitution = e within 1e-3 for v0 = 0.01-1 m/s.
+//            kTsujiLammps: c_n = alpha(e) sqrt(m* (4/3) E* a) with
+//              alpha(e) = 1.2728 - 4.2783 e + 11.087 e^2 - 22.348 e^3 + 27.467 e^4 - 18.022 e^5
+//                         + 4.8218 e^6
+//              (the Tsuji et al. 1992 fit that LAMMPS `damping tsuji` computes from e; fed e it
+//              damps less than asked: measured 0.616 for e = 0.5, 0.928 for e = 0.9).
+//            Both are sqrt(m* a) laws, so io/lammps_deck.h writes kLogarithmic as `damping tsuji`
+//            with the e' that gives alpha(e') = beta(e) sqrt(3/2) (the same c_n).
+//            e = 1 means no contact damping at all (c_n = 0; LAMMPS's polynomial would give
+//            alpha(1) = 3e-4, so the deck then writes `damping velocity` with c_n = 0).
+//   tangential (incremental Mindlin, LAMMPS `mindlin/force`): the history h [N] is the elastic
+//            tangential force. Each step: if |h.n| > 1e-10 mu |F_n|, project h onto the current
+//            tangent plane and rescale it to its old magnitude (LAMMPS's frame update; the
+//            spin of the pair about n is not followed); then
+//              h += -k_t v_t dt,   k_t = 8 G* a   (HertzEvaluator::TangentialStiffness)
+//              v_t = (v_i - v_j) - v_n n - (R_i w_i + R_j w_j) x n   (slip velocity at contact)
+//            F_t = h - c_t v_t, c_t = x_t c_n; if |F_t| > mu |F_n|: F_t -> mu |F_n| F_t/|F_t| and
+//            h -> F_t + c_t v_t (the spring is rescaled to the Coulomb cap).
+//            `mindlin` (the secant form, history = displacement) is NOT what this is; see
+//            io/lammps_deck.h for why `mindlin/force` is the incremental Mindlin of physics.md.
+//   torque   T_i = -l_i n x F_t, T_j = -l_j n x F_t, lever l = R - delta/2 (LAMMPS, default
+//            lever_arm = kLammps) or l = R (kRadius: the lever the slip velocity uses, so that
+//            the tangential force does exactly the work -F_t.v_t: use it for energy balances).
+//   Velocity Verlet (fix nve/sphere): v += dt/2 F/m, w += dt/2 T/I (I = 2/5 m R^2), x += dt v,
+//   rotation += dt w, then forces from x(t+dt), v(t+dt/2), w(t+dt/2) (history updated), then
+//   v += dt/2 F/m, w += dt/2 T/I. m = rho 4/3 pi R^3. Positions are wrapped into [0, L) when
+//   they leave it (coordinates inside are never touched).
+//   Global damping (quasi-static relaxation): F -= gamma m v, T -= gamma I w with the half-step
+//   velocities (like LAMMPS fix viscous, applied after the contact forces).
+//
+// Time step: dt_R = pi R_min sqrt(rho/G) / (0.1631 nu + 0.8766) (Rayleigh). time_step = 0 picks
+// min(time_step_fraction dt_R, t_c/50) with t_c the Hertz contact time of the smallest pair at
+// twice the largest initial speed. An explicit time_step > kDemMaxRayleighFraction dt_R
+// (= 0.3) is refused (Error) unless allow_unstable.
+//
+// Contact history: kept per pair (i, j) (a pair can touch through one periodic image only: the
+// Verlet list refuses boxes shorter than 2 (2 R_max + skin)); dropped when the pair separates.
+// Read from and written to State::contacts: normal_force = total normal force F_n of the last
+// force evaluation [N] (elastic + damping), tangential = h [N], shift = the current image of j.
+// Start of a run (LAMMPS `run` setup): forces from the state without updating the history.
+// Resume: if state.meta["dem"] exists (written by RunDem) the stored F_n and h of contacts that
+// still overlap are used as the start forces as they are, so that N + N steps give the same
+// positions, velocities and history bit for bit as 2N steps. Exact when tangential_damping = 0
+// and global_damping = 0: otherwise the start forces use the full-step velocities where the
+// uninterrupted run used the half-step ones (as a LAMMPS restart does). Otherwise F_n is
+// recomputed from the overlap and the state's velocities.
+//
+// Energy bookkeeping (summary and per-step frames), all [J]:
+//   kinetic = sum 1/2 m v^2 + 1/2 I w^2;  elastic_normal = sum (8/15) E* sqrt(R*) delta^(5/2);
+//   elastic_tangential = sum |h|^2 / (2 k_t) (the energy of the Mindlin spring at its current
+//   stiffness); dissipated = per contact and step, minus the work the non-conservative contact
+//   forces (normal damping, tangential force, their torques) did on the grains exactly as
+//   velocity Verlet applies them (trapezoid of the old and new force on dx = v(t+dt/2) dt,
+//   dtheta = w(t+dt/2) dt), minus the change of the spring energy (so it holds damping and
+//   Coulomb slip; a contact that opens adds what is left in its spring), plus the global damping
+//   work gamma (m v^2 + I w^2) dt at the half-step velocities;
+//   stiffness_change = sum |h|^2 (1/(2 k_t,new) - 1/(2 k_t,old)): the energy the incremental
+//   Mindlin spring gains when k_t changes at fixed force (no work is done: an artefact of the
+//   model, reported so that the balance closes). Balance:
+//     kinetic + elastic_normal + elastic_tangential + dissipated - stiffness_change = initial
+//   up to velocity Verlet's O(dt^2) error (measured 5e-7 relative at dt = 0.005 dt_R, 2e-6 at
+//   0.01 dt_R, dense frictional run), and only with lever_arm = kRadius (the LAMMPS lever makes
+//   the torque's work differ from -F_t.v_t by O(delta/R)).
+// Pressure: p = tr(sigma)/3, sigma = (1/V) [sum_contacts f (x) d + sum_i m v (x) v]
+//   (f: total force on i from j, d = x_i - x_j(image); compressive positive).
+// Single-threaded; bit-reproducible.
+#include "jampack/contact/material.h"
+#include "jampack/core/packing.h"
+#include "jampack/core/reporter.h"
+#include "jampack/core/types.h"
+#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace jampack {
+
+// An explicit time step above this fraction of the Rayleigh time is refused (velocity Verlet on
+// Hertz contacts of glass is stable to ~0.5 dt_R in our tests; 0.3 leaves a margin).
+constexpr double kDemMaxRayleighFraction = 0.3;
+
+// Rayleigh time dt_R = pi R sqrt(rho/G) / (0.1631 nu + 0.8766) [s] for radius R [m].
+double RayleighTime(const Material& material, double radius);
+// Hertz head-on collision time t_c = 2.87 (m*^2 / (R* E*^2 v))^(1/5) [s] for two spheres of
+// radii ri, rj [m] approaching at relative speed v [m/s] (> 0).
+double HertzContactTime(const Material& material, double ri, double rj, double relative_speed);
+// LAMMPS's Tsuji damping prefactor alpha(e) (see above), for e in (0, 1].
+double TsujiAlpha(double restitution);
+
+// One frame handed to DemOptions::on_frame (every output_every steps and at the end).
+struct DemFrame {
+  std::int64_t step = 0;              // steps done in this run
+  double time = 0.0;                  // [s] since the start of the run
+  const std::vector<Vec3>* position;  // [m], wrapped into the box
+  const std::vector<Vec3>* velocity;  // [m/s]
+  const std::vector<Vec3>* angular_velocity;  // [rad/s]
+  const std::vector<Vec3>* force;     // total force on each particle [N] (contacts + damping)
+  const std::vector<Vec3>* torque;    // total torque [N m]
+  double kinetic = 0.0, elastic = 0.0, dissipated = 0.0;  // [J] (elastic: normal + tangential)
+  double max_tangential_ratio = 0.0;  // max over contacts of |F_t| / (mu |F_n|) (0 if mu = 0)
+  std::size_t contacts = 0;
+  std::size_t sliding_contacts = 0;   // contacts at the Coulomb cap
+};
+
+struct DemOptions {
+  double time_step = 0.0;           // dt [s]; 0 = automatic (see above)
+  double time_step_fraction = 0.1;  // automatic dt as a fraction of dt_R, in (0, 0.3]
+  bool allow_unstable = false;      // accept an explicit dt > 0.3 dt_R (CLI --force)
+  std::int64_t steps = 1000;        // number of time steps (>= 0)
+  double restitution = 1.0;         // e in (0, 1]; 1 = no contact damping
+  enum class Damping { kTsujiLammps, kLogarithmic };
+  Damping damping = Damping::kLogarithmic;  // how c_n follows from e (see above)
+  double tangential_damping = 0.0;  // x_t >= 0: c_t = x_t c_n (LAMMPS pair_coeff gamma_t)
+  double global_damping = 0.0;      // gamma [1/s] >= 0: F -= gamma m v, T -= gamma I w
+  enum class LeverArm { kLammps, kRadius };
+  LeverArm lever_arm = LeverArm::kLammps;  // torque lever R - delta/2 (LAMMPS) or R
+  double skin = 0.0;                // Verlet skin [m]; 0 = 0.2 x mean radius
+  std::int64_t output_every = 0;    // frames (on_frame, Reporter) every K steps; 0 = only at the end
+  // Called with every frame; return false to stop the run (Termination::kUserStopped).
+  std::function<bool(const DemFrame&)> on_frame;
+
+  bool IsValid(std::string* why) const;
+};
+
+struct DemSummary {
+  Termination termination = Termination::kFailure;
+  std::string message;
+  std::int64_t steps = 0;          // steps done
+  double time_step = 0.0;          // dt used [s]
+  double rayleigh_time = 0.0;      // dt_R of the smallest grain [s]
+  double time = 0.0;               // simulated time of this run [s]
+  double initial_energy = 0.0;     // kinetic + elastic at the start [J]
+  double kinetic = 0.0;            // final kinetic energy (translation + rotation) [J]
+  double elastic_normal = 0.0;     // final Hertz energy [J]
+  double elastic_tangential = 0.0; // final Mindlin spring energy sum |h|^2/(2 k_t) [J]
+  double dissipated = 0.0;         // damping + slip work during the run [J]
+  double stiffness_change = 0.0;   // Mindlin spring energy from k_t changes (see above) [J]
+  double energy_error = 0.0;       // kinetic + elastic + dissipated - stiffness_change - initial [J]
+  double max_overlap = 0.0;        // max over the run of delta / ((R_i + R_j)/2)
+  std::size_t contacts = 0;        // touching pairs at the end
+  std::size_t sliding_contacts = 0;  // of which at the Coulomb cap
+  Mat3 stress = Mat3::Zero();      // final virial + kinetic stress [Pa], compressive positive
+  double pressure = 0.0;           // tr(stress)/3 [Pa]
+  std::size_t neighbor_builds = 0;
+  double wall_seconds = 0.0;
+
+  std::string BriefReport() const;
+};
+
+// Runs options.steps DEM steps on `state` (positions, velocities, angular velocities, rotations
+// and contacts are updated; missing velocity arrays start at zero; meta["dem"] is set).
+// Errors (jampack::Error, state untouched): invalid options, material or state, box not
+// orthorhombic or too small for the neighbour search, dt above the stability bound.
+DemSummary RunDem(const DemOptions& options, const Material& material, State& state,
+                  Reporter* reporter = nullptr);
+
+}  // namespace jampack

@@ -1,0 +1,512 @@
+// Cundall–Strack DEM engine (see include/jampack/dem/dem.h for the model and its conventions).
+#include "jampack/dem/dem.h"
+
+#include "jampack/contact/hertz.h"
+#include "jampack/core/error.h"
+#include "jampack/neighbor/verlet_list.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace jampack {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kFrameEpsilon = 1e-10;  // LAMMPS pair granular EPSILON (frame update threshold)
+}  // namespace
+
+double RayleighTime(const Material& m, double radius) {
+  return kPi * radius * std::sqrt(m.density / m.shear_modulus) / (0.1631 * m.poisson + 0.8766);
+}
+
+double HertzContactTime(const Material& m, double ri, double rj, double v) {
+  const double mi = m.density * 4.0 / 3.0 * kPi * ri * ri * ri;
+  const double mj = m.density * 4.0 / 3.0 * kPi * rj * rj * rj;
+  const double ms = mi * mj / (mi + mj);
+  const double es = EffectiveYoungModulus(m);
+  const double rs = EffectiveRadius(ri, rj);
+  return 2.87 * std::pow(ms * ms / (rs * es * es * v), 0.2);
+}
+
+double TsujiAlpha(double e) {
+  const double e2 = e * e, e3 = e2 * e, e4 = e3 * e, e5 = e4 * e, e6 = e5 * e;
+  return 1.2728 - 4.2783 * e + 11.087 * e2 - 22.348 * e3 + 27.467 * e4 - 18.022 * e5 + 4.8218 * e6;
+}
+
+bool DemOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (!std::isfinite(time_step) || time_step < 0.0)
+    s << "dem: time step must be finite and >= 0 s (0 = automatic) (got " << time_step << ")";
+  else if (!std::isfinite(time_step_fraction) || !(time_step_fraction > 0.0) ||
+           time_step_fraction > kDemMaxRayleighFraction)
+    s << "dem: automatic time step fraction must be in (0, " << kDemMaxRayleighFraction << "] of the Rayleigh time (got "
+      << time_step_fraction << ")";
+  else if (steps < 0)
+    s << "dem: steps must be >= 0 (got " << steps << ")";
+  else if (!std::isfinite(restitution) || !(restitution > 0.0 && restitution <= 1.0))
+    s << "dem: restitution coefficient must be in (0, 1] (got " << restitution << ")";
+  else if (!std::isfinite(tangential_damping) || tangential_damping < 0.0)
+    s << "dem: tangential damping ratio must be finite and >= 0 (got " << tangential_damping << ")";
+  else if (!std::isfinite(global_damping) || global_damping < 0.0)
+    s << "dem: global damping must be finite and >= 0 1/s (got " << global_damping << ")";
+  else if (!std::isfinite(skin) || skin < 0.0)
+    s << "dem: skin must be finite and >= 0 m (0 = automatic) (got " << skin << ")";
+  else if (output_every < 0)
+    s << "dem: output interval must be >= 0 steps (got " << output_every << ")";
+  else
+    return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+std::string DemSummary::BriefReport() const {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "dem: %s, %lld steps of %.4g s (%.3g dt_R), t = %.6g s, E_kin = %.6g J, E_el = %.6g J "
+                "(tangential %.3g J), dissipated %.6g J, energy error %.3g J, %zu contacts (%zu sliding), "
+                "max overlap %.3g, p = %.6g Pa, %zu neighbour builds, %.3g s",
+                TerminationName(termination), static_cast<long long>(steps), time_step,
+                rayleigh_time > 0.0 ? time_step / rayleigh_time : 0.0, time, kinetic,
+                elastic_normal + elastic_tangential, elastic_tangential, dissipated, energy_error, contacts,
+                sliding_contacts, max_overlap, pressure, neighbor_builds, wall_seconds);
+  return buf;
+}
+
+namespace {
+
+// Per-pair contact history, aligned with the Verlet list's pairs.
+struct PairState {
+  bool touching = false;
+  bool resume = false;        // start forces taken from the stored values (first evaluation only)
+  double fn = 0.0;            // total normal force F_n of the last evaluation [N]
+  double fd = 0.0;            // its damping part F_n - F_ne [N]
+  Vec3 h = Vec3::Zero();      // elastic tangential force (spring history) [N]
+  Vec3 ft = Vec3::Zero();     // total tangential force of the last evaluation [N]
+  double kt = 0.0;            // k_t of the last evaluation [N/m]
+  Vec3 d = Vec3::Zero();      // branch x_i - x_j(image) of the last evaluation [m]
+  // Non-conservative part of the last evaluation for the dissipation ledger: force on i
+  // (normal damping + tangential) [N] and the torques it exerts on i and j [N m].
+  Vec3 g = Vec3::Zero(), ti = Vec3::Zero(), tj = Vec3::Zero();
+};
+
+struct Ledger {
+  double kinetic = 0.0, elastic_normal = 0.0, elastic_tangential = 0.0;
+  double dissipated = 0.0, stiffness_change = 0.0;
+  double max_overlap = 0.0, max_ratio = 0.0;
+  std::size_t contacts = 0, sliding = 0;
+  Mat3 virial = Mat3::Zero();
+};
+
+class Engine {
+ public:
+  Engine(const DemOptions& o, const Material& mat, State& st)
+      : o_(o), mat_(mat), st_(st), box_(st.packing.box), n_(st.packing.size()) {
+    e_star_ = EffectiveYoungModulus(mat);
+    g_star_ = EffectiveShearModulus(mat);
+    mass_.resize(n_);
+    inertia_.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) {
+      const double r = st.packing.radius[i];
+      mass_[i] = 4.0 * kPi / 3.0 * r * r * r * mat.density;
+      inertia_[i] = 0.4 * mass_[i] * r * r;
+    }
+    if (st_.velocity.empty()) st_.velocity.assign(n_, Vec3::Zero());
+    if (st_.angular_velocity.empty()) st_.angular_velocity.assign(n_, Vec3::Zero());
+    if (st_.rotation.empty()) st_.rotation.assign(n_, Vec3::Zero());
+    force_.assign(n_, Vec3::Zero());
+    torque_.assign(n_, Vec3::Zero());
+    const double e = o.restitution;
+    if (e < 1.0) {
+      if (o.damping == DemOptions::Damping::kTsujiLammps) {
+        alpha_ = TsujiAlpha(e);
+      } else {
+        const double le = std::log(e);
+        alpha_ = -2.0 * std::sqrt(5.0 / 6.0) * le / std::sqrt(le * le + kPi * kPi);
+      }
+    }
+    double skin = o.skin;
+    if (skin == 0.0) skin = 0.2 * st.packing.MeanRadius();
+    list_ = VerletList(skin);
+  }
+
+  void Setup() {
+    list_.Build(st_.packing);
+    const bool resume = st_.meta.is_object() && st_.meta.contains("dem");
+    hist_.assign(list_.size(), PairState{});
+    // Stored contacts, sorted by (i, j).
+    std::vector<Contact> stored = st_.contacts;
+    for (Contact& c : stored)
+      if (c.i > c.j) {
+        std::swap(c.i, c.j);
+        c.tangential = -c.tangential;  // history is the force on the first particle
+      }
+    std::sort(stored.begin(), stored.end(),
+              [](const Contact& a, const Contact& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+    std::size_t k = 0;
+    const auto& pairs = list_.pairs();
+    for (std::size_t p = 0; p < pairs.size() && k < stored.size(); ++p) {
+      const Index i = Index(pairs[p].i), j = Index(pairs[p].j);
+      while (k < stored.size() && (stored[k].i < i || (stored[k].i == i && stored[k].j < j))) ++k;
+      if (k < stored.size() && stored[k].i == i && stored[k].j == j) {
+        PairState& h = hist_[p];
+        h.touching = true;
+        h.h = stored[k].tangential;
+        h.fn = stored[k].normal_force;
+        h.resume = resume;
+      }
+    }
+    Forces(/*update=*/false);
+    initial_energy_ = Kinetic() + led_.elastic_normal + led_.elastic_tangential;
+  }
+
+  // Carry the history over to a rebuilt list (both sorted by (i, j)).
+  void Rebuild() {
+    const std::vector<NeighborPair> old_pairs = list_.pairs();
+    std::vector<PairState> old = std::move(hist_);
+    list_.Build(st_.packing);
+    ++builds_;
+    const auto& pairs = list_.pairs();
+    hist_.assign(pairs.size(), PairState{});
+    std::size_t k = 0;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      while (k < old_pairs.size() && (old_pairs[k].i < pairs[p].i ||
+                                      (old_pairs[k].i == pairs[p].i && old_pairs[k].j < pairs[p].j)))
+        ++k;
+      if (k < old_pairs.size() && old_pairs[k].i == pairs[p].i && old_pairs[k].j == pairs[p].j) hist_[p] = old[k];
+    }
+  }
+
+  // Contact forces and torques (plus global damping) into force_, torque_; the ledger's
+  // state functions; with update, the history is advanced (rotated, incremented) and the
+  // dissipated work of this step accumulated.
+  void Forces(bool update) {
+    for (std::size_t i = 0; i < n_; ++i) {
+      force_[i].setZero();
+      torque_[i].setZero();
+    }
+    led_.elastic_normal = led_.elastic_tangential = 0.0;
+    led_.max_ratio = 0.0;
+    led_.contacts = led_.sliding = 0;
+    led_.virial.setZero();
+    const auto& pairs = list_.pairs();
+    const std::vector<double>& R = st_.packing.radius;
+    const std::vector<Vec3>& x = st_.packing.position;
+    const std::vector<Vec3>& v = st_.velocity;
+    const std::vector<Vec3>& w = st_.angular_velocity;
+    const double dt = dt_, mu = mat_.friction, xt = o_.tangential_damping;
+    const bool lammps_lever = o_.lever_arm == DemOptions::LeverArm::kLammps;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const std::size_t i = pairs[p].i, j = pairs[p].j;
+      PairState& hs = hist_[p];
+      const Vec3 d = box_.MinimumImage(x[i] - x[j]);
+      const double rsq = d.squaredNorm();
+      const double radsum = R[i] + R[j];
+      if (!(rsq < radsum * radsum)) {
+        // A contact that opens loses what is left in its spring.
+        // (and the old force still did work in the first half of this step).
+        if (update && hs.touching && hs.kt > 0.0) {
+          const double work = 0.5 * (hs.g.dot(v[i] - v[j]) + hs.ti.dot(w[i]) + hs.tj.dot(w[j])) * dt;
+          led_.dissipated += -work + hs.h.squaredNorm() / (2.0 * hs.kt);
+        }
+        hs = PairState{};
+        continue;
+      }
+      const double r = std::sqrt(rsq);
+      const Vec3 n = d / r;
+      const double delta = radsum - r;
+      const HertzEvaluator ev(e_star_, EffectiveRadius(R[i], R[j]), g_star_);
+      NormalResponse nr;
+      ev.Evaluate(delta, &nr);
+      const double a = ev.ContactRadius(delta);
+      const double kt = ev.TangentialStiffness(delta);
+      const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
+      double cn = 0.0;
+      if (alpha_ != 0.0) {
+        cn = o_.damping == DemOptions::Damping::kTsujiLammps ? alpha_ * std::sqrt(meff * (4.0 / 3.0) * e_star_ * a)
+                                                             : alpha_ * std::sqrt(meff * nr.stiffness);
+      }
+      const double ct = xt * cn;
+      const Vec3 vr = v[i] - v[j];
+      const double vn = vr.dot(n);
+      const bool resume = hs.resume && !update;
+      double fn = resume ? hs.fn : nr.force - cn * vn;
+      const double fcrit = mu * std::fabs(fn);
+      const Vec3 wr = R[i] * w[i] + R[j] * w[j];
+      const Vec3 vt = vr - vn * n - wr.cross(n);
+      Vec3 h = hs.touching ? hs.h : Vec3::Zero();
+      Vec3 h_old = h;  // after the frame update, before the increment
+      if (update) {
+        const double rsht = h.dot(n);
+        if (std::fabs(rsht) > kFrameEpsilon * fcrit) {
+          const double mag = h.norm();
+          h -= rsht * n;
+          const double prj = h.norm();
+          h *= prj > 0.0 ? mag / prj : 0.0;
+        }
+        h_old = h;
+        if (hs.touching && hs.kt > 0.0) led_.stiffness_change += 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
+        h -= kt * dt * vt;
+      }
+      Vec3 ft = h - ct * vt;
+      bool sliding = false;
+      if (!resume) {
+        const double fs = ft.norm();
+        if (fs > fcrit) {
+          sliding = true;
+          if (h.squaredNorm() != 0.0) {
+            ft *= fcrit / fs;
+            h = ft + ct * vt;
+          } else {
+            ft.setZero();
+          }
+        }
+      }
+      const Vec3 g = (fn - nr.force) * n + ft;
+      const Vec3 tor = n.cross(ft);
+      const double li = lammps_lever ? R[i] - 0.5 * delta : R[i];
+      const double lj = lammps_lever ? R[j] - 0.5 * delta : R[j];
+      const Vec3 ti = -li * tor, tj = -lj * tor;
+      if (update) {
+        // Work the non-conservative forces did on the grains over this step, exactly as velocity
+        // Verlet applies them (trapezoid of the old and new forces on dx = v(t+dt/2) dt), minus
+        // the change of the spring energy: what the step dissipated.
+        const double work = 0.5 * (hs.g + g).dot(v[i] - v[j]) * dt + 0.5 * (hs.ti + ti).dot(w[i]) * dt +
+                            0.5 * (hs.tj + tj).dot(w[j]) * dt;
+        led_.dissipated += -work - (h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
+      }
+      hs.touching = true;
+      hs.resume = false;
+      hs.fn = fn;
+      hs.fd = fn - nr.force;
+      hs.h = h;
+      hs.ft = ft;
+      hs.kt = kt;
+      hs.d = d;
+      hs.g = g;
+      hs.ti = ti;
+      hs.tj = tj;
+
+      const Vec3 f = fn * n + ft;
+      force_[i] += f;
+      force_[j] -= f;
+      torque_[i] -= li * tor;
+      torque_[j] -= lj * tor;
+
+      led_.elastic_normal += nr.energy;
+      led_.elastic_tangential += h.squaredNorm() / (2.0 * kt);
+      led_.virial += f * d.transpose();
+      led_.max_overlap = std::max(led_.max_overlap, delta / (0.5 * radsum));
+      if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, ft.norm() / fcrit);
+      ++led_.contacts;
+      if (sliding) ++led_.sliding;
+    }
+    if (o_.global_damping > 0.0) {
+      const double g = o_.global_damping;
+      for (std::size_t i = 0; i < n_; ++i) {
+        force_[i] -= g * mass_[i] * v[i];
+        torque_[i] -= g * inertia_[i] * w[i];
+        if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
+      }
+    }
+  }
+
+  double Kinetic() const {
+    double k = 0.0;
+    for (std::size_t i = 0; i < n_; ++i)
+      k += 0.5 * mass_[i] * st_.velocity[i].squaredNorm() + 0.5 * inertia_[i] * st_.angular_velocity[i].squaredNorm();
+    return k;
+  }
+
+  void Step() {
+    std::vector<Vec3>& x = st_.packing.position;
+    std::vector<Vec3>& v = st_.velocity;
+    std::vector<Vec3>& w = st_.angular_velocity;
+    std::vector<Vec3>& th = st_.rotation;
+    const double half = 0.5 * dt_;
+    const Vec3 L = box_.Lengths();
+    for (std::size_t i = 0; i < n_; ++i) {
+      v[i] += (half / mass_[i]) * force_[i];
+      w[i] += (half / inertia_[i]) * torque_[i];
+      x[i] += dt_ * v[i];
+      th[i] += dt_ * w[i];
+      for (int k = 0; k < 3; ++k)
+        if (x[i][k] < 0.0 || x[i][k] >= L[k]) {
+          x[i][k] -= L[k] * std::floor(x[i][k] / L[k]);
+          if (x[i][k] >= L[k]) x[i][k] = 0.0;
+        }
+    }
+    if (list_.NeedsRebuild(st_.packing)) Rebuild();
+    Forces(/*update=*/true);
+    for (std::size_t i = 0; i < n_; ++i) {
+      v[i] += (half / mass_[i]) * force_[i];
+      w[i] += (half / inertia_[i]) * torque_[i];
+    }
+  }
+
+  // State::contacts from the history.
+  void WriteContacts() {
+    st_.contacts.clear();
+    const auto& pairs = list_.pairs();
+    const Mat3& hinv = box_.h_inv();
+    const std::vector<Vec3>& x = st_.packing.position;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const PairState& hs = hist_[p];
+      if (!hs.touching) continue;
+      Contact c;
+      c.i = Index(pairs[p].i);
+      c.j = Index(pairs[p].j);
+      // x_j + h shift = x_i - d  ->  shift = h^-1 (x_i - d - x_j)
+      const Vec3 s = hinv * (x[pairs[p].i] - hs.d - x[pairs[p].j]);
+      for (int k = 0; k < 3; ++k) c.shift[k] = std::nearbyint(s[k]);
+      c.normal_force = hs.fn;
+      c.tangential = hs.h;
+      st_.contacts.push_back(c);
+    }
+  }
+
+  DemFrame Frame(std::int64_t step) const {
+    DemFrame f;
+    f.step = step;
+    f.time = double(step) * dt_;
+    f.position = &st_.packing.position;
+    f.velocity = &st_.velocity;
+    f.angular_velocity = &st_.angular_velocity;
+    f.force = &force_;
+    f.torque = &torque_;
+    f.kinetic = Kinetic();
+    f.elastic = led_.elastic_normal + led_.elastic_tangential;
+    f.dissipated = led_.dissipated;
+    f.max_tangential_ratio = led_.max_ratio;
+    f.contacts = led_.contacts;
+    f.sliding_contacts = led_.sliding;
+    return f;
+  }
+
+  const DemOptions& o_;
+  const Material& mat_;
+  State& st_;
+  const Box box_;
+  const std::size_t n_;
+  double e_star_ = 0.0, g_star_ = 0.0, alpha_ = 0.0, dt_ = 0.0;
+  std::vector<double> mass_, inertia_;
+  std::vector<Vec3> force_, torque_;
+  VerletList list_;
+  std::vector<PairState> hist_;
+  Ledger led_;
+  double initial_energy_ = 0.0;
+  std::size_t builds_ = 1;
+};
+
+}  // namespace
+
+DemSummary RunDem(const DemOptions& options, const Material& material, State& state, Reporter* reporter) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (!material.IsValid(&why)) throw Error("dem: " + why);
+  if (!state.IsValid(&why)) throw Error("dem: invalid state: " + why);
+  if (!state.packing.box.IsOrthorhombic()) throw Error("dem: only orthorhombic boxes are supported");
+
+  const Packing& pk = state.packing;
+  const double dt_r = RayleighTime(material, pk.MinRadius());
+  double dt = options.time_step;
+  if (dt == 0.0) {
+    dt = options.time_step_fraction * dt_r;
+    double vmax = 0.0;
+    for (const Vec3& v : state.velocity) vmax = std::max(vmax, v.norm());
+    if (vmax > 0.0) dt = std::min(dt, HertzContactTime(material, pk.MinRadius(), pk.MinRadius(), 2.0 * vmax) / 50.0);
+  } else if (dt > kDemMaxRayleighFraction * dt_r && !options.allow_unstable) {
+    std::ostringstream s;
+    s << "dem: time step " << dt << " s is " << dt / dt_r << " x the Rayleigh time " << dt_r
+      << " s, above the stability bound " << kDemMaxRayleighFraction << " dt_R (allow_unstable / --force to run anyway)";
+    throw Error(s.str());
+  }
+
+  // Work on a copy so that an Error leaves the caller's state untouched.
+  State work = state;
+  Engine eng(options, material, work);
+  eng.dt_ = dt;
+  eng.Setup();
+
+  DemSummary sum;
+  sum.time_step = dt;
+  sum.rayleigh_time = dt_r;
+  sum.initial_energy = eng.initial_energy_;
+  double max_overlap = eng.led_.max_overlap;
+  sum.termination = Termination::kConverged;
+  const std::int64_t report_every =
+      options.output_every > 0 ? options.output_every : std::max<std::int64_t>(1, options.steps / 100);
+  std::int64_t step = 0;
+  while (step < options.steps) {
+    eng.Step();
+    ++step;
+    max_overlap = std::max(max_overlap, eng.led_.max_overlap);
+    const double ke = eng.Kinetic();
+    if (!std::isfinite(ke)) {
+      sum.termination = Termination::kFailure;
+      sum.message = "non-finite kinetic energy at step " + std::to_string(step) + " (time step too large?)";
+      break;
+    }
+    bool stop = false;
+    if (options.output_every > 0 && step % options.output_every == 0 && step < options.steps && options.on_frame)
+      stop = !options.on_frame(eng.Frame(step));
+    if (reporter && step % report_every == 0) {
+      Progress pr;
+      pr.stage = "dem";
+      pr.fraction = double(step) / double(std::max<std::int64_t>(1, options.steps));
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "step %lld/%lld, E_kin = %.4g J, %zu contacts", static_cast<long long>(step),
+                    static_cast<long long>(options.steps), ke, eng.led_.contacts);
+      pr.line = buf;
+      if (!reporter->OnProgress(pr)) stop = true;
+    }
+    if (stop) {
+      sum.termination = Termination::kUserStopped;
+      sum.message = "stopped at step " + std::to_string(step);
+      break;
+    }
+  }
+  if (options.on_frame && sum.termination != Termination::kUserStopped) options.on_frame(eng.Frame(step));
+  if (sum.termination == Termination::kConverged) sum.message = "completed " + std::to_string(step) + " steps";
+
+  eng.WriteContacts();
+  const Ledger& L = eng.led_;
+  sum.steps = step;
+  sum.time = double(step) * dt;
+  sum.kinetic = eng.Kinetic();
+  sum.elastic_normal = L.elastic_normal;
+  sum.elastic_tangential = L.elastic_tangential;
+  sum.dissipated = L.dissipated;
+  sum.stiffness_change = L.stiffness_change;
+  sum.energy_error = sum.kinetic + sum.elastic_normal + sum.elastic_tangential + sum.dissipated -
+                     sum.stiffness_change - sum.initial_energy;
+  sum.max_overlap = max_overlap;
+  sum.contacts = L.contacts;
+  sum.sliding_contacts = L.sliding;
+  Mat3 kin = Mat3::Zero();
+  for (std::size_t i = 0; i < work.packing.size(); ++i) kin += eng.mass_[i] * work.velocity[i] * work.velocity[i].transpose();
+  const double vol = work.packing.box.Volume();
+  sum.stress = (L.virial + kin) / vol;
+  sum.pressure = sum.stress.trace() / 3.0;
+  sum.neighbor_builds = eng.builds_;
+  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  nlohmann::json j;
+  j["steps"] = sum.steps;
+  j["time_step"] = dt;
+  j["time"] = sum.time;
+  j["restitution"] = options.restitution;
+  j["friction"] = material.friction;
+  j["termination"] = TerminationName(sum.termination);
+  j["kinetic"] = sum.kinetic;
+  j["pressure"] = sum.pressure;
+  if (!work.meta.is_object()) work.meta = nlohmann::json::object();
+  work.meta["dem"] = j;
+  state = std::move(work);
+  return sum;
+}
+
+}  // namespace jampack
