@@ -12,6 +12,8 @@
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
 #include "jampack/io/vtk.h"
+#include "dem_args.h"
+#include "jampack/io/lammps_deck.h"
 #include "soft_options.h"
 
 #include <algorithm>
@@ -32,6 +34,8 @@ struct ConvertOptions {
   std::vector<double> box;  // LX LY LZ for x y z r tables without a "# box" comment
   double density = 2500.0;  // [kg/m^3], LAMMPS per-atom density column
   StateLawArgs law;  // contact law of the forces for --to vtk (default: each file's)
+  DemArgs dem;       // --to lammps: the DEM run the deck repeats (G, nu from --shear-modulus, --poisson)
+  std::int64_t dump_every = 0;
   bool json = false;
 };
 
@@ -126,8 +130,31 @@ void RunConvertVtk(const ConvertOptions& o) {
   if (o.json) std::cout << j.dump() << '\n';
 }
 
+// --to lammps: DIR/data.jampack + DIR/in.jampack running the same DEM in LAMMPS.
+void RunConvertLammpsDeck(const ConvertOptions& o) {
+  const DemOptions dem = o.dem.Options();
+  const Material mat = o.dem.MaterialFor(o.law.shear_modulus, o.law.poisson, o.density);
+  LammpsPairCoeff(dem, mat);  // fails on options LAMMPS cannot express, before reading
+  if (fs::is_directory(o.input)) throw Error(o.input + ": is a directory (--to lammps converts one state)");
+  State state = ReadAnyState(o.input);
+  const LammpsDeckFiles f = WriteLammpsDeck(state, dem, mat, o.output, o.dump_every);
+  Log("convert: " + o.input + " -> " + f.input + ", " + f.data + " (LAMMPS deck): " + LammpsPairCoeff(dem, mat));
+  if (o.json) {
+    nlohmann::json j;
+    j["input"] = o.input;
+    j["output"] = o.output;
+    j["format"] = "lammps";
+    j["data"] = f.data;
+    j["deck"] = f.input;
+    j["pair_coeff"] = LammpsPairCoeff(dem, mat);
+    j["time_step"] = DemTimeStep(dem, mat, state);
+    std::cout << j.dump() << '\n';
+  }
+}
+
 void RunConvert(const ConvertOptions& o) {
   if (o.to == "vtk") return RunConvertVtk(o);
+  if (o.to == "lammps") return RunConvertLammpsDeck(o);
   if (std::filesystem::is_directory(o.input))
     throw Error(o.input + ": is a directory (only --to vtk converts sweep directories)");
   // Everything that can be checked without reading the input is checked first.
@@ -187,10 +214,14 @@ void AddConvertCommand(CLI::App& app) {
                   "(sweeps: one subdirectory per state, sweep.pvd, sweep-contacts.pvd)")
       ->required();
   cmd->add_option("--to", o->to,
-                  "Output format: native, xyz, lammps-data, xyzr, lammps-dump (OVITO) or vtk (default: from -o)");
+                  "Output format: native, xyz, lammps-data, xyzr, lammps-dump (OVITO), vtk, or lammps (a directory: "
+                  "data.jampack + in.jampack, the DEM run of `jampack dem` with the --steps, --dt, ... given here)"
+                  " (default: from -o)");
   cmd->add_option("--box", o->box, "Box lengths LX LY LZ [m] for x y z r tables")->expected(3);
   cmd->add_option("--density", o->density, "Particle density [kg/m^3] for LAMMPS data (default 2500)");
-  o->law.AddTo(cmd, "vtk: ");
+  o->law.AddTo(cmd, "vtk, lammps: ");
+  o->dem.AddTo(cmd, /*with_material=*/false);
+  cmd->add_option("--dump-every", o->dump_every, "lammps: the deck dumps every K steps (0 = only the last)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->callback([o] { RunConvert(*o); });
 }

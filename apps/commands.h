@@ -13,4 +13,5 @@ void AddSweepCommand(CLI::App& app);
 void AddModuliCommand(CLI::App& app);
 void AddAnalyzeCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
+void AddDemCommand(CLI::App& app);
 }  // namespace jampack::app

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   jampack::app::AddModuliCommand(app);
   jampack::app::AddAnalyzeCommand(app);
   jampack::app::AddReportCommand(app);
+  jampack::app::AddDemCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -402,14 +402,7 @@ class Engine {
 
 }  // namespace
 
-DemSummary RunDem(const DemOptions& options, const Material& material, State& state, Reporter* reporter) {
-  const auto t0 = std::chrono::steady_clock::now();
-  std::string why;
-  if (!options.IsValid(&why)) throw Error(why);
-  if (!material.IsValid(&why)) throw Error("dem: " + why);
-  if (!state.IsValid(&why)) throw Error("dem: invalid state: " + why);
-  if (!state.packing.box.IsOrthorhombic()) throw Error("dem: only orthorhombic boxes are supported");
-
+double DemTimeStep(const DemOptions& options, const Material& material, const State& state) {
   const Packing& pk = state.packing;
   const double dt_r = RayleighTime(material, pk.MinRadius());
   double dt = options.time_step;
@@ -424,6 +417,19 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
       << " s, above the stability bound " << kDemMaxRayleighFraction << " dt_R (allow_unstable / --force to run anyway)";
     throw Error(s.str());
   }
+  return dt;
+}
+
+DemSummary RunDem(const DemOptions& options, const Material& material, State& state, Reporter* reporter) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (!material.IsValid(&why)) throw Error("dem: " + why);
+  if (!state.IsValid(&why)) throw Error("dem: invalid state: " + why);
+  if (!state.packing.box.IsOrthorhombic()) throw Error("dem: only orthorhombic boxes are supported");
+
+  const double dt_r = RayleighTime(material, state.packing.MinRadius());
+  const double dt = DemTimeStep(options, material, state);
 
   // Work on a copy so that an Error leaves the caller's state untouched.
   State work = state;

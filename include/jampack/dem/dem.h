@@ -138,6 +138,11 @@ struct DemOptions {
   bool IsValid(std::string* why) const;
 };
 
+// The time step RunDem uses for this state: options.time_step if > 0 (Error above the
+// stability bound unless allow_unstable), else the automatic one. Options and material must be
+// valid.
+double DemTimeStep(const DemOptions& options, const Material& material, const State& state);
+
 struct DemSummary {
   Termination termination = Termination::kFailure;
   std::string message;

@@ -1,0 +1,77 @@
+#include "dem_args.h"
+
+#include "jampack/core/error.h"
+
+namespace jampack::app {
+
+void DemArgs::AddTo(CLI::App* c, bool with_material) {
+  c->add_option("--steps", steps, "DEM: number of time steps (default 1000)");
+  c->add_option("--dt", dt, "DEM: time step [s] (default 0 = automatic, 0.1 x the Rayleigh time)");
+  c->add_option("--restitution", restitution, "DEM: restitution coefficient e in (0, 1] (default 1: no damping)");
+  c->add_option("--damping-model", damping,
+                "DEM: logarithmic (physics.md, measured e = input) or lammps-tsuji (LAMMPS's polynomial in e)");
+  c->add_option("--tangential-damping", tangential_damping,
+                "DEM: tangential damping coefficient / normal one (LAMMPS x_t, default 0)");
+  c->add_option("--global-damping", global_damping, "DEM: background damping gamma [1/s] (-gamma m v, -gamma I w)");
+  c->add_option("--lever", lever, "DEM: torque lever arm: lammps (R - delta/2, default) or radius (R)");
+  c->add_option("--skin", skin, "DEM: neighbour-list skin [m] (default 0.2 x mean radius)");
+  c->add_option("--friction", friction, "DEM: Coulomb friction coefficient mu (default 0)");
+  c->add_flag("--force", force, "DEM: accept a time step above the stability bound 0.3 dt_R");
+  if (with_material) {
+    c->add_option("--shear-modulus", shear_modulus, "Grain shear modulus G [Pa] (default 29e9)");
+    c->add_option("--poisson", poisson, "Grain Poisson ratio (default 0.2)");
+    c->add_option("--density", density, "Grain density [kg/m^3] (default 2500)");
+  }
+}
+
+DemOptions DemArgs::Options() const {
+  DemOptions o;
+  o.steps = steps;
+  o.time_step = dt;
+  o.restitution = restitution;
+  if (damping == "logarithmic")
+    o.damping = DemOptions::Damping::kLogarithmic;
+  else if (damping == "lammps-tsuji")
+    o.damping = DemOptions::Damping::kTsujiLammps;
+  else
+    throw Error("--damping-model must be logarithmic or lammps-tsuji (got '" + damping + "')");
+  if (lever == "lammps")
+    o.lever_arm = DemOptions::LeverArm::kLammps;
+  else if (lever == "radius")
+    o.lever_arm = DemOptions::LeverArm::kRadius;
+  else
+    throw Error("--lever must be lammps or radius (got '" + lever + "')");
+  o.tangential_damping = tangential_damping;
+  o.global_damping = global_damping;
+  o.skin = skin;
+  o.allow_unstable = force;
+  std::string why;
+  if (!o.IsValid(&why)) throw Error(why);
+  return o;
+}
+
+Material DemArgs::MaterialFor(double g, double nu, double rho) const {
+  Material m;
+  m.shear_modulus = g;
+  m.poisson = nu;
+  m.density = rho;
+  m.friction = friction;
+  std::string why;
+  if (!m.IsValid(&why)) throw Error(why);
+  return m;
+}
+
+nlohmann::json DemArgs::ToJson() const {
+  return {{"steps", steps},
+          {"dt", dt},
+          {"restitution", restitution},
+          {"damping_model", damping},
+          {"tangential_damping", tangential_damping},
+          {"global_damping", global_damping},
+          {"lever", lever},
+          {"skin", skin},
+          {"friction", friction},
+          {"force", force}};
+}
+
+}  // namespace jampack::app

@@ -1,0 +1,35 @@
+#pragma once
+// Command-line options of the DEM engine, shared by `jampack dem` and `convert --to lammps`.
+#include "jampack/contact/material.h"
+#include "jampack/dem/dem.h"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <string>
+
+namespace jampack::app {
+
+struct DemArgs {
+  std::int64_t steps = 1000;
+  double dt = 0.0;                  // [s], 0 = automatic (0.1 dt_R)
+  double restitution = 1.0;
+  std::string damping = "logarithmic";  // logarithmic | lammps-tsuji
+  double tangential_damping = 0.0;
+  double global_damping = 0.0;      // [1/s]
+  std::string lever = "lammps";     // lammps | radius
+  double skin = 0.0;                // [m], 0 = 0.2 x mean radius
+  double friction = 0.0;
+  bool force = false;
+  // Material (registered only with_material: convert has its own --shear-modulus, --poisson, --density).
+  double shear_modulus = 29e9, poisson = 0.2, density = 2500.0;
+
+  void AddTo(CLI::App* c, bool with_material);
+  DemOptions Options() const;  // validated (Error naming the option)
+  Material MaterialFor(double shear_modulus, double poisson, double density) const;  // validated
+  Material OwnMaterial() const { return MaterialFor(shear_modulus, poisson, density); }
+  nlohmann::json ToJson() const;
+};
+
+}  // namespace jampack::app
