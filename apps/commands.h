@@ -14,4 +14,5 @@ void AddModuliCommand(CLI::App& app);
 void AddAnalyzeCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddImportCommand(CLI::App& app);
+void AddDemCommand(CLI::App& app);
 }  // namespace jampack::app

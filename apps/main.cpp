@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   jampack::app::AddAnalyzeCommand(app);
   jampack::app::AddReportCommand(app);
   jampack::app::AddImportCommand(app);
+  jampack::app::AddDemCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
