@@ -54,6 +54,8 @@ bool DemOptions::IsValid(std::string* why) const {
     s << "dem: global damping must be finite and >= 0 1/s (got " << global_damping << ")";
   else if (!std::isfinite(skin) || skin < 0.0)
     s << "dem: skin must be finite and >= 0 m (0 = automatic) (got " << skin << ")";
+  else if (!strain_rate.allFinite())
+    s << "dem: strain rate must be finite (got " << strain_rate.transpose() << " 1/s)";
   else if (output_every < 0)
     s << "dem: output interval must be >= 0 steps (got " << output_every << ")";
   else
@@ -94,10 +96,11 @@ struct PairState {
 
 struct Ledger {
   double kinetic = 0.0, elastic_normal = 0.0, elastic_tangential = 0.0;
-  double dissipated = 0.0, stiffness_change = 0.0;
+  double dissipated = 0.0, stiffness_change = 0.0, box_work = 0.0;
   double max_overlap = 0.0, max_ratio = 0.0;
   std::size_t contacts = 0, sliding = 0;
   Mat3 virial = Mat3::Zero();
+  Mat3 elastic_virial = Mat3::Zero();  // of the elastic normal forces only (box work)
 };
 
 class Engine {
@@ -191,6 +194,7 @@ class Engine {
     led_.max_ratio = 0.0;
     led_.contacts = led_.sliding = 0;
     led_.virial.setZero();
+    led_.elastic_virial.setZero();
     const auto& pairs = list_.pairs();
     const std::vector<double>& R = st_.packing.radius;
     const std::vector<Vec3>& x = st_.packing.position;
@@ -298,6 +302,7 @@ class Engine {
       led_.elastic_normal += nr.energy;
       led_.elastic_tangential += h.squaredNorm() / (2.0 * kt);
       led_.virial += f * d.transpose();
+      led_.elastic_virial += nr.force * n * d.transpose();
       led_.max_overlap = std::max(led_.max_overlap, delta / (0.5 * radsum));
       if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, ft.norm() / fcrit);
       ++led_.contacts;
@@ -326,12 +331,22 @@ class Engine {
     std::vector<Vec3>& w = st_.angular_velocity;
     std::vector<Vec3>& th = st_.rotation;
     const double half = 0.5 * dt_;
+    const bool strained = !o_.strain_rate.isZero(0.0);
+    Vec3 f = Vec3::Ones();
+    if (strained) {
+      for (int k = 0; k < 3; ++k) f[k] = std::exp(o_.strain_rate[k] * dt_);
+      const Vec3 L0 = box_.Lengths();
+      box_ = Box::Orthorhombic(L0[0] * f[0], L0[1] * f[1], L0[2] * f[2]);
+      st_.packing.box = box_;
+    }
     const Vec3 L = box_.Lengths();
+    const Mat3 virial_before = led_.elastic_virial;
     for (std::size_t i = 0; i < n_; ++i) {
       v[i] += (half / mass_[i]) * force_[i];
       w[i] += (half / inertia_[i]) * torque_[i];
       x[i] += dt_ * v[i];
       th[i] += dt_ * w[i];
+      if (strained) x[i] = x[i].cwiseProduct(f);  // affine remap (fix deform remap x)
       for (int k = 0; k < 3; ++k)
         if (x[i][k] < 0.0 || x[i][k] >= L[k]) {
           x[i][k] -= L[k] * std::floor(x[i][k] / L[k]);
@@ -340,6 +355,9 @@ class Engine {
     }
     if (list_.NeedsRebuild(st_.packing)) Rebuild();
     Forces(/*update=*/true);
+    if (strained)
+      for (int k = 0; k < 3; ++k)
+        led_.box_work += -std::log(f[k]) * 0.5 * (virial_before(k, k) + led_.elastic_virial(k, k));
     for (std::size_t i = 0; i < n_; ++i) {
       v[i] += (half / mass_[i]) * force_[i];
       w[i] += (half / inertia_[i]) * torque_[i];
@@ -388,7 +406,7 @@ class Engine {
   const DemOptions& o_;
   const Material& mat_;
   State& st_;
-  const Box box_;
+  Box box_;
   const std::size_t n_;
   double e_star_ = 0.0, g_star_ = 0.0, alpha_ = 0.0, dt_ = 0.0;
   std::vector<double> mass_, inertia_;
@@ -487,8 +505,9 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   sum.elastic_tangential = L.elastic_tangential;
   sum.dissipated = L.dissipated;
   sum.stiffness_change = L.stiffness_change;
+  sum.box_work = L.box_work;
   sum.energy_error = sum.kinetic + sum.elastic_normal + sum.elastic_tangential + sum.dissipated -
-                     sum.stiffness_change - sum.initial_energy;
+                     sum.stiffness_change - sum.initial_energy - sum.box_work;
   sum.max_overlap = max_overlap;
   sum.contacts = L.contacts;
   sum.sliding_contacts = L.sliding;

@@ -230,6 +230,38 @@ TEST(Dem, CoulombCapAndEnergyBalanceInADensePacking) {
   EXPECT_LT(ratio, 5.5);
 }
 
+// Box control: compressing the box (isotropic, then along z only) does work on the grains;
+// the ledger closes with that work to the same O(dt^2) accuracy as without the box, and the box
+// lengths follow L exp(rate t) exactly.
+TEST(Dem, StrainRateWorkClosesTheEnergyBalance) {
+  const Material mat = Glass(0.3);
+  for (const Vec3 rate : {Vec3(-1, -1, -1), Vec3(0, 0, -3)}) {
+    State st = Dense(3, 0.62, 0.2);
+    const Vec3 L0 = st.packing.box.Lengths();
+    DemOptions o;
+    o.restitution = 0.7;
+    o.tangential_damping = 1.0;
+    o.lever_arm = DemOptions::LeverArm::kRadius;
+    o.time_step = 0.005 * RayleighTime(mat, 0.95 * kR);
+    o.steps = 8000;
+    // strain rate in units of 1/(time of the run): 1 % (isotropic) / 3 % (z) over the run
+    o.strain_rate = rate * (0.01 / (o.steps * o.time_step));
+    const DemSummary s = RunDem(o, mat, st);
+    std::printf("  rate (%g, %g, %g): %s; box work %.4e J, relative error %.3e\n", rate.x(), rate.y(), rate.z(),
+                s.BriefReport().c_str(), s.box_work, s.energy_error / (s.initial_energy + s.box_work));
+    ASSERT_EQ(s.termination, Termination::kConverged);
+    EXPECT_GT(s.box_work, 0.1 * s.initial_energy);  // compression against repulsive contacts
+    EXPECT_LT(std::fabs(s.energy_error), 1e-6 * (s.initial_energy + s.box_work));
+    const Vec3 L = st.packing.box.Lengths();
+    for (int k = 0; k < 3; ++k) {
+      double expect = L0[k];
+      for (std::int64_t n = 0; n < o.steps; ++n) expect *= std::exp(o.strain_rate[k] * o.time_step);
+      EXPECT_EQ(L[k], expect) << k;  // the same product of factors, bit for bit
+    }
+    if (rate.x() == 0.0) EXPECT_EQ(L.x(), L0.x());
+  }
+}
+
 TEST(Dem, StopAndResumeIsBitForBit) {
   const Material mat = Glass(0.3);
   DemOptions o;

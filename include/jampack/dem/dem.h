@@ -75,6 +75,20 @@
 //   up to velocity Verlet's O(dt^2) error (measured 5e-7 relative at dt = 0.005 dt_R, 2e-6 at
 //   0.01 dt_R, dense frictional run), and only with lever_arm = kRadius (the LAMMPS lever makes
 //   the torque's work differ from -F_t.v_t by O(delta/R)).
+// Box control: strain_rate (diagonal true strain rate [1/s], negative = compression) scales
+//   the box each step after the drift, L_a -> L_a f_a with f_a = exp(strain_rate_a dt), and
+//   remaps every position affinely, x_a -> x_a f_a (LAMMPS `fix deform ... remap x`); velocities
+//   are the grains' velocities relative to that affine flow and are not changed (the remap does
+//   no work on them). The work the box does on the grains is accumulated as
+//     box_work += -sum_a ln(f_a) (W_aa(t) + W_aa(t+dt)) / 2,  W = sum_contacts F_ne n (x) d  [J]
+//   (trapezoid of the virial of the elastic normal forces before and after the step: compression
+//   against repulsive contacts is positive work). Only the Hertz overlap follows the affine
+//   motion: damping and the tangential spring act on the grains' own velocities, so the remap
+//   does no work on them. The balance becomes
+//     kinetic + elastic_normal + elastic_tangential + dissipated - stiffness_change
+//       = initial + box_work.
+//   The affine part of the relative velocity at a contact neither loads the tangential spring
+//   nor is damped (as in LAMMPS); for isotropic strain it is purely normal.
 // Pressure: p = tr(sigma)/3, sigma = (1/V) [sum_contacts f (x) d + sum_i m v (x) v]
 //   (f: total force on i from j, d = x_i - x_j(image); compressive positive).
 // Single-threaded; bit-reproducible.
@@ -128,6 +142,7 @@ struct DemOptions {
   Damping damping = Damping::kLogarithmic;  // how c_n follows from e (see above)
   double tangential_damping = 0.0;  // x_t >= 0: c_t = x_t c_n (LAMMPS pair_coeff gamma_t)
   double global_damping = 0.0;      // gamma [1/s] >= 0: F -= gamma m v, T -= gamma I w
+  Vec3 strain_rate = Vec3::Zero();  // diagonal box strain rate [1/s] (negative = compression; see above)
   enum class LeverArm { kLammps, kRadius };
   LeverArm lever_arm = LeverArm::kLammps;  // torque lever R - delta/2 (LAMMPS) or R
   double skin = 0.0;                // Verlet skin [m]; 0 = 0.2 x mean radius
@@ -156,7 +171,8 @@ struct DemSummary {
   double elastic_tangential = 0.0; // final Mindlin spring energy sum |h|^2/(2 k_t) [J]
   double dissipated = 0.0;         // damping + slip work during the run [J]
   double stiffness_change = 0.0;   // Mindlin spring energy from k_t changes (see above) [J]
-  double energy_error = 0.0;       // kinetic + elastic + dissipated - stiffness_change - initial [J]
+  double box_work = 0.0;           // work done by the box (strain_rate) on the grains [J]
+  double energy_error = 0.0;       // kinetic + elastic + dissipated - stiffness_change - initial - box_work [J]
   double max_overlap = 0.0;        // max over the run of delta / ((R_i + R_j)/2)
   std::size_t contacts = 0;        // touching pairs at the end
   std::size_t sliding_contacts = 0;  // of which at the Coulomb cap
