@@ -6,10 +6,16 @@
 #include "dem_args.h"
 #include "jampack/core/error.h"
 #include "jampack/dem/dem.h"
+#include "jampack/dem/protocol.h"
+#include "jampack/hard/lubachevsky_stillinger.h"
+#include "jampack/core/size_distribution.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
+#include "jampack/io/state_file.h"
 
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -22,7 +28,161 @@ struct DemCmdArgs {
   std::int64_t dump_every = 0;
   DemArgs dem;
   bool json = false;
+  // --protocol paper
+  std::string protocol;
+  long long n = 1000;
+  std::uint64_t seed = 1;
+  double radius = 1e-4;          // [m]
+  std::string size_dist = "mono";
+  double start_phi = 0.55;       // hard-sphere start below jamming
+  std::vector<double> stress;    // target sigma_zz [Pa]
+  double strain_per_step = 2e-6;
+  double jam_pressure = 0.0;     // [Pa]
+  double stress_tolerance = 0.01;
+  std::int64_t max_steps = 50000000;
+  std::int64_t chunk = 200;
+  double checkpoint_every = 60;  // [s] wall; 0 = every chunk
+  bool resume = false;
 };
+
+namespace fs = std::filesystem;
+
+// jampack dem --protocol paper: hard-sphere start (or the input state), then RunDemProtocol;
+// DIR/start.jpk, jammed.jpk, unjammed.jpk, target-KK.jpk, dem.csv, dem.json, checkpoint.jpk.
+void RunPaperProtocol(const DemCmdArgs& a) {
+  if (a.protocol != "paper") throw Error("--protocol '" + a.protocol + "': the only protocol is 'paper'");
+  if (a.output.empty()) throw Error("--protocol paper needs -o DIR (an output directory)");
+  DemProtocolOptions po;
+  po.dem = a.dem.Options();
+  po.target_sigma_zz = a.stress;
+  po.strain_per_step = a.strain_per_step;
+  po.jam_pressure = a.jam_pressure;
+  po.stress_tolerance = a.stress_tolerance;
+  po.max_steps = a.max_steps;
+  po.chunk = a.chunk;
+  std::string why;
+  if (!po.IsValid(&why)) throw Error(why);
+  const Material mat = a.dem.OwnMaterial();
+  if (!(a.checkpoint_every >= 0.0)) throw Error("--checkpoint-every must be >= 0 s");
+  const fs::path dir(a.output);
+  if (fs::exists(dir) && !fs::is_directory(dir)) throw Error("-o " + a.output + ": exists and is not a directory");
+  const fs::path ckpt = dir / "checkpoint.jpk";
+
+  nlohmann::json opts = a.dem.ToJson();
+  opts["protocol"] = "paper";
+  opts["stress_pa"] = a.stress;
+  opts["strain_per_step"] = a.strain_per_step;
+  opts["jam_pressure_pa"] = a.jam_pressure;
+  opts["stress_tolerance"] = a.stress_tolerance;
+  opts["chunk"] = a.chunk;
+  opts["shear_modulus_pa"] = mat.shear_modulus;
+  opts["poisson"] = mat.poisson;
+  opts["density_kg_m3"] = mat.density;
+
+  State state;
+  nlohmann::json rows = nlohmann::json::array();
+  if (a.resume) {
+    if (!fs::exists(ckpt)) throw Error(ckpt.string() + ": no checkpoint to resume from");
+    state = ReadAnyState(ckpt.string());
+    if (!state.meta.contains("dem_protocol") || !state.meta.contains("protocol_rows"))
+      throw Error(ckpt.string() + ": not a checkpoint of jampack dem --protocol paper");
+    rows = state.meta["protocol_rows"];
+    Log("dem: resuming from " + ckpt.string() + " at step " + std::to_string(state.meta["dem_protocol"]["steps"].get<long long>()));
+  } else if (!a.input.empty()) {
+    state = ReadAnyState(a.input);
+    opts["input"] = a.input;
+  } else {
+    if (a.n < 2) throw Error("--n must be >= 2");
+    if (!(a.start_phi > 0.0 && a.start_phi < 0.6)) throw Error("--start-phi must be in (0, 0.6)");
+    const SizeDistribution dist = SizeDistribution::Parse(a.size_dist, a.radius);
+    state = MakeRandomGas(dist, std::size_t(a.n), 0.3, a.seed);
+    HardSphereOptions hs;
+    hs.growth_rate = 0.1;
+    hs.target_phi = a.start_phi;
+    hs.jam_pressure = 0.0;
+    hs.seed = a.seed;
+    const HardSphereSummary h = RunHardSphere(hs, state);
+    if (h.termination != Termination::kConverged) throw Error("dem: hard-sphere start failed: " + h.message);
+    state.contacts.clear();
+    state.velocity.clear();
+    opts["n"] = a.n;
+    opts["seed"] = a.seed;
+    opts["radius_m"] = a.radius;
+    opts["size_dist"] = a.size_dist;
+    opts["start_phi"] = a.start_phi;
+  }
+  if (!a.resume) {
+    state.meta = nlohmann::json::object();
+    state.meta["provenance"] = Provenance();
+    state.meta["options"] = opts;
+    state.meta["seed"] = a.seed;
+  }
+  fs::create_directories(dir);
+  if (!a.resume) WriteStateFile(state, (dir / "start.jpk").string());
+
+  const std::vector<std::string> columns = {
+      "stage", "target", "target_sigma_zz [Pa]", "steps [1]", "time [s]", "phi [1]", "sigma_xx [Pa]", "sigma_yy [Pa]",
+      "sigma_zz [Pa]", "pressure [Pa]", "z_mean [1]", "contacts [1]", "sliding [1]", "kinetic [J]", "elastic [J]"};
+  auto write_table = [&] {
+    WriteFileAtomic((dir / "dem.csv").string(), [&](std::ostream& os) {
+      os << "# jampack dem --protocol paper " << Provenance()["version"].get<std::string>() << "; options: " << opts.dump() << "\n";
+      os << "# stage: jammed (end of the isotropic compression), unjammed (end of the expansion), target (sigma_zz reached)\n";
+      for (std::size_t k = 0; k < columns.size(); ++k) os << (k ? "," : "") << columns[k];
+      os << "\n";
+      char buf[64];
+      for (const auto& r : rows) {
+        os << r["stage"].get<std::string>() << "," << r["target"].get<int>();
+        for (const char* key : {"target_sigma_zz", "steps", "time", "phi", "sigma_xx", "sigma_yy", "sigma_zz", "pressure",
+                                "z_mean", "contacts", "sliding", "kinetic", "elastic"}) {
+          std::snprintf(buf, sizeof buf, ",%.17g", r[key].get<double>());
+          os << buf;
+        }
+        os << "\n";
+      }
+    });
+  };
+  auto on_row = [&](const DemProtocolRow& r, const State& st) {
+    nlohmann::json j = {{"stage", r.stage}, {"target", r.target}, {"target_sigma_zz", r.target_sigma_zz},
+                        {"steps", double(r.steps)}, {"time", r.time}, {"phi", r.phi}, {"sigma_xx", r.stress(0, 0)},
+                        {"sigma_yy", r.stress(1, 1)}, {"sigma_zz", r.stress(2, 2)}, {"pressure", r.pressure},
+                        {"z_mean", r.z_mean}, {"contacts", double(r.contacts)}, {"sliding", double(r.sliding)},
+                        {"kinetic", r.kinetic}, {"elastic", r.elastic}};
+    rows.push_back(j);
+    char name[32];
+    if (r.target >= 0) std::snprintf(name, sizeof name, "target-%02d.jpk", r.target);
+    else std::snprintf(name, sizeof name, "%s.jpk", r.stage.c_str());
+    State out = st;
+    out.meta["row"] = j;
+    WriteStateFile(out, (dir / name).string());
+    write_table();
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%s: phi %.6f, sigma_zz = %.6g Pa, p = %.6g Pa, Z = %.3f, %zu sliding -> %s",
+                  r.stage.c_str(), r.phi, r.stress(2, 2), r.pressure, r.z_mean, r.sliding, name);
+    Log("dem: " + std::string(buf));
+  };
+  auto last = std::chrono::steady_clock::now();
+  auto on_checkpoint = [&](const State& st) {
+    const auto now = std::chrono::steady_clock::now();
+    if (a.checkpoint_every == 0.0 || std::chrono::duration<double>(now - last).count() >= a.checkpoint_every) {
+      State c = st;
+      c.meta["protocol_rows"] = rows;
+      WriteStateFile(c, ckpt.string());
+      last = now;
+    }
+    return true;
+  };
+  LogReporter reporter;
+  const DemProtocolSummary s = RunDemProtocol(po, mat, state, on_row, on_checkpoint, Flags().quiet ? nullptr : &reporter);
+  Log(s.BriefReport());
+  write_table();
+  nlohmann::json js = {{"termination", TerminationName(s.termination)}, {"message", s.message}, {"steps", s.steps},
+                       {"time_step", s.time_step}, {"strain_rate", s.rate}, {"rows", rows}, {"options", opts},
+                       {"provenance", Provenance()}};
+  WriteFileAtomic((dir / "dem.json").string(), [&](std::ostream& os) { os << js.dump(2) << "\n"; });
+  if (s.termination == Termination::kConverged) fs::remove(ckpt);
+  if (a.json) std::cout << js.dump(2) << std::endl;
+  if (s.termination != Termination::kConverged) throw Error("dem protocol did not finish: " + s.message);
+}
 
 void AppendFrame(std::ostringstream& out, const DemFrame& f, const Box& box) {
   const std::size_t n = f.position->size();
@@ -45,6 +205,8 @@ void AppendFrame(std::ostringstream& out, const DemFrame& f, const Box& box) {
 }
 
 void RunDemCommand(const DemCmdArgs& a) {
+  if (!a.protocol.empty()) return RunPaperProtocol(a);
+  if (a.input.empty()) throw Error("dem: give an input state (or --protocol paper)");
   // Options first: bad values fail before the input is read.
   DemOptions o = a.dem.Options();
   const Material mat = a.dem.OwnMaterial();
@@ -112,12 +274,27 @@ void AddDemCommand(CLI::App& app) {
   CLI::App* c = app.add_subcommand(
       "dem", "Cundall-Strack DEM (Hertz + incremental Mindlin friction, Tsuji damping, velocity Verlet) of a state; "
              "the model of LAMMPS pair granular hertz/material + mindlin/force (convert --to lammps writes the deck)");
-  c->add_option("input", a->input, "Input state (.jpk, .xyz, .data, x y z r table)")->required();
+  c->add_option("input", a->input, "Input state (.jpk, .xyz, .data, x y z r table); optional with --protocol paper");
   a->dem.AddTo(c, /*with_material=*/true);
   c->add_option("--dump", a->dump, "LAMMPS-style text dump: id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz");
   c->add_option("--dump-every", a->dump_every, "Dump every K steps (0 = only the last step)");
   c->add_option("-o,--output", a->output, "Output state (written atomically); contacts carry the DEM history");
   c->add_flag("--json", a->json, "Print a JSON summary on stdout");
+  c->add_option("--protocol", a->protocol,
+                "paper: isotropic compression to jamming, expansion to just below, then sigma_zz targets (servo); -o DIR");
+  c->add_option("--n", a->n, "--protocol: particles of the generated start (default 1000)");
+  c->add_option("--seed", a->seed, "--protocol: seed of the generated start (default 1)");
+  c->add_option("--radius", a->radius, "--protocol: radius [m] (default 1e-4)");
+  c->add_option("--size-dist", a->size_dist, "--protocol: size distribution as for generate (default mono)");
+  c->add_option("--start-phi", a->start_phi, "--protocol: packing fraction of the hard-sphere start (default 0.55)");
+  c->add_option("--stress", a->stress, "--protocol: target sigma_zz [Pa], increasing, comma-separated")->delimiter(',');
+  c->add_option("--strain-per-step", a->strain_per_step, "--protocol: box strain per time step (default 2e-6)");
+  c->add_option("--jam-pressure", a->jam_pressure, "--protocol: end of the isotropic compression [Pa] (default 0.1 x first target)");
+  c->add_option("--stress-tol", a->stress_tolerance, "--protocol: relative tolerance on sigma_zz (default 0.01)");
+  c->add_option("--max-steps", a->max_steps, "--protocol: step budget (default 5e7)");
+  c->add_option("--chunk", a->chunk, "--protocol: steps between servo updates (default 200)");
+  c->add_option("--checkpoint-every", a->checkpoint_every, "--protocol: write DIR/checkpoint.jpk every S wall seconds (0 = every chunk; default 60)");
+  c->add_flag("--resume", a->resume, "--protocol: continue from DIR/checkpoint.jpk (same result bit for bit)");
   c->callback([a] { RunDemCommand(*a); });
 }
 
