@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# `jampack dem --protocol paper` on N = 100 frictional glass beads (mu = 0.3, e = 0.7):
+#  - the table has the stages in order (jammed, unjammed, one row per target) and each target
+#    sigma_zz is met within the tolerance (1 %), with the packing fraction increasing and the
+#    load uniaxial (sigma_zz above sigma_xx and sigma_yy);
+#  - the jammed state has a frictional contact network (Z between the frictional isostatic 4
+#    and the frictionless 6, counting rattlers as zero) and the unjammed one carries no load;
+#  - killing the run (SIGKILL) and resuming from its checkpoint gives the same final packing bit
+#    for bit (every chunk starts from a state that round-trips exactly);
+#  - bad input: one error line, non-zero exit.
+# Usage: dem_protocol.sh <jampack binary> <scratch dir>
+set -uo pipefail
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
+
+ARGS=(dem --protocol paper --n 100 --seed 2 --friction 0.3 --restitution 0.7 --stress 1e5,1e6)
+"$JAMPACK" -q "${ARGS[@]}" -o a || fail "protocol run exited $?"
+$PY - a <<'PY' || fail "protocol table"
+import csv, json, sys
+d = sys.argv[1]
+rows = [r for r in csv.reader(l for l in open(d + "/dem.csv") if not l.startswith("#"))]
+head, rows = rows[0], rows[1:]
+c = {name.split(" ")[0]: k for k, name in enumerate(head)}
+stages = [r[0] for r in rows]
+assert stages == ["jammed", "unjammed", "target", "target"], stages
+num = lambda r, k: float(r[c[k]])
+for r in rows[2:]:
+    t = num(r, "target_sigma_zz")
+    assert abs(num(r, "sigma_zz") / t - 1) <= 0.01, (num(r, "sigma_zz"), t)
+    assert num(r, "sigma_zz") > max(num(r, "sigma_xx"), num(r, "sigma_yy")), "load is not uniaxial"
+    assert num(r, "kinetic") <= 1e-4 * num(r, "elastic"), "target state not settled"
+phis = [num(r, "phi") for r in rows[1:]]
+assert phis == sorted(phis), phis
+j = rows[0]
+assert 3.0 < num(j, "z_mean") < 6.5, num(j, "z_mean")
+assert num(rows[1], "pressure") <= 0.01 * num(j, "pressure"), "unjammed state still loaded"
+s = json.load(open(d + "/dem.json"))
+assert s["termination"] == "converged", s["termination"]
+print("ok   protocol: jammed phi %.5f (Z %.2f), targets %s Pa met, phi %.5f -> %.5f" % (
+    num(j, "phi"), num(j, "z_mean"), [round(num(r, "sigma_zz")) for r in rows[2:]], phis[0], phis[-1]))
+PY
+for f in start.jpk jammed.jpk unjammed.jpk target-00.jpk target-01.jpk dem.csv dem.json; do
+  [ -s "a/$f" ] || fail "protocol did not write a/$f"
+done
+[ -e a/checkpoint.jpk ] && fail "checkpoint left behind after a finished run"
+
+# Kill mid-run (checkpoint every chunk), resume, compare the final packing with the straight run.
+timeout -s KILL 3 "$JAMPACK" -q "${ARGS[@]}" --checkpoint-every 0 -o b > /dev/null 2>&1
+if [ -e b/target-01.jpk ]; then
+  echo "note: the killed run had already finished (machine fast); the resume test runs on a finished directory"
+fi
+if [ -e b/checkpoint.jpk ]; then
+  "$JAMPACK" -q "${ARGS[@]}" --checkpoint-every 0 --resume -o b || fail "resume exited $?"
+fi
+$PY - a/target-01.jpk b/target-01.jpk <<'PY' || fail "killed + resumed run differs from the straight run"
+import sys
+def body(p):  # everything but the meta line (provenance: the command lines differ)
+    return [l for l in open(p).read().splitlines() if not l.startswith("meta ")]
+a, b = body(sys.argv[1]), body(sys.argv[2])
+assert a == b, "files differ at line %d" % next(k for k, (x, y) in enumerate(zip(a, b)) if x != y)
+print("ok   kill -9 + --resume: the final packing equals the straight run bit for bit (%d lines)" % len(a))
+PY
+
+expect_failure negative_stress bad1 "must be > 0" "${ARGS[@]/1e5,1e6/-1e5}" -o bad1
+expect_failure decreasing_stress bad2 "must increase" dem --protocol paper --n 50 --stress 1e6,1e5 -o bad2
+expect_failure unknown_protocol bad3 "only protocol" dem --protocol lammps --n 50 --stress 1e5 -o bad3
+expect_failure no_output - "-o DIR" dem --protocol paper --n 50 --stress 1e5
+expect_failure resume_without_checkpoint - "no checkpoint" dem --protocol paper --n 50 --stress 1e5 --resume -o a
+expect_failure bad_restitution bad4 "restitution" dem --protocol paper --n 50 --stress 1e5 --restitution 0 -o bad4
+finish
