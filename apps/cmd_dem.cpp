@@ -70,6 +70,7 @@ void RunPaperProtocol(const DemCmdArgs& a) {
 
   nlohmann::json opts = a.dem.ToJson();
   opts["protocol"] = "paper";
+  opts["law"] = "hertz";  // the contact law later commands (analyze, moduli) read from the provenance
   opts["stress_pa"] = a.stress;
   opts["strain_per_step"] = a.strain_per_step;
   opts["jam_pressure_pa"] = a.jam_pressure;
@@ -87,6 +88,12 @@ void RunPaperProtocol(const DemCmdArgs& a) {
     if (!state.meta.contains("dem_protocol") || !state.meta.contains("protocol_rows"))
       throw Error(ckpt.string() + ": not a checkpoint of jampack dem --protocol paper");
     rows = state.meta["protocol_rows"];
+    // A run killed while writing a file leaves its temporary (the target itself is intact):
+    // remove those of this directory's outputs.
+    for (const auto& e : fs::directory_iterator(dir)) {
+      const std::string name = e.path().filename().string();
+      if (e.is_regular_file() && name.find(".tmp.") != std::string::npos) fs::remove(e.path());
+    }
     Log("dem: resuming from " + ckpt.string() + " at step " + std::to_string(state.meta["dem_protocol"]["steps"].get<long long>()));
   } else if (!a.input.empty()) {
     state = ReadAnyState(a.input);
@@ -247,9 +254,10 @@ void RunDemCommand(const DemCmdArgs& a) {
   js["wall_seconds"] = s.wall_seconds;
   js["atom_steps_per_second"] = s.wall_seconds > 0 ? double(state.packing.size()) * double(s.steps) / s.wall_seconds : 0.0;
   nlohmann::json opts = a.dem.ToJson();
-  opts["shear_modulus"] = mat.shear_modulus;
+  opts["law"] = "hertz";  // read back by analyze, moduli, convert --to vtk (StateLawArgs)
+  opts["shear_modulus_pa"] = mat.shear_modulus;
   opts["poisson"] = mat.poisson;
-  opts["density"] = mat.density;
+  opts["density_kg_m3"] = mat.density;
   state.meta["provenance"] = Provenance();
   state.meta["options"] = opts;
   state.meta["dem"]["summary"] = WithoutTimings(js);

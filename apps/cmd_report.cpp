@@ -49,14 +49,31 @@ nlohmann::json ReadJson(const fs::path& path) {
   }
 }
 
-// The packings of a sweep directory: DIR itself (it has sweep.json) or its seed-*/ subdirectories.
+// A `jampack dem --protocol paper -o DIR` directory: dem.json and target-KK.jpk states.
+bool IsDemRun(const fs::path& dir) { return fs::exists(dir / "dem.json"); }
+
+// The states of a DEM protocol run in order: jammed.jpk, then target-KK.jpk.
+std::vector<fs::path> DemStates(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (e.is_regular_file() && name.rfind("target-", 0) == 0 && e.path().extension() == ".jpk") out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  if (fs::is_regular_file(dir / "jammed.jpk")) out.insert(out.begin(), dir / "jammed.jpk");
+  return out;
+}
+
+// The packings of a sweep directory: DIR itself (it has sweep.json, or dem.json for a DEM
+// protocol run) or its seed-*/ subdirectories.
 std::vector<fs::path> SweepPackings(const fs::path& dir) {
   if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a directory (give the output directory of jampack sweep)");
-  if (fs::exists(dir / "sweep.json")) return {dir};
+  if (fs::exists(dir / "sweep.json") || IsDemRun(dir)) return {dir};
   std::vector<fs::path> out;
   for (const fs::path& seed : EnsembleSeeds(dir))
     if (fs::exists(seed / "sweep.json")) out.push_back(seed);
-  if (out.empty()) throw Error(dir.string() + ": no sweep.json here or in seed-*/ (is it a jampack sweep directory?)");
+  if (out.empty())
+    throw Error(dir.string() + ": no sweep.json (or dem.json) here or in seed-*/ (is it a jampack sweep or dem --protocol directory?)");
   return out;
 }
 
@@ -81,11 +98,11 @@ void RunReport(const ReportArgs& a) {
   // Everything that can be checked before writing is checked first: the sweep files and states.
   std::vector<std::vector<fs::path>> states_of;
   for (const fs::path& pk : packings) {
-    std::vector<fs::path> states = SweepStates(pk);
+    std::vector<fs::path> states = IsDemRun(pk) ? DemStates(pk) : SweepStates(pk);
     if (states.size() < 2)
       throw Error(pk.string() + ": " + std::to_string(states.size()) +
                   " saved state(s); the figures need the states of the steps (step-KK.jpk): run the sweep without --no-states");
-    ReadJson(pk / "sweep.json");
+    ReadJson(pk / (IsDemRun(pk) ? "dem.json" : "sweep.json"));
     states_of.push_back(std::move(states));
   }
   std::error_code ec;
@@ -103,9 +120,14 @@ void RunReport(const ReportArgs& a) {
     const std::string name = pk == in ? std::string("packing") : pk.filename().string();
     nlohmann::json pj;
     pj["name"] = name;
-    pj["sweep_json"] = fs::absolute(pk / "sweep.json").string();
-    const nlohmann::json sweep = ReadJson(pk / "sweep.json");
-    pj["phi_c"] = sweep.value("phi_c", nlohmann::json());
+    if (IsDemRun(pk)) {
+      pj["dem_json"] = fs::absolute(pk / "dem.json").string();
+      pj["phi_c"] = nlohmann::json();
+    } else {
+      pj["sweep_json"] = fs::absolute(pk / "sweep.json").string();
+      const nlohmann::json sweep = ReadJson(pk / "sweep.json");
+      pj["phi_c"] = sweep.value("phi_c", nlohmann::json());
+    }
     pj["states"] = nlohmann::json::array();
     const std::vector<fs::path>& states = states_of[k];
     for (const fs::path& st : states) {
@@ -118,6 +140,8 @@ void RunReport(const ReportArgs& a) {
                               {"sigma_zz_pa", j["sigma_pa"][2][2]},
                               {"z_mean", j["z_mean"]},
                               {"participation", j["forces"]["normal"]["participation"]},
+                              {"participation_total", j["forces"].contains("total") ? j["forces"]["total"]["participation"]
+                                                                                   : j["forces"]["normal"]["participation"]},
                               {"better_fit", j["forces"]["normal"]["better_fit"]},
                               {"chains", j["chains"]["count"]}});
     }

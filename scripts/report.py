@@ -70,7 +70,43 @@ def save(fig, out, name):
     plt.close(fig)
 
 
+def fig1_dem(pk, out):
+    """The DEM protocol: sigma_zz and p against phi at the settled states, Z against phi."""
+    rows = pk["dem"]["rows"]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4))
+    t = [r for r in rows if r["stage"] == "target"]
+    un = [r for r in rows if r["stage"] == "unjammed"]
+    phi = np.array([r["phi"] for r in t])
+    a.semilogy(phi, [r["sigma_zz"] for r in t], "o-", ms=5, label=r"$\sigma_{zz}$ (targets)")
+    a.semilogy(phi, [r["pressure"] for r in t], "s--", ms=4, label="p")
+    b.plot([r["phi"] for r in rows if r["stage"] != "unjammed"], [r["z_mean"] for r in rows if r["stage"] != "unjammed"],
+           "o-", ms=5, label="Z (all grains)")
+    if un:
+        for ax in (a, b):
+            ax.axvline(un[0]["phi"], color="grey", ls=":", lw=1)
+        b.text(un[0]["phi"], b.get_ylim()[1], r" $\phi_c$ (unjammed)", va="top", color="grey")
+    b.axhline(4.0, color="k", ls="--", lw=0.8, label="$Z_c$ = 4 (frictional isostatic)")
+    a.set_xlabel(r"packing fraction $\phi$")
+    a.set_ylabel("stress [Pa]")
+    a.set_title(r"(a) uniaxial stress vs density (DEM, friction)")
+    a.legend(fontsize=8)
+    a.grid(True, which="both", alpha=0.3)
+    b.set_xlabel(r"packing fraction $\phi$")
+    b.set_ylabel("coordination Z")
+    b.set_title("(b) coordination vs density")
+    b.legend(fontsize=8)
+    b.grid(True, alpha=0.3)
+    save(fig, out, "fig1_stress_coordination")
+
+
+def stress_of(st):
+    """The stress a state is labelled by: sigma_zz for DEM runs (the paper's), else p."""
+    return st["sigma_zz_pa"] if st.get("dem") else st["pressure_pa"]
+
+
 def fig1(packings, out):
+    if packings[0].get("dem"):
+        return fig1_dem(packings[0], out)
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4))
     for pk in packings:
         sw = pk["sweep"]
@@ -117,7 +153,7 @@ def fig1(packings, out):
 
 def pick_states(states, k=4):
     """Up to k states spread over the pressure range (lowest and highest included)."""
-    order = sorted(range(len(states)), key=lambda i: states[i]["pressure_pa"])
+    order = sorted(range(len(states)), key=lambda i: stress_of(states[i]))
     if len(order) <= k:
         return [states[i] for i in order]
     idx = np.unique(np.round(np.linspace(0, len(order) - 1, k)).astype(int))
@@ -134,7 +170,7 @@ def fig2(pk, out):
         x, P, count = h[:, 2], h[:, 3], h[:, 4]
         ok = count > 0
         line, = ax.semilogy(x[ok], P[ok] * shift, "o", ms=4,
-                            label="p = %.3g Pa (x%g)" % (st["pressure_pa"], shift))
+                            label="%s = %.3g Pa (x%g)" % ("σ_zz" if st.get("dem") else "p", stress_of(st), shift))
         fits = an["forces"]["normal"]
         xx = np.linspace(0, x.max(), 200)
         e = fits["exponential_tail"]
@@ -154,11 +190,14 @@ def fig2(pk, out):
     save(fig, out, "fig2_force_distribution")
 
     fig, ax = plt.subplots(figsize=(6.2, 4.4))
-    sts = sorted(pk["states"], key=lambda s: s["pressure_pa"])
-    ax.semilogx([s["pressure_pa"] for s in sts], [s["participation"] for s in sts], "o-", ms=4)
+    sts = sorted(pk["states"], key=stress_of)
+    ax.semilogx([stress_of(s) for s in sts], [s["participation"] for s in sts], "o-", ms=4, label="normal forces")
+    if pk.get("dem"):
+        ax.semilogx([stress_of(s) for s in sts], [s["participation_total"] for s in sts], "s--", ms=4,
+                    label="total (normal + tangential) forces")
     ax.axhline(0.62, color="grey", ls="--", lw=0.8, label="paper's saturation 0.62")
     ax.axhline(0.5, color="grey", ls=":", lw=0.8, label="exponential P(f): 1/2")
-    ax.set_xlabel("pressure p [Pa]")
+    ax.set_xlabel(r"$\sigma_{zz}$ [Pa]" if pk.get("dem") else "pressure p [Pa]")
     ax.set_ylabel(r"participation number $\Pi$")
     ax.set_title(r"(c) $\Pi = \langle f\rangle^2 / \langle f^2 \rangle$ vs stress")
     ax.legend(fontsize=8)
@@ -167,7 +206,7 @@ def fig2(pk, out):
 
 
 def fig3(pk, out):
-    sts = sorted(pk["states"], key=lambda s: s["pressure_pa"])
+    sts = sorted(pk["states"], key=stress_of)
     chosen = [sts[0], sts[-1]] if len(sts) > 1 else sts
     segs = []
     for st in chosen:
@@ -197,7 +236,8 @@ def fig3(pk, out):
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_zlabel("z [mm]")
-        ax.set_title("p = %.3g Pa: %d percolating chains" % (st["pressure_pa"], st["chains"]), fontsize=10)
+        ax.set_title("%s = %.3g Pa: %d percolating chains" % ("σ_zz" if st.get("dem") else "p", stress_of(st), st["chains"]),
+                     fontsize=10)
     save(fig, out, "fig3_force_chains")
 
 
@@ -209,7 +249,53 @@ def fmt(v, e=None, digits=4):
     return "%.*g ± %.2g" % (digits, v, e)
 
 
+PAPER_FRICTIONAL = {
+    "phi_c (mu = 0.3)": "0.6284(2)",
+    "Z_c": "4",
+    "sigma ~ (phi - phi_c)^beta": "beta = 1.6(2)",
+    "pi_saturation": "0.62 (above 2.1 MPa)",
+    "P(f)": "exponential at low stress, Gaussian at high stress",
+}
+
+
+def report_md_dem(pk, out):
+    rows = pk["dem"]["rows"]
+    opts = pk["dem"].get("options", {})
+    jam = next((r for r in rows if r["stage"] == "jammed"), None)
+    un = next((r for r in rows if r["stage"] == "unjammed"), None)
+    sts = sorted(pk["states"], key=stress_of)
+    lines = ["# jampack report (DEM, the seed paper's protocol)", "",
+             "Run: `%s` (N = %s, friction %s, restitution %s)" % (pk["sweep_dir"], opts.get("n", "-"), opts.get("friction", "-"),
+                                                                   opts.get("restitution", "-")), "",
+             "| quantity | this run | seed paper (frictional DEM, N = 10⁴) |", "|---|---|---|",
+             "| φ just below jamming (unjammed) | %s | %s |" % (fmt(un["phi"] if un else None, None, 6), PAPER_FRICTIONAL["phi_c (mu = 0.3)"]),
+             "| Z at jamming | %s | %s |" % (fmt(jam["z_mean"] if jam else None), PAPER_FRICTIONAL["Z_c"]),
+             "| Π (normal) lowest / highest σ_zz | %s / %s | saturates at 0.62 |" % (fmt(sts[0]["participation"]), fmt(sts[-1]["participation"])),
+             "| Π (total force) lowest / highest σ_zz | %s / %s | |" % (fmt(sts[0]["participation_total"]), fmt(sts[-1]["participation_total"])),
+             "| P(f) lowest / highest σ_zz | %s / %s | %s |" % (sts[0]["better_fit"], sts[-1]["better_fit"], PAPER_FRICTIONAL["P(f)"]),
+             ""]
+    lines += ["## Figures", ""]
+    for f, cap in [("fig1_stress_coordination", "Fig. 1: stress and coordination vs packing fraction"),
+                   ("fig2_force_distribution", "Fig. 2a: force distribution at several stresses"),
+                   ("fig2_participation", "Fig. 2c: participation number vs stress"),
+                   ("fig3_force_chains", "Fig. 3: percolating force chains")]:
+        lines += ["![%s](%s.png)" % (cap, f), ""]
+    lines += ["## Per state", "", "| state | φ | σ_zz [Pa] | p [Pa] | Z | Π | P(f) closer to | chains |",
+              "|---|---|---|---|---|---|---|---|"]
+    for st in sts:
+        lines.append("| %s | %.6f | %.4g | %.4g | %.3f | %.4f | %s | %d |" % (
+            os.path.basename(st["state"]), st["phi"], st["sigma_zz_pa"], st["pressure_pa"], st["z_mean"],
+            st["participation"], st["better_fit"], st["chains"]))
+    text = "\n".join(lines) + "\n"
+    with open(os.path.join(out, "report.md.tmp"), "w") as f:
+        f.write(text)
+    os.replace(os.path.join(out, "report.md.tmp"), os.path.join(out, "report.md"))
+    return lines, None
+
+
 def report_md(packings, out):
+    if packings[0].get("dem"):
+        return report_md_dem(packings[0], out)
     lines = ["# jampack report", ""]
     lines.append("Sweep: `%s`" % packings[0]["sweep_dir"])
     lines.append("")
@@ -300,7 +386,13 @@ def main():
     if not packings:
         fail("%s: no packings" % sys.argv[1])
     for pk in packings:
-        pk["sweep"] = read_json(pk["sweep_json"])
+        if "dem_json" in pk:  # a `jampack dem --protocol paper` run: frictional, uniaxial
+            pk["dem"] = read_json(pk["dem_json"])
+            pk["sweep"] = None
+            for st in pk.get("states", []):
+                st["dem"] = True
+        else:
+            pk["sweep"] = read_json(pk["sweep_json"])
         pk["sweep_dir"] = index.get("sweep_dir", "")
         if not pk.get("states"):
             fail("%s: no analysed states" % pk["name"])

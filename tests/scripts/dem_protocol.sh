@@ -43,6 +43,22 @@ for f in start.jpk jammed.jpk unjammed.jpk target-00.jpk target-01.jpk dem.csv d
 done
 [ -e a/checkpoint.jpk ] && fail "checkpoint left behind after a finished run"
 
+# The paper's figures from the DEM run: every PNG decodes, report.md lists Z at jamming as in dem.csv.
+"$JAMPACK" -q report a -o rep || fail "report on the DEM run exited $?"
+$PY - a rep <<'PY' || fail "report of the DEM run"
+import json, os, sys
+import matplotlib.image as mpimg
+d, rep = sys.argv[1], sys.argv[2]
+for f in ["fig1_stress_coordination", "fig2_force_distribution", "fig2_participation", "fig3_force_chains"]:
+    img = mpimg.imread(os.path.join(rep, f + ".png"))
+    assert img.shape[0] >= 300 and img.shape[1] >= 400 and img[..., :3].std() > 0.05, f
+rows = json.load(open(os.path.join(d, "dem.json")))["rows"]
+jam = next(r for r in rows if r["stage"] == "jammed")
+md = open(os.path.join(rep, "report.md")).read()
+assert ("| Z at jamming | %.4g |" % jam["z_mean"]) in md, "Z at jamming missing from report.md"
+print("ok   report of the DEM run: 4 figures, Z at jamming %.4g" % jam["z_mean"])
+PY
+
 # Kill mid-run (checkpoint every chunk), resume, compare the final packing with the straight run.
 timeout -s KILL 3 "$JAMPACK" -q "${ARGS[@]}" --checkpoint-every 0 -o b > /dev/null 2>&1
 if [ -e b/target-01.jpk ]; then
@@ -65,5 +81,9 @@ expect_failure decreasing_stress bad2 "must increase" dem --protocol paper --n 5
 expect_failure unknown_protocol bad3 "only protocol" dem --protocol lammps --n 50 --stress 1e5 -o bad3
 expect_failure no_output - "-o DIR" dem --protocol paper --n 50 --stress 1e5
 expect_failure resume_without_checkpoint - "no checkpoint" dem --protocol paper --n 50 --stress 1e5 --resume -o a
+# a time step above the stability bound is refused unless --force (then it runs)
+expect_failure unstable_dt out1.jpk "--force" dem a/target-01.jpk --steps 10 --dt 1e-7 -o out1.jpk
+"$JAMPACK" -q dem a/target-01.jpk --steps 10 --dt 1e-7 --force -o out2.jpk 2> force.err || fail "dem --force exited $?"
+expect_failure negative_restitution out3.jpk "restitution" dem a/target-01.jpk --steps 10 --restitution -0.5 -o out3.jpk
 expect_failure bad_restitution bad4 "restitution" dem --protocol paper --n 50 --stress 1e5 --restitution 0 -o bad4
 finish
