@@ -191,7 +191,8 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   if (s.termination != Termination::kConverged) throw Error("dem protocol did not finish: " + s.message);
 }
 
-void AppendFrame(std::ostringstream& out, const DemFrame& f, const Box& box) {
+// One frame of a LAMMPS text dump; the columns OVITO maps by name (id, x y z, radius, ...).
+void AppendFrame(std::ostringstream& out, const DemFrame& f, const Box& box, const std::vector<double>& radius) {
   const std::size_t n = f.position->size();
   const Vec3 L = box.Lengths();
   out << "ITEM: TIMESTEP\n" << f.step << "\nITEM: NUMBER OF ATOMS\n" << n << "\nITEM: BOX BOUNDS pp pp pp\n";
@@ -200,13 +201,14 @@ void AppendFrame(std::ostringstream& out, const DemFrame& f, const Box& box) {
     std::snprintf(buf, sizeof buf, "0 %.17g\n", L[k]);
     out << buf;
   }
-  out << "ITEM: ATOMS id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz\n";
+  out << "ITEM: ATOMS id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz radius\n";
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 &x = (*f.position)[i], &v = (*f.velocity)[i], &F = (*f.force)[i], &w = (*f.angular_velocity)[i],
                &T = (*f.torque)[i];
     std::snprintf(buf, sizeof buf,
-                  "%zu %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
-                  i + 1, x[0], x[1], x[2], v[0], v[1], v[2], F[0], F[1], F[2], w[0], w[1], w[2], T[0], T[1], T[2]);
+                  "%zu %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
+                  i + 1, x[0], x[1], x[2], v[0], v[1], v[2], F[0], F[1], F[2], w[0], w[1], w[2], T[0], T[1], T[2],
+                  radius[i]);
     out << buf;
   }
 }
@@ -222,10 +224,11 @@ void RunDemCommand(const DemCmdArgs& a) {
   State state = ReadAnyState(a.input);
   std::ostringstream dump;
   const Box box = state.packing.box;
+  const std::vector<double> radii = state.packing.radius;
   if (!a.dump.empty()) {
     o.output_every = a.dump_every;
     o.on_frame = [&](const DemFrame& f) {
-      AppendFrame(dump, f, box);
+      AppendFrame(dump, f, box, radii);
       return true;
     };
   }

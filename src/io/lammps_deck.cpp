@@ -105,7 +105,7 @@ LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const M
         << "timestep " << G17(dt) << "\n"
         << "thermo " << every << "\n"
         << "dump 1 all custom " << every << " " << files.dump
-        << " id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz\n"
+        << " id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz radius\n"
         << "dump_modify 1 format float %.17g sort id\n"
         << "run " << o.steps << "\n";
   });

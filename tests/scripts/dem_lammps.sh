@@ -10,10 +10,7 @@
 # Skips (exit 0, loud message) only if lmp is missing.
 set -uo pipefail
 SUPPORT="$(cd "$(dirname "$0")/../support" && pwd)"
-JAMPACK=$(realpath "$1")
-DIR=$2
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"
+source "$SUPPORT/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 PY=/usr/bin/python3
 CMP="$SUPPORT/compare_dumps.py"
 if ! command -v lmp > /dev/null; then

@@ -14,12 +14,8 @@
 #  columns, unknown unit style) is one error line with a non-zero exit.
 # Skips (exit 0, loudly) without `lmp`. Usage: lammps_import.sh <jampack binary> <scratch dir>
 set -uo pipefail
-JAMPACK=$(realpath "$1")
-DIR=$2
 SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
-PY=/usr/bin/python3
-rm -rf "$DIR"; mkdir -p "$DIR"; cd "$DIR" || exit 1
-source "$SUPPORT/cli.sh"
+source "$SUPPORT/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 if ! command -v lmp > /dev/null; then
   echo "SKIP lammps_import: no 'lmp' (LAMMPS) on PATH; nothing was tested"
   exit 0

@@ -2,7 +2,8 @@
 #   source "$(dirname "$0")/../support/cli.sh" "$1" "$2"
 # with the script's two arguments (the jampack binary and a scratch directory) sets JAMPACK (absolute
 # path), DIR and PY (/usr/bin/python3: Debian's, with numpy and matplotlib), empties DIR and
-# changes into it. Sourced without arguments it only defines the helpers (the caller sets JAMPACK).
+# changes into it. (Sourced without arguments, bash hands it the caller's own "$@": always pass
+# the two arguments explicitly.)
 failures=0
 if [ $# -ge 2 ]; then
   JAMPACK=$(realpath "$1")

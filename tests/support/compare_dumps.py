@@ -1,5 +1,5 @@
 """Compare two LAMMPS text dumps frame by frame (jampack dem --dump vs lmp on the deck of
-jampack convert --to lammps). Columns: id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz.
+jampack convert --to lammps). Columns: id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz radius.
 Usage: compare_dumps.py OURS LAMMPS [--upto STEP]
 Prints one line per quantity group: the largest relative difference over all frames (and the
 step where it occurs). Relative differences: positions as |dx| (minimum image) / radius-free
