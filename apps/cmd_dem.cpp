@@ -248,6 +248,8 @@ void RunDemCommand(const DemCmdArgs& a) {
   js["elastic_tangential"] = s.elastic_tangential;
   js["dissipated"] = s.dissipated;
   js["stiffness_change"] = s.stiffness_change;
+  js["box_work"] = s.box_work;
+  js["box_m"] = {state.packing.box.Lengths()[0], state.packing.box.Lengths()[1], state.packing.box.Lengths()[2]};
   js["energy_error"] = s.energy_error;
   js["max_overlap"] = s.max_overlap;
   js["contacts"] = s.contacts;

@@ -13,6 +13,10 @@ void DemArgs::AddTo(CLI::App* c, bool with_material) {
   c->add_option("--tangential-damping", tangential_damping,
                 "DEM: tangential damping coefficient / normal one (LAMMPS x_t, default 0)");
   c->add_option("--global-damping", global_damping, "DEM: background damping gamma [1/s] (-gamma m v, -gamma I w)");
+  c->add_option("--strain-rate", strain_rate,
+                "DEM: box strain rate [1/s] along x,y,z (true strain rate, negative = compression; affine remap)")
+      ->delimiter(',')
+      ->expected(3);
   c->add_option("--lever", lever, "DEM: torque lever arm: lammps (R - delta/2, default) or radius (R)");
   c->add_option("--skin", skin, "DEM: neighbour-list skin [m] (default 0.2 x mean radius)");
   c->add_option("--friction", friction, "DEM: Coulomb friction coefficient mu (default 0)");
@@ -43,6 +47,10 @@ DemOptions DemArgs::Options() const {
     throw Error("--lever must be lammps or radius (got '" + lever + "')");
   o.tangential_damping = tangential_damping;
   o.global_damping = global_damping;
+  if (!strain_rate.empty()) {
+    if (strain_rate.size() != 3) throw Error("--strain-rate needs three values x,y,z [1/s]");
+    o.strain_rate = Vec3(strain_rate[0], strain_rate[1], strain_rate[2]);
+  }
   o.skin = skin;
   o.allow_unstable = force;
   std::string why;
@@ -68,6 +76,7 @@ nlohmann::json DemArgs::ToJson() const {
           {"damping_model", damping},
           {"tangential_damping", tangential_damping},
           {"global_damping", global_damping},
+          {"strain_rate", strain_rate},
           {"lever", lever},
           {"skin", skin},
           {"friction", friction},

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace jampack::app {
 
@@ -18,6 +19,7 @@ struct DemArgs {
   std::string damping = "logarithmic";  // logarithmic | lammps-tsuji
   double tangential_damping = 0.0;
   double global_damping = 0.0;      // [1/s]
+  std::vector<double> strain_rate;  // [1/s] diagonal box strain rate x,y,z (empty = none)
   std::string lever = "lammps";     // lammps | radius
   double skin = 0.0;                // [m], 0 = 0.2 x mean radius
   double friction = 0.0;

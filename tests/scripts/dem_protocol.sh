@@ -81,6 +81,26 @@ expect_failure decreasing_stress bad2 "must increase" dem --protocol paper --n 5
 expect_failure unknown_protocol bad3 "only protocol" dem --protocol lammps --n 50 --stress 1e5 -o bad3
 expect_failure no_output - "-o DIR" dem --protocol paper --n 50 --stress 1e5
 expect_failure resume_without_checkpoint - "no checkpoint" dem --protocol paper --n 50 --stress 1e5 --resume -o a
+# strain-controlled box from the command line: Lz follows exp(rate t) exactly, Lx is untouched,
+# the box does positive work and the energy ledger closes with it.
+"$JAMPACK" -q dem a/target-01.jpk --steps 2000 --strain-rate 0,0,-50 --restitution 0.7 --friction 0.3 --json \
+  -o strained.jpk > strained.json || fail "dem --strain-rate exited $?"
+$PY - a/target-01.jpk strained.json <<'PY' || fail "dem --strain-rate"
+import json, math, sys
+box = [float.fromhex(v) for v in next(l for l in open(sys.argv[1]) if l.startswith("box ")).split()[1:]]
+j = json.load(open(sys.argv[2]))
+L0 = (box[0], box[4], box[8])
+expect = L0[2]
+for _ in range(2000):
+    expect *= math.exp(-50 * j["time_step"])
+assert abs(j["box_m"][2] / expect - 1) < 1e-12, (j["box_m"][2], expect)
+assert j["box_m"][0] == L0[0] and j["box_m"][1] == L0[1], "x, y changed"
+assert j["box_work"] > 0, j["box_work"]
+assert abs(j["energy_error"]) < 1e-6 * (j["initial_energy"] + j["box_work"]), j["energy_error"]
+print("ok   dem --strain-rate: Lz = %.9g m as exp(rate t), box work %.4g J, energy error %.2g J" % (
+    j["box_m"][2], j["box_work"], j["energy_error"]))
+PY
+expect_failure deck_strain_rate deck "strain rate" convert a/target-01.jpk --to lammps --strain-rate 0,0,-50 -o deck
 # a time step above the stability bound is refused unless --force (then it runs)
 expect_failure unstable_dt out1.jpk "--force" dem a/target-01.jpk --steps 10 --dt 1e-7 -o out1.jpk
 "$JAMPACK" -q dem a/target-01.jpk --steps 10 --dt 1e-7 --force -o out2.jpk 2> force.err || fail "dem --force exited $?"
