@@ -7,7 +7,8 @@
 # per-grain chain flags agree with the summary. Bad input: one error line, non-zero exit.
 # Usage: analyze_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
-source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
+SUPPORT=$(cd "$(dirname "$0")/../support" && pwd)
+source "$SUPPORT/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 "$JAMPACK" -q generate --n 400 --pressure 1e6 --seed 3 -o p.jpk || fail "generate exited $?"
 "$JAMPACK" -q convert p.jpk -o p.xyz || fail "convert exited $?"
@@ -97,6 +98,11 @@ print("ok   analyze: %d chains, %.1f%% of grains carry %.1f%% of the load" % (
     ch["count"], 100 * ch["grain_fraction"], 100 * ch["load_fraction"]))
 PY
 
+# the example input shipped in data/: in force balance at its recorded 100 kPa
+DATA=$(cd "$SUPPORT/../../data" && pwd)
+"$JAMPACK" -q analyze "$DATA/glass_n300_p1e5.jpk" --forces -o example --json > example.json || fail "analyze data/ example exited $?"
+$PY -c "import json; a = json.load(open('example.json')); assert abs(a['pressure_pa'] / 1e5 - 1) < 1e-5 and a['residual_force'] < 1e-9, a['pressure_pa']" \
+  && echo "ok   data/glass_n300_p1e5.jpk: p = 100 kPa, in force balance" || fail "data/ example"
 "$JAMPACK" -q generate --n 100 --seed 2 -o hard.jpk || fail "generate (hard spheres) exited $?"
 expect_failure hard_sphere_forces bad1 "no contact forces" analyze hard.jpk --forces -o bad1
 "$JAMPACK" -q analyze hard.jpk -o hard --json > hard.json || fail "analyze of a hard-sphere state exited $?"
