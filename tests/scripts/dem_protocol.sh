@@ -81,6 +81,26 @@ expect_failure decreasing_stress bad2 "must increase" dem --protocol paper --n 5
 expect_failure unknown_protocol bad3 "only protocol" dem --protocol lammps --n 50 --stress 1e5 -o bad3
 expect_failure no_output - "-o DIR" dem --protocol paper --n 50 --stress 1e5
 expect_failure resume_without_checkpoint - "no checkpoint" dem --protocol paper --n 50 --stress 1e5 --resume -o a
+# Tangential force statistics of a frictional state: analyze's Pi of |F_t| (from the contact
+# history the DEM stored) equals numpy's from the .jpk contact lines.
+"$JAMPACK" -q analyze a/target-01.jpk --forces -o an_t --json > an_t.json || fail "analyze of a DEM state exited $?"
+$PY - a/target-01.jpk an_t.json <<'PY' || fail "tangential force statistics"
+import json, sys
+import numpy as np
+lines = open(sys.argv[1]).read().splitlines()
+k = next(i for i, l in enumerate(lines) if l.startswith("contacts "))
+m = int(lines[k].split()[1])
+t = np.array([[float.fromhex(v) for v in l.split()[6:9]] for l in lines[k + 1:k + 1 + m]])  # i j sx sy sz fn tx ty tz
+ft = np.linalg.norm(t, axis=1)
+a = json.load(open(sys.argv[2]))["forces"]
+assert a["tangential"] is not None, "no tangential block for a frictional state"
+pi = ft.mean() ** 2 / (ft * ft).mean()
+assert abs(a["tangential"]["participation"] / pi - 1) < 1e-12, (a["tangential"]["participation"], pi)
+assert a["tangential"]["contacts"] == m
+print("ok   analyze of a DEM state: tangential Pi = %.4f over %d contacts (numpy), normal Pi = %.4f" % (
+    pi, m, a["normal"]["participation"]))
+PY
+
 # strain-controlled box from the command line: Lz follows exp(rate t) exactly, Lx is untouched,
 # the box does positive work and the energy ledger closes with it.
 "$JAMPACK" -q dem a/target-01.jpk --steps 2000 --strain-rate 0,0,-50 --restitution 0.7 --friction 0.3 --json \
