@@ -64,9 +64,25 @@ def read_json(path):
         fail("%s: %s" % (path, e))
 
 
+# The four figures of the report: (file stem, caption).
+FIGURES = [("fig1_stress_coordination", "Fig. 1: stress and coordination vs packing fraction"),
+           ("fig2_force_distribution", "Fig. 2a: force distribution at several stresses"),
+           ("fig2_participation", "Fig. 2c: participation number vs stress"),
+           ("fig3_force_chains", "Fig. 3: percolating force chains")]
+
+
+def write_atomic(path, text):
+    """Write text to path through a temporary file and a rename (never a partial file)."""
+    with open(path + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(path + ".tmp", path)
+
+
 def save(fig, out, name):
     for ext in ("png", "svg"):
-        fig.savefig(os.path.join(out, "%s.%s" % (name, ext)), dpi=130, bbox_inches="tight")
+        path = os.path.join(out, "%s.%s" % (name, ext))
+        fig.savefig(path + ".tmp", format=ext, dpi=130, bbox_inches="tight")
+        os.replace(path + ".tmp", path)
     plt.close(fig)
 
 
@@ -275,10 +291,7 @@ def report_md_dem(pk, out):
              "| P(f) lowest / highest σ_zz | %s / %s | %s |" % (sts[0]["better_fit"], sts[-1]["better_fit"], PAPER_FRICTIONAL["P(f)"]),
              ""]
     lines += ["## Figures", ""]
-    for f, cap in [("fig1_stress_coordination", "Fig. 1: stress and coordination vs packing fraction"),
-                   ("fig2_force_distribution", "Fig. 2a: force distribution at several stresses"),
-                   ("fig2_participation", "Fig. 2c: participation number vs stress"),
-                   ("fig3_force_chains", "Fig. 3: percolating force chains")]:
+    for f, cap in FIGURES:
         lines += ["![%s](%s.png)" % (cap, f), ""]
     lines += ["## Per state", "", "| state | φ | σ_zz [Pa] | p [Pa] | Z | Π | P(f) closer to | chains |",
               "|---|---|---|---|---|---|---|---|"]
@@ -287,9 +300,7 @@ def report_md_dem(pk, out):
             os.path.basename(st["state"]), st["phi"], st["sigma_zz_pa"], st["pressure_pa"], st["z_mean"],
             st["participation"], st["better_fit"], st["chains"]))
     text = "\n".join(lines) + "\n"
-    with open(os.path.join(out, "report.md.tmp"), "w") as f:
-        f.write(text)
-    os.replace(os.path.join(out, "report.md.tmp"), os.path.join(out, "report.md"))
+    write_atomic(os.path.join(out, "report.md"), text)
     return lines, None
 
 
@@ -320,10 +331,7 @@ def report_md(packings, out):
     for k, v in PAPER.items():
         lines.append("| %s | %s |" % (k, v))
     lines += ["", "## Figures", ""]
-    figs = [("fig1_stress_coordination", "Fig. 1: stress and coordination vs packing fraction"),
-            ("fig2_force_distribution", "Fig. 2a: force distribution at several stresses"),
-            ("fig2_participation", "Fig. 2c: participation number vs stress"),
-            ("fig3_force_chains", "Fig. 3: percolating force chains")]
+    figs = FIGURES
     for f, cap in figs:
         lines.append("![%s](%s.png)" % (cap, f))
         lines.append("")
@@ -334,9 +342,7 @@ def report_md(packings, out):
             os.path.basename(st["state"]), st["phi"], st["pressure_pa"], st["sigma_zz_pa"], st["z_mean"],
             st["participation"], st["better_fit"], st["chains"]))
     text = "\n".join(lines) + "\n"
-    with open(os.path.join(out, "report.md.tmp"), "w") as f:
-        f.write(text)
-    os.replace(os.path.join(out, "report.md.tmp"), os.path.join(out, "report.md"))
+    write_atomic(os.path.join(out, "report.md"), text)
     return lines, figs
 
 
@@ -372,9 +378,7 @@ def report_html(lines, out):
             body.append("<p>%s</p>" % html.escape(ln))
     flush()
     doc = "<!DOCTYPE html><html><head><meta charset='utf-8'><title>jampack report</title></head><body>%s</body></html>\n" % "\n".join(body)
-    with open(os.path.join(out, "report.html.tmp"), "w") as f:
-        f.write(doc)
-    os.replace(os.path.join(out, "report.html.tmp"), os.path.join(out, "report.html"))
+    write_atomic(os.path.join(out, "report.html"), doc)
 
 
 def main():
