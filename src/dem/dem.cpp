@@ -83,6 +83,7 @@ namespace {
 struct PairState {
   bool touching = false;
   bool resume = false;        // start forces taken from the stored values (first evaluation only)
+  bool sliding = false;       // at the Coulomb cap in the last evaluation
   double fn = 0.0;            // total normal force F_n of the last evaluation [N]
   double fd = 0.0;            // its damping part F_n - F_ne [N]
   Vec3 h = Vec3::Zero();      // elastic tangential force (spring history) [N]
@@ -102,6 +103,26 @@ struct Ledger {
   Mat3 virial = Mat3::Zero();
   Mat3 elastic_virial = Mat3::Zero();  // of the elastic normal forces only (box work)
 };
+
+// Per-pair constants of the Verlet list's pairs (functions of the radii and masses only,
+// computed with exactly the operations the per-step evaluation used, so the bits are unchanged).
+struct PairConst {
+  double radsum = 0.0;  // R_i + R_j
+  double rstar = 0.0;   // R*
+  double c43 = 0.0;     // (4/3) E* sqrt(R*)   (Hertz force prefactor)
+  double c815 = 0.0;    // (8/15) E* sqrt(R*)  (Hertz energy prefactor)
+  double c2 = 0.0;      // 2 E* sqrt(R*)       (normal stiffness prefactor)
+  double cm = 0.0;      // damping: m* (logarithmic) or m* (4/3) E* (Tsuji)
+};
+
+// Minimum image of one orthorhombic component d (|d| < 1.5 L): the same value as
+// d - L nearbyint(d / L) except for |d| within rounding of L/2 (never a contact: the list
+// refuses boxes shorter than 2 (2 R_max + skin)). Returns false if d is further out.
+inline bool FastImage(double& d, double L, double half) {
+  if (d > half) d -= L;
+  else if (d < -half) d += L;
+  return !(std::fabs(d) > half);
+}
 
 class Engine {
  public:
@@ -136,7 +157,15 @@ class Engine {
   }
 
   void Setup() {
+    const double half = 0.5 * dt_;
+    half_mass_.resize(n_);
+    half_inertia_.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) {
+      half_mass_[i] = half / mass_[i];
+      half_inertia_[i] = half / inertia_[i];
+    }
     list_.Build(st_.packing);
+    BuildPairConsts();
     const bool resume = st_.meta.is_object() && st_.meta.contains("dem");
     hist_.assign(list_.size(), PairState{});
     // Stored contacts, sorted by (i, j).
@@ -162,7 +191,27 @@ class Engine {
       }
     }
     Forces(/*update=*/false);
+    Observe();
     initial_energy_ = Kinetic() + led_.elastic_normal + led_.elastic_tangential;
+  }
+
+  void BuildPairConsts() {
+    const auto& pairs = list_.pairs();
+    const std::vector<double>& R = st_.packing.radius;
+    pc_.resize(pairs.size());
+    const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const std::size_t i = pairs[p].i, j = pairs[p].j;
+      PairConst& c = pc_[p];
+      c.radsum = R[i] + R[j];
+      c.rstar = EffectiveRadius(R[i], R[j]);
+      const double ce = e_star_ * std::sqrt(c.rstar);  // as HertzEvaluator::Evaluate
+      c.c43 = (4.0 / 3.0) * ce;
+      c.c815 = (8.0 / 15.0) * ce;
+      c.c2 = 2.0 * ce;
+      const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
+      c.cm = tsuji ? meff * (4.0 / 3.0) * e_star_ : meff;
+    }
   }
 
   // Carry the history over to a rebuilt list (both sorted by (i, j)).
@@ -170,6 +219,7 @@ class Engine {
     const std::vector<NeighborPair> old_pairs = list_.pairs();
     std::vector<PairState> old = std::move(hist_);
     list_.Build(st_.packing);
+    BuildPairConsts();
     ++builds_;
     const auto& pairs = list_.pairs();
     hist_.assign(pairs.size(), PairState{});
@@ -182,61 +232,71 @@ class Engine {
     }
   }
 
-  // Contact forces and torques (plus global damping) into force_, torque_; the ledger's
-  // state functions; with update, the history is advanced (rotated, incremented) and the
-  // dissipated work of this step accumulated.
+  // Contact forces and torques (plus global damping) into force_, torque_; with update, the
+  // history is advanced (rotated, incremented) and the dissipated work of this step
+  // accumulated. The ledger's state functions (energies, virial, counts, max ratio) are not
+  // computed here but by Observe() from the stored history when they are asked for (the same
+  // operations in the same pair order: the same bits); only the running max overlap and, with
+  // a strain rate, the elastic virial diagonal (box work) are kept per step.
   void Forces(bool update) {
     for (std::size_t i = 0; i < n_; ++i) {
       force_[i].setZero();
       torque_[i].setZero();
     }
-    led_.elastic_normal = led_.elastic_tangential = 0.0;
-    led_.max_ratio = 0.0;
-    led_.contacts = led_.sliding = 0;
-    led_.virial.setZero();
-    led_.elastic_virial.setZero();
+    const bool strained = !o_.strain_rate.isZero(0.0);
+    if (strained) led_.elastic_virial.setZero();
     const auto& pairs = list_.pairs();
     const std::vector<double>& R = st_.packing.radius;
     const std::vector<Vec3>& x = st_.packing.position;
     const std::vector<Vec3>& v = st_.velocity;
     const std::vector<Vec3>& w = st_.angular_velocity;
     const double dt = dt_, mu = mat_.friction, xt = o_.tangential_damping;
+    const double kt_pre = 8.0 * g_star_;
     const bool lammps_lever = o_.lever_arm == DemOptions::LeverArm::kLammps;
+    const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
+    const Vec3 L = box_.Lengths();
+    const Vec3 halfL = 0.5 * L;
+    double max_overlap = led_.max_overlap;
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const std::size_t i = pairs[p].i, j = pairs[p].j;
+      const PairConst& pc = pc_[p];
       PairState& hs = hist_[p];
-      const Vec3 d = box_.MinimumImage(x[i] - x[j]);
+      Vec3 d = x[i] - x[j];
+      if (!(FastImage(d[0], L[0], halfL[0]) & FastImage(d[1], L[1], halfL[1]) & FastImage(d[2], L[2], halfL[2])))
+        d = box_.MinimumImage(x[i] - x[j]);
       const double rsq = d.squaredNorm();
-      const double radsum = R[i] + R[j];
+      const double radsum = pc.radsum;
       if (!(rsq < radsum * radsum)) {
         // A contact that opens loses what is left in its spring.
         // (and the old force still did work in the first half of this step).
-        if (update && hs.touching && hs.kt > 0.0) {
-          const double work = 0.5 * (hs.g.dot(v[i] - v[j]) + hs.ti.dot(w[i]) + hs.tj.dot(w[j])) * dt;
-          led_.dissipated += -work + hs.h.squaredNorm() / (2.0 * hs.kt);
+        if (hs.touching) {
+          if (update && hs.kt > 0.0) {
+            const double work = 0.5 * (hs.g.dot(v[i] - v[j]) + hs.ti.dot(w[i]) + hs.tj.dot(w[j])) * dt;
+            led_.dissipated += -work + hs.h.squaredNorm() / (2.0 * hs.kt);
+          }
+          hs = PairState{};
         }
-        hs = PairState{};
         continue;
       }
       const double r = std::sqrt(rsq);
       const Vec3 n = d / r;
       const double delta = radsum - r;
-      const HertzEvaluator ev(e_star_, EffectiveRadius(R[i], R[j]), g_star_);
-      NormalResponse nr;
-      ev.Evaluate(delta, &nr);
-      const double a = ev.ContactRadius(delta);
-      const double kt = ev.TangentialStiffness(delta);
-      const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
-      double cn = 0.0;
-      if (alpha_ != 0.0) {
-        cn = o_.damping == DemOptions::Damping::kTsujiLammps ? alpha_ * std::sqrt(meff * (4.0 / 3.0) * e_star_ * a)
-                                                             : alpha_ * std::sqrt(meff * nr.stiffness);
+      // Hertz (HertzEvaluator::Evaluate, ContactRadius, TangentialStiffness with the same
+      // operations; delta = 0 gives zeros there and here).
+      double nforce = 0.0, a = 0.0, sd = 0.0;
+      if (delta > 0.0) {
+        sd = std::sqrt(delta);
+        nforce = pc.c43 * delta * sd;
+        a = std::sqrt(pc.rstar * delta);
       }
+      const double kt = kt_pre * a;
+      double cn = 0.0;
+      if (alpha_ != 0.0) cn = tsuji ? alpha_ * std::sqrt(pc.cm * a) : alpha_ * std::sqrt(pc.cm * (pc.c2 * sd));
       const double ct = xt * cn;
       const Vec3 vr = v[i] - v[j];
       const double vn = vr.dot(n);
       const bool resume = hs.resume && !update;
-      double fn = resume ? hs.fn : nr.force - cn * vn;
+      double fn = resume ? hs.fn : nforce - cn * vn;
       const double fcrit = mu * std::fabs(fn);
       const Vec3 wr = R[i] * w[i] + R[j] * w[j];
       const Vec3 vt = vr - vn * n - wr.cross(n);
@@ -268,7 +328,7 @@ class Engine {
           }
         }
       }
-      const Vec3 g = (fn - nr.force) * n + ft;
+      const Vec3 g = (fn - nforce) * n + ft;
       const Vec3 tor = n.cross(ft);
       const double li = lammps_lever ? R[i] - 0.5 * delta : R[i];
       const double lj = lammps_lever ? R[j] - 0.5 * delta : R[j];
@@ -283,8 +343,8 @@ class Engine {
       }
       hs.touching = true;
       hs.resume = false;
+      hs.sliding = sliding;
       hs.fn = fn;
-      hs.fd = fn - nr.force;
       hs.h = h;
       hs.ft = ft;
       hs.kt = kt;
@@ -299,15 +359,11 @@ class Engine {
       torque_[i] -= li * tor;
       torque_[j] -= lj * tor;
 
-      led_.elastic_normal += nr.energy;
-      led_.elastic_tangential += h.squaredNorm() / (2.0 * kt);
-      led_.virial += f * d.transpose();
-      led_.elastic_virial += nr.force * n * d.transpose();
-      led_.max_overlap = std::max(led_.max_overlap, delta / (0.5 * radsum));
-      if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, ft.norm() / fcrit);
-      ++led_.contacts;
-      if (sliding) ++led_.sliding;
+      if (strained)
+        for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += (nforce * n[k]) * d[k];
+      max_overlap = std::max(max_overlap, delta / (0.5 * radsum));
     }
+    led_.max_overlap = max_overlap;
     if (o_.global_damping > 0.0) {
       const double g = o_.global_damping;
       for (std::size_t i = 0; i < n_; ++i) {
@@ -315,6 +371,42 @@ class Engine {
         torque_[i] -= g * inertia_[i] * w[i];
         if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
       }
+    }
+  }
+
+  // The ledger's state functions of the last Forces() from the stored history, summed in pair
+  // order over the touching pairs exactly as the force loop used to: elastic energies, virial
+  // (and elastic virial), contact and sliding counts, max |F_t| / (mu |F_n|).
+  void Observe() {
+    led_.elastic_normal = led_.elastic_tangential = 0.0;
+    led_.max_ratio = 0.0;
+    led_.contacts = led_.sliding = 0;
+    led_.virial.setZero();
+    led_.elastic_virial.setZero();
+    const double mu = mat_.friction;
+    for (std::size_t p = 0; p < hist_.size(); ++p) {
+      const PairState& hs = hist_[p];
+      if (!hs.touching) continue;
+      const PairConst& pc = pc_[p];
+      const Vec3& d = hs.d;
+      const double r = std::sqrt(d.squaredNorm());
+      const Vec3 n = d / r;
+      const double delta = pc.radsum - r;
+      double nforce = 0.0, energy = 0.0;
+      if (delta > 0.0) {
+        const double sd = std::sqrt(delta);
+        nforce = pc.c43 * delta * sd;
+        energy = pc.c815 * delta * delta * sd;
+      }
+      const double fcrit = mu * std::fabs(hs.fn);
+      const Vec3 f = hs.fn * n + hs.ft;
+      led_.elastic_normal += energy;
+      led_.elastic_tangential += hs.h.squaredNorm() / (2.0 * hs.kt);
+      led_.virial += f * d.transpose();
+      led_.elastic_virial += nforce * n * d.transpose();
+      if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, hs.ft.norm() / fcrit);
+      ++led_.contacts;
+      if (hs.sliding) ++led_.sliding;
     }
   }
 
@@ -330,7 +422,6 @@ class Engine {
     std::vector<Vec3>& v = st_.velocity;
     std::vector<Vec3>& w = st_.angular_velocity;
     std::vector<Vec3>& th = st_.rotation;
-    const double half = 0.5 * dt_;
     const bool strained = !o_.strain_rate.isZero(0.0);
     Vec3 f = Vec3::Ones();
     if (strained) {
@@ -342,8 +433,8 @@ class Engine {
     const Vec3 L = box_.Lengths();
     const Mat3 virial_before = led_.elastic_virial;
     for (std::size_t i = 0; i < n_; ++i) {
-      v[i] += (half / mass_[i]) * force_[i];
-      w[i] += (half / inertia_[i]) * torque_[i];
+      v[i] += half_mass_[i] * force_[i];
+      w[i] += half_inertia_[i] * torque_[i];
       x[i] += dt_ * v[i];
       th[i] += dt_ * w[i];
       if (strained) x[i] = x[i].cwiseProduct(f);  // affine remap (fix deform remap x)
@@ -359,8 +450,8 @@ class Engine {
       for (int k = 0; k < 3; ++k)
         led_.box_work += -std::log(f[k]) * 0.5 * (virial_before(k, k) + led_.elastic_virial(k, k));
     for (std::size_t i = 0; i < n_; ++i) {
-      v[i] += (half / mass_[i]) * force_[i];
-      w[i] += (half / inertia_[i]) * torque_[i];
+      v[i] += half_mass_[i] * force_[i];
+      w[i] += half_inertia_[i] * torque_[i];
     }
   }
 
@@ -385,7 +476,8 @@ class Engine {
     }
   }
 
-  DemFrame Frame(std::int64_t step) const {
+  DemFrame Frame(std::int64_t step) {
+    Observe();
     DemFrame f;
     f.step = step;
     f.time = double(step) * dt_;
@@ -410,6 +502,8 @@ class Engine {
   const std::size_t n_;
   double e_star_ = 0.0, g_star_ = 0.0, alpha_ = 0.0, dt_ = 0.0;
   std::vector<double> mass_, inertia_;
+  std::vector<double> half_mass_, half_inertia_;  // (dt/2)/m, (dt/2)/I
+  std::vector<PairConst> pc_;                     // aligned with list_.pairs()
   std::vector<Vec3> force_, torque_;
   VerletList list_;
   std::vector<PairState> hist_;
@@ -478,6 +572,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
     if (options.output_every > 0 && step % options.output_every == 0 && step < options.steps && options.on_frame)
       stop = !options.on_frame(eng.Frame(step));
     if (reporter && step % report_every == 0) {
+      eng.Observe();
       Progress pr;
       pr.stage = "dem";
       pr.fraction = double(step) / double(std::max<std::int64_t>(1, options.steps));
@@ -497,6 +592,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   if (sum.termination == Termination::kConverged) sum.message = "completed " + std::to_string(step) + " steps";
 
   eng.WriteContacts();
+  eng.Observe();
   const Ledger& L = eng.led_;
   sum.steps = step;
   sum.time = double(step) * dt;
