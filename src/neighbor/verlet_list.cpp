@@ -54,8 +54,22 @@ bool VerletList::NeedsRebuild(const Packing& packing) const {
   if (packing.box.h() != box_.h()) return true;
   if (packing.radius != radius_) return true;
   const double limit2 = 0.25 * skin_ * skin_;  // (skin/2)^2
-  for (std::size_t i = 0; i < n; ++i)
-    if (box_.MinimumImage(packing.position[i] - reference_[i]).squaredNorm() > limit2) return true;
+  // Orthorhombic minimum image by comparison with L/2 (the value of Box::MinimumImage except
+  // within rounding of |d| = L/2, where either image is far beyond skin/2); Box::MinimumImage
+  // for displacements beyond 1.5 L.
+  const Vec3 L = box_.Lengths();
+  const Vec3 half = 0.5 * L;
+  for (std::size_t i = 0; i < n; ++i) {
+    Vec3 d = packing.position[i] - reference_[i];
+    bool fast = true;
+    for (int k = 0; k < 3; ++k) {
+      if (d[k] > half[k]) d[k] -= L[k];
+      else if (d[k] < -half[k]) d[k] += L[k];
+      if (std::fabs(d[k]) > half[k]) fast = false;
+    }
+    if (!fast) d = box_.MinimumImage(packing.position[i] - reference_[i]);
+    if (d.squaredNorm() > limit2) return true;
+  }
   return false;
 }
 
