@@ -16,6 +16,7 @@ void DemArgs::AddTo(CLI::App* c, bool with_material) {
   c->add_option("--lever", lever, "DEM: torque lever arm: lammps (R - delta/2, default) or radius (R)");
   c->add_option("--skin", skin, "DEM: neighbour-list skin [m] (default 0.2 x mean radius)");
   c->add_option("--friction", friction, "DEM: Coulomb friction coefficient mu (default 0)");
+  c->add_option("--threads", threads, "DEM: threads of the force loop (default 1; results are bit-identical for any count)");
   c->add_flag("--force", force, "DEM: accept a time step above the stability bound 0.3 dt_R");
   if (with_material) {
     c->add_option("--shear-modulus", shear_modulus, "Grain shear modulus G [Pa] (default 29e9)");
@@ -45,6 +46,7 @@ DemOptions DemArgs::Options() const {
   o.global_damping = global_damping;
   o.skin = skin;
   o.allow_unstable = force;
+  o.threads = threads;
   std::string why;
   if (!o.IsValid(&why)) throw Error(why);
   return o;

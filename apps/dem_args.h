@@ -22,6 +22,7 @@ struct DemArgs {
   double skin = 0.0;                // [m], 0 = 0.2 x mean radius
   double friction = 0.0;
   bool force = false;
+  int threads = 1;
   // Material (registered only with_material: convert has its own --shear-modulus, --poisson, --density).
   double shear_modulus = 29e9, poisson = 0.2, density = 2500.0;
 

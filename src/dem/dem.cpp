@@ -9,7 +9,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <atomic>
 #include <sstream>
+#include <thread>
 
 namespace jampack {
 
@@ -38,7 +40,9 @@ double TsujiAlpha(double e) {
 
 bool DemOptions::IsValid(std::string* why) const {
   std::ostringstream s;
-  if (!std::isfinite(time_step) || time_step < 0.0)
+  if (threads < 1 || threads > 256)
+    s << "dem: threads must be in [1, 256] (got " << threads << ")";
+  else if (!std::isfinite(time_step) || time_step < 0.0)
     s << "dem: time step must be finite and >= 0 s (0 = automatic) (got " << time_step << ")";
   else if (!std::isfinite(time_step_fraction) || !(time_step_fraction > 0.0) ||
            time_step_fraction > kDemMaxRayleighFraction)
@@ -124,10 +128,53 @@ inline bool FastImage(double& d, double L, double half) {
   return !(std::fabs(d) > half);
 }
 
+// A fixed team of threads: Run(fn) calls fn(t) for t = 0..size()-1, t = 0 on the caller,
+// and returns when all are done. Workers wait by spinning with yield (the phases are short).
+class Team {
+ public:
+  explicit Team(int threads) : size_(threads < 1 ? 1 : std::size_t(threads)) {
+    for (std::size_t t = 1; t < size_; ++t) workers_.emplace_back([this, t] { Work(t); });
+  }
+  ~Team() {
+    stop_.store(true);
+    gen_.fetch_add(1);
+    for (std::thread& w : workers_) w.join();
+  }
+  Team(const Team&) = delete;
+  Team& operator=(const Team&) = delete;
+  std::size_t size() const { return size_; }
+  void Run(const std::function<void(std::size_t)>& fn) {
+    fn_ = &fn;
+    done_.store(0);
+    gen_.fetch_add(1);  // release the workers
+    fn(0);
+    while (done_.load() != size_ - 1) std::this_thread::yield();
+  }
+
+ private:
+  void Work(std::size_t t) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      std::uint64_t g;
+      while ((g = gen_.load()) == seen) std::this_thread::yield();
+      seen = g;
+      if (stop_.load()) return;
+      (*fn_)(t);
+      done_.fetch_add(1);
+    }
+  }
+  std::size_t size_;
+  std::vector<std::thread> workers_;
+  const std::function<void(std::size_t)>* fn_ = nullptr;
+  std::atomic<std::uint64_t> gen_{0};
+  std::atomic<std::size_t> done_{0};
+  std::atomic<bool> stop_{false};
+};
+
 class Engine {
  public:
   Engine(const DemOptions& o, const Material& mat, State& st)
-      : o_(o), mat_(mat), st_(st), box_(st.packing.box), n_(st.packing.size()) {
+      : o_(o), mat_(mat), st_(st), box_(st.packing.box), n_(st.packing.size()), team_(o.threads) {
     e_star_ = EffectiveYoungModulus(mat);
     g_star_ = EffectiveShearModulus(mat);
     mass_.resize(n_);
@@ -197,6 +244,20 @@ class Engine {
 
   void BuildPairConsts() {
     const auto& pairs = list_.pairs();
+    if (team_.size() > 1) {  // per-particle pair lists in ascending pair order (CSR)
+      adj_start_.assign(n_ + 1, 0);
+      for (const NeighborPair& q : pairs) {
+        ++adj_start_[q.i + 1];
+        ++adj_start_[q.j + 1];
+      }
+      for (std::size_t i = 0; i < n_; ++i) adj_start_[i + 1] += adj_start_[i];
+      adj_.resize(2 * pairs.size());
+      std::vector<std::size_t> fill(adj_start_.begin(), adj_start_.end() - 1);
+      for (std::size_t p = 0; p < pairs.size(); ++p) {
+        adj_[fill[pairs[p].i]++] = p;
+        adj_[fill[pairs[p].j]++] = p;
+      }
+    }
     const std::vector<double>& R = st_.packing.radius;
     pc_.resize(pairs.size());
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
@@ -239,12 +300,76 @@ class Engine {
   // operations in the same pair order: the same bits); only the running max overlap and, with
   // a strain rate, the elastic virial diagonal (box work) are kept per step.
   void Forces(bool update) {
-    for (std::size_t i = 0; i < n_; ++i) {
-      force_[i].setZero();
-      torque_[i].setZero();
-    }
     const bool strained = !o_.strain_rate.isZero(0.0);
     if (strained) led_.elastic_virial.setZero();
+    if (team_.size() <= 1) {
+      for (std::size_t i = 0; i < n_; ++i) {
+        force_[i].setZero();
+        torque_[i].setZero();
+      }
+      led_.max_overlap = PairRange<false>(0, list_.size(), update, strained, led_.max_overlap);
+    } else {
+      // Threads: pairs in fixed chunks write per-pair results; each particle then gathers its
+      // pairs in ascending pair order and the ledger sums run over the pairs in order: the
+      // same operations in the same order as the serial loop, so the same bits.
+      const std::size_t np = list_.size(), T = team_.size();
+      pair_f_.resize(np);
+      pair_dis_.resize(np);
+      pair_stf_.resize(np);
+      pair_flag_.resize(np);
+      if (strained) pair_evd_.resize(np);
+      std::vector<double> mo(T, led_.max_overlap);
+      team_.Run([&](std::size_t t) {
+        mo[t] = PairRange<true>(np * t / T, np * (t + 1) / T, update, strained, led_.max_overlap);
+      });
+      team_.Run([&](std::size_t t) {
+        for (std::size_t i = n_ * t / T; i < n_ * (t + 1) / T; ++i) {
+          Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
+          for (std::size_t k = adj_start_[i]; k < adj_start_[i + 1]; ++k) {
+            const std::size_t p = adj_[k];
+            const PairState& hs = hist_[p];
+            if (!hs.touching) continue;
+            if (list_.pairs()[p].i == i) {
+              f += pair_f_[p];
+              tq += hs.ti;
+            } else {
+              f -= pair_f_[p];
+              tq += hs.tj;
+            }
+          }
+          force_[i] = f;
+          torque_[i] = tq;
+        }
+      });
+      double m = led_.max_overlap;
+      for (double x : mo) m = std::max(m, x);
+      led_.max_overlap = m;
+      for (std::size_t p = 0; p < np; ++p) {
+        const unsigned char fl = pair_flag_[p];
+        if (fl & 2) led_.stiffness_change += pair_stf_[p];
+        if (fl & 1) led_.dissipated += pair_dis_[p];
+        if ((fl & 4) && strained)
+          for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += pair_evd_[p][k];
+      }
+    }
+    const std::vector<Vec3>& v = st_.velocity;
+    const std::vector<Vec3>& w = st_.angular_velocity;
+    const double dt = dt_;
+    if (o_.global_damping > 0.0) {
+      const double g = o_.global_damping;
+      for (std::size_t i = 0; i < n_; ++i) {
+        force_[i] -= g * mass_[i] * v[i];
+        torque_[i] -= g * inertia_[i] * w[i];
+        if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
+      }
+    }
+  }
+
+  // Pairs [p0, p1): history update and forces. kGather = false: forces, torques and ledger
+  // sums accumulated directly (serial); true: per-pair results for the gather. Returns the
+  // running max overlap.
+  template <bool kGather>
+  double PairRange(std::size_t p0, std::size_t p1, bool update, bool strained, double max_overlap) {
     const auto& pairs = list_.pairs();
     const std::vector<double>& R = st_.packing.radius;
     const std::vector<Vec3>& x = st_.packing.position;
@@ -256,8 +381,8 @@ class Engine {
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
     const Vec3 L = box_.Lengths();
     const Vec3 halfL = 0.5 * L;
-    double max_overlap = led_.max_overlap;
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
+    for (std::size_t p = p0; p < p1; ++p) {
+      if (kGather) pair_flag_[p] = 0;
       const std::size_t i = pairs[p].i, j = pairs[p].j;
       const PairConst& pc = pc_[p];
       PairState& hs = hist_[p];
@@ -272,7 +397,13 @@ class Engine {
         if (hs.touching) {
           if (update && hs.kt > 0.0) {
             const double work = 0.5 * (hs.g.dot(v[i] - v[j]) + hs.ti.dot(w[i]) + hs.tj.dot(w[j])) * dt;
-            led_.dissipated += -work + hs.h.squaredNorm() / (2.0 * hs.kt);
+            const double c = -work + hs.h.squaredNorm() / (2.0 * hs.kt);
+            if (kGather) {
+              pair_dis_[p] = c;
+              pair_flag_[p] = 1;
+            } else {
+              led_.dissipated += c;
+            }
           }
           hs = PairState{};
         }
@@ -311,7 +442,15 @@ class Engine {
           h *= prj > 0.0 ? mag / prj : 0.0;
         }
         h_old = h;
-        if (hs.touching && hs.kt > 0.0) led_.stiffness_change += 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
+        if (hs.touching && hs.kt > 0.0) {
+          const double c = 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
+          if (kGather) {
+            pair_stf_[p] = c;
+            pair_flag_[p] |= 2;
+          } else {
+            led_.stiffness_change += c;
+          }
+        }
         h -= kt * dt * vt;
       }
       Vec3 ft = h - ct * vt;
@@ -339,7 +478,13 @@ class Engine {
         // the change of the spring energy: what the step dissipated.
         const double work = 0.5 * (hs.g + g).dot(v[i] - v[j]) * dt + 0.5 * (hs.ti + ti).dot(w[i]) * dt +
                             0.5 * (hs.tj + tj).dot(w[j]) * dt;
-        led_.dissipated += -work - (h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
+        const double c = -work - (h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
+        if (kGather) {
+          pair_dis_[p] = c;
+          pair_flag_[p] |= 1;
+        } else {
+          led_.dissipated += c;
+        }
       }
       hs.touching = true;
       hs.resume = false;
@@ -354,24 +499,23 @@ class Engine {
       hs.tj = tj;
 
       const Vec3 f = fn * n + ft;
-      force_[i] += f;
-      force_[j] -= f;
-      torque_[i] -= li * tor;
-      torque_[j] -= lj * tor;
-
-      if (strained)
-        for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += (nforce * n[k]) * d[k];
+      if (kGather) {
+        pair_f_[p] = f;  // torques: hs.ti, hs.tj (-l tor: adding them = subtracting l tor)
+        if (strained) {
+          for (int k = 0; k < 3; ++k) pair_evd_[p][k] = (nforce * n[k]) * d[k];
+          pair_flag_[p] |= 4;
+        }
+      } else {
+        force_[i] += f;
+        force_[j] -= f;
+        torque_[i] -= li * tor;
+        torque_[j] -= lj * tor;
+        if (strained)
+          for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += (nforce * n[k]) * d[k];
+      }
       max_overlap = std::max(max_overlap, delta / (0.5 * radsum));
     }
-    led_.max_overlap = max_overlap;
-    if (o_.global_damping > 0.0) {
-      const double g = o_.global_damping;
-      for (std::size_t i = 0; i < n_; ++i) {
-        force_[i] -= g * mass_[i] * v[i];
-        torque_[i] -= g * inertia_[i] * w[i];
-        if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
-      }
-    }
+    return max_overlap;
   }
 
   // The ledger's state functions of the last Forces() from the stored history, summed in pair
@@ -504,6 +648,13 @@ class Engine {
   std::vector<double> mass_, inertia_;
   std::vector<double> half_mass_, half_inertia_;  // (dt/2)/m, (dt/2)/I
   std::vector<PairConst> pc_;                     // aligned with list_.pairs()
+  Team team_;
+  // Threads > 1: per-pair results (force on i, dissipation and stiffness-change terms, flags
+  // 1 = dissipation, 2 = stiffness change, 4 = elastic virial diagonal) and the CSR pair lists.
+  std::vector<Vec3> pair_f_, pair_evd_;
+  std::vector<double> pair_dis_, pair_stf_;
+  std::vector<unsigned char> pair_flag_;
+  std::vector<std::size_t> adj_start_, adj_;
   std::vector<Vec3> force_, torque_;
   VerletList list_;
   std::vector<PairState> hist_;

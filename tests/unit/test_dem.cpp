@@ -295,6 +295,61 @@ TEST(Dem, StopAndResumeIsBitForBit) {
   }
 }
 
+// threads > 1 gathers every sum in the serial order: bit-identical to one thread (and so
+// run to run), with friction, damping, global damping, a strain rate and list rebuilds.
+TEST(Dem, ThreadsAreBitIdenticalToOneThread) {
+  const Material mat = Glass(0.3);
+  for (const bool strained : {false, true}) {
+    DemOptions o;
+    o.restitution = 0.7;
+    o.tangential_damping = 0.5;
+    o.global_damping = 2e3;
+    o.time_step = 0.02 * RayleighTime(mat, 0.95 * kR);
+    o.steps = 600;
+    o.output_every = 150;
+    if (strained) o.strain_rate = Vec3(-1, -1, -2) * (0.01 / (o.steps * o.time_step));
+    const State start = Dense(3, 0.62, 0.2);
+    std::vector<DemSummary> sums;
+    std::vector<State> ends;
+    std::vector<std::vector<double>> frames;
+    for (const int threads : {1, 2, 2, 3}) {
+      o.threads = threads;
+      std::vector<double> fr;
+      o.on_frame = [&](const DemFrame& f) {
+        fr.insert(fr.end(), {f.kinetic, f.elastic, f.dissipated, f.max_tangential_ratio, double(f.contacts),
+                             double(f.sliding_contacts), (*f.force)[7].x(), (*f.torque)[3].z()});
+        return true;
+      };
+      State st = start;
+      sums.push_back(RunDem(o, mat, st));
+      ends.push_back(st);
+      frames.push_back(fr);
+    }
+    EXPECT_GT(sums[0].contacts, 100u);
+    EXPECT_GT(sums[0].sliding_contacts, 0u);
+    for (std::size_t r = 1; r < sums.size(); ++r) {
+      EXPECT_EQ(frames[r], frames[0]) << r;
+      EXPECT_EQ(sums[r].dissipated, sums[0].dissipated);
+      EXPECT_EQ(sums[r].stiffness_change, sums[0].stiffness_change);
+      EXPECT_EQ(sums[r].box_work, sums[0].box_work);
+      EXPECT_EQ(sums[r].energy_error, sums[0].energy_error);
+      EXPECT_EQ(sums[r].max_overlap, sums[0].max_overlap);
+      EXPECT_EQ(sums[r].stress, sums[0].stress);
+      EXPECT_EQ(sums[r].neighbor_builds, sums[0].neighbor_builds);
+      for (std::size_t i = 0; i < start.packing.size(); ++i) {
+        ASSERT_EQ(ends[r].packing.position[i], ends[0].packing.position[i]) << r << " " << i;
+        ASSERT_EQ(ends[r].velocity[i], ends[0].velocity[i]) << r << " " << i;
+        ASSERT_EQ(ends[r].angular_velocity[i], ends[0].angular_velocity[i]) << r << " " << i;
+      }
+      ASSERT_EQ(ends[r].contacts.size(), ends[0].contacts.size());
+      for (std::size_t c = 0; c < ends[0].contacts.size(); ++c) {
+        EXPECT_EQ(ends[r].contacts[c].normal_force, ends[0].contacts[c].normal_force);
+        EXPECT_EQ(ends[r].contacts[c].tangential, ends[0].contacts[c].tangential);
+      }
+    }
+  }
+}
+
 TEST(Dem, BadInput) {
   const Material mat = Glass(0.3);
   State st = Pair(0.1, 0.0);

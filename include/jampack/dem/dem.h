@@ -91,7 +91,10 @@
 //   nor is damped (as in LAMMPS); for isotropic strain it is purely normal.
 // Pressure: p = tr(sigma)/3, sigma = (1/V) [sum_contacts f (x) d + sum_i m v (x) v]
 //   (f: total force on i from j, d = x_i - x_j(image); compressive positive).
-// Single-threaded; bit-reproducible.
+// threads = 1: single-threaded. threads > 1: the pair loop runs on that many threads in fixed
+// chunks and each grain gathers its pairs' forces in pair order; every sum is done in the same
+// order as with one thread, so results are bit-identical for any thread count.
+// Bit-reproducible.
 #include "jampack/contact/material.h"
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
@@ -146,6 +149,7 @@ struct DemOptions {
   enum class LeverArm { kLammps, kRadius };
   LeverArm lever_arm = LeverArm::kLammps;  // torque lever R - delta/2 (LAMMPS) or R
   double skin = 0.0;                // Verlet skin [m]; 0 = 0.2 x mean radius
+  int threads = 1;                  // threads of the force loop, in [1, 256] (results do not depend on it)
   std::int64_t output_every = 0;    // frames (on_frame, Reporter) every K steps; 0 = only at the end
   // Called with every frame; return false to stop the run (Termination::kUserStopped).
   std::function<bool(const DemFrame&)> on_frame;
