@@ -254,8 +254,8 @@ class Engine {
       adj_.resize(2 * pairs.size());
       std::vector<std::size_t> fill(adj_start_.begin(), adj_start_.end() - 1);
       for (std::size_t p = 0; p < pairs.size(); ++p) {
-        adj_[fill[pairs[p].i]++] = p;
-        adj_[fill[pairs[p].j]++] = p;
+        adj_[fill[pairs[p].i]++] = 2 * p;      // i: + f
+        adj_[fill[pairs[p].j]++] = 2 * p + 1;  // j: - f
       }
     }
     const std::vector<double>& R = st_.packing.radius;
@@ -314,6 +314,8 @@ class Engine {
       // same operations in the same order as the serial loop, so the same bits.
       const std::size_t np = list_.size(), T = team_.size();
       pair_f_.resize(np);
+      pair_ti_.resize(np);
+      pair_tj_.resize(np);
       pair_dis_.resize(np);
       pair_stf_.resize(np);
       pair_flag_.resize(np);
@@ -326,15 +328,14 @@ class Engine {
         for (std::size_t i = n_ * t / T; i < n_ * (t + 1) / T; ++i) {
           Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
           for (std::size_t k = adj_start_[i]; k < adj_start_[i + 1]; ++k) {
-            const std::size_t p = adj_[k];
-            const PairState& hs = hist_[p];
-            if (!hs.touching) continue;
-            if (list_.pairs()[p].i == i) {
-              f += pair_f_[p];
-              tq += hs.ti;
-            } else {
+            const std::size_t e = adj_[k], p = e >> 1;
+            if (!(pair_flag_[p] & 8)) continue;
+            if (e & 1) {
               f -= pair_f_[p];
-              tq += hs.tj;
+              tq += pair_tj_[p];
+            } else {
+              f += pair_f_[p];
+              tq += pair_ti_[p];
             }
           }
           force_[i] = f;
@@ -500,7 +501,10 @@ class Engine {
 
       const Vec3 f = fn * n + ft;
       if (kGather) {
-        pair_f_[p] = f;  // torques: hs.ti, hs.tj (-l tor: adding them = subtracting l tor)
+        pair_f_[p] = f;  // torques -l tor: adding them = subtracting l tor
+        pair_ti_[p] = ti;
+        pair_tj_[p] = tj;
+        pair_flag_[p] |= 8;
         if (strained) {
           for (int k = 0; k < 3; ++k) pair_evd_[p][k] = (nforce * n[k]) * d[k];
           pair_flag_[p] |= 4;
@@ -561,6 +565,17 @@ class Engine {
     return k;
   }
 
+  // fn(i0, i1) over the grains, in fixed chunks on the team (per-grain work only).
+  template <class Fn>
+  void ForParticles(const Fn& fn) {
+    const std::size_t T = team_.size();
+    if (T <= 1) {
+      fn(std::size_t(0), n_);
+      return;
+    }
+    team_.Run([&](std::size_t t) { fn(n_ * t / T, n_ * (t + 1) / T); });
+  }
+
   void Step() {
     std::vector<Vec3>& x = st_.packing.position;
     std::vector<Vec3>& v = st_.velocity;
@@ -576,27 +591,31 @@ class Engine {
     }
     const Vec3 L = box_.Lengths();
     const Mat3 virial_before = led_.elastic_virial;
-    for (std::size_t i = 0; i < n_; ++i) {
-      v[i] += half_mass_[i] * force_[i];
-      w[i] += half_inertia_[i] * torque_[i];
-      x[i] += dt_ * v[i];
-      th[i] += dt_ * w[i];
-      if (strained) x[i] = x[i].cwiseProduct(f);  // affine remap (fix deform remap x)
-      for (int k = 0; k < 3; ++k)
-        if (x[i][k] < 0.0 || x[i][k] >= L[k]) {
-          x[i][k] -= L[k] * std::floor(x[i][k] / L[k]);
-          if (x[i][k] >= L[k]) x[i][k] = 0.0;
-        }
-    }
+    ForParticles([&](std::size_t i0, std::size_t i1) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        v[i] += half_mass_[i] * force_[i];
+        w[i] += half_inertia_[i] * torque_[i];
+        x[i] += dt_ * v[i];
+        th[i] += dt_ * w[i];
+        if (strained) x[i] = x[i].cwiseProduct(f);  // affine remap (fix deform remap x)
+        for (int k = 0; k < 3; ++k)
+          if (x[i][k] < 0.0 || x[i][k] >= L[k]) {
+            x[i][k] -= L[k] * std::floor(x[i][k] / L[k]);
+            if (x[i][k] >= L[k]) x[i][k] = 0.0;
+          }
+      }
+    });
     if (list_.NeedsRebuild(st_.packing)) Rebuild();
     Forces(/*update=*/true);
     if (strained)
       for (int k = 0; k < 3; ++k)
         led_.box_work += -std::log(f[k]) * 0.5 * (virial_before(k, k) + led_.elastic_virial(k, k));
-    for (std::size_t i = 0; i < n_; ++i) {
-      v[i] += half_mass_[i] * force_[i];
-      w[i] += half_inertia_[i] * torque_[i];
-    }
+    ForParticles([&](std::size_t i0, std::size_t i1) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        v[i] += half_mass_[i] * force_[i];
+        w[i] += half_inertia_[i] * torque_[i];
+      }
+    });
   }
 
   // State::contacts from the history.
@@ -650,8 +669,9 @@ class Engine {
   std::vector<PairConst> pc_;                     // aligned with list_.pairs()
   Team team_;
   // Threads > 1: per-pair results (force on i, dissipation and stiffness-change terms, flags
-  // 1 = dissipation, 2 = stiffness change, 4 = elastic virial diagonal) and the CSR pair lists.
-  std::vector<Vec3> pair_f_, pair_evd_;
+  // 1 = dissipation, 2 = stiffness change, 4 = elastic virial diagonal, 8 = touching) and the
+  // CSR pair lists (2 p for the pair's i, 2 p + 1 for its j).
+  std::vector<Vec3> pair_f_, pair_ti_, pair_tj_, pair_evd_;
   std::vector<double> pair_dis_, pair_stf_;
   std::vector<unsigned char> pair_flag_;
   std::vector<std::size_t> adj_start_, adj_;
