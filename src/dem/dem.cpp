@@ -9,7 +9,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <atomic>
 #include <sstream>
+#include <thread>
 
 namespace jampack {
 
@@ -38,7 +40,9 @@ double TsujiAlpha(double e) {
 
 bool DemOptions::IsValid(std::string* why) const {
   std::ostringstream s;
-  if (!std::isfinite(time_step) || time_step < 0.0)
+  if (threads < 1 || threads > 256)
+    s << "dem: threads must be in [1, 256] (got " << threads << ")";
+  else if (!std::isfinite(time_step) || time_step < 0.0)
     s << "dem: time step must be finite and >= 0 s (0 = automatic) (got " << time_step << ")";
   else if (!std::isfinite(time_step_fraction) || !(time_step_fraction > 0.0) ||
            time_step_fraction > kDemMaxRayleighFraction)
@@ -83,6 +87,7 @@ namespace {
 struct PairState {
   bool touching = false;
   bool resume = false;        // start forces taken from the stored values (first evaluation only)
+  bool sliding = false;       // at the Coulomb cap in the last evaluation
   double fn = 0.0;            // total normal force F_n of the last evaluation [N]
   double fd = 0.0;            // its damping part F_n - F_ne [N]
   Vec3 h = Vec3::Zero();      // elastic tangential force (spring history) [N]
@@ -103,10 +108,73 @@ struct Ledger {
   Mat3 elastic_virial = Mat3::Zero();  // of the elastic normal forces only (box work)
 };
 
+// Per-pair constants of the Verlet list's pairs (functions of the radii and masses only,
+// computed with exactly the operations the per-step evaluation used, so the bits are unchanged).
+struct PairConst {
+  double radsum = 0.0;  // R_i + R_j
+  double rstar = 0.0;   // R*
+  double c43 = 0.0;     // (4/3) E* sqrt(R*)   (Hertz force prefactor)
+  double c815 = 0.0;    // (8/15) E* sqrt(R*)  (Hertz energy prefactor)
+  double c2 = 0.0;      // 2 E* sqrt(R*)       (normal stiffness prefactor)
+  double cm = 0.0;      // damping: m* (logarithmic) or m* (4/3) E* (Tsuji)
+};
+
+// Minimum image of one orthorhombic component d (|d| < 1.5 L): the same value as
+// d - L nearbyint(d / L) except for |d| within rounding of L/2 (never a contact: the list
+// refuses boxes shorter than 2 (2 R_max + skin)). Returns false if d is further out.
+inline bool FastImage(double& d, double L, double half) {
+  if (d > half) d -= L;
+  else if (d < -half) d += L;
+  return !(std::fabs(d) > half);
+}
+
+// A fixed team of threads: Run(fn) calls fn(t) for t = 0..size()-1, t = 0 on the caller,
+// and returns when all are done. Workers wait by spinning with yield (the phases are short).
+class Team {
+ public:
+  explicit Team(int threads) : size_(threads < 1 ? 1 : std::size_t(threads)) {
+    for (std::size_t t = 1; t < size_; ++t) workers_.emplace_back([this, t] { Work(t); });
+  }
+  ~Team() {
+    stop_.store(true);
+    gen_.fetch_add(1);
+    for (std::thread& w : workers_) w.join();
+  }
+  Team(const Team&) = delete;
+  Team& operator=(const Team&) = delete;
+  std::size_t size() const { return size_; }
+  void Run(const std::function<void(std::size_t)>& fn) {
+    fn_ = &fn;
+    done_.store(0);
+    gen_.fetch_add(1);  // release the workers
+    fn(0);
+    while (done_.load() != size_ - 1) std::this_thread::yield();
+  }
+
+ private:
+  void Work(std::size_t t) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      std::uint64_t g;
+      while ((g = gen_.load()) == seen) std::this_thread::yield();
+      seen = g;
+      if (stop_.load()) return;
+      (*fn_)(t);
+      done_.fetch_add(1);
+    }
+  }
+  std::size_t size_;
+  std::vector<std::thread> workers_;
+  const std::function<void(std::size_t)>* fn_ = nullptr;
+  std::atomic<std::uint64_t> gen_{0};
+  std::atomic<std::size_t> done_{0};
+  std::atomic<bool> stop_{false};
+};
+
 class Engine {
  public:
   Engine(const DemOptions& o, const Material& mat, State& st)
-      : o_(o), mat_(mat), st_(st), box_(st.packing.box), n_(st.packing.size()) {
+      : o_(o), mat_(mat), st_(st), box_(st.packing.box), n_(st.packing.size()), team_(o.threads) {
     e_star_ = EffectiveYoungModulus(mat);
     g_star_ = EffectiveShearModulus(mat);
     mass_.resize(n_);
@@ -136,7 +204,15 @@ class Engine {
   }
 
   void Setup() {
+    const double half = 0.5 * dt_;
+    half_mass_.resize(n_);
+    half_inertia_.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) {
+      half_mass_[i] = half / mass_[i];
+      half_inertia_[i] = half / inertia_[i];
+    }
     list_.Build(st_.packing);
+    BuildPairConsts();
     const bool resume = st_.meta.is_object() && st_.meta.contains("dem");
     hist_.assign(list_.size(), PairState{});
     // Stored contacts, sorted by (i, j).
@@ -162,7 +238,41 @@ class Engine {
       }
     }
     Forces(/*update=*/false);
+    Observe();
     initial_energy_ = Kinetic() + led_.elastic_normal + led_.elastic_tangential;
+  }
+
+  void BuildPairConsts() {
+    const auto& pairs = list_.pairs();
+    if (team_.size() > 1) {  // per-particle pair lists in ascending pair order (CSR)
+      adj_start_.assign(n_ + 1, 0);
+      for (const NeighborPair& q : pairs) {
+        ++adj_start_[q.i + 1];
+        ++adj_start_[q.j + 1];
+      }
+      for (std::size_t i = 0; i < n_; ++i) adj_start_[i + 1] += adj_start_[i];
+      adj_.resize(2 * pairs.size());
+      std::vector<std::size_t> fill(adj_start_.begin(), adj_start_.end() - 1);
+      for (std::size_t p = 0; p < pairs.size(); ++p) {
+        adj_[fill[pairs[p].i]++] = 2 * p;      // i: + f
+        adj_[fill[pairs[p].j]++] = 2 * p + 1;  // j: - f
+      }
+    }
+    const std::vector<double>& R = st_.packing.radius;
+    pc_.resize(pairs.size());
+    const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const std::size_t i = pairs[p].i, j = pairs[p].j;
+      PairConst& c = pc_[p];
+      c.radsum = R[i] + R[j];
+      c.rstar = EffectiveRadius(R[i], R[j]);
+      const double ce = e_star_ * std::sqrt(c.rstar);  // as HertzEvaluator::Evaluate
+      c.c43 = (4.0 / 3.0) * ce;
+      c.c815 = (8.0 / 15.0) * ce;
+      c.c2 = 2.0 * ce;
+      const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
+      c.cm = tsuji ? meff * (4.0 / 3.0) * e_star_ : meff;
+    }
   }
 
   // Carry the history over to a rebuilt list (both sorted by (i, j)).
@@ -170,6 +280,7 @@ class Engine {
     const std::vector<NeighborPair> old_pairs = list_.pairs();
     std::vector<PairState> old = std::move(hist_);
     list_.Build(st_.packing);
+    BuildPairConsts();
     ++builds_;
     const auto& pairs = list_.pairs();
     hist_.assign(pairs.size(), PairState{});
@@ -182,61 +293,142 @@ class Engine {
     }
   }
 
-  // Contact forces and torques (plus global damping) into force_, torque_; the ledger's
-  // state functions; with update, the history is advanced (rotated, incremented) and the
-  // dissipated work of this step accumulated.
+  // Contact forces and torques (plus global damping) into force_, torque_; with update, the
+  // history is advanced (rotated, incremented) and the dissipated work of this step
+  // accumulated. The ledger's state functions (energies, virial, counts, max ratio) are not
+  // computed here but by Observe() from the stored history when they are asked for (the same
+  // operations in the same pair order: the same bits); only the running max overlap and, with
+  // a strain rate, the elastic virial diagonal (box work) are kept per step.
   void Forces(bool update) {
-    for (std::size_t i = 0; i < n_; ++i) {
-      force_[i].setZero();
-      torque_[i].setZero();
+    const bool strained = !o_.strain_rate.isZero(0.0);
+    if (strained) led_.elastic_virial.setZero();
+    if (team_.size() <= 1) {
+      for (std::size_t i = 0; i < n_; ++i) {
+        force_[i].setZero();
+        torque_[i].setZero();
+      }
+      led_.max_overlap = PairRange<false>(0, list_.size(), update, strained, led_.max_overlap);
+    } else {
+      // Threads: pairs in fixed chunks write per-pair results; each particle then gathers its
+      // pairs in ascending pair order and the ledger sums run over the pairs in order: the
+      // same operations in the same order as the serial loop, so the same bits.
+      const std::size_t np = list_.size(), T = team_.size();
+      pair_f_.resize(np);
+      pair_ti_.resize(np);
+      pair_tj_.resize(np);
+      pair_dis_.resize(np);
+      pair_stf_.resize(np);
+      pair_flag_.resize(np);
+      if (strained) pair_evd_.resize(np);
+      std::vector<double> mo(T, led_.max_overlap);
+      team_.Run([&](std::size_t t) {
+        mo[t] = PairRange<true>(np * t / T, np * (t + 1) / T, update, strained, led_.max_overlap);
+      });
+      team_.Run([&](std::size_t t) {
+        for (std::size_t i = n_ * t / T; i < n_ * (t + 1) / T; ++i) {
+          Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
+          for (std::size_t k = adj_start_[i]; k < adj_start_[i + 1]; ++k) {
+            const std::size_t e = adj_[k], p = e >> 1;
+            if (!(pair_flag_[p] & 8)) continue;
+            if (e & 1) {
+              f -= pair_f_[p];
+              tq += pair_tj_[p];
+            } else {
+              f += pair_f_[p];
+              tq += pair_ti_[p];
+            }
+          }
+          force_[i] = f;
+          torque_[i] = tq;
+        }
+      });
+      double m = led_.max_overlap;
+      for (double x : mo) m = std::max(m, x);
+      led_.max_overlap = m;
+      for (std::size_t p = 0; p < np; ++p) {
+        const unsigned char fl = pair_flag_[p];
+        if (fl & 2) led_.stiffness_change += pair_stf_[p];
+        if (fl & 1) led_.dissipated += pair_dis_[p];
+        if ((fl & 4) && strained)
+          for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += pair_evd_[p][k];
+      }
     }
-    led_.elastic_normal = led_.elastic_tangential = 0.0;
-    led_.max_ratio = 0.0;
-    led_.contacts = led_.sliding = 0;
-    led_.virial.setZero();
-    led_.elastic_virial.setZero();
+    const std::vector<Vec3>& v = st_.velocity;
+    const std::vector<Vec3>& w = st_.angular_velocity;
+    const double dt = dt_;
+    if (o_.global_damping > 0.0) {
+      const double g = o_.global_damping;
+      for (std::size_t i = 0; i < n_; ++i) {
+        force_[i] -= g * mass_[i] * v[i];
+        torque_[i] -= g * inertia_[i] * w[i];
+        if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
+      }
+    }
+  }
+
+  // Pairs [p0, p1): history update and forces. kGather = false: forces, torques and ledger
+  // sums accumulated directly (serial); true: per-pair results for the gather. Returns the
+  // running max overlap.
+  template <bool kGather>
+  double PairRange(std::size_t p0, std::size_t p1, bool update, bool strained, double max_overlap) {
     const auto& pairs = list_.pairs();
     const std::vector<double>& R = st_.packing.radius;
     const std::vector<Vec3>& x = st_.packing.position;
     const std::vector<Vec3>& v = st_.velocity;
     const std::vector<Vec3>& w = st_.angular_velocity;
     const double dt = dt_, mu = mat_.friction, xt = o_.tangential_damping;
+    const double kt_pre = 8.0 * g_star_;
     const bool lammps_lever = o_.lever_arm == DemOptions::LeverArm::kLammps;
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
+    const Vec3 L = box_.Lengths();
+    const Vec3 halfL = 0.5 * L;
+    for (std::size_t p = p0; p < p1; ++p) {
+      if (kGather) pair_flag_[p] = 0;
       const std::size_t i = pairs[p].i, j = pairs[p].j;
+      const PairConst& pc = pc_[p];
       PairState& hs = hist_[p];
-      const Vec3 d = box_.MinimumImage(x[i] - x[j]);
+      Vec3 d = x[i] - x[j];
+      if (!(FastImage(d[0], L[0], halfL[0]) & FastImage(d[1], L[1], halfL[1]) & FastImage(d[2], L[2], halfL[2])))
+        d = box_.MinimumImage(x[i] - x[j]);
       const double rsq = d.squaredNorm();
-      const double radsum = R[i] + R[j];
+      const double radsum = pc.radsum;
       if (!(rsq < radsum * radsum)) {
         // A contact that opens loses what is left in its spring.
         // (and the old force still did work in the first half of this step).
-        if (update && hs.touching && hs.kt > 0.0) {
-          const double work = 0.5 * (hs.g.dot(v[i] - v[j]) + hs.ti.dot(w[i]) + hs.tj.dot(w[j])) * dt;
-          led_.dissipated += -work + hs.h.squaredNorm() / (2.0 * hs.kt);
+        if (hs.touching) {
+          if (update && hs.kt > 0.0) {
+            const double work = 0.5 * (hs.g.dot(v[i] - v[j]) + hs.ti.dot(w[i]) + hs.tj.dot(w[j])) * dt;
+            const double c = -work + hs.h.squaredNorm() / (2.0 * hs.kt);
+            if (kGather) {
+              pair_dis_[p] = c;
+              pair_flag_[p] = 1;
+            } else {
+              led_.dissipated += c;
+            }
+          }
+          hs = PairState{};
         }
-        hs = PairState{};
         continue;
       }
       const double r = std::sqrt(rsq);
       const Vec3 n = d / r;
       const double delta = radsum - r;
-      const HertzEvaluator ev(e_star_, EffectiveRadius(R[i], R[j]), g_star_);
-      NormalResponse nr;
-      ev.Evaluate(delta, &nr);
-      const double a = ev.ContactRadius(delta);
-      const double kt = ev.TangentialStiffness(delta);
-      const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
-      double cn = 0.0;
-      if (alpha_ != 0.0) {
-        cn = o_.damping == DemOptions::Damping::kTsujiLammps ? alpha_ * std::sqrt(meff * (4.0 / 3.0) * e_star_ * a)
-                                                             : alpha_ * std::sqrt(meff * nr.stiffness);
+      // Hertz (HertzEvaluator::Evaluate, ContactRadius, TangentialStiffness with the same
+      // operations; delta = 0 gives zeros there and here).
+      double nforce = 0.0, a = 0.0, sd = 0.0;
+      if (delta > 0.0) {
+        sd = std::sqrt(delta);
+        nforce = pc.c43 * delta * sd;
+        a = std::sqrt(pc.rstar * delta);
       }
+      const double kt = kt_pre * a;
+      double cn = 0.0;
+      if (alpha_ != 0.0) cn = tsuji ? alpha_ * std::sqrt(pc.cm * a) : alpha_ * std::sqrt(pc.cm * (pc.c2 * sd));
       const double ct = xt * cn;
       const Vec3 vr = v[i] - v[j];
       const double vn = vr.dot(n);
       const bool resume = hs.resume && !update;
-      double fn = resume ? hs.fn : nr.force - cn * vn;
+      double fn = resume ? hs.fn : nforce - cn * vn;
       const double fcrit = mu * std::fabs(fn);
       const Vec3 wr = R[i] * w[i] + R[j] * w[j];
       const Vec3 vt = vr - vn * n - wr.cross(n);
@@ -251,7 +443,15 @@ class Engine {
           h *= prj > 0.0 ? mag / prj : 0.0;
         }
         h_old = h;
-        if (hs.touching && hs.kt > 0.0) led_.stiffness_change += 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
+        if (hs.touching && hs.kt > 0.0) {
+          const double c = 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
+          if (kGather) {
+            pair_stf_[p] = c;
+            pair_flag_[p] |= 2;
+          } else {
+            led_.stiffness_change += c;
+          }
+        }
         h -= kt * dt * vt;
       }
       Vec3 ft = h - ct * vt;
@@ -268,7 +468,7 @@ class Engine {
           }
         }
       }
-      const Vec3 g = (fn - nr.force) * n + ft;
+      const Vec3 g = (fn - nforce) * n + ft;
       const Vec3 tor = n.cross(ft);
       const double li = lammps_lever ? R[i] - 0.5 * delta : R[i];
       const double lj = lammps_lever ? R[j] - 0.5 * delta : R[j];
@@ -279,12 +479,18 @@ class Engine {
         // the change of the spring energy: what the step dissipated.
         const double work = 0.5 * (hs.g + g).dot(v[i] - v[j]) * dt + 0.5 * (hs.ti + ti).dot(w[i]) * dt +
                             0.5 * (hs.tj + tj).dot(w[j]) * dt;
-        led_.dissipated += -work - (h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
+        const double c = -work - (h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
+        if (kGather) {
+          pair_dis_[p] = c;
+          pair_flag_[p] |= 1;
+        } else {
+          led_.dissipated += c;
+        }
       }
       hs.touching = true;
       hs.resume = false;
+      hs.sliding = sliding;
       hs.fn = fn;
-      hs.fd = fn - nr.force;
       hs.h = h;
       hs.ft = ft;
       hs.kt = kt;
@@ -294,27 +500,61 @@ class Engine {
       hs.tj = tj;
 
       const Vec3 f = fn * n + ft;
-      force_[i] += f;
-      force_[j] -= f;
-      torque_[i] -= li * tor;
-      torque_[j] -= lj * tor;
-
-      led_.elastic_normal += nr.energy;
-      led_.elastic_tangential += h.squaredNorm() / (2.0 * kt);
-      led_.virial += f * d.transpose();
-      led_.elastic_virial += nr.force * n * d.transpose();
-      led_.max_overlap = std::max(led_.max_overlap, delta / (0.5 * radsum));
-      if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, ft.norm() / fcrit);
-      ++led_.contacts;
-      if (sliding) ++led_.sliding;
-    }
-    if (o_.global_damping > 0.0) {
-      const double g = o_.global_damping;
-      for (std::size_t i = 0; i < n_; ++i) {
-        force_[i] -= g * mass_[i] * v[i];
-        torque_[i] -= g * inertia_[i] * w[i];
-        if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
+      if (kGather) {
+        pair_f_[p] = f;  // torques -l tor: adding them = subtracting l tor
+        pair_ti_[p] = ti;
+        pair_tj_[p] = tj;
+        pair_flag_[p] |= 8;
+        if (strained) {
+          for (int k = 0; k < 3; ++k) pair_evd_[p][k] = (nforce * n[k]) * d[k];
+          pair_flag_[p] |= 4;
+        }
+      } else {
+        force_[i] += f;
+        force_[j] -= f;
+        torque_[i] -= li * tor;
+        torque_[j] -= lj * tor;
+        if (strained)
+          for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += (nforce * n[k]) * d[k];
       }
+      max_overlap = std::max(max_overlap, delta / (0.5 * radsum));
+    }
+    return max_overlap;
+  }
+
+  // The ledger's state functions of the last Forces() from the stored history, summed in pair
+  // order over the touching pairs exactly as the force loop used to: elastic energies, virial
+  // (and elastic virial), contact and sliding counts, max |F_t| / (mu |F_n|).
+  void Observe() {
+    led_.elastic_normal = led_.elastic_tangential = 0.0;
+    led_.max_ratio = 0.0;
+    led_.contacts = led_.sliding = 0;
+    led_.virial.setZero();
+    led_.elastic_virial.setZero();
+    const double mu = mat_.friction;
+    for (std::size_t p = 0; p < hist_.size(); ++p) {
+      const PairState& hs = hist_[p];
+      if (!hs.touching) continue;
+      const PairConst& pc = pc_[p];
+      const Vec3& d = hs.d;
+      const double r = std::sqrt(d.squaredNorm());
+      const Vec3 n = d / r;
+      const double delta = pc.radsum - r;
+      double nforce = 0.0, energy = 0.0;
+      if (delta > 0.0) {
+        const double sd = std::sqrt(delta);
+        nforce = pc.c43 * delta * sd;
+        energy = pc.c815 * delta * delta * sd;
+      }
+      const double fcrit = mu * std::fabs(hs.fn);
+      const Vec3 f = hs.fn * n + hs.ft;
+      led_.elastic_normal += energy;
+      led_.elastic_tangential += hs.h.squaredNorm() / (2.0 * hs.kt);
+      led_.virial += f * d.transpose();
+      led_.elastic_virial += nforce * n * d.transpose();
+      if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, hs.ft.norm() / fcrit);
+      ++led_.contacts;
+      if (hs.sliding) ++led_.sliding;
     }
   }
 
@@ -325,12 +565,22 @@ class Engine {
     return k;
   }
 
+  // fn(i0, i1) over the grains, in fixed chunks on the team (per-grain work only).
+  template <class Fn>
+  void ForParticles(const Fn& fn) {
+    const std::size_t T = team_.size();
+    if (T <= 1) {
+      fn(std::size_t(0), n_);
+      return;
+    }
+    team_.Run([&](std::size_t t) { fn(n_ * t / T, n_ * (t + 1) / T); });
+  }
+
   void Step() {
     std::vector<Vec3>& x = st_.packing.position;
     std::vector<Vec3>& v = st_.velocity;
     std::vector<Vec3>& w = st_.angular_velocity;
     std::vector<Vec3>& th = st_.rotation;
-    const double half = 0.5 * dt_;
     const bool strained = !o_.strain_rate.isZero(0.0);
     Vec3 f = Vec3::Ones();
     if (strained) {
@@ -341,27 +591,31 @@ class Engine {
     }
     const Vec3 L = box_.Lengths();
     const Mat3 virial_before = led_.elastic_virial;
-    for (std::size_t i = 0; i < n_; ++i) {
-      v[i] += (half / mass_[i]) * force_[i];
-      w[i] += (half / inertia_[i]) * torque_[i];
-      x[i] += dt_ * v[i];
-      th[i] += dt_ * w[i];
-      if (strained) x[i] = x[i].cwiseProduct(f);  // affine remap (fix deform remap x)
-      for (int k = 0; k < 3; ++k)
-        if (x[i][k] < 0.0 || x[i][k] >= L[k]) {
-          x[i][k] -= L[k] * std::floor(x[i][k] / L[k]);
-          if (x[i][k] >= L[k]) x[i][k] = 0.0;
-        }
-    }
+    ForParticles([&](std::size_t i0, std::size_t i1) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        v[i] += half_mass_[i] * force_[i];
+        w[i] += half_inertia_[i] * torque_[i];
+        x[i] += dt_ * v[i];
+        th[i] += dt_ * w[i];
+        if (strained) x[i] = x[i].cwiseProduct(f);  // affine remap (fix deform remap x)
+        for (int k = 0; k < 3; ++k)
+          if (x[i][k] < 0.0 || x[i][k] >= L[k]) {
+            x[i][k] -= L[k] * std::floor(x[i][k] / L[k]);
+            if (x[i][k] >= L[k]) x[i][k] = 0.0;
+          }
+      }
+    });
     if (list_.NeedsRebuild(st_.packing)) Rebuild();
     Forces(/*update=*/true);
     if (strained)
       for (int k = 0; k < 3; ++k)
         led_.box_work += -std::log(f[k]) * 0.5 * (virial_before(k, k) + led_.elastic_virial(k, k));
-    for (std::size_t i = 0; i < n_; ++i) {
-      v[i] += (half / mass_[i]) * force_[i];
-      w[i] += (half / inertia_[i]) * torque_[i];
-    }
+    ForParticles([&](std::size_t i0, std::size_t i1) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        v[i] += half_mass_[i] * force_[i];
+        w[i] += half_inertia_[i] * torque_[i];
+      }
+    });
   }
 
   // State::contacts from the history.
@@ -385,7 +639,8 @@ class Engine {
     }
   }
 
-  DemFrame Frame(std::int64_t step) const {
+  DemFrame Frame(std::int64_t step) {
+    Observe();
     DemFrame f;
     f.step = step;
     f.time = double(step) * dt_;
@@ -410,6 +665,16 @@ class Engine {
   const std::size_t n_;
   double e_star_ = 0.0, g_star_ = 0.0, alpha_ = 0.0, dt_ = 0.0;
   std::vector<double> mass_, inertia_;
+  std::vector<double> half_mass_, half_inertia_;  // (dt/2)/m, (dt/2)/I
+  std::vector<PairConst> pc_;                     // aligned with list_.pairs()
+  Team team_;
+  // Threads > 1: per-pair results (force on i, dissipation and stiffness-change terms, flags
+  // 1 = dissipation, 2 = stiffness change, 4 = elastic virial diagonal, 8 = touching) and the
+  // CSR pair lists (2 p for the pair's i, 2 p + 1 for its j).
+  std::vector<Vec3> pair_f_, pair_ti_, pair_tj_, pair_evd_;
+  std::vector<double> pair_dis_, pair_stf_;
+  std::vector<unsigned char> pair_flag_;
+  std::vector<std::size_t> adj_start_, adj_;
   std::vector<Vec3> force_, torque_;
   VerletList list_;
   std::vector<PairState> hist_;
@@ -478,6 +743,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
     if (options.output_every > 0 && step % options.output_every == 0 && step < options.steps && options.on_frame)
       stop = !options.on_frame(eng.Frame(step));
     if (reporter && step % report_every == 0) {
+      eng.Observe();
       Progress pr;
       pr.stage = "dem";
       pr.fraction = double(step) / double(std::max<std::int64_t>(1, options.steps));
@@ -497,6 +763,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   if (sum.termination == Termination::kConverged) sum.message = "completed " + std::to_string(step) + " steps";
 
   eng.WriteContacts();
+  eng.Observe();
   const Ledger& L = eng.led_;
   sum.steps = step;
   sum.time = double(step) * dt;

@@ -65,7 +65,10 @@ if [ -e b/target-01.jpk ]; then
   echo "note: the killed run had already finished (machine fast); the resume test runs on a finished directory"
 fi
 if [ -e b/checkpoint.jpk ]; then
+  # (the resume also removes the temporary file of a write the kill interrupted)
   "$JAMPACK" -q "${ARGS[@]}" --checkpoint-every 0 --resume -o b || fail "resume exited $?"
+else
+  find b -name '*.tmp.*' -delete  # killed while writing its final files: their temporaries stay
 fi
 $PY - a/target-01.jpk b/target-01.jpk <<'PY' || fail "killed + resumed run differs from the straight run"
 import sys
