@@ -12,8 +12,11 @@ OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 cd "$OUT"
 ARGS=(--steps "$STEPS" --dt 1e-8 --restitution 0.7 --friction 0.3)
-"$J" -q generate --n "$N" --seed 3 --pressure 1e6 -o p.jpk
-ours=$("$J" -q dem p.jpk "${ARGS[@]}" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['atom_steps_per_second'])")
+# INPUT=state.jpk skips the generation (N = 1e4: `generate --pressure 1e6` stalls in the soft
+# stage; `jampack generate --n 10000 --seed 3 --phi 0.645 -o p.jpk` works, ~3 min). THREADS=T
+# runs ours on T threads (LAMMPS stays on one).
+if [ -n "${INPUT:-}" ]; then cp "$INPUT" p.jpk; else "$J" -q generate --n "$N" --seed 3 --pressure 1e6 -o p.jpk; fi
+ours=$("$J" -q dem p.jpk "${ARGS[@]}" --threads "${THREADS:-1}" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['atom_steps_per_second'])")
 "$J" -q convert p.jpk --to lammps -o deck "${ARGS[@]}"
 sed -i 's/^dump .*$//; s/^dump_modify.*$//; s/^thermo .*/thermo 100000/' deck/in.jampack
 loop=$(cd deck && OMP_NUM_THREADS=1 lmp -in in.jampack -log none | awk '/^Loop time/ {print $4}')
