@@ -97,12 +97,13 @@ void RunReport(const ReportArgs& a) {
   if (!fs::exists(script)) throw Error("report script " + script + " not found (set JAMPACK_SCRIPTS or --script)");
   // Everything that can be checked before writing is checked first: the sweep files and states.
   std::vector<std::vector<fs::path>> states_of;
+  std::vector<nlohmann::json> summary_of;  // each packing's sweep.json (or dem.json), parsed once
   for (const fs::path& pk : packings) {
     std::vector<fs::path> states = IsDemRun(pk) ? DemStates(pk) : SweepStates(pk);
     if (states.size() < 2)
       throw Error(pk.string() + ": " + std::to_string(states.size()) +
                   " saved state(s); the figures need the states of the steps (step-KK.jpk): run the sweep without --no-states");
-    ReadJson(pk / (IsDemRun(pk) ? "dem.json" : "sweep.json"));
+    summary_of.push_back(ReadJson(pk / (IsDemRun(pk) ? "dem.json" : "sweep.json")));
     states_of.push_back(std::move(states));
   }
   std::error_code ec;
@@ -125,8 +126,7 @@ void RunReport(const ReportArgs& a) {
       pj["phi_c"] = nlohmann::json();
     } else {
       pj["sweep_json"] = fs::absolute(pk / "sweep.json").string();
-      const nlohmann::json sweep = ReadJson(pk / "sweep.json");
-      pj["phi_c"] = sweep.value("phi_c", nlohmann::json());
+      pj["phi_c"] = summary_of[k].value("phi_c", nlohmann::json());
     }
     pj["states"] = nlohmann::json::array();
     const std::vector<fs::path>& states = states_of[k];

@@ -274,6 +274,20 @@ PAPER_FRICTIONAL = {
 }
 
 
+def state_table(states):
+    """The per-state table, ordered by the stress the states are labelled by (stress_of): the
+    labelling stress first (sigma_zz for DEM runs, p for sweeps), then the other."""
+    dem = bool(states and states[0].get("dem"))
+    first, second = (("σ_zz", "sigma_zz_pa"), ("p", "pressure_pa")) if dem else (("p", "pressure_pa"), ("σ_zz", "sigma_zz_pa"))
+    rows = ["| state | φ | %s [Pa] | %s [Pa] | Z | Π | P(f) closer to | chains |" % (first[0], second[0]),
+            "|---|---|---|---|---|---|---|---|"]
+    for st in sorted(states, key=stress_of):
+        rows.append("| %s | %.6f | %.4g | %.4g | %.3f | %.4f | %s | %d |" % (
+            os.path.basename(st["state"]), st["phi"], st[first[1]], st[second[1]], st["z_mean"],
+            st["participation"], st["better_fit"], st["chains"]))
+    return rows
+
+
 def report_md_dem(pk, out):
     rows = pk["dem"]["rows"]
     opts = pk["dem"].get("options", {})
@@ -293,12 +307,7 @@ def report_md_dem(pk, out):
     lines += ["## Figures", ""]
     for f, cap in FIGURES:
         lines += ["![%s](%s.png)" % (cap, f), ""]
-    lines += ["## Per state", "", "| state | φ | σ_zz [Pa] | p [Pa] | Z | Π | P(f) closer to | chains |",
-              "|---|---|---|---|---|---|---|---|"]
-    for st in sts:
-        lines.append("| %s | %.6f | %.4g | %.4g | %.3f | %.4f | %s | %d |" % (
-            os.path.basename(st["state"]), st["phi"], st["sigma_zz_pa"], st["pressure_pa"], st["z_mean"],
-            st["participation"], st["better_fit"], st["chains"]))
+    lines += ["## Per state", ""] + state_table(pk["states"])
     text = "\n".join(lines) + "\n"
     write_atomic(os.path.join(out, "report.md"), text)
     return lines, None
@@ -335,12 +344,7 @@ def report_md(packings, out):
     for f, cap in figs:
         lines.append("![%s](%s.png)" % (cap, f))
         lines.append("")
-    lines += ["## Per state (%s)" % packings[0]["name"], "",
-              "| state | φ | p [Pa] | σ_zz [Pa] | Z | Π | P(f) closer to | chains |", "|---|---|---|---|---|---|---|---|"]
-    for st in sorted(packings[0]["states"], key=lambda s: s["pressure_pa"]):
-        lines.append("| %s | %.6f | %.4g | %.4g | %.3f | %.4f | %s | %d |" % (
-            os.path.basename(st["state"]), st["phi"], st["pressure_pa"], st["sigma_zz_pa"], st["z_mean"],
-            st["participation"], st["better_fit"], st["chains"]))
+    lines += ["## Per state (%s)" % packings[0]["name"], ""] + state_table(packings[0]["states"])
     text = "\n".join(lines) + "\n"
     write_atomic(os.path.join(out, "report.md"), text)
     return lines, figs

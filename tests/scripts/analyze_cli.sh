@@ -19,28 +19,25 @@ for f in analysis.json forces_normal_linear.csv forces_normal_log.csv chains.csv
 done
 cmp -s an.json an/analysis.json || fail "--json output differs from an/analysis.json"
 
-$PY - p.xyz an <<'PY' || fail "analyze: forces, Pi, pressure, coordination, g(r) against numpy"
+$PY - p.xyz an "$SUPPORT" <<'PY' || fail "analyze: forces, Pi, pressure, coordination, g(r) against numpy"
 import json, re, sys
 import numpy as np
 xyz, an = sys.argv[1], sys.argv[2]
+sys.path.insert(0, sys.argv[3])
+from hertz_oracle import hertz_contacts
 lines = open(xyz).read().splitlines()
 n = int(lines[0]); L = np.array([float(v) for v in re.search(r'Lattice="([^"]+)"', lines[1]).group(1).split()]).reshape(3, 3)
 L = np.diag(L)
 rows = [l.split() for l in lines[2:2 + n]]
 x = np.array([[float(v) for v in r[1:4]] for r in rows]); R = np.array([float(r[4]) for r in rows])
-d = x[None, :, :] - x[:, None, :]; d -= L * np.round(d / L)
-r = np.linalg.norm(d, axis=2)
+hz = hertz_contacts(x, R, L)  # glass: G = 29 GPa, nu = 0.2
+f, r, m = hz["f"], hz["dist"], len(hz["f"])
 i, j = np.triu_indices(n, 1)
-delta = (R[i] + R[j]) - r[i, j]
-c = delta > 0
-G, nu = 29e9, 0.2; E = 2 * G * (1 + nu); Es = E / (2 * (1 - nu * nu))
-Rs = R[i][c] * R[j][c] / (R[i][c] + R[j][c])
-f = 4.0 / 3.0 * Es * np.sqrt(Rs) * delta[c] ** 1.5
 a = json.load(open(an + "/analysis.json"))
 fn = a["forces"]["normal"]
 def close(name, got, want, tol):
     assert abs(got - want) <= tol * abs(want), "%s: jampack %r, numpy %r" % (name, got, want)
-assert a["contacts"] == c.sum() == fn["contacts"], (a["contacts"], c.sum())
+assert a["contacts"] == m == fn["contacts"], (a["contacts"], m)
 close("<f>", fn["mean_n"], f.mean(), 1e-9)
 close("<f^2>/<f>^2", fn["f2_over_f_squared"], (f * f).mean() / f.mean() ** 2, 1e-9)
 q = f / f.sum()
@@ -49,9 +46,9 @@ h = np.loadtxt(an + "/forces_normal_linear.csv", delimiter=",", comments="#", sk
 cnt, _ = np.histogram(f / f.mean(), bins=np.append(h[:, 0], h[-1, 1]))
 assert (cnt == h[:, 4]).all(), "histogram counts differ"
 # virial pressure p = sum f |d| / (3V)
-close("pressure", a["pressure_pa"], (f * r[i, j][c]).sum() / (3 * L.prod()), 1e-9)
+close("pressure", a["pressure_pa"], (f * hz["r"]).sum() / (3 * L.prod()), 1e-9)
 assert abs(a["pressure_pa"] / 1e6 - 1) < 1e-5, a["pressure_pa"]
-z = np.bincount(np.concatenate([i[c], j[c]]), minlength=n)
+z = np.bincount(np.concatenate([hz["i"], hz["j"]]), minlength=n)
 dist = {int(k): v for k, v in a["coordination_distribution"].items()}
 for k, v in dist.items():
     close("P(z = %d)" % k, v, (z == k).mean(), 1e-12)
@@ -72,7 +69,7 @@ assert a["sk"]["s_kmin"] < 0.2, a["sk"]["s_kmin"]
 for k in range(3):
     assert abs(sd[k, 0] - sf[k, 0]) < 1e-9 * sd[k, 0] and abs(sd[k, 2] - sf[k, 2]) < 0.02 * max(sd[k, 2], 0.01), (sd[k], sf[k])
 print("ok   analyze: %d contacts, <f> = %.5g N, Pi = %.4f, p = %.6g Pa, S(k_min) = %.3g agree with numpy" % (
-    c.sum(), f.mean(), fn["participation"], a["pressure_pa"], a["sk"]["s_kmin"]))
+    m, f.mean(), fn["participation"], a["pressure_pa"], a["sk"]["s_kmin"]))
 PY
 
 $PY - an <<'PY' || fail "analyze: force chains"

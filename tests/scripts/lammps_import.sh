@@ -46,9 +46,11 @@ COLS="patom1 patom2 dist eng force fx fy fz p1 p2 p3 p4 p5 p6 p7 p8 p9 p10 p11 p
   fail "import-lammps exited $?"
 "$JAMPACK" -q convert imp.jpk -o imp.xyz || fail "convert of the imported state exited $?"
 
-$PY - p.xyz imp.xyz p.dump p.local imp.json <<'PY' || fail "import-lammps: geometry and forces against p.jpk and numpy"
+$PY - p.xyz imp.xyz p.dump p.local imp.json "$SUPPORT" <<'PY' || fail "import-lammps: geometry and forces against p.jpk and numpy"
 import json, re, sys
 import numpy as np
+sys.path.insert(0, sys.argv[6])
+from hertz_oracle import hertz_contacts
 def xyz(path):
     lines = open(path).read().splitlines()
     n = int(lines[0]); L = np.diag(np.array([float(v) for v in re.search(r'Lattice="([^"]+)"', lines[1]).group(1).split()]).reshape(3, 3))
@@ -63,14 +65,9 @@ assert np.abs(R2 - R).max() <= 1e-12 * R.max(), "radii differ"
 dx = x2 - x; dx -= L * np.round(dx / L)
 assert np.abs(dx).max() <= 1e-12 * L.max(), "positions differ by %g m" % np.abs(dx).max()
 # numpy Hertz from jampack's positions
-d = x[None, :, :] - x[:, None, :]; d -= L * np.round(d / L)
-r = np.linalg.norm(d, axis=2)
-i, j = np.triu_indices(n, 1)
-delta = (R[i] + R[j]) - r[i, j]
-c = delta > 0
-G, nu = 29e9, 0.2; E = 2 * G * (1 + nu); Es = E / (2 * (1 - nu * nu))
-ic, jc = i[c], j[c]
-f = 4.0 / 3.0 * Es * np.sqrt(R[ic] * R[jc] / (R[ic] + R[jc])) * delta[c] ** 1.5
+h = hertz_contacts(x, R, L)  # glass: G = 29 GPa, nu = 0.2
+d, r, ic, jc, f = h["d"], h["dist"], h["i"], h["j"], h["f"]
+m = len(f)
 # (b) LAMMPS pair forces: patom1 patom2 dist eng force fx fy fz p1..p12
 def frame_rows(path, item):
     lines = open(path).read().splitlines()
@@ -80,7 +77,7 @@ def frame_rows(path, item):
 _, pl = frame_rows(sys.argv[4], "ENTRIES")
 a1, a2 = pl[:, 0].astype(int) - 1, pl[:, 1].astype(int) - 1
 touch = pl[:, 4] != 0
-assert touch.sum() == c.sum(), "LAMMPS has %d force-bearing pairs, numpy %d" % (touch.sum(), c.sum())
+assert touch.sum() == m, "LAMMPS has %d force-bearing pairs, numpy %d" % (touch.sum(), m)
 key = dict(((min(p, q), max(p, q)), k) for k, (p, q) in enumerate(zip(a1, a2)))
 fl = np.array([pl[key[(p, q)], 4] for p, q in zip(ic, jc)])
 err = np.abs(fl - f) / f
@@ -94,10 +91,10 @@ nvec = d[ic, jc] / r[ic, jc][:, None]
 Fn = np.zeros((n, 3)); np.add.at(Fn, jc, f[:, None] * nvec); np.add.at(Fn, ic, -f[:, None] * nvec)
 assert np.abs(F - Fn).max() <= 1e-9 * f.max(), "per-atom forces differ by %.3g of the largest contact force" % (np.abs(F - Fn).max() / f.max())
 s = json.load(open(sys.argv[5]))
-assert s["n"] == n and s["pair_local"]["contacts"] == c.sum() and s["pair_local"]["tangential"], s
+assert s["n"] == n and s["pair_local"]["contacts"] == m and s["pair_local"]["tangential"], s
 assert s["pair_local"]["force_mismatch"] <= 1e-12, s["pair_local"]
 print("ok   LAMMPS vs numpy: %d contacts, pair forces to %.2g, per-atom forces to %.2g of max f, import mismatch %.2g" % (
-    c.sum(), err.max(), np.abs(F - Fn).max() / f.max(), s["pair_local"]["force_mismatch"]))
+    m, err.max(), np.abs(F - Fn).max() / f.max(), s["pair_local"]["force_mismatch"]))
 PY
 
 # (c) the same pressure and contacts from analyze and moduli on the imported state
