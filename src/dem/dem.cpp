@@ -83,20 +83,36 @@ std::string DemSummary::BriefReport() const {
 
 namespace {
 
-// Per-pair contact history, aligned with the Verlet list's pairs.
-struct PairState {
-  bool touching = false;
-  bool resume = false;        // start forces taken from the stored values (first evaluation only)
-  bool sliding = false;       // at the Coulomb cap in the last evaluation
-  double fn = 0.0;            // total normal force F_n of the last evaluation [N]
-  double fd = 0.0;            // its damping part F_n - F_ne [N]
-  Vec3 h = Vec3::Zero();      // elastic tangential force (spring history) [N]
-  Vec3 ft = Vec3::Zero();     // total tangential force of the last evaluation [N]
-  double kt = 0.0;            // k_t of the last evaluation [N/m]
-  Vec3 d = Vec3::Zero();      // branch x_i - x_j(image) of the last evaluation [m]
-  // Non-conservative part of the last evaluation for the dissipation ledger: force on i
-  // (normal damping + tangential) [N] and the torques it exerts on i and j [N m].
-  Vec3 g = Vec3::Zero(), ti = Vec3::Zero(), tj = Vec3::Zero();
+// Per-pair data of the Verlet list's pairs, in three streams: the constants (and the pair's
+// particles), a byte of flags, and the contact history (only read for touching pairs).
+// Pair constants are functions of the radii and masses only, computed with exactly the
+// operations the per-step evaluation used to, so the bits are unchanged.
+struct PairConst {
+  std::uint32_t i = 0, j = 0;  // engine indices, i < j
+  double radsum = 0.0;  // R_i + R_j
+  double rstar = 0.0;   // R*
+  double c43 = 0.0;     // (4/3) E* sqrt(R*)   (Hertz force prefactor)
+  double c2 = 0.0;      // 2 E* sqrt(R*)       (normal stiffness prefactor)
+  double cm = 0.0;      // damping: m* (logarithmic) or m* (4/3) E* (Tsuji)
+};
+enum : unsigned char {
+  kTouching = 1,  // in contact at the last evaluation (the history below is live)
+  kResume = 2,    // start forces taken from the stored values (first evaluation only)
+  kSliding = 4,   // at the Coulomb cap in the last evaluation
+};
+struct PairHist {  // 64 bytes
+  double fn = 0.0;         // total normal force F_n of the last evaluation [N]
+  double kt = 0.0;         // k_t of the last evaluation [N/m]
+  Vec3 h = Vec3::Zero();   // elastic tangential force (spring history) [N]
+  Vec3 ft = Vec3::Zero();  // total tangential force of the last evaluation [N]
+};
+// What one pair evaluation adds to its two grains (and to the ledger, attributed to i).
+struct PairOut {
+  Vec3 f, g, ti, tj;  // force on i (total), its non-conservative part, torques on i and j
+  Vec3 evd;           // elastic virial diagonal (nforce n_k d_k), with a strain rate
+  double dis, stf;    // dissipation (spring terms) and stiffness change of this pair [J]
+  std::uint32_t i_, j_;  // the pair's grains
+  unsigned char what; // 1 = dis, 2 = stf, 4 = evd, 8 = touching (f, g, ti, tj)
 };
 
 struct Ledger {
@@ -105,18 +121,7 @@ struct Ledger {
   double max_overlap = 0.0, max_ratio = 0.0;
   std::size_t contacts = 0, sliding = 0;
   Mat3 virial = Mat3::Zero();
-  Mat3 elastic_virial = Mat3::Zero();  // of the elastic normal forces only (box work)
-};
-
-// Per-pair constants of the Verlet list's pairs (functions of the radii and masses only,
-// computed with exactly the operations the per-step evaluation used, so the bits are unchanged).
-struct PairConst {
-  double radsum = 0.0;  // R_i + R_j
-  double rstar = 0.0;   // R*
-  double c43 = 0.0;     // (4/3) E* sqrt(R*)   (Hertz force prefactor)
-  double c815 = 0.0;    // (8/15) E* sqrt(R*)  (Hertz energy prefactor)
-  double c2 = 0.0;      // 2 E* sqrt(R*)       (normal stiffness prefactor)
-  double cm = 0.0;      // damping: m* (logarithmic) or m* (4/3) E* (Tsuji)
+  Mat3 elastic_virial = Mat3::Zero();  // diagonal of the elastic normal forces' virial (box work; Forces())
 };
 
 // Minimum image of one orthorhombic component d (|d| < 1.5 L): the same value as
@@ -171,10 +176,13 @@ class Team {
   std::atomic<bool> stop_{false};
 };
 
+// The engine works on the grains in a spatial (cell, Morton) order so that the pairs of a grain
+// are close in memory; RunDem permutes the state in and out (see DemOrder below).
 class Engine {
  public:
-  Engine(const DemOptions& o, const Material& mat, State& st)
-      : o_(o), mat_(mat), st_(st), box_(st.packing.box), n_(st.packing.size()), team_(o.threads) {
+  // order[k] = the caller's index of engine grain k (st is already in engine order).
+  Engine(const DemOptions& o, const Material& mat, State& st, const std::vector<std::size_t>& order)
+      : o_(o), mat_(mat), st_(st), order_(order), box_(st.packing.box), n_(st.packing.size()), team_(o.threads) {
     e_star_ = EffectiveYoungModulus(mat);
     g_star_ = EffectiveShearModulus(mat);
     mass_.resize(n_);
@@ -189,6 +197,13 @@ class Engine {
     if (st_.rotation.empty()) st_.rotation.assign(n_, Vec3::Zero());
     force_.assign(n_, Vec3::Zero());
     torque_.assign(n_, Vec3::Zero());
+    tc_.assign(n_, Vec3::Zero());
+    tc_old_.assign(n_, Vec3::Zero());
+    gnc_.assign(n_, Vec3::Zero());
+    gnc_old_.assign(n_, Vec3::Zero());
+    pdis_.assign(n_, 0.0);
+    pstf_.assign(n_, 0.0);
+    pevd_.assign(n_, Vec3::Zero());
     const double e = o.restitution;
     if (e < 1.0) {
       if (o.damping == DemOptions::Damping::kTsujiLammps) {
@@ -214,7 +229,8 @@ class Engine {
     list_.Build(st_.packing);
     BuildPairConsts();
     const bool resume = st_.meta.is_object() && st_.meta.contains("dem");
-    hist_.assign(list_.size(), PairState{});
+    hist_.assign(list_.size(), PairHist{});
+    fl_.assign(list_.size(), 0);
     // Stored contacts, sorted by (i, j).
     std::vector<Contact> stored = st_.contacts;
     for (Contact& c : stored)
@@ -230,11 +246,10 @@ class Engine {
       const Index i = Index(pairs[p].i), j = Index(pairs[p].j);
       while (k < stored.size() && (stored[k].i < i || (stored[k].i == i && stored[k].j < j))) ++k;
       if (k < stored.size() && stored[k].i == i && stored[k].j == j) {
-        PairState& h = hist_[p];
-        h.touching = true;
+        PairHist& h = hist_[p];
+        fl_[p] = kTouching | (resume ? kResume : 0);
         h.h = stored[k].tangential;
         h.fn = stored[k].normal_force;
-        h.resume = resume;
       }
     }
     Forces(/*update=*/false);
@@ -242,319 +257,368 @@ class Engine {
     initial_energy_ = Kinetic() + led_.elastic_normal + led_.elastic_tangential;
   }
 
+  // Pair constants, and with threads the split of the pairs into chunks (whole grains: chunk t
+  // holds the pairs whose first grain is in [part_[t], part_[t+1])) and the chunk-crossing
+  // pairs (second grain in a later chunk), which are evaluated first so that each grain can
+  // start its sum with them: every grain then adds its pairs' terms in ascending pair order,
+  // as the serial loop does.
   void BuildPairConsts() {
     const auto& pairs = list_.pairs();
-    if (team_.size() > 1) {  // per-particle pair lists in ascending pair order (CSR)
-      adj_start_.assign(n_ + 1, 0);
-      for (const NeighborPair& q : pairs) {
-        ++adj_start_[q.i + 1];
-        ++adj_start_[q.j + 1];
-      }
-      for (std::size_t i = 0; i < n_; ++i) adj_start_[i + 1] += adj_start_[i];
-      adj_.resize(2 * pairs.size());
-      std::vector<std::size_t> fill(adj_start_.begin(), adj_start_.end() - 1);
-      for (std::size_t p = 0; p < pairs.size(); ++p) {
-        adj_[fill[pairs[p].i]++] = 2 * p;      // i: + f
-        adj_[fill[pairs[p].j]++] = 2 * p + 1;  // j: - f
-      }
-    }
     const std::vector<double>& R = st_.packing.radius;
-    pc_.resize(pairs.size());
+    const std::size_t np = pairs.size();
+    pc_.resize(np);
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
+    for (std::size_t p = 0; p < np; ++p) {
       const std::size_t i = pairs[p].i, j = pairs[p].j;
       PairConst& c = pc_[p];
+      c.i = std::uint32_t(i);
+      c.j = std::uint32_t(j);
       c.radsum = R[i] + R[j];
       c.rstar = EffectiveRadius(R[i], R[j]);
       const double ce = e_star_ * std::sqrt(c.rstar);  // as HertzEvaluator::Evaluate
       c.c43 = (4.0 / 3.0) * ce;
-      c.c815 = (8.0 / 15.0) * ce;
       c.c2 = 2.0 * ce;
       const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
       c.cm = tsuji ? meff * (4.0 / 3.0) * e_star_ : meff;
+    }
+    const std::size_t T = team_.size();
+    part_.assign(T + 1, n_);
+    pstart_.assign(T + 1, np);
+    part_[0] = 0;
+    pstart_[0] = 0;
+    for (std::size_t t = 1; t < T; ++t) {
+      std::size_t p = std::max(pstart_[t - 1], np * t / T);
+      while (p < np && p > 0 && pc_[p].i == pc_[p - 1].i) ++p;
+      pstart_[t] = p;
+      part_[t] = p < np ? pc_[p].i : n_;
+      if (part_[t] < part_[t - 1]) part_[t] = part_[t - 1];
+    }
+    bnd_.clear();
+    bstart_.assign(T + 1, 0);
+    if (T > 1) {
+      for (std::size_t t = 0; t < T; ++t) {
+        bstart_[t] = bnd_.size();
+        for (std::size_t p = pstart_[t]; p < pstart_[t + 1]; ++p)
+          if (pc_[p].j >= part_[t + 1]) bnd_.push_back(p);
+      }
+      bstart_[T] = bnd_.size();
+      bout_.resize(bnd_.size());
+      // Per grain, its crossing pairs (as the second grain) in ascending pair order (CSR).
+      fstart_.assign(n_ + 1, 0);
+      for (std::size_t p : bnd_) ++fstart_[pc_[p].j + 1];
+      for (std::size_t i = 0; i < n_; ++i) fstart_[i + 1] += fstart_[i];
+      fidx_.resize(bnd_.size());
+      std::vector<std::size_t> fill(fstart_.begin(), fstart_.end() - 1);
+      for (std::size_t k = 0; k < bnd_.size(); ++k) fidx_[fill[pc_[bnd_[k]].j]++] = k;
     }
   }
 
   // Carry the history over to a rebuilt list (both sorted by (i, j)).
   void Rebuild() {
     const std::vector<NeighborPair> old_pairs = list_.pairs();
-    std::vector<PairState> old = std::move(hist_);
+    std::vector<PairHist> old = std::move(hist_);
+    std::vector<unsigned char> old_fl = std::move(fl_);
     list_.Build(st_.packing);
     BuildPairConsts();
     ++builds_;
     const auto& pairs = list_.pairs();
-    hist_.assign(pairs.size(), PairState{});
+    hist_.assign(pairs.size(), PairHist{});
+    fl_.assign(pairs.size(), 0);
     std::size_t k = 0;
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       while (k < old_pairs.size() && (old_pairs[k].i < pairs[p].i ||
                                       (old_pairs[k].i == pairs[p].i && old_pairs[k].j < pairs[p].j)))
         ++k;
-      if (k < old_pairs.size() && old_pairs[k].i == pairs[p].i && old_pairs[k].j == pairs[p].j) hist_[p] = old[k];
+      if (k < old_pairs.size() && old_pairs[k].i == pairs[p].i && old_pairs[k].j == pairs[p].j && old_fl[k]) {
+        hist_[p] = old[k];
+        fl_[p] = old_fl[k];
+      }
     }
+  }
+
+  // Branch d = x_i - x_j (minimum image) of pair p at the current positions: the force loop,
+  // Observe() and WriteContacts() all use this (the same bits).
+  [[gnu::always_inline]] Vec3 Branch(std::size_t i, std::size_t j, const Vec3& L, const Vec3& halfL) const {
+    const std::vector<Vec3>& x = st_.packing.position;
+    Vec3 d = x[i] - x[j];
+    if (!(FastImage(d[0], L[0], halfL[0]) & FastImage(d[1], L[1], halfL[1]) & FastImage(d[2], L[2], halfL[2])))
+      d = box_.MinimumImage(x[i] - x[j]);
+    return d;
   }
 
   // Contact forces and torques (plus global damping) into force_, torque_; with update, the
   // history is advanced (rotated, incremented) and the dissipated work of this step
   // accumulated. The ledger's state functions (energies, virial, counts, max ratio) are not
-  // computed here but by Observe() from the stored history when they are asked for (the same
-  // operations in the same pair order: the same bits); only the running max overlap and, with
-  // a strain rate, the elastic virial diagonal (box work) are kept per step.
+  // computed here but by Observe() from the stored history when they are asked for; only the
+  // running max overlap and, with a strain rate, the elastic virial diagonal (box work) are kept
+  // per step.
+  // Every grain adds its pairs' terms in ascending pair order (also with threads, see
+  // BuildPairConsts) and the ledger terms are gathered per grain (attributed to the pair's first
+  // grain) and summed over the grains in order: the results do not depend on the thread count.
+  // The work of the non-conservative forces (normal damping, tangential force and its torques)
+  // over the step, as velocity Verlet applies them (trapezoid of the old and new forces on
+  // dx = v(t+dt/2) dt, dtheta = w(t+dt/2) dt), is summed per grain: 0.5 dt (G_old + G_new).v +
+  // 0.5 dt (T_old + T_new).w with G, T the grain's non-conservative force and contact torque
+  // (the sum over pairs of the same terms).
   void Forces(bool update) {
     const bool strained = !o_.strain_rate.isZero(0.0);
-    if (strained) led_.elastic_virial.setZero();
-    if (team_.size() <= 1) {
-      for (std::size_t i = 0; i < n_; ++i) {
-        force_[i].setZero();
-        torque_[i].setZero();
-      }
-      led_.max_overlap = PairRange<false>(0, list_.size(), update, strained, led_.max_overlap);
-    } else {
-      // Threads: pairs in fixed chunks write per-pair results; each particle then gathers its
-      // pairs in ascending pair order and the ledger sums run over the pairs in order: the
-      // same operations in the same order as the serial loop, so the same bits.
-      const std::size_t np = list_.size(), T = team_.size();
-      pair_f_.resize(np);
-      pair_ti_.resize(np);
-      pair_tj_.resize(np);
-      pair_dis_.resize(np);
-      pair_stf_.resize(np);
-      pair_flag_.resize(np);
-      if (strained) pair_evd_.resize(np);
-      std::vector<double> mo(T, led_.max_overlap);
-      team_.Run([&](std::size_t t) {
-        mo[t] = PairRange<true>(np * t / T, np * (t + 1) / T, update, strained, led_.max_overlap);
-      });
-      team_.Run([&](std::size_t t) {
-        for (std::size_t i = n_ * t / T; i < n_ * (t + 1) / T; ++i) {
-          Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
-          for (std::size_t k = adj_start_[i]; k < adj_start_[i + 1]; ++k) {
-            const std::size_t e = adj_[k], p = e >> 1;
-            if (!(pair_flag_[p] & 8)) continue;
-            if (e & 1) {
-              f -= pair_f_[p];
-              tq += pair_tj_[p];
-            } else {
-              f += pair_f_[p];
-              tq += pair_ti_[p];
+    const std::size_t T = team_.size();
+    L_ = box_.Lengths();
+    halfL_ = 0.5 * L_;
+    std::vector<double> mo(T, led_.max_overlap);
+    auto phase_b = [&](std::size_t t) {
+      for (std::size_t i = part_[t]; i < part_[t + 1]; ++i) {
+        Vec3 f = Vec3::Zero(), tq = Vec3::Zero(), g = Vec3::Zero();
+        if (!fstart_.empty())
+          for (std::size_t k = fstart_[i]; k < fstart_[i + 1]; ++k) {
+            const PairOut& o = bout_[fidx_[k]];
+            if (o.what & 8) {
+              f -= o.f;
+              tq += o.tj;
+              g -= o.g;
             }
           }
-          force_[i] = f;
-          torque_[i] = tq;
-        }
-      });
-      double m = led_.max_overlap;
-      for (double x : mo) m = std::max(m, x);
-      led_.max_overlap = m;
-      for (std::size_t p = 0; p < np; ++p) {
-        const unsigned char fl = pair_flag_[p];
-        if (fl & 2) led_.stiffness_change += pair_stf_[p];
-        if (fl & 1) led_.dissipated += pair_dis_[p];
-        if ((fl & 4) && strained)
-          for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += pair_evd_[p][k];
+        force_[i] = f;
+        tc_[i] = tq;
+        gnc_[i] = g;
+        pdis_[i] = 0.0;
+        pstf_[i] = 0.0;
+        pevd_[i].setZero();
       }
+      double m = mo[t];
+      std::size_t b = bstart_[t];
+      const std::size_t b1 = bstart_[t + 1];
+      PairOut o;
+      for (std::size_t p = pstart_[t]; p < pstart_[t + 1]; ++p) {
+        if (b < b1 && bnd_[b] == p) {
+          ApplyI(bout_[b++]);
+          continue;
+        }
+        if (!Pair(p, update, strained, m, o)) continue;
+        ApplyI(o);
+        ApplyJ(o);
+      }
+      mo[t] = m;
+      GrainPass(part_[t], part_[t + 1], update);
+    };
+    if (T <= 1) {
+      phase_b(0);
+    } else {
+      team_.Run([&](std::size_t t) {
+        double m = mo[t];
+        for (std::size_t b = bstart_[t]; b < bstart_[t + 1]; ++b) {
+          PairOut& o = bout_[b];
+          o.what = 0;
+          Pair(bnd_[b], update, strained, m, o);
+        }
+        mo[t] = m;
+      });
+      team_.Run(phase_b);
     }
+    double m = led_.max_overlap;
+    for (double x : mo) m = std::max(m, x);
+    led_.max_overlap = m;
+    if (strained) led_.elastic_virial.setZero();
+    for (std::size_t i = 0; i < n_; ++i) {
+      led_.dissipated += pdis_[i];
+      led_.stiffness_change += pstf_[i];
+    }
+    if (strained)
+      for (std::size_t i = 0; i < n_; ++i)
+        for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += pevd_[i][k];
+    std::swap(gnc_, gnc_old_);
+    std::swap(tc_, tc_old_);
+  }
+
+  // A pair's terms on its first and on its second grain.
+  [[gnu::always_inline]] void ApplyI(const PairOut& o) {
+    const std::size_t i = o.i_;
+    if (o.what & 8) {
+      force_[i] += o.f;
+      tc_[i] += o.ti;
+      gnc_[i] += o.g;
+    }
+    if (o.what & 1) pdis_[i] += o.dis;
+    if (o.what & 2) pstf_[i] += o.stf;
+    if (o.what & 4) pevd_[i] += o.evd;
+  }
+  [[gnu::always_inline]] void ApplyJ(const PairOut& o) {
+    if (!(o.what & 8)) return;
+    const std::size_t j = o.j_;
+    force_[j] -= o.f;
+    tc_[j] += o.tj;
+    gnc_[j] -= o.g;
+  }
+
+  // Grains [i0, i1) after their pair sums: the per-grain dissipation terms (into pdis_),
+  // global damping, the final force and torque.
+  void GrainPass(std::size_t i0, std::size_t i1, bool update) {
     const std::vector<Vec3>& v = st_.velocity;
     const std::vector<Vec3>& w = st_.angular_velocity;
-    const double dt = dt_;
-    if (o_.global_damping > 0.0) {
-      const double g = o_.global_damping;
-      for (std::size_t i = 0; i < n_; ++i) {
-        force_[i] -= g * mass_[i] * v[i];
-        torque_[i] -= g * inertia_[i] * w[i];
-        if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
+    const double dt = dt_, gd = o_.global_damping;
+    for (std::size_t i = i0; i < i1; ++i) {
+      Vec3 f = force_[i], tq = tc_[i];
+      double dis = pdis_[i];
+      if (update) dis -= 0.5 * ((gnc_old_[i] + gnc_[i]).dot(v[i]) + (tc_old_[i] + tc_[i]).dot(w[i])) * dt;
+      if (gd > 0.0) {
+        f -= gd * mass_[i] * v[i];
+        tq -= gd * inertia_[i] * w[i];
+        if (update) dis += gd * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
       }
+      force_[i] = f;
+      torque_[i] = tq;
+      pdis_[i] = dis;
     }
   }
 
-  // Pairs [p0, p1): history update and forces. kGather = false: forces, torques and ledger
-  // sums accumulated directly (serial); true: per-pair results for the gather. Returns the
-  // running max overlap.
-  template <bool kGather>
-  double PairRange(std::size_t p0, std::size_t p1, bool update, bool strained, double max_overlap) {
-    const auto& pairs = list_.pairs();
+  // Pair p: history update and its terms into o. Returns false (o untouched) if the pair is
+  // apart and was apart.
+  [[gnu::always_inline]] bool Pair(std::size_t p, bool update, bool strained, double& max_overlap, PairOut& o) {
     const std::vector<double>& R = st_.packing.radius;
-    const std::vector<Vec3>& x = st_.packing.position;
     const std::vector<Vec3>& v = st_.velocity;
     const std::vector<Vec3>& w = st_.angular_velocity;
     const double dt = dt_, mu = mat_.friction, xt = o_.tangential_damping;
     const double kt_pre = 8.0 * g_star_;
     const bool lammps_lever = o_.lever_arm == DemOptions::LeverArm::kLammps;
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
-    const Vec3 L = box_.Lengths();
-    const Vec3 halfL = 0.5 * L;
-    for (std::size_t p = p0; p < p1; ++p) {
-      if (kGather) pair_flag_[p] = 0;
-      const std::size_t i = pairs[p].i, j = pairs[p].j;
-      const PairConst& pc = pc_[p];
-      PairState& hs = hist_[p];
-      Vec3 d = x[i] - x[j];
-      if (!(FastImage(d[0], L[0], halfL[0]) & FastImage(d[1], L[1], halfL[1]) & FastImage(d[2], L[2], halfL[2])))
-        d = box_.MinimumImage(x[i] - x[j]);
-      const double rsq = d.squaredNorm();
-      const double radsum = pc.radsum;
-      if (!(rsq < radsum * radsum)) {
-        // A contact that opens loses what is left in its spring.
-        // (and the old force still did work in the first half of this step).
-        if (hs.touching) {
-          if (update && hs.kt > 0.0) {
-            const double work = 0.5 * (hs.g.dot(v[i] - v[j]) + hs.ti.dot(w[i]) + hs.tj.dot(w[j])) * dt;
-            const double c = -work + hs.h.squaredNorm() / (2.0 * hs.kt);
-            if (kGather) {
-              pair_dis_[p] = c;
-              pair_flag_[p] = 1;
-            } else {
-              led_.dissipated += c;
-            }
-          }
-          hs = PairState{};
-        }
-        continue;
+    const PairConst& pc = pc_[p];
+    const std::size_t i = pc.i, j = pc.j;
+    unsigned char& fl = fl_[p];
+    const Vec3 d = Branch(i, j, L_, halfL_);
+    const double rsq = d.squaredNorm();
+    const double radsum = pc.radsum;
+    if (!(rsq < radsum * radsum)) {
+      if (!(fl & kTouching)) return false;
+      // A contact that opens loses what is left in its spring (the old force's work in the
+      // first half of this step is in the per-grain trapezoid).
+      PairHist& hs = hist_[p];
+      o.i_ = i;
+      o.j_ = j;
+      o.what = 0;
+      if (update && hs.kt > 0.0) {
+        o.dis = hs.h.squaredNorm() / (2.0 * hs.kt);
+        o.what = 1;
       }
-      const double r = std::sqrt(rsq);
-      const Vec3 n = d / r;
-      const double delta = radsum - r;
-      // Hertz (HertzEvaluator::Evaluate, ContactRadius, TangentialStiffness with the same
-      // operations; delta = 0 gives zeros there and here).
-      double nforce = 0.0, a = 0.0, sd = 0.0;
-      if (delta > 0.0) {
-        sd = std::sqrt(delta);
-        nforce = pc.c43 * delta * sd;
-        a = std::sqrt(pc.rstar * delta);
-      }
-      const double kt = kt_pre * a;
-      double cn = 0.0;
-      if (alpha_ != 0.0) cn = tsuji ? alpha_ * std::sqrt(pc.cm * a) : alpha_ * std::sqrt(pc.cm * (pc.c2 * sd));
-      const double ct = xt * cn;
-      const Vec3 vr = v[i] - v[j];
-      const double vn = vr.dot(n);
-      const bool resume = hs.resume && !update;
-      double fn = resume ? hs.fn : nforce - cn * vn;
-      const double fcrit = mu * std::fabs(fn);
-      const Vec3 wr = R[i] * w[i] + R[j] * w[j];
-      const Vec3 vt = vr - vn * n - wr.cross(n);
-      Vec3 h = hs.touching ? hs.h : Vec3::Zero();
-      Vec3 h_old = h;  // after the frame update, before the increment
-      if (update) {
-        const double rsht = h.dot(n);
-        if (std::fabs(rsht) > kFrameEpsilon * fcrit) {
-          const double mag = h.norm();
-          h -= rsht * n;
-          const double prj = h.norm();
-          h *= prj > 0.0 ? mag / prj : 0.0;
-        }
-        h_old = h;
-        if (hs.touching && hs.kt > 0.0) {
-          const double c = 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
-          if (kGather) {
-            pair_stf_[p] = c;
-            pair_flag_[p] |= 2;
-          } else {
-            led_.stiffness_change += c;
-          }
-        }
-        h -= kt * dt * vt;
-      }
-      Vec3 ft = h - ct * vt;
-      bool sliding = false;
-      if (!resume) {
-        const double fs = ft.norm();
-        if (fs > fcrit) {
-          sliding = true;
-          if (h.squaredNorm() != 0.0) {
-            ft *= fcrit / fs;
-            h = ft + ct * vt;
-          } else {
-            ft.setZero();
-          }
-        }
-      }
-      const Vec3 g = (fn - nforce) * n + ft;
-      const Vec3 tor = n.cross(ft);
-      const double li = lammps_lever ? R[i] - 0.5 * delta : R[i];
-      const double lj = lammps_lever ? R[j] - 0.5 * delta : R[j];
-      const Vec3 ti = -li * tor, tj = -lj * tor;
-      if (update) {
-        // Work the non-conservative forces did on the grains over this step, exactly as velocity
-        // Verlet applies them (trapezoid of the old and new forces on dx = v(t+dt/2) dt), minus
-        // the change of the spring energy: what the step dissipated.
-        const double work = 0.5 * (hs.g + g).dot(v[i] - v[j]) * dt + 0.5 * (hs.ti + ti).dot(w[i]) * dt +
-                            0.5 * (hs.tj + tj).dot(w[j]) * dt;
-        const double c = -work - (h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
-        if (kGather) {
-          pair_dis_[p] = c;
-          pair_flag_[p] |= 1;
-        } else {
-          led_.dissipated += c;
-        }
-      }
-      hs.touching = true;
-      hs.resume = false;
-      hs.sliding = sliding;
-      hs.fn = fn;
-      hs.h = h;
-      hs.ft = ft;
-      hs.kt = kt;
-      hs.d = d;
-      hs.g = g;
-      hs.ti = ti;
-      hs.tj = tj;
-
-      const Vec3 f = fn * n + ft;
-      if (kGather) {
-        pair_f_[p] = f;  // torques -l tor: adding them = subtracting l tor
-        pair_ti_[p] = ti;
-        pair_tj_[p] = tj;
-        pair_flag_[p] |= 8;
-        if (strained) {
-          for (int k = 0; k < 3; ++k) pair_evd_[p][k] = (nforce * n[k]) * d[k];
-          pair_flag_[p] |= 4;
-        }
-      } else {
-        force_[i] += f;
-        force_[j] -= f;
-        torque_[i] -= li * tor;
-        torque_[j] -= lj * tor;
-        if (strained)
-          for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += (nforce * n[k]) * d[k];
-      }
-      max_overlap = std::max(max_overlap, delta / (0.5 * radsum));
+      hs = PairHist{};
+      fl = 0;
+      return true;
     }
-    return max_overlap;
+    PairHist& hs = hist_[p];
+    const bool touching = fl & kTouching;
+    const double r = std::sqrt(rsq);
+    const Vec3 n = d / r;
+    const double delta = radsum - r;
+    // Hertz (HertzEvaluator::Evaluate, ContactRadius, TangentialStiffness with the same
+    // operations; delta = 0 gives zeros there and here).
+    double nforce = 0.0, a = 0.0, sd = 0.0;
+    if (delta > 0.0) {
+      sd = std::sqrt(delta);
+      nforce = pc.c43 * delta * sd;
+      a = std::sqrt(pc.rstar * delta);
+    }
+    const double kt = kt_pre * a;
+    double cn = 0.0;
+    if (alpha_ != 0.0) cn = tsuji ? alpha_ * std::sqrt(pc.cm * a) : alpha_ * std::sqrt(pc.cm * (pc.c2 * sd));
+    const double ct = xt * cn;
+    const Vec3 vr = v[i] - v[j];
+    const double vn = vr.dot(n);
+    const bool resume = (fl & kResume) && !update;
+    double fn = resume ? hs.fn : nforce - cn * vn;
+    const double fcrit = mu * std::fabs(fn);
+    const Vec3 wr = R[i] * w[i] + R[j] * w[j];
+    const Vec3 vt = vr - vn * n - wr.cross(n);
+    Vec3 h = touching ? hs.h : Vec3::Zero();
+    Vec3 h_old = h;  // after the frame update, before the increment
+    o.i_ = i;
+    o.j_ = j;
+    o.what = 8;
+    if (update) {
+      const double rsht = h.dot(n);
+      if (std::fabs(rsht) > kFrameEpsilon * fcrit) {
+        const double mag = h.norm();
+        h -= rsht * n;
+        const double prj = h.norm();
+        h *= prj > 0.0 ? mag / prj : 0.0;
+      }
+      h_old = h;
+      if (touching && hs.kt > 0.0) {
+        o.stf = 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
+        o.what |= 2;
+      }
+      h -= kt * dt * vt;
+    }
+    Vec3 ft = h - ct * vt;
+    bool sliding = false;
+    if (!resume) {
+      const double fs = ft.norm();
+      if (fs > fcrit) {
+        sliding = true;
+        if (h.squaredNorm() != 0.0) {
+          ft *= fcrit / fs;
+          h = ft + ct * vt;
+        } else {
+          ft.setZero();
+        }
+      }
+    }
+    const Vec3 tor = n.cross(ft);
+    const double li = lammps_lever ? R[i] - 0.5 * delta : R[i];
+    const double lj = lammps_lever ? R[j] - 0.5 * delta : R[j];
+    if (update) {
+      // The change of the spring energy (the work is in the per-grain trapezoid).
+      o.dis = -(h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
+      o.what |= 1;
+    }
+    fl = kTouching | (sliding ? kSliding : 0);
+    hs.fn = fn;
+    hs.h = h;
+    hs.ft = ft;
+    hs.kt = kt;
+    o.f = fn * n + ft;
+    o.g = (fn - nforce) * n + ft;
+    o.ti = -li * tor;  // torques -l tor: adding them = subtracting l tor
+    o.tj = -lj * tor;
+    if (strained) {
+      for (int k = 0; k < 3; ++k) o.evd[k] = (nforce * n[k]) * d[k];
+      o.what |= 4;
+    }
+    max_overlap = std::max(max_overlap, delta / (0.5 * radsum));
+    return true;
   }
 
   // The ledger's state functions of the last Forces() from the stored history, summed in pair
-  // order over the touching pairs exactly as the force loop used to: elastic energies, virial
-  // (and elastic virial), contact and sliding counts, max |F_t| / (mu |F_n|).
+  // order over the touching pairs: elastic energies, virial, contact and sliding counts,
+  // max |F_t| / (mu |F_n|). (The branch is recomputed from the positions, which have not
+  // moved since the evaluation: the same bits.)
   void Observe() {
     led_.elastic_normal = led_.elastic_tangential = 0.0;
     led_.max_ratio = 0.0;
     led_.contacts = led_.sliding = 0;
     led_.virial.setZero();
-    led_.elastic_virial.setZero();
     const double mu = mat_.friction;
+    L_ = box_.Lengths();
+    halfL_ = 0.5 * L_;
     for (std::size_t p = 0; p < hist_.size(); ++p) {
-      const PairState& hs = hist_[p];
-      if (!hs.touching) continue;
+      if (!(fl_[p] & kTouching)) continue;
+      const PairHist& hs = hist_[p];
       const PairConst& pc = pc_[p];
-      const Vec3& d = hs.d;
+      const Vec3 d = Branch(pc.i, pc.j, L_, halfL_);
       const double r = std::sqrt(d.squaredNorm());
       const Vec3 n = d / r;
       const double delta = pc.radsum - r;
-      double nforce = 0.0, energy = 0.0;
+      double energy = 0.0;
       if (delta > 0.0) {
         const double sd = std::sqrt(delta);
-        nforce = pc.c43 * delta * sd;
-        energy = pc.c815 * delta * delta * sd;
+        energy = ((8.0 / 15.0) * (e_star_ * std::sqrt(pc.rstar))) * delta * delta * sd;
       }
       const double fcrit = mu * std::fabs(hs.fn);
       const Vec3 f = hs.fn * n + hs.ft;
       led_.elastic_normal += energy;
       led_.elastic_tangential += hs.h.squaredNorm() / (2.0 * hs.kt);
       led_.virial += f * d.transpose();
-      led_.elastic_virial += nforce * n * d.transpose();
       if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, hs.ft.norm() / fcrit);
       ++led_.contacts;
-      if (hs.sliding) ++led_.sliding;
+      if (fl_[p] & kSliding) ++led_.sliding;
     }
   }
 
@@ -618,20 +682,22 @@ class Engine {
     });
   }
 
-  // State::contacts from the history.
+  // State::contacts from the history (engine indices).
   void WriteContacts() {
     st_.contacts.clear();
-    const auto& pairs = list_.pairs();
     const Mat3& hinv = box_.h_inv();
     const std::vector<Vec3>& x = st_.packing.position;
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
-      const PairState& hs = hist_[p];
-      if (!hs.touching) continue;
+    L_ = box_.Lengths();
+    halfL_ = 0.5 * L_;
+    for (std::size_t p = 0; p < pc_.size(); ++p) {
+      if (!(fl_[p] & kTouching)) continue;
+      const PairHist& hs = hist_[p];
+      const PairConst& pc = pc_[p];
       Contact c;
-      c.i = Index(pairs[p].i);
-      c.j = Index(pairs[p].j);
+      c.i = Index(pc.i);
+      c.j = Index(pc.j);
       // x_j + h shift = x_i - d  ->  shift = h^-1 (x_i - d - x_j)
-      const Vec3 s = hinv * (x[pairs[p].i] - hs.d - x[pairs[p].j]);
+      const Vec3 s = hinv * (x[pc.i] - Branch(pc.i, pc.j, L_, halfL_) - x[pc.j]);
       for (int k = 0; k < 3; ++k) c.shift[k] = std::nearbyint(s[k]);
       c.normal_force = hs.fn;
       c.tangential = hs.h;
@@ -639,16 +705,26 @@ class Engine {
     }
   }
 
+  // A frame, with the per-grain arrays in the caller's order (copies).
   DemFrame Frame(std::int64_t step) {
     Observe();
+    auto unpermute = [&](const std::vector<Vec3>& a, std::vector<Vec3>& out) {
+      out.resize(n_);
+      for (std::size_t k = 0; k < n_; ++k) out[order_[k]] = a[k];
+    };
+    unpermute(st_.packing.position, fr_x_);
+    unpermute(st_.velocity, fr_v_);
+    unpermute(st_.angular_velocity, fr_w_);
+    unpermute(force_, fr_f_);
+    unpermute(torque_, fr_t_);
     DemFrame f;
     f.step = step;
     f.time = double(step) * dt_;
-    f.position = &st_.packing.position;
-    f.velocity = &st_.velocity;
-    f.angular_velocity = &st_.angular_velocity;
-    f.force = &force_;
-    f.torque = &torque_;
+    f.position = &fr_x_;
+    f.velocity = &fr_v_;
+    f.angular_velocity = &fr_w_;
+    f.force = &fr_f_;
+    f.torque = &fr_t_;
     f.kinetic = Kinetic();
     f.elastic = led_.elastic_normal + led_.elastic_tangential;
     f.dissipated = led_.dissipated;
@@ -661,27 +737,142 @@ class Engine {
   const DemOptions& o_;
   const Material& mat_;
   State& st_;
+  const std::vector<std::size_t>& order_;  // engine grain k = caller's grain order_[k]
   Box box_;
   const std::size_t n_;
   double e_star_ = 0.0, g_star_ = 0.0, alpha_ = 0.0, dt_ = 0.0;
+  Vec3 L_ = Vec3::Zero(), halfL_ = Vec3::Zero();  // box lengths of the current evaluation
   std::vector<double> mass_, inertia_;
   std::vector<double> half_mass_, half_inertia_;  // (dt/2)/m, (dt/2)/I
   std::vector<PairConst> pc_;                     // aligned with list_.pairs()
+  std::vector<unsigned char> fl_;                 // flags (kTouching, ...), aligned with pc_
+  std::vector<PairHist> hist_;                    // history, aligned with pc_ (live if kTouching)
   Team team_;
-  // Threads > 1: per-pair results (force on i, dissipation and stiffness-change terms, flags
-  // 1 = dissipation, 2 = stiffness change, 4 = elastic virial diagonal, 8 = touching) and the
-  // CSR pair lists (2 p for the pair's i, 2 p + 1 for its j).
-  std::vector<Vec3> pair_f_, pair_ti_, pair_tj_, pair_evd_;
-  std::vector<double> pair_dis_, pair_stf_;
-  std::vector<unsigned char> pair_flag_;
-  std::vector<std::size_t> adj_start_, adj_;
-  std::vector<Vec3> force_, torque_;
+  // The chunks of the pair loop (threads): grains [part_[t], part_[t+1]) own the pairs
+  // [pstart_[t], pstart_[t+1]); bnd_ the chunk-crossing pairs (chunk t: [bstart_[t],
+  // bstart_[t+1])) and bout_ their terms; fstart_/fidx_ per grain its crossing pairs (CSR).
+  std::vector<std::size_t> part_, pstart_, bnd_, bstart_, fstart_, fidx_;
+  std::vector<PairOut> bout_;
+  // Per grain: force and torque (final), contact torque and non-conservative force of this and
+  // of the last evaluation, and the ledger terms of this evaluation.
+  std::vector<Vec3> force_, torque_, tc_, tc_old_, gnc_, gnc_old_, pevd_;
+  std::vector<double> pdis_, pstf_;
+  std::vector<Vec3> fr_x_, fr_v_, fr_w_, fr_f_, fr_t_;  // frame copies (caller's order)
   VerletList list_;
-  std::vector<PairState> hist_;
   Ledger led_;
   double initial_energy_ = 0.0;
   std::size_t builds_ = 1;
 };
+
+// The engine's grain order: grains sorted by the Morton (Z-order) index of their cell on a grid
+// of cells about one mean diameter wide (ties by index). order[k] = the caller's index of
+// engine grain k. A run that resumes from RunDem's output (meta["dem"]["order"]) reuses the
+// stored order, so that every grain sums its pair forces in the same order as in the
+// uninterrupted run (bit for bit).
+std::vector<std::size_t> SpatialOrder(const Packing& pk) {
+  const std::size_t n = pk.size();
+  const Vec3 L = pk.box.Lengths();
+  const double cell = 2.0 * pk.MeanRadius();
+  std::uint64_t m[3];
+  for (int k = 0; k < 3; ++k) {
+    const double c = cell > 0.0 ? std::floor(L[k] / cell) : 1.0;
+    m[k] = std::uint64_t(std::min(std::max(c, 1.0), double(1u << 20)));
+  }
+  auto spread = [](std::uint64_t a) {  // 21 bits -> every third bit
+    a &= 0x1fffff;
+    a = (a | a << 32) & 0x1f00000000ffffULL;
+    a = (a | a << 16) & 0x1f0000ff0000ffULL;
+    a = (a | a << 8) & 0x100f00f00f00f00fULL;
+    a = (a | a << 4) & 0x10c30c30c30c30c3ULL;
+    a = (a | a << 2) & 0x1249249249249249ULL;
+    return a;
+  };
+  std::vector<std::pair<std::uint64_t, std::size_t>> key(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint64_t c[3];
+    for (int k = 0; k < 3; ++k) {
+      double s = pk.position[i][k] / L[k];
+      s -= std::floor(s);
+      c[k] = std::min<std::uint64_t>(m[k] - 1, std::uint64_t(s * double(m[k])));
+    }
+    key[i] = {spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i};
+  }
+  std::sort(key.begin(), key.end());
+  std::vector<std::size_t> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = key[k].second;
+  return order;
+}
+
+// The stored order of a resumed state if it is a permutation of its grains, else empty.
+std::vector<std::size_t> StoredOrder(const State& st) {
+  const std::size_t n = st.packing.size();
+  if (!st.meta.is_object() || !st.meta.contains("dem")) return {};
+  const nlohmann::json& d = st.meta["dem"];
+  if (!d.is_object() || !d.contains("order") || !d["order"].is_array() || d["order"].size() != n) return {};
+  std::vector<std::size_t> order(n);
+  std::vector<char> seen(n, 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    const nlohmann::json& e = d["order"][k];
+    if (!e.is_number_integer()) return {};
+    const long long v = e.get<long long>();
+    if (v < 0 || std::size_t(v) >= n || seen[std::size_t(v)]) return {};
+    seen[std::size_t(v)] = 1;
+    order[k] = std::size_t(v);
+  }
+  return order;
+}
+
+// st (caller's order) -> engine order: engine grain k = st's grain order[k].
+void PermuteIn(State& st, const std::vector<std::size_t>& order) {
+  const std::size_t n = order.size();
+  std::vector<std::size_t> inv(n);
+  for (std::size_t k = 0; k < n; ++k) inv[order[k]] = k;
+  auto perm = [&](auto& a) {
+    if (a.size() != n) return;
+    auto b = a;
+    for (std::size_t k = 0; k < n; ++k) b[k] = a[order[k]];
+    a = std::move(b);
+  };
+  perm(st.packing.position);
+  perm(st.packing.radius);
+  perm(st.velocity);
+  perm(st.angular_velocity);
+  perm(st.rotation);
+  for (Contact& c : st.contacts) {  // (Setup orients and sorts them)
+    c.i = Index(inv[std::size_t(c.i)]);
+    c.j = Index(inv[std::size_t(c.j)]);
+  }
+}
+
+// Engine order -> the caller's order; contacts with i < j (the history is the force on the
+// first grain, the shift the image of the second) sorted by (i, j).
+void PermuteOut(State& st, const std::vector<std::size_t>& order) {
+  const std::size_t n = order.size();
+  auto perm = [&](auto& a) {
+    if (a.size() != n) return;
+    auto b = a;
+    for (std::size_t k = 0; k < n; ++k) b[order[k]] = a[k];
+    a = std::move(b);
+  };
+  perm(st.packing.position);
+  perm(st.packing.radius);
+  perm(st.velocity);
+  perm(st.angular_velocity);
+  perm(st.rotation);
+  for (Contact& c : st.contacts) {
+    c.i = Index(order[std::size_t(c.i)]);
+    c.j = Index(order[std::size_t(c.j)]);
+    if (c.i > c.j) {
+      std::swap(c.i, c.j);
+      c.shift = -c.shift;
+      c.tangential = -c.tangential;
+    }
+    for (int k = 0; k < 3; ++k)
+      if (c.shift[k] == 0.0) c.shift[k] = 0.0;  // no -0
+  }
+  std::sort(st.contacts.begin(), st.contacts.end(),
+            [](const Contact& a, const Contact& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+}
 
 }  // namespace
 
@@ -716,7 +907,10 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
 
   // Work on a copy so that an Error leaves the caller's state untouched.
   State work = state;
-  Engine eng(options, material, work);
+  std::vector<std::size_t> order = StoredOrder(state);
+  if (order.empty()) order = SpatialOrder(state.packing);
+  PermuteIn(work, order);
+  Engine eng(options, material, work, order);
   eng.dt_ = dt;
   eng.Setup();
 
@@ -786,6 +980,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   sum.neighbor_builds = eng.builds_;
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
+  PermuteOut(work, order);
   nlohmann::json j;
   j["steps"] = sum.steps;
   j["time_step"] = dt;
@@ -796,6 +991,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   j["kinetic"] = sum.kinetic;
   j["pressure"] = sum.pressure;
   if (!work.meta.is_object()) work.meta = nlohmann::json::object();
+  j["order"] = order;  // the engine's grain order (a resumed run reuses it: see SpatialOrder)
   work.meta["dem"] = j;
   state = std::move(work);
   return sum;
