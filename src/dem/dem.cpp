@@ -90,7 +90,7 @@ namespace {
 struct PairConst {
   std::uint32_t i = 0, j = 0;  // engine indices, i < j
   double radsum = 0.0;  // R_i + R_j
-  double rstar = 0.0;   // R*
+  double srstar = 0.0;  // sqrt(R*)
   double c43 = 0.0;     // (4/3) E* sqrt(R*)   (Hertz force prefactor)
   double c2 = 0.0;      // 2 E* sqrt(R*)       (normal stiffness prefactor)
   double cm = 0.0;      // damping: m* (logarithmic) or m* (4/3) E* (Tsuji)
@@ -102,7 +102,7 @@ enum : unsigned char {
 };
 struct PairHist {  // 64 bytes
   double fn = 0.0;         // total normal force F_n of the last evaluation [N]
-  double kt = 0.0;         // k_t of the last evaluation [N/m]
+  double ikt = 0.0;        // 1 / k_t of the last evaluation [m/N] (0 if k_t = 0)
   Vec3 h = Vec3::Zero();   // elastic tangential force (spring history) [N]
   Vec3 ft = Vec3::Zero();  // total tangential force of the last evaluation [N]
 };
@@ -274,8 +274,8 @@ class Engine {
       c.i = std::uint32_t(i);
       c.j = std::uint32_t(j);
       c.radsum = R[i] + R[j];
-      c.rstar = EffectiveRadius(R[i], R[j]);
-      const double ce = e_star_ * std::sqrt(c.rstar);  // as HertzEvaluator::Evaluate
+      c.srstar = std::sqrt(EffectiveRadius(R[i], R[j]));
+      const double ce = e_star_ * c.srstar;  // as HertzEvaluator::Evaluate
       c.c43 = (4.0 / 3.0) * ce;
       c.c2 = 2.0 * ce;
       const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
@@ -387,16 +387,27 @@ class Engine {
       }
       double m = mo[t];
       std::size_t b = bstart_[t];
-      const std::size_t b1 = bstart_[t + 1];
-      PairOut o;
-      for (std::size_t p = pstart_[t]; p < pstart_[t + 1]; ++p) {
-        if (b < b1 && bnd_[b] == p) {
-          ApplyI(bout_[b++]);
-          continue;
+      const std::size_t b1 = bstart_[t + 1], p1 = pstart_[t + 1];
+      Item items[kBlock];
+      PairOut outs[kBlock];
+      for (std::size_t p = pstart_[t]; p < p1;) {
+        std::size_t cnt = 0;
+        for (; p < p1 && cnt < kBlock; ++p) {
+          Item& it = items[cnt];
+          if (b < b1 && bnd_[b] == p) {
+            it.kind = 2;
+            it.out = &bout_[b++];
+            ++cnt;
+            continue;
+          }
+          it.out = &outs[cnt];
+          cnt += Classify(p, it);
         }
-        if (!Pair(p, update, strained, m, o)) continue;
-        ApplyI(o);
-        ApplyJ(o);
+        Evaluate(items, cnt, update, strained, m);
+        for (std::size_t k = 0; k < cnt; ++k) {
+          ApplyI(*items[k].out);
+          if (items[k].kind != 2) ApplyJ(*items[k].out);
+        }
       }
       mo[t] = m;
       GrainPass(part_[t], part_[t + 1], update);
@@ -406,10 +417,15 @@ class Engine {
     } else {
       team_.Run([&](std::size_t t) {
         double m = mo[t];
-        for (std::size_t b = bstart_[t]; b < bstart_[t + 1]; ++b) {
-          PairOut& o = bout_[b];
-          o.what = 0;
-          Pair(bnd_[b], update, strained, m, o);
+        Item items[kBlock];
+        for (std::size_t b = bstart_[t]; b < bstart_[t + 1];) {
+          std::size_t cnt = 0;
+          for (; b < bstart_[t + 1] && cnt < kBlock; ++b) {
+            bout_[b].what = 0;
+            items[cnt].out = &bout_[b];
+            cnt += Classify(bnd_[b], items[cnt]);
+          }
+          Evaluate(items, cnt, update, strained, m);
         }
         mo[t] = m;
       });
@@ -471,9 +487,36 @@ class Engine {
     }
   }
 
-  // Pair p: history update and its terms into o. Returns false (o untouched) if the pair is
-  // apart and was apart.
-  [[gnu::always_inline]] bool Pair(std::size_t p, bool update, bool strained, double& max_overlap, PairOut& o) {
+  // The pair evaluation runs in blocks of up to kBlock pairs, in stages (classify: branch and
+  // distance; geometry: Hertz terms; history: velocities, spring, Coulomb cap; then the sums in
+  // pair order), so that the latency chains of consecutive pairs overlap. The operations on
+  // each pair are those of one straight evaluation (the same bits for any blocking).
+  static constexpr std::size_t kBlock = 64;
+  struct Item {
+    std::size_t p;
+    PairOut* out;
+    Vec3 d;
+    double rsq;
+    unsigned char kind;  // 0 = in contact, 1 = opening (was in contact), 2 = crossing pair (bout_)
+  };
+  struct Geo {
+    Vec3 n;
+    double delta, nforce, kt, ikt, cn;
+  };
+
+  // Stage 1 for pair p: true if it needs an evaluation (in contact now or before).
+  [[gnu::always_inline]] bool Classify(std::size_t p, Item& it) const {
+    const PairConst& pc = pc_[p];
+    it.p = p;
+    it.d = Branch(pc.i, pc.j, L_, halfL_);
+    it.rsq = it.d.squaredNorm();
+    const bool contact = it.rsq < pc.radsum * pc.radsum;
+    it.kind = contact ? 0 : 1;
+    return contact || (fl_[p] & kTouching);
+  }
+
+  // Stages 2 and 3 for the items (kind 0 and 1): history update and their terms into *out.
+  void Evaluate(Item* items, std::size_t cnt, bool update, bool strained, double& max_overlap) {
     const std::vector<double>& R = st_.packing.radius;
     const std::vector<Vec3>& v = st_.velocity;
     const std::vector<Vec3>& w = st_.angular_velocity;
@@ -481,111 +524,126 @@ class Engine {
     const double kt_pre = 8.0 * g_star_;
     const bool lammps_lever = o_.lever_arm == DemOptions::LeverArm::kLammps;
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
-    const PairConst& pc = pc_[p];
-    const std::size_t i = pc.i, j = pc.j;
-    unsigned char& fl = fl_[p];
-    const Vec3 d = Branch(i, j, L_, halfL_);
-    const double rsq = d.squaredNorm();
-    const double radsum = pc.radsum;
-    if (!(rsq < radsum * radsum)) {
-      if (!(fl & kTouching)) return false;
-      // A contact that opens loses what is left in its spring (the old force's work in the
-      // first half of this step is in the per-grain trapezoid).
+    Geo geo[kBlock];
+    double m = max_overlap;
+    for (std::size_t k = 0; k < cnt; ++k) {
+      const Item& it = items[k];
+      if (it.kind != 0) continue;
+      const PairConst& pc = pc_[it.p];
+      Geo& g = geo[k];
+      const double r = std::sqrt(it.rsq);
+      g.n = it.d * (1.0 / r);
+      g.delta = pc.radsum - r;
+      // Hertz (HertzEvaluator::Evaluate, ContactRadius, TangentialStiffness; a = sqrt(R* delta)
+      // as sqrt(R*) sqrt(delta); delta = 0 gives zeros there and here).
+      double nforce = 0.0, a = 0.0, sd = 0.0;
+      if (g.delta > 0.0) {
+        sd = std::sqrt(g.delta);
+        nforce = pc.c43 * g.delta * sd;
+        a = pc.srstar * sd;
+      }
+      g.nforce = nforce;
+      g.kt = kt_pre * a;
+      g.ikt = g.kt > 0.0 ? 1.0 / g.kt : 0.0;
+      double cn = 0.0;
+      if (alpha_ != 0.0) cn = tsuji ? alpha_ * std::sqrt(pc.cm * a) : alpha_ * std::sqrt(pc.cm * (pc.c2 * sd));
+      g.cn = cn;
+      m = std::max(m, g.delta / (0.5 * pc.radsum));
+    }
+    max_overlap = m;
+    for (std::size_t k = 0; k < cnt; ++k) {
+      const Item& it = items[k];
+      if (it.kind == 2) continue;
+      const std::size_t p = it.p;
+      const PairConst& pc = pc_[p];
+      const std::size_t i = pc.i, j = pc.j;
+      PairOut& o = *it.out;
+      o.i_ = pc.i;
+      o.j_ = pc.j;
+      unsigned char& fl = fl_[p];
       PairHist& hs = hist_[p];
-      o.i_ = i;
-      o.j_ = j;
-      o.what = 0;
-      if (update && hs.kt > 0.0) {
-        o.dis = hs.h.squaredNorm() / (2.0 * hs.kt);
-        o.what = 1;
+      if (it.kind == 1) {
+        // A contact that opens loses what is left in its spring (the old force's work in the
+        // first half of this step is in the per-grain trapezoid).
+        o.what = 0;
+        if (update && hs.ikt > 0.0) {
+          o.dis = 0.5 * hs.h.squaredNorm() * hs.ikt;
+          o.what = 1;
+        }
+        hs = PairHist{};
+        fl = 0;
+        continue;
       }
-      hs = PairHist{};
-      fl = 0;
-      return true;
-    }
-    PairHist& hs = hist_[p];
-    const bool touching = fl & kTouching;
-    const double r = std::sqrt(rsq);
-    const Vec3 n = d / r;
-    const double delta = radsum - r;
-    // Hertz (HertzEvaluator::Evaluate, ContactRadius, TangentialStiffness with the same
-    // operations; delta = 0 gives zeros there and here).
-    double nforce = 0.0, a = 0.0, sd = 0.0;
-    if (delta > 0.0) {
-      sd = std::sqrt(delta);
-      nforce = pc.c43 * delta * sd;
-      a = std::sqrt(pc.rstar * delta);
-    }
-    const double kt = kt_pre * a;
-    double cn = 0.0;
-    if (alpha_ != 0.0) cn = tsuji ? alpha_ * std::sqrt(pc.cm * a) : alpha_ * std::sqrt(pc.cm * (pc.c2 * sd));
-    const double ct = xt * cn;
-    const Vec3 vr = v[i] - v[j];
-    const double vn = vr.dot(n);
-    const bool resume = (fl & kResume) && !update;
-    double fn = resume ? hs.fn : nforce - cn * vn;
-    const double fcrit = mu * std::fabs(fn);
-    const Vec3 wr = R[i] * w[i] + R[j] * w[j];
-    const Vec3 vt = vr - vn * n - wr.cross(n);
-    Vec3 h = touching ? hs.h : Vec3::Zero();
-    Vec3 h_old = h;  // after the frame update, before the increment
-    o.i_ = i;
-    o.j_ = j;
-    o.what = 8;
-    if (update) {
-      const double rsht = h.dot(n);
-      if (std::fabs(rsht) > kFrameEpsilon * fcrit) {
-        const double mag = h.norm();
-        h -= rsht * n;
-        const double prj = h.norm();
-        h *= prj > 0.0 ? mag / prj : 0.0;
+      const Geo& g = geo[k];
+      const Vec3& n = g.n;
+      const double kt = g.kt, ikt = g.ikt;
+      const bool touching = fl & kTouching;
+      const double ct = xt * g.cn;
+      const Vec3 vr = v[i] - v[j];
+      const double vn = vr.dot(n);
+      const bool resume = (fl & kResume) && !update;
+      double fn = resume ? hs.fn : g.nforce - g.cn * vn;
+      const double fcrit = mu * std::fabs(fn);
+      const Vec3 wr = R[i] * w[i] + R[j] * w[j];
+      const Vec3 vt = vr - vn * n - wr.cross(n);
+      Vec3 h = touching ? hs.h : Vec3::Zero();
+      Vec3 h_old = h;  // after the frame update, before the increment
+      o.what = 8;
+      if (update) {
+        const double rsht = h.dot(n);
+        if (std::fabs(rsht) > kFrameEpsilon * fcrit) {
+          const double mag2 = h.squaredNorm();
+          h -= rsht * n;
+          const double prj2 = h.squaredNorm();
+          h *= prj2 > 0.0 ? std::sqrt(mag2 / prj2) : 0.0;  // |h| kept
+        }
+        h_old = h;
+        if (touching && hs.ikt > 0.0) {
+          o.stf = 0.5 * h.squaredNorm() * (ikt - hs.ikt);
+          o.what |= 2;
+        }
+        h -= kt * dt * vt;
       }
-      h_old = h;
-      if (touching && hs.kt > 0.0) {
-        o.stf = 0.5 * h.squaredNorm() * (1.0 / kt - 1.0 / hs.kt);
-        o.what |= 2;
-      }
-      h -= kt * dt * vt;
-    }
-    Vec3 ft = h - ct * vt;
-    bool sliding = false;
-    if (!resume) {
-      const double fs = ft.norm();
-      if (fs > fcrit) {
-        sliding = true;
-        if (h.squaredNorm() != 0.0) {
-          ft *= fcrit / fs;
-          h = ft + ct * vt;
-        } else {
-          ft.setZero();
+      Vec3 ft = h - ct * vt;
+      bool sliding = false;
+      if (!resume) {
+        const double fs2 = ft.squaredNorm();
+        if (fs2 > (1.0 - 1e-12) * (fcrit * fcrit)) {  // (no sqrt for the clearly sticking ones)
+          const double fs = std::sqrt(fs2);
+          if (fs > fcrit) {
+            sliding = true;
+            if (h.squaredNorm() != 0.0) {
+              ft *= fcrit / fs;
+              h = ft + ct * vt;
+            } else {
+              ft.setZero();
+            }
+          }
         }
       }
+      const Vec3 tor = n.cross(ft);
+      const double li = lammps_lever ? R[i] - 0.5 * g.delta : R[i];
+      const double lj = lammps_lever ? R[j] - 0.5 * g.delta : R[j];
+      if (update) {
+        // The change of the spring energy (the work is in the per-grain trapezoid).
+        o.dis = -0.5 * (h.squaredNorm() - h_old.squaredNorm()) * ikt;
+        o.what |= 1;
+      }
+      fl = kTouching | (sliding ? kSliding : 0);
+      hs.fn = fn;
+      hs.h = h;
+      hs.ft = ft;
+      hs.ikt = ikt;
+      o.f = fn * n + ft;
+      o.g = (fn - g.nforce) * n + ft;
+      o.ti = -li * tor;  // torques -l tor: adding them = subtracting l tor
+      o.tj = -lj * tor;
+      if (strained) {
+        for (int c = 0; c < 3; ++c) o.evd[c] = (g.nforce * n[c]) * it.d[c];
+        o.what |= 4;
+      }
     }
-    const Vec3 tor = n.cross(ft);
-    const double li = lammps_lever ? R[i] - 0.5 * delta : R[i];
-    const double lj = lammps_lever ? R[j] - 0.5 * delta : R[j];
-    if (update) {
-      // The change of the spring energy (the work is in the per-grain trapezoid).
-      o.dis = -(h.squaredNorm() - h_old.squaredNorm()) / (2.0 * kt);
-      o.what |= 1;
-    }
-    fl = kTouching | (sliding ? kSliding : 0);
-    hs.fn = fn;
-    hs.h = h;
-    hs.ft = ft;
-    hs.kt = kt;
-    o.f = fn * n + ft;
-    o.g = (fn - nforce) * n + ft;
-    o.ti = -li * tor;  // torques -l tor: adding them = subtracting l tor
-    o.tj = -lj * tor;
-    if (strained) {
-      for (int k = 0; k < 3; ++k) o.evd[k] = (nforce * n[k]) * d[k];
-      o.what |= 4;
-    }
-    max_overlap = std::max(max_overlap, delta / (0.5 * radsum));
-    return true;
   }
-
   // The ledger's state functions of the last Forces() from the stored history, summed in pair
   // order over the touching pairs: elastic energies, virial, contact and sliding counts,
   // max |F_t| / (mu |F_n|). (The branch is recomputed from the positions, which have not
@@ -604,17 +662,17 @@ class Engine {
       const PairConst& pc = pc_[p];
       const Vec3 d = Branch(pc.i, pc.j, L_, halfL_);
       const double r = std::sqrt(d.squaredNorm());
-      const Vec3 n = d / r;
+      const Vec3 n = d * (1.0 / r);
       const double delta = pc.radsum - r;
       double energy = 0.0;
       if (delta > 0.0) {
         const double sd = std::sqrt(delta);
-        energy = ((8.0 / 15.0) * (e_star_ * std::sqrt(pc.rstar))) * delta * delta * sd;
+        energy = ((8.0 / 15.0) * (e_star_ * pc.srstar)) * delta * delta * sd;
       }
       const double fcrit = mu * std::fabs(hs.fn);
       const Vec3 f = hs.fn * n + hs.ft;
       led_.elastic_normal += energy;
-      led_.elastic_tangential += hs.h.squaredNorm() / (2.0 * hs.kt);
+      led_.elastic_tangential += 0.5 * hs.h.squaredNorm() * hs.ikt;
       led_.virial += f * d.transpose();
       if (fcrit > 0.0) led_.max_ratio = std::max(led_.max_ratio, hs.ft.norm() / fcrit);
       ++led_.contacts;
