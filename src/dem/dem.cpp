@@ -10,6 +10,9 @@
 #include <cmath>
 #include <cstdio>
 #include <atomic>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include <sstream>
 #include <thread>
 
@@ -512,7 +515,7 @@ class Engine {
     it.rsq = it.d.squaredNorm();
     const bool contact = it.rsq < pc.radsum * pc.radsum;
     it.kind = contact ? 0 : 1;
-    return contact || (fl_[p] & kTouching);
+    return contact | bool(fl_[p] & kTouching);
   }
 
   // Stages 2 and 3 for the items (kind 0 and 1): history update and their terms into *out.
@@ -526,6 +529,62 @@ class Engine {
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
     Geo geo[kBlock];
     double m = max_overlap;
+#if defined(__SSE2__) && !defined(JAMPACK_DEM_SCALAR)
+    // Two pairs at a time (packed sqrt and division: the same correctly rounded operations).
+    std::size_t ks[kBlock];
+    std::size_t nk = 0;
+    for (std::size_t k = 0; k < cnt; ++k) {
+      ks[nk] = k;
+      nk += items[k].kind == 0;
+    }
+    const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0), vkt = _mm_set1_pd(kt_pre);
+    const __m128d valpha = _mm_set1_pd(alpha_), vhalf = _mm_set1_pd(0.5);
+    for (std::size_t q = 0; q < nk; q += 2) {
+      const std::size_t k0 = ks[q], k1 = ks[q + 1 < nk ? q + 1 : q];
+      const Item &ia = items[k0], &ib = items[k1];
+      const PairConst &pa = pc_[ia.p], &pb = pc_[ib.p];
+      const __m128d r = _mm_sqrt_pd(_mm_set_pd(ib.rsq, ia.rsq));
+      alignas(16) double ir[2], out[2];
+      _mm_store_pd(ir, _mm_div_pd(one, r));
+      geo[k0].n = ia.d * ir[0];
+      geo[k1].n = ib.d * ir[1];
+      const __m128d radsum = _mm_set_pd(pb.radsum, pa.radsum);
+      const __m128d delta = _mm_sub_pd(radsum, r);
+      // Hertz (HertzEvaluator::Evaluate, ContactRadius, TangentialStiffness; a = sqrt(R* delta)
+      // as sqrt(R*) sqrt(delta); delta <= 0 gives zeros there and here).
+      const __m128d pos = _mm_cmpgt_pd(delta, zero);
+      const __m128d sd = _mm_sqrt_pd(_mm_and_pd(delta, pos));
+      const __m128d nforce = _mm_and_pd(_mm_mul_pd(_mm_mul_pd(_mm_set_pd(pb.c43, pa.c43), delta), sd), pos);
+      const __m128d a = _mm_mul_pd(_mm_set_pd(pb.srstar, pa.srstar), sd);
+      const __m128d kt = _mm_mul_pd(vkt, a);
+      const __m128d ikt = _mm_and_pd(_mm_div_pd(one, kt), _mm_cmpgt_pd(kt, zero));
+      __m128d cn = zero;
+      if (alpha_ != 0.0) {
+        const __m128d cm = _mm_set_pd(pb.cm, pa.cm);
+        cn = _mm_mul_pd(valpha, _mm_sqrt_pd(tsuji ? _mm_mul_pd(cm, a)
+                                                  : _mm_mul_pd(cm, _mm_mul_pd(_mm_set_pd(pb.c2, pa.c2), sd))));
+      }
+      const __m128d ov = _mm_div_pd(delta, _mm_mul_pd(vhalf, radsum));
+      _mm_store_pd(out, delta);
+      geo[k0].delta = out[0];
+      geo[k1].delta = out[1];
+      _mm_store_pd(out, nforce);
+      geo[k0].nforce = out[0];
+      geo[k1].nforce = out[1];
+      _mm_store_pd(out, kt);
+      geo[k0].kt = out[0];
+      geo[k1].kt = out[1];
+      _mm_store_pd(out, ikt);
+      geo[k0].ikt = out[0];
+      geo[k1].ikt = out[1];
+      _mm_store_pd(out, cn);
+      geo[k0].cn = out[0];
+      geo[k1].cn = out[1];
+      _mm_store_pd(out, ov);
+      m = std::max(m, out[0]);
+      m = std::max(m, out[1]);
+    }
+#else
     for (std::size_t k = 0; k < cnt; ++k) {
       const Item& it = items[k];
       if (it.kind != 0) continue;
@@ -550,6 +609,7 @@ class Engine {
       g.cn = cn;
       m = std::max(m, g.delta / (0.5 * pc.radsum));
     }
+#endif
     max_overlap = m;
     for (std::size_t k = 0; k < cnt; ++k) {
       const Item& it = items[k];
