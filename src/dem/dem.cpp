@@ -787,7 +787,7 @@ class Engine {
           }
       }
     });
-    if (list_.NeedsRebuild(st_.packing)) Rebuild();
+    if (list_.NeedsRebuildAffine(st_.packing)) Rebuild();  // (a strained box need not rebuild)
     Forces(/*update=*/true);
     if (strained)
       for (int k = 0; k < 3; ++k)

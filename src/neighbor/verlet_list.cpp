@@ -33,6 +33,7 @@ void VerletList::Build(const Packing& packing) {
   box_ = packing.box;
   reference_ = packing.position;
   radius_ = packing.radius;
+  max_radius_ = packing.MaxRadius();
   pairs_.clear();
   const std::vector<double>& R = radius_;
   CellList cells(box_, reference_, cutoff);
@@ -68,6 +69,38 @@ bool VerletList::NeedsRebuild(const Packing& packing) const {
       if (std::fabs(d[k]) > half[k]) fast = false;
     }
     if (!fast) d = box_.MinimumImage(packing.position[i] - reference_[i]);
+    if (d.squaredNorm() > limit2) return true;
+  }
+  return false;
+}
+
+bool VerletList::NeedsRebuildAffine(const Packing& packing) const {
+  if (!built_) return true;
+  if (packing.box.h() == box_.h()) return NeedsRebuild(packing);
+  const std::size_t n = packing.size();
+  if (n != reference_.size() || packing.position.size() != n) return true;
+  if (!packing.box.IsOrthorhombic()) return true;
+  if (packing.radius != radius_) return true;
+  const Vec3 L = packing.box.Lengths();
+  if (2.0 * max_radius_ + skin_ > 0.5 * L.minCoeff()) return true;
+  const Vec3 lambda = L.cwiseQuotient(box_.Lengths());
+  const double lmin = lambda.minCoeff();
+  // Allowed max |u| (a relative margin of 1e-9 for the rounding of the terms).
+  double umax = lmin >= 1.0 ? 0.5 * skin_ : 0.5 * (lmin * skin_ - (1.0 - lmin) * 2.0 * max_radius_);
+  umax *= 1.0 - 1e-9;
+  if (!(umax > 0.0)) return true;
+  const double limit2 = umax * umax;
+  const Vec3 half = 0.5 * L;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 u0 = packing.position[i] - reference_[i].cwiseProduct(lambda);
+    Vec3 d = u0;
+    bool fast = true;
+    for (int k = 0; k < 3; ++k) {
+      if (d[k] > half[k]) d[k] -= L[k];
+      else if (d[k] < -half[k]) d[k] += L[k];
+      if (std::fabs(d[k]) > half[k]) fast = false;
+    }
+    if (!fast) d = packing.box.MinimumImage(u0);
     if (d.squaredNorm() > limit2) return true;
   }
   return false;

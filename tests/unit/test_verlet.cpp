@@ -150,6 +150,56 @@ TEST(Verlet, CompleteForContactsBetweenRebuilds) {
   EXPECT_LT(rebuilds, 40u);
 }
 
+// NeedsRebuildAffine under a strained box (compression along z, expansion along x, the
+// positions remapped affinely as the DEM does, plus random motion): every contact is in the
+// list at every step, and the list is rebuilt far less often than the box changes.
+TEST(Verlet, AffineCriterionKeepsTheListCompleteUnderStrain) {
+  const double skin = 0.03;
+  for (const double rate : {1e-4, 2e-3}) {
+    Packing p = RandomPacking(500, Vec3(1, 1, 1), 0.05, 16);
+    for (Vec3& x : p.position) x = p.box.Wrap(x);
+    VerletList v(skin);
+    v.Build(p);
+    Rng rng(7);
+    std::size_t rebuilds = 0;
+    const int steps = 60;
+    for (int step = 0; step < steps; ++step) {
+      const Vec3 f(1.0 + 0.5 * rate, 1.0, 1.0 - rate);
+      const Vec3 L = p.box.Lengths().cwiseProduct(f);
+      p.box = Box::Orthorhombic(L[0], L[1], L[2]);
+      for (Vec3& x : p.position) x = p.box.Wrap((x + 0.001 * Vec3(rng.Normal(), rng.Normal(), rng.Normal())).cwiseProduct(f));
+      EXPECT_TRUE(v.NeedsRebuild(p));  // the plain criterion rebuilds on any box change
+      if (v.NeedsRebuildAffine(p)) {
+        v.Build(p);
+        ++rebuilds;
+      }
+      const PairSet listed = ListPairs(v);
+      for (const auto& c : BruteForce(p, 0.0))
+        ASSERT_TRUE(listed.count(c)) << "contact " << c.first << "-" << c.second << " missing at step " << step
+                                     << " (rate " << rate << ")";
+    }
+    EXPECT_GT(rebuilds, 0u) << rate;
+    EXPECT_LT(rebuilds, std::size_t(steps / 3)) << rate;
+  }
+  // Unchanged box: the same decision as NeedsRebuild; a box too short for the search radius or
+  // no longer orthorhombic: rebuild (Build then reports it).
+  Packing p = RandomPacking(100, Vec3(1, 1, 1), 0.05, 17);
+  VerletList v(0.01);
+  v.Build(p);
+  EXPECT_FALSE(v.NeedsRebuildAffine(p));
+  p.position[5] += Vec3(0.006, 0.0, 0.0);
+  EXPECT_TRUE(v.NeedsRebuildAffine(p));
+  p.position[5] -= Vec3(0.006, 0.0, 0.0);
+  Packing q = p;
+  q.box = Box::Orthorhombic(1.0, 1.0, 0.2);
+  EXPECT_TRUE(v.NeedsRebuildAffine(q));
+  q = p;
+  Mat3 h = p.box.h();
+  h(0, 1) = 1e-6;
+  q.box = Box::FromMatrix(h);
+  EXPECT_TRUE(v.NeedsRebuildAffine(q));
+}
+
 TEST(Verlet, RejectsBadInput) {
   EXPECT_THROW(VerletList(-1.0), Error);
   EXPECT_THROW(VerletList(NAN), Error);

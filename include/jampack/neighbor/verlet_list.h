@@ -35,6 +35,17 @@ class VerletList {
   // changed, box changed, or some particle moved more than skin/2 (minimum-image displacement,
   // so re-wrapping a particle into the box does not count as moving).
   bool NeedsRebuild(const Packing& packing) const;
+  // The same, except that an affine change of the (orthorhombic) box is allowed: with
+  // lambda_a = L_a / L_a,build the box stretch, each particle's displacement is measured from its
+  // affinely mapped reference position, u_i = x_i - lambda x_i,build (minimum image), and the
+  // list is complete for contacts as long as
+  //   2 max|u_i| <= skin                                            (min lambda >= 1)
+  //   2 max|u_i| <= min(lambda) skin - (1 - min(lambda)) 2 R_max   (min lambda < 1)
+  // (any pair not listed had |d| >= R_i + R_j + skin at the build, so now
+  // |d| >= min(lambda) (R_i + R_j + skin) - 2 max|u| >= R_i + R_j). True also if the box is no
+  // longer orthorhombic or has become too short for the search radius (Build then throws).
+  // For an unchanged box this is NeedsRebuild.
+  bool NeedsRebuildAffine(const Packing& packing) const;
   // Rebuild if needed; returns true if it rebuilt.
   bool Update(const Packing& packing);
 
@@ -52,6 +63,7 @@ class VerletList {
   Box box_;
   std::vector<Vec3> reference_;   // positions at the last build [m]
   std::vector<double> radius_;    // radii at the last build [m]
+  double max_radius_ = 0.0;       // their maximum [m]
   std::vector<NeighborPair> pairs_;  // sorted by (i, j)
 };
 
