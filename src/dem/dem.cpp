@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdio>
 #include <atomic>
+#include <condition_variable>
+#include <mutex>
 #ifdef __SSE2__
 #include <emmintrin.h>
 #endif
@@ -137,15 +139,21 @@ inline bool FastImage(double& d, double L, double half) {
 }
 
 // A fixed team of threads: Run(fn) calls fn(t) for t = 0..size()-1, t = 0 on the caller,
-// and returns when all are done. Workers wait by spinning with yield (the phases are short).
+// and returns when all are done. Idle workers spin for a while (the phases of a step are short
+// and follow each other closely), then sleep on a condition variable (so that a busy machine or
+// a long serial stretch does not cost a core).
 class Team {
  public:
   explicit Team(int threads) : size_(threads < 1 ? 1 : std::size_t(threads)) {
     for (std::size_t t = 1; t < size_; ++t) workers_.emplace_back([this, t] { Work(t); });
   }
   ~Team() {
-    stop_.store(true);
-    gen_.fetch_add(1);
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      stop_.store(true);
+      gen_.fetch_add(1);
+    }
+    cv_.notify_all();
     for (std::thread& w : workers_) w.join();
   }
   Team(const Team&) = delete;
@@ -154,17 +162,40 @@ class Team {
   void Run(const std::function<void(std::size_t)>& fn) {
     fn_ = &fn;
     done_.store(0);
-    gen_.fetch_add(1);  // release the workers
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      gen_.fetch_add(1);  // release the workers
+    }
+    cv_.notify_all();
     fn(0);
-    while (done_.load() != size_ - 1) std::this_thread::yield();
+    for (int s = 0; done_.load() != size_ - 1; ++s) Pause(s);
   }
 
  private:
+  // A waiter polls with a pause kPause times, then with yields (which let another thread of the
+  // machine run) up to kSpin polls; an idle worker then sleeps.
+  static constexpr int kPause = 64, kSpin = 4096;
+  static void Pause(int s) {
+#ifdef __SSE2__
+    if (s < kPause) {
+      _mm_pause();
+      return;
+    }
+#endif
+    (void)s;
+    std::this_thread::yield();
+  }
   void Work(std::size_t t) {
     std::uint64_t seen = 0;
     for (;;) {
       std::uint64_t g;
-      while ((g = gen_.load()) == seen) std::this_thread::yield();
+      int s = 0;
+      while ((g = gen_.load()) == seen && s < kSpin) Pause(s++);
+      if (g == seen) {
+        std::unique_lock<std::mutex> lock(m_);
+        cv_.wait(lock, [&] { return gen_.load() != seen; });
+        g = gen_.load();
+      }
       seen = g;
       if (stop_.load()) return;
       (*fn_)(t);
@@ -177,6 +208,8 @@ class Team {
   std::atomic<std::uint64_t> gen_{0};
   std::atomic<std::size_t> done_{0};
   std::atomic<bool> stop_{false};
+  std::mutex m_;
+  std::condition_variable cv_;
 };
 
 // The engine works on the grains in a spatial (cell, Morton) order so that the pairs of a grain
@@ -418,12 +451,13 @@ class Engine {
     if (T <= 1) {
       phase_b(0);
     } else {
-      team_.Run([&](std::size_t t) {
+      team_.Run([&](std::size_t t) {  // the crossing pairs, split evenly over the team
         double m = mo[t];
         Item items[kBlock];
-        for (std::size_t b = bstart_[t]; b < bstart_[t + 1];) {
+        const std::size_t nb = bnd_.size(), b1 = nb * (t + 1) / T;
+        for (std::size_t b = nb * t / T; b < b1;) {
           std::size_t cnt = 0;
-          for (; b < bstart_[t + 1] && cnt < kBlock; ++b) {
+          for (; b < b1 && cnt < kBlock; ++b) {
             bout_[b].what = 0;
             items[cnt].out = &bout_[b];
             cnt += Classify(bnd_[b], items[cnt]);
@@ -747,15 +781,15 @@ class Engine {
     return k;
   }
 
-  // fn(i0, i1) over the grains, in fixed chunks on the team (per-grain work only).
+  // fn(i0, i1, t) over the grains, in fixed chunks t on the team (per-grain work only).
   template <class Fn>
   void ForParticles(const Fn& fn) {
     const std::size_t T = team_.size();
     if (T <= 1) {
-      fn(std::size_t(0), n_);
+      fn(std::size_t(0), n_, std::size_t(0));
       return;
     }
-    team_.Run([&](std::size_t t) { fn(n_ * t / T, n_ * (t + 1) / T); });
+    team_.Run([&](std::size_t t) { fn(n_ * t / T, n_ * (t + 1) / T, t); });
   }
 
   void Step() {
@@ -773,7 +807,7 @@ class Engine {
     }
     const Vec3 L = box_.Lengths();
     const Mat3 virial_before = led_.elastic_virial;
-    ForParticles([&](std::size_t i0, std::size_t i1) {
+    ForParticles([&](std::size_t i0, std::size_t i1, std::size_t) {
       for (std::size_t i = i0; i < i1; ++i) {
         v[i] += half_mass_[i] * force_[i];
         w[i] += half_inertia_[i] * torque_[i];
@@ -792,12 +826,20 @@ class Engine {
     if (strained)
       for (int k = 0; k < 3; ++k)
         led_.box_work += -std::log(f[k]) * 0.5 * (virial_before(k, k) + led_.elastic_virial(k, k));
-    ForParticles([&](std::size_t i0, std::size_t i1) {
+    const std::size_t T = team_.size();
+    std::vector<double> ke(T, 0.0);  // (per chunk: only its finiteness is used)
+    ForParticles([&](std::size_t i0, std::size_t i1, std::size_t t) {
+      double k = 0.0;
       for (std::size_t i = i0; i < i1; ++i) {
         v[i] += half_mass_[i] * force_[i];
         w[i] += half_inertia_[i] * torque_[i];
+        k += mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm();
       }
+      ke[t] = k;
     });
+    double k = 0.0;
+    for (double x : ke) k += 0.5 * x;
+    finite_ = std::isfinite(k);
   }
 
   // State::contacts from the history (engine indices).
@@ -879,6 +921,7 @@ class Engine {
   VerletList list_;
   Ledger led_;
   double initial_energy_ = 0.0;
+  bool finite_ = true;  // kinetic energy finite after the last step
   std::size_t builds_ = 1;
 };
 
@@ -1045,8 +1088,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
     eng.Step();
     ++step;
     max_overlap = std::max(max_overlap, eng.led_.max_overlap);
-    const double ke = eng.Kinetic();
-    if (!std::isfinite(ke)) {
+    if (!eng.finite_) {  // (kinetic energy summed by the last kick: finite iff Kinetic() is)
       sum.termination = Termination::kFailure;
       sum.message = "non-finite kinetic energy at step " + std::to_string(step) + " (time step too large?)";
       break;
@@ -1061,7 +1103,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
       pr.fraction = double(step) / double(std::max<std::int64_t>(1, options.steps));
       char buf[160];
       std::snprintf(buf, sizeof buf, "step %lld/%lld, E_kin = %.4g J, %zu contacts", static_cast<long long>(step),
-                    static_cast<long long>(options.steps), ke, eng.led_.contacts);
+                    static_cast<long long>(options.steps), eng.Kinetic(), eng.led_.contacts);
       pr.line = buf;
       if (!reporter->OnProgress(pr)) stop = true;
     }
