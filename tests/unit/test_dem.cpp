@@ -8,6 +8,7 @@
 //  - |F_t| <= mu F_n at every step of a dense frictional run; energy balance to 1e-6;
 //  - stop and resume through a .jpk file is bit for bit the same as one run;
 //  - bad input throws Error.
+#include <algorithm>
 #include "jampack/dem/dem.h"
 
 #include "jampack/core/error.h"
@@ -292,6 +293,69 @@ TEST(Dem, StopAndResumeIsBitForBit) {
     EXPECT_EQ(one.contacts[c].shift, two.contacts[c].shift);
     EXPECT_EQ(one.contacts[c].normal_force, two.contacts[c].normal_force);
     EXPECT_EQ(one.contacts[c].tangential, two.contacts[c].tangential);
+  }
+}
+
+// The engine works on the grains in a spatial order of its own (stored in meta["dem"]["order"]
+// and reused by a resumed run): the caller sees its own order everywhere (state, contacts with
+// i < j sorted, frames), any valid stored order gives the same physics up to round-off, and an
+// invalid one is replaced.
+TEST(Dem, EngineOrderIsInternal) {
+  const Material mat = Glass(0.3);
+  DemOptions o;
+  o.restitution = 0.7;
+  o.steps = 300;
+  const State start = Dense(6, 0.64, 0.2);
+  const std::size_t n = start.packing.size();
+  std::vector<std::vector<std::size_t>> orders(3);
+  for (std::size_t k = 0; k < n; ++k) {
+    orders[1].push_back(k);          // identity
+    orders[2].push_back(n - 1 - k);  // reversed
+  }
+  std::vector<State> ends;
+  for (int r = 0; r < 4; ++r) {
+    State st = start;
+    if (r == 1 || r == 2) st.meta["dem"] = {{"order", orders[r]}};
+    if (r == 3) st.meta["dem"] = {{"order", std::vector<int>{0, 1, 2}}};  // not a permutation of the grains
+    std::vector<Vec3> last_frame;
+    o.on_frame = [&](const DemFrame& f) {
+      last_frame = *f.position;
+      return true;
+    };
+    RunDem(o, mat, st);
+    ASSERT_EQ(last_frame.size(), n);
+    for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(last_frame[i], st.packing.position[i]) << r << " " << i;
+    ASSERT_TRUE(st.meta["dem"].contains("order"));
+    const auto stored = st.meta["dem"]["order"].get<std::vector<std::size_t>>();
+    ASSERT_EQ(stored.size(), n);
+    if (r == 1 || r == 2) EXPECT_EQ(stored, orders[r]) << r;  // reused
+    std::vector<std::size_t> sorted = stored;
+    std::sort(sorted.begin(), sorted.end());
+    for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(sorted[k], k);
+    for (std::size_t c = 0; c < st.contacts.size(); ++c) {
+      ASSERT_LT(st.contacts[c].i, st.contacts[c].j);
+      if (c > 0)
+        ASSERT_TRUE(st.contacts[c - 1].i < st.contacts[c].i ||
+                    (st.contacts[c - 1].i == st.contacts[c].i && st.contacts[c - 1].j < st.contacts[c].j));
+    }
+    ends.push_back(st);
+  }
+  EXPECT_GT(ends[0].contacts.size(), 100u);
+  for (std::size_t r = 1; r < ends.size(); ++r) {
+    for (std::size_t i = 0; i < n; ++i) {
+      EXPECT_LT(ends[0].packing.box.MinimumImage(ends[r].packing.position[i] - ends[0].packing.position[i]).norm(),
+                1e-9 * kR) << r << " " << i;
+      EXPECT_LT((ends[r].velocity[i] - ends[0].velocity[i]).norm(), 1e-7 * (ends[0].velocity[i].norm() + 1e-3)) << r;
+    }
+    ASSERT_EQ(ends[r].contacts.size(), ends[0].contacts.size()) << r;
+    for (std::size_t c = 0; c < ends[0].contacts.size(); ++c) {
+      const Contact &a = ends[0].contacts[c], &b = ends[r].contacts[c];
+      ASSERT_EQ(a.i, b.i);
+      ASSERT_EQ(a.j, b.j);
+      EXPECT_EQ(a.shift, b.shift);
+      EXPECT_NEAR(a.normal_force, b.normal_force, 1e-7 * std::fabs(a.normal_force) + 1e-12);
+      EXPECT_LT((a.tangential - b.tangential).norm(), 1e-6 * (a.tangential.norm() + 1e-3 * std::fabs(a.normal_force)));
+    }
   }
 }
 
