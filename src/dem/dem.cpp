@@ -425,7 +425,6 @@ class Engine {
       std::size_t b = bstart_[t];
       const std::size_t b1 = bstart_[t + 1], p1 = pstart_[t + 1];
       Item items[kBlock];
-      PairOut outs[kBlock];
       for (std::size_t p = pstart_[t]; p < p1;) {
         std::size_t cnt = 0;
         for (; p < p1 && cnt < kBlock; ++p) {
@@ -436,14 +435,9 @@ class Engine {
             ++cnt;
             continue;
           }
-          it.out = &outs[cnt];
           cnt += Classify(p, it);
         }
-        Evaluate(items, cnt, update, strained, m);
-        for (std::size_t k = 0; k < cnt; ++k) {
-          ApplyI(*items[k].out);
-          if (items[k].kind != 2) ApplyJ(*items[k].out);
-        }
+        Evaluate<true>(items, cnt, update, strained, m);
       }
       mo[t] = m;
       GrainPass(part_[t], part_[t + 1], update);
@@ -462,7 +456,7 @@ class Engine {
             items[cnt].out = &bout_[b];
             cnt += Classify(bnd_[b], items[cnt]);
           }
-          Evaluate(items, cnt, update, strained, m);
+          Evaluate<false>(items, cnt, update, strained, m);
         }
         mo[t] = m;
       });
@@ -553,6 +547,9 @@ class Engine {
   }
 
   // Stages 2 and 3 for the items (kind 0 and 1): history update and their terms into *out.
+  // kScatter: the terms go straight to the grains (ApplyI, ApplyJ, in item order; crossing
+  // items: ApplyI of their stored terms); else into *out.
+  template <bool kScatter>
   void Evaluate(Item* items, std::size_t cnt, bool update, bool strained, double& max_overlap) {
     const std::vector<double>& R = st_.packing.radius;
     const std::vector<Vec3>& v = st_.velocity;
@@ -647,11 +644,15 @@ class Engine {
     max_overlap = m;
     for (std::size_t k = 0; k < cnt; ++k) {
       const Item& it = items[k];
-      if (it.kind == 2) continue;
+      if (it.kind == 2) {
+        if (kScatter) ApplyI(*it.out);
+        continue;
+      }
       const std::size_t p = it.p;
       const PairConst& pc = pc_[p];
       const std::size_t i = pc.i, j = pc.j;
-      PairOut& o = *it.out;
+      PairOut local;
+      PairOut& o = kScatter ? local : *it.out;
       o.i_ = pc.i;
       o.j_ = pc.j;
       unsigned char& fl = fl_[p];
@@ -666,6 +667,7 @@ class Engine {
         }
         hs = PairHist{};
         fl = 0;
+        if (kScatter) ApplyI(o);
         continue;
       }
       const Geo& g = geo[k];
@@ -735,6 +737,10 @@ class Engine {
       if (strained) {
         for (int c = 0; c < 3; ++c) o.evd[c] = (g.nforce * n[c]) * it.d[c];
         o.what |= 4;
+      }
+      if (kScatter) {
+        ApplyI(o);
+        ApplyJ(o);
       }
     }
   }
