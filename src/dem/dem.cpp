@@ -376,9 +376,24 @@ class Engine {
   // Observe() and WriteContacts() all use this (the same bits).
   [[gnu::always_inline]] Vec3 Branch(std::size_t i, std::size_t j, const Vec3& L, const Vec3& halfL) const {
     const std::vector<Vec3>& x = st_.packing.position;
+#if defined(__SSE2__) && !defined(JAMPACK_DEM_SCALAR)
+    // FastImage on x and y without branches (selects, the same values), z as FastImage.
+    const __m128d dxy = _mm_sub_pd(_mm_loadu_pd(x[i].data()), _mm_loadu_pd(x[j].data()));
+    const __m128d vL = _mm_loadu_pd(L.data()), vh = _mm_loadu_pd(halfL.data());
+    const __m128d gt = _mm_cmpgt_pd(dxy, vh);
+    const __m128d lt = _mm_cmplt_pd(dxy, _mm_sub_pd(_mm_setzero_pd(), vh));
+    const __m128d in = _mm_or_pd(_mm_and_pd(lt, _mm_add_pd(dxy, vL)), _mm_andnot_pd(lt, dxy));
+    const __m128d r = _mm_or_pd(_mm_and_pd(gt, _mm_sub_pd(dxy, vL)), _mm_andnot_pd(gt, in));
+    const __m128d out = _mm_cmpgt_pd(_mm_andnot_pd(_mm_set1_pd(-0.0), r), vh);
+    Vec3 d;
+    _mm_storeu_pd(d.data(), r);
+    d[2] = x[i][2] - x[j][2];
+    if (!(FastImage(d[2], L[2], halfL[2]) & (_mm_movemask_pd(out) == 0))) d = box_.MinimumImage(x[i] - x[j]);
+#else
     Vec3 d = x[i] - x[j];
     if (!(FastImage(d[0], L[0], halfL[0]) & FastImage(d[1], L[1], halfL[1]) & FastImage(d[2], L[2], halfL[2])))
       d = box_.MinimumImage(x[i] - x[j]);
+#endif
     return d;
   }
 
