@@ -355,6 +355,7 @@ class Engine {
     std::vector<PairHist> old = std::move(hist_);
     std::vector<unsigned char> old_fl = std::move(fl_);
     list_.Build(st_.packing);
+    moved_ = 0.0;
     BuildPairConsts();
     ++builds_;
     const auto& pairs = list_.pairs();
@@ -828,10 +829,13 @@ class Engine {
     }
     const Vec3 L = box_.Lengths();
     const Mat3 virial_before = led_.elastic_virial;
-    ForParticles([&](std::size_t i0, std::size_t i1, std::size_t) {
+    std::vector<double> vmax2(team_.size(), 0.0);
+    ForParticles([&](std::size_t i0, std::size_t i1, std::size_t t) {
+      double vm = 0.0;
       for (std::size_t i = i0; i < i1; ++i) {
         v[i] += half_mass_[i] * force_[i];
         w[i] += half_inertia_[i] * torque_[i];
+        vm = std::max(vm, v[i].squaredNorm());
         x[i] += dt_ * v[i];
         th[i] += dt_ * w[i];
         if (strained) x[i] = x[i].cwiseProduct(f);  // affine remap (fix deform remap x)
@@ -841,8 +845,16 @@ class Engine {
             if (x[i][k] >= L[k]) x[i][k] = 0.0;
           }
       }
+      vmax2[t] = vm;
     });
-    if (list_.NeedsRebuildAffine(st_.packing)) Rebuild();  // (a strained box need not rebuild)
+    // A bound on every grain's displacement since the list was built (sum of max |v| dt, plus
+    // rounding); while it is below skin/2 the list's own check cannot ask for a rebuild and is
+    // skipped (so the builds happen at the same steps). A strained step voids the bound.
+    double vm = 0.0;
+    for (double x2 : vmax2) vm = std::max(vm, x2);
+    moved_ = strained ? HUGE_VAL : moved_ + std::sqrt(vm) * dt_ + 4e-16 * L.maxCoeff();
+    if (!(moved_ < 0.5 * list_.skin() * (1.0 - 1e-6)) && list_.NeedsRebuildAffine(st_.packing))
+      Rebuild();  // (a strained box need not rebuild)
     Forces(/*update=*/true);
     if (strained)
       for (int k = 0; k < 3; ++k)
@@ -943,6 +955,7 @@ class Engine {
   Ledger led_;
   double initial_energy_ = 0.0;
   bool finite_ = true;  // kinetic energy finite after the last step
+  double moved_ = 0.0;  // bound on the displacements since the last list build [m]
   std::size_t builds_ = 1;
 };
 
