@@ -58,6 +58,13 @@
 // and global_damping = 0: otherwise the start forces use the full-step velocities where the
 // uninterrupted run used the half-step ones (as a LAMMPS restart does). Otherwise F_n is
 // recomputed from the overlap and the state's velocities.
+// Grain order: the engine works on the grains sorted along a Morton (Z-order) curve of cells
+// about one diameter wide, so that the pairs of a grain are close in memory; the order is
+// stored in meta["dem"]["order"] (engine grain k = state grain order[k]) and a run on a state
+// that carries a valid one reuses it (so that every grain sums its pair forces in the same order
+// as in the uninterrupted run: the resume above stays bit for bit). Everything the caller sees
+// (the state, contacts with i < j sorted by (i, j), frames) is in the state's own order; another
+// order changes results at the round-off level only.
 //
 // Energy bookkeeping (summary and per-step frames), all [J]:
 //   kinetic = sum 1/2 m v^2 + 1/2 I w^2;  elastic_normal = sum (8/15) E* sqrt(R*) delta^(5/2);
@@ -91,9 +98,10 @@
 //   nor is damped (as in LAMMPS); for isotropic strain it is purely normal.
 // Pressure: p = tr(sigma)/3, sigma = (1/V) [sum_contacts f (x) d + sum_i m v (x) v]
 //   (f: total force on i from j, d = x_i - x_j(image); compressive positive).
-// threads = 1: single-threaded. threads > 1: the pair loop runs on that many threads in fixed
-// chunks and each grain gathers its pairs' forces in pair order; every sum is done in the same
-// order as with one thread, so results are bit-identical for any thread count.
+// threads = 1: single-threaded. threads > 1: the pair loop runs on that many threads in chunks
+// of whole grains (the pairs whose second grain lies in a later chunk are evaluated first, so
+// that each grain still adds its pairs' terms in pair order); the ledger terms are gathered per
+// grain and summed over the grains in order, so results are bit-identical for any thread count.
 // Bit-reproducible.
 #include "jampack/contact/material.h"
 #include "jampack/core/packing.h"
