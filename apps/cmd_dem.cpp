@@ -41,6 +41,7 @@ struct DemCmdArgs {
   double stress_tolerance = 0.01;
   std::int64_t max_steps = 50000000;
   std::int64_t chunk = 200;
+  std::string load = "servo";    // servo | increments (stage 3)
   double checkpoint_every = 60;  // [s] wall; 0 = every chunk
   bool resume = false;
 };
@@ -60,6 +61,13 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   po.stress_tolerance = a.stress_tolerance;
   po.max_steps = a.max_steps;
   po.chunk = a.chunk;
+  if (a.load == "servo")
+    po.load = DemProtocolOptions::Load::kServo;
+  else if (a.load == "increments")
+    po.load = DemProtocolOptions::Load::kIncrements;
+  else
+    throw Error("--load must be servo or increments (got '" + a.load + "')");
+  po.servo_gain = a.dem.servo_gain;
   std::string why;
   if (!po.IsValid(&why)) throw Error(why);
   const Material mat = a.dem.OwnMaterial();
@@ -76,6 +84,7 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   opts["jam_pressure_pa"] = a.jam_pressure;
   opts["stress_tolerance"] = a.stress_tolerance;
   opts["chunk"] = a.chunk;
+  opts["load"] = a.load;
   opts["shear_modulus_pa"] = mat.shear_modulus;
   opts["poisson"] = mat.poisson;
   opts["density_kg_m3"] = mat.density;
@@ -249,6 +258,9 @@ void RunDemCommand(const DemCmdArgs& a) {
   js["dissipated"] = s.dissipated;
   js["stiffness_change"] = s.stiffness_change;
   js["box_work"] = s.box_work;
+  js["strain_rate"] = {s.strain_rate[0], s.strain_rate[1], s.strain_rate[2]};
+  js["stress_diagonal"] = {s.stress(0, 0), s.stress(1, 1), s.stress(2, 2)};
+  js["phi"] = state.packing.PackingFraction();
   js["box_m"] = {state.packing.box.Lengths()[0], state.packing.box.Lengths()[1], state.packing.box.Lengths()[2]};
   js["energy_error"] = s.energy_error;
   js["max_overlap"] = s.max_overlap;
@@ -305,7 +317,10 @@ void AddDemCommand(CLI::App& app) {
   c->add_option("--jam-pressure", a->jam_pressure, "--protocol: end of the isotropic compression [Pa] (default 0.1 x first target)");
   c->add_option("--stress-tol", a->stress_tolerance, "--protocol: relative tolerance on sigma_zz (default 0.01)");
   c->add_option("--max-steps", a->max_steps, "--protocol: step budget (default 5e7)");
-  c->add_option("--chunk", a->chunk, "--protocol: steps between servo updates (default 200)");
+  c->add_option("--chunk", a->chunk, "--protocol: steps between control updates and checkpoints (default 200)");
+  c->add_option("--load", a->load,
+                "--protocol: how sigma_zz reaches each target: servo (stress servo, default) or increments (secant "
+                "strain steps with relaxations)");
   c->add_option("--checkpoint-every", a->checkpoint_every, "--protocol: write DIR/checkpoint.jpk every S wall seconds (0 = every chunk; default 60)");
   c->add_flag("--resume", a->resume, "--protocol: continue from DIR/checkpoint.jpk (same result bit for bit)");
   c->callback([a] { RunDemCommand(*a); });

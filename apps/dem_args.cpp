@@ -17,6 +17,15 @@ void DemArgs::AddTo(CLI::App* c, bool with_material) {
                 "DEM: box strain rate [1/s] along x,y,z (true strain rate, negative = compression; affine remap)")
       ->delimiter(',')
       ->expected(3);
+  c->add_option("--servo-pressure", servo_pressure,
+                "DEM: hold the pressure p [Pa] (> 0, compressive positive) by isotropic box strain");
+  c->add_option("--servo-stress", servo_stress,
+                "DEM: hold sigma_xx,sigma_yy,sigma_zz [Pa] (> 0; 0 = that axis not held, follows --strain-rate)")
+      ->delimiter(',')
+      ->expected(3);
+  c->add_option("--servo-rate", servo_rate, "DEM: largest strain rate of the servo [1/s] (> 0, required with a servo)");
+  c->add_option("--servo-gain", servo_gain,
+                "DEM: servo strain rate per unit relative stress error [1/s] (default 10 x --servo-rate)");
   c->add_option("--lever", lever, "DEM: torque lever arm: lammps (R - delta/2, default) or radius (R)");
   c->add_option("--skin", skin, "DEM: neighbour-list skin [m] (default 0.2 x mean radius)");
   c->add_option("--friction", friction, "DEM: Coulomb friction coefficient mu (default 0)");
@@ -52,6 +61,15 @@ DemOptions DemArgs::Options() const {
     if (strain_rate.size() != 3) throw Error("--strain-rate needs three values x,y,z [1/s]");
     o.strain_rate = Vec3(strain_rate[0], strain_rate[1], strain_rate[2]);
   }
+  o.servo.pressure = servo_pressure;
+  if (!servo_stress.empty()) {
+    if (servo_stress.size() != 3) throw Error("--servo-stress needs three values x,y,z [Pa]");
+    o.servo.stress = Vec3(servo_stress[0], servo_stress[1], servo_stress[2]);
+  }
+  o.servo.max_rate = servo_rate;
+  o.servo.gain = servo_gain;
+  if (o.servo.Active() && !(servo_rate > 0.0))
+    throw Error("--servo-rate [1/s] (> 0) is required with --servo-pressure or --servo-stress");
   o.skin = skin;
   o.allow_unstable = force;
   o.threads = threads;
@@ -79,6 +97,10 @@ nlohmann::json DemArgs::ToJson() const {
           {"tangential_damping", tangential_damping},
           {"global_damping", global_damping},
           {"strain_rate", strain_rate},
+          {"servo_pressure", servo_pressure},
+          {"servo_stress", servo_stress},
+          {"servo_rate", servo_rate},
+          {"servo_gain", servo_gain},
           {"lever", lever},
           {"skin", skin},
           {"friction", friction},

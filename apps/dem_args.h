@@ -20,6 +20,10 @@ struct DemArgs {
   double tangential_damping = 0.0;
   double global_damping = 0.0;      // [1/s]
   std::vector<double> strain_rate;  // [1/s] diagonal box strain rate x,y,z (empty = none)
+  double servo_pressure = 0.0;      // [Pa] hold p (0 = off)
+  std::vector<double> servo_stress; // [Pa] hold sigma_xx,yy,zz (0 = axis not held; empty = none)
+  double servo_rate = 0.0;          // [1/s] largest |strain rate| of the servo
+  double servo_gain = 0.0;          // [1/s] per unit relative error (0 = 10 x servo_rate)
   std::string lever = "lammps";     // lammps | radius
   double skin = 0.0;                // [m], 0 = 0.2 x mean radius
   double friction = 0.0;

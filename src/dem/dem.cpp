@@ -62,6 +62,23 @@ bool DemOptions::IsValid(std::string* why) const {
     s << "dem: strain rate must be finite (got " << strain_rate.transpose() << " 1/s)";
   else if (output_every < 0)
     s << "dem: output interval must be >= 0 steps (got " << output_every << ")";
+  else if (!std::isfinite(servo.pressure) || servo.pressure < 0.0)
+    s << "dem: servo target pressure must be > 0 Pa (compressive stress is positive; 0 = off) (got "
+      << servo.pressure << " Pa)";
+  else if (!servo.stress.allFinite() || (servo.stress.array() < 0.0).any())
+    s << "dem: servo target stresses must be > 0 Pa (compressive stress is positive; 0 = axis not held) (got "
+      << servo.stress.transpose() << " Pa)";
+  else if (servo.pressure > 0.0 && (servo.stress.array() > 0.0).any())
+    s << "dem: give the servo either a target pressure or target stresses, not both";
+  else if (servo.Active() && (!std::isfinite(servo.max_rate) || !(servo.max_rate > 0.0)))
+    s << "dem: the servo needs a maximum strain rate > 0 1/s (got " << servo.max_rate << ")";
+  else if (!std::isfinite(servo.gain) || servo.gain < 0.0)
+    s << "dem: servo gain must be finite and >= 0 1/s (0 = 10 x the maximum rate) (got " << servo.gain << ")";
+  else if (servo.pressure > 0.0 && !strain_rate.isZero(0.0))
+    s << "dem: a pressure servo sets all three strain rates: give no strain rate with it";
+  else if (((servo.stress.array() > 0.0) && (strain_rate.array() != 0.0)).any())
+    s << "dem: an axis held by the servo cannot also have a strain rate (got strain rate "
+      << strain_rate.transpose() << " 1/s, servo stresses " << servo.stress.transpose() << " Pa)";
   else
     return true;
   if (why) *why = s.str();
@@ -198,6 +215,8 @@ class Engine {
         alpha_ = -2.0 * std::sqrt(5.0 / 6.0) * le / std::sqrt(le * le + kPi * kPi);
       }
     }
+    rate_ = o.strain_rate;
+    moving_ = o.servo.Active() || !o.strain_rate.isZero(0.0);
     double skin = o.skin;
     if (skin == 0.0) skin = 0.2 * st.packing.MeanRadius();
     list_ = VerletList(skin);
@@ -240,6 +259,38 @@ class Engine {
     Forces(/*update=*/false);
     Observe();
     initial_energy_ = Kinetic() + led_.elastic_normal + led_.elastic_tangential;
+    Servo();
+  }
+
+  // Stress diagonal [Pa] of the last Forces(): virial of the stored pair forces (the operations
+  // of Observe(), so the same bits as DemSummary::stress) plus the kinetic part.
+  Vec3 StressDiagonal() const {
+    Vec3 s = Vec3::Zero();
+    for (const PairState& hs : hist_) {
+      if (!hs.touching) continue;
+      const Vec3& d = hs.d;
+      const double r = std::sqrt(d.squaredNorm());
+      const Vec3 f = hs.fn * (d / r) + hs.ft;
+      for (int k = 0; k < 3; ++k) s[k] += f[k] * d[k];
+    }
+    for (std::size_t i = 0; i < n_; ++i)
+      for (int k = 0; k < 3; ++k) s[k] += mass_[i] * st_.velocity[i][k] * st_.velocity[i][k];
+    return s / box_.Volume();
+  }
+
+  // The servo's strain rate for the next step from the current stress (no-op when inactive).
+  void Servo() {
+    const DemServo& sv = o_.servo;
+    if (!sv.Active()) return;
+    const Vec3 s = StressDiagonal();
+    const double g = sv.Gain(), m = sv.max_rate;
+    if (sv.pressure > 0.0) {
+      const double p = (s[0] + s[1] + s[2]) / 3.0;
+      rate_ = Vec3::Constant(std::clamp(g * (p - sv.pressure) / sv.pressure, -m, m));
+      return;
+    }
+    for (int k = 0; k < 3; ++k)
+      if (sv.stress[k] > 0.0) rate_[k] = std::clamp(g * (s[k] - sv.stress[k]) / sv.stress[k], -m, m);
   }
 
   void BuildPairConsts() {
@@ -300,7 +351,7 @@ class Engine {
   // operations in the same pair order: the same bits); only the running max overlap and, with
   // a strain rate, the elastic virial diagonal (box work) are kept per step.
   void Forces(bool update) {
-    const bool strained = !o_.strain_rate.isZero(0.0);
+    const bool strained = moving_;
     if (strained) led_.elastic_virial.setZero();
     if (team_.size() <= 1) {
       for (std::size_t i = 0; i < n_; ++i) {
@@ -581,10 +632,10 @@ class Engine {
     std::vector<Vec3>& v = st_.velocity;
     std::vector<Vec3>& w = st_.angular_velocity;
     std::vector<Vec3>& th = st_.rotation;
-    const bool strained = !o_.strain_rate.isZero(0.0);
+    const bool strained = moving_;
     Vec3 f = Vec3::Ones();
     if (strained) {
-      for (int k = 0; k < 3; ++k) f[k] = std::exp(o_.strain_rate[k] * dt_);
+      for (int k = 0; k < 3; ++k) f[k] = std::exp(rate_[k] * dt_);
       const Vec3 L0 = box_.Lengths();
       box_ = Box::Orthorhombic(L0[0] * f[0], L0[1] * f[1], L0[2] * f[2]);
       st_.packing.box = box_;
@@ -664,6 +715,8 @@ class Engine {
   Box box_;
   const std::size_t n_;
   double e_star_ = 0.0, g_star_ = 0.0, alpha_ = 0.0, dt_ = 0.0;
+  Vec3 rate_ = Vec3::Zero();  // box strain rate of the next step [1/s] (strain_rate, or the servo's)
+  bool moving_ = false;       // the box can move in this run (strain rate or servo)
   std::vector<double> mass_, inertia_;
   std::vector<double> half_mass_, half_inertia_;  // (dt/2)/m, (dt/2)/I
   std::vector<PairConst> pc_;                     // aligned with list_.pairs()
@@ -728,10 +781,14 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   sum.termination = Termination::kConverged;
   const std::int64_t report_every =
       options.output_every > 0 ? options.output_every : std::max<std::int64_t>(1, options.steps / 100);
+  sum.strain_rate = eng.rate_;
   std::int64_t step = 0;
   while (step < options.steps) {
+    const Vec3 rate = eng.rate_;
     eng.Step();
+    eng.Servo();
     ++step;
+    sum.strain_rate = rate;
     max_overlap = std::max(max_overlap, eng.led_.max_overlap);
     const double ke = eng.Kinetic();
     if (!std::isfinite(ke)) {
@@ -795,6 +852,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   j["termination"] = TerminationName(sum.termination);
   j["kinetic"] = sum.kinetic;
   j["pressure"] = sum.pressure;
+  j["strain_rate"] = {sum.strain_rate[0], sum.strain_rate[1], sum.strain_rate[2]};
   if (!work.meta.is_object()) work.meta = nlohmann::json::object();
   work.meta["dem"] = j;
   state = std::move(work);

@@ -39,6 +39,10 @@ bool DemProtocolOptions::IsValid(std::string* why) const {
     s << "dem protocol: kinetic tolerance must be > 0 (got " << kinetic_tolerance << ")";
   else if (chunk < 1) s << "dem protocol: chunk must be >= 1 step (got " << chunk << ")";
   else if (max_steps < 1) s << "dem protocol: step budget must be >= 1 (got " << max_steps << ")";
+  else if (!std::isfinite(servo_gain) || servo_gain < 0.0)
+    s << "dem protocol: servo gain must be finite and >= 0 1/s (got " << servo_gain << ")";
+  else if (dem.servo.Active() || !dem.strain_rate.isZero(0.0))
+    s << "dem protocol: the protocol sets the box control itself (give no strain rate or servo target)";
   else {
     for (std::size_t k = 0; k < target_sigma_zz.size(); ++k) {
       const double t = target_sigma_zz[k];
@@ -150,7 +154,16 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
       sum.message = "step budget of " + std::to_string(options.max_steps) + " exhausted in stage " + kStageNames[stage];
       break;
     }
-    // This chunk: apply the increment (strain phase) or hold the box (relax phase).
+    // This chunk: apply the increment (strain phase), hold the box (relax phase) or, in stage
+    // 3 with the servo, hold sigma_zz at the target.
+    const bool servo = stage == 2 && options.load == DemProtocolOptions::Load::kServo;
+    dem.servo = DemServo{};
+    if (servo) {
+      dem.servo.stress = Vec3(0, 0, options.target_sigma_zz[target]);
+      dem.servo.max_rate = rate;
+      dem.servo.gain = options.servo_gain;
+      phase = "servo";
+    }
     Vec3 sr = Vec3::Zero();
     std::int64_t chunk = options.chunk;
     if (phase == "strain") {
@@ -165,6 +178,7 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     }
     dem.strain_rate = sr;
     dem.steps = chunk;
+    const double lz_before = state.packing.box.Lengths()[2];
     const DemSummary s = RunDem(dem, material, state);
     steps += s.steps;
     if (s.termination == Termination::kFailure) {
@@ -174,7 +188,14 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     }
     const double p = s.pressure, szz = s.stress(2, 2);
     const double elastic = s.elastic_normal + s.elastic_tangential;
-    if (phase == "strain") {
+    if (servo) {
+      strain_z += std::log(state.packing.box.Lengths()[2] / lz_before);
+      const bool settled = elastic > 0.0 && s.kinetic <= options.kinetic_tolerance * elastic;
+      if (settled && std::fabs(szz / options.target_sigma_zz[target] - 1.0) <= options.stress_tolerance) {
+        row_of("target", int(target), s);
+        if (++target == options.target_sigma_zz.size()) stage = 3;
+      }
+    } else if (phase == "strain") {
       if (std::fabs(remaining) <= 0.0) {
         phase = "relax";
         relax_chunks = 0;

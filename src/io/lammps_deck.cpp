@@ -48,6 +48,8 @@ std::string LammpsPairCoeff(const DemOptions& o, const Material& m) {
   if (!o.strain_rate.isZero(0.0))
     throw Error("lammps deck: a box strain rate is not written to the deck (fix deform remaps at a different point "
                 "of the step, so the runs would not agree)");
+  if (o.servo.Active())
+    throw Error("lammps deck: the stress servo has no equivalent in the deck (LAMMPS's barostats are not this servo)");
   if (o.global_damping != 0.0)
     throw Error("lammps deck: global damping has no equivalent in the deck (LAMMPS fix viscous is per type, not -gamma m v)");
   if (o.lever_arm != DemOptions::LeverArm::kLammps)

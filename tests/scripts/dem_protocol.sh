@@ -7,7 +7,8 @@
 #    and the frictionless 6, counting rattlers as zero) and the unjammed one carries no load;
 #  - killing the run (SIGKILL) and resuming from its checkpoint gives the same final packing bit
 #    for bit (every chunk starts from a state that round-trips exactly);
-#  - bad input: one error line, non-zero exit.
+#  - the stress servo (`dem --servo-stress`) holds sigma_zz; --load increments also meets the targets;
+#  - bad input (a servo target of the wrong sign, no servo rate, ...): one error line, non-zero exit.
 # Usage: dem_protocol.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
@@ -123,6 +124,38 @@ assert abs(j["energy_error"]) < 1e-6 * (j["initial_energy"] + j["box_work"]), j[
 print("ok   dem --strain-rate: Lz = %.9g m as exp(rate t), box work %.4g J, energy error %.2g J" % (
     j["box_m"][2], j["box_work"], j["energy_error"]))
 PY
+# stress servo from the command line: sigma_zz of the last target state driven to 2 MPa with x, y
+# fixed; the summary's stress (virial + kinetic) ends within 0.1 % and the box still.
+"$JAMPACK" -q dem a/target-01.jpk --steps 30000 --servo-stress 0,0,2e6 --servo-rate 200 --global-damping 5e5 \
+  --restitution 0.7 --friction 0.3 --json -o held.jpk > held.json || fail "dem --servo-stress exited $?"
+$PY - a/target-01.jpk held.json <<'PY' || fail "dem --servo-stress"
+import json, sys
+box = [float.fromhex(v) for v in next(l for l in open(sys.argv[1]) if l.startswith("box ")).split()[1:]]
+j = json.load(open(sys.argv[2]))
+szz = j["stress_diagonal"][2]
+assert abs(szz / 2e6 - 1) < 1e-3, szz
+assert j["box_m"][0] == box[0] and j["box_m"][1] == box[4], "x, y changed"
+assert abs(j["strain_rate"][2]) < 2.0, j["strain_rate"]
+assert abs(j["energy_error"]) < 1e-5 * (j["initial_energy"] + j["box_work"]), j["energy_error"]
+print("ok   dem --servo-stress: sigma_zz = %.6g Pa (target 2e6), phi %.5f, final rate %.3g 1/s" % (
+    szz, j["phi"], j["strain_rate"][2]))
+PY
+expect_failure servo_wrong_sign out5.jpk "servo target pressure must be > 0" dem a/target-01.jpk --servo-pressure -1e5 --servo-rate 10 -o out5.jpk
+expect_failure servo_no_rate out6.jpk "--servo-rate" dem a/target-01.jpk --servo-stress 0,0,1e6 -o out6.jpk
+expect_failure deck_servo deck "servo" convert a/target-01.jpk --to lammps --servo-pressure 1e6 --servo-rate 10 -o deck
+# the older stage-3 path (secant strain increments + relaxations) meets the targets too
+"$JAMPACK" -q "${ARGS[@]}" --load increments -o inc || fail "protocol --load increments exited $?"
+$PY - inc <<'PY' || fail "protocol --load increments"
+import csv, sys
+rows = [r for r in csv.reader(l for l in open(sys.argv[1] + "/dem.csv") if not l.startswith("#"))]
+c = {name.split(" ")[0]: k for k, name in enumerate(rows[0])}
+rows = rows[1:]
+assert [r[0] for r in rows] == ["jammed", "unjammed", "target", "target"]
+for r in rows[2:]:
+    assert abs(float(r[c["sigma_zz"]]) / float(r[c["target_sigma_zz"]]) - 1) <= 0.01
+print("ok   --load increments: targets met, sigma_zz %s Pa" % [round(float(r[c["sigma_zz"]])) for r in rows[2:]])
+PY
+expect_failure bad_load bad5 "--load" dem --protocol paper --n 50 --stress 1e5 --load pid -o bad5
 expect_failure deck_strain_rate deck "strain rate" convert a/target-01.jpk --to lammps --strain-rate 0,0,-50 -o deck
 # a time step above the stability bound is refused unless --force (then it runs)
 expect_failure unstable_dt out1.jpk "--force" dem a/target-01.jpk --steps 10 --dt 1e-7 -o out1.jpk

@@ -262,6 +262,81 @@ TEST(Dem, StrainRateWorkClosesTheEnergyBalance) {
   }
 }
 
+// Stress servo: a jammed frictional packing is driven to a target sigma_zz (twice the start's)
+// with x and y fixed, and to a target pressure (half the start's) by isotropic strain. Each
+// ends within 1e-3 of its target with the box still moving at < 1 % of the servo's largest
+// rate; untouched axes keep their length bit for bit, and the isotropic servo keeps the cube a
+// cube bit for bit (the same factor on every axis).
+TEST(Dem, ServoHoldsSigmaZzAndPressure) {
+  const Material mat = Glass(0.3);
+  const State start = Dense(4, 0.645, 0.0);
+  DemOptions o;
+  o.restitution = 0.5;
+  o.time_step = 0.1 * RayleighTime(mat, 0.95 * kR);
+  o.global_damping = 1.0 / (200.0 * o.time_step);
+  o.steps = 0;
+  State probe = start;
+  const DemSummary s0 = RunDem(o, mat, probe);
+  ASSERT_GT(s0.stress(2, 2), 1e4);
+  const Vec3 L0 = start.packing.box.Lengths();
+  o.servo.max_rate = 2e-6 / o.time_step;  // 2e-6 strain per step at most
+  o.steps = 30000;
+  {
+    State st = start;
+    o.servo.stress = Vec3(0, 0, 2.0 * s0.stress(2, 2));
+    const DemSummary s = RunDem(o, mat, st);
+    std::printf("  sigma_zz %.6g -> %.6g Pa (target %.6g), rate %.3g 1/s, E_kin/E_el %.2e\n", s0.stress(2, 2),
+                s.stress(2, 2), o.servo.stress.z(), s.strain_rate.z(), s.kinetic / s.elastic_normal);
+    ASSERT_EQ(s.termination, Termination::kConverged);
+    EXPECT_NEAR(s.stress(2, 2) / o.servo.stress.z(), 1.0, 1e-3);
+    EXPECT_LT(std::fabs(s.strain_rate.z()), 0.01 * o.servo.max_rate);
+    const Vec3 L = st.packing.box.Lengths();
+    EXPECT_EQ(L.x(), L0.x());
+    EXPECT_EQ(L.y(), L0.y());
+    EXPECT_LT(L.z(), L0.z());
+    EXPECT_GT(s.stress(2, 2), s.stress(0, 0));  // uniaxial loading: sigma_zz the largest
+  }
+  {
+    State st = start;
+    o.servo.stress = Vec3::Zero();
+    o.servo.pressure = 0.5 * s0.pressure;
+    const DemSummary s = RunDem(o, mat, st);
+    std::printf("  p %.6g -> %.6g Pa (target %.6g), rate %.3g 1/s\n", s0.pressure, s.pressure, o.servo.pressure,
+                s.strain_rate.x());
+    ASSERT_EQ(s.termination, Termination::kConverged);
+    EXPECT_NEAR(s.pressure / o.servo.pressure, 1.0, 1e-3);
+    EXPECT_LT(std::fabs(s.strain_rate.x()), 0.01 * o.servo.max_rate);
+    const Vec3 L = st.packing.box.Lengths();
+    EXPECT_GT(L.x(), L0.x());  // expanded
+    EXPECT_EQ(L.x(), L.y());
+    EXPECT_EQ(L.x(), L.z());
+  }
+}
+
+// With the servo moving the box the energy ledger still closes: the box work of a varying rate
+// (lever R, small dt: the O(dt^2) residual of StrainRateWorkClosesTheEnergyBalance).
+TEST(Dem, ServoWorkClosesTheEnergyBalance) {
+  const Material mat = Glass(0.3);
+  State st = Dense(3, 0.645, 0.05);
+  DemOptions o;
+  o.restitution = 0.7;
+  o.tangential_damping = 1.0;
+  o.lever_arm = DemOptions::LeverArm::kRadius;
+  o.time_step = 0.005 * RayleighTime(mat, 0.95 * kR);
+  o.steps = 0;
+  State probe = st;
+  const double szz = RunDem(o, mat, probe).stress(2, 2);
+  o.steps = 8000;
+  o.servo.stress = Vec3(0, 0, 1.5 * szz);
+  o.servo.max_rate = 0.02 / (o.steps * o.time_step);  // at most 2 % strain over the run
+  const DemSummary s = RunDem(o, mat, st);
+  std::printf("  %s; box work %.4e J, relative error %.3e\n", s.BriefReport().c_str(), s.box_work,
+              s.energy_error / (s.initial_energy + s.box_work));
+  ASSERT_EQ(s.termination, Termination::kConverged);
+  EXPECT_GT(s.box_work, 0.05 * s.initial_energy);
+  EXPECT_LT(std::fabs(s.energy_error), 1e-6 * (s.initial_energy + s.box_work));
+}
+
 TEST(Dem, StopAndResumeIsBitForBit) {
   const Material mat = Glass(0.3);
   DemOptions o;
@@ -367,6 +442,17 @@ TEST(Dem, BadInput) {
   o = DemOptions{};
   o.global_damping = -1.0;
   ExpectThrowWith([&] { RunDem(o, mat, st); }, "global damping");
+  o = DemOptions{};
+  o.servo.pressure = -1e5;  // a servo target of the wrong sign
+  ExpectThrowWith([&] { RunDem(o, mat, st); }, "servo target pressure must be > 0");
+  o = DemOptions{};
+  o.servo.stress = Vec3(0, 0, -1e6);
+  ExpectThrowWith([&] { RunDem(o, mat, st); }, "servo target stresses must be > 0");
+  o.servo.stress = Vec3(0, 0, 1e6);
+  ExpectThrowWith([&] { RunDem(o, mat, st); }, "maximum strain rate");
+  o.servo.max_rate = 10.0;
+  o.strain_rate = Vec3(0, 0, -1.0);
+  ExpectThrowWith([&] { RunDem(o, mat, st); }, "cannot also have a strain rate");
   o = DemOptions{};
   o.time_step = -1.0;
   ExpectThrowWith([&] { RunDem(o, mat, st); }, "time step");

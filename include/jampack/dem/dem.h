@@ -89,6 +89,14 @@
 //       = initial + box_work.
 //   The affine part of the relative velocity at a contact neither loads the tangential spring
 //   nor is damped (as in LAMMPS); for isotropic strain it is purely normal.
+// Stress servo (DemOptions::servo, the box control that holds a stress): every step, after the
+//   forces, the stress diagonal sigma_aa (virial + kinetic, compressive positive: exactly what
+//   DemSummary::stress reports) sets the strain rate of the next step on each held axis a:
+//     rate_a = clamp(gain (sigma_aa - target_a) / target_a, -max_rate, max_rate)
+//   (below the target -> negative rate -> compression). servo.pressure > 0 holds p = tr(sigma)/3
+//   with one isotropic rate instead. Axes not held follow strain_rate. The box work and the
+//   energy balance above hold unchanged (the rate simply varies from step to step). A resumed
+//   run recomputes the first rate from the resumed state's stress: the same one.
 // Pressure: p = tr(sigma)/3, sigma = (1/V) [sum_contacts f (x) d + sum_i m v (x) v]
 //   (f: total force on i from j, d = x_i - x_j(image); compressive positive).
 // threads = 1: single-threaded. threads > 1: the pair loop runs on that many threads in fixed
@@ -135,6 +143,17 @@ struct DemFrame {
   std::size_t sliding_contacts = 0;   // contacts at the Coulomb cap
 };
 
+// Stress-controlled box (see "Stress servo" above). Inactive unless pressure > 0 or some
+// stress component > 0.
+struct DemServo {
+  double pressure = 0.0;        // target p [Pa] (> 0 holds p by isotropic strain; 0 = off)
+  Vec3 stress = Vec3::Zero();   // targets of sigma_xx, sigma_yy, sigma_zz [Pa] (> 0 holds that axis; 0 = off)
+  double max_rate = 0.0;        // largest |strain rate| [1/s] (> 0 when the servo is active)
+  double gain = 0.0;            // strain rate per unit relative stress error [1/s]; 0 = 10 max_rate
+  bool Active() const { return pressure > 0.0 || (stress.array() > 0.0).any(); }
+  double Gain() const { return gain > 0.0 ? gain : 10.0 * max_rate; }
+};
+
 struct DemOptions {
   double time_step = 0.0;           // dt [s]; 0 = automatic (see above)
   double time_step_fraction = 0.1;  // automatic dt as a fraction of dt_R, in (0, 0.3]
@@ -146,6 +165,7 @@ struct DemOptions {
   double tangential_damping = 0.0;  // x_t >= 0: c_t = x_t c_n (LAMMPS pair_coeff gamma_t)
   double global_damping = 0.0;      // gamma [1/s] >= 0: F -= gamma m v, T -= gamma I w
   Vec3 strain_rate = Vec3::Zero();  // diagonal box strain rate [1/s] (negative = compression; see above)
+  DemServo servo;                   // stress-controlled box on top of strain_rate (off by default)
   enum class LeverArm { kLammps, kRadius };
   LeverArm lever_arm = LeverArm::kLammps;  // torque lever R - delta/2 (LAMMPS) or R
   double skin = 0.0;                // Verlet skin [m]; 0 = 0.2 x mean radius
@@ -175,7 +195,8 @@ struct DemSummary {
   double elastic_tangential = 0.0; // final Mindlin spring energy sum |h|^2/(2 k_t) [J]
   double dissipated = 0.0;         // damping + slip work during the run [J]
   double stiffness_change = 0.0;   // Mindlin spring energy from k_t changes (see above) [J]
-  double box_work = 0.0;           // work done by the box (strain_rate) on the grains [J]
+  double box_work = 0.0;           // work done by the box (strain_rate, servo) on the grains [J]
+  Vec3 strain_rate = Vec3::Zero(); // box strain rate of the last step [1/s] (the servo's, when active)
   double energy_error = 0.0;       // kinetic + elastic + dissipated - stiffness_change - initial - box_work [J]
   double max_overlap = 0.0;        // max over the run of delta / ((R_i + R_j)/2)
   std::size_t contacts = 0;        // touching pairs at the end

@@ -14,10 +14,15 @@
 //               p >= jam_pressure ("jammed").
 //   2 expand    isotropic increments +strain_increment / 4 until the settled p <= unjam_fraction
 //               x jam_pressure ("unjammed": just below phi_c).
-//   3 load      for each target sigma_zz (increasing), increments along z only: the first
-//               -strain_increment / 4, then the secant step from the last two settled
-//               (strain, sigma_zz) points, clamped to +-strain_increment, until
-//               |sigma_zz / target - 1| <= stress_tolerance ("target").
+//   3 load      for each target sigma_zz (increasing), along z only (x and y fixed), until the
+//               settled |sigma_zz / target - 1| <= stress_tolerance ("target"):
+//               kServo (default): the stress servo of dem.h (DemServo, sigma_zz held at the
+//                 target, largest rate `rate`, gain servo_gain) runs chunk after chunk; the
+//                 target is reached when the kinetic energy is below kinetic_tolerance x the
+//                 elastic energy and sigma_zz is within the tolerance.
+//               kIncrements: increments of strain, the first -strain_increment / 4, then the
+//                 secant step from the last two settled (strain, sigma_zz) points, clamped to
+//                 +-strain_increment, each followed by a relaxation.
 // Each increment is applied at the strain rate `rate` [1/s] (0 = strain_per_step / dt), in
 // chunks of `chunk` steps. Global damping (DemOptions::global_damping; 0 = 1 / (200 dt))
 // removes the kinetic energy during the relaxations.
@@ -46,6 +51,9 @@ struct DemProtocolOptions {
   double stress_tolerance = 0.01;   // relative, on sigma_zz at a target
   double kinetic_tolerance = 1e-4;  // settled when kinetic <= this x elastic energy
   std::int64_t chunk = 200;         // steps between control updates (>= 1)
+  enum class Load { kServo, kIncrements };
+  Load load = Load::kServo;         // how stage 3 reaches each target (see above)
+  double servo_gain = 0.0;          // [1/s] DemServo::gain in stage 3; 0 = 10 x rate
   std::int64_t max_steps = 50000000;  // budget over the whole protocol
   bool IsValid(std::string* why) const;
 };
