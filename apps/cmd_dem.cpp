@@ -201,9 +201,9 @@ void RunPaperProtocol(const DemCmdArgs& a) {
 }
 
 // One frame of a LAMMPS text dump; the columns OVITO maps by name (id, x y z, radius, ...).
-void AppendFrame(std::ostringstream& out, const DemFrame& f, const Box& box, const std::vector<double>& radius) {
+void AppendFrame(std::ostringstream& out, const DemFrame& f, const std::vector<double>& radius) {
   const std::size_t n = f.position->size();
-  const Vec3 L = box.Lengths();
+  const Vec3 L = f.box.Lengths();
   out << "ITEM: TIMESTEP\n" << f.step << "\nITEM: NUMBER OF ATOMS\n" << n << "\nITEM: BOX BOUNDS pp pp pp\n";
   char buf[512];
   for (int k = 0; k < 3; ++k) {
@@ -232,12 +232,11 @@ void RunDemCommand(const DemCmdArgs& a) {
   if (a.dump_every > 0 && a.dump.empty()) throw Error("--dump-every needs --dump FILE");
   State state = ReadAnyState(a.input);
   std::ostringstream dump;
-  const Box box = state.packing.box;
   const std::vector<double> radii = state.packing.radius;
   if (!a.dump.empty()) {
     o.output_every = a.dump_every;
     o.on_frame = [&](const DemFrame& f) {
-      AppendFrame(dump, f, box, radii);
+      AppendFrame(dump, f, radii);
       return true;
     };
   }

@@ -695,6 +695,7 @@ class Engine {
     DemFrame f;
     f.step = step;
     f.time = double(step) * dt_;
+    f.box = box_;
     f.position = &st_.packing.position;
     f.velocity = &st_.velocity;
     f.angular_velocity = &st_.angular_velocity;

@@ -45,13 +45,11 @@ std::string LammpsPairCoeff(const DemOptions& o, const Material& m) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("lammps deck: " + why);
   if (!m.IsValid(&why)) throw Error("lammps deck: " + why);
-  if (!o.strain_rate.isZero(0.0))
-    throw Error("lammps deck: a box strain rate is not written to the deck (fix deform remaps at a different point "
-                "of the step, so the runs would not agree)");
+  if (o.global_damping != 0.0)
+    throw Error("lammps deck: global damping has no exact equivalent in the deck (LAMMPS 2021's fix langevin omega yes "
+                "damps the spin with (10/3) I / damp, fix viscous is per type, not -gamma m v)");
   if (o.servo.Active())
     throw Error("lammps deck: the stress servo has no equivalent in the deck (LAMMPS's barostats are not this servo)");
-  if (o.global_damping != 0.0)
-    throw Error("lammps deck: global damping has no equivalent in the deck (LAMMPS fix viscous is per type, not -gamma m v)");
   if (o.lever_arm != DemOptions::LeverArm::kLammps)
     throw Error("lammps deck: LAMMPS's torque lever is R - delta/2 (lever_arm kLammps, CLI --lever lammps)");
   std::string damp_coeff, damping;
@@ -106,8 +104,16 @@ LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const M
         << "neigh_modify delay 0 every 1 check yes\n"
         << "pair_style granular\n"
         << pair << "\n"
-        << "fix 1 all nve/sphere\n"
-        << "timestep " << G17(dt) << "\n"
+        << "fix 1 all nve/sphere\n";
+    if (o.global_damping > 0.0)  // -m v / damp, -I w / damp; at T = 0 the random force is zero
+      out << "fix 2 all langevin 0.0 0.0 " << G17(1.0 / o.global_damping) << " 1 omega yes\n";
+    if (!o.strain_rate.isZero(0.0)) {
+      out << "fix 3 all deform 1";
+      for (int k = 0; k < 3; ++k)
+        if (o.strain_rate[k] != 0.0) out << " " << "xyz"[k] << " trate " << G17(o.strain_rate[k]);
+      out << " remap x\n";
+    }
+    out << "timestep " << G17(dt) << "\n"
         << "thermo " << every << "\n"
         << "dump 1 all custom " << every << " " << files.dump
         << " id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz radius\n"

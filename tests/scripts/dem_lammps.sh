@@ -4,7 +4,8 @@
 # fix nve/sphere; io/lammps_deck.h). Dumps compared frame by frame (tests/support/compare_dumps.py):
 #  - 2 grains, oblique approach with spin, mu = 0.3, e = 0.5, x_t = 1: loading, sliding,
 #    unloading and separation: positions, velocities, forces, spins, torques to 1e-8 relative;
-#  - 3 grains in a row-ish cluster, mu = 0.3: the same;
+#  - 3 grains in a row-ish cluster, mu = 0.3: the same; and under box strain (fix deform):
+#    box lengths to 1e-12, grains to 2e-4 (the step order differs: io/lammps_deck.h);
 #  - a dense frictional packing (N = 100, generate --pressure 1e6 + random velocities 0.1 m/s):
 #    1e-6 over the first 300 steps; the growth after that is printed, not checked.
 # Skips (exit 0, loud message) only if lmp is missing.
@@ -81,6 +82,14 @@ Velocities
 3 0.0 0.06 0.0 100 0 0
 DATA
 run three three.data 1e-8 600 --steps 600 --dt 5e-9 --restitution 0.8 --friction 0.3
+# The same under box strain (fix deform trate ... remap x in the deck): the box lengths agree to
+# round-off; the grains to O(rate dt) = 2.5e-6 relative per step (LAMMPS remaps at the end of the
+# step, jampack after the drift: io/lammps_deck.h; measured 4e-5).
+run three_strain three.data 2e-4 600 --steps 600 --dt 5e-9 --restitution 0.8 --friction 0.3 --strain-rate -300,0,-500
+tail -n 1 three_strain.cmp | "$PY" -c "
+import json, sys
+r = json.load(sys.stdin)
+sys.exit(0 if r['box'] <= 1e-12 else 1)" || fail "three_strain: box lengths differ from LAMMPS's"
 
 # Dense frictional packing: N = 100 at p = 1e6 Pa, then random velocities.
 if "$JAMPACK" -q generate --n 100 --seed 7 --pressure 1e6 -o dense0.jpk > /dev/null; then

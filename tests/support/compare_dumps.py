@@ -3,7 +3,8 @@ jampack convert --to lammps). Columns: id x y z vx vy vz fx fy fz omegax omegay 
 Usage: compare_dumps.py OURS LAMMPS [--upto STEP]
 Prints one line per quantity group: the largest relative difference over all frames (and the
 step where it occurs). Relative differences: positions as |dx| (minimum image) / radius-free
-scale = max |displacement from frame 0| over the run (so 1e-8 means 1e-8 of the motion), other
+scale = max |displacement from frame 0| over the run (so 1e-8 means 1e-8 of the motion; positions
+are taken from the box's lower corner, which a deforming LAMMPS box moves), other
 columns as |a - b| / max |b| over that frame and column group. Prints JSON on the last line."""
 import json, sys
 import numpy as np
@@ -15,9 +16,13 @@ def read(path):
     while k < len(lines):
         if lines[k].startswith('ITEM: TIMESTEP'):
             step = int(lines[k + 1]); n = int(lines[k + 3])
-            L = np.array([float(lines[k + 5 + d].split()[1]) - float(lines[k + 5 + d].split()[0]) for d in range(3)])
+            lo = np.array([float(lines[k + 5 + d].split()[0]) for d in range(3)])
+            L = np.array([float(lines[k + 5 + d].split()[1]) for d in range(3)]) - lo
             rows = np.array([[float(v) for v in lines[k + 9 + i].split()] for i in range(n)])
             rows = rows[np.argsort(rows[:, 0])]
+            # positions from the box's lower corner: LAMMPS's fix deform keeps the centre
+            # fixed, jampack the origin (the same packing, shifted)
+            rows[:, 1:4] -= lo
             frames[step] = (L, rows)
             k += 9 + n
         else:
@@ -45,7 +50,7 @@ for s in steps:
     for g, (c0, c1) in groups.items():
         da = ra[:, c0:c1] - rb[:, c0:c1]
         if g == 'x':
-            da -= L * np.round(da / L)
+            da -= b[s][0] * np.round(da / b[s][0])
             scale = disp
         else:
             scale = np.abs(rb[:, c0:c1]).max()
@@ -54,6 +59,8 @@ for s in steps:
         rel = np.abs(da).max() / scale
         if rel > worst[g][0]:
             worst[g] = (rel, s)
+box = max(float(np.abs(a[s][0] / b[s][0] - 1).max()) for s in steps)  # box lengths (a deforming box)
 for g, (r, s) in worst.items():
     print(f"{g:7s} max relative difference {r:.3e} (step {s})")
-print(json.dumps({g: r for g, (r, s) in worst.items()} | {"frames": len(steps), "displacement": disp}))
+print(f"box     max relative difference {box:.3e}")
+print(json.dumps({g: r for g, (r, s) in worst.items()} | {"box": box, "frames": len(steps), "displacement": disp}))

@@ -132,6 +132,7 @@ double TsujiAlpha(double restitution);
 struct DemFrame {
   std::int64_t step = 0;              // steps done in this run
   double time = 0.0;                  // [s] since the start of the run
+  Box box;                            // the box at this step (changes with a strain rate or servo) [m]
   const std::vector<Vec3>* position;  // [m], wrapped into the box
   const std::vector<Vec3>* velocity;  // [m/s]
   const std::vector<Vec3>* angular_velocity;  // [rad/s]

@@ -15,8 +15,14 @@
 // E = 2 G (1 + nu) [Pa]; LAMMPS computes E* = E / (2 (1 - nu^2)), as contact/material.h.
 // Damping: e = 1: `damping velocity` with coefficient 0 (no damping); kTsujiLammps: `damping
 // tsuji` with e; kLogarithmic: `damping tsuji` with the e' of TsujiEquivalentRestitution(e).
-// Rolling and twisting: none (LAMMPS defaults). Not expressible (Error): global damping > 0,
-// lever_arm = kRadius (LAMMPS uses R - delta/2).
+// Rolling and twisting: none (LAMMPS defaults).
+// Box strain rate: `fix 3 all deform 1 x trate r_x ... remap x` (L = L0 exp(r t), the same box
+// lengths as RunDem to round-off). LAMMPS deforms about the box centre and at the end of the
+// step (after the second half kick), RunDem about the origin and after the drift: the packings
+// are the same up to a rigid shift, and the step order makes them differ by O(rate dt) relative
+// (measured 4e-5 for 3 grains at rate dt = 2.5e-6, tests/scripts/dem_lammps.sh).
+// Not expressible (Error): global damping > 0 (LAMMPS 2021's fix langevin damps the spin with
+// (10/3) I / damp), the stress servo, lever_arm = kRadius (LAMMPS uses R - delta/2).
 #include "jampack/contact/material.h"
 #include "jampack/core/packing.h"
 #include "jampack/dem/dem.h"
