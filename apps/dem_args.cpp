@@ -12,7 +12,9 @@ void DemArgs::AddTo(CLI::App* c, bool with_material) {
                 "DEM: logarithmic (physics.md, measured e = input) or lammps-tsuji (LAMMPS's polynomial in e)");
   c->add_option("--tangential-damping", tangential_damping,
                 "DEM: tangential damping coefficient / normal one (LAMMPS x_t, default 0)");
-  c->add_option("--global-damping", global_damping, "DEM: background damping gamma [1/s] (-gamma m v, -gamma I w)");
+  c->add_option("--global-damping", global_damping, "DEM: background damping gamma [1/s] (-gamma m v, -s gamma I w)");
+  c->add_option("--spin-damping-ratio", spin_damping_ratio,
+                "DEM: s of the global spin damping (default 1; 3.3333333333333335 = LAMMPS fix langevin omega yes)");
   c->add_option("--strain-rate", strain_rate,
                 "DEM: box strain rate [1/s] along x,y,z (true strain rate, negative = compression; affine remap)")
       ->delimiter(',')
@@ -57,6 +59,7 @@ DemOptions DemArgs::Options() const {
     throw Error("--lever must be lammps or radius (got '" + lever + "')");
   o.tangential_damping = tangential_damping;
   o.global_damping = global_damping;
+  o.spin_damping_ratio = spin_damping_ratio;
   if (!strain_rate.empty()) {
     if (strain_rate.size() != 3) throw Error("--strain-rate needs three values x,y,z [1/s]");
     o.strain_rate = Vec3(strain_rate[0], strain_rate[1], strain_rate[2]);
@@ -96,6 +99,7 @@ nlohmann::json DemArgs::ToJson() const {
           {"damping_model", damping},
           {"tangential_damping", tangential_damping},
           {"global_damping", global_damping},
+          {"spin_damping_ratio", spin_damping_ratio},
           {"strain_rate", strain_rate},
           {"servo_pressure", servo_pressure},
           {"servo_stress", servo_stress},

@@ -19,6 +19,7 @@ struct DemArgs {
   std::string damping = "logarithmic";  // logarithmic | lammps-tsuji
   double tangential_damping = 0.0;
   double global_damping = 0.0;      // [1/s]
+  double spin_damping_ratio = 1.0;  // spin / translational global damping (10/3 = LAMMPS fix langevin)
   std::vector<double> strain_rate;  // [1/s] diagonal box strain rate x,y,z (empty = none)
   double servo_pressure = 0.0;      // [Pa] hold p (0 = off)
   std::vector<double> servo_stress; // [Pa] hold sigma_xx,yy,zz (0 = axis not held; empty = none)

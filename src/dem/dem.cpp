@@ -56,6 +56,8 @@ bool DemOptions::IsValid(std::string* why) const {
     s << "dem: tangential damping ratio must be finite and >= 0 (got " << tangential_damping << ")";
   else if (!std::isfinite(global_damping) || global_damping < 0.0)
     s << "dem: global damping must be finite and >= 0 1/s (got " << global_damping << ")";
+  else if (!std::isfinite(spin_damping_ratio) || spin_damping_ratio < 0.0)
+    s << "dem: spin damping ratio must be finite and >= 0 (got " << spin_damping_ratio << ")";
   else if (!std::isfinite(skin) || skin < 0.0)
     s << "dem: skin must be finite and >= 0 m (0 = automatic) (got " << skin << ")";
   else if (!strain_rate.allFinite())
@@ -408,11 +410,11 @@ class Engine {
     const std::vector<Vec3>& w = st_.angular_velocity;
     const double dt = dt_;
     if (o_.global_damping > 0.0) {
-      const double g = o_.global_damping;
+      const double g = o_.global_damping, gw = o_.spin_damping_ratio * g;
       for (std::size_t i = 0; i < n_; ++i) {
         force_[i] -= g * mass_[i] * v[i];
-        torque_[i] -= g * inertia_[i] * w[i];
-        if (update) led_.dissipated += g * (mass_[i] * v[i].squaredNorm() + inertia_[i] * w[i].squaredNorm()) * dt;
+        torque_[i] -= gw * inertia_[i] * w[i];
+        if (update) led_.dissipated += (g * mass_[i] * v[i].squaredNorm() + gw * inertia_[i] * w[i].squaredNorm()) * dt;
       }
     }
   }

@@ -45,9 +45,10 @@ std::string LammpsPairCoeff(const DemOptions& o, const Material& m) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("lammps deck: " + why);
   if (!m.IsValid(&why)) throw Error("lammps deck: " + why);
-  if (o.global_damping != 0.0)
-    throw Error("lammps deck: global damping has no exact equivalent in the deck (LAMMPS 2021's fix langevin omega yes "
-                "damps the spin with (10/3) I / damp, fix viscous is per type, not -gamma m v)");
+  if (o.global_damping != 0.0 && std::fabs(o.spin_damping_ratio - kLammpsSpinDampingRatio) > 1e-9 * kLammpsSpinDampingRatio)
+    throw Error("lammps deck: global damping is written as fix langevin ... omega yes, which damps the spin with (10/3) I / "
+                "damp: it needs spin damping ratio 10/3 (--spin-damping-ratio 3.3333333333333335; got " +
+                G17(o.spin_damping_ratio) + ")");
   if (o.servo.Active())
     throw Error("lammps deck: the stress servo has no equivalent in the deck (LAMMPS's barostats are not this servo)");
   if (o.lever_arm != DemOptions::LeverArm::kLammps)
@@ -105,7 +106,7 @@ LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const M
         << "pair_style granular\n"
         << pair << "\n"
         << "fix 1 all nve/sphere\n";
-    if (o.global_damping > 0.0)  // -m v / damp, -I w / damp; at T = 0 the random force is zero
+    if (o.global_damping > 0.0)  // -m v / damp, -(10/3) I w / damp; at T = 0 the random force is zero
       out << "fix 2 all langevin 0.0 0.0 " << G17(1.0 / o.global_damping) << " 1 omega yes\n";
     if (!o.strain_rate.isZero(0.0)) {
       out << "fix 3 all deform 1";

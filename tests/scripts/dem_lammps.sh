@@ -5,7 +5,8 @@
 #  - 2 grains, oblique approach with spin, mu = 0.3, e = 0.5, x_t = 1: loading, sliding,
 #    unloading and separation: positions, velocities, forces, spins, torques to 1e-8 relative;
 #  - 3 grains in a row-ish cluster, mu = 0.3: the same; and under box strain (fix deform):
-#    box lengths to 1e-12, grains to 2e-4 (the step order differs: io/lammps_deck.h);
+#    box lengths to 1e-12, grains to 2e-4 (the step order differs: io/lammps_deck.h); with
+#    global damping (fix langevin at T = 0) to 1e-8;
 #  - a dense frictional packing (N = 100, generate --pressure 1e6 + random velocities 0.1 m/s):
 #    1e-6 over the first 300 steps; the growth after that is printed, not checked.
 # Skips (exit 0, loud message) only if lmp is missing.
@@ -86,6 +87,9 @@ run three three.data 1e-8 600 --steps 600 --dt 5e-9 --restitution 0.8 --friction
 # round-off; the grains to O(rate dt) = 2.5e-6 relative per step (LAMMPS remaps at the end of the
 # step, jampack after the drift: io/lammps_deck.h; measured 4e-5).
 run three_strain three.data 2e-4 600 --steps 600 --dt 5e-9 --restitution 0.8 --friction 0.3 --strain-rate -300,0,-500
+# Global damping (fix langevin at zero temperature, omega yes: spin damping ratio 10/3): to 1e-8.
+run three_damped three.data 1e-8 600 --steps 600 --dt 5e-9 --restitution 0.8 --friction 0.3 --global-damping 2e6 \
+  --spin-damping-ratio 3.3333333333333335
 tail -n 1 three_strain.cmp | "$PY" -c "
 import json, sys
 r = json.load(sys.stdin)

@@ -156,7 +156,7 @@ for r in rows[2:]:
 print("ok   --load increments: targets met, sigma_zz %s Pa" % [round(float(r[c["sigma_zz"]])) for r in rows[2:]])
 PY
 expect_failure bad_load bad5 "--load" dem --protocol paper --n 50 --stress 1e5 --load pid -o bad5
-expect_failure deck_global_damping deck "global damping" convert a/target-01.jpk --to lammps --global-damping 1e5 -o deck
+expect_failure deck_global_damping deck "spin damping ratio 10/3" convert a/target-01.jpk --to lammps --global-damping 1e5 -o deck
 # a time step above the stability bound is refused unless --force (then it runs)
 expect_failure unstable_dt out1.jpk "--force" dem a/target-01.jpk --steps 10 --dt 1e-7 -o out1.jpk
 "$JAMPACK" -q dem a/target-01.jpk --steps 10 --dt 1e-7 --force -o out2.jpk 2> force.err || fail "dem --force exited $?"

@@ -39,8 +39,10 @@
 //   rotation += dt w, then forces from x(t+dt), v(t+dt/2), w(t+dt/2) (history updated), then
 //   v += dt/2 F/m, w += dt/2 T/I. m = rho 4/3 pi R^3. Positions are wrapped into [0, L) when
 //   they leave it (coordinates inside are never touched).
-//   Global damping (quasi-static relaxation): F -= gamma m v, T -= gamma I w with the half-step
-//   velocities (like LAMMPS fix viscous, applied after the contact forces).
+//   Global damping (quasi-static relaxation): F -= gamma m v, T -= s gamma I w (s =
+//   spin_damping_ratio, default 1) with the half-step velocities, applied after the contact
+//   forces. With s = 10/3 it is LAMMPS's `fix langevin 0 0 1/gamma seed omega yes` (at zero
+//   temperature the random force vanishes; LAMMPS 2021 damps the spin with (10/3) I / damp).
 //
 // Time step: dt_R = pi R_min sqrt(rho/G) / (0.1631 nu + 0.8766) (Rayleigh). time_step = 0 picks
 // min(time_step_fraction dt_R, t_c/50) with t_c the Hertz contact time of the smallest pair at
@@ -67,7 +69,7 @@
 //   velocity Verlet applies them (trapezoid of the old and new force on dx = v(t+dt/2) dt,
 //   dtheta = w(t+dt/2) dt), minus the change of the spring energy (so it holds damping and
 //   Coulomb slip; a contact that opens adds what is left in its spring), plus the global damping
-//   work gamma (m v^2 + I w^2) dt at the half-step velocities;
+//   work gamma (m v^2 + s I w^2) dt at the half-step velocities;
 //   stiffness_change = sum |h|^2 (1/(2 k_t,new) - 1/(2 k_t,old)): the energy the incremental
 //   Mindlin spring gains when k_t changes at fixed force (no work is done: an artefact of the
 //   model, reported so that the balance closes). Balance:
@@ -119,6 +121,8 @@ namespace jampack {
 // An explicit time step above this fraction of the Rayleigh time is refused (velocity Verlet on
 // Hertz contacts of glass is stable to ~0.5 dt_R in our tests; 0.3 leaves a margin).
 constexpr double kDemMaxRayleighFraction = 0.3;
+// DemOptions::spin_damping_ratio of LAMMPS's fix langevin ... omega yes.
+constexpr double kLammpsSpinDampingRatio = 10.0 / 3.0;
 
 // Rayleigh time dt_R = pi R sqrt(rho/G) / (0.1631 nu + 0.8766) [s] for radius R [m].
 double RayleighTime(const Material& material, double radius);
@@ -164,7 +168,8 @@ struct DemOptions {
   enum class Damping { kTsujiLammps, kLogarithmic };
   Damping damping = Damping::kLogarithmic;  // how c_n follows from e (see above)
   double tangential_damping = 0.0;  // x_t >= 0: c_t = x_t c_n (LAMMPS pair_coeff gamma_t)
-  double global_damping = 0.0;      // gamma [1/s] >= 0: F -= gamma m v, T -= gamma I w
+  double global_damping = 0.0;      // gamma [1/s] >= 0: F -= gamma m v, T -= spin_damping_ratio gamma I w
+  double spin_damping_ratio = 1.0;  // >= 0; kLammpsSpinDampingRatio = 10/3 is LAMMPS fix langevin omega yes
   Vec3 strain_rate = Vec3::Zero();  // diagonal box strain rate [1/s] (negative = compression; see above)
   DemServo servo;                   // stress-controlled box on top of strain_rate (off by default)
   enum class LeverArm { kLammps, kRadius };

@@ -21,8 +21,10 @@
 // step (after the second half kick), RunDem about the origin and after the drift: the packings
 // are the same up to a rigid shift, and the step order makes them differ by O(rate dt) relative
 // (measured 4e-5 for 3 grains at rate dt = 2.5e-6, tests/scripts/dem_lammps.sh).
-// Not expressible (Error): global damping > 0 (LAMMPS 2021's fix langevin damps the spin with
-// (10/3) I / damp), the stress servo, lever_arm = kRadius (LAMMPS uses R - delta/2).
+// Global damping: `fix 2 all langevin 0.0 0.0 1/gamma 1 omega yes` (zero temperature: no random
+// force), which damps the spin with (10/3) I / damp: only with spin_damping_ratio = 10/3.
+// Not expressible (Error): global damping with another spin damping ratio, the stress servo,
+// lever_arm = kRadius (LAMMPS uses R - delta/2).
 #include "jampack/contact/material.h"
 #include "jampack/core/packing.h"
 #include "jampack/dem/dem.h"
