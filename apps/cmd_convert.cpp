@@ -22,6 +22,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -38,6 +39,7 @@ struct ConvertOptions {
   StateLawArgs law;  // contact law of the forces for --to vtk (default: each file's)
   DemArgs dem;       // --to lammps: the DEM run the deck repeats (G, nu from --shear-modulus, --poisson)
   std::int64_t dump_every = 0;
+  std::string replay;  // --to lammps: a protocol run's dem.json whose schedule the deck replays
   bool json = false;
 };
 
@@ -134,12 +136,33 @@ void RunConvertVtk(const ConvertOptions& o) {
 
 // --to lammps: DIR/data.jampack + DIR/in.jampack running the same DEM in LAMMPS.
 void RunConvertLammpsDeck(const ConvertOptions& o) {
-  const DemOptions dem = o.dem.Options();
-  const Material mat = o.dem.MaterialFor(o.law.shear_modulus, o.law.poisson, o.density);
+  DemOptions dem = o.dem.Options();
+  Material mat = o.dem.MaterialFor(o.law.shear_modulus, o.law.poisson, o.density);
+  std::vector<DemScheduleSegment> segments;
+  if (!o.replay.empty()) {
+    // The run's own options, time step, damping and box history (dem.json of dem --protocol).
+    nlohmann::json run;
+    try {
+      std::ifstream in(o.replay);
+      if (!in) throw Error(o.replay + ": cannot open");
+      run = nlohmann::json::parse(in);
+      const DemArgs args = DemArgs::FromJson(run.at("options"));
+      dem = args.Options();
+      mat = args.OwnMaterial();
+      dem.time_step = run.at("time_step").get<double>();
+      dem.global_damping = run.at("global_damping").get<double>();
+      for (const auto& q : run.at("schedule"))
+        segments.push_back({q.at(0).get<std::int64_t>(), Vec3(q.at(1).get<double>(), q.at(2).get<double>(), q.at(3).get<double>())});
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(o.replay + ": not the dem.json of a jampack dem --protocol run (" + e.what() + ")");
+    }
+    if (segments.empty()) throw Error(o.replay + ": the run has no schedule (an older or unfinished run?)");
+    dem.allow_unstable = true;  // the run's own time step, already checked by it
+  }
   LammpsPairCoeff(dem, mat);  // fails on options LAMMPS cannot express, before reading
   if (fs::is_directory(o.input)) throw Error(o.input + ": is a directory (--to lammps converts one state)");
   State state = ReadAnyState(o.input);
-  const LammpsDeckFiles f = WriteLammpsDeck(state, dem, mat, o.output, o.dump_every);
+  const LammpsDeckFiles f = WriteLammpsDeck(state, dem, mat, o.output, o.dump_every, segments);
   Log("convert: " + o.input + " -> " + f.input + ", " + f.data + " (LAMMPS deck): " + LammpsPairCoeff(dem, mat));
   if (o.json) {
     nlohmann::json j;
@@ -224,6 +247,9 @@ void AddConvertCommand(CLI::App& app) {
   o->law.AddTo(cmd, "vtk, lammps: ");
   o->dem.AddTo(cmd, /*with_material=*/false);
   cmd->add_option("--dump-every", o->dump_every, "lammps: the deck dumps every K steps (0 = only the last)");
+  cmd->add_option("--replay", o->replay,
+                  "lammps: DIR/dem.json of a dem --protocol run: the deck replays its box history (fix deform "
+                  "segments) with its options, time step and damping (convert its DIR/start.jpk)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
   cmd->callback([o] { RunConvert(*o); });
 }

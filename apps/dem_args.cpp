@@ -92,6 +92,33 @@ Material DemArgs::MaterialFor(double g, double nu, double rho) const {
   return m;
 }
 
+DemArgs DemArgs::FromJson(const nlohmann::json& j) {
+  DemArgs a;
+  auto get = [&](const char* key, auto& v) {
+    if (j.contains(key)) j.at(key).get_to(v);
+  };
+  get("steps", a.steps);
+  get("dt", a.dt);
+  get("restitution", a.restitution);
+  get("damping_model", a.damping);
+  get("tangential_damping", a.tangential_damping);
+  get("global_damping", a.global_damping);
+  get("spin_damping_ratio", a.spin_damping_ratio);
+  get("strain_rate", a.strain_rate);
+  get("servo_pressure", a.servo_pressure);
+  get("servo_stress", a.servo_stress);
+  get("servo_rate", a.servo_rate);
+  get("servo_gain", a.servo_gain);
+  get("lever", a.lever);
+  get("skin", a.skin);
+  get("friction", a.friction);
+  get("force", a.force);
+  get("shear_modulus_pa", a.shear_modulus);
+  get("poisson", a.poisson);
+  get("density_kg_m3", a.density);
+  return a;
+}
+
 nlohmann::json DemArgs::ToJson() const {
   return {{"steps", steps},
           {"dt", dt},

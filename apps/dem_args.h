@@ -38,6 +38,8 @@ struct DemArgs {
   Material MaterialFor(double shear_modulus, double poisson, double density) const;  // validated
   Material OwnMaterial() const { return MaterialFor(shear_modulus, poisson, density); }
   nlohmann::json ToJson() const;
+  // The DEM options of ToJson() (e.g. a run's dem.json "options"); missing keys keep defaults.
+  static DemArgs FromJson(const nlohmann::json& j);
 };
 
 }  // namespace jampack::app

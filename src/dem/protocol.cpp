@@ -110,6 +110,10 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
   double strain_z = pj["strain_z"].get<double>();      // accumulated ln(Lz/Lz_load_start)
   std::vector<std::pair<double, double>> points;        // settled (strain_z, sigma_zz) of this target
   for (const auto& q : pj["points"]) points.push_back({q[0].get<double>(), q[1].get<double>()});
+  std::vector<DemScheduleSegment> schedule;
+  if (pj.contains("schedule"))
+    for (const auto& q : pj["schedule"])
+      schedule.push_back({q[0].get<std::int64_t>(), Vec3(q[1].get<double>(), q[2].get<double>(), q[3].get<double>())});
 
   DemProtocolSummary sum;
   sum.time_step = dt;
@@ -181,6 +185,12 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     const double lz_before = state.packing.box.Lengths()[2];
     const DemSummary s = RunDem(dem, material, state);
     steps += s.steps;
+    {
+      Vec3 r = sr;  // the rate of a strain chunk exactly; a servo chunk's mean rate
+      if (servo) r = Vec3(0, 0, std::log(state.packing.box.Lengths()[2] / lz_before) / (double(s.steps) * dt));
+      if (!schedule.empty() && schedule.back().rate == r) schedule.back().steps += s.steps;
+      else if (s.steps > 0) schedule.push_back({s.steps, r});
+    }
     if (s.termination == Termination::kFailure) {
       sum.termination = Termination::kFailure;
       sum.message = "DEM failed in stage " + std::string(kStageNames[stage]) + ": " + s.message;
@@ -236,12 +246,13 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
         }
       }
     }
-    nlohmann::json pts = nlohmann::json::array();
+    nlohmann::json pts = nlohmann::json::array(), sched = nlohmann::json::array();
     for (const auto& [e, v] : points) pts.push_back({e, v});
+    for (const DemScheduleSegment& g : schedule) sched.push_back({g.steps, g.rate[0], g.rate[1], g.rate[2]});
     state.meta["dem_protocol"] = {{"stage", kStageNames[stage]}, {"stage_index", stage}, {"target", target},
                                   {"steps", steps}, {"phase", phase}, {"remaining", remaining},
                                   {"relax_chunks", relax_chunks}, {"strain_z", strain_z}, {"points", pts},
-                                  {"sigma_zz", szz}, {"pressure", p}};
+                                  {"sigma_zz", szz}, {"pressure", p}, {"schedule", sched}};
     if (reporter) {
       Progress pr;
       pr.stage = "dem protocol";
@@ -264,6 +275,8 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     }
   }
   sum.steps = steps;
+  sum.global_damping = dem.global_damping;
+  sum.schedule = schedule;
   if (sum.termination == Termination::kConverged)
     sum.message = "all " + std::to_string(options.target_sigma_zz.size()) + " targets reached";
   return sum;

@@ -69,12 +69,18 @@ std::string LammpsPairCoeff(const DemOptions& o, const Material& m) {
 }
 
 LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const Material& m, const std::string& dir,
-                                std::int64_t dump_every) {
+                                std::int64_t dump_every, const std::vector<DemScheduleSegment>& segments) {
   const std::string pair = LammpsPairCoeff(o, m);
   std::string why;
   if (!state.IsValid(&why)) throw Error("lammps deck: invalid state: " + why);
   if (!state.packing.box.IsOrthorhombic()) throw Error("lammps deck: only orthorhombic boxes are supported");
   if (dump_every < 0) throw Error("lammps deck: dump interval must be >= 0");
+  if (!segments.empty() && !o.strain_rate.isZero(0.0))
+    throw Error("lammps deck: a replayed schedule sets the strain rate itself (give none)");
+  for (std::size_t k = 0; k < segments.size(); ++k)
+    if (segments[k].steps < 1 || !segments[k].rate.allFinite())
+      throw Error("lammps deck: schedule segment " + std::to_string(k + 1) + " has " + std::to_string(segments[k].steps) +
+                  " steps or a non-finite rate");
   const double dt = DemTimeStep(o, m, state);
   const double skin = o.skin > 0.0 ? o.skin : 0.2 * state.packing.MeanRadius();
   namespace fs = std::filesystem;
@@ -114,12 +120,33 @@ LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const M
         if (o.strain_rate[k] != 0.0) out << " " << "xyz"[k] << " trate " << G17(o.strain_rate[k]);
       out << " remap x\n";
     }
-    out << "timestep " << G17(dt) << "\n"
-        << "thermo " << every << "\n"
-        << "dump 1 all custom " << every << " " << files.dump
-        << " id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz radius\n"
-        << "dump_modify 1 format float %.17g sort id\n"
-        << "run " << o.steps << "\n";
+    out << "timestep " << G17(dt) << "\n";
+    const char* columns = " id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz radius";
+    if (segments.empty()) {
+      out << "thermo " << every << "\n"
+          << "dump 1 all custom " << every << " " << files.dump << columns << "\n"
+          << "dump_modify 1 format float %.17g sort id\n"
+          << "run " << o.steps << "\n";
+      return;
+    }
+    std::int64_t total = 0;
+    for (const DemScheduleSegment& g : segments) total += g.steps;
+    out << "# replay of a jampack dem --protocol run: " << segments.size() << " segments, " << total << " steps\n"
+        << "thermo_style custom step atoms ke press pxx pyy pzz vol\n"
+        << "thermo_modify format float %.17g\n"
+        << "thermo " << total << "\n";
+    for (const DemScheduleSegment& g : segments) {
+      const bool moving = !g.rate.isZero(0.0);
+      if (moving) {
+        out << "fix 3 all deform 1";
+        for (int k = 0; k < 3; ++k)
+          if (g.rate[k] != 0.0) out << " " << "xyz"[k] << " trate " << G17(g.rate[k]);
+        out << " remap x\n";
+      }
+      out << "run " << g.steps << " post no\n";
+      if (moving) out << "unfix 3\n";
+    }
+    out << "write_dump all custom " << files.dump << columns << " modify format float %.17g sort id\n";
   });
   return files;
 }

@@ -7,13 +7,17 @@
 #    and the frictionless 6, counting rattlers as zero) and the unjammed one carries no load;
 #  - killing the run (SIGKILL) and resuming from its checkpoint gives the same final packing bit
 #    for bit (every chunk starts from a state that round-trips exactly);
+#  - LAMMPS replaying the run's box history (convert --replay) ends in the same box with sigma_zz
+#    and p within 3 % of ours;
 #  - the stress servo (`dem --servo-stress`) holds sigma_zz; --load increments also meets the targets;
 #  - bad input (a servo target of the wrong sign, no servo rate, ...): one error line, non-zero exit.
 # Usage: dem_protocol.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
-ARGS=(dem --protocol paper --n 100 --seed 2 --friction 0.3 --restitution 0.7 --stress 1e5,1e6)
+# spin damping ratio 10/3: the global damping LAMMPS's fix langevin applies (replayed below)
+ARGS=(dem --protocol paper --n 100 --seed 2 --friction 0.3 --restitution 0.7 --stress 1e5,1e6
+      --spin-damping-ratio 3.3333333333333335)
 "$JAMPACK" -q "${ARGS[@]}" -o a || fail "protocol run exited $?"
 $PY - a <<'PY' || fail "protocol table"
 import csv, json, sys
@@ -59,6 +63,39 @@ md = open(os.path.join(rep, "report.md")).read()
 assert ("| Z at jamming | %.4g |" % jam["z_mean"]) in md, "Z at jamming missing from report.md"
 print("ok   report of the DEM run: 4 figures, Z at jamming %.4g" % jam["z_mean"])
 PY
+
+# The whole protocol in LAMMPS: convert --replay writes a deck that replays the run's box history
+# (fix deform segments, fix langevin damping, same time step) from start.jpk. Same box at the
+# end to round-off; the settled sigma_zz and p of LAMMPS's final state within 3 % of ours
+# (different microstates after 4e5 steps; measured 0.2 %).
+if command -v lmp > /dev/null; then
+  "$JAMPACK" -q convert a/start.jpk --to lammps --replay a/dem.json -o replay || fail "convert --replay exited $?"
+  (cd replay && lmp -in in.jampack -log log.lammps -screen none) || fail "lmp on the replay deck"
+  $PY - a replay <<'PY' || fail "LAMMPS replay of the protocol"
+import json, sys
+d, r = sys.argv[1], sys.argv[2]
+run = json.load(open(d + "/dem.json"))
+assert sum(s[0] for s in run["schedule"]) == run["steps"], "schedule does not cover the run"
+log = open(r + "/log.lammps").read().split("\n")
+k = max(i for i, l in enumerate(log) if l.split()[:2] == ["Step", "Atoms"])
+head, last = log[k].split(), log[k + 2].split()
+t = dict(zip(head, map(float, last)))
+assert int(t["Step"]) == run["steps"], (t["Step"], run["steps"])
+lines = [l for l in open(d + "/target-01.jpk").read().split("\n")]
+box = [float.fromhex(v) for v in next(l for l in lines if l.startswith("box ")).split()[1:]]
+vol = box[0] * box[4] * box[8]
+assert abs(t["Volume"] / vol - 1) < 1e-9, (t["Volume"], vol)
+ours = run["rows"][-1]
+assert abs(t["Pzz"] / ours["sigma_zz"] - 1) < 0.03, (t["Pzz"], ours["sigma_zz"])
+assert abs(t["Press"] / ours["pressure"] - 1) < 0.03, (t["Press"], ours["pressure"])
+print("ok   LAMMPS replay of the protocol (%d segments, %d steps): volume to %.1e, sigma_zz %.6g vs ours %.6g Pa, "
+      "p %.6g vs %.6g Pa" % (len(run["schedule"]), run["steps"], abs(t["Volume"] / vol - 1), t["Pzz"],
+      ours["sigma_zz"], t["Press"], ours["pressure"]))
+PY
+else
+  echo "SKIP LAMMPS replay of the protocol: lmp not found on PATH (the replay check did NOT run)" >&2
+fi
+expect_failure replay_not_protocol rdeck "not the dem.json" convert a/start.jpk --to lammps --replay a/dem.csv -o rdeck
 
 # Kill mid-run (checkpoint every chunk), resume, compare the final packing with the straight run.
 timeout -s KILL 3 "$JAMPACK" -q "${ARGS[@]}" --checkpoint-every 0 -o b > /dev/null 2>&1

@@ -73,6 +73,15 @@ struct DemProtocolRow {
   double kinetic = 0.0, elastic = 0.0;  // [J]
 };
 
+// One segment of the box's history: `steps` steps at the constant true strain rate `rate`
+// [1/s] (in servo chunks, the chunk's mean rate ln(L_end / L_start) / (steps dt)). Consecutive
+// chunks at the same rate are merged. The schedule replays the protocol's box moves in LAMMPS
+// (io/lammps_deck.h, WriteLammpsDeck with segments).
+struct DemScheduleSegment {
+  std::int64_t steps = 0;
+  Vec3 rate = Vec3::Zero();
+};
+
 struct DemProtocolSummary {
   Termination termination = Termination::kFailure;
   std::string message;
@@ -80,6 +89,8 @@ struct DemProtocolSummary {
   std::int64_t steps = 0;            // steps done in total (including before a resume)
   double time_step = 0.0;            // [s]
   double rate = 0.0;                 // [1/s]
+  double global_damping = 0.0;       // gamma used [1/s]
+  std::vector<DemScheduleSegment> schedule;  // the box's history since the protocol's start (resumes included)
   std::string BriefReport() const;
 };
 

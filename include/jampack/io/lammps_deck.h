@@ -28,6 +28,7 @@
 #include "jampack/contact/material.h"
 #include "jampack/core/packing.h"
 #include "jampack/dem/dem.h"
+#include "jampack/dem/protocol.h"  // DemScheduleSegment
 
 #include <cstdint>
 #include <string>
@@ -52,7 +53,12 @@ struct LammpsDeckFiles {
 // options.steps steps of the time step DemTimeStep() gives, with the Verlet skin of
 // RunDem, and dumps "id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz" (%.17g,
 // sorted by id) every dump_every steps (0 = only the last step) to dump.lammps.
+// With `segments` (a protocol's box history, DemProtocolSummary::schedule) the deck replays them
+// instead of `run options.steps`: per segment `fix 3 all deform 1 x trate ... remap x` (if the
+// rate is not zero), `run steps`, `unfix 3`; the dump is written once at the end (write_dump).
+// options.strain_rate must then be zero.
 LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& options, const Material& material,
-                                const std::string& dir, std::int64_t dump_every);
+                                const std::string& dir, std::int64_t dump_every,
+                                const std::vector<DemScheduleSegment>& segments = {});
 
 }  // namespace jampack
