@@ -4,6 +4,7 @@
 #include "commands.h"
 #include "common.h"
 #include "dem_args.h"
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
 #include "jampack/dem/dem.h"
 #include "jampack/dem/protocol.h"
@@ -75,6 +76,8 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   const fs::path dir(a.output);
   if (fs::exists(dir) && !fs::is_directory(dir)) throw Error("-o " + a.output + ": exists and is not a directory");
   const fs::path ckpt = dir / "checkpoint.jpk";
+  if (a.dump_every < 0) throw Error("--dump-every must be >= 0");
+  if (!a.dump.empty()) throw Error("--protocol writes its trajectory as DIR/dump/step-*.dump (--dump-every K), not --dump FILE");
 
   nlohmann::json opts = a.dem.ToJson();
   opts["protocol"] = "paper";
@@ -85,6 +88,7 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   opts["stress_tolerance"] = a.stress_tolerance;
   opts["chunk"] = a.chunk;
   opts["load"] = a.load;
+  opts["dump_every"] = a.dump_every;
   opts["shear_modulus_pa"] = mat.shear_modulus;
   opts["poisson"] = mat.poisson;
   opts["density_kg_m3"] = mat.density;
@@ -176,8 +180,30 @@ void RunPaperProtocol(const DemCmdArgs& a) {
                   r.stage.c_str(), r.phi, r.stress(2, 2), r.pressure, r.z_mean, r.sliding, name);
     Log("dem: " + std::string(buf));
   };
+  // Trajectory for OVITO: one LAMMPS dump per chunk boundary that passes a multiple of
+  // --dump-every (DIR/dump/step-NNNNNNNNNNNN.dump, each written atomically: a killed run leaves
+  // whole files only, and the resumed run rewrites the same ones bit for bit).
+  std::int64_t dumped = state.meta.contains("dem_protocol") ? state.meta["dem_protocol"]["steps"].get<std::int64_t>() : 0;
+  auto dump_frame = [&](const State& st) {
+    const std::int64_t steps = st.meta["dem_protocol"]["steps"].get<std::int64_t>();
+    if (a.dump_every <= 0 || steps / a.dump_every == dumped / a.dump_every) return;
+    dumped = steps;
+    fs::create_directories(dir / "dump");
+    const std::size_t n = st.packing.size();
+    NamedArrays extra;
+    const char* names[] = {"vx", "vy", "vz", "omegax", "omegay", "omegaz"};
+    for (int c = 0; c < 6; ++c) {
+      std::vector<double> col(n);
+      for (std::size_t i = 0; i < n; ++i) col[i] = c < 3 ? st.velocity[i][c] : st.angular_velocity[i][c - 3];
+      extra.push_back({names[c], col});
+    }
+    char name[48];
+    std::snprintf(name, sizeof name, "step-%012lld.dump", static_cast<long long>(steps));
+    WriteLammpsDump(st, (dir / "dump" / name).string(), GeometricContacts(st.packing), extra, steps);
+  };
   auto last = std::chrono::steady_clock::now();
   auto on_checkpoint = [&](const State& st) {
+    dump_frame(st);
     const auto now = std::chrono::steady_clock::now();
     if (a.checkpoint_every == 0.0 || std::chrono::duration<double>(now - last).count() >= a.checkpoint_every) {
       State c = st;
@@ -304,7 +330,9 @@ void AddDemCommand(CLI::App& app) {
   c->add_option("input", a->input, "Input state (.jpk, .xyz, .data, x y z r table); optional with --protocol paper");
   a->dem.AddTo(c, /*with_material=*/true);
   c->add_option("--dump", a->dump, "LAMMPS-style text dump: id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz");
-  c->add_option("--dump-every", a->dump_every, "Dump every K steps (0 = only the last step)");
+  c->add_option("--dump-every", a->dump_every,
+                "Dump every K steps (0 = only the last step); --protocol: DIR/dump/step-*.dump at the first chunk "
+                "boundary past each multiple of K (id type radius x y z coordination rattler vx vy vz omegax omegay omegaz)");
   c->add_option("-o,--output", a->output, "Output state (written atomically); contacts carry the DEM history");
   c->add_flag("--json", a->json, "Print a JSON summary on stdout");
   c->add_option("--protocol", a->protocol,

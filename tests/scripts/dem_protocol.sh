@@ -17,7 +17,7 @@ source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$D
 
 # spin damping ratio 10/3: the global damping LAMMPS's fix langevin applies (replayed below)
 ARGS=(dem --protocol paper --n 100 --seed 2 --friction 0.3 --restitution 0.7 --stress 1e5,1e6
-      --spin-damping-ratio 3.3333333333333335)
+      --spin-damping-ratio 3.3333333333333335 --dump-every 100000)
 "$JAMPACK" -q "${ARGS[@]}" -o a || fail "protocol run exited $?"
 $PY - a <<'PY' || fail "protocol table"
 import csv, json, sys
@@ -116,6 +116,25 @@ a, b = body(sys.argv[1]), body(sys.argv[2])
 assert a == b, "files differ at line %d" % next(k for k, (x, y) in enumerate(zip(a, b)) if x != y)
 print("ok   kill -9 + --resume: the final packing equals the straight run bit for bit (%d lines)" % len(a))
 PY
+# The trajectory: one OVITO-ready dump per 1e5 steps, the same files (bit for bit) in the killed
+# and resumed run; each names its step, holds all 100 grains and imports back.
+$PY - a b <<'PY' || fail "protocol trajectory dumps"
+import glob, json, os, sys
+a, b = sys.argv[1], sys.argv[2]
+steps = json.load(open(a + "/dem.json"))["steps"]
+fa = sorted(os.path.basename(f) for f in glob.glob(a + "/dump/step-*.dump"))
+fb = sorted(os.path.basename(f) for f in glob.glob(b + "/dump/step-*.dump"))
+assert len(fa) == steps // 100000, (len(fa), steps)
+assert fa == fb, (fa, fb)
+for f in fa:
+    t = open(a + "/dump/" + f).read()
+    assert t == open(b + "/dump/" + f).read(), f + " differs between the straight and the resumed run"
+    lines = t.split("\n")
+    assert int(lines[1]) == int(f[5:17]) and int(lines[3]) == 100, f
+    assert lines[8].split()[2:] == "id type radius x y z coordination rattler vx vy vz omegax omegay omegaz".split(), lines[8]
+print("ok   trajectory: %d dumps (%s ... %s), identical in the resumed run" % (len(fa), fa[0], fa[-1]))
+PY
+"$JAMPACK" -q import-lammps "a/dump/$(ls a/dump | tail -1)" -o traj_last.jpk || fail "import-lammps of a protocol dump"
 
 expect_failure negative_stress bad1 "must be > 0" "${ARGS[@]/1e5,1e6/-1e5}" -o bad1
 expect_failure decreasing_stress bad2 "must increase" dem --protocol paper --n 50 --stress 1e6,1e5 -o bad2
