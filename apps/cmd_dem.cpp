@@ -4,6 +4,7 @@
 #include "commands.h"
 #include "common.h"
 #include "dem_args.h"
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
 #include "jampack/dem/dem.h"
 #include "jampack/dem/protocol.h"
@@ -41,6 +42,7 @@ struct DemCmdArgs {
   double stress_tolerance = 0.01;
   std::int64_t max_steps = 50000000;
   std::int64_t chunk = 200;
+  std::string load = "servo";    // servo | increments (stage 3)
   double checkpoint_every = 60;  // [s] wall; 0 = every chunk
   bool resume = false;
 };
@@ -60,6 +62,13 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   po.stress_tolerance = a.stress_tolerance;
   po.max_steps = a.max_steps;
   po.chunk = a.chunk;
+  if (a.load == "servo")
+    po.load = DemProtocolOptions::Load::kServo;
+  else if (a.load == "increments")
+    po.load = DemProtocolOptions::Load::kIncrements;
+  else
+    throw Error("--load must be servo or increments (got '" + a.load + "')");
+  po.servo_gain = a.dem.servo_gain;
   std::string why;
   if (!po.IsValid(&why)) throw Error(why);
   const Material mat = a.dem.OwnMaterial();
@@ -67,6 +76,8 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   const fs::path dir(a.output);
   if (fs::exists(dir) && !fs::is_directory(dir)) throw Error("-o " + a.output + ": exists and is not a directory");
   const fs::path ckpt = dir / "checkpoint.jpk";
+  if (a.dump_every < 0) throw Error("--dump-every must be >= 0");
+  if (!a.dump.empty()) throw Error("--protocol writes its trajectory as DIR/dump/step-*.dump (--dump-every K), not --dump FILE");
 
   nlohmann::json opts = a.dem.ToJson();
   opts["protocol"] = "paper";
@@ -76,6 +87,8 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   opts["jam_pressure_pa"] = a.jam_pressure;
   opts["stress_tolerance"] = a.stress_tolerance;
   opts["chunk"] = a.chunk;
+  opts["load"] = a.load;
+  opts["dump_every"] = a.dump_every;
   opts["shear_modulus_pa"] = mat.shear_modulus;
   opts["poisson"] = mat.poisson;
   opts["density_kg_m3"] = mat.density;
@@ -167,8 +180,30 @@ void RunPaperProtocol(const DemCmdArgs& a) {
                   r.stage.c_str(), r.phi, r.stress(2, 2), r.pressure, r.z_mean, r.sliding, name);
     Log("dem: " + std::string(buf));
   };
+  // Trajectory for OVITO: one LAMMPS dump per chunk boundary that passes a multiple of
+  // --dump-every (DIR/dump/step-NNNNNNNNNNNN.dump, each written atomically: a killed run leaves
+  // whole files only, and the resumed run rewrites the same ones bit for bit).
+  std::int64_t dumped = state.meta.contains("dem_protocol") ? state.meta["dem_protocol"]["steps"].get<std::int64_t>() : 0;
+  auto dump_frame = [&](const State& st) {
+    const std::int64_t steps = st.meta["dem_protocol"]["steps"].get<std::int64_t>();
+    if (a.dump_every <= 0 || steps / a.dump_every == dumped / a.dump_every) return;
+    dumped = steps;
+    fs::create_directories(dir / "dump");
+    const std::size_t n = st.packing.size();
+    NamedArrays extra;
+    const char* names[] = {"vx", "vy", "vz", "omegax", "omegay", "omegaz"};
+    for (int c = 0; c < 6; ++c) {
+      std::vector<double> col(n);
+      for (std::size_t i = 0; i < n; ++i) col[i] = c < 3 ? st.velocity[i][c] : st.angular_velocity[i][c - 3];
+      extra.push_back({names[c], col});
+    }
+    char name[48];
+    std::snprintf(name, sizeof name, "step-%012lld.dump", static_cast<long long>(steps));
+    WriteLammpsDump(st, (dir / "dump" / name).string(), GeometricContacts(st.packing), extra, steps);
+  };
   auto last = std::chrono::steady_clock::now();
   auto on_checkpoint = [&](const State& st) {
+    dump_frame(st);
     const auto now = std::chrono::steady_clock::now();
     if (a.checkpoint_every == 0.0 || std::chrono::duration<double>(now - last).count() >= a.checkpoint_every) {
       State c = st;
@@ -182,8 +217,11 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   const DemProtocolSummary s = RunDemProtocol(po, mat, state, on_row, on_checkpoint, Flags().quiet ? nullptr : &reporter);
   Log(s.BriefReport());
   write_table();
+  nlohmann::json schedule = nlohmann::json::array();  // [steps, rate_x, rate_y, rate_z [1/s]] (convert --replay)
+  for (const DemScheduleSegment& g : s.schedule) schedule.push_back({g.steps, g.rate[0], g.rate[1], g.rate[2]});
   nlohmann::json js = {{"termination", TerminationName(s.termination)}, {"message", s.message}, {"steps", s.steps},
-                       {"time_step", s.time_step}, {"strain_rate", s.rate}, {"rows", rows}, {"options", opts},
+                       {"time_step", s.time_step}, {"strain_rate", s.rate}, {"global_damping", s.global_damping},
+                       {"rows", rows}, {"options", opts}, {"schedule", schedule},
                        {"provenance", Provenance()}};
   WriteFileAtomic((dir / "dem.json").string(), [&](std::ostream& os) { os << js.dump(2) << "\n"; });
   if (s.termination == Termination::kConverged) fs::remove(ckpt);
@@ -192,9 +230,9 @@ void RunPaperProtocol(const DemCmdArgs& a) {
 }
 
 // One frame of a LAMMPS text dump; the columns OVITO maps by name (id, x y z, radius, ...).
-void AppendFrame(std::ostringstream& out, const DemFrame& f, const Box& box, const std::vector<double>& radius) {
+void AppendFrame(std::ostringstream& out, const DemFrame& f, const std::vector<double>& radius) {
   const std::size_t n = f.position->size();
-  const Vec3 L = box.Lengths();
+  const Vec3 L = f.box.Lengths();
   out << "ITEM: TIMESTEP\n" << f.step << "\nITEM: NUMBER OF ATOMS\n" << n << "\nITEM: BOX BOUNDS pp pp pp\n";
   char buf[512];
   for (int k = 0; k < 3; ++k) {
@@ -223,12 +261,11 @@ void RunDemCommand(const DemCmdArgs& a) {
   if (a.dump_every > 0 && a.dump.empty()) throw Error("--dump-every needs --dump FILE");
   State state = ReadAnyState(a.input);
   std::ostringstream dump;
-  const Box box = state.packing.box;
   const std::vector<double> radii = state.packing.radius;
   if (!a.dump.empty()) {
     o.output_every = a.dump_every;
     o.on_frame = [&](const DemFrame& f) {
-      AppendFrame(dump, f, box, radii);
+      AppendFrame(dump, f, radii);
       return true;
     };
   }
@@ -249,6 +286,9 @@ void RunDemCommand(const DemCmdArgs& a) {
   js["dissipated"] = s.dissipated;
   js["stiffness_change"] = s.stiffness_change;
   js["box_work"] = s.box_work;
+  js["strain_rate"] = {s.strain_rate[0], s.strain_rate[1], s.strain_rate[2]};
+  js["stress_diagonal"] = {s.stress(0, 0), s.stress(1, 1), s.stress(2, 2)};
+  js["phi"] = state.packing.PackingFraction();
   js["box_m"] = {state.packing.box.Lengths()[0], state.packing.box.Lengths()[1], state.packing.box.Lengths()[2]};
   js["energy_error"] = s.energy_error;
   js["max_overlap"] = s.max_overlap;
@@ -290,7 +330,9 @@ void AddDemCommand(CLI::App& app) {
   c->add_option("input", a->input, "Input state (.jpk, .xyz, .data, x y z r table); optional with --protocol paper");
   a->dem.AddTo(c, /*with_material=*/true);
   c->add_option("--dump", a->dump, "LAMMPS-style text dump: id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz");
-  c->add_option("--dump-every", a->dump_every, "Dump every K steps (0 = only the last step)");
+  c->add_option("--dump-every", a->dump_every,
+                "Dump every K steps (0 = only the last step); --protocol: DIR/dump/step-*.dump at the first chunk "
+                "boundary past each multiple of K (id type radius x y z coordination rattler vx vy vz omegax omegay omegaz)");
   c->add_option("-o,--output", a->output, "Output state (written atomically); contacts carry the DEM history");
   c->add_flag("--json", a->json, "Print a JSON summary on stdout");
   c->add_option("--protocol", a->protocol,
@@ -305,7 +347,10 @@ void AddDemCommand(CLI::App& app) {
   c->add_option("--jam-pressure", a->jam_pressure, "--protocol: end of the isotropic compression [Pa] (default 0.1 x first target)");
   c->add_option("--stress-tol", a->stress_tolerance, "--protocol: relative tolerance on sigma_zz (default 0.01)");
   c->add_option("--max-steps", a->max_steps, "--protocol: step budget (default 5e7)");
-  c->add_option("--chunk", a->chunk, "--protocol: steps between servo updates (default 200)");
+  c->add_option("--chunk", a->chunk, "--protocol: steps between control updates and checkpoints (default 200)");
+  c->add_option("--load", a->load,
+                "--protocol: how sigma_zz reaches each target: servo (stress servo, default) or increments (secant "
+                "strain steps with relaxations)");
   c->add_option("--checkpoint-every", a->checkpoint_every, "--protocol: write DIR/checkpoint.jpk every S wall seconds (0 = every chunk; default 60)");
   c->add_flag("--resume", a->resume, "--protocol: continue from DIR/checkpoint.jpk (same result bit for bit)");
   c->callback([a] { RunDemCommand(*a); });

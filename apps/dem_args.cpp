@@ -12,11 +12,22 @@ void DemArgs::AddTo(CLI::App* c, bool with_material) {
                 "DEM: logarithmic (physics.md, measured e = input) or lammps-tsuji (LAMMPS's polynomial in e)");
   c->add_option("--tangential-damping", tangential_damping,
                 "DEM: tangential damping coefficient / normal one (LAMMPS x_t, default 0)");
-  c->add_option("--global-damping", global_damping, "DEM: background damping gamma [1/s] (-gamma m v, -gamma I w)");
+  c->add_option("--global-damping", global_damping, "DEM: background damping gamma [1/s] (-gamma m v, -s gamma I w)");
+  c->add_option("--spin-damping-ratio", spin_damping_ratio,
+                "DEM: s of the global spin damping (default 1; 3.3333333333333335 = LAMMPS fix langevin omega yes)");
   c->add_option("--strain-rate", strain_rate,
                 "DEM: box strain rate [1/s] along x,y,z (true strain rate, negative = compression; affine remap)")
       ->delimiter(',')
       ->expected(3);
+  c->add_option("--servo-pressure", servo_pressure,
+                "DEM: hold the pressure p [Pa] (> 0, compressive positive) by isotropic box strain");
+  c->add_option("--servo-stress", servo_stress,
+                "DEM: hold sigma_xx,sigma_yy,sigma_zz [Pa] (> 0; 0 = that axis not held, follows --strain-rate)")
+      ->delimiter(',')
+      ->expected(3);
+  c->add_option("--servo-rate", servo_rate, "DEM: largest strain rate of the servo [1/s] (> 0, required with a servo)");
+  c->add_option("--servo-gain", servo_gain,
+                "DEM: servo strain rate per unit relative stress error [1/s] (default 10 x --servo-rate)");
   c->add_option("--lever", lever, "DEM: torque lever arm: lammps (R - delta/2, default) or radius (R)");
   c->add_option("--skin", skin, "DEM: neighbour-list skin [m] (default 0.2 x mean radius)");
   c->add_option("--friction", friction, "DEM: Coulomb friction coefficient mu (default 0)");
@@ -48,10 +59,20 @@ DemOptions DemArgs::Options() const {
     throw Error("--lever must be lammps or radius (got '" + lever + "')");
   o.tangential_damping = tangential_damping;
   o.global_damping = global_damping;
+  o.spin_damping_ratio = spin_damping_ratio;
   if (!strain_rate.empty()) {
     if (strain_rate.size() != 3) throw Error("--strain-rate needs three values x,y,z [1/s]");
     o.strain_rate = Vec3(strain_rate[0], strain_rate[1], strain_rate[2]);
   }
+  o.servo.pressure = servo_pressure;
+  if (!servo_stress.empty()) {
+    if (servo_stress.size() != 3) throw Error("--servo-stress needs three values x,y,z [Pa]");
+    o.servo.stress = Vec3(servo_stress[0], servo_stress[1], servo_stress[2]);
+  }
+  o.servo.max_rate = servo_rate;
+  o.servo.gain = servo_gain;
+  if (o.servo.Active() && !(servo_rate > 0.0))
+    throw Error("--servo-rate [1/s] (> 0) is required with --servo-pressure or --servo-stress");
   o.skin = skin;
   o.allow_unstable = force;
   o.threads = threads;
@@ -71,6 +92,33 @@ Material DemArgs::MaterialFor(double g, double nu, double rho) const {
   return m;
 }
 
+DemArgs DemArgs::FromJson(const nlohmann::json& j) {
+  DemArgs a;
+  auto get = [&](const char* key, auto& v) {
+    if (j.contains(key)) j.at(key).get_to(v);
+  };
+  get("steps", a.steps);
+  get("dt", a.dt);
+  get("restitution", a.restitution);
+  get("damping_model", a.damping);
+  get("tangential_damping", a.tangential_damping);
+  get("global_damping", a.global_damping);
+  get("spin_damping_ratio", a.spin_damping_ratio);
+  get("strain_rate", a.strain_rate);
+  get("servo_pressure", a.servo_pressure);
+  get("servo_stress", a.servo_stress);
+  get("servo_rate", a.servo_rate);
+  get("servo_gain", a.servo_gain);
+  get("lever", a.lever);
+  get("skin", a.skin);
+  get("friction", a.friction);
+  get("force", a.force);
+  get("shear_modulus_pa", a.shear_modulus);
+  get("poisson", a.poisson);
+  get("density_kg_m3", a.density);
+  return a;
+}
+
 nlohmann::json DemArgs::ToJson() const {
   return {{"steps", steps},
           {"dt", dt},
@@ -78,7 +126,12 @@ nlohmann::json DemArgs::ToJson() const {
           {"damping_model", damping},
           {"tangential_damping", tangential_damping},
           {"global_damping", global_damping},
+          {"spin_damping_ratio", spin_damping_ratio},
           {"strain_rate", strain_rate},
+          {"servo_pressure", servo_pressure},
+          {"servo_stress", servo_stress},
+          {"servo_rate", servo_rate},
+          {"servo_gain", servo_gain},
           {"lever", lever},
           {"skin", skin},
           {"friction", friction},

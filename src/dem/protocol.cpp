@@ -39,6 +39,10 @@ bool DemProtocolOptions::IsValid(std::string* why) const {
     s << "dem protocol: kinetic tolerance must be > 0 (got " << kinetic_tolerance << ")";
   else if (chunk < 1) s << "dem protocol: chunk must be >= 1 step (got " << chunk << ")";
   else if (max_steps < 1) s << "dem protocol: step budget must be >= 1 (got " << max_steps << ")";
+  else if (!std::isfinite(servo_gain) || servo_gain < 0.0)
+    s << "dem protocol: servo gain must be finite and >= 0 1/s (got " << servo_gain << ")";
+  else if (dem.servo.Active() || !dem.strain_rate.isZero(0.0))
+    s << "dem protocol: the protocol sets the box control itself (give no strain rate or servo target)";
   else {
     for (std::size_t k = 0; k < target_sigma_zz.size(); ++k) {
       const double t = target_sigma_zz[k];
@@ -106,6 +110,10 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
   double strain_z = pj["strain_z"].get<double>();      // accumulated ln(Lz/Lz_load_start)
   std::vector<std::pair<double, double>> points;        // settled (strain_z, sigma_zz) of this target
   for (const auto& q : pj["points"]) points.push_back({q[0].get<double>(), q[1].get<double>()});
+  std::vector<DemScheduleSegment> schedule;
+  if (pj.contains("schedule"))
+    for (const auto& q : pj["schedule"])
+      schedule.push_back({q[0].get<std::int64_t>(), Vec3(q[1].get<double>(), q[2].get<double>(), q[3].get<double>())});
 
   DemProtocolSummary sum;
   sum.time_step = dt;
@@ -150,7 +158,16 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
       sum.message = "step budget of " + std::to_string(options.max_steps) + " exhausted in stage " + kStageNames[stage];
       break;
     }
-    // This chunk: apply the increment (strain phase) or hold the box (relax phase).
+    // This chunk: apply the increment (strain phase), hold the box (relax phase) or, in stage
+    // 3 with the servo, hold sigma_zz at the target.
+    const bool servo = stage == 2 && options.load == DemProtocolOptions::Load::kServo;
+    dem.servo = DemServo{};
+    if (servo) {
+      dem.servo.stress = Vec3(0, 0, options.target_sigma_zz[target]);
+      dem.servo.max_rate = rate;
+      dem.servo.gain = options.servo_gain;
+      phase = "servo";
+    }
     Vec3 sr = Vec3::Zero();
     std::int64_t chunk = options.chunk;
     if (phase == "strain") {
@@ -165,8 +182,15 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     }
     dem.strain_rate = sr;
     dem.steps = chunk;
+    const double lz_before = state.packing.box.Lengths()[2];
     const DemSummary s = RunDem(dem, material, state);
     steps += s.steps;
+    {
+      Vec3 r = sr;  // the rate of a strain chunk exactly; a servo chunk's mean rate
+      if (servo) r = Vec3(0, 0, std::log(state.packing.box.Lengths()[2] / lz_before) / (double(s.steps) * dt));
+      if (!schedule.empty() && schedule.back().rate == r) schedule.back().steps += s.steps;
+      else if (s.steps > 0) schedule.push_back({s.steps, r});
+    }
     if (s.termination == Termination::kFailure) {
       sum.termination = Termination::kFailure;
       sum.message = "DEM failed in stage " + std::string(kStageNames[stage]) + ": " + s.message;
@@ -174,7 +198,14 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     }
     const double p = s.pressure, szz = s.stress(2, 2);
     const double elastic = s.elastic_normal + s.elastic_tangential;
-    if (phase == "strain") {
+    if (servo) {
+      strain_z += std::log(state.packing.box.Lengths()[2] / lz_before);
+      const bool settled = elastic > 0.0 && s.kinetic <= options.kinetic_tolerance * elastic;
+      if (settled && std::fabs(szz / options.target_sigma_zz[target] - 1.0) <= options.stress_tolerance) {
+        row_of("target", int(target), s);
+        if (++target == options.target_sigma_zz.size()) stage = 3;
+      }
+    } else if (phase == "strain") {
       if (std::fabs(remaining) <= 0.0) {
         phase = "relax";
         relax_chunks = 0;
@@ -215,12 +246,13 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
         }
       }
     }
-    nlohmann::json pts = nlohmann::json::array();
+    nlohmann::json pts = nlohmann::json::array(), sched = nlohmann::json::array();
     for (const auto& [e, v] : points) pts.push_back({e, v});
+    for (const DemScheduleSegment& g : schedule) sched.push_back({g.steps, g.rate[0], g.rate[1], g.rate[2]});
     state.meta["dem_protocol"] = {{"stage", kStageNames[stage]}, {"stage_index", stage}, {"target", target},
                                   {"steps", steps}, {"phase", phase}, {"remaining", remaining},
                                   {"relax_chunks", relax_chunks}, {"strain_z", strain_z}, {"points", pts},
-                                  {"sigma_zz", szz}, {"pressure", p}};
+                                  {"sigma_zz", szz}, {"pressure", p}, {"schedule", sched}};
     if (reporter) {
       Progress pr;
       pr.stage = "dem protocol";
@@ -243,6 +275,8 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     }
   }
   sum.steps = steps;
+  sum.global_damping = dem.global_damping;
+  sum.schedule = schedule;
   if (sum.termination == Termination::kConverged)
     sum.message = "all " + std::to_string(options.target_sigma_zz.size()) + " targets reached";
   return sum;

@@ -7,12 +7,17 @@
 #    and the frictionless 6, counting rattlers as zero) and the unjammed one carries no load;
 #  - killing the run (SIGKILL) and resuming from its checkpoint gives the same final packing bit
 #    for bit (every chunk starts from a state that round-trips exactly);
-#  - bad input: one error line, non-zero exit.
+#  - LAMMPS replaying the run's box history (convert --replay) ends in the same box with sigma_zz
+#    and p within 3 % of ours;
+#  - the stress servo (`dem --servo-stress`) holds sigma_zz; --load increments also meets the targets;
+#  - bad input (a servo target of the wrong sign, no servo rate, ...): one error line, non-zero exit.
 # Usage: dem_protocol.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
-ARGS=(dem --protocol paper --n 100 --seed 2 --friction 0.3 --restitution 0.7 --stress 1e5,1e6)
+# spin damping ratio 10/3: the global damping LAMMPS's fix langevin applies (replayed below)
+ARGS=(dem --protocol paper --n 100 --seed 2 --friction 0.3 --restitution 0.7 --stress 1e5,1e6
+      --spin-damping-ratio 3.3333333333333335 --dump-every 100000)
 "$JAMPACK" -q "${ARGS[@]}" -o a || fail "protocol run exited $?"
 $PY - a <<'PY' || fail "protocol table"
 import csv, json, sys
@@ -59,6 +64,39 @@ assert ("| Z at jamming | %.4g |" % jam["z_mean"]) in md, "Z at jamming missing 
 print("ok   report of the DEM run: 4 figures, Z at jamming %.4g" % jam["z_mean"])
 PY
 
+# The whole protocol in LAMMPS: convert --replay writes a deck that replays the run's box history
+# (fix deform segments, fix langevin damping, same time step) from start.jpk. Same box at the
+# end to round-off; the settled sigma_zz and p of LAMMPS's final state within 3 % of ours
+# (different microstates after 4e5 steps; measured 0.2 %).
+if command -v lmp > /dev/null; then
+  "$JAMPACK" -q convert a/start.jpk --to lammps --replay a/dem.json -o replay || fail "convert --replay exited $?"
+  (cd replay && lmp -in in.jampack -log log.lammps -screen none) || fail "lmp on the replay deck"
+  $PY - a replay <<'PY' || fail "LAMMPS replay of the protocol"
+import json, sys
+d, r = sys.argv[1], sys.argv[2]
+run = json.load(open(d + "/dem.json"))
+assert sum(s[0] for s in run["schedule"]) == run["steps"], "schedule does not cover the run"
+log = open(r + "/log.lammps").read().split("\n")
+k = max(i for i, l in enumerate(log) if l.split()[:2] == ["Step", "Atoms"])
+head, last = log[k].split(), log[k + 2].split()
+t = dict(zip(head, map(float, last)))
+assert int(t["Step"]) == run["steps"], (t["Step"], run["steps"])
+lines = [l for l in open(d + "/target-01.jpk").read().split("\n")]
+box = [float.fromhex(v) for v in next(l for l in lines if l.startswith("box ")).split()[1:]]
+vol = box[0] * box[4] * box[8]
+assert abs(t["Volume"] / vol - 1) < 1e-9, (t["Volume"], vol)
+ours = run["rows"][-1]
+assert abs(t["Pzz"] / ours["sigma_zz"] - 1) < 0.03, (t["Pzz"], ours["sigma_zz"])
+assert abs(t["Press"] / ours["pressure"] - 1) < 0.03, (t["Press"], ours["pressure"])
+print("ok   LAMMPS replay of the protocol (%d segments, %d steps): volume to %.1e, sigma_zz %.6g vs ours %.6g Pa, "
+      "p %.6g vs %.6g Pa" % (len(run["schedule"]), run["steps"], abs(t["Volume"] / vol - 1), t["Pzz"],
+      ours["sigma_zz"], t["Press"], ours["pressure"]))
+PY
+else
+  echo "SKIP LAMMPS replay of the protocol: lmp not found on PATH (the replay check did NOT run)" >&2
+fi
+expect_failure replay_not_protocol rdeck "not the dem.json" convert a/start.jpk --to lammps --replay a/dem.csv -o rdeck
+
 # Kill mid-run (checkpoint every chunk), resume, compare the final packing with the straight run.
 timeout -s KILL 3 "$JAMPACK" -q "${ARGS[@]}" --checkpoint-every 0 -o b > /dev/null 2>&1
 if [ -e b/target-01.jpk ]; then
@@ -78,6 +116,25 @@ a, b = body(sys.argv[1]), body(sys.argv[2])
 assert a == b, "files differ at line %d" % next(k for k, (x, y) in enumerate(zip(a, b)) if x != y)
 print("ok   kill -9 + --resume: the final packing equals the straight run bit for bit (%d lines)" % len(a))
 PY
+# The trajectory: one OVITO-ready dump per 1e5 steps, the same files (bit for bit) in the killed
+# and resumed run; each names its step, holds all 100 grains and imports back.
+$PY - a b <<'PY' || fail "protocol trajectory dumps"
+import glob, json, os, sys
+a, b = sys.argv[1], sys.argv[2]
+steps = json.load(open(a + "/dem.json"))["steps"]
+fa = sorted(os.path.basename(f) for f in glob.glob(a + "/dump/step-*.dump"))
+fb = sorted(os.path.basename(f) for f in glob.glob(b + "/dump/step-*.dump"))
+assert len(fa) == steps // 100000, (len(fa), steps)
+assert fa == fb, (fa, fb)
+for f in fa:
+    t = open(a + "/dump/" + f).read()
+    assert t == open(b + "/dump/" + f).read(), f + " differs between the straight and the resumed run"
+    lines = t.split("\n")
+    assert int(lines[1]) == int(f[5:17]) and int(lines[3]) == 100, f
+    assert lines[8].split()[2:] == "id type radius x y z coordination rattler vx vy vz omegax omegay omegaz".split(), lines[8]
+print("ok   trajectory: %d dumps (%s ... %s), identical in the resumed run" % (len(fa), fa[0], fa[-1]))
+PY
+"$JAMPACK" -q import-lammps "a/dump/$(ls a/dump | tail -1)" -o traj_last.jpk || fail "import-lammps of a protocol dump"
 
 expect_failure negative_stress bad1 "must be > 0" "${ARGS[@]/1e5,1e6/-1e5}" -o bad1
 expect_failure decreasing_stress bad2 "must increase" dem --protocol paper --n 50 --stress 1e6,1e5 -o bad2
@@ -123,7 +180,39 @@ assert abs(j["energy_error"]) < 1e-6 * (j["initial_energy"] + j["box_work"]), j[
 print("ok   dem --strain-rate: Lz = %.9g m as exp(rate t), box work %.4g J, energy error %.2g J" % (
     j["box_m"][2], j["box_work"], j["energy_error"]))
 PY
-expect_failure deck_strain_rate deck "strain rate" convert a/target-01.jpk --to lammps --strain-rate 0,0,-50 -o deck
+# stress servo from the command line: sigma_zz of the last target state driven to 2 MPa with x, y
+# fixed; the summary's stress (virial + kinetic) ends within 0.1 % and the box still.
+"$JAMPACK" -q dem a/target-01.jpk --steps 30000 --servo-stress 0,0,2e6 --servo-rate 200 --global-damping 5e5 \
+  --restitution 0.7 --friction 0.3 --json -o held.jpk > held.json || fail "dem --servo-stress exited $?"
+$PY - a/target-01.jpk held.json <<'PY' || fail "dem --servo-stress"
+import json, sys
+box = [float.fromhex(v) for v in next(l for l in open(sys.argv[1]) if l.startswith("box ")).split()[1:]]
+j = json.load(open(sys.argv[2]))
+szz = j["stress_diagonal"][2]
+assert abs(szz / 2e6 - 1) < 1e-3, szz
+assert j["box_m"][0] == box[0] and j["box_m"][1] == box[4], "x, y changed"
+assert abs(j["strain_rate"][2]) < 2.0, j["strain_rate"]
+assert abs(j["energy_error"]) < 1e-5 * (j["initial_energy"] + j["box_work"]), j["energy_error"]
+print("ok   dem --servo-stress: sigma_zz = %.6g Pa (target 2e6), phi %.5f, final rate %.3g 1/s" % (
+    szz, j["phi"], j["strain_rate"][2]))
+PY
+expect_failure servo_wrong_sign out5.jpk "servo target pressure must be > 0" dem a/target-01.jpk --servo-pressure -1e5 --servo-rate 10 -o out5.jpk
+expect_failure servo_no_rate out6.jpk "--servo-rate" dem a/target-01.jpk --servo-stress 0,0,1e6 -o out6.jpk
+expect_failure deck_servo deck "servo" convert a/target-01.jpk --to lammps --servo-pressure 1e6 --servo-rate 10 -o deck
+# the older stage-3 path (secant strain increments + relaxations) meets the targets too
+"$JAMPACK" -q "${ARGS[@]}" --load increments -o inc || fail "protocol --load increments exited $?"
+$PY - inc <<'PY' || fail "protocol --load increments"
+import csv, sys
+rows = [r for r in csv.reader(l for l in open(sys.argv[1] + "/dem.csv") if not l.startswith("#"))]
+c = {name.split(" ")[0]: k for k, name in enumerate(rows[0])}
+rows = rows[1:]
+assert [r[0] for r in rows] == ["jammed", "unjammed", "target", "target"]
+for r in rows[2:]:
+    assert abs(float(r[c["sigma_zz"]]) / float(r[c["target_sigma_zz"]]) - 1) <= 0.01
+print("ok   --load increments: targets met, sigma_zz %s Pa" % [round(float(r[c["sigma_zz"]])) for r in rows[2:]])
+PY
+expect_failure bad_load bad5 "--load" dem --protocol paper --n 50 --stress 1e5 --load pid -o bad5
+expect_failure deck_global_damping deck "spin damping ratio 10/3" convert a/target-01.jpk --to lammps --global-damping 1e5 -o deck
 # a time step above the stability bound is refused unless --force (then it runs)
 expect_failure unstable_dt out1.jpk "--force" dem a/target-01.jpk --steps 10 --dt 1e-7 -o out1.jpk
 "$JAMPACK" -q dem a/target-01.jpk --steps 10 --dt 1e-7 --force -o out2.jpk 2> force.err || fail "dem --force exited $?"

@@ -39,8 +39,10 @@
 //   rotation += dt w, then forces from x(t+dt), v(t+dt/2), w(t+dt/2) (history updated), then
 //   v += dt/2 F/m, w += dt/2 T/I. m = rho 4/3 pi R^3. Positions are wrapped into [0, L) when
 //   they leave it (coordinates inside are never touched).
-//   Global damping (quasi-static relaxation): F -= gamma m v, T -= gamma I w with the half-step
-//   velocities (like LAMMPS fix viscous, applied after the contact forces).
+//   Global damping (quasi-static relaxation): F -= gamma m v, T -= s gamma I w (s =
+//   spin_damping_ratio, default 1) with the half-step velocities, applied after the contact
+//   forces. With s = 10/3 it is LAMMPS's `fix langevin 0 0 1/gamma seed omega yes` (at zero
+//   temperature the random force vanishes; LAMMPS 2021 damps the spin with (10/3) I / damp).
 //
 // Time step: dt_R = pi R_min sqrt(rho/G) / (0.1631 nu + 0.8766) (Rayleigh). time_step = 0 picks
 // min(time_step_fraction dt_R, t_c/50) with t_c the Hertz contact time of the smallest pair at
@@ -74,7 +76,7 @@
 //   velocity Verlet applies them (trapezoid of the old and new force on dx = v(t+dt/2) dt,
 //   dtheta = w(t+dt/2) dt), minus the change of the spring energy (so it holds damping and
 //   Coulomb slip; a contact that opens adds what is left in its spring), plus the global damping
-//   work gamma (m v^2 + I w^2) dt at the half-step velocities;
+//   work gamma (m v^2 + s I w^2) dt at the half-step velocities;
 //   stiffness_change = sum |h|^2 (1/(2 k_t,new) - 1/(2 k_t,old)): the energy the incremental
 //   Mindlin spring gains when k_t changes at fixed force (no work is done: an artefact of the
 //   model, reported so that the balance closes). Balance:
@@ -96,6 +98,14 @@
 //       = initial + box_work.
 //   The affine part of the relative velocity at a contact neither loads the tangential spring
 //   nor is damped (as in LAMMPS); for isotropic strain it is purely normal.
+// Stress servo (DemOptions::servo, the box control that holds a stress): every step, after the
+//   forces, the stress diagonal sigma_aa (virial + kinetic, compressive positive: exactly what
+//   DemSummary::stress reports) sets the strain rate of the next step on each held axis a:
+//     rate_a = clamp(gain (sigma_aa - target_a) / target_a, -max_rate, max_rate)
+//   (below the target -> negative rate -> compression). servo.pressure > 0 holds p = tr(sigma)/3
+//   with one isotropic rate instead. Axes not held follow strain_rate. The box work and the
+//   energy balance above hold unchanged (the rate simply varies from step to step). A resumed
+//   run recomputes the first rate from the resumed state's stress: the same one.
 // Pressure: p = tr(sigma)/3, sigma = (1/V) [sum_contacts f (x) d + sum_i m v (x) v]
 //   (f: total force on i from j, d = x_i - x_j(image); compressive positive).
 // threads = 1: single-threaded. threads > 1: the pair loop runs on that many threads in chunks
@@ -119,6 +129,8 @@ namespace jampack {
 // An explicit time step above this fraction of the Rayleigh time is refused (velocity Verlet on
 // Hertz contacts of glass is stable to ~0.5 dt_R in our tests; 0.3 leaves a margin).
 constexpr double kDemMaxRayleighFraction = 0.3;
+// DemOptions::spin_damping_ratio of LAMMPS's fix langevin ... omega yes.
+constexpr double kLammpsSpinDampingRatio = 10.0 / 3.0;
 
 // Rayleigh time dt_R = pi R sqrt(rho/G) / (0.1631 nu + 0.8766) [s] for radius R [m].
 double RayleighTime(const Material& material, double radius);
@@ -132,6 +144,7 @@ double TsujiAlpha(double restitution);
 struct DemFrame {
   std::int64_t step = 0;              // steps done in this run
   double time = 0.0;                  // [s] since the start of the run
+  Box box;                            // the box at this step (changes with a strain rate or servo) [m]
   const std::vector<Vec3>* position;  // [m], wrapped into the box
   const std::vector<Vec3>* velocity;  // [m/s]
   const std::vector<Vec3>* angular_velocity;  // [rad/s]
@@ -143,6 +156,17 @@ struct DemFrame {
   std::size_t sliding_contacts = 0;   // contacts at the Coulomb cap
 };
 
+// Stress-controlled box (see "Stress servo" above). Inactive unless pressure > 0 or some
+// stress component > 0.
+struct DemServo {
+  double pressure = 0.0;        // target p [Pa] (> 0 holds p by isotropic strain; 0 = off)
+  Vec3 stress = Vec3::Zero();   // targets of sigma_xx, sigma_yy, sigma_zz [Pa] (> 0 holds that axis; 0 = off)
+  double max_rate = 0.0;        // largest |strain rate| [1/s] (> 0 when the servo is active)
+  double gain = 0.0;            // strain rate per unit relative stress error [1/s]; 0 = 10 max_rate
+  bool Active() const { return pressure > 0.0 || (stress.array() > 0.0).any(); }
+  double Gain() const { return gain > 0.0 ? gain : 10.0 * max_rate; }
+};
+
 struct DemOptions {
   double time_step = 0.0;           // dt [s]; 0 = automatic (see above)
   double time_step_fraction = 0.1;  // automatic dt as a fraction of dt_R, in (0, 0.3]
@@ -152,8 +176,10 @@ struct DemOptions {
   enum class Damping { kTsujiLammps, kLogarithmic };
   Damping damping = Damping::kLogarithmic;  // how c_n follows from e (see above)
   double tangential_damping = 0.0;  // x_t >= 0: c_t = x_t c_n (LAMMPS pair_coeff gamma_t)
-  double global_damping = 0.0;      // gamma [1/s] >= 0: F -= gamma m v, T -= gamma I w
+  double global_damping = 0.0;      // gamma [1/s] >= 0: F -= gamma m v, T -= spin_damping_ratio gamma I w
+  double spin_damping_ratio = 1.0;  // >= 0; kLammpsSpinDampingRatio = 10/3 is LAMMPS fix langevin omega yes
   Vec3 strain_rate = Vec3::Zero();  // diagonal box strain rate [1/s] (negative = compression; see above)
+  DemServo servo;                   // stress-controlled box on top of strain_rate (off by default)
   enum class LeverArm { kLammps, kRadius };
   LeverArm lever_arm = LeverArm::kLammps;  // torque lever R - delta/2 (LAMMPS) or R
   double skin = 0.0;                // Verlet skin [m]; 0 = 0.2 x mean radius
@@ -183,7 +209,8 @@ struct DemSummary {
   double elastic_tangential = 0.0; // final Mindlin spring energy sum |h|^2/(2 k_t) [J]
   double dissipated = 0.0;         // damping + slip work during the run [J]
   double stiffness_change = 0.0;   // Mindlin spring energy from k_t changes (see above) [J]
-  double box_work = 0.0;           // work done by the box (strain_rate) on the grains [J]
+  double box_work = 0.0;           // work done by the box (strain_rate, servo) on the grains [J]
+  Vec3 strain_rate = Vec3::Zero(); // box strain rate of the last step [1/s] (the servo's, when active)
   double energy_error = 0.0;       // kinetic + elastic + dissipated - stiffness_change - initial - box_work [J]
   double max_overlap = 0.0;        // max over the run of delta / ((R_i + R_j)/2)
   std::size_t contacts = 0;        // touching pairs at the end

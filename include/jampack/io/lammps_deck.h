@@ -15,11 +15,20 @@
 // E = 2 G (1 + nu) [Pa]; LAMMPS computes E* = E / (2 (1 - nu^2)), as contact/material.h.
 // Damping: e = 1: `damping velocity` with coefficient 0 (no damping); kTsujiLammps: `damping
 // tsuji` with e; kLogarithmic: `damping tsuji` with the e' of TsujiEquivalentRestitution(e).
-// Rolling and twisting: none (LAMMPS defaults). Not expressible (Error): global damping > 0,
+// Rolling and twisting: none (LAMMPS defaults).
+// Box strain rate: `fix 3 all deform 1 x trate r_x ... remap x` (L = L0 exp(r t), the same box
+// lengths as RunDem to round-off). LAMMPS deforms about the box centre and at the end of the
+// step (after the second half kick), RunDem about the origin and after the drift: the packings
+// are the same up to a rigid shift, and the step order makes them differ by O(rate dt) relative
+// (measured 4e-5 for 3 grains at rate dt = 2.5e-6, tests/scripts/dem_lammps.sh).
+// Global damping: `fix 2 all langevin 0.0 0.0 1/gamma 1 omega yes` (zero temperature: no random
+// force), which damps the spin with (10/3) I / damp: only with spin_damping_ratio = 10/3.
+// Not expressible (Error): global damping with another spin damping ratio, the stress servo,
 // lever_arm = kRadius (LAMMPS uses R - delta/2).
 #include "jampack/contact/material.h"
 #include "jampack/core/packing.h"
 #include "jampack/dem/dem.h"
+#include "jampack/dem/protocol.h"  // DemScheduleSegment
 
 #include <cstdint>
 #include <string>
@@ -44,7 +53,12 @@ struct LammpsDeckFiles {
 // options.steps steps of the time step DemTimeStep() gives, with the Verlet skin of
 // RunDem, and dumps "id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz" (%.17g,
 // sorted by id) every dump_every steps (0 = only the last step) to dump.lammps.
+// With `segments` (a protocol's box history, DemProtocolSummary::schedule) the deck replays them
+// instead of `run options.steps`: per segment `fix 3 all deform 1 x trate ... remap x` (if the
+// rate is not zero), `run steps`, `unfix 3`; the dump is written once at the end (write_dump).
+// options.strain_rate must then be zero.
 LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& options, const Material& material,
-                                const std::string& dir, std::int64_t dump_every);
+                                const std::string& dir, std::int64_t dump_every,
+                                const std::vector<DemScheduleSegment>& segments = {});
 
 }  // namespace jampack
