@@ -134,9 +134,10 @@ struct PairHist {  // 64 bytes
 struct PairOut {
   Vec3 f, g, ti, tj;  // force on i (total), its non-conservative part, torques on i and j
   Vec3 evd;           // elastic virial diagonal (nforce n_k d_k), with a strain rate
+  Vec3 vir;           // virial diagonal (f_k d_k, f the total force on i), with the servo
   double dis, stf;    // dissipation (spring terms) and stiffness change of this pair [J]
   std::uint32_t i_, j_;  // the pair's grains
-  unsigned char what; // 1 = dis, 2 = stf, 4 = evd, 8 = touching (f, g, ti, tj)
+  unsigned char what; // 1 = dis, 2 = stf, 4 = evd, 8 = touching (f, g, ti, tj), 16 = vir
 };
 
 struct Ledger {
@@ -259,6 +260,7 @@ class Engine {
     pdis_.assign(n_, 0.0);
     pstf_.assign(n_, 0.0);
     pevd_.assign(n_, Vec3::Zero());
+    if (o.servo.Active()) pvir_.assign(n_, Vec3::Zero());
     const double e = o.restitution;
     if (e < 1.0) {
       if (o.damping == DemOptions::Damping::kTsujiLammps) {
@@ -315,19 +317,10 @@ class Engine {
     Servo();
   }
 
-  // Stress diagonal [Pa] of the last Forces(): virial of the stored pair forces (the operations
-  // of Observe(), so the same bits as DemSummary::stress) plus the kinetic part.
+  // Stress diagonal [Pa] of the last Forces(): virial of its pair forces f_k d_k (summed per
+  // grain in the force loop, then over the grains in order) plus the kinetic part.
   Vec3 StressDiagonal() const {
-    Vec3 s = Vec3::Zero();
-    const Vec3 L = box_.Lengths(), halfL = 0.5 * L;
-    for (std::size_t p = 0; p < hist_.size(); ++p) {
-      if (!(fl_[p] & kTouching)) continue;
-      const PairHist& hs = hist_[p];
-      const Vec3 d = Branch(pc_[p].i, pc_[p].j, L, halfL);
-      const double r = std::sqrt(d.squaredNorm());
-      const Vec3 f = hs.fn * (d * (1.0 / r)) + hs.ft;
-      for (int k = 0; k < 3; ++k) s[k] += f[k] * d[k];
-    }
+    Vec3 s = vir_;
     for (std::size_t i = 0; i < n_; ++i)
       for (int k = 0; k < 3; ++k) s[k] += mass_[i] * st_.velocity[i][k] * st_.velocity[i][k];
     return s / box_.Volume();
@@ -491,6 +484,7 @@ class Engine {
         pdis_[i] = 0.0;
         pstf_[i] = 0.0;
         pevd_[i].setZero();
+        if (!pvir_.empty()) pvir_[i].setZero();
       }
       double m = mo[t];
       std::size_t b = bstart_[t];
@@ -544,6 +538,10 @@ class Engine {
     if (strained)
       for (std::size_t i = 0; i < n_; ++i)
         for (int k = 0; k < 3; ++k) led_.elastic_virial(k, k) += pevd_[i][k];
+    if (!pvir_.empty()) {
+      vir_.setZero();
+      for (std::size_t i = 0; i < n_; ++i) vir_ += pvir_[i];
+    }
     std::swap(gnc_, gnc_old_);
     std::swap(tc_, tc_old_);
   }
@@ -559,6 +557,7 @@ class Engine {
     if (o.what & 1) pdis_[i] += o.dis;
     if (o.what & 2) pstf_[i] += o.stf;
     if (o.what & 4) pevd_[i] += o.evd;
+    if (o.what & 16) pvir_[i] += o.vir;
   }
   [[gnu::always_inline]] void ApplyJ(const PairOut& o) {
     if (!(o.what & 8)) return;
@@ -629,6 +628,7 @@ class Engine {
     const double kt_pre = 8.0 * g_star_;
     const bool lammps_lever = o_.lever_arm == DemOptions::LeverArm::kLammps;
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
+    const bool servo = !pvir_.empty();
     Geo geo[kBlock];
     double m = max_overlap;
 #if defined(__SSE2__) && !defined(JAMPACK_DEM_SCALAR)
@@ -808,6 +808,10 @@ class Engine {
       if (strained) {
         for (int c = 0; c < 3; ++c) o.evd[c] = (g.nforce * n[c]) * it.d[c];
         o.what |= 4;
+      }
+      if (servo) {
+        for (int c = 0; c < 3; ++c) o.vir[c] = o.f[c] * it.d[c];
+        o.what |= 16;
       }
       if (kScatter) {
         ApplyI(o);
@@ -1007,6 +1011,8 @@ class Engine {
   // Per grain: force and torque (final), contact torque and non-conservative force of this and
   // of the last evaluation, and the ledger terms of this evaluation.
   std::vector<Vec3> force_, torque_, tc_, tc_old_, gnc_, gnc_old_, pevd_;
+  std::vector<Vec3> pvir_;  // with the servo: per grain, its pairs' virial diagonal (as first grain)
+  Vec3 vir_ = Vec3::Zero();  // their sum over the grains in order (the last Forces())
   std::vector<double> pdis_, pstf_;
   std::vector<Vec3> fr_x_, fr_v_, fr_w_, fr_f_, fr_t_;  // frame copies (caller's order)
   VerletList list_;
