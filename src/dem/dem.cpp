@@ -1240,7 +1240,6 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   sum.stress = (L.virial + kin) / vol;
   sum.pressure = sum.stress.trace() / 3.0;
   sum.neighbor_builds = eng.builds_;
-  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   PermuteOut(work, order);
   nlohmann::json j;
@@ -1257,6 +1256,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   j["order"] = order;  // the engine's grain order (a resumed run reuses it: see SpatialOrder)
   work.meta["dem"] = j;
   state = std::move(work);
+  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
 }
 
