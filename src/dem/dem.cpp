@@ -436,8 +436,10 @@ class Engine {
     const __m128d out = _mm_cmpgt_pd(_mm_andnot_pd(_mm_set1_pd(-0.0), r), vh);
     Vec3 d;
     _mm_storeu_pd(d.data(), r);
-    d[2] = x[i][2] - x[j][2];
-    if (!(FastImage(d[2], L[2], halfL[2]) & (_mm_movemask_pd(out) == 0))) d = box_.MinimumImage(x[i] - x[j]);
+    const double dz = x[i][2] - x[j][2];
+    const double dz1 = dz > halfL[2] ? dz - L[2] : (dz < -halfL[2] ? dz + L[2] : dz);  // FastImage
+    d[2] = dz1;
+    if (!(!(std::fabs(dz1) > halfL[2]) & (_mm_movemask_pd(out) == 0))) d = box_.MinimumImage(x[i] - x[j]);
 #else
     Vec3 d = x[i] - x[j];
     if (!(FastImage(d[0], L[0], halfL[0]) & FastImage(d[1], L[1], halfL[1]) & FastImage(d[2], L[2], halfL[2])))
