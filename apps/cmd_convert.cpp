@@ -151,8 +151,7 @@ void RunConvertLammpsDeck(const ConvertOptions& o) {
       mat = args.OwnMaterial();
       dem.time_step = run.at("time_step").get<double>();
       dem.global_damping = run.at("global_damping").get<double>();
-      for (const auto& q : run.at("schedule"))
-        segments.push_back({q.at(0).get<std::int64_t>(), Vec3(q.at(1).get<double>(), q.at(2).get<double>(), q.at(3).get<double>())});
+      segments = ScheduleFromJson(run.at("schedule"));
     } catch (const nlohmann::json::exception& e) {
       throw Error(o.replay + ": not the dem.json of a jampack dem --protocol run (" + e.what() + ")");
     }

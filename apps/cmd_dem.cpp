@@ -217,11 +217,10 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   const DemProtocolSummary s = RunDemProtocol(po, mat, state, on_row, on_checkpoint, Flags().quiet ? nullptr : &reporter);
   Log(s.BriefReport());
   write_table();
-  nlohmann::json schedule = nlohmann::json::array();  // [steps, rate_x, rate_y, rate_z [1/s]] (convert --replay)
-  for (const DemScheduleSegment& g : s.schedule) schedule.push_back({g.steps, g.rate[0], g.rate[1], g.rate[2]});
   nlohmann::json js = {{"termination", TerminationName(s.termination)}, {"message", s.message}, {"steps", s.steps},
                        {"time_step", s.time_step}, {"strain_rate", s.rate}, {"global_damping", s.global_damping},
-                       {"rows", rows}, {"options", opts}, {"schedule", schedule},
+                       {"rows", rows}, {"options", opts},
+                       {"schedule", ScheduleToJson(s.schedule)},  // [steps, rate_x, rate_y, rate_z [1/s]] (convert --replay)
                        {"provenance", Provenance()}};
   WriteFileAtomic((dir / "dem.json").string(), [&](std::ostream& os) { os << js.dump(2) << "\n"; });
   if (s.termination == Termination::kConverged) fs::remove(ckpt);

@@ -669,21 +669,16 @@ class Engine {
                                                   : _mm_mul_pd(cm, _mm_mul_pd(_mm_set_pd(pb.c2, pa.c2), sd))));
       }
       const __m128d ov = _mm_div_pd(delta, _mm_mul_pd(vhalf, radsum));
-      _mm_store_pd(out, delta);
-      geo[k0].delta = out[0];
-      geo[k1].delta = out[1];
-      _mm_store_pd(out, nforce);
-      geo[k0].nforce = out[0];
-      geo[k1].nforce = out[1];
-      _mm_store_pd(out, kt);
-      geo[k0].kt = out[0];
-      geo[k1].kt = out[1];
-      _mm_store_pd(out, ikt);
-      geo[k0].ikt = out[0];
-      geo[k1].ikt = out[1];
-      _mm_store_pd(out, cn);
-      geo[k0].cn = out[0];
-      geo[k1].cn = out[1];
+      auto split = [&](__m128d v, double Geo::*field) {  // lane 0 to pair k0, lane 1 to k1
+        _mm_store_pd(out, v);
+        geo[k0].*field = out[0];
+        geo[k1].*field = out[1];
+      };
+      split(delta, &Geo::delta);
+      split(nforce, &Geo::nforce);
+      split(kt, &Geo::kt);
+      split(ikt, &Geo::ikt);
+      split(cn, &Geo::cn);
       _mm_store_pd(out, ov);
       m = std::max(m, out[0]);
       m = std::max(m, out[1]);

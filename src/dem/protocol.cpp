@@ -61,6 +61,22 @@ bool DemProtocolOptions::IsValid(std::string* why) const {
   return false;
 }
 
+nlohmann::json ScheduleToJson(const std::vector<DemScheduleSegment>& schedule) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const DemScheduleSegment& g : schedule) j.push_back({g.steps, g.rate[0], g.rate[1], g.rate[2]});
+  return j;
+}
+
+std::vector<DemScheduleSegment> ScheduleFromJson(const nlohmann::json& j) {
+  std::vector<DemScheduleSegment> out;
+  for (const auto& q : j) {
+    if (!q.is_array() || q.size() != 4)
+      throw Error("dem schedule: segment " + std::to_string(out.size() + 1) + " is not [steps, rate_x, rate_y, rate_z]");
+    out.push_back({q[0].get<std::int64_t>(), Vec3(q[1].get<double>(), q[2].get<double>(), q[3].get<double>())});
+  }
+  return out;
+}
+
 std::string DemProtocolSummary::BriefReport() const {
   char buf[256];
   std::snprintf(buf, sizeof buf, "dem protocol: %s, %lld steps of %.4g s (strain rate %.4g 1/s), %zu rows: %s",
@@ -111,9 +127,7 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
   std::vector<std::pair<double, double>> points;        // settled (strain_z, sigma_zz) of this target
   for (const auto& q : pj["points"]) points.push_back({q[0].get<double>(), q[1].get<double>()});
   std::vector<DemScheduleSegment> schedule;
-  if (pj.contains("schedule"))
-    for (const auto& q : pj["schedule"])
-      schedule.push_back({q[0].get<std::int64_t>(), Vec3(q[1].get<double>(), q[2].get<double>(), q[3].get<double>())});
+  if (pj.contains("schedule")) schedule = ScheduleFromJson(pj["schedule"]);
 
   DemProtocolSummary sum;
   sum.time_step = dt;
@@ -185,9 +199,10 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     const double lz_before = state.packing.box.Lengths()[2];
     const DemSummary s = RunDem(dem, material, state);
     steps += s.steps;
+    const double dlnz = std::log(state.packing.box.Lengths()[2] / lz_before);  // the chunk's strain along z
     {
       Vec3 r = sr;  // the rate of a strain chunk exactly; a servo chunk's mean rate
-      if (servo) r = Vec3(0, 0, std::log(state.packing.box.Lengths()[2] / lz_before) / (double(s.steps) * dt));
+      if (servo) r = Vec3(0, 0, dlnz / (double(s.steps) * dt));
       if (!schedule.empty() && schedule.back().rate == r) schedule.back().steps += s.steps;
       else if (s.steps > 0) schedule.push_back({s.steps, r});
     }
@@ -199,7 +214,7 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
     const double p = s.pressure, szz = s.stress(2, 2);
     const double elastic = s.elastic_normal + s.elastic_tangential;
     if (servo) {
-      strain_z += std::log(state.packing.box.Lengths()[2] / lz_before);
+      strain_z += dlnz;
       const bool settled = elastic > 0.0 && s.kinetic <= options.kinetic_tolerance * elastic;
       if (settled && std::fabs(szz / options.target_sigma_zz[target] - 1.0) <= options.stress_tolerance) {
         row_of("target", int(target), s);
@@ -246,13 +261,12 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
         }
       }
     }
-    nlohmann::json pts = nlohmann::json::array(), sched = nlohmann::json::array();
+    nlohmann::json pts = nlohmann::json::array();
     for (const auto& [e, v] : points) pts.push_back({e, v});
-    for (const DemScheduleSegment& g : schedule) sched.push_back({g.steps, g.rate[0], g.rate[1], g.rate[2]});
     state.meta["dem_protocol"] = {{"stage", kStageNames[stage]}, {"stage_index", stage}, {"target", target},
                                   {"steps", steps}, {"phase", phase}, {"remaining", remaining},
                                   {"relax_chunks", relax_chunks}, {"strain_z", strain_z}, {"points", pts},
-                                  {"sigma_zz", szz}, {"pressure", p}, {"schedule", sched}};
+                                  {"sigma_zz", szz}, {"pressure", p}, {"schedule", ScheduleToJson(schedule)}};
     if (reporter) {
       Progress pr;
       pr.stage = "dem protocol";

@@ -96,6 +96,12 @@ LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const M
   WriteLammpsData(st, files.data, m.density);
   const std::int64_t every = dump_every > 0 ? dump_every : std::max<std::int64_t>(1, o.steps);
   WriteFileAtomic(files.input, [&](std::ostream& out) {
+    auto deform = [&](const Vec3& rate) {  // fix deform at a true strain rate, positions remapped
+      out << "fix 3 all deform 1";
+      for (int k = 0; k < 3; ++k)
+        if (rate[k] != 0.0) out << " " << "xyz"[k] << " trate " << G17(rate[k]);
+      out << " remap x\n";
+    };
     out << "# LAMMPS (29 Sep 2021, GRANULAR) deck written by jampack: the model of jampack dem\n"
         << "# (include/jampack/io/lammps_deck.h). Run in this directory: lmp -in in.jampack\n"
         << "# Contact history of the input state (State::contacts) is NOT transferred: LAMMPS starts\n"
@@ -114,12 +120,7 @@ LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const M
         << "fix 1 all nve/sphere\n";
     if (o.global_damping > 0.0)  // -m v / damp, -(10/3) I w / damp; at T = 0 the random force is zero
       out << "fix 2 all langevin 0.0 0.0 " << G17(1.0 / o.global_damping) << " 1 omega yes\n";
-    if (!o.strain_rate.isZero(0.0)) {
-      out << "fix 3 all deform 1";
-      for (int k = 0; k < 3; ++k)
-        if (o.strain_rate[k] != 0.0) out << " " << "xyz"[k] << " trate " << G17(o.strain_rate[k]);
-      out << " remap x\n";
-    }
+    if (!o.strain_rate.isZero(0.0)) deform(o.strain_rate);
     out << "timestep " << G17(dt) << "\n";
     const char* columns = " id x y z vx vy vz fx fy fz omegax omegay omegaz tqx tqy tqz radius";
     if (segments.empty()) {
@@ -137,12 +138,7 @@ LammpsDeckFiles WriteLammpsDeck(const State& state, const DemOptions& o, const M
         << "thermo " << total << "\n";
     for (const DemScheduleSegment& g : segments) {
       const bool moving = !g.rate.isZero(0.0);
-      if (moving) {
-        out << "fix 3 all deform 1";
-        for (int k = 0; k < 3; ++k)
-          if (g.rate[k] != 0.0) out << " " << "xyz"[k] << " trate " << G17(g.rate[k]);
-        out << " remap x\n";
-      }
+      if (moving) deform(g.rate);
       out << "run " << g.steps << " post no\n";
       if (moving) out << "unfix 3\n";
     }

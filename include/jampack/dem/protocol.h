@@ -82,6 +82,11 @@ struct DemScheduleSegment {
   Vec3 rate = Vec3::Zero();
 };
 
+// The schedule as JSON, [[steps, rate_x, rate_y, rate_z], ...] (checkpoints, dem.json), and back
+// (Error naming the segment on a malformed entry).
+nlohmann::json ScheduleToJson(const std::vector<DemScheduleSegment>& schedule);
+std::vector<DemScheduleSegment> ScheduleFromJson(const nlohmann::json& j);
+
 struct DemProtocolSummary {
   Termination termination = Termination::kFailure;
   std::string message;
