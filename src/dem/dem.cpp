@@ -359,9 +359,9 @@ class Engine {
       c.j = std::uint32_t(j);
       c.radsum = R[i] + R[j];
       c.srstar = std::sqrt(EffectiveRadius(R[i], R[j]));
-      const double ce = e_star_ * c.srstar;  // as HertzEvaluator::Evaluate
-      c.c43 = (4.0 / 3.0) * ce;
-      c.c2 = 2.0 * ce;
+      const kernel::HertzPairConstants hk = kernel::MakeHertzConstants(e_star_, c.srstar);  // as HertzEvaluator
+      c.c43 = hk.c43;
+      c.c2 = hk.c2;
       const double meff = mass_[i] * mass_[j] / (mass_[i] + mass_[j]);
       c.cm = tsuji ? meff * (4.0 / 3.0) * e_star_ : meff;
     }
@@ -658,9 +658,9 @@ class Engine {
       // as sqrt(R*) sqrt(delta); delta <= 0 gives zeros there and here).
       const __m128d pos = _mm_cmpgt_pd(delta, zero);
       const __m128d sd = _mm_sqrt_pd(_mm_and_pd(delta, pos));
-      const __m128d nforce = _mm_and_pd(_mm_mul_pd(_mm_mul_pd(_mm_set_pd(pb.c43, pa.c43), delta), sd), pos);
-      const __m128d a = _mm_mul_pd(_mm_set_pd(pb.srstar, pa.srstar), sd);
-      const __m128d kt = _mm_mul_pd(vkt, a);
+      const __m128d nforce = _mm_and_pd(kernel::HertzForce(_mm_set_pd(pb.c43, pa.c43), delta, sd), pos);
+      const __m128d a = kernel::HertzContactRadius(_mm_set_pd(pb.srstar, pa.srstar), sd);
+      const __m128d kt = kernel::MindlinStiffness(vkt, a);
       const __m128d ikt = _mm_and_pd(_mm_div_pd(one, kt), _mm_cmpgt_pd(kt, zero));
       __m128d cn = zero;
       if (alpha_ != 0.0) {
@@ -697,11 +697,11 @@ class Engine {
       double nforce = 0.0, a = 0.0, sd = 0.0;
       if (g.delta > 0.0) {
         sd = std::sqrt(g.delta);
-        nforce = pc.c43 * g.delta * sd;
-        a = pc.srstar * sd;
+        nforce = kernel::HertzForce(pc.c43, g.delta, sd);
+        a = kernel::HertzContactRadius(pc.srstar, sd);
       }
       g.nforce = nforce;
-      g.kt = kt_pre * a;
+      g.kt = kernel::MindlinStiffness(kt_pre, a);
       g.ikt = g.kt > 0.0 ? 1.0 / g.kt : 0.0;
       double cn = 0.0;
       if (alpha_ != 0.0) cn = tsuji ? alpha_ * std::sqrt(pc.cm * a) : alpha_ * std::sqrt(pc.cm * (pc.c2 * sd));
@@ -839,7 +839,7 @@ class Engine {
       double energy = 0.0;
       if (delta > 0.0) {
         const double sd = std::sqrt(delta);
-        energy = ((8.0 / 15.0) * (e_star_ * pc.srstar)) * delta * delta * sd;
+        energy = kernel::HertzEnergy((8.0 / 15.0) * (e_star_ * pc.srstar), delta, sd);
       }
       const double fcrit = mu * std::fabs(hs.fn);
       const Vec3 f = hs.fn * n + hs.ft;

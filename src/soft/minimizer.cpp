@@ -1,6 +1,7 @@
-// FIRE 2.0 and NLopt L-BFGS energy minimisation (see minimizer.h for units and criteria).
+// FIRE 2.0, our L-BFGS and NLopt L-BFGS energy minimisation (see minimizer.h for units,
+// criteria and our L-BFGS).
 //
-// L-BFGS notes (NLopt 2.7, Luksan's PLIS code behind nlopt::LD_LBFGS):
+// NLopt L-BFGS notes (NLopt 2.7, Luksan's PLIS code behind nlopt::LD_LBFGS):
 //  - it stops with NLOPT_SUCCESS when every gradient component is below a hard-coded 1e-8, and
 //    its first line-search trial is the full step r = 1 along -g. We therefore optimise over
 //    scaled variables y = G x with objective G^2 U (G = 1e-5 / (tol <F_n>)): the first step is
@@ -19,6 +20,7 @@
 
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
+#include "jampack/soft/force_field.h"
 
 #include <nlopt.hpp>
 
@@ -28,6 +30,7 @@
 #include <cstdio>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 namespace jampack {
@@ -36,6 +39,7 @@ const char* MethodName(MinimizerOptions::Method m) {
   switch (m) {
     case MinimizerOptions::Method::kFire: return "FIRE";
     case MinimizerOptions::Method::kLbfgs: return "L-BFGS";
+    case MinimizerOptions::Method::kNlopt: return "NLopt L-BFGS";
   }
   return "unknown";
 }
@@ -43,7 +47,7 @@ const char* MethodName(MinimizerOptions::Method m) {
 bool MinimizerOptions::IsValid(std::string* why) const {
   std::ostringstream s;
   const FireParameters& f = fire;
-  if (method != Method::kFire && method != Method::kLbfgs)
+  if (method != Method::kFire && method != Method::kLbfgs && method != Method::kNlopt)
     s << "minimizer: unknown method " << static_cast<int>(method);
   else if (!std::isfinite(force_tolerance) || !(force_tolerance > 0.0))
     s << "minimizer: force tolerance must be finite and > 0 (got " << force_tolerance << ")";
@@ -80,6 +84,8 @@ bool MinimizerOptions::IsValid(std::string* why) const {
     s << "minimizer: FIRE max displacement must be finite and > 0 (got " << f.max_displacement << ")";
   else if (lbfgs_memory <= 0)
     s << "minimizer: L-BFGS memory must be > 0 (got " << lbfgs_memory << ")";
+  else if (!std::isfinite(lbfgs_max_step) || !(lbfgs_max_step > 0.0))
+    s << "minimizer: L-BFGS max step must be finite and > 0 (got " << lbfgs_max_step << ")";
   else if (lbfgs_max_restarts < 0)
     s << "minimizer: L-BFGS max restarts must be >= 0 (got " << lbfgs_max_restarts << ")";
   else if (report_every <= 0)
@@ -121,139 +127,121 @@ ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
   return r;
 }
 
-// One energy/force evaluation with the convergence figures (reduced units).
+double Dot(const double* a, const double* b, std::size_t m) {
+  double s = 0.0;
+  for (std::size_t k = 0; k < m; ++k) s += a[k] * b[k];
+  return s;
+}
+
+// One energy/force evaluation with the convergence figures (reduced units). The forces are in
+// the caller's buffer.
 struct Eval {
   double energy = 0.0;
-  std::vector<Vec3> force;
   std::size_t contacts = 0;
   double mean_fn = 0.0, max_f = 0.0, k_max = 0.0;
   double residual = 0.0, floor = 0.0;
-  bool exact = false;  // <F_n>, k_max from a pass over the contacts (else estimated)
   bool finite = true, unjammed = false, converged = false;
 };
 
-// The reduced system the minimisers work on.
+// The reduced system the minimisers work on: the lean force field, positions q (3n, SoA, the
+// field's spatial order) in reduced units.
 class System {
  public:
   System(const Packing& si, const ContactLaw& law, const MinimizerOptions& o) : opt_(o) {
     const std::size_t n = si.size();
     // Length unit: the power of two nearest the mean radius (exact scaling in and out).
     l_ = std::exp2(std::round(std::log2(si.MeanRadius())));
-    rp_.box = Box::FromMatrix(si.box.h() / l_);
-    rp_.radius.resize(n);
-    rp_.position.resize(n);
+    Packing rp;
+    rp.box = Box::FromMatrix(si.box.h() / l_);
+    rp.radius.resize(n);
+    rp.position.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-      rp_.radius[i] = si.radius[i] / l_;
-      rp_.position[i] = si.position[i] / l_;
+      rp.radius[i] = si.radius[i] / l_;
+      rp.position[i] = si.position[i] / l_;
     }
-    f_native_ = law.kind == ContactLaw::kHertz
-                    ? EffectiveYoungModulus(law.material) * l_ * l_
-                    : law.epsilon / l_;
-    list_ = VerletList(o.verlet_skin);
-    // Force unit from the mean contact stiffness of the input.
-    rlaw_ = ReducedLaw(law, l_, f_native_);
-    list_.Build(rp_);
-    ++builds_;
-    const EnergyResult r = ComputeEnergy(rp_, rlaw_, list_, true);
-    double ksum = 0.0;
-    for (const PairContact& c : r.contacts) ksum += c.stiffness;
-    double kbar = r.contacts.empty() ? 1.0 : ksum / static_cast<double>(r.contacts.size());
-    if (!std::isfinite(kbar) || !(kbar > 0.0)) kbar = 1.0;
+    f_native_ = law.kind == ContactLaw::kHertz ? EffectiveYoungModulus(law.material) * l_ * l_ : law.epsilon / l_;
+    // Force unit from the mean contact stiffness of the input (one evaluation in native units).
+    double kbar = 1.0;
+    {
+      SoftForceField probe(rp, ReducedLaw(law, l_, f_native_), o.verlet_skin);
+      std::vector<double> q(3 * n), f(3 * n), d(n);
+      probe.Gather(rp.position, q.data());
+      ForceFieldResult r;
+      probe.Evaluate(q.data(), f.data(), &r, d.data());
+      double ksum = 0.0;
+      for (double v : d) ksum += v;
+      if (r.contacts > 0) kbar = 0.5 * ksum / static_cast<double>(r.contacts);
+      if (!std::isfinite(kbar) || !(kbar > 0.0)) kbar = 1.0;
+    }
     f0_ = f_native_ * kbar;
     rlaw_ = ReducedLaw(law, l_, f0_);
     std::string why;
     if (!rlaw_.IsValid(&why)) throw Error("minimizer: reduced contact law invalid (" + why + ")");
-    Vec3 L = rp_.box.Lengths();
-    box_scale_ = L.maxCoeff();
-    mean_radius_ = rp_.MeanRadius();
+    field_ = std::make_unique<SoftForceField>(rp, rlaw_, o.verlet_skin);
+    q_.resize(3 * n);
+    field_->Gather(rp.position, q_.data());
+    box_scale_ = rp.box.Lengths().maxCoeff();
   }
 
-  Packing& packing() { return rp_; }
+  std::size_t size() const { return field_->size(); }
+  std::size_t dim() const { return 3 * size(); }
+  double* q() { return q_.data(); }
   double length_unit() const { return l_; }
   double force_unit() const { return f0_; }
-  std::int64_t builds() const { return builds_; }
-  std::size_t size() const { return rp_.size(); }
+  std::int64_t builds() const { return field_->builds(); }
+  // Positions back into the caller's order and SI.
+  void Export(std::vector<Vec3>* x) const {
+    field_->Scatter(q_.data(), x);
+    for (Vec3& v : *x) v *= l_;
+  }
 
-  // Energy and forces (ComputeEnergy), and the convergence figures. <F_n> and k_max need a
-  // second pass over the pairs (with_contacts = true would give them, but building that vector
-  // costs several times the energy itself at N = 1000: allocation). The pass runs only when the
-  // decision needs it ("exact" evaluations: every 64th, and every one once the residual is
-  // within reach of the tolerance or the floor band); in between <F_n> is estimated from the
-  // virial, sum_c F_c r_c = 3 p V, as 3 p V / (N_c 2 <R>), rescaled by the ratio exact/estimate
-  // of the last exact pass. Convergence and floor decisions are made on exact evaluations only.
-  void Evaluate(Eval* e) {
-    if (list_.Update(rp_)) ++builds_;
-    EnergyResult r = ComputeEnergy(rp_, rlaw_, list_, false);
+  // Energy and forces at q into f (3n), and the convergence figures; diag (n) if given.
+  void Evaluate(const double* q, double* f, Eval* e, double* diag = nullptr) {
+    field_->Update(q);
+    ForceFieldResult r;
+    field_->Evaluate(q, f, &r, diag);
+    const std::size_t n = size();
     e->energy = r.energy;
-    e->force = std::move(r.force);
-    e->contacts = r.n_contacts;
+    e->contacts = r.contacts;
     double fmax2 = 0.0, xmax = box_scale_;
     bool finite = std::isfinite(r.energy);
-    for (std::size_t i = 0; i < e->force.size(); ++i) {
-      const double f2 = e->force[i].squaredNorm();
-      if (!std::isfinite(f2)) finite = false;
+    const double *fx = f, *fy = f + n, *fz = f + 2 * n;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double f2 = fx[k] * fx[k] + fy[k] * fy[k] + fz[k] * fz[k];
       fmax2 = std::max(fmax2, f2);
-      xmax = std::max(xmax, rp_.position[i].cwiseAbs().maxCoeff());
     }
+    if (!std::isfinite(fmax2)) finite = false;
+    for (std::size_t k = 0; k < 3 * n; ++k) xmax = std::max(xmax, std::fabs(q[k]));
     e->finite = finite;
     e->max_f = std::sqrt(fmax2);
-    const double fbar_est = e->contacts > 0 ? 3.0 * r.pressure * rp_.box.Volume() /
-                                                  (static_cast<double>(e->contacts) * 2.0 * mean_radius_)
-                                            : 0.0;
-    e->exact = want_exact_ || evaluations_ % 64 == 0;
-    ++evaluations_;
-    if (e->exact && e->contacts > 0) {
-      double fsum = 0.0, kmax = 0.0;
-      const std::vector<Vec3>& x = rp_.position;
-      const std::vector<double>& R = rp_.radius;
-      NormalResponse nr;
-      for (const NeighborPair& pr : list_.pairs()) {
-        const Vec3 d = rp_.box.MinimumImage(x[pr.j] - x[pr.i]);
-        const double sum = R[pr.i] + R[pr.j];
-        const double r2 = d.squaredNorm();
-        if (r2 >= sum * sum) continue;
-        if (!rlaw_.Evaluate(R[pr.i], R[pr.j], sum - std::sqrt(r2), &nr)) continue;
-        fsum += nr.force;
-        kmax = std::max(kmax, nr.stiffness);
-      }
-      e->mean_fn = fsum / static_cast<double>(e->contacts);
-      k_max_ = kmax;
-      if (fbar_est > 0.0 && e->mean_fn > 0.0) ratio_ = e->mean_fn / fbar_est;
-    } else {
-      e->mean_fn = fbar_est * ratio_;
-    }
-    e->k_max = k_max_;
+    e->k_max = r.max_stiffness;
+    e->mean_fn = r.contacts > 0 ? r.sum_normal_force / static_cast<double>(r.contacts) : 0.0;
     if (e->contacts > 0 && e->mean_fn > 0.0 && std::isfinite(e->mean_fn)) {
       e->residual = e->max_f / e->mean_fn;
-      e->floor = kEps * xmax * k_max_ / e->mean_fn;
+      e->floor = kEps * xmax * e->k_max / e->mean_fn;
     } else {
       e->residual = 0.0;
       e->floor = 0.0;
     }
     const double native_energy_per_particle =
-        r.energy * (f0_ / f_native_) / static_cast<double>(std::max<std::size_t>(1, size()));
+        r.energy * (f0_ / f_native_) / static_cast<double>(std::max<std::size_t>(1, n));
     e->unjammed = finite && (e->contacts == 0 || native_energy_per_particle < opt_.unjammed_energy);
-    e->converged = finite && (e->unjammed || (e->exact && e->residual < opt_.force_tolerance));
-    // Next evaluation exact when the decision may be near.
-    want_exact_ = e->residual < std::max(4.0 * opt_.force_tolerance, 2.0 * opt_.roundoff_factor * e->floor);
+    e->converged = finite && (e->unjammed || e->residual < opt_.force_tolerance);
   }
+
  private:
   const MinimizerOptions& opt_;
-  Packing rp_;
   ContactLaw rlaw_;
-  VerletList list_;
-  double l_ = 1.0, f0_ = 1.0, f_native_ = 1.0, box_scale_ = 1.0, mean_radius_ = 1.0;
-  std::int64_t builds_ = 0, evaluations_ = 0;
-  bool want_exact_ = true;
-  double k_max_ = 0.0, ratio_ = 1.0;
+  std::unique_ptr<SoftForceField> field_;
+  std::vector<double> q_;
+  double l_ = 1.0, f0_ = 1.0, f_native_ = 1.0, box_scale_ = 1.0;
 };
 
 // Stall and round-off floor detection. A 10 % improvement of the best residual resets the
 // clock (or a 10 % energy drop, see Observe). Floor(): the residual is within twice the floor
 // estimate (the rounding of ~sqrt(z) contact forces per grain, maximised over grains, easily
-// reaches that), or has stayed within the floor band for
-// `floor_patience` iterations (only with accept_roundoff_floor). Stalled(): no gain for
-// stall_iterations.
+// reaches that), or has stayed within the floor band for `floor_patience` iterations (only with
+// accept_roundoff_floor). Stalled(): no gain for stall_iterations.
 struct StallClock {
   const MinimizerOptions* opt = nullptr;
   double mark = std::numeric_limits<double>::infinity();
@@ -269,7 +257,7 @@ struct StallClock {
     }
   }
   bool Floor(const Eval& e, std::int64_t it) const {
-    if (!opt->accept_roundoff_floor || !e.exact || !(e.floor > 0.0)) return false;
+    if (!opt->accept_roundoff_floor || !(e.floor > 0.0)) return false;
     if (e.residual <= 2.0 * e.floor) return true;
     return mark <= opt->roundoff_factor * e.floor && it - mark_iteration > opt->floor_patience;
   }
@@ -287,17 +275,33 @@ bool Report(Reporter* reporter, const char* method, std::int64_t it, const Eval&
   return reporter->OnProgress(Progress{"minimize", -1.0, buf});
 }
 
+// The checks every method makes after an evaluation (iteration `it`); true to stop with *out.
+bool CheckStop(const Eval& e, std::int64_t it, const MinimizerOptions& o, StallClock& stall, Reporter* reporter,
+               const char* method, Clock::time_point t0, Outcome* out) {
+  if (!e.finite) return *out = Outcome::kNonFinite, true;
+  if (e.converged) return *out = Outcome::kConverged, true;
+  stall.Observe(e, it);
+  if (stall.Floor(e, it)) return *out = Outcome::kFloor, true;
+  if (stall.Stalled(it)) return *out = Outcome::kStalled, true;
+  if (it >= o.max_iterations) return *out = Outcome::kBudget, true;
+  if (it % o.report_every == 0) {
+    if (o.max_wall_seconds > 0.0 && Seconds(t0) > o.max_wall_seconds) return *out = Outcome::kWall, true;
+    if (!Report(reporter, method, it, e)) return *out = Outcome::kUser, true;
+  }
+  return false;
+}
+
 // ------------------------------------------------------------------------------------ FIRE
 Outcome RunFire(System& sys, const MinimizerOptions& o, Reporter* reporter, Clock::time_point t0,
                 MinimizerSummary* sum, Eval* last) {
   const FireParameters& fp = o.fire;
-  std::vector<Vec3>& x = sys.packing().position;
-  const std::size_t n = x.size();
-  std::vector<Vec3> v(n, Vec3::Zero()), dx(n, Vec3::Zero());
-  std::vector<Vec3> best_x = x;
+  double* x = sys.q();
+  const std::size_t n = sys.size(), m = sys.dim();
+  std::vector<double> F(m), v(m, 0.0), dx(m, 0.0);
+  std::vector<double> best_x(x, x + m);
   double best_residual = std::numeric_limits<double>::infinity();
   Eval e;
-  sys.Evaluate(&e);
+  sys.Evaluate(x, F.data(), &e);
   ++sum->evaluations;
   *last = e;
   if (!e.finite) return Outcome::kNonFinite;
@@ -314,8 +318,7 @@ Outcome RunFire(System& sys, const MinimizerOptions& o, Reporter* reporter, Cloc
   Outcome out = Outcome::kBudget;
   std::int64_t it = 0;
   for (it = 1; it <= o.max_iterations; ++it) {
-    double P = 0.0;
-    for (std::size_t i = 0; i < n; ++i) P += e.force[i].dot(v[i]);
+    const double P = Dot(F.data(), v.data(), m);
     if (P > 0.0) {
       // Accepted step: the energy here should not exceed the previous accepted one.
       ++sum->accepted_steps;
@@ -346,76 +349,204 @@ Outcome RunFire(System& sys, const MinimizerOptions& o, Reporter* reporter, Cloc
       }
       if (it > 1) ++sum->restarts;
       if (fp.half_step_back)
-        for (std::size_t i = 0; i < n; ++i) x[i] -= 0.5 * dx[i];
-      std::fill(v.begin(), v.end(), Vec3::Zero());
+        for (std::size_t k = 0; k < m; ++k) x[k] -= 0.5 * dx[k];
+      std::fill(v.begin(), v.end(), 0.0);
     }
     // Semi-implicit Euler with FIRE mixing (unit masses): v += dt F; v = (1-a) v + a |v| F/|F|.
     double v2 = 0.0, f2 = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      v[i] += dt * e.force[i];
-      v2 += v[i].squaredNorm();
-      f2 += e.force[i].squaredNorm();
+    for (std::size_t k = 0; k < m; ++k) {
+      v[k] += dt * F[k];
+      v2 += v[k] * v[k];
+      f2 += F[k] * F[k];
     }
     const double mix = f2 > 0.0 ? alpha * std::sqrt(v2 / f2) : 0.0;
-    double dmax = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      v[i] = (1.0 - alpha) * v[i] + mix * e.force[i];
-      dx[i] = dt * v[i];
-      dmax = std::max(dmax, dx[i].norm());
+    double dmax2 = 0.0;
+    for (std::size_t k = 0; k < m; ++k) {
+      v[k] = (1.0 - alpha) * v[k] + mix * F[k];
+      dx[k] = dt * v[k];
     }
+    for (std::size_t k = 0; k < n; ++k)
+      dmax2 = std::max(dmax2, dx[k] * dx[k] + dx[n + k] * dx[n + k] + dx[2 * n + k] * dx[2 * n + k]);
+    const double dmax = std::sqrt(dmax2);
     if (dmax > fp.max_displacement) {
       const double s = fp.max_displacement / dmax;
-      for (Vec3& d : dx) d *= s;
+      for (double& d : dx) d *= s;
     }
-    for (std::size_t i = 0; i < n; ++i) x[i] += dx[i];
+    for (std::size_t k = 0; k < m; ++k) x[k] += dx[k];
 
-    sys.Evaluate(&e);
+    sys.Evaluate(x, F.data(), &e);
     ++sum->evaluations;
-    if (!e.finite) {
-      out = Outcome::kNonFinite;
-      break;
-    }
-    if (e.converged) {
-      out = Outcome::kConverged;
-      break;
-    }
-    if (e.residual < best_residual) {
+    if (e.finite && !e.converged && e.residual < best_residual) {
       best_residual = e.residual;
-      best_x = x;
+      std::copy(x, x + m, best_x.begin());
       *last = e;
     }
-    stall.Observe(e, it);
-    if (stall.Floor(e, it)) {
-      out = Outcome::kFloor;
-      break;
-    }
-    if (stall.Stalled(it)) {
-      out = Outcome::kStalled;
-      break;
-    }
-    if (it % o.report_every == 0) {
-      if (o.max_wall_seconds > 0.0 && Seconds(t0) > o.max_wall_seconds) {
-        out = Outcome::kWall;
-        break;
-      }
-      if (!Report(reporter, "FIRE", it, e)) {
-        out = Outcome::kUser;
-        break;
-      }
-    }
+    if (CheckStop(e, it, o, stall, reporter, "FIRE", t0, &out)) break;
   }
   sum->iterations = std::min(it, o.max_iterations);
   if (out == Outcome::kConverged) {
     *last = e;
   } else if (best_residual < std::numeric_limits<double>::infinity()) {
-    x = best_x;  // the best point seen (its evaluation is in *last)
+    std::copy(best_x.begin(), best_x.end(), x);  // the best point seen (its evaluation is in *last)
   } else {
     *last = e;
   }
   return out;
 }
 
-// ---------------------------------------------------------------------------------- L-BFGS
+// ------------------------------------------------------------------------------ our L-BFGS
+Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, Clock::time_point t0,
+                    MinimizerSummary* sum, Eval* last) {
+  double* x = sys.q();
+  const std::size_t n = sys.size(), m = sys.dim();
+  const int mem = o.lbfgs_memory;
+  std::vector<double> F(m), Fn(m), xn(m), d(m), diag(n), invp(n);
+  std::vector<double> S(std::size_t(mem) * m), Y(std::size_t(mem) * m), rho(mem), a(mem);
+  int stored = 0, newest = -1;
+  Eval e, en;
+  sys.Evaluate(x, F.data(), &e, diag.data());
+  ++sum->evaluations;
+  *last = e;
+  if (!e.finite) return Outcome::kNonFinite;
+  if (e.converged) return Outcome::kConverged;
+  StallClock stall;
+  stall.opt = &o;
+  stall.Observe(e, 0);
+  if (stall.Floor(e, 0)) return Outcome::kFloor;
+
+  // Preconditioner P (per grain, the same for x, y, z): the summed contact stiffness at the
+  // current point, refreshed after every accepted step (it is a by-product of the evaluation),
+  // floored at 1e-3 of the mean over grains in contact; the identity scaled by that mean when off.
+  auto set_preconditioner = [&]() {
+    double s = 0.0;
+    std::size_t c = 0;
+    for (double v : diag)
+      if (v > 0.0) s += v, ++c;
+    const double mean = c > 0 ? s / static_cast<double>(c) : 1.0;
+    for (std::size_t k = 0; k < n; ++k)
+      invp[k] = o.lbfgs_precondition ? 1.0 / std::max(diag[k], 1e-3 * mean) : 1.0 / mean;
+  };
+  set_preconditioner();
+  auto apply_invp = [&](double* v, double scale) {
+    for (int c = 0; c < 3; ++c)
+      for (std::size_t k = 0; k < n; ++k) v[c * n + k] *= scale * invp[k];
+  };
+
+  const double c1 = 1e-4;
+  int failures = 0;
+  Outcome out = Outcome::kBudget;
+  std::int64_t it = 0;
+  bool stop = false;
+  while (!stop) {
+    // Direction d = H F (two-loop recursion; y = g_new - g_old = F_old - F_new).
+    std::copy(F.begin(), F.end(), d.begin());
+    for (int t = 0; t < stored; ++t) {
+      const int i = (newest - t + mem) % mem;
+      a[i] = rho[i] * Dot(&S[std::size_t(i) * m], d.data(), m);
+      const double* yi = &Y[std::size_t(i) * m];
+      for (std::size_t k = 0; k < m; ++k) d[k] -= a[i] * yi[k];
+    }
+    double gamma = 1.0;
+    if (stored > 0) {
+      const double* yi = &Y[std::size_t(newest) * m];
+      double yhy = 0.0;
+      for (int c = 0; c < 3; ++c)
+        for (std::size_t k = 0; k < n; ++k) yhy += yi[c * n + k] * yi[c * n + k] * invp[k];
+      if (yhy > 0.0) gamma = 1.0 / (rho[newest] * yhy);  // s.y / y.P^-1.y
+    }
+    apply_invp(d.data(), gamma);
+    for (int t = stored - 1; t >= 0; --t) {
+      const int i = (newest - t + mem) % mem;
+      const double b = rho[i] * Dot(&Y[std::size_t(i) * m], d.data(), m);
+      const double* si = &S[std::size_t(i) * m];
+      for (std::size_t k = 0; k < m; ++k) d[k] += si[k] * (a[i] - b);
+    }
+    double g0 = -Dot(F.data(), d.data(), m);
+    if (!(g0 < 0.0)) {  // not a descent direction: forget the memory, preconditioned steepest descent
+      stored = 0;
+      ++sum->restarts;
+      std::copy(F.begin(), F.end(), d.begin());
+      apply_invp(d.data(), 1.0);
+      g0 = -Dot(F.data(), d.data(), m);
+      if (!(g0 < 0.0)) {  // F = 0 exactly (or NaN): nothing to do
+        out = Outcome::kStalled;
+        break;
+      }
+    }
+    double dmax2 = 0.0;
+    for (std::size_t k = 0; k < n; ++k)
+      dmax2 = std::max(dmax2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
+    double alpha = std::min(1.0, o.lbfgs_max_step / std::sqrt(dmax2));
+    bool accepted = false;
+    for (int trial = 0; trial < 30; ++trial) {
+      for (std::size_t k = 0; k < m; ++k) xn[k] = x[k] + alpha * d[k];
+      sys.Evaluate(xn.data(), Fn.data(), &en, diag.data());
+      ++sum->evaluations;
+      ++it;
+      const double g1 = -Dot(Fn.data(), d.data(), m);
+      if (en.converged) {  // done, whatever the line search would say
+        std::copy(xn.begin(), xn.end(), x);
+        std::swap(F, Fn);
+        e = en;
+        accepted = true;
+        break;
+      }
+      if (en.finite && std::isfinite(g1) && 0.5 * (g0 + g1) <= c1 * g0) {
+        accepted = true;
+        break;
+      }
+      if (CheckStop(en, it, o, stall, reporter, "L-BFGS", t0, &out) && out != Outcome::kNonFinite) {
+        stop = true;
+        break;
+      }
+      // Shrink: the secant zero of g along d, within [0.1, 0.5] of the trial.
+      double f = (en.finite && std::isfinite(g1) && g1 > g0) ? -g0 / (g1 - g0) : 0.1;
+      alpha *= std::clamp(f, 0.1, 0.5);
+    }
+    if (stop) break;
+    if (e.converged) {
+      out = Outcome::kConverged;
+      break;
+    }
+    if (!accepted) {  // line search failed: reset the memory and try again from here
+      ++sum->restarts;
+      stored = 0;
+      if (++failures > o.lbfgs_max_restarts) {
+        out = Outcome::kStalled;
+        break;
+      }
+      continue;
+    }
+    failures = 0;
+    // Store the pair (s, y) = (alpha d, F - Fn) when s.y > 0.
+    {
+      const int slot = (newest + 1) % mem;
+      double* si = &S[std::size_t(slot) * m];
+      double* yi = &Y[std::size_t(slot) * m];
+      double sy = 0.0;
+      for (std::size_t k = 0; k < m; ++k) {
+        si[k] = xn[k] - x[k];
+        yi[k] = F[k] - Fn[k];
+        sy += si[k] * yi[k];
+      }
+      if (sy > 0.0 && std::isfinite(sy)) {
+        rho[slot] = 1.0 / sy;
+        newest = slot;
+        stored = std::min(stored + 1, mem);
+      }
+    }
+    std::copy(xn.begin(), xn.end(), x);
+    std::swap(F, Fn);
+    e = en;
+    *last = e;
+    set_preconditioner();
+    if (CheckStop(e, it, o, stall, reporter, "L-BFGS", t0, &out)) break;
+  }
+  sum->iterations = it;
+  *last = e;
+  return out;
+}
+// ---------------------------------------------------------------------------- NLopt L-BFGS
 struct LbfgsContext {
   System* sys = nullptr;
   const MinimizerOptions* opt = nullptr;
@@ -427,21 +558,21 @@ struct LbfgsContext {
   bool surrogate = false;  // energy replaced by its force path integral
   // Surrogate bookkeeping: previous evaluation.
   bool have_prev = false;
-  std::vector<Vec3> prev_x, prev_f;
+  std::vector<double> prev_x, prev_f, f;
   double prev_value = 0.0;
   // Best point seen (lowest objective within the current run; across runs by residual).
   double best_value = std::numeric_limits<double>::infinity();
-  std::vector<Vec3> best_x;
+  std::vector<double> best_x;
   Eval best_eval;
   bool have_best = false;
   // Global best by residual (what we return on a stall).
   double global_best_residual = std::numeric_limits<double>::infinity();
-  std::vector<Vec3> global_best_x;
+  std::vector<double> global_best_x;
   Eval global_best_eval;
   StallClock stall;
   bool stop = false;
   Outcome outcome = Outcome::kBudget;
-  std::vector<Vec3> converged_x;
+  std::vector<double> converged_x;
   Eval converged_eval;
   std::exception_ptr error;
 };
@@ -461,11 +592,13 @@ double LbfgsObjective(unsigned n, const double* y, double* grad, void* data) {
   }
   try {
     System& sys = *c.sys;
-    std::vector<Vec3>& x = sys.packing().position;
-    const std::size_t np = x.size();
-    for (std::size_t i = 0; i < np; ++i) x[i] = Vec3(y[3 * i], y[3 * i + 1], y[3 * i + 2]) / c.G;
+    double* xp = sys.q();
+    const std::size_t m = sys.dim();
+    for (std::size_t k = 0; k < m; ++k) xp[k] = y[k] / c.G;
+    const std::vector<double> x(xp, xp + m);
+    c.f.resize(m);
     Eval e;
-    sys.Evaluate(&e);
+    sys.Evaluate(xp, c.f.data(), &e);
     ++c.sum->evaluations;
     const std::int64_t it = c.sum->evaluations;
     if (!e.finite) return bail();
@@ -474,18 +607,17 @@ double LbfgsObjective(unsigned n, const double* y, double* grad, void* data) {
     if (c.surrogate) {
       double w = 0.0;  // work of the forces from the previous evaluation, trapezoid rule
       if (c.have_prev)
-        for (std::size_t i = 0; i < np; ++i) w += 0.5 * (e.force[i] + c.prev_f[i]).dot(x[i] - c.prev_x[i]);
+        for (std::size_t k = 0; k < m; ++k) w += 0.5 * (c.f[k] + c.prev_f[k]) * (x[k] - c.prev_x[k]);
       value = (c.have_prev ? c.prev_value : 0.0) - G2 * w;
       c.prev_x = x;
-      c.prev_f = e.force;
+      c.prev_f = c.f;
       c.prev_value = value;
       c.have_prev = true;
     } else {
       value = G2 * e.energy;
     }
     if (grad)
-      for (std::size_t i = 0; i < np; ++i)
-        for (int k = 0; k < 3; ++k) grad[3 * i + k] = -c.G * e.force[i][k];
+      for (std::size_t k = 0; k < m; ++k) grad[k] = -c.G * c.f[k];
     if (value < c.best_value) {
       c.best_value = value;
       c.best_x = x;
@@ -516,7 +648,7 @@ double LbfgsObjective(unsigned n, const double* y, double* grad, void* data) {
     } else if (it % c.opt->report_every == 0) {
       if (c.opt->max_wall_seconds > 0.0 && Seconds(c.t0) > c.opt->max_wall_seconds)
         request_stop(Outcome::kWall);
-      else if (!Report(c.reporter, "L-BFGS", it, e))
+      else if (!Report(c.reporter, "NLopt L-BFGS", it, e))
         request_stop(Outcome::kUser);
     }
     return value;
@@ -548,12 +680,13 @@ const char* NloptResultName(nlopt::result r) {
 // Returns a description of how NLopt ended; NLopt exceptions never escape.
 std::string RunNlopt(LbfgsContext& c) {
   System& sys = *c.sys;
-  const std::vector<Vec3>& x = sys.packing().position;
-  const std::size_t np = x.size();
-  const unsigned n = static_cast<unsigned>(3 * np);
+  const double* x = sys.q();
+  const std::size_t m = sys.dim();
+  const unsigned n = static_cast<unsigned>(m);
   // Scale from the current forces.
   Eval e;
-  sys.Evaluate(&e);
+  c.f.resize(m);
+  sys.Evaluate(x, c.f.data(), &e);
   ++c.sum->evaluations;
   const double fbar = e.mean_fn > 0.0 ? e.mean_fn : std::max(e.max_f, 1e-300);
   c.G = 1e-5 / (c.opt->force_tolerance * fbar);
@@ -563,8 +696,7 @@ std::string RunNlopt(LbfgsContext& c) {
   c.have_best = false;
 
   std::vector<double> y(n);
-  for (std::size_t i = 0; i < np; ++i)
-    for (int k = 0; k < 3; ++k) y[3 * i + k] = c.G * x[i][k];
+  for (std::size_t k = 0; k < m; ++k) y[k] = c.G * x[k];
 
   nlopt::opt nl(nlopt::LD_LBFGS, n);
   c.nl = &nl;
@@ -601,7 +733,7 @@ std::string RunNlopt(LbfgsContext& c) {
   return what;
 }
 
-Outcome RunLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, Clock::time_point t0,
+Outcome RunNloptLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, Clock::time_point t0,
                  MinimizerSummary* sum, Eval* last) {
   LbfgsContext c;
   c.sys = &sys;
@@ -609,16 +741,18 @@ Outcome RunLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, Clo
   c.reporter = reporter;
   c.t0 = t0;
   c.sum = sum;
-  std::vector<Vec3>& x = sys.packing().position;
+  double* xp = sys.q();
+  const std::size_t m = sys.dim();
   {
     Eval e;
-    sys.Evaluate(&e);
+    c.f.resize(m);
+    sys.Evaluate(xp, c.f.data(), &e);
     ++sum->evaluations;
     *last = e;
     if (!e.finite) return Outcome::kNonFinite;
     if (e.converged) return Outcome::kConverged;
     c.global_best_residual = e.residual;
-    c.global_best_x = x;
+    c.global_best_x.assign(xp, xp + m);
     c.global_best_eval = e;
     c.stall.opt = &o;
     c.stall.Observe(e, 0);
@@ -634,7 +768,7 @@ Outcome RunLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, Clo
       break;
     }
     // NLopt ended on its own. Continue from the lowest point of that run.
-    if (c.have_best) x = c.best_x;
+    if (c.have_best) std::copy(c.best_x.begin(), c.best_x.end(), xp);
     const bool progress = c.global_best_residual < 0.1 * before;
     // The energy line search is round-off limited once a run makes no decade of progress:
     // switch to the force path integral for the remaining runs.
@@ -652,10 +786,10 @@ Outcome RunLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, Clo
   }
   sum->iterations = sum->evaluations;
   if (out == Outcome::kConverged) {
-    x = c.converged_x;
+    std::copy(c.converged_x.begin(), c.converged_x.end(), xp);
     *last = c.converged_eval;
   } else {
-    x = c.global_best_x;
+    std::copy(c.global_best_x.begin(), c.global_best_x.end(), xp);
     *last = c.global_best_eval;
   }
   return out;
@@ -676,23 +810,24 @@ MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law
   MinimizerSummary sum;
   sum.method = options.method;
   System sys(packing, law, options);  // throws if the box is too small for the neighbour list
-  {
-    Eval e0;
-    sys.Evaluate(&e0);
-    sum.initial_energy = e0.energy * sys.force_unit() * sys.length_unit();
-  }
   Eval last;
-  Outcome out = options.method == MinimizerOptions::Method::kFire
-                    ? RunFire(sys, options, reporter, t0, &sum, &last)
-                    : RunLbfgs(sys, options, reporter, t0, &sum, &last);
+  {
+    std::vector<double> f(sys.dim());
+    sys.Evaluate(sys.q(), f.data(), &last);
+    sum.initial_energy = last.energy * sys.force_unit() * sys.length_unit();
+  }
+  Outcome out = Outcome::kBudget;
+  switch (options.method) {
+    case MinimizerOptions::Method::kFire: out = RunFire(sys, options, reporter, t0, &sum, &last); break;
+    case MinimizerOptions::Method::kLbfgs: out = RunOwnLbfgs(sys, options, reporter, t0, &sum, &last); break;
+    case MinimizerOptions::Method::kNlopt: out = RunNloptLbfgs(sys, options, reporter, t0, &sum, &last); break;
+  }
 
   // Back to SI (exact: the length unit is a power of two).
-  const double l = sys.length_unit();
-  const std::vector<Vec3>& rx = sys.packing().position;
-  for (std::size_t i = 0; i < packing.size(); ++i) packing.position[i] = rx[i] * l;
+  sys.Export(&packing.position);
   sum.neighbor_builds = sys.builds();
 
-  // Figures at the returned positions, in SI.
+  // Figures at the returned positions, in SI (the reference loop of energy.h).
   {
     VerletList list(0.0);
     list.Build(packing);

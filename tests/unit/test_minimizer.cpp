@@ -91,6 +91,10 @@ void Print(const char* what, const MinimizerSummary& s) {
               static_cast<long long>(s.energy_increases), s.max_energy_increase);
 }
 
+std::string MethodTag(MinimizerOptions::Method m) {
+  return m == MinimizerOptions::Method::kFire ? "Fire" : m == MinimizerOptions::Method::kLbfgs ? "Lbfgs" : "Nlopt";
+}
+
 class GlassMethods : public ::testing::TestWithParam<MinimizerOptions::Method> {};
 
 TEST_P(GlassMethods, RandomGlassReachesForceBalance) {
@@ -112,8 +116,9 @@ TEST_P(GlassMethods, RandomGlassReachesForceBalance) {
 
 INSTANTIATE_TEST_SUITE_P(Minimizer, GlassMethods,
                          ::testing::Values(MinimizerOptions::Method::kFire,
-                                           MinimizerOptions::Method::kLbfgs),
-                         [](const auto& info) { return std::string(MethodName(info.param)) == "FIRE" ? "Fire" : "Lbfgs"; });
+                                           MinimizerOptions::Method::kLbfgs,
+                                           MinimizerOptions::Method::kNlopt),
+                         [](const auto& info) { return MethodTag(info.param); });
 
 // Both methods from the same start. On the random glass above they find different local minima
 // (seed 11: 3.280e-3 J with FIRE, 3.824e-3 J with L-BFGS), so the comparison uses a landscape with one known minimum: a
@@ -157,8 +162,9 @@ TEST_P(CrystalMethods, PerturbedFccReturnsToTheLattice) {
 
 INSTANTIATE_TEST_SUITE_P(Minimizer, CrystalMethods,
                          ::testing::Values(MinimizerOptions::Method::kFire,
-                                           MinimizerOptions::Method::kLbfgs),
-                         [](const auto& info) { return std::string(MethodName(info.param)) == "FIRE" ? "Fire" : "Lbfgs"; });
+                                           MinimizerOptions::Method::kLbfgs,
+                                           MinimizerOptions::Method::kNlopt),
+                         [](const auto& info) { return MethodTag(info.param); });
 
 // FIRE is not a descent method (it is damped dynamics), but once the restart rule has removed
 // every step with P = F.v <= 0, the energies at the accepted steps should not increase. Measured
@@ -196,7 +202,7 @@ TEST(Minimizer, FireAcceptedStepEnergiesDoNotIncrease) {
 
 // Below jamming the minimum has zero energy: every overlap opens.
 TEST(Minimizer, DilutePackingIsUnjammed) {
-  for (auto m : {MinimizerOptions::Method::kFire, MinimizerOptions::Method::kLbfgs}) {
+  for (auto m : {MinimizerOptions::Method::kFire, MinimizerOptions::Method::kLbfgs, MinimizerOptions::Method::kNlopt}) {
     Packing p = RandomPacking(100, 0.3, 3);
     ASSERT_GT(CheckForces(p, Glass()).contacts, 0u);  // the random start overlaps
     const MinimizerSummary s = Minimize(Method(m), Glass(), p);
@@ -245,7 +251,7 @@ TEST(Minimizer, IterationBudgetAndReporterStop) {
       return calls < 2;
     }
   } stop;
-  for (auto m : {MinimizerOptions::Method::kFire, MinimizerOptions::Method::kLbfgs}) {
+  for (auto m : {MinimizerOptions::Method::kFire, MinimizerOptions::Method::kLbfgs, MinimizerOptions::Method::kNlopt}) {
     stop.calls = 0;
     Packing q = RandomPacking(100, 0.7, 11);
     MinimizerOptions r = Method(m);
@@ -311,6 +317,49 @@ TEST(Minimizer, OptionValidation) {
   Packing empty;
   empty.box = Box::Cubic(1e-3);
   EXPECT_THROW(Minimize(MinimizerOptions{}, Glass(), empty), Error);
+}
+
+}  // namespace
+}  // namespace jampack
+
+namespace jampack {
+namespace {
+
+// The three methods from one start in one basin: a glass minimised once (FIRE), every grain then
+// displaced by ~1e-3 R. Each method must come back to the same minimum: pressure to 1e-9
+// relative, energy to 1e-9, positions to 1e-7 R (up to the global translation, fixed here by the
+// mean displacement).
+TEST(Minimizer, AllMethodsReachTheSameMinimum) {
+  Packing base = RandomPacking(100, 0.7, 11);
+  MinimizerOptions o = Method(MinimizerOptions::Method::kFire);
+  ASSERT_EQ(Minimize(o, Glass(), base).termination, Termination::kConverged);
+  const MinimizerSummary ref = Minimize(o, Glass(), base);  // polish once more
+  std::vector<int> z(base.size(), 0);  // rattlers (fewer than 4 contacts) do not come back
+  {
+    VerletList v(0.1 * kR);
+    v.Build(base);
+    for (const PairContact& c : ComputeEnergy(base, Glass(), v, true).contacts) ++z[c.i], ++z[c.j];
+  }
+  Packing start = base;
+  Rng rng(21);
+  for (Vec3& x : start.position) x += 1e-3 * kR * Vec3(rng.Normal(), rng.Normal(), rng.Normal());
+  for (auto m : {MinimizerOptions::Method::kFire, MinimizerOptions::Method::kLbfgs, MinimizerOptions::Method::kNlopt}) {
+    Packing p = start;
+    const MinimizerSummary s = Minimize(Method(m), Glass(), p);
+    Print(MethodName(m), s);
+    ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+    EXPECT_NEAR(s.pressure, ref.pressure, 1e-9 * ref.pressure) << MethodName(m);
+    EXPECT_NEAR(s.energy, ref.energy, 1e-9 * ref.energy) << MethodName(m);
+    Vec3 mean = Vec3::Zero();
+    double cnt = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (z[i] >= 4) mean += p.box.MinimumImage(p.position[i] - base.position[i]), cnt += 1.0;
+    mean /= cnt;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (z[i] >= 4) worst = std::max(worst, (p.box.MinimumImage(p.position[i] - base.position[i]) - mean).norm());
+    EXPECT_LT(worst, 1e-7 * kR) << MethodName(m);
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 // delta <= 0 means no contact (everything zero). The force magnitude F = dU/d(delta) >= 0 is
 // repulsive; the normal stiffness k = dF/d(delta) = d^2U/dr^2 (so dF/dr = -k).
 // Units: SI when the parameters are SI (E* in Pa, lengths in m -> F in N, U in J, k in N/m).
+#include "jampack/contact/kernels.h"
 #include "jampack/core/types.h"
 
 #include <cmath>
@@ -44,11 +45,12 @@ class HertzEvaluator {
   bool Evaluate(double delta, NormalResponse* out) const {
     *out = NormalResponse{};
     if (!(delta > 0.0)) return false;
+    // The shared kernels (contact/kernels.h): the DEM and the soft force loop give the same bits.
+    const kernel::HertzPairConstants k = kernel::MakeHertzConstants(e_star_, sqrt_r_star_);
     const double sd = std::sqrt(delta);
-    const double c = e_star_ * sqrt_r_star_;  // E* sqrt(R*) [N/m^(3/2)]
-    out->energy = (8.0 / 15.0) * c * delta * delta * sd;
-    out->force = (4.0 / 3.0) * c * delta * sd;
-    out->stiffness = 2.0 * c * sd;  // = 2 E* sqrt(R* delta)
+    out->energy = kernel::HertzEnergy(k.c815, delta, sd);
+    out->force = kernel::HertzForce(k.c43, delta, sd);
+    out->stiffness = kernel::HertzStiffness(k.c2, sd);  // = 2 E* sqrt(R* delta)
     return true;
   }
 
@@ -73,10 +75,10 @@ class HarmonicEvaluator {
     *out = NormalResponse{};
     if (!(delta > 0.0)) return false;
     const double x = delta / sigma_;  // dimensionless overlap
-    const double xa2 = alpha_ == 2.0 ? 1.0 : std::pow(x, alpha_ - 2.0);  // x^(alpha-2)
-    out->energy = epsilon_ / alpha_ * xa2 * x * x;
-    out->force = epsilon_ / sigma_ * xa2 * x;
-    out->stiffness = (alpha_ - 1.0) * epsilon_ / (sigma_ * sigma_) * xa2;
+    const double xa2 = kernel::HarmonicXa2(x, alpha_);  // x^(alpha-2)
+    out->energy = kernel::HarmonicEnergy(epsilon_ / alpha_, xa2, x);
+    out->force = kernel::HarmonicForce(epsilon_ / sigma_, xa2, x);
+    out->stiffness = kernel::HarmonicStiffness((alpha_ - 1.0) * epsilon_ / (sigma_ * sigma_), xa2);
     return true;
   }
   double Energy(double delta) const { NormalResponse o; Evaluate(delta, &o); return o.energy; }

@@ -1,6 +1,6 @@
 #pragma once
-// Energy minimisation of a frictionless soft-sphere packing at fixed box: FIRE 2.0 or L-BFGS
-// (NLopt), behind one interface (Ceres / OpenMM style: options in, summary out, positions
+// Energy minimisation of a frictionless soft-sphere packing at fixed box: FIRE 2.0, our own
+// L-BFGS with a force-based line search (the default), or NLopt's L-BFGS, behind one interface (Ceres / OpenMM style: options in, summary out, positions
 // updated in place).
 //
 // Convergence. With F_i the net force on particle i and <F_n> the mean normal force over the
@@ -32,8 +32,21 @@
 // The time unit is then 1/omega of a typical contact, so FIRE's time steps are O(0.1-1)
 // whatever the material and pressure. Energies and forces are converted back to J and N.
 //
-// L-BFGS: NLopt's LD_LBFGS with scaled variables, and once its energy line search is round-off
-// limited the energy replaced by the force path integral; see the notes at the top of
+// Every method evaluates the lean force loop of force_field.h (grains in a spatial order,
+// structure-of-arrays, one pass for energy, forces and the convergence figures).
+//
+// L-BFGS (kLbfgs, ours): two-loop recursion with `lbfgs_memory` pairs, the initial inverse
+// Hessian gamma P^-1 with P the diagonal preconditioner (each grain's summed contact stiffness
+// sum_c k_c, floored at 1e-3 of the mean; lbfgs_precondition) or the identity, and a line
+// search on the directional derivative only: the energy change of a trial step alpha d is taken
+// as the trapezoid of the force along it, dE = alpha (g0 + g1) / 2 with g = -F.d (exact to
+// O(alpha^3), and never round-off limited like the energy itself, which near jamming changes by
+// less than its own rounding per step). A trial is accepted when dE <= c1 alpha g0 (c1 = 1e-4),
+// else the step shrinks to the secant zero of g, within [0.1, 0.5] of the trial. Steps are
+// capped at lbfgs_max_step per grain. A pair is stored only when s.y > 0.
+//
+// NLopt (kNlopt): NLopt's LD_LBFGS with scaled variables, and once its energy line search is
+// round-off limited the energy replaced by the force path integral; see the notes at the top of
 // minimizer.cpp. NLopt exceptions and result codes never escape: they become a Termination.
 //
 // Termination mapping: kConverged (converged, unjammed, or round-off limited: see the flags),
@@ -71,11 +84,11 @@ struct FireParameters {
 };
 
 struct MinimizerOptions {
-  enum class Method { kFire, kLbfgs };
+  enum class Method { kFire, kLbfgs, kNlopt };
   Method method = Method::kFire;
   // Converged when max_i |F_i| / <F_n> < force_tolerance (see above).
   double force_tolerance = 1e-12;
-  // Budget: FIRE steps, or L-BFGS energy+gradient evaluations (NLopt counts the same way).
+  // Budget: FIRE steps, or L-BFGS energy+gradient evaluations (both L-BFGS count the same way).
   std::int64_t max_iterations = 2000000;
   double max_wall_seconds = 0.0;  // 0 = unlimited
   // Unjammed when the energy per particle < unjammed_energy, in units of the law's own energy
@@ -91,8 +104,11 @@ struct MinimizerOptions {
   // moved more than skin/2 (VerletList::Update before every evaluation).
   double verlet_skin = 0.3;
   FireParameters fire;
-  int lbfgs_memory = 10;          // L-BFGS stored pairs (NLopt vector storage); 10 measured best
-  int lbfgs_max_restarts = 30;    // NLopt restarts from the best point without 10 % progress
+  int lbfgs_memory = 10;          // L-BFGS stored pairs (ours and NLopt's vector storage)
+  bool lbfgs_precondition = true; // ours: diagonal (summed contact stiffness) preconditioner
+  double lbfgs_max_step = 0.1;    // ours: largest displacement of a grain in one step [reduced length]
+  int lbfgs_max_restarts = 30;    // NLopt restarts from the best point without 10 % progress;
+                                  // ours: line-search failures in a row before giving up
   // Record the energy [J] at every accepted FIRE step (P > 0) in MinimizerSummary::energy_history.
   bool record_energies = false;
   std::int64_t report_every = 1000;  // Reporter call every this many iterations
@@ -108,7 +124,7 @@ struct MinimizerSummary {
   std::int64_t iterations = 0;      // FIRE steps / L-BFGS evaluations
   std::int64_t evaluations = 0;     // energy + force evaluations
   std::int64_t neighbor_builds = 0; // Verlet list (re)builds
-  std::int64_t restarts = 0;        // FIRE: P <= 0 events; L-BFGS: NLopt runs after the first
+  std::int64_t restarts = 0;        // FIRE: P <= 0 events; L-BFGS: memory resets (ours), NLopt runs after the first
   double initial_energy = 0.0;      // [J]
   double energy = 0.0;              // [J], at the returned positions
   double residual = 0.0;            // max_i |F_i| / <F_n> (0 without contacts)

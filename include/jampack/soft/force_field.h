@@ -1,0 +1,103 @@
+#pragma once
+// The lean frictionless force loop of the quasi-static stage: energy, forces, virial and the
+// convergence figures (contacts, sum of normal forces, largest contact stiffness, the per-grain
+// summed stiffness for a diagonal preconditioner) in ONE pass over a half Verlet list.
+//
+// Layout (what makes it fast; all internal, the interface is the caller's order):
+//  - grains are stored in a spatial order (Morton order of their cells at construction), so
+//    neighbours are near in memory; order()[k] is the caller's index of internal grain k;
+//  - positions and forces are structure-of-arrays: q[k], q[n + k], q[2n + k] are x, y, z of
+//    internal grain k (the flat vector the minimisers work on);
+//  - the list is compressed-row by grain (j > i only), each pair with its periodic image stored
+//    as three small integers (d = q_j - q_i + shift * L), its radius sum and its law prefactor,
+//    so an evaluation does no minimum-image rounding, no sqrt of R* and no allocation;
+//  - the law's expressions are the shared kernels of contact/kernels.h.
+//
+// Conventions as in energy.h: d = x_j(image) - x_i, overlap delta = R_i + R_j - |d|, forces
+// = -grad U, virial W_ab = sum_contacts f_a d_b with f = F_n n the force on j (stress = W / V,
+// compressive positive). Units: whatever the caller's packing is in (SI, or a stage's reduced
+// units), consistently.
+//
+// Orthorhombic periodic boxes. The list stays complete while no grain has moved more than
+// skin/2 since the last build (NeedsRebuild); positions are never wrapped, so a minimiser's
+// vectors stay continuous across rebuilds.
+#include "jampack/core/packing.h"
+#include "jampack/core/types.h"
+#include "jampack/soft/energy.h"
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace jampack {
+
+struct ForceFieldResult {
+  double energy = 0.0;          // U
+  double virial[6] = {0, 0, 0, 0, 0, 0};  // W_xx, W_yy, W_zz, W_yz, W_xz, W_xy (symmetric)
+  std::size_t contacts = 0;     // pairs with delta > 0
+  double sum_normal_force = 0.0;
+  double max_stiffness = 0.0;   // max over contacts of k = dF/d(delta)
+  double max_overlap = 0.0;     // max over contacts of delta / ((R_i + R_j)/2)
+  Mat3 Virial() const;          // W as a matrix
+};
+
+class SoftForceField {
+ public:
+  // Copies radii and box from `packing` and builds the spatial order and the list from its
+  // positions. skin > 0 in the packing's length unit. Throws Error for an invalid law or packing,
+  // a non-orthorhombic box, or a box shorter than twice the search radius 2 R_max + skin.
+  SoftForceField(const Packing& packing, const ContactLaw& law, double skin);
+
+  std::size_t size() const { return n_; }
+  const std::vector<std::size_t>& order() const { return order_; }
+  // Caller's positions -> internal SoA vector (3n), and back.
+  void Gather(const std::vector<Vec3>& position, double* q) const;
+  void Scatter(const double* q, std::vector<Vec3>* position) const;
+  // Internal radii (in internal order).
+  const std::vector<double>& radius() const { return radius_; }
+  const Vec3& box_lengths() const { return L_; }
+
+  // True if some grain moved more than skin/2 since the last build.
+  bool NeedsRebuild(const double* q) const;
+  // Rebuild the list at q.
+  void Rebuild(const double* q);
+  // Rebuild if needed; true if it did.
+  bool Update(const double* q) {
+    if (!NeedsRebuild(q)) return false;
+    Rebuild(q);
+    return true;
+  }
+  std::int64_t builds() const { return builds_; }
+  std::size_t list_size() const { return pj_.size(); }
+
+  // Energy and figures at q; forces into f (3n, SoA, overwritten). If diag is given (n), it
+  // receives each grain's summed contact stiffness sum_c k_c. The list must be current
+  // (Update first): the pairs beyond it are not seen.
+  void Evaluate(const double* q, double* f, ForceFieldResult* out, double* diag = nullptr) const;
+
+ private:
+  struct PairImage {
+    std::uint32_t j;
+    std::int8_t s[3];  // periodic image of j: d = q_j - q_i + s * L
+    std::uint8_t pad;
+  };
+  void BuildList(const double* q);
+
+  std::size_t n_ = 0;
+  ContactLaw law_;
+  bool hertz_ = true;
+  double e_star_ = 0.0;
+  double skin_ = 0.0, max_radius_ = 0.0;
+  Vec3 L_ = Vec3::Ones();
+  std::vector<std::size_t> order_;
+  std::vector<double> radius_;
+  std::vector<double> sqrt_radius_;  // unused for harmonic
+  std::vector<double> ref_;          // positions at the last build (SoA)
+  std::vector<std::uint32_t> start_;  // CSR offsets, n + 1
+  std::vector<PairImage> pj_;
+  std::vector<double> radsum_;       // R_i + R_j
+  std::vector<double> c0_, c1_, c2_;  // law prefactors: Hertz c43, c815, c2; harmonic inv_sigma, cf, ck
+  std::int64_t builds_ = 0;
+};
+
+}  // namespace jampack

@@ -1,0 +1,222 @@
+// The lean force loop (soft/force_field.h) against the reference loop of energy.h (forces and
+// virial to 1e-13 relative), the energy gradient by finite differences, Newton's third law, the
+// FCC crystal's analytic pressure, and the shared Hertz kernel bit for bit against the DEM's
+// pair loop and HertzEvaluator.
+#include "jampack/contact/kernels.h"
+#include "jampack/core/rng.h"
+#include "jampack/dem/dem.h"
+#include "jampack/soft/energy.h"
+#include "jampack/soft/force_field.h"
+
+#include "support/lattice.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+namespace jampack {
+namespace {
+
+const double kR0 = 1e-4;
+
+// Polydisperse (+-5 %) compressed FCC with noise: overlaps of ~1e-3 R0, some pairs open, some
+// grains unwrapped by whole box lengths.
+Packing Disordered(std::uint64_t seed, int cells = 4) {
+  Packing p = testing_support::Fcc(cells, 2.0 * std::sqrt(2.0) * kR0 * (1.0 - 1e-3), kR0, 0.0);
+  Rng rng(seed);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.radius[i] *= 1.0 + 5e-4 * rng.Uniform(-1, 1);
+    p.position[i] += 5e-4 * kR0 * Vec3(rng.Normal(), rng.Normal(), rng.Normal());
+    if (i % 7 == 0) p.position[i] += p.box.h().col(i % 3);
+  }
+  return p;
+}
+
+ContactLaw Law(int kind) {
+  ContactLaw law;
+  if (kind == 1) {
+    law.kind = ContactLaw::kHarmonic;
+    law.epsilon = 1e-6;
+    law.alpha = 2.0;
+  } else if (kind == 2) {
+    law.kind = ContactLaw::kHarmonic;
+    law.epsilon = 1e-6;
+    law.alpha = 2.5;
+  }
+  return law;
+}
+
+struct FieldEval {
+  ForceFieldResult r;
+  std::vector<Vec3> force;  // caller's order
+};
+
+FieldEval EvaluateField(const Packing& p, const ContactLaw& law) {
+  SoftForceField ff(p, law, 0.3 * kR0);
+  std::vector<double> q(3 * p.size()), f(3 * p.size());
+  ff.Gather(p.position, q.data());
+  FieldEval out;
+  ff.Evaluate(q.data(), f.data(), &out.r);
+  out.force.resize(p.size());
+  ff.Scatter(f.data(), &out.force);
+  return out;
+}
+
+EnergyResult Reference(const Packing& p, const ContactLaw& law) {
+  VerletList v(0.3 * kR0);
+  v.Build(p);
+  return ComputeEnergy(p, law, v, true);
+}
+
+class FieldLaws : public ::testing::TestWithParam<int> {};
+
+TEST_P(FieldLaws, ForcesAndVirialEqualTheReferenceLoop) {
+  const ContactLaw law = Law(GetParam());
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Packing p = Disordered(seed);
+    const EnergyResult ref = Reference(p, law);
+    const FieldEval fe = EvaluateField(p, law);
+    ASSERT_GT(ref.n_contacts, 0u);
+    EXPECT_EQ(fe.r.contacts, ref.n_contacts);
+    EXPECT_NEAR(fe.r.energy, ref.energy, 1e-13 * ref.energy);
+    double fscale = 0.0;
+    for (const Vec3& f : ref.force) fscale = std::max(fscale, f.norm());
+    double fsum = 0.0;
+    for (const PairContact& c : ref.contacts) fsum += c.normal_force;
+    fscale = std::max(fscale, fsum / ref.contacts.size());
+    for (std::size_t i = 0; i < p.size(); ++i)
+      ASSERT_LE((fe.force[i] - ref.force[i]).norm(), 1e-13 * fscale) << "grain " << i;
+    const Mat3 w = fe.r.Virial() / p.box.Volume();
+    EXPECT_LE((w - ref.stress).norm(), 1e-13 * ref.stress.norm());
+    EXPECT_NEAR(fe.r.sum_normal_force, fsum, 1e-13 * fsum);
+  }
+}
+
+TEST_P(FieldLaws, ForcesAreMinusTheEnergyGradient) {
+  const ContactLaw law = Law(GetParam());
+  Packing p = Disordered(7, 3);
+  SoftForceField ff(p, law, 0.3 * kR0);
+  const std::size_t n = p.size();
+  std::vector<double> q(3 * n), f(3 * n), g(3 * n);
+  ff.Gather(p.position, q.data());
+  ForceFieldResult r;
+  ff.Evaluate(q.data(), f.data(), &r);
+  const double h = 1e-9 * kR0;
+  double fmax = 0.0;
+  for (double v : f) fmax = std::max(fmax, std::fabs(v));
+  for (std::size_t k = 0; k < 3 * n; k += 7) {
+    std::vector<double> qp = q, qm = q;
+    qp[k] += h;
+    qm[k] -= h;
+    ForceFieldResult rp, rm;
+    ff.Evaluate(qp.data(), g.data(), &rp);
+    ff.Evaluate(qm.data(), g.data(), &rm);
+    const double fd = -(rp.energy - rm.energy) / (2 * h);
+    ASSERT_NEAR(f[k], fd, 1e-5 * fmax) << "component " << k;
+  }
+}
+
+TEST_P(FieldLaws, NewtonsThirdLaw) {
+  const ContactLaw law = Law(GetParam());
+  const Packing p = Disordered(11);
+  const FieldEval fe = EvaluateField(p, law);
+  Vec3 total = Vec3::Zero();
+  double scale = 0.0;
+  for (const Vec3& f : fe.force) total += f, scale += f.norm();
+  EXPECT_LE(total.norm(), 1e-14 * scale);
+}
+
+INSTANTIATE_TEST_SUITE_P(Laws, FieldLaws, ::testing::Values(0, 1, 2),
+                         [](const ::testing::TestParamInfo<int>& i) {
+                           return std::string(i.param == 0 ? "Hertz" : i.param == 1 ? "Harmonic" : "Alpha25");
+                         });
+
+TEST(ForceField, FccAnalyticPressure) {
+  // 12 contacts per grain at distance r = a / sqrt(2): p = (1/3V) sum_c F r = 2 N F(delta) r / V.
+  const double a = 2.0 * std::sqrt(2.0) * kR0 * (1.0 - 2e-3);
+  const Packing p = testing_support::Fcc(4, a, kR0, 0.0);
+  const ContactLaw law;
+  const FieldEval fe = EvaluateField(p, law);
+  const double r = a / std::sqrt(2.0), delta = 2 * kR0 - r;
+  const double F = HertzEvaluator(EffectiveYoungModulus(law.material), kR0 / 2).Force(delta);
+  const double pa = 2.0 * p.size() * F * r / p.box.Volume();
+  EXPECT_EQ(fe.r.contacts, 6 * p.size());
+  const Mat3 s = fe.r.Virial() / p.box.Volume();
+  EXPECT_NEAR(s.trace() / 3, pa, 1e-12 * pa);
+  EXPECT_NEAR(s(0, 0), pa, 1e-12 * pa);
+  EXPECT_NEAR(s(0, 1), 0.0, 1e-12 * pa);
+  for (const Vec3& f : fe.force) EXPECT_LE(f.norm(), 1e-10 * F);  // round-off: k eps |x| ~ 1e-12 F
+}
+
+TEST(ForceField, OrderIsAPermutationAndRoundTrips) {
+  const Packing p = Disordered(5);
+  SoftForceField ff(p, ContactLaw{}, 0.3 * kR0);
+  std::vector<int> seen(p.size(), 0);
+  for (std::size_t k : ff.order()) ++seen[k];
+  for (int s : seen) EXPECT_EQ(s, 1);
+  std::vector<double> q(3 * p.size());
+  ff.Gather(p.position, q.data());
+  std::vector<Vec3> back;
+  ff.Scatter(q.data(), &back);
+  for (std::size_t i = 0; i < p.size(); ++i) EXPECT_EQ(back[i], p.position[i]);
+}
+
+TEST(ForceField, RebuildKeepsTheResultAfterMoves) {
+  // Moving grains beyond skin/2 forces a rebuild; the result equals a fresh field's.
+  Packing p = Disordered(9);
+  SoftForceField ff(p, ContactLaw{}, 0.05 * kR0);
+  Rng rng(3);
+  for (Vec3& x : p.position) x += 0.04 * kR0 * Vec3(rng.Normal(), rng.Normal(), rng.Normal());
+  std::vector<double> q(3 * p.size()), f(3 * p.size());
+  ff.Gather(p.position, q.data());
+  EXPECT_TRUE(ff.Update(q.data()));
+  ForceFieldResult r;
+  ff.Evaluate(q.data(), f.data(), &r);
+  const EnergyResult ref = Reference(p, ContactLaw{});
+  EXPECT_EQ(r.contacts, ref.n_contacts);
+  EXPECT_NEAR(r.energy, ref.energy, 1e-13 * ref.energy);
+}
+
+// Two grains: the normal force of the soft loop (its sum of normal forces), of HertzEvaluator
+// and of the DEM's pair loop at the start of a run (RunDem with 0 steps: forces from the state)
+// are the same double, bit for bit.
+TEST(ForceField, HertzKernelIsBitIdenticalToTheDemPairForce) {
+  const Material mat;
+  Rng rng(17);
+  for (int trial = 0; trial < 20; ++trial) {
+    const double ri = kR0 * (1.0 + 0.2 * rng.Uniform()), rj = kR0 * (1.0 + 0.2 * rng.Uniform());
+    const double gap = -(1e-5 + 1e-2 * rng.Uniform()) * kR0;  // an overlap
+    State s;
+    s.packing.box = Box::Cubic(20 * kR0);
+    s.packing.radius = {ri, rj};
+    const Vec3 c(10 * kR0, 10 * kR0, 10 * kR0);
+    Vec3 u(rng.Normal(), rng.Normal(), rng.Normal());
+    u.normalize();
+    s.packing.position = {c, c + (ri + rj + gap) * u};
+    // Soft loop.
+    SoftForceField ff(s.packing, ContactLaw{}, 0.3 * kR0);
+    std::vector<double> q(6), f(6);
+    ff.Gather(s.packing.position, q.data());
+    ForceFieldResult r;
+    ff.Evaluate(q.data(), f.data(), &r);
+    ASSERT_EQ(r.contacts, 1u);
+    // HertzEvaluator (the stiffness matrix's evaluator).
+    const Vec3 d = s.packing.position[1] - s.packing.position[0];
+    const double delta = (ri + rj) - std::sqrt(d.squaredNorm());
+    NormalResponse nr;
+    HertzEvaluator(EffectiveYoungModulus(mat), EffectiveRadius(ri, rj)).Evaluate(delta, &nr);
+    // DEM.
+    DemOptions o;
+    o.steps = 0;
+    const DemSummary ds = RunDem(o, mat, s);
+    ASSERT_EQ(s.contacts.size(), 1u) << ds.message;
+    const double fd = s.contacts[0].normal_force;
+    EXPECT_EQ(std::memcmp(&r.sum_normal_force, &nr.force, sizeof(double)), 0)
+        << r.sum_normal_force << " vs " << nr.force;
+    EXPECT_EQ(std::memcmp(&fd, &nr.force, sizeof(double)), 0) << fd << " vs " << nr.force;
+  }
+}
+
+}  // namespace
+}  // namespace jampack
