@@ -36,9 +36,11 @@ configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/jampack/
 # --- library: every src/<module>/*.cpp ---
 file(GLOB_RECURSE JAMPACK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(jampack_lib ${JAMPACK_SOURCES})
-# The DEM force loop: -O3 and no errno from sqrt (neither changes a result: no FP reassociation
+# The DEM and soft force loops: -O3 and no errno from sqrt (neither changes a result: no FP reassociation
 # or contraction; sqrt of a negative number is still NaN).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/dem/dem.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/dem/dem.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/force_field.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/minimizer.cpp
+  PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
 set_target_properties(jampack_lib PROPERTIES OUTPUT_NAME jampack)
 target_include_directories(jampack_lib PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -9,6 +9,10 @@
 #include <numeric>
 #include <sstream>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace jampack {
 
 Mat3 ForceFieldResult::Virial() const {
@@ -226,6 +230,11 @@ void SoftForceField::BuildList(const double* q) {
   }
 }
 
+// Pairs are evaluated in blocks of kBlock contacts, in stages: (1) branch vector and distance
+// of each listed pair, the contacts kept; (2) the law's terms, two contacts at a time with SSE2
+// (packed sqrt and division are the same correctly rounded operations as the scalar ones, so
+// the bits equal a straight scalar evaluation); (3) the sums, in pair order. The latency chains
+// of consecutive contacts (sqrt -> sqrt -> division) then overlap.
 void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out, double* diag) const {
   const std::size_t n = n_;
   const double *x = q, *y = q + n, *z = q + 2 * n;
@@ -240,9 +249,93 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
   const double *rs = radsum_.data(), *c0 = c0_.data(), *c1 = c1_.data(), *c2 = c2_.data();
   const bool hertz = hertz_;
   const double alpha = law_.alpha, ce = law_.epsilon / law_.alpha;
+
+  constexpr int kBlock = 64;
+  alignas(16) double bdx[kBlock + 1], bdy[kBlock + 1], bdz[kBlock + 1], br2[kBlock + 1];
+  alignas(16) double brs[kBlock + 1], bc0[kBlock + 1], bc1[kBlock + 1], bc2[kBlock + 1];
+  alignas(16) double bfr[kBlock + 1], bU[kBlock + 1], bk[kBlock + 1], bF[kBlock + 1], bdel[kBlock + 1];
+  std::uint32_t bi[kBlock], bj[kBlock];
+  int cnt = 0;
+
+  auto flush = [&]() {
+    if (cnt == 0) return;
+    if (hertz) {
+      if (cnt & 1) {  // pad to an even count with a copy of the last contact (result unused)
+        br2[cnt] = br2[cnt - 1];
+        brs[cnt] = brs[cnt - 1];
+        bc0[cnt] = bc0[cnt - 1];
+        bc1[cnt] = bc1[cnt - 1];
+        bc2[cnt] = bc2[cnt - 1];
+      }
+#if defined(__SSE2__)
+      for (int t = 0; t < cnt; t += 2) {
+        const __m128d r = _mm_sqrt_pd(_mm_load_pd(br2 + t));
+        const __m128d delta = _mm_sub_pd(_mm_load_pd(brs + t), r);
+        const __m128d sd = _mm_sqrt_pd(delta);
+        const __m128d F = kernel::HertzForce(_mm_load_pd(bc0 + t), delta, sd);
+        _mm_store_pd(bF + t, F);
+        _mm_store_pd(bU + t, kernel::HertzEnergy(_mm_load_pd(bc1 + t), delta, sd));
+        _mm_store_pd(bk + t, kernel::HertzStiffness(_mm_load_pd(bc2 + t), sd));
+        _mm_store_pd(bfr + t, _mm_div_pd(F, r));
+        _mm_store_pd(bdel + t, delta);
+      }
+#else
+      for (int t = 0; t < cnt; ++t) {
+        const double r = std::sqrt(br2[t]);
+        const double delta = brs[t] - r;
+        const double sd = std::sqrt(delta);
+        bF[t] = kernel::HertzForce(bc0[t], delta, sd);
+        bU[t] = kernel::HertzEnergy(bc1[t], delta, sd);
+        bk[t] = kernel::HertzStiffness(bc2[t], sd);
+        bfr[t] = bF[t] / r;
+        bdel[t] = delta;
+      }
+#endif
+    } else {
+      for (int t = 0; t < cnt; ++t) {
+        const double r = std::sqrt(br2[t]);
+        const double delta = brs[t] - r;
+        const double xo = delta * bc0[t];
+        const double xa2 = kernel::HarmonicXa2(xo, alpha);
+        bF[t] = kernel::HarmonicForce(bc1[t], xa2, xo);
+        bU[t] = kernel::HarmonicEnergy(ce, xa2, xo);
+        bk[t] = kernel::HarmonicStiffness(bc2[t], xa2);
+        bfr[t] = bF[t] / r;
+        bdel[t] = delta;
+      }
+    }
+    for (int t = 0; t < cnt; ++t) {
+      const std::uint32_t i = bi[t], j = bj[t];
+      const double fr = bfr[t];
+      const double dx = bdx[t], dy = bdy[t], dz = bdz[t];
+      const double gx = fr * dx, gy = fr * dy, gz = fr * dz;  // force on j from i
+      fx[i] -= gx;
+      fy[i] -= gy;
+      fz[i] -= gz;
+      fx[j] += gx;
+      fy[j] += gy;
+      fz[j] += gz;
+      energy += bU[t];
+      wxx += gx * dx;
+      wyy += gy * dy;
+      wzz += gz * dz;
+      wyz += gy * dz;
+      wxz += gx * dz;
+      wxy += gx * dy;
+      sum_fn += bF[t];
+      kmax = std::max(kmax, bk[t]);
+      ovmax = std::max(ovmax, bdel[t] / (0.5 * brs[t]));
+      if (diag) {
+        diag[i] += bk[t];
+        diag[j] += bk[t];
+      }
+    }
+    contacts += static_cast<std::size_t>(cnt);
+    cnt = 0;
+  };
+
   for (std::size_t i = 0; i < n; ++i) {
     const double xi = x[i], yi = y[i], zi = z[i];
-    double fxi = 0.0, fyi = 0.0, fzi = 0.0, di = 0.0;
     const std::uint32_t p1 = start_[i + 1];
     for (std::uint32_t p = start_[i]; p < p1; ++p) {
       const PairImage im = pj[p];
@@ -253,50 +346,20 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
       const double r2 = dx * dx + dy * dy + dz * dz;
       const double sum = rs[p];
       if (r2 >= sum * sum) continue;
-      const double r = std::sqrt(r2);
-      const double delta = sum - r;
-      double F, U, k;
-      if (hertz) {
-        const double sd = std::sqrt(delta);
-        F = kernel::HertzForce(c0[p], delta, sd);
-        U = kernel::HertzEnergy(c1[p], delta, sd);
-        k = kernel::HertzStiffness(c2[p], sd);
-      } else {
-        const double xo = delta * c0[p];
-        const double xa2 = kernel::HarmonicXa2(xo, alpha);
-        F = kernel::HarmonicForce(c1[p], xa2, xo);
-        U = kernel::HarmonicEnergy(ce, xa2, xo);
-        k = kernel::HarmonicStiffness(c2[p], xa2);
-      }
-      const double fr = F / r;
-      const double gx = fr * dx, gy = fr * dy, gz = fr * dz;  // force on j from i
-      fxi -= gx;
-      fyi -= gy;
-      fzi -= gz;
-      fx[j] += gx;
-      fy[j] += gy;
-      fz[j] += gz;
-      energy += U;
-      wxx += gx * dx;
-      wyy += gy * dy;
-      wzz += gz * dz;
-      wyz += gy * dz;
-      wxz += gx * dz;
-      wxy += gx * dy;
-      sum_fn += F;
-      kmax = std::max(kmax, k);
-      ovmax = std::max(ovmax, delta / (0.5 * sum));
-      ++contacts;
-      if (diag) {
-        di += k;
-        diag[j] += k;
-      }
+      bdx[cnt] = dx;
+      bdy[cnt] = dy;
+      bdz[cnt] = dz;
+      br2[cnt] = r2;
+      brs[cnt] = sum;
+      bc0[cnt] = c0[p];
+      bc1[cnt] = c1[p];
+      bc2[cnt] = c2[p];
+      bi[cnt] = static_cast<std::uint32_t>(i);
+      bj[cnt] = j;
+      if (++cnt == kBlock) flush();
     }
-    fx[i] += fxi;
-    fy[i] += fyi;
-    fz[i] += fzi;
-    if (diag) diag[i] += di;
   }
+  flush();
   out->energy = energy;
   out->virial[0] = wxx;
   out->virial[1] = wyy;

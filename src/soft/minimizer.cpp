@@ -31,6 +31,7 @@
 #include <exception>
 #include <limits>
 #include <memory>
+#include <cstdlib>
 #include <sstream>
 
 namespace jampack {
@@ -127,10 +128,19 @@ ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
   return r;
 }
 
+// a.b with four independent partial sums (a fixed order: the same bits on every run; the
+// chains of one accumulator would make the dot products latency-bound).
 double Dot(const double* a, const double* b, std::size_t m) {
-  double s = 0.0;
-  for (std::size_t k = 0; k < m; ++k) s += a[k] * b[k];
-  return s;
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+  std::size_t k = 0;
+  for (; k + 4 <= m; k += 4) {
+    s0 += a[k] * b[k];
+    s1 += a[k + 1] * b[k + 1];
+    s2 += a[k + 2] * b[k + 2];
+    s3 += a[k + 3] * b[k + 3];
+  }
+  for (; k < m; ++k) s0 += a[k] * b[k];
+  return (s0 + s1) + (s2 + s3);
 }
 
 // One energy/force evaluation with the convergence figures (reduced units). The forces are in
@@ -353,12 +363,8 @@ Outcome RunFire(System& sys, const MinimizerOptions& o, Reporter* reporter, Cloc
       std::fill(v.begin(), v.end(), 0.0);
     }
     // Semi-implicit Euler with FIRE mixing (unit masses): v += dt F; v = (1-a) v + a |v| F/|F|.
-    double v2 = 0.0, f2 = 0.0;
-    for (std::size_t k = 0; k < m; ++k) {
-      v[k] += dt * F[k];
-      v2 += v[k] * v[k];
-      f2 += F[k] * F[k];
-    }
+    for (std::size_t k = 0; k < m; ++k) v[k] += dt * F[k];
+    const double v2 = Dot(v.data(), v.data(), m), f2 = Dot(F.data(), F.data(), m);
     const double mix = f2 > 0.0 ? alpha * std::sqrt(v2 / f2) : 0.0;
     double dmax2 = 0.0;
     for (std::size_t k = 0; k < m; ++k) {
@@ -399,7 +405,12 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
                     MinimizerSummary* sum, Eval* last) {
   double* x = sys.q();
   const std::size_t n = sys.size(), m = sys.dim();
-  const int mem = o.lbfgs_memory;
+  MinimizerOptions oo = o;  // EXPERIMENT
+  if (getenv("JP_MEM")) oo.lbfgs_memory = atoi(getenv("JP_MEM"));
+  if (getenv("JP_PRE")) oo.lbfgs_precondition = atoi(getenv("JP_PRE"));
+  if (getenv("JP_STEP")) oo.lbfgs_max_step = atof(getenv("JP_STEP"));
+  const int mem = oo.lbfgs_memory;
+  std::int64_t rejected = 0;
   std::vector<double> F(m), Fn(m), xn(m), d(m), diag(n), invp(n);
   std::vector<double> S(std::size_t(mem) * m), Y(std::size_t(mem) * m), rho(mem), a(mem);
   int stored = 0, newest = -1;
@@ -424,7 +435,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
       if (v > 0.0) s += v, ++c;
     const double mean = c > 0 ? s / static_cast<double>(c) : 1.0;
     for (std::size_t k = 0; k < n; ++k)
-      invp[k] = o.lbfgs_precondition ? 1.0 / std::max(diag[k], 1e-3 * mean) : 1.0 / mean;
+      invp[k] = oo.lbfgs_precondition ? 1.0 / std::max(diag[k], 1e-3 * mean) : 1.0 / mean;
   };
   set_preconditioner();
   auto apply_invp = [&](double* v, double scale) {
@@ -476,7 +487,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     double dmax2 = 0.0;
     for (std::size_t k = 0; k < n; ++k)
       dmax2 = std::max(dmax2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
-    double alpha = std::min(1.0, o.lbfgs_max_step / std::sqrt(dmax2));
+    double alpha = std::min(1.0, oo.lbfgs_max_step / std::sqrt(dmax2));
     bool accepted = false;
     for (int trial = 0; trial < 30; ++trial) {
       for (std::size_t k = 0; k < m; ++k) xn[k] = x[k] + alpha * d[k];
@@ -499,6 +510,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
         stop = true;
         break;
       }
+      ++rejected;
       // Shrink: the secant zero of g along d, within [0.1, 0.5] of the trial.
       double f = (en.finite && std::isfinite(g1) && g1 > g0) ? -g0 / (g1 - g0) : 0.1;
       alpha *= std::clamp(f, 0.1, 0.5);
@@ -544,6 +556,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   }
   sum->iterations = it;
   *last = e;
+  if (getenv("JP_DBG")) fprintf(stderr, "lbfgs: %lld evals, %lld rejected, %lld restarts\n", (long long)it, (long long)rejected, (long long)sum->restarts);
   return out;
 }
 // ---------------------------------------------------------------------------- NLopt L-BFGS

@@ -105,7 +105,10 @@ struct MinimizerOptions {
   double verlet_skin = 0.3;
   FireParameters fire;
   int lbfgs_memory = 10;          // L-BFGS stored pairs (ours and NLopt's vector storage)
-  bool lbfgs_precondition = true; // ours: diagonal (summed contact stiffness) preconditioner
+  // ours: diagonal (summed contact stiffness) preconditioner. Off by default: measured on
+  // N = 1000 Hertz packings near jamming it needs more evaluations (13.8k vs 9.7k, and 4x the
+  // rejected line-search trials): the diagonal misses the strong coupling of the contacts.
+  bool lbfgs_precondition = false;
   double lbfgs_max_step = 0.1;    // ours: largest displacement of a grain in one step [reduced length]
   int lbfgs_max_restarts = 30;    // NLopt restarts from the best point without 10 % progress;
                                   // ours: line-search failures in a row before giving up
