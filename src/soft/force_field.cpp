@@ -243,7 +243,7 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
   if (diag) std::fill(diag, diag + n, 0.0);
   const double Lx = L_[0], Ly = L_[1], Lz = L_[2];
   double energy = 0.0, wxx = 0.0, wyy = 0.0, wzz = 0.0, wyz = 0.0, wxz = 0.0, wxy = 0.0;
-  double sum_fn = 0.0, kmax = 0.0, ovmax = 0.0;
+  double sum_fn = 0.0, kmax = 0.0, ovmax = 0.0, sum_ov = 0.0;
   std::size_t contacts = 0;
   const PairImage* pj = pj_.data();
   const double *rs = radsum_.data(), *c0 = c0_.data(), *c1 = c1_.data(), *c2 = c2_.data();
@@ -323,6 +323,7 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
       wxz += gx * dz;
       wxy += gx * dy;
       sum_fn += bF[t];
+      sum_ov += bdel[t];
       kmax = std::max(kmax, bk[t]);
       ovmax = std::max(ovmax, bdel[t] / (0.5 * brs[t]));
       if (diag) {
@@ -371,6 +372,7 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
   out->sum_normal_force = sum_fn;
   out->max_stiffness = kmax;
   out->max_overlap = ovmax;
+  out->sum_overlap = sum_ov;
 }
 
 }  // namespace jampack

@@ -31,7 +31,6 @@
 #include <exception>
 #include <limits>
 #include <memory>
-#include <cstdlib>
 #include <sstream>
 
 namespace jampack {
@@ -87,6 +86,8 @@ bool MinimizerOptions::IsValid(std::string* why) const {
     s << "minimizer: L-BFGS memory must be > 0 (got " << lbfgs_memory << ")";
   else if (!std::isfinite(lbfgs_max_step) || !(lbfgs_max_step > 0.0))
     s << "minimizer: L-BFGS max step must be finite and > 0 (got " << lbfgs_max_step << ")";
+  else if (!std::isfinite(lbfgs_max_step_overlaps) || lbfgs_max_step_overlaps < 0.0)
+    s << "minimizer: L-BFGS max step in overlaps must be finite and >= 0 (got " << lbfgs_max_step_overlaps << ")";
   else if (lbfgs_max_restarts < 0)
     s << "minimizer: L-BFGS max restarts must be >= 0 (got " << lbfgs_max_restarts << ")";
   else if (report_every <= 0)
@@ -148,7 +149,7 @@ double Dot(const double* a, const double* b, std::size_t m) {
 struct Eval {
   double energy = 0.0;
   std::size_t contacts = 0;
-  double mean_fn = 0.0, max_f = 0.0, k_max = 0.0;
+  double mean_fn = 0.0, max_f = 0.0, k_max = 0.0, mean_overlap = 0.0;
   double residual = 0.0, floor = 0.0;
   bool finite = true, unjammed = false, converged = false;
 };
@@ -226,6 +227,7 @@ class System {
     e->max_f = std::sqrt(fmax2);
     e->k_max = r.max_stiffness;
     e->mean_fn = r.contacts > 0 ? r.sum_normal_force / static_cast<double>(r.contacts) : 0.0;
+    e->mean_overlap = r.contacts > 0 ? r.sum_overlap / static_cast<double>(r.contacts) : 0.0;
     if (e->contacts > 0 && e->mean_fn > 0.0 && std::isfinite(e->mean_fn)) {
       e->residual = e->max_f / e->mean_fn;
       e->floor = kEps * xmax * e->k_max / e->mean_fn;
@@ -405,12 +407,9 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
                     MinimizerSummary* sum, Eval* last) {
   double* x = sys.q();
   const std::size_t n = sys.size(), m = sys.dim();
-  MinimizerOptions oo = o;  // EXPERIMENT
-  if (getenv("JP_MEM")) oo.lbfgs_memory = atoi(getenv("JP_MEM"));
-  if (getenv("JP_PRE")) oo.lbfgs_precondition = atoi(getenv("JP_PRE"));
-  if (getenv("JP_STEP")) oo.lbfgs_max_step = atof(getenv("JP_STEP"));
+  const MinimizerOptions& oo = o;
   const int mem = oo.lbfgs_memory;
-  std::int64_t rejected = 0;
+  std::int64_t rejected = 0;  // line-search trials refused
   std::vector<double> F(m), Fn(m), xn(m), d(m), diag(n), invp(n);
   std::vector<double> S(std::size_t(mem) * m), Y(std::size_t(mem) * m), rho(mem), a(mem);
   int stored = 0, newest = -1;
@@ -487,7 +486,12 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     double dmax2 = 0.0;
     for (std::size_t k = 0; k < n; ++k)
       dmax2 = std::max(dmax2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
-    double alpha = std::min(1.0, oo.lbfgs_max_step / std::sqrt(dmax2));
+    // Step cap: lbfgs_max_step, and lbfgs_max_step_overlaps mean contact overlaps (the size of
+    // the basin a jammed packing sits in: a longer step along a soft direction can leave it).
+    double cap = oo.lbfgs_max_step;
+    if (oo.lbfgs_max_step_overlaps > 0.0 && e.mean_overlap > 0.0)
+      cap = std::min(cap, oo.lbfgs_max_step_overlaps * e.mean_overlap);
+    double alpha = std::min(1.0, cap / std::sqrt(dmax2));
     bool accepted = false;
     for (int trial = 0; trial < 30; ++trial) {
       for (std::size_t k = 0; k < m; ++k) xn[k] = x[k] + alpha * d[k];
@@ -556,7 +560,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   }
   sum->iterations = it;
   *last = e;
-  if (getenv("JP_DBG")) fprintf(stderr, "lbfgs: %lld evals, %lld rejected, %lld restarts\n", (long long)it, (long long)rejected, (long long)sum->restarts);
+  sum->rejected_steps = rejected;
   return out;
 }
 // ---------------------------------------------------------------------------- NLopt L-BFGS
@@ -820,8 +824,9 @@ MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law
   if (packing.size() == 0) throw Error("minimizer: the packing has no particles");
   if (!packing.box.IsOrthorhombic()) throw Error("minimizer: only orthorhombic boxes are supported");
 
+  const MinimizerOptions& options_x = options;
   MinimizerSummary sum;
-  sum.method = options.method;
+  sum.method = options_x.method;
   System sys(packing, law, options);  // throws if the box is too small for the neighbour list
   Eval last;
   {
@@ -830,7 +835,7 @@ MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law
     sum.initial_energy = last.energy * sys.force_unit() * sys.length_unit();
   }
   Outcome out = Outcome::kBudget;
-  switch (options.method) {
+  switch (options_x.method) {
     case MinimizerOptions::Method::kFire: out = RunFire(sys, options, reporter, t0, &sum, &last); break;
     case MinimizerOptions::Method::kLbfgs: out = RunOwnLbfgs(sys, options, reporter, t0, &sum, &last); break;
     case MinimizerOptions::Method::kNlopt: out = RunNloptLbfgs(sys, options, reporter, t0, &sum, &last); break;

@@ -38,6 +38,7 @@ struct ForceFieldResult {
   double sum_normal_force = 0.0;
   double max_stiffness = 0.0;   // max over contacts of k = dF/d(delta)
   double max_overlap = 0.0;     // max over contacts of delta / ((R_i + R_j)/2)
+  double sum_overlap = 0.0;     // sum over contacts of delta
   Mat3 Virial() const;          // W as a matrix
 };
 

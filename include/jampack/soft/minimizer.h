@@ -43,7 +43,9 @@
 // O(alpha^3), and never round-off limited like the energy itself, which near jamming changes by
 // less than its own rounding per step). A trial is accepted when dE <= c1 alpha g0 (c1 = 1e-4),
 // else the step shrinks to the secant zero of g, within [0.1, 0.5] of the trial. Steps are
-// capped at lbfgs_max_step per grain. A pair is stored only when s.y > 0.
+// capped per grain at lbfgs_max_step and at lbfgs_max_step_overlaps mean contact overlaps (a
+// jammed packing's basin is about an overlap wide: a long step along a soft direction can
+// leave it). A pair is stored only when s.y > 0.
 //
 // NLopt (kNlopt): NLopt's LD_LBFGS with scaled variables, and once its energy line search is
 // round-off limited the energy replaced by the force path integral; see the notes at the top of
@@ -110,6 +112,10 @@ struct MinimizerOptions {
   // rejected line-search trials): the diagonal misses the strong coupling of the contacts.
   bool lbfgs_precondition = false;
   double lbfgs_max_step = 0.1;    // ours: largest displacement of a grain in one step [reduced length]
+  // ours: also at most this many mean contact overlaps per step (0 = no such cap). Measured:
+  // without it (or at 20 or more) a decompressed jammed packing (N = 100) leaves its basin and
+  // unjams; at 2 an N = 10^4 hypostatic start crawls (stall at residual 0.1); 10 does both.
+  double lbfgs_max_step_overlaps = 10.0;
   int lbfgs_max_restarts = 30;    // NLopt restarts from the best point without 10 % progress;
                                   // ours: line-search failures in a row before giving up
   // Record the energy [J] at every accepted FIRE step (P > 0) in MinimizerSummary::energy_history.
@@ -128,6 +134,7 @@ struct MinimizerSummary {
   std::int64_t evaluations = 0;     // energy + force evaluations
   std::int64_t neighbor_builds = 0; // Verlet list (re)builds
   std::int64_t restarts = 0;        // FIRE: P <= 0 events; L-BFGS: memory resets (ours), NLopt runs after the first
+  std::int64_t rejected_steps = 0;  // ours: line-search trials refused (each one an evaluation)
   double initial_energy = 0.0;      // [J]
   double energy = 0.0;              // [J], at the returned positions
   double residual = 0.0;            // max_i |F_i| / <F_n> (0 without contacts)

@@ -57,9 +57,10 @@ constexpr double kMaxHertzOverlap = 0.1;
 // Largest packing fraction a protocol may target or reach.
 constexpr double kMaxProtocolPhi = 0.9;
 
-// The protocols' default minimiser: L-BFGS. Measured on N = 100-1000 Hertz packings near
-// jamming it needs 2-3x fewer force evaluations than FIRE (e.g. 12k vs 30k at p/E* ~ 1e-7,
-// N = 1000) and ~15x fewer when a packing unjams. Set minimizer.method = kFire to use FIRE.
+// The protocols' default minimiser: our L-BFGS (minimizer.h). Measured (docs/benchmarks.md):
+// it converges where FIRE stalls on a hypostatic N = 10^4 start (FIRE: residual 6e-5 after
+// 71k steps), and needs about half of FIRE's evaluations on N = 1000 compression steps. Set
+// minimizer.method = kFire or kNlopt for the others.
 inline MinimizerOptions ProtocolMinimizerDefaults() {
   MinimizerOptions o;
   o.method = MinimizerOptions::Method::kLbfgs;
