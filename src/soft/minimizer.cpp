@@ -144,6 +144,32 @@ double Dot(const double* a, const double* b, std::size_t m) {
   return (s0 + s1) + (s2 + s3);
 }
 
+// d += c x, and returns w.d of the updated d (four partial sums, as Dot; w may be null: 0).
+// One pass instead of two in the L-BFGS recursion.
+double AxpyDot(double* d, const double* x, double c, const double* w, std::size_t m) {
+  if (!w) {
+    for (std::size_t k = 0; k < m; ++k) d[k] += c * x[k];
+    return 0.0;
+  }
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+  std::size_t k = 0;
+  for (; k + 4 <= m; k += 4) {
+    d[k] += c * x[k];
+    d[k + 1] += c * x[k + 1];
+    d[k + 2] += c * x[k + 2];
+    d[k + 3] += c * x[k + 3];
+    s0 += w[k] * d[k];
+    s1 += w[k + 1] * d[k + 1];
+    s2 += w[k + 2] * d[k + 2];
+    s3 += w[k + 3] * d[k + 3];
+  }
+  for (; k < m; ++k) {
+    d[k] += c * x[k];
+    s0 += w[k] * d[k];
+  }
+  return (s0 + s1) + (s2 + s3);
+}
+
 // One energy/force evaluation with the convergence figures (reduced units). The forces are in
 // the caller's buffer.
 struct Eval {
@@ -450,11 +476,15 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   while (!stop) {
     // Direction d = H F (two-loop recursion; y = g_new - g_old = F_old - F_new).
     std::copy(F.begin(), F.end(), d.begin());
-    for (int t = 0; t < stored; ++t) {
-      const int i = (newest - t + mem) % mem;
-      a[i] = rho[i] * Dot(&S[std::size_t(i) * m], d.data(), m);
-      const double* yi = &Y[std::size_t(i) * m];
-      for (std::size_t k = 0; k < m; ++k) d[k] -= a[i] * yi[k];
+    auto slot = [&](int t) { return (newest - t + mem) % mem; };  // t-th newest pair
+    if (stored > 0) {
+      double sd = Dot(&S[std::size_t(slot(0)) * m], d.data(), m);
+      for (int t = 0; t < stored; ++t) {
+        const int i = slot(t);
+        a[i] = rho[i] * sd;
+        const double* next = t + 1 < stored ? &S[std::size_t(slot(t + 1)) * m] : nullptr;
+        sd = AxpyDot(d.data(), &Y[std::size_t(i) * m], -a[i], next, m);
+      }
     }
     double gamma = 1.0;
     if (stored > 0) {
@@ -465,11 +495,14 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
       if (yhy > 0.0) gamma = 1.0 / (rho[newest] * yhy);  // s.y / y.P^-1.y
     }
     apply_invp(d.data(), gamma);
-    for (int t = stored - 1; t >= 0; --t) {
-      const int i = (newest - t + mem) % mem;
-      const double b = rho[i] * Dot(&Y[std::size_t(i) * m], d.data(), m);
-      const double* si = &S[std::size_t(i) * m];
-      for (std::size_t k = 0; k < m; ++k) d[k] += si[k] * (a[i] - b);
+    if (stored > 0) {
+      double yd = Dot(&Y[std::size_t(slot(stored - 1)) * m], d.data(), m);
+      for (int t = stored - 1; t >= 0; --t) {
+        const int i = slot(t);
+        const double b = rho[i] * yd;
+        const double* next = t > 0 ? &Y[std::size_t(slot(t - 1)) * m] : nullptr;
+        yd = AxpyDot(d.data(), &S[std::size_t(i) * m], a[i] - b, next, m);
+      }
     }
     double g0 = -Dot(F.data(), d.data(), m);
     if (!(g0 < 0.0)) {  // not a descent direction: forget the memory, preconditioned steepest descent
