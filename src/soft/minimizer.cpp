@@ -469,6 +469,8 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   };
 
   const double c1 = 1e-4;
+  double cap_factor = oo.lbfgs_max_step_overlaps;
+  std::int64_t grown_at = 0;
   int failures = 0;
   Outcome out = Outcome::kBudget;
   std::int64_t it = 0;
@@ -521,9 +523,18 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
       dmax2 = std::max(dmax2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
     // Step cap: lbfgs_max_step, and lbfgs_max_step_overlaps mean contact overlaps (the size of
     // the basin a jammed packing sits in: a longer step along a soft direction can leave it).
+    // The overlap cap doubles (up to 64x) after every 1000 evaluations without progress (a
+    // packing that must rearrange, or unjam, moves further than its overlaps) and returns to
+    // its base value with progress.
+    if (stall.mark_iteration > grown_at) {
+      cap_factor = oo.lbfgs_max_step_overlaps;
+      grown_at = stall.mark_iteration;
+    } else if (it - grown_at > 1000 && cap_factor < 64.0 * oo.lbfgs_max_step_overlaps) {
+      cap_factor *= 2.0;
+      grown_at = it;
+    }
     double cap = oo.lbfgs_max_step;
-    if (oo.lbfgs_max_step_overlaps > 0.0 && e.mean_overlap > 0.0)
-      cap = std::min(cap, oo.lbfgs_max_step_overlaps * e.mean_overlap);
+    if (cap_factor > 0.0 && e.mean_overlap > 0.0) cap = std::min(cap, cap_factor * e.mean_overlap);
     double alpha = std::min(1.0, cap / std::sqrt(dmax2));
     bool accepted = false;
     for (int trial = 0; trial < 30; ++trial) {

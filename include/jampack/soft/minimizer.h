@@ -45,7 +45,7 @@
 // else the step shrinks to the secant zero of g, within [0.1, 0.5] of the trial. Steps are
 // capped per grain at lbfgs_max_step and at lbfgs_max_step_overlaps mean contact overlaps (a
 // jammed packing's basin is about an overlap wide: a long step along a soft direction can
-// leave it). A pair is stored only when s.y > 0.
+// leave it; the cap grows while no progress is made, see the option). A pair is stored only when s.y > 0.
 //
 // NLopt (kNlopt): NLopt's LD_LBFGS with scaled variables, and once its energy line search is
 // round-off limited the energy replaced by the force path integral; see the notes at the top of
@@ -112,10 +112,12 @@ struct MinimizerOptions {
   // rejected line-search trials): the diagonal misses the strong coupling of the contacts.
   bool lbfgs_precondition = false;
   double lbfgs_max_step = 0.1;    // ours: largest displacement of a grain in one step [reduced length]
-  // ours: also at most this many mean contact overlaps per step (0 = no such cap). Measured:
+  // ours: also at most this many mean contact overlaps per step (0 = no such cap), doubled (up
+  // to 64x) after every 1000 evaluations without progress and reset with progress. Measured:
   // without it (or at 20 or more) a decompressed jammed packing (N = 100) leaves its basin and
-  // unjams; at 2 an N = 10^4 hypostatic start crawls (stall at residual 0.1); 10 does both.
-  double lbfgs_max_step_overlaps = 10.0;
+  // unjams, and 3 of 8 sweeps of N = 1000 (at 10) collapse under compression; a fixed cap of 2
+  // makes a hypostatic N = 10^4 start or a packing unjamming near phi_c crawl (stall).
+  double lbfgs_max_step_overlaps = 2.0;
   int lbfgs_max_restarts = 30;    // NLopt restarts from the best point without 10 % progress;
                                   // ours: line-search failures in a row before giving up
   // Record the energy [J] at every accepted FIRE step (P > 0) in MinimizerSummary::energy_history.
