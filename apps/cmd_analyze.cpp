@@ -353,9 +353,10 @@ struct AnalyzeCommandArgs {
 };
 
 void RunAnalyze(const AnalyzeCommandArgs& a) {
-  const State state = ReadAnyState(a.input);
   std::string dir = a.output;
   if (dir.empty()) dir = (fs::path(a.input).parent_path() / (fs::path(a.input).stem().string() + "-analysis")).string();
+  CheckOutputDirectory("-o", dir);  // before the (long) analysis
+  const State state = ReadAnyState(a.input);
   const nlohmann::json j = AnalyzeState(state, a.input, a.analysis, dir);
   std::string line = "analyze: " + a.input + ": N = " + std::to_string(j["n"].get<std::size_t>()) + ", " +
                      std::to_string(j["contacts"].get<std::size_t>()) + " contacts";

@@ -35,6 +35,7 @@ void RunCompress(const CompressArgs& a) {
   if (!(a.phi_tol > 0.0 && a.phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
   a.soft.Law();  // validate the options before reading the input
   a.soft.Minimizer();
+  if (!a.output.empty()) CheckOutputFile("-o", a.output);
   State state = ReadAnyState(a.input);
   LogReporter reporter(2.0);
   nlohmann::json opts = a.soft.ToJson();
@@ -73,15 +74,21 @@ void RunCompress(const CompressArgs& a) {
   state.meta["options"] = opts;
   state.meta["input_meta"] = prev;
   state.meta["compress"] = WithoutTimings(js);
+  // A failed run never replaces the requested output: its last state goes to OUT.failed.EXT.
+  const bool failed = s.termination != Termination::kConverged;
+  js["failed"] = failed;
+  if (failed) {
+    const std::string where = WriteFailedState(state, a.output);
+    if (!a.output.empty()) js["output"] = FailedPath(a.output);
+    if (a.json) std::cout << js.dump(2) << std::endl;
+    throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message + where);
+  }
   if (!a.output.empty()) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);
     js["output"] = a.output;
   }
   if (a.json) std::cout << js.dump(2) << std::endl;
-  if (s.termination != Termination::kConverged)
-    throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message +
-                (a.output.empty() ? "" : "; the last state was written to " + a.output));
 }
 
 }  // namespace
@@ -104,7 +111,13 @@ void AddCompressCommand(CLI::App& app) {
   args->soft.AddTo(c);
   c->add_option("-o,--output", args->output, "Output state (written atomically); contacts carry normal forces");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");
-  c->callback([args] { RunCompress(*args); });
+  c->callback([args, phi, p, szz] {
+    // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
+    RequirePositiveIfGiven(phi, args->phi, "");
+    RequirePositiveIfGiven(p, args->pressure, "Pa");
+    RequirePositiveIfGiven(szz, args->sigma_zz, "Pa");
+    RunCompress(*args);
+  });
 }
 
 }  // namespace jampack::app

@@ -107,6 +107,7 @@ void RunConvertVtk(const ConvertOptions& o) {
   const StateLawArgs& law = o.law;
   const fs::path in(o.input), out(o.output);
   CheckOutputDirectory(out);
+  app::CheckOutputDirectory("-o", o.output);
   if (!fs::exists(in)) throw Error(o.input + ": no such file or directory");
   nlohmann::json j;
   j["input"] = o.input;
@@ -159,6 +160,7 @@ void RunConvertLammpsDeck(const ConvertOptions& o) {
     dem.allow_unstable = true;  // the run's own time step, already checked by it
   }
   LammpsPairCoeff(dem, mat);  // fails on options LAMMPS cannot express, before reading
+  app::CheckOutputDirectory("-o", o.output);
   if (fs::is_directory(o.input)) throw Error(o.input + ": is a directory (--to lammps converts one state)");
   State state = ReadAnyState(o.input);
   const LammpsDeckFiles f = WriteLammpsDeck(state, dem, mat, o.output, o.dump_every, segments);
@@ -183,6 +185,7 @@ void RunConvert(const ConvertOptions& o) {
     throw Error(o.input + ": is a directory (only --to vtk converts sweep directories)");
   // Everything that can be checked without reading the input is checked first.
   const FileFormat to = o.to.empty() ? FormatFromPath(o.output) : ParseFormatName(o.to);
+  CheckOutputFile("-o", o.output, /*state_format=*/o.to.empty());
   if (!(o.density > 0.0)) throw Error("--density must be > 0");
   std::optional<Vec3> box;
   if (!o.box.empty()) {

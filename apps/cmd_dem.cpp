@@ -75,6 +75,7 @@ void RunPaperProtocol(const DemCmdArgs& a) {
   if (!(a.checkpoint_every >= 0.0)) throw Error("--checkpoint-every must be >= 0 s");
   const fs::path dir(a.output);
   if (fs::exists(dir) && !fs::is_directory(dir)) throw Error("-o " + a.output + ": exists and is not a directory");
+  CheckOutputDirectory("-o", a.output);
   const fs::path ckpt = dir / "checkpoint.jpk";
   if (a.dump_every < 0) throw Error("--dump-every must be >= 0");
   if (!a.dump.empty()) throw Error("--protocol writes its trajectory as DIR/dump/step-*.dump (--dump-every K), not --dump FILE");
@@ -258,6 +259,8 @@ void RunDemCommand(const DemCmdArgs& a) {
   const Material mat = a.dem.OwnMaterial();
   if (a.dump_every < 0) throw Error("--dump-every must be >= 0");
   if (a.dump_every > 0 && a.dump.empty()) throw Error("--dump-every needs --dump FILE");
+  if (!a.output.empty()) CheckOutputFile("-o", a.output);
+  if (!a.dump.empty()) CheckOutputFile("--dump", a.dump, /*state_format=*/false);
   State state = ReadAnyState(a.input);
   std::ostringstream dump;
   const std::vector<double> radii = state.packing.radius;
@@ -305,10 +308,20 @@ void RunDemCommand(const DemCmdArgs& a) {
   state.meta["provenance"] = Provenance();
   state.meta["options"] = opts;
   state.meta["dem"]["summary"] = WithoutTimings(js);
+  // A failed run never replaces the requested outputs: they go to OUT.failed.EXT.
+  const bool failed = s.termination == Termination::kFailure;
+  js["failed"] = failed;
   if (!a.dump.empty()) {
     const std::string text = dump.str();
-    WriteFileAtomic(a.dump, [&](std::ostream& out) { out << text; });
-    Log("wrote " + a.dump);
+    const std::string path = failed ? FailedPath(a.dump) : a.dump;
+    WriteFileAtomic(path, [&](std::ostream& out) { out << text; });
+    Log("wrote " + path);
+  }
+  if (failed) {
+    const std::string where = WriteFailedState(state, a.output);
+    if (!a.output.empty()) js["output"] = FailedPath(a.output);
+    if (a.json) std::cout << js.dump(2) << std::endl;
+    throw Error("dem failed: " + s.message + where);
   }
   if (!a.output.empty()) {
     WriteState(state, a.output, FormatFromPath(a.output));
@@ -316,7 +329,6 @@ void RunDemCommand(const DemCmdArgs& a) {
     js["output"] = a.output;
   }
   if (a.json) std::cout << js.dump(2) << std::endl;
-  if (s.termination == Termination::kFailure) throw Error("dem failed: " + s.message);
 }
 
 }  // namespace

@@ -2,12 +2,14 @@
 #include "commands.h"
 #include "common.h"
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 #include "jampack/core/size_distribution.h"
 #include "jampack/hard/lubachevsky_stillinger.h"
 #include "jampack/io/formats.h"
 #include "soft_options.h"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -120,6 +122,17 @@ void RunGenerate(GenerateArgs a) {
   nlohmann::json opts;
   if (!a.from.empty()) {
     state = ReadAnyState(a.from);
+    {
+      const double ratio = state.packing.MaxRadius() / state.packing.MinRadius();
+      if (!(ratio <= limits::kMaxSizeRatio)) {
+        char buf[256];
+        std::snprintf(buf, sizeof buf,
+                      ": size ratio max/min radius %.4g (radii %.4g to %.4g m) is above %g, the largest the "
+                      "hard-sphere engine handles",
+                      ratio, state.packing.MinRadius(), state.packing.MaxRadius(), limits::kMaxSizeRatio);
+        throw Error(a.from + buf);
+      }
+    }
     if (o.target_phi > 0.0 && o.target_phi <= state.packing.PackingFraction())
       throw Error("--phi " + std::to_string(a.phi) + " is not above the input's phi " +
                   std::to_string(state.packing.PackingFraction()));
@@ -165,8 +178,9 @@ void RunGenerate(GenerateArgs a) {
   const HardSphereSummary s = RunHardSphere(o, state, &reporter);
   Log(s.BriefReport());
   Log(s.verdict);
+  const bool hard_failed = s.termination == Termination::kFailure;
   const bool stress_target = a.pressure > 0.0 || a.sigma_zz > 0.0;
-  const bool soft = stress_target || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12));
+  const bool soft = !hard_failed && (stress_target || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12)));
   CompressionSummary cs;
   if (soft) {
     if (!stress_target) Log("hard spheres jammed below the target phi: continuing as soft spheres");
@@ -209,15 +223,63 @@ void RunGenerate(GenerateArgs a) {
     js["phi"] = cs.phi;  // the final packing
     js["pressure"] = cs.pressure;
   }
+  // A failed run never replaces the requested output: its last state goes to OUT.failed.EXT.
+  const bool soft_failed = soft && cs.termination != Termination::kConverged;
+  const bool failed = hard_failed || soft_failed;
+  js["failed"] = failed;
+  if (failed) {
+    const std::string where = WriteFailedState(state, a.output);
+    if (!a.output.empty()) js["output"] = FailedPath(a.output);
+    if (a.json) std::cout << js.dump(2) << std::endl;
+    if (hard_failed) throw Error("hard-sphere stage failed: " + s.message + where);
+    throw Error("soft stage did not reach its target (" + std::string(TerminationName(cs.termination)) + "): " +
+                cs.message + where);
+  }
   if (!a.output.empty()) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);
     js["output"] = a.output;
   }
   if (a.json) std::cout << js.dump(2) << std::endl;
-  if (soft && cs.termination != Termination::kConverged)
-    throw Error("soft stage did not reach its target (" + std::string(TerminationName(cs.termination)) + "): " +
-                cs.message + (a.output.empty() ? "" : "; the last state was written to " + a.output));
+}
+
+// Up-front checks of the options that do not need the input (ranges in core/limits.h).
+void ValidateGenerateArgs(const GenerateArgs& a, const CLI::Option* n_opt) {
+  char buf[320];
+  if (a.from.empty() && a.resume.empty()) {
+    if (a.n <= 0 || a.n > limits::kMaxParticles) {
+      std::snprintf(buf, sizeof buf, "--n must be a number of spheres in [1, %lld] (got %lld)",
+                    static_cast<long long>(limits::kMaxParticles), a.n);
+      throw Error(buf);
+    }
+    const double need = double(a.n) * limits::kGenerateBytesPerParticle;
+    const double have = double(limits::PhysicalMemoryBytes());
+    if (have > 0.0 && need > 0.8 * have) {
+      std::snprintf(buf, sizeof buf,
+                    "--n %lld needs about %.3g GB of memory (%.0f bytes per sphere), more than 80%% of this "
+                    "machine's %.3g GB",
+                    a.n, need / 1e9, limits::kGenerateBytesPerParticle, have / 1e9);
+      throw Error(buf);
+    }
+    if (!std::isfinite(a.radius) || !(a.radius >= limits::kMinRadius && a.radius <= limits::kMaxRadius)) {
+      std::snprintf(buf, sizeof buf, "--radius must be in [%g, %g] m (got %g)", limits::kMinRadius,
+                    limits::kMaxRadius, a.radius);
+      throw Error(buf);
+    }
+    if (!(a.initial_phi > 0.0 && a.initial_phi <= 0.3))
+      throw Error("--initial-phi must be in (0, 0.3] (got " + std::to_string(a.initial_phi) + ")");
+  } else if (n_opt->count() > 0) {
+    throw Error("--n cannot be used with --from or --resume (the input fixes N)");
+  }
+  if (!std::isfinite(a.rate) || !(a.rate >= 0.0 && a.rate <= limits::kMaxGrowthRate)) {
+    std::snprintf(buf, sizeof buf,
+                  "--rate must be in [0, %g] (got %g): faster growth is outside what the Lubachevsky-Stillinger "
+                  "method is valid for",
+                  limits::kMaxGrowthRate, a.rate);
+    throw Error(buf);
+  }
+  if (!a.output.empty()) CheckOutputFile("-o", a.output);
+  if (!a.checkpoint.empty()) CheckOutputFile("--checkpoint", a.checkpoint);
 }
 
 }  // namespace
@@ -225,7 +287,7 @@ void RunGenerate(GenerateArgs a) {
 void AddGenerateCommand(CLI::App& app) {
   auto args = std::make_shared<GenerateArgs>();
   CLI::App* c = app.add_subcommand("generate", "Grow a random hard-sphere gas (Lubachevsky-Stillinger) to a target phi or to jamming");
-  c->add_option("--n", args->n, "Number of spheres");
+  auto* n_opt = c->add_option("--n", args->n, "Number of spheres");
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (hard spheres: < 0.7405 for equal spheres)");
   auto* jam = c->add_flag("--jam", args->jam, "Grow until jammed (reduced pressure above --jam-pressure); the default");
   phi->excludes(jam);
@@ -247,13 +309,17 @@ void AddGenerateCommand(CLI::App& app) {
   c->add_option("--gap-tol", args->gap_tol, "Relative gap below which spheres touch, for the contact network (default 1e-9)");
   c->add_option("-o,--output", args->output, "Output file (.jpk native, .xyz, .data LAMMPS)");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");
-  c->add_option("--pressure", args->pressure, "After the hard-sphere stage, compress the soft (Hertz) packing to this isotropic pressure [Pa]");
-  c->add_option("--sigma-zz", args->sigma_zz, "After the hard-sphere stage, compress the soft packing uniaxially (box height only) to this sigma_zz [Pa]");
+  auto* p_opt = c->add_option("--pressure", args->pressure, "After the hard-sphere stage, compress the soft (Hertz) packing to this isotropic pressure [Pa]");
+  auto* szz_opt = c->add_option("--sigma-zz", args->sigma_zz, "After the hard-sphere stage, compress the soft packing uniaxially (box height only) to this sigma_zz [Pa]");
   args->soft.AddTo(c);
   c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot to this file during the run (atomic)");
   c->add_option("--checkpoint-every", args->checkpoint_every, "Seconds between checkpoints (default 300)");
   c->add_option("--resume", args->resume, "Continue an interrupted run from its checkpoint file (options are read from it)");
-  c->callback([args] {
+  c->callback([args, n_opt, phi, p_opt, szz_opt] {
+    // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
+    RequirePositiveIfGiven(phi, args->phi, "");
+    RequirePositiveIfGiven(p_opt, args->pressure, "Pa");
+    RequirePositiveIfGiven(szz_opt, args->sigma_zz, "Pa");
     if (args->phi == 0.0) args->jam = true;
     if (!(args->checkpoint_every > 0.0)) throw Error("--checkpoint-every must be > 0 [s]");
     if (args->pressure < 0.0 || !std::isfinite(args->pressure)) throw Error("--pressure must be a finite pressure > 0 [Pa]");
@@ -262,6 +328,7 @@ void AddGenerateCommand(CLI::App& app) {
       throw Error("give at most one of --phi, --pressure and --sigma-zz");
     args->soft.Law();        // validate before the (long) hard-sphere stage
     args->soft.Minimizer();
+    ValidateGenerateArgs(*args, n_opt);
     RunGenerate(*args);
   });
 }

@@ -48,6 +48,7 @@ void RunImport(const ImportOptions& o) {
   }
   if (!columns.empty() && o.pair_local.empty()) throw Error("--pair-local-columns needs --pair-local FILE");
 
+  CheckOutputFile("-o", o.output, /*state_format=*/false);  // always native, whatever the name
   LammpsFrame frame = ReadLammpsDumpFrame(o.dump, fo);
   for (const std::string& note : frame.notes) Log("import-lammps: note: " + note);
   nlohmann::json j;

@@ -92,6 +92,7 @@ std::string Quote(const std::string& s) {
 
 void RunReport(const ReportArgs& a) {
   const fs::path in(a.input), out(a.output);
+  CheckOutputDirectory("-o", a.output);
   const std::vector<fs::path> packings = SweepPackings(in);
   const std::string script = a.script.empty() ? DefaultScript() : a.script;
   if (!fs::exists(script)) throw Error("report script " + script + " not found (set JAMPACK_SCRIPTS or --script)");

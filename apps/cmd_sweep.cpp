@@ -17,6 +17,7 @@
 #include "common.h"
 #include "jampack/analysis/statistics.h"
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 #include "jampack/core/parallel.h"
 #include "jampack/core/size_distribution.h"
 #include "jampack/hard/lubachevsky_stillinger.h"
@@ -385,6 +386,7 @@ nlohmann::json StatsJson(const SampleStatistics& s) {
 
 void RunSweepCommand(const SweepArgs& a) {
   if (a.output.empty()) throw Error("give an output directory with -o DIR");
+  CheckOutputDirectory("-o", a.output);
   a.soft.Law();
   a.soft.Minimizer();
   if (a.pressures.empty()) ParseLadder("--dphi", a.dphi);
@@ -398,10 +400,27 @@ void RunSweepCommand(const SweepArgs& a) {
     if (seeds.size() > 1) throw Error("--seeds runs several generated packings; it cannot be used with an input state");
     input = std::make_unique<State>(ReadAnyState(a.input));
   } else {
-    if (a.n <= 0) throw Error("--n must be a positive number of spheres");
-    if (!(a.radius > 0.0) || !std::isfinite(a.radius)) throw Error("--radius must be finite and > 0 [m]");
+    char buf[256];
+    if (a.n <= 0 || a.n > limits::kMaxParticles) {
+      std::snprintf(buf, sizeof buf, "--n must be a number of spheres in [1, %lld]", static_cast<long long>(limits::kMaxParticles));
+      throw Error(buf);
+    }
+    const double have = double(limits::PhysicalMemoryBytes());
+    if (have > 0.0 && double(a.n) * limits::kGenerateBytesPerParticle > 0.8 * have) {
+      std::snprintf(buf, sizeof buf, "--n %lld needs about %.3g GB of memory per packing, more than 80%% of this machine's %.3g GB",
+                    static_cast<long long>(a.n), double(a.n) * limits::kGenerateBytesPerParticle / 1e9, have / 1e9);
+      throw Error(buf);
+    }
+    if (!(a.radius >= limits::kMinRadius && a.radius <= limits::kMaxRadius)) {
+      std::snprintf(buf, sizeof buf, "--radius must be in [%g, %g] m (got %g)", limits::kMinRadius, limits::kMaxRadius, a.radius);
+      throw Error(buf);
+    }
     if (!(a.initial_phi > 0.0 && a.initial_phi <= 0.3)) throw Error("--initial-phi must be in (0, 0.3]");
-    if (!(a.rate > 0.0) || !std::isfinite(a.rate)) throw Error("--rate must be finite and > 0");
+    if (!(a.rate > 0.0 && a.rate <= limits::kMaxGrowthRate)) {
+      std::snprintf(buf, sizeof buf, "--rate must be in (0, %g] (got %g): faster growth is outside what the "
+                    "Lubachevsky-Stillinger method is valid for", limits::kMaxGrowthRate, a.rate);
+      throw Error(buf);
+    }
     SizeDistribution::Parse(a.size_dist, a.radius);
   }
   const nlohmann::json options = RunOptions(a);

@@ -2,10 +2,14 @@
 
 #include "jampack/core/error.h"
 #include "jampack/io/atomic_file.h"
+#include "jampack/io/formats.h"
 #include "jampack/version.h"
 
 #include <cstdio>
+#include <cmath>
 #include <ctime>
+#include <filesystem>
+#include <unistd.h>
 #include <iostream>
 #include <mutex>
 #include <sstream>
@@ -87,6 +91,90 @@ void WriteCsvTable(const std::string& path, const std::vector<std::string>& comm
       os << "\n";
     }
   });
+}
+
+namespace {
+namespace fs = std::filesystem;
+
+// The directory a file named `path` goes into ("." for a bare name).
+fs::path ParentOf(const std::string& path) {
+  const fs::path p(path);
+  return p.has_parent_path() ? p.parent_path() : fs::path(".");
+}
+
+void CheckWritableDirectory(const std::string& option, const std::string& path, const fs::path& dir) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(dir, ec);
+  if (!fs::exists(st)) throw Error(option + " " + path + ": directory '" + dir.string() + "' does not exist");
+  if (!fs::is_directory(st)) throw Error(option + " " + path + ": '" + dir.string() + "' is not a directory");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw Error(option + " " + path + ": directory '" + dir.string() + "' is not writable");
+}
+}  // namespace
+
+void CheckOutputFile(const std::string& option, const std::string& path, bool state_format) {
+  if (path.empty()) throw Error(option + ": empty path");
+  std::error_code ec;
+  if (fs::is_directory(fs::path(path), ec)) throw Error(option + " " + path + ": is a directory, expected a file name");
+  if (!path.empty() && path.back() == '/') throw Error(option + " " + path + ": expected a file name, not a directory");
+  CheckWritableDirectory(option, path, ParentOf(path));
+  if (fs::exists(fs::path(path), ec) && ::access(path.c_str(), W_OK) != 0)
+    throw Error(option + " " + path + ": exists and is not writable");
+  if (state_format) {
+    try {
+      FormatFromPath(path);
+    } catch (const Error& e) {
+      throw Error(option + ": " + e.what());
+    }
+  }
+}
+
+void CheckOutputDirectory(const std::string& option, const std::string& path) {
+  if (path.empty()) throw Error(option + ": empty path");
+  std::error_code ec;
+  fs::path p = fs::path(path);
+  const fs::file_status st = fs::status(p, ec);
+  if (fs::exists(st)) {
+    if (!fs::is_directory(st)) throw Error(option + " " + path + ": exists and is not a directory");
+    CheckWritableDirectory(option, path, p);
+    return;
+  }
+  // The nearest existing parent must be a writable directory (the command creates the rest).
+  fs::path parent = fs::absolute(p, ec).lexically_normal();
+  while (!parent.empty() && !fs::exists(parent, ec) && parent != parent.root_path()) parent = parent.parent_path();
+  CheckWritableDirectory(option, path, parent);
+}
+
+std::string FailedPath(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  const std::size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash) || dot == 0 ||
+      (slash != std::string::npos && dot == slash + 1))
+    return path + ".failed";
+  return path.substr(0, dot) + ".failed" + path.substr(dot);
+}
+
+std::string WriteFailedState(const State& state, const std::string& output) {
+  if (output.empty()) return "";
+  const std::string path = FailedPath(output);
+  try {
+    WriteState(state, path, FormatFromPath(path));
+  } catch (const Error& e) {
+    Log(std::string("the failed run's last state was not written: ") + e.what());
+    return "; no output written (" + output + " not touched)";
+  }
+  Log("wrote " + path + " (the failed run's last state; " + output + " not touched)");
+  return "; the last state was written to " + path + " (" + output + " not touched)";
+}
+
+void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::string& unit) {
+  if (option == nullptr || option->count() == 0) return;
+  if (!(value > 0.0) || !std::isfinite(value)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%g", value);
+    throw Error(option->get_name() + " must be a finite value > 0" + (unit.empty() ? "" : " [" + unit + "]") +
+                " (got " + buf + "; leave the option out for none)");
+  }
 }
 
 }  // namespace jampack::app

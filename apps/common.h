@@ -1,6 +1,9 @@
 #pragma once
 // Helpers shared by the subcommands: logging to stderr, the JSON summary on stdout, provenance.
+#include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
+
+#include <CLI/CLI.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -35,6 +38,30 @@ nlohmann::json WithoutTimings(nlohmann::json summary);
 // Error if a row's length differs from the number of columns.
 void WriteCsvTable(const std::string& path, const std::vector<std::string>& comments,
                    const std::vector<std::string>& columns, const std::vector<std::vector<double>>& rows);
+
+// Up-front checks of the paths a command will write (before any computation, so that a typo
+// does not cost a whole run). Each throws jampack::Error naming the option, e.g.
+// "-o out/x.jpk: directory 'out' does not exist".
+//  - CheckOutputFile: the file's directory exists, is a directory and is writable; the path is
+//    not a directory itself; with `state_format` its extension names a state format
+//    (io/formats.h FormatFromPath).
+//  - CheckOutputDirectory: a directory the command creates or fills: it is a directory if it
+//    exists, and it (or its nearest existing parent) is writable.
+void CheckOutputFile(const std::string& option, const std::string& path, bool state_format = true);
+void CheckOutputDirectory(const std::string& option, const std::string& path);
+
+// Where a failed run puts its partial result instead of the requested output (never replaced
+// by a failed run): "run/out.jpk" -> "run/out.failed.jpk", "out" -> "out.failed".
+std::string FailedPath(const std::string& path);
+// Writes the partial result of a failed run to FailedPath(output) in the output's format and
+// returns the text to append to the error ("; the last state was written to X (OUT not
+// touched)"), or "" without an output; a state that cannot be written (non-finite values after
+// a blow-up) is skipped with a log line.
+std::string WriteFailedState(const jampack::State& state, const std::string& output);
+
+// An option given on the command line with a value <= 0 (or not finite) where only a positive
+// value has a meaning (0 is not "not given"): Error "--pressure must be > 0 [Pa] (got 0)".
+void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::string& unit);
 
 // Prints progress lines at most every `interval_s` seconds.
 class LogReporter : public Reporter {

@@ -4,7 +4,10 @@
 #include "jampack/core/error.h"
 #include "jampack/version.h"
 
+#include <filesystem>
 #include <iostream>
+#include <new>
+#include <string>
 
 int main(int argc, char** argv) {
   jampack::app::SetCommandLine(argc, argv);
@@ -36,6 +39,17 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const jampack::Error& e) {
     std::cerr << "jampack: error: " << e.what() << '\n';
+    return 1;
+  } catch (const std::bad_alloc&) {
+    // A user error (N or a file too large for this machine) more often than a bug.
+    std::cerr << "jampack: error: out of memory: the input or the requested N needs more memory than this "
+                 "machine has (try a smaller --n or input)\n";
+    return 1;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // e.g. creating an output directory inside a read-only folder or over a file.
+    std::string where = e.path1().string();
+    if (!e.path2().empty()) where += " -> " + e.path2().string();
+    std::cerr << "jampack: error: " << (where.empty() ? "" : where + ": ") << e.code().message() << '\n';
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "jampack: internal error: " << e.what() << '\n';

@@ -1,7 +1,9 @@
 #include "jampack/core/size_distribution.h"
 
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -13,6 +15,14 @@ bool SizeDistribution::IsValid(std::string* why) const {
     return false;
   };
   if (!std::isfinite(radius) || !(radius > 0.0)) return fail("radius must be finite and > 0 [m]");
+  std::ostringstream range;
+  range << "[" << limits::kMinRadius << ", " << limits::kMaxRadius << "] m";
+  std::ostringstream ratio_limit;
+  ratio_limit << limits::kMaxSizeRatio;
+  if (!(radius >= limits::kMinRadius && radius <= limits::kMaxRadius))
+    return fail("radius must be in " + range.str());
+  // Largest/smallest radius the distribution can give (core/limits.h: kMaxSizeRatio).
+  auto ratio_ok = [&](double lo, double hi) { return lo > 0.0 && hi / lo <= limits::kMaxSizeRatio; };
   switch (kind) {
     case Kind::kMonodisperse:
       return true;
@@ -21,23 +31,42 @@ bool SizeDistribution::IsValid(std::string* why) const {
         return fail("bidisperse large-sphere fraction must be in [0, 1]");
       if (!std::isfinite(size_ratio) || !(size_ratio >= 1.0))
         return fail("bidisperse size ratio (large/small radius) must be >= 1");
+      if (!(size_ratio <= limits::kMaxSizeRatio))
+        return fail("bidisperse size ratio (large/small radius) must be in [1, " + ratio_limit.str() +
+                    "] (the largest the hard-sphere engine handles)");
+      if (!(radius * size_ratio <= limits::kMaxRadius)) return fail("large radius must be in " + range.str());
       return true;
     case Kind::kUniform:
       if (!(polydispersity >= 0.0 && polydispersity < 1.0 / std::sqrt(3.0)))
         return fail("uniform polydispersity (std/mean) must be in [0, 0.577) so radii stay > 0");
+      if (!ratio_ok(1.0 - std::sqrt(3.0) * polydispersity, 1.0 + std::sqrt(3.0) * polydispersity))
+        return fail("uniform polydispersity gives a size ratio max/min radius above " + ratio_limit.str() +
+                    " (the largest the hard-sphere engine handles): use a width of at most 0.5659");
       return true;
     case Kind::kGaussian:
       if (!(polydispersity >= 0.0 && polydispersity < 1.0 / 3.0))
         return fail("gaussian polydispersity (std/mean) must be in [0, 1/3) so radii stay > 0");
+      if (!ratio_ok(1.0 - 3.0 * polydispersity, 1.0 + 3.0 * polydispersity))
+        return fail("gaussian polydispersity gives a size ratio max/min radius above " + ratio_limit.str() +
+                    " (the largest the hard-sphere engine handles): use a width of at most 0.3267");
       return true;
     case Kind::kList:
       if (radii.empty()) return fail("radius list is empty");
       for (std::size_t i = 0; i < radii.size(); ++i)
-        if (!std::isfinite(radii[i]) || !(radii[i] > 0.0)) {
+        if (!std::isfinite(radii[i]) || !(radii[i] >= limits::kMinRadius && radii[i] <= limits::kMaxRadius)) {
           std::ostringstream s;
-          s << "radius list entry " << i << " is " << radii[i] << " (must be finite and > 0)";
+          s << "radius list entry " << i << " is " << radii[i] << " (must be in " << range.str() << ")";
           return fail(s.str());
         }
+      {
+        const auto [lo, hi] = std::minmax_element(radii.begin(), radii.end());
+        if (!ratio_ok(*lo, *hi)) {
+          std::ostringstream s;
+          s << "radius list spans a size ratio max/min of " << *hi / *lo << ", above " << ratio_limit.str()
+            << " (the largest the hard-sphere engine handles)";
+          return fail(s.str());
+        }
+      }
       return true;
   }
   return fail("unknown size distribution");

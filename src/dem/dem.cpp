@@ -1132,6 +1132,10 @@ void PermuteOut(State& st, const std::vector<std::size_t>& order) {
 
 }  // namespace
 
+// A run ends as a failure when its final energy exceeds this multiple of the initial energy plus
+// the work done on it (or when the energy ledger is off by half of everything in it).
+constexpr double kDemBlowUpFactor = 1e3;
+
 double DemTimeStep(const DemOptions& options, const Material& material, const State& state) {
   const Packing& pk = state.packing;
   const double dt_r = RayleighTime(material, pk.MinRadius());
@@ -1228,6 +1232,25 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   sum.box_work = L.box_work;
   sum.energy_error = sum.kinetic + sum.elastic_normal + sum.elastic_tangential + sum.dissipated -
                      sum.stiffness_change - sum.initial_energy - sum.box_work;
+  // Blow-up: a run whose energy grew far beyond what it started with plus the work done on it
+  // (an unstable time step forced with allow_unstable) is not a result, whatever the steps.
+  if (sum.termination == Termination::kConverged) {
+    const double final_energy = sum.kinetic + sum.elastic_normal + sum.elastic_tangential;
+    const double supplied = sum.initial_energy + std::abs(sum.box_work) + std::abs(sum.stiffness_change);
+    const double ledger = supplied + sum.dissipated + final_energy;
+    if (!std::isfinite(final_energy) || !std::isfinite(sum.energy_error)) {
+      sum.termination = Termination::kFailure;
+      sum.message = "non-finite energy at the end (time step too large?)";
+    } else if (final_energy > kDemBlowUpFactor * supplied || std::abs(sum.energy_error) > 0.5 * ledger) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "blew up: final energy %.4g J against %.4g J supplied (initial + work), energy error %.4g J "
+                    "(time step %.4g s = %.3g dt_R too large?)",
+                    final_energy, supplied, sum.energy_error, dt, dt / dt_r);
+      sum.termination = Termination::kFailure;
+      sum.message = buf;
+    }
+  }
   sum.max_overlap = max_overlap;
   sum.contacts = L.contacts;
   sum.sliding_contacts = L.sliding;

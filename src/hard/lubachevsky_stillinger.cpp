@@ -24,6 +24,7 @@
 #include "jampack/analysis/contacts.h"
 #include "jampack/analysis/fit.h"
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 #include "jampack/core/rng.h"
 #include "jampack/hard/collision.h"
 
@@ -52,7 +53,13 @@ bool HardSphereOptions::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (!std::isfinite(growth_rate) || growth_rate < 0.0) return fail("growth rate must be finite and >= 0");
+  if (!std::isfinite(growth_rate) || growth_rate < 0.0 || growth_rate > limits::kMaxGrowthRate) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "growth rate must be in [0, %g] (faster growth is outside what Lubachevsky-Stillinger is valid for)",
+                  limits::kMaxGrowthRate);
+    return fail(buf);
+  }
   if (!std::isfinite(target_phi) || target_phi < 0.0 || target_phi >= 1.0)
     return fail("target phi must be in [0, 1)");
   if (!std::isfinite(jam_pressure) || jam_pressure < 0.0) return fail("jamming pressure must be >= 0");
@@ -844,6 +851,18 @@ HardSphereSummary RunHardSphere(const HardSphereOptions& options, State& state, 
   if (!state.packing.IsValid(&why)) throw Error("hard-sphere input: " + why);
   if (!state.packing.box.IsOrthorhombic()) throw Error("hard-sphere stage needs an orthorhombic box");
   if (state.packing.size() < 2) throw Error("hard-sphere stage needs at least 2 particles");
+  if (state.packing.size() > std::size_t(limits::kMaxParticles))
+    throw Error("hard-sphere stage handles at most 2147483647 particles");
+  {
+    const double ratio = state.packing.MaxRadius() / state.packing.MinRadius();
+    if (!(ratio <= limits::kMaxSizeRatio)) {
+      std::ostringstream s;
+      s << "hard-sphere input: size ratio max/min radius " << ratio << " is above " << limits::kMaxSizeRatio
+        << ", the largest the event-driven engine handles (radii " << state.packing.MinRadius() << " to "
+        << state.packing.MaxRadius() << " m)";
+      throw Error(s.str());
+    }
+  }
   const GapReport gap = MinimumGap(state.packing);
   // Round-off overlaps (as in our own jammed output, ~1e-15) are accepted; real ones are not.
   constexpr double kOverlapTolerance = 1e-10;
@@ -899,6 +918,26 @@ HardSphereSummary RunHardSphere(const HardSphereOptions& options, State& state, 
                   sum.q6 > 0.1 ? " (crystalline order!)" : "");
     sum.verdict = buf;
   }
+  // A result that does not meet its own criterion is not "converged": a pressure above the
+  // jamming threshold needs a rigid contact network (fast growth jams a few local clusters
+  // inside a gas: Z diverges with no contact within the gap tolerance), and hard spheres must
+  // not overlap at the end.
+  if (sum.termination == Termination::kConverged && options.jam_pressure > 0.0 &&
+      sum.reduced_pressure >= options.jam_pressure && net.n_nonrattlers == 0) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "reduced pressure %.3g passed the jamming threshold at phi %.4f without a rigid contact network "
+                  "(local jam: growth rate %g is too fast for this N; try 1e-2)",
+                  sum.reduced_pressure, sum.phi, options.growth_rate);
+    sum.termination = Termination::kFailure;
+    sum.message = buf;
+  }
+  if (sum.termination != Termination::kFailure && sum.min_relative_gap < -kOverlapTolerance) {
+    std::ostringstream m;
+    m << "spheres overlap at the end (relative gap " << sum.min_relative_gap << "): numerical failure";
+    sum.termination = Termination::kFailure;
+    sum.message = m.str();
+  }
   return sum;
 }
 
@@ -914,8 +953,13 @@ State MakeRandomGas(const std::vector<double>& radii, double phi, std::uint64_t 
   st.packing.radius = radii;
   std::string why;
   for (std::size_t i = 0; i < radii.size(); ++i)
-    if (!std::isfinite(radii[i]) || !(radii[i] > 0.0))
-      throw Error("random gas: radius " + std::to_string(i) + " must be finite and > 0");
+    if (!std::isfinite(radii[i]) || !(radii[i] >= limits::kMinRadius && radii[i] <= limits::kMaxRadius)) {
+      std::ostringstream m;
+      m << "random gas: radius " << i << " is " << radii[i] << ", must be in [" << limits::kMinRadius << ", "
+        << limits::kMaxRadius << "] m";
+      throw Error(m.str());
+    }
+  if (radii.size() > std::size_t(limits::kMaxParticles)) throw Error("random gas: at most 2147483647 spheres");
   double vs = 0.0;
   for (double r : radii) vs += 4.0 / 3.0 * M_PI * r * r * r;
   const double L = std::cbrt(vs / phi);

@@ -201,6 +201,7 @@ State ReadExtendedXyz(const std::string& path) {
   if (pos_col < 0) in.Fail("Properties has no pos:R:3");
   if (radius_col < 0) in.Fail("Properties has no radius:R:1");
 
+  io_detail::PlausibilityCheck plausible;
   Packing& p = state.packing;
   for (std::size_t i = 0; i < n; ++i) {
     if (!in.Next(&line))
@@ -213,6 +214,7 @@ State ReadExtendedXyz(const std::string& path) {
     const std::string who = " of atom " + std::to_string(i);
     const double r = ParseFinite(in, t[radius_col], "radius" + who);
     if (!(r > 0.0)) in.Fail("atom " + std::to_string(i) + ": radius must be > 0 (got " + std::string(t[radius_col]) + ")");
+    plausible.Radius(in, r, "atom " + std::to_string(i));
     p.radius.push_back(r);
     Vec3 x;
     for (int k = 0; k < 3; ++k) x[k] = ParseFinite(in, t[pos_col + k], "position" + who);
@@ -227,6 +229,7 @@ State ReadExtendedXyz(const std::string& path) {
     if (!Trim(line).empty()) in.Fail("unexpected content after the " + std::to_string(n) +
                                      " atoms (multi-frame files are not supported)");
   if (!state.IsValid(&why)) throw Error(path + ": " + why);
+  plausible.Finish(path, state.packing, 2);  // the Lattice is on the comment line
   return state;
 }
 
@@ -292,6 +295,8 @@ State ReadLammpsData(const std::string& path) {
   const char* const axis_kw[3] = {"xlo xhi", "ylo yhi", "zlo zhi"};
   std::string_view s;
   bool in_header = true;
+  int box_line = 0;
+  io_detail::PlausibilityCheck plausible;
   while (in_header && in.Next(&line)) {
     s = StripComment(line);
     if (s.empty()) continue;
@@ -314,6 +319,7 @@ State ReadLammpsData(const std::string& path) {
       hi[a] = ParseFinite(in, t[1], kw);
       if (!(hi[a] > lo[a])) in.Fail(kw + ": upper bound must exceed lower bound");
       have[a] = true;
+      if (box_line == 0) box_line = in.line_number();
     } else if (kw == "xy xz yz") {
       if (k != 3) in.Fail("malformed 'xy xz yz' line");
       for (int q = 0; q < 3; ++q) tilt[q] = ParseFinite(in, t[q], "tilt factors");
@@ -385,6 +391,7 @@ State ReadLammpsData(const std::string& path) {
         const double d = ParseFinite(in, t[2], "diameter of atom " + std::to_string(a.id));
         if (!(d > 0.0)) in.Fail("atom " + std::to_string(a.id) + ": diameter must be > 0 (got " + std::string(t[2]) + ")");
         a.radius = 0.5 * d;
+        plausible.Radius(in, a.radius, "atom " + std::to_string(a.id));
         ParseFinite(in, t[3], "density of atom " + std::to_string(a.id));
         for (int k = 0; k < 3; ++k)
           a.x[k] = ParseFinite(in, t[4 + k], "position of atom " + std::to_string(a.id)) - lo[k];
@@ -446,6 +453,7 @@ State ReadLammpsData(const std::string& path) {
   }
   std::string why;
   if (!state.IsValid(&why)) throw Error(path + ": " + why);
+  plausible.Finish(path, state.packing, box_line);
   return state;
 }
 
@@ -475,6 +483,8 @@ State ReadXyzrTable(const std::string& path, std::optional<Vec3> box_lengths) {
   State state;
   state.meta = SourceMeta(path, FileFormat::kXyzrTable);
   std::optional<Vec3> comment_box;
+  int box_line = 0;
+  io_detail::PlausibilityCheck plausible;
   std::string_view line;
   Packing& p = state.packing;
   while (in.Next(&line)) {
@@ -486,6 +496,7 @@ State ReadXyzrTable(const std::string& path, std::optional<Vec3> box_lengths) {
         Vec3 L;
         for (int k = 0; k < 3; ++k) L[k] = ParseFinite(in, t[1 + k], "box length");
         comment_box = L;
+        box_line = in.line_number();
       }
       continue;
     }
@@ -498,6 +509,7 @@ State ReadXyzrTable(const std::string& path, std::optional<Vec3> box_lengths) {
     for (int k = 0; k < 3; ++k) x[k] = ParseFinite(in, t[k], "position of " + who);
     const double r = ParseFinite(in, t[3], "radius of " + who);
     if (!(r > 0.0)) in.Fail(who + ": radius must be > 0 (got " + std::string(t[3]) + ")");
+    plausible.Radius(in, r, who);
     p.position.push_back(x);
     p.radius.push_back(r);
   }
@@ -510,6 +522,7 @@ State ReadXyzrTable(const std::string& path, std::optional<Vec3> box_lengths) {
   p.box = Box::Orthorhombic((*L)[0], (*L)[1], (*L)[2]);
   std::string why;
   if (!state.IsValid(&why)) throw Error(path + ": " + why);
+  plausible.Finish(path, state.packing, box_lengths ? 0 : box_line, "box given on the command line");
   return state;
 }
 

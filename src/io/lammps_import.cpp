@@ -308,6 +308,7 @@ LammpsFrame ReadFrame(const std::string& path, const LammpsFrameOptions& options
   };
   std::vector<Row> rows;
   rows.reserve(h.n);
+  io_detail::PlausibilityCheck plausible;
   std::unordered_map<std::int64_t, int> id_line;
   std::string_view line;
   auto triple = [&](const std::vector<std::string_view>& t, const int col[3], const std::string& what) {
@@ -328,6 +329,7 @@ LammpsFrame ReadFrame(const std::string& path, const LammpsFrameOptions& options
     row.type = c.type >= 0 ? int(ParseInt(in, t[c.type], "type" + who)) : 1;
     row.radius = c.radius_factor * ParseFinite(in, t[c.radius], "radius" + who) * u.length;
     if (!(row.radius > 0.0)) in.Fail("atom " + std::to_string(row.id) + ": radius must be > 0");
+    plausible.Radius(in, row.radius, "atom " + std::to_string(row.id));
     const Vec3 x = triple(t, c.pos, "position" + who);
     for (int a = 0; a < 3; ++a) row.x[a] = (c.scaled ? x[a] * h.len[a] : x[a] - h.lo[a]) * u.length;
     if (c.v[0] >= 0) row.v = triple(t, c.v, "velocity" + who) * u.Velocity();
@@ -364,6 +366,7 @@ LammpsFrame ReadFrame(const std::string& path, const LammpsFrameOptions& options
   s.meta["lammps"] = lmp;
   std::string why;
   if (!s.IsValid(&why)) throw Error(path + ": " + why);
+  plausible.Finish(path, s.packing, h.first_line);  // the BOX BOUNDS of this frame's header
   return out;
 }
 

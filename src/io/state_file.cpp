@@ -145,6 +145,8 @@ State ReadStateFile(const std::string& path) {
   state.packing.box = Box::FromMatrix(h);
   std::string why;
   if (!state.packing.box.IsValid(&why)) in.Fail(why);
+  const int box_line = in.line_number();
+  io_detail::PlausibilityCheck plausible;
 
   // Particles header: count and columns.
   line = NextLine(in, "the 'particles' line");
@@ -187,6 +189,7 @@ State ReadStateFile(const std::string& path) {
     const std::string who = "particle " + std::to_string(i);
     const double r = ParseFinite(in, t[0], "radius of " + who);
     if (!(r > 0.0)) in.Fail(who + ": radius must be > 0 (got " + std::string(t[0]) + ")");
+    plausible.Radius(in, r, who);
     p.radius.push_back(r);
     p.position.push_back(ParseVec(in, t, 1, "position of " + who));
     for (std::size_t g = 0; g < groups.size(); ++g)
@@ -237,6 +240,7 @@ State ReadStateFile(const std::string& path) {
   if (!in.AtEnd()) in.FailAt(in.line_number() + 1, "trailing garbage after 'end'");
 
   if (!state.IsValid(&why)) throw Error(path + ": " + why);
+  plausible.Finish(path, state.packing, box_line);
   return state;
 }
 

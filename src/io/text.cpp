@@ -1,5 +1,7 @@
 #include "text.h"
 
+#include "jampack/core/limits.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -122,6 +124,38 @@ std::string Dec17(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
+}
+
+void PlausibilityCheck::Radius(const LineReader& in, double r, const std::string& who) {
+  if (!(r >= limits::kMinRadius && r <= limits::kMaxRadius))
+    in.Fail(who + ": radius " + Dec17(r) + " m is outside the accepted range [" + Dec17(limits::kMinRadius) + ", " +
+            Dec17(limits::kMaxRadius) + "] m (corrupted number, or not SI units?)");
+  if (r > max_r_) {
+    max_r_ = r;
+    max_line_ = in.line_number();
+    max_who_ = who;
+  }
+}
+
+void PlausibilityCheck::Finish(const std::string& path, const Packing& p, int box_line,
+                               const std::string& box_source) const {
+  const std::string box_at = box_line > 0 ? path + ":" + std::to_string(box_line) : path + " (" + box_source + ")";
+  const Vec3 L = p.box.Lengths();
+  for (int k = 0; k < 3; ++k)
+    if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength))
+      throw Error(box_at + ": box length " + Dec17(L[k]) + " m is outside the accepted range [" +
+                  Dec17(limits::kMinBoxLength) + ", " + Dec17(limits::kMaxBoxLength) + "] m");
+  const double phi = p.PackingFraction();
+  if (!(phi <= limits::kMaxStatePhi)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.4g", phi);
+    std::string m = (max_line_ > 0 ? path + ":" + std::to_string(max_line_) : box_at) +
+                    ": physically impossible state: packing fraction " + buf + " (sphere volumes / box volume) is above " +
+                    Dec17(limits::kMaxStatePhi);
+    if (max_line_ > 0)
+      m += "; the largest radius is " + Dec17(max_r_) + " m (" + max_who_ + ", this line), the box at " + box_at;
+    throw Error(m);
+  }
 }
 
 }  // namespace jampack::io_detail

@@ -3,6 +3,7 @@
 // whole-file reading, line iteration with line numbers, tokenising and strict number parsing.
 // Every parse error is a jampack::Error "path:line: what is wrong".
 #include "jampack/core/error.h"
+#include "jampack/core/packing.h"
 
 #include <cstdint>
 #include <string>
@@ -58,5 +59,24 @@ std::string HexDouble(double v);  // "%a": exact
 std::string Dec17(double v);      // "%.17g": round-trips through strtod
 
 std::string Quote(std::string_view s);  // 'token' for messages, shortened if long
+
+// Physical plausibility of what a reader found (ranges in core/limits.h): every radius within
+// [kMinRadius, kMaxRadius], box lengths within [kMinBoxLength, kMaxBoxLength] and the packing
+// fraction at most kMaxStatePhi. A corrupted number (a radius exponent off by a few digits)
+// gives one "path:line: ..." error instead of a state that later commands take for a packing.
+class PlausibilityCheck {
+ public:
+  // A radius just parsed from the current line of `in`; `who` names it ("particle 3").
+  void Radius(const LineReader& in, double r, const std::string& who);
+  // After all particles: `box_line` is the file line of the box (0 if it did not come from the
+  // file: then `box_source` names where, e.g. "--box").
+  void Finish(const std::string& path, const Packing& p, int box_line,
+              const std::string& box_source = std::string()) const;
+
+ private:
+  double max_r_ = 0.0;
+  int max_line_ = 0;
+  std::string max_who_;
+};
 
 }  // namespace jampack::io_detail
