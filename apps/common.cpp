@@ -113,7 +113,7 @@ void CheckWritableDirectory(const std::string& option, const std::string& path, 
 }  // namespace
 
 void CheckOutputFile(const std::string& option, const std::string& path, bool state_format) {
-  if (path.empty()) throw Error(option + ": empty path");
+  if (path.empty()) throw Error(option + ": no output path given");
   std::error_code ec;
   if (fs::is_directory(fs::path(path), ec)) throw Error(option + " " + path + ": is a directory, expected a file name");
   if (!path.empty() && path.back() == '/') throw Error(option + " " + path + ": expected a file name, not a directory");
@@ -130,7 +130,7 @@ void CheckOutputFile(const std::string& option, const std::string& path, bool st
 }
 
 void CheckOutputDirectory(const std::string& option, const std::string& path) {
-  if (path.empty()) throw Error(option + ": empty path");
+  if (path.empty()) throw Error(option + ": no output path given");
   std::error_code ec;
   fs::path p = fs::path(path);
   const fs::file_status st = fs::status(p, ec);

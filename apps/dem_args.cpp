@@ -1,5 +1,6 @@
 #include "dem_args.h"
 
+#include "common.h"
 #include "jampack/core/error.h"
 
 namespace jampack::app {
@@ -19,7 +20,7 @@ void DemArgs::AddTo(CLI::App* c, bool with_material) {
                 "DEM: box strain rate [1/s] along x,y,z (true strain rate, negative = compression; affine remap)")
       ->delimiter(',')
       ->expected(3);
-  c->add_option("--servo-pressure", servo_pressure,
+  servo_pressure_opt = c->add_option("--servo-pressure", servo_pressure,
                 "DEM: hold the pressure p [Pa] (> 0, compressive positive) by isotropic box strain");
   c->add_option("--servo-stress", servo_stress,
                 "DEM: hold sigma_xx,sigma_yy,sigma_zz [Pa] (> 0; 0 = that axis not held, follows --strain-rate)")
@@ -64,6 +65,7 @@ DemOptions DemArgs::Options() const {
     if (strain_rate.size() != 3) throw Error("--strain-rate needs three values x,y,z [1/s]");
     o.strain_rate = Vec3(strain_rate[0], strain_rate[1], strain_rate[2]);
   }
+  RequirePositiveIfGiven(servo_pressure_opt, servo_pressure, "Pa");
   o.servo.pressure = servo_pressure;
   if (!servo_stress.empty()) {
     if (servo_stress.size() != 3) throw Error("--servo-stress needs three values x,y,z [Pa]");

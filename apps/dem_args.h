@@ -32,6 +32,8 @@ struct DemArgs {
   int threads = 1;
   // Material (registered only with_material: convert has its own --shear-modulus, --poisson, --density).
   double shear_modulus = 29e9, poisson = 0.2, density = 2500.0;
+  // Set by AddTo: an explicit --servo-pressure 0 is an error, not "off" (Options()).
+  const CLI::Option* servo_pressure_opt = nullptr;
 
   void AddTo(CLI::App* c, bool with_material);
   DemOptions Options() const;  // validated (Error naming the option)

@@ -126,10 +126,18 @@ std::string Dec17(double v) {
   return buf;
 }
 
+namespace {
+std::string G6(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+}  // namespace
+
 void PlausibilityCheck::Radius(const LineReader& in, double r, const std::string& who) {
   if (!(r >= limits::kMinRadius && r <= limits::kMaxRadius))
-    in.Fail(who + ": radius " + Dec17(r) + " m is outside the accepted range [" + Dec17(limits::kMinRadius) + ", " +
-            Dec17(limits::kMaxRadius) + "] m (corrupted number, or not SI units?)");
+    in.Fail(who + ": radius " + G6(r) + " m is outside the accepted range [" + G6(limits::kMinRadius) + ", " +
+            G6(limits::kMaxRadius) + "] m (corrupted number, or not SI units?)");
   if (r > max_r_) {
     max_r_ = r;
     max_line_ = in.line_number();
@@ -143,17 +151,17 @@ void PlausibilityCheck::Finish(const std::string& path, const Packing& p, int bo
   const Vec3 L = p.box.Lengths();
   for (int k = 0; k < 3; ++k)
     if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength))
-      throw Error(box_at + ": box length " + Dec17(L[k]) + " m is outside the accepted range [" +
-                  Dec17(limits::kMinBoxLength) + ", " + Dec17(limits::kMaxBoxLength) + "] m");
+      throw Error(box_at + ": box length " + G6(L[k]) + " m is outside the accepted range [" +
+                  G6(limits::kMinBoxLength) + ", " + G6(limits::kMaxBoxLength) + "] m");
   const double phi = p.PackingFraction();
   if (!(phi <= limits::kMaxStatePhi)) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.4g", phi);
     std::string m = (max_line_ > 0 ? path + ":" + std::to_string(max_line_) : box_at) +
                     ": physically impossible state: packing fraction " + buf + " (sphere volumes / box volume) is above " +
-                    Dec17(limits::kMaxStatePhi);
+                    G6(limits::kMaxStatePhi);
     if (max_line_ > 0)
-      m += "; the largest radius is " + Dec17(max_r_) + " m (" + max_who_ + ", this line), the box at " + box_at;
+      m += "; the largest radius is " + G6(max_r_) + " m (" + max_who_ + ", this line), the box at " + box_at;
     throw Error(m);
   }
 }
