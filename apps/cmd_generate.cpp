@@ -278,6 +278,13 @@ void ValidateGenerateArgs(const GenerateArgs& a, const CLI::Option* n_opt) {
                   limits::kMaxGrowthRate, a.rate);
     throw Error(buf);
   }
+  if (!std::isfinite(a.jam_pressure) || !(a.jam_pressure > 0.0 && a.jam_pressure <= limits::kMaxJamPressure)) {
+    std::snprintf(buf, sizeof buf,
+                  "--jam-pressure must be in (0, %g] (got %g): higher reduced pressures are below the round-off of "
+                  "the gaps and are never reached",
+                  limits::kMaxJamPressure, a.jam_pressure);
+    throw Error(buf);
+  }
   if (!a.output.empty()) CheckOutputFile("-o", a.output);
   if (!a.checkpoint.empty()) CheckOutputFile("--checkpoint", a.checkpoint);
 }

@@ -62,7 +62,14 @@ bool HardSphereOptions::IsValid(std::string* why) const {
   }
   if (!std::isfinite(target_phi) || target_phi < 0.0 || target_phi >= 1.0)
     return fail("target phi must be in [0, 1)");
-  if (!std::isfinite(jam_pressure) || jam_pressure < 0.0) return fail("jamming pressure must be >= 0");
+  if (!std::isfinite(jam_pressure) || jam_pressure < 0.0 || jam_pressure > limits::kMaxJamPressure) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "jamming pressure must be in [0, %g] (higher reduced pressures are below the round-off of the gaps "
+                  "and are never reached)",
+                  limits::kMaxJamPressure);
+    return fail(buf);
+  }
   if (max_events < 0 || !(max_time >= 0.0) || !(max_wall_seconds >= 0.0))
     return fail("budgets must be >= 0");
   if (!(rescale_tolerance > 0.0 && rescale_tolerance < 1.0)) return fail("rescale tolerance must be in (0, 1)");

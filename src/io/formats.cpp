@@ -36,6 +36,7 @@ std::string Lower(std::string_view s) {
 void CheckWritable(const State& state, const std::string& path) {
   std::string why;
   if (!state.IsValid(&why)) throw Error("cannot write " + path + ": " + why);
+  if (!io_detail::PlausibilityCheck::Plausible(state.packing, &why)) throw Error("cannot write " + path + ": " + why);
 }
 
 // meta[key] as text for one-line headers ("" if absent); falls back to meta.provenance[key].

@@ -44,6 +44,7 @@ bool Finite(const Vec3& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) &
 void CheckWritable(const State& state, const std::string& path) {
   std::string why;
   if (!state.IsValid(&why)) throw Error("cannot write " + path + ": " + why);
+  if (!io_detail::PlausibilityCheck::Plausible(state.packing, &why)) throw Error("cannot write " + path + ": " + why);
   if (!state.meta.is_object()) throw Error("cannot write " + path + ": meta must be a JSON object");
   for (std::size_t c = 0; c < state.contacts.size(); ++c) {
     const Contact& k = state.contacts[c];

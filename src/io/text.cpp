@@ -145,6 +145,28 @@ void PlausibilityCheck::Radius(const LineReader& in, double r, const std::string
   }
 }
 
+bool PlausibilityCheck::Plausible(const Packing& p, std::string* why) {
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (!(p.radius[i] >= limits::kMinRadius && p.radius[i] <= limits::kMaxRadius)) {
+      *why = "particle " + std::to_string(i) + ": radius " + G6(p.radius[i]) + " m is outside the accepted range [" +
+             G6(limits::kMinRadius) + ", " + G6(limits::kMaxRadius) + "] m";
+      return false;
+    }
+  const Vec3 L = p.box.Lengths();
+  for (int k = 0; k < 3; ++k)
+    if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength)) {
+      *why = "box length " + G6(L[k]) + " m is outside the accepted range [" + G6(limits::kMinBoxLength) + ", " +
+             G6(limits::kMaxBoxLength) + "] m";
+      return false;
+    }
+  if (!(p.PackingFraction() <= limits::kMaxStatePhi)) {
+    *why = "packing fraction " + G6(p.PackingFraction()) + " is above " + G6(limits::kMaxStatePhi) +
+           " (physically impossible; readers refuse it)";
+    return false;
+  }
+  return true;
+}
+
 void PlausibilityCheck::Finish(const std::string& path, const Packing& p, int box_line,
                                const std::string& box_source) const {
   const std::string box_at = box_line > 0 ? path + ":" + std::to_string(box_line) : path + " (" + box_source + ")";

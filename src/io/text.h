@@ -72,6 +72,8 @@ class PlausibilityCheck {
   // file: then `box_source` names where, e.g. "--box").
   void Finish(const std::string& path, const Packing& p, int box_line,
               const std::string& box_source = std::string()) const;
+  // The same ranges for a writer (every file we write can be read back): false and a reason.
+  static bool Plausible(const Packing& p, std::string* why);
 
  private:
   double max_r_ = 0.0;

@@ -79,6 +79,7 @@ expect_fault size_ratio_dem_start "size ratio" 10 dem --protocol paper --n 50 --
 expect_fault rate_10 "--rate" 10 generate --n 50 --rate 10 -o keep.jpk
 expect_fault sweep_rate_10 "--rate" 10 sweep --n 50 --rate 10 -o sweep_out
 [ ! -e sweep_out ] || fail "sweep_rate_10: created sweep_out"
+expect_fault jam_pressure_unreachable "--jam-pressure" 10 generate --n 100 --jam-pressure 1e20 -o keep.jpk
 expect_fault n_int_overflow "--n" 10 generate --n 2147483648 -o keep.jpk
 expect_fault n_memory "memory" 10 generate --n 2000000000 -o keep.jpk
 

@@ -1,6 +1,7 @@
 // I/O oracles: bit-exact native round trip, exchange-format round trips, every bad-input case of
 // the readers (message names path and line), truncation detection and atomic writes.
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 #include "jampack/core/rng.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
@@ -80,8 +81,10 @@ State AwkwardState(std::size_t n, std::uint64_t seed) {
   h(0, 1) = rng.Uniform(-1e-4, 1e-4);  // random tilt, still positive volume
   s.packing.box = Box::FromMatrix(h);
   for (std::size_t i = 0; i < n; ++i) {
-    double r = std::abs(RandomBitsDouble(rng));
-    if (!(r > 0.0)) r = std::numeric_limits<double>::denorm_min();
+    // Radii: random mantissa bits within the readers' plausible range (core/limits.h: a state
+    // with denormal or 1e300 radii is refused as physically impossible); positions, velocities
+    // and contacts keep arbitrary bit patterns.
+    const double r = std::ldexp(1.0 + rng.Uniform(), -18 - static_cast<int>(rng.Below(4)));  // 0.5 .. 7.6 um
     s.packing.radius.push_back(r);
     s.packing.position.push_back(RandomBitsVec(rng));
     s.velocity.push_back(RandomBitsVec(rng));
@@ -89,7 +92,7 @@ State AwkwardState(std::size_t n, std::uint64_t seed) {
     s.rotation.push_back(RandomBitsVec(rng));
   }
   // A few hand-picked values in every array.
-  s.packing.radius[0] = std::numeric_limits<double>::denorm_min();
+  s.packing.radius[0] = limits::kMinRadius;  // the smallest radius a reader accepts
   s.packing.radius[1] = 1e-4;
   s.packing.position[0] = Vec3(-0.0, -1e-310, std::numeric_limits<double>::max());
   s.velocity[0] = Vec3(-std::numeric_limits<double>::min(), 0.1, -1.0 / 3.0);
@@ -641,7 +644,7 @@ TEST_F(io, LammpsDumpBadInput) {
     WriteText(p, c.text);
     ExpectErrorAt([&] { ReadLammpsDump(p); }, p, c.line, c.what);
   }
-  WriteText(p, head + "ITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id x y z radius\n1 0 0 0 1\n");
+  WriteText(p, head + "ITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS id x y z radius\n1 0 0 0 0.1\n");
   EXPECT_NO_THROW(ReadAnyState(p));
 }
 

@@ -17,6 +17,7 @@
 //    the spheres grow slower than they move (rate << thermal speed); at rate 1 the "jammed"
 //    packing ends at phi = 0.46 (not a packing), at rate 10 the run never ends. Skoge et al.
 //    (2006) use 1e-1 ... 1e-6.
+//  - jamming pressure <= 1e13: --jam-pressure 1e20 ran forever at Z ~ 3e14 (round-off floor).
 //  - packing fraction of a state file <= 0.95: compress targets stop at 0.9; the sum of sphere
 //    volumes far beyond the box is a corrupted file (a radius exponent off by a few digits), not
 //    a packing.
@@ -31,6 +32,9 @@ constexpr double kMinRadius = 1e-12;        // [m]
 constexpr double kMaxRadius = 1e12;         // [m]
 constexpr double kMaxSizeRatio = 100.0;     // max/min radius
 constexpr double kMaxGrowthRate = 0.1;      // hard-sphere --rate
+// Reduced pressure Z = PV/NkT that may count as jammed: Z ~ 3/(relative gap), and the gaps stop
+// shrinking at round-off (~1e-14 relative: Z stalls at 2e14-3e14 at N = 100, the run never ends).
+constexpr double kMaxJamPressure = 1e13;
 constexpr double kMaxStatePhi = 0.95;       // sum of sphere volumes / box volume of a state
 constexpr double kMinBoxLength = 1e-12;     // [m]
 constexpr double kMaxBoxLength = 1e18;      // [m]
