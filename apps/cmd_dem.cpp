@@ -114,6 +114,7 @@ void RunPaperProtocol(const DemCmdArgs& a) {
     opts["input"] = a.input;
   } else {
     if (a.n < 2) throw Error("--n must be >= 2");
+    CheckParticleCount("--n", a.n);
     if (!(a.start_phi > 0.0 && a.start_phi < 0.6)) throw Error("--start-phi must be in (0, 0.6)");
     const SizeDistribution dist = SizeDistribution::Parse(a.size_dist, a.radius);
     state = MakeRandomGas(dist, std::size_t(a.n), 0.3, a.seed);

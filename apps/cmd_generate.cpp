@@ -247,20 +247,7 @@ void RunGenerate(GenerateArgs a) {
 void ValidateGenerateArgs(const GenerateArgs& a, const CLI::Option* n_opt) {
   char buf[320];
   if (a.from.empty() && a.resume.empty()) {
-    if (a.n <= 0 || a.n > limits::kMaxParticles) {
-      std::snprintf(buf, sizeof buf, "--n must be a number of spheres in [1, %lld] (got %lld)",
-                    static_cast<long long>(limits::kMaxParticles), a.n);
-      throw Error(buf);
-    }
-    const double need = double(a.n) * limits::kGenerateBytesPerParticle;
-    const double have = double(limits::PhysicalMemoryBytes());
-    if (have > 0.0 && need > 0.8 * have) {
-      std::snprintf(buf, sizeof buf,
-                    "--n %lld needs about %.3g GB of memory (%.0f bytes per sphere), more than 80%% of this "
-                    "machine's %.3g GB",
-                    a.n, need / 1e9, limits::kGenerateBytesPerParticle, have / 1e9);
-      throw Error(buf);
-    }
+    CheckParticleCount("--n", a.n);
     if (!std::isfinite(a.radius) || !(a.radius >= limits::kMinRadius && a.radius <= limits::kMaxRadius)) {
       std::snprintf(buf, sizeof buf, "--radius must be in [%g, %g] m (got %g)", limits::kMinRadius,
                     limits::kMaxRadius, a.radius);

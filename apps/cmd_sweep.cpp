@@ -401,16 +401,7 @@ void RunSweepCommand(const SweepArgs& a) {
     input = std::make_unique<State>(ReadAnyState(a.input));
   } else {
     char buf[256];
-    if (a.n <= 0 || a.n > limits::kMaxParticles) {
-      std::snprintf(buf, sizeof buf, "--n must be a number of spheres in [1, %lld]", static_cast<long long>(limits::kMaxParticles));
-      throw Error(buf);
-    }
-    const double have = double(limits::PhysicalMemoryBytes());
-    if (have > 0.0 && double(a.n) * limits::kGenerateBytesPerParticle > 0.8 * have) {
-      std::snprintf(buf, sizeof buf, "--n %lld needs about %.3g GB of memory per packing, more than 80%% of this machine's %.3g GB",
-                    static_cast<long long>(a.n), double(a.n) * limits::kGenerateBytesPerParticle / 1e9, have / 1e9);
-      throw Error(buf);
-    }
+    CheckParticleCount("--n", a.n);
     if (!(a.radius >= limits::kMinRadius && a.radius <= limits::kMaxRadius)) {
       std::snprintf(buf, sizeof buf, "--radius must be in [%g, %g] m (got %g)", limits::kMinRadius, limits::kMaxRadius, a.radius);
       throw Error(buf);

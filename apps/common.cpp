@@ -1,6 +1,7 @@
 #include "common.h"
 
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
 #include "jampack/version.h"
@@ -165,6 +166,24 @@ std::string WriteFailedState(const State& state, const std::string& output) {
   }
   Log("wrote " + path + " (the failed run's last state; " + output + " not touched)");
   return "; the last state was written to " + path + " (" + output + " not touched)";
+}
+
+void CheckParticleCount(const std::string& option, long long n) {
+  char buf[320];
+  if (n <= 0 || n > limits::kMaxParticles) {
+    std::snprintf(buf, sizeof buf, "%s must be a number of spheres in [1, %lld] (got %lld)", option.c_str(),
+                  static_cast<long long>(limits::kMaxParticles), n);
+    throw Error(buf);
+  }
+  const double need = double(n) * limits::kGenerateBytesPerParticle;
+  const double have = double(limits::PhysicalMemoryBytes());
+  if (have > 0.0 && need > 0.8 * have) {
+    std::snprintf(buf, sizeof buf,
+                  "%s %lld needs about %.3g GB of memory (%.0f bytes per sphere), more than 80%% of this machine's "
+                  "%.3g GB",
+                  option.c_str(), n, need / 1e9, limits::kGenerateBytesPerParticle, have / 1e9);
+    throw Error(buf);
+  }
 }
 
 void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::string& unit) {

@@ -63,6 +63,10 @@ std::string WriteFailedState(const jampack::State& state, const std::string& out
 // value has a meaning (0 is not "not given"): Error "--pressure must be > 0 [Pa] (got 0)".
 void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::string& unit);
 
+// --n of a generated packing: in [1, 2^31 - 1] and within 80 % of this machine's memory at
+// limits::kGenerateBytesPerParticle per sphere (checked before anything is allocated).
+void CheckParticleCount(const std::string& option, long long n);
+
 // Prints progress lines at most every `interval_s` seconds.
 class LogReporter : public Reporter {
  public:

@@ -82,6 +82,8 @@ expect_fault sweep_rate_10 "--rate" 10 sweep --n 50 --rate 10 -o sweep_out
 expect_fault jam_pressure_unreachable "--jam-pressure" 10 generate --n 100 --jam-pressure 1e20 -o keep.jpk
 expect_fault n_int_overflow "--n" 10 generate --n 2147483648 -o keep.jpk
 expect_fault n_memory "memory" 10 generate --n 2000000000 -o keep.jpk
+expect_fault sweep_n_memory "memory" 10 sweep --n 2000000000 -o sweep_out
+expect_fault dem_n_memory "memory" 10 dem --protocol paper --n 2000000000 --stress 1e5 -o dem_out
 
 echo "== 2: silent nonsense"
 expect_fault rate_1 "--rate" 10 generate --n 50 --rate 1 -o keep.jpk
