@@ -931,11 +931,12 @@ HardSphereSummary RunHardSphere(const HardSphereOptions& options, State& state, 
   // not overlap at the end.
   if (sum.termination == Termination::kConverged && options.jam_pressure > 0.0 &&
       sum.reduced_pressure >= options.jam_pressure && net.n_nonrattlers == 0) {
-    char buf[300];
+    char buf[512];
     std::snprintf(buf, sizeof buf,
                   "reduced pressure %.3g passed the jamming threshold at phi %.4f without a rigid contact network "
-                  "(local jam: growth rate %g is too fast for this N; try 1e-2)",
-                  sum.reduced_pressure, sum.phi, options.growth_rate);
+                  "(no sphere keeps 4 contacts within the gap tolerance, Q6 = %.2f: a local jam from too fast "
+                  "growth (rate %g) or a crystallite; try a smaller --rate, another --seed or more spheres)",
+                  sum.reduced_pressure, sum.phi, sum.q6, options.growth_rate);
     sum.termination = Termination::kFailure;
     sum.message = buf;
   }

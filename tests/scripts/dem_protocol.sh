@@ -196,7 +196,7 @@ assert abs(j["energy_error"]) < 1e-5 * (j["initial_energy"] + j["box_work"]), j[
 print("ok   dem --servo-stress: sigma_zz = %.6g Pa (target 2e6), phi %.5f, final rate %.3g 1/s" % (
     szz, j["phi"], j["strain_rate"][2]))
 PY
-expect_failure servo_wrong_sign out5.jpk "servo target pressure must be > 0" dem a/target-01.jpk --servo-pressure -1e5 --servo-rate 10 -o out5.jpk
+expect_failure servo_wrong_sign out5.jpk "--servo-pressure must be a finite value > 0" dem a/target-01.jpk --servo-pressure -1e5 --servo-rate 10 -o out5.jpk
 expect_failure servo_no_rate out6.jpk "--servo-rate" dem a/target-01.jpk --servo-stress 0,0,1e6 -o out6.jpk
 expect_failure deck_servo deck "servo" convert a/target-01.jpk --to lammps --servo-pressure 1e6 --servo-rate 10 -o deck
 # the older stage-3 path (secant strain increments + relaxations) meets the targets too
