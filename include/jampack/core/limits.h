@@ -2,27 +2,27 @@
 // Input limits: the ranges every command and every reader accepts (README "Input limits").
 // One place, so that the CLI, the readers and the library stages refuse the same things.
 //
-// Why these values:
+// Why these values (measured at 6f2d924 unless said otherwise):
 //  - radii [1e-12, 1e12] m: r^3 must neither underflow nor overflow in the solid volume, the
 //    box size and Hertz energies (E* R^3 ~ 1e10 R^3 J); 1e-300 and 1e300 crashed the random-gas
 //    set-up. The range spans a picometre to ten times the Earth-Sun distance, with margins of
 //    more than 1e200 to the limits of double arithmetic.
 //  - size ratio max/min radius <= 100: the event-driven engine sizes its cells and bounding
-//    spheres by the largest sphere; at a ratio of 1e6 a run no longer progresses (each small
-//    sphere scans every sphere in its cell, and the mean diameter the growth rate refers to is
-//    dominated by the large spheres). Published LS work goes to 1:10 (Hopkins et al. 2011 use
-//    up to 1:100 for bidisperse); beyond 100 the small spheres are rattlers of a packing of the
-//    large ones anyway.
+//    spheres by the largest sphere, so the events per jamming grow with the ratio (N = 200,
+//    bi:0.5:R to jamming: 0.7e6 events at R = 10, 3.4e6 (3 s) at R = 100); at R = 1e6, or one
+//    radius of 1e-12 m among 1e-4 m, a run no longer progresses.
 //  - growth rate <= 0.1: Lubachevsky-Stillinger growth is a quasi-equilibrium method only while
-//    the spheres grow slower than they move (rate << thermal speed); at rate 1 the "jammed"
-//    packing ends at phi = 0.46 (not a packing), at rate 10 the run never ends. Skoge et al.
-//    (2006) use 1e-1 ... 1e-6.
+//    the spheres grow slower than they move: at rate 1 (0.3) the "jammed" packing ended at
+//    phi = 0.45 (0.58) without a single rigid contact, at rate 10 the run never ended. Between
+//    0.03 and 0.1 small packings can still jam locally (N = 1000, rate 0.05: no rigid network);
+//    RunHardSphere reports that as a failure rather than refusing the rate (targets in phi below
+//    jamming, e.g. dem --protocol's start at rate 0.1, are fine).
 //  - jamming pressure <= 1e13: --jam-pressure 1e20 ran forever at Z ~ 3e14 (round-off floor).
-//  - packing fraction of a state file <= 0.95: compress targets stop at 0.9; the sum of sphere
-//    volumes far beyond the box is a corrupted file (a radius exponent off by a few digits), not
-//    a packing.
+//  - packing fraction of a state file <= 0.95: compress targets stop at 0.9; a sum of sphere
+//    volumes near or beyond the box volume is a corrupted file (a radius exponent off by a few
+//    digits gave phi = 9.7e22), not a packing. Box lengths [1e-12, 1e18] m for the same reason.
 //  - N <= 2^31 - 1 (the engines index particles with int), and the memory estimated before the
-//    allocation must fit in the machine's memory (see EstimatedBytesPerParticle).
+//    allocation must fit in 80 % of the machine's memory (kGenerateBytesPerParticle).
 #include <cstddef>
 #include <cstdint>
 
