@@ -79,7 +79,7 @@ void RunCompress(const CompressArgs& a) {
   js["failed"] = failed;
   if (failed) {
     const std::string where = WriteFailedState(state, a.output);
-    if (!a.output.empty()) js["output"] = FailedPath(a.output);
+    if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
     if (a.json) std::cout << js.dump(2) << std::endl;
     throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message + where);
   }

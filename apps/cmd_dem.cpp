@@ -320,7 +320,7 @@ void RunDemCommand(const DemCmdArgs& a) {
   }
   if (failed) {
     const std::string where = WriteFailedState(state, a.output);
-    if (!a.output.empty()) js["output"] = FailedPath(a.output);
+    if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
     if (a.json) std::cout << js.dump(2) << std::endl;
     throw Error("dem failed: " + s.message + where);
   }

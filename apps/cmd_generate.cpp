@@ -229,7 +229,7 @@ void RunGenerate(GenerateArgs a) {
   js["failed"] = failed;
   if (failed) {
     const std::string where = WriteFailedState(state, a.output);
-    if (!a.output.empty()) js["output"] = FailedPath(a.output);
+    if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
     if (a.json) std::cout << js.dump(2) << std::endl;
     if (hard_failed) throw Error("hard-sphere stage failed: " + s.message + where);
     throw Error("soft stage did not reach its target (" + std::string(TerminationName(cs.termination)) + "): " +
