@@ -77,6 +77,11 @@ std::vector<double> ReadRadiiFile(const std::string& path) {
     const double v = std::strtod(tok.c_str(), &end);
     if (end == tok.c_str() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
       throw Error(path + ":" + std::to_string(ln) + ": radius '" + tok + "' must be a finite number > 0 [m]");
+    if (!(v >= limits::kMinRadius && v <= limits::kMaxRadius)) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "' is outside the accepted range [%g, %g] m", limits::kMinRadius, limits::kMaxRadius);
+      throw Error(path + ":" + std::to_string(ln) + ": radius '" + tok + buf);
+    }
     r.push_back(v);
   }
   if (r.empty()) throw Error(path + ": no radii found");
@@ -145,6 +150,8 @@ void RunGenerate(GenerateArgs a) {
     if (!a.radii_file.empty()) {
       dist.kind = SizeDistribution::Kind::kList;
       dist.radii = ReadRadiiFile(a.radii_file);
+      std::string why;
+      if (!dist.IsValid(&why)) throw Error("--radii-file " + a.radii_file + ": " + why);
     } else {
       dist = SizeDistribution::Parse(a.size_dist, a.radius);
     }

@@ -73,6 +73,8 @@ expect_fault radius_tiny "--radius" 10 generate --n 50 --phi 0.3 --radius 1e-300
 expect_fault radius_huge "--radius" 10 generate --n 50 --phi 0.3 --radius 1e300 -o keep.jpk
 expect_fault size_ratio_bi "size ratio" 10 generate --n 50 --size-dist bi:0.5:1e6 -o keep.jpk
 expect_fault size_ratio_uniform "size ratio" 10 generate --n 50 --size-dist uniform:0.57 -o keep.jpk
+printf '1e-4\n1e-300\n' > radii_tiny.txt
+expect_fault radii_file_tiny "radii_tiny.txt:2:" 10 generate --n 50 --radii-file radii_tiny.txt -o keep.jpk
 expect_fault size_ratio_radii_file "size ratio" 10 generate --n 50 --radii-file radii_ratio.txt -o keep.jpk
 expect_fault size_ratio_from_state "tiny.xyzr" 10 generate --from tiny.xyzr -o keep.jpk
 expect_fault size_ratio_dem_start "size ratio" 10 dem --protocol paper --n 50 --size-dist bi:0.5:1e6 --stress 1e5 -o dem_out
@@ -133,8 +135,9 @@ expect_fault import_missing_dir "missing/out.jpk" 5 import-lammps low.dump -o mi
 for f in out.jpk missing notadir_parent/out.jpk; do [ ! -e "$f" ] || fail "a refused command created $f"; done
 
 echo "== 6: one clear line instead of an internal error"
-# Memory: 3e6 spheres need ~1.5 GB; with 400 MB of address space the allocation fails.
-(ulimit -v 400000 && exec "$JAMPACK" -q generate --n 3000000 --phi 0.3 -o keep.jpk) > oom.stdout 2> oom.stderr
+# Memory: 1e6 spheres need ~0.5 GB (and pass the up-front estimate of 1 GB on any machine with
+# more than 1.25 GB); with 200 MB of address space the allocation fails.
+(ulimit -v 200000 && exec "$JAMPACK" -q generate --n 1000000 --phi 0.3 -o keep.jpk) > oom.stdout 2> oom.stderr
 rc=$?
 if [ "$rc" -eq 1 ] && [ "$(wc -l < oom.stderr)" -eq 1 ] && grep -q '^jampack: error: out of memory' oom.stderr; then
   echo "ok   out_of_memory: $(cat oom.stderr)"
