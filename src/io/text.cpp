@@ -1,5 +1,7 @@
 #include "text.h"
 
+#include "jampack/core/limits.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -122,6 +124,68 @@ std::string Dec17(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
+}
+
+namespace {
+std::string G6(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+}  // namespace
+
+void PlausibilityCheck::Radius(const LineReader& in, double r, const std::string& who) {
+  if (!(r >= limits::kMinRadius && r <= limits::kMaxRadius))
+    in.Fail(who + ": radius " + G6(r) + " m is outside the accepted range [" + G6(limits::kMinRadius) + ", " +
+            G6(limits::kMaxRadius) + "] m (corrupted number, or not SI units?)");
+  if (r > max_r_) {
+    max_r_ = r;
+    max_line_ = in.line_number();
+    max_who_ = who;
+  }
+}
+
+bool PlausibilityCheck::Plausible(const Packing& p, std::string* why) {
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (!(p.radius[i] >= limits::kMinRadius && p.radius[i] <= limits::kMaxRadius)) {
+      *why = "particle " + std::to_string(i) + ": radius " + G6(p.radius[i]) + " m is outside the accepted range [" +
+             G6(limits::kMinRadius) + ", " + G6(limits::kMaxRadius) + "] m";
+      return false;
+    }
+  const Vec3 L = p.box.Lengths();
+  for (int k = 0; k < 3; ++k)
+    if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength)) {
+      *why = "box length " + G6(L[k]) + " m is outside the accepted range [" + G6(limits::kMinBoxLength) + ", " +
+             G6(limits::kMaxBoxLength) + "] m";
+      return false;
+    }
+  if (!(p.PackingFraction() <= limits::kMaxStatePhi)) {
+    *why = "packing fraction " + G6(p.PackingFraction()) + " is above " + G6(limits::kMaxStatePhi) +
+           " (physically impossible; readers refuse it)";
+    return false;
+  }
+  return true;
+}
+
+void PlausibilityCheck::Finish(const std::string& path, const Packing& p, int box_line,
+                               const std::string& box_source) const {
+  const std::string box_at = box_line > 0 ? path + ":" + std::to_string(box_line) : path + " (" + box_source + ")";
+  const Vec3 L = p.box.Lengths();
+  for (int k = 0; k < 3; ++k)
+    if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength))
+      throw Error(box_at + ": box length " + G6(L[k]) + " m is outside the accepted range [" +
+                  G6(limits::kMinBoxLength) + ", " + G6(limits::kMaxBoxLength) + "] m");
+  const double phi = p.PackingFraction();
+  if (!(phi <= limits::kMaxStatePhi)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.4g", phi);
+    std::string m = (max_line_ > 0 ? path + ":" + std::to_string(max_line_) : box_at) +
+                    ": physically impossible state: packing fraction " + buf + " (sphere volumes / box volume) is above " +
+                    G6(limits::kMaxStatePhi);
+    if (max_line_ > 0)
+      m += "; the largest radius is " + G6(max_r_) + " m (" + max_who_ + ", this line), the box at " + box_at;
+    throw Error(m);
+  }
 }
 
 }  // namespace jampack::io_detail
