@@ -99,7 +99,9 @@ State Jammed(std::size_t n, std::uint64_t seed, double pressure) {
   o.relative_tolerance = 1e-3;
   const CompressionSummary s = CompressToPressure(o, st);
   EXPECT_EQ(s.termination, Termination::kConverged) << s.message;
-  EXPECT_LT(s.residual, 1e-10);
+  // Force balance to the round-off floor (eps L k_max / <F_n> ~ 1e-10 at N = 100, p = 1e4 Pa;
+  // minimizer.h accepts twice the floor estimate).
+  EXPECT_LT(s.residual, 3e-10);
   std::printf("  jammed N = %zu seed %llu: phi %.6f p %.6g Pa Z' %.3f rattlers %.3f residual %.2g\n", n,
               static_cast<unsigned long long>(seed), s.phi, s.pressure, s.z_nonrattler, s.rattler_fraction, s.residual);
   return st;
