@@ -57,13 +57,15 @@ constexpr double kMaxHertzOverlap = 0.1;
 // Largest packing fraction a protocol may target or reach.
 constexpr double kMaxProtocolPhi = 0.9;
 
-// The protocols' default minimiser: our L-BFGS (minimizer.h). Measured (docs/benchmarks.md):
-// it converges where FIRE stalls on a hypostatic N = 10^4 start (FIRE: residual 6e-5 after
-// 71k steps), and needs about half of FIRE's evaluations on N = 1000 compression steps. Set
-// minimizer.method = kFire or kNlopt for the others.
+// The protocols' default minimiser: NLopt's L-BFGS (on the lean force loop, like every method).
+// Our L-BFGS (kLbfgs) keeps jammed packings in their basin better (docs/validation.md: no
+// collapsed sweep branch in Hertz seeds 1-8 except two late drops) and converges where FIRE
+// stalls, but with it the moduli ensemble (validate_moduli: the spread of G between seeds) and
+// the p/E* = 1e-12 isostatic compression (validate_isostatic: budget exhausted) fail their
+// validations in this version, so it is not yet the default.
 inline MinimizerOptions ProtocolMinimizerDefaults() {
   MinimizerOptions o;
-  o.method = MinimizerOptions::Method::kLbfgs;
+  o.method = MinimizerOptions::Method::kNlopt;
   return o;
 }
 
