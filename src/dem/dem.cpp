@@ -2,6 +2,7 @@
 #include "jampack/dem/dem.h"
 
 #include "jampack/contact/hertz.h"
+#include "jampack/core/morton.h"
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
 
@@ -1034,15 +1035,6 @@ std::vector<std::size_t> SpatialOrder(const Packing& pk) {
     const double c = cell > 0.0 ? std::floor(L[k] / cell) : 1.0;
     m[k] = std::uint64_t(std::min(std::max(c, 1.0), double(1u << 20)));
   }
-  auto spread = [](std::uint64_t a) {  // 21 bits -> every third bit
-    a &= 0x1fffff;
-    a = (a | a << 32) & 0x1f00000000ffffULL;
-    a = (a | a << 16) & 0x1f0000ff0000ffULL;
-    a = (a | a << 8) & 0x100f00f00f00f00fULL;
-    a = (a | a << 4) & 0x10c30c30c30c30c3ULL;
-    a = (a | a << 2) & 0x1249249249249249ULL;
-    return a;
-  };
   std::vector<std::pair<std::uint64_t, std::size_t>> key(n);
   for (std::size_t i = 0; i < n; ++i) {
     std::uint64_t c[3];
@@ -1051,7 +1043,7 @@ std::vector<std::size_t> SpatialOrder(const Packing& pk) {
       s -= std::floor(s);
       c[k] = std::min<std::uint64_t>(m[k] - 1, std::uint64_t(s * double(m[k])));
     }
-    key[i] = {spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i};
+    key[i] = {MortonSpread3(c[0]) | MortonSpread3(c[1]) << 1 | MortonSpread3(c[2]) << 2, i};
   }
   std::sort(key.begin(), key.end());
   std::vector<std::size_t> order(n);

@@ -132,6 +132,16 @@ std::string G6(double v) {
   std::snprintf(buf, sizeof buf, "%.6g", v);
   return buf;
 }
+
+// "box length ... is outside the accepted range ..." for the first bad box length, else empty.
+std::string BoxLengthProblem(const Packing& p) {
+  const Vec3 L = p.box.Lengths();
+  for (int k = 0; k < 3; ++k)
+    if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength))
+      return "box length " + G6(L[k]) + " m is outside the accepted range [" + G6(limits::kMinBoxLength) + ", " +
+             G6(limits::kMaxBoxLength) + "] m";
+  return std::string();
+}
 }  // namespace
 
 void PlausibilityCheck::Radius(const LineReader& in, double r, const std::string& who) {
@@ -152,13 +162,11 @@ bool PlausibilityCheck::Plausible(const Packing& p, std::string* why) {
              G6(limits::kMinRadius) + ", " + G6(limits::kMaxRadius) + "] m";
       return false;
     }
-  const Vec3 L = p.box.Lengths();
-  for (int k = 0; k < 3; ++k)
-    if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength)) {
-      *why = "box length " + G6(L[k]) + " m is outside the accepted range [" + G6(limits::kMinBoxLength) + ", " +
-             G6(limits::kMaxBoxLength) + "] m";
-      return false;
-    }
+  const std::string box = BoxLengthProblem(p);
+  if (!box.empty()) {
+    *why = box;
+    return false;
+  }
   if (!(p.PackingFraction() <= limits::kMaxStatePhi)) {
     *why = "packing fraction " + G6(p.PackingFraction()) + " is above " + G6(limits::kMaxStatePhi) +
            " (physically impossible; readers refuse it)";
@@ -170,11 +178,8 @@ bool PlausibilityCheck::Plausible(const Packing& p, std::string* why) {
 void PlausibilityCheck::Finish(const std::string& path, const Packing& p, int box_line,
                                const std::string& box_source) const {
   const std::string box_at = box_line > 0 ? path + ":" + std::to_string(box_line) : path + " (" + box_source + ")";
-  const Vec3 L = p.box.Lengths();
-  for (int k = 0; k < 3; ++k)
-    if (!(L[k] >= limits::kMinBoxLength && L[k] <= limits::kMaxBoxLength))
-      throw Error(box_at + ": box length " + G6(L[k]) + " m is outside the accepted range [" +
-                  G6(limits::kMinBoxLength) + ", " + G6(limits::kMaxBoxLength) + "] m");
+  const std::string box = BoxLengthProblem(p);
+  if (!box.empty()) throw Error(box_at + ": " + box);
   const double phi = p.PackingFraction();
   if (!(phi <= limits::kMaxStatePhi)) {
     char buf[64];

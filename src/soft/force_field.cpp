@@ -3,6 +3,7 @@
 
 #include "jampack/contact/kernels.h"
 #include "jampack/core/error.h"
+#include "jampack/core/morton.h"
 
 #include <algorithm>
 #include <cmath>
@@ -24,17 +25,6 @@ Mat3 ForceFieldResult::Virial() const {
 }
 
 namespace {
-
-// Spreads the low 21 bits of v to every third bit (Morton interleave).
-std::uint64_t Spread3(std::uint64_t v) {
-  v &= 0x1fffff;
-  v = (v | v << 32) & 0x1f00000000ffffULL;
-  v = (v | v << 16) & 0x1f0000ff0000ffULL;
-  v = (v | v << 8) & 0x100f00f00f00f00fULL;
-  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-  v = (v | v << 2) & 0x1249249249249249ULL;
-  return v;
-}
 
 double WrapCoord(double x, double L) {
   double s = x - std::floor(x / L) * L;
@@ -78,17 +68,13 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
       const double w = WrapCoord(packing.position[i][k], L_[k]);
       c[k] = static_cast<std::uint64_t>(std::min(w / cell, 2097151.0));
     }
-    code[i] = Spread3(c[0]) | Spread3(c[1]) << 1 | Spread3(c[2]) << 2;
+    code[i] = MortonSpread3(c[0]) | MortonSpread3(c[1]) << 1 | MortonSpread3(c[2]) << 2;
   }
   order_.resize(n_);
   std::iota(order_.begin(), order_.end(), std::size_t(0));
   std::stable_sort(order_.begin(), order_.end(), [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });
   radius_.resize(n_);
-  sqrt_radius_.resize(n_);
-  for (std::size_t k = 0; k < n_; ++k) {
-    radius_[k] = packing.radius[order_[k]];
-    sqrt_radius_[k] = std::sqrt(radius_[k]);
-  }
+  for (std::size_t k = 0; k < n_; ++k) radius_[k] = packing.radius[order_[k]];
   std::vector<double> q(3 * n_);
   Gather(packing.position, q.data());
   Rebuild(q.data());

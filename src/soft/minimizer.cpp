@@ -197,7 +197,8 @@ class System {
       rp.position[i] = si.position[i] / l_;
     }
     f_native_ = law.kind == ContactLaw::kHertz ? EffectiveYoungModulus(law.material) * l_ * l_ : law.epsilon / l_;
-    // Force unit from the mean contact stiffness of the input (one evaluation in native units).
+    // Force unit from the mean contact stiffness of the input, and the input's energy (one
+    // evaluation in native units).
     double kbar = 1.0;
     {
       SoftForceField probe(rp, ReducedLaw(law, l_, f_native_), o.verlet_skin);
@@ -208,6 +209,7 @@ class System {
       double ksum = 0.0;
       for (double v : d) ksum += v;
       if (r.contacts > 0) kbar = 0.5 * ksum / static_cast<double>(r.contacts);
+      initial_energy_ = r.energy * f_native_ * l_;
       if (!std::isfinite(kbar) || !(kbar > 0.0)) kbar = 1.0;
     }
     f0_ = f_native_ * kbar;
@@ -225,6 +227,7 @@ class System {
   double* q() { return q_.data(); }
   double length_unit() const { return l_; }
   double force_unit() const { return f0_; }
+  double initial_energy() const { return initial_energy_; }  // [J], at the input positions
   std::int64_t builds() const { return field_->builds(); }
   // Positions back into the caller's order and SI.
   void Export(std::vector<Vec3>* x) const {
@@ -272,7 +275,7 @@ class System {
   ContactLaw rlaw_;
   std::unique_ptr<SoftForceField> field_;
   std::vector<double> q_;
-  double l_ = 1.0, f0_ = 1.0, f_native_ = 1.0, box_scale_ = 1.0;
+  double l_ = 1.0, f0_ = 1.0, f_native_ = 1.0, box_scale_ = 1.0, initial_energy_ = 0.0;
 };
 
 // Stall and round-off floor detection. A 10 % improvement of the best residual resets the
@@ -433,8 +436,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
                     MinimizerSummary* sum, Eval* last) {
   double* x = sys.q();
   const std::size_t n = sys.size(), m = sys.dim();
-  const MinimizerOptions& oo = o;
-  const int mem = oo.lbfgs_memory;
+  const int mem = o.lbfgs_memory;
   std::int64_t rejected = 0;  // line-search trials refused
   std::vector<double> F(m), Fn(m), xn(m), d(m), diag(n), invp(n);
   std::vector<double> S(std::size_t(mem) * m), Y(std::size_t(mem) * m), rho(mem), a(mem);
@@ -460,7 +462,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
       if (v > 0.0) s += v, ++c;
     const double mean = c > 0 ? s / static_cast<double>(c) : 1.0;
     for (std::size_t k = 0; k < n; ++k)
-      invp[k] = oo.lbfgs_precondition ? 1.0 / std::max(diag[k], 1e-3 * mean) : 1.0 / mean;
+      invp[k] = o.lbfgs_precondition ? 1.0 / std::max(diag[k], 1e-3 * mean) : 1.0 / mean;
   };
   set_preconditioner();
   auto apply_invp = [&](double* v, double scale) {
@@ -469,7 +471,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   };
 
   const double c1 = 1e-4;
-  double cap_factor = oo.lbfgs_max_step_overlaps;
+  double cap_factor = o.lbfgs_max_step_overlaps;
   std::int64_t grown_at = 0;
   int failures = 0;
   Outcome out = Outcome::kBudget;
@@ -527,13 +529,13 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     // packing that must rearrange, or unjam, moves further than its overlaps) and returns to
     // its base value with progress.
     if (stall.mark_iteration > grown_at) {
-      cap_factor = oo.lbfgs_max_step_overlaps;
+      cap_factor = o.lbfgs_max_step_overlaps;
       grown_at = stall.mark_iteration;
-    } else if (it - grown_at > 1000 && cap_factor < 64.0 * oo.lbfgs_max_step_overlaps) {
+    } else if (it - grown_at > 1000 && cap_factor < 64.0 * o.lbfgs_max_step_overlaps) {
       cap_factor *= 2.0;
       grown_at = it;
     }
-    double cap = oo.lbfgs_max_step;
+    double cap = o.lbfgs_max_step;
     if (cap_factor > 0.0 && e.mean_overlap > 0.0) cap = std::min(cap, cap_factor * e.mean_overlap);
     double alpha = std::min(1.0, cap / std::sqrt(dmax2));
     bool accepted = false;
@@ -868,18 +870,13 @@ MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law
   if (packing.size() == 0) throw Error("minimizer: the packing has no particles");
   if (!packing.box.IsOrthorhombic()) throw Error("minimizer: only orthorhombic boxes are supported");
 
-  const MinimizerOptions& options_x = options;
   MinimizerSummary sum;
-  sum.method = options_x.method;
+  sum.method = options.method;
   System sys(packing, law, options);  // throws if the box is too small for the neighbour list
-  Eval last;
-  {
-    std::vector<double> f(sys.dim());
-    sys.Evaluate(sys.q(), f.data(), &last);
-    sum.initial_energy = last.energy * sys.force_unit() * sys.length_unit();
-  }
+  sum.initial_energy = sys.initial_energy();
+  Eval last;  // set by every method
   Outcome out = Outcome::kBudget;
-  switch (options_x.method) {
+  switch (options.method) {
     case MinimizerOptions::Method::kFire: out = RunFire(sys, options, reporter, t0, &sum, &last); break;
     case MinimizerOptions::Method::kLbfgs: out = RunOwnLbfgs(sys, options, reporter, t0, &sum, &last); break;
     case MinimizerOptions::Method::kNlopt: out = RunNloptLbfgs(sys, options, reporter, t0, &sum, &last); break;

@@ -92,7 +92,6 @@ class SoftForceField {
   Vec3 L_ = Vec3::Ones();
   std::vector<std::size_t> order_;
   std::vector<double> radius_;
-  std::vector<double> sqrt_radius_;  // unused for harmonic
   std::vector<double> ref_;          // positions at the last build (SoA)
   std::vector<std::uint32_t> start_;  // CSR offsets, n + 1
   std::vector<PairImage> pj_;
