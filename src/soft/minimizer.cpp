@@ -279,7 +279,7 @@ class System {
 };
 
 // Stall and round-off floor detection. A 10 % improvement of the best residual resets the
-// clock (or a 10 % energy drop, see Observe). Floor(): the residual is within twice the floor
+// clock (or an energy drop of 1e-4 of itself, see Observe). Floor(): the residual is within twice the floor
 // estimate (the rounding of ~sqrt(z) contact forces per grain, maximised over grains, easily
 // reaches that), or has stayed within the floor band for `floor_patience` iterations (only with
 // accept_roundoff_floor). Stalled(): no gain for stall_iterations.
@@ -288,10 +288,16 @@ struct StallClock {
   double mark = std::numeric_limits<double>::infinity();
   double mark_energy = std::numeric_limits<double>::infinity();
   std::int64_t mark_iteration = 0;
-  // Progress is a 10 % drop of the residual or of the energy (the latter is how an unjamming
-  // packing progresses: forces and <F_n> vanish together while the energy decays to 0).
+  // Progress is a 10 % drop of the residual, or a drop of the energy by kEnergyProgress of
+  // itself. The latter is how an unjamming packing progresses (forces and <F_n> vanish together
+  // while the energy decays to 0), and how a large packing rearranges from a hypostatic
+  // hard-sphere start: measured at N = 10^4, the residual wanders between 1e-2 and 1e-1 for
+  // ~3*10^4 evaluations while the energy falls steadily by ~0.1 % per 10^3, then the packing
+  // settles and converges in a few 10^3 more. Round-off moves the energy by ~1e-13 of itself,
+  // far below the threshold, so a run crawling at its floor still stalls.
+  static constexpr double kEnergyProgress = 1e-4;
   void Observe(const Eval& e, std::int64_t it) {
-    if (e.residual < 0.9 * mark || e.energy < 0.9 * mark_energy) {
+    if (e.residual < 0.9 * mark || e.energy < (1.0 - kEnergyProgress) * mark_energy) {
       mark = std::min(mark, e.residual);
       mark_energy = std::min(mark_energy, e.energy);
       mark_iteration = it;

@@ -22,7 +22,7 @@
 // message says so) as soon as the residual is below twice the floor estimate, or when it has
 // stayed within roundoff_factor * floor for floor_patience iterations without a 10 % gain, or
 // when it stalls (below) inside that band. A stall above the band (stall_iterations without a
-// 10 % gain of residual or energy, FIRE's uphill limit, lbfgs_max_restarts NLopt runs without
+// 10 % gain of the residual or a 1e-4 drop of the energy, FIRE's uphill limit, lbfgs_max_restarts NLopt runs without
 // progress) is kFailure.
 //
 // Reduced units (internal; everything in the interface is SI). Length unit l = the power of two
@@ -97,7 +97,7 @@ struct MinimizerOptions {
   // scale: E* l^3 (Hertz; 1e-25 <-> delta/R ~ 1e-10) or epsilon (harmonic).
   double unjammed_energy = 1e-25;
   // Stall: this many iterations (FIRE steps / L-BFGS evaluations) without the best residual
-  // improving by 10 %.
+  // improving by 10 % or the energy falling by 1e-4 of itself.
   std::int64_t stall_iterations = 20000;
   bool accept_roundoff_floor = true;
   double roundoff_factor = 10.0;     // width of the floor band (above)
