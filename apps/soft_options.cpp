@@ -66,7 +66,7 @@ void SoftArgs::AddTo(CLI::App* c) {
   c->add_option("--shear-modulus", shear_modulus, "Grain shear modulus G [Pa] (default 29e9, glass)");
   c->add_option("--poisson", poisson, "Grain Poisson ratio (default 0.2)");
   c->add_option("--epsilon", epsilon, "Harmonic law energy scale [J] (default 1e-9)");
-  c->add_option("--minimizer", minimizer, "nlopt (NLopt's L-BFGS, default), lbfgs (ours) or fire (FIRE 2.0)");
+  c->add_option("--minimizer", minimizer, "lbfgs (ours, default), nlopt (NLopt's L-BFGS) or fire (FIRE 2.0)");
   c->add_option("--force-tol", force_tolerance, "Converged when max |F| / <F_n> is below this (default 1e-12)");
   c->add_option("--max-step", max_step, "Largest affine compression step in phi")->capture_default_str();
   c->add_option("--max-strain-step", max_strain_step, "Largest step of the z strain 1 - Lz/Lz0 for --sigma-zz (default 1e-3)");

@@ -16,7 +16,7 @@ struct SoftArgs {
   double shear_modulus = 29e9;   // [Pa]
   double poisson = 0.2;
   double epsilon = 1e-9;         // harmonic energy scale [J]
-  std::string minimizer = "nlopt";
+  std::string minimizer = "lbfgs";
   double force_tolerance = 1e-12;
   double max_step = 1e-3;        // largest affine step in phi
   double max_strain_step = 1e-3; // largest step of the z strain 1 - Lz/Lz0 (uniaxial)

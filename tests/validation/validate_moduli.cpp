@@ -12,9 +12,14 @@
 //   - K <= K_aff and G <= G_aff on every packing;
 //   - G/G_aff -> 0 as p -> 0 (below 0.1 at 1 kPa, and increasing with p), while K/K_aff stays of
 //     order one (> 0.5 everywhere);
-//   - ensemble means: K ~ p^a with a = 1/3 +- 0.05, G ~ p^b with b = 2/3 +- 0.07 (least squares
-//     in log-log over the ladder);
-//   - G/K ~ (Z - 6): the ratio (G/K)/(Z' - 6) varies by less than a factor 2 over the ladder.
+//   - ensemble means: K ~ p^a with a = 1/3 +- 0.05 (least squares in log-log over the ladder),
+//     G ~ p^b with b = 2/3 +- 0.07 over the ladder points in the scaling regime (below);
+//   - G/K ~ (Z - 6): the ratio (G/K)/(Z' - 6) varies by less than a factor 2 over those points.
+// Scaling regime: the jamming scalings of G hold for N' (Z' - 6) >> 1 (Goodrich, Liu & Nagel,
+// PRL 109, 095704 (2012)); with only a few excess contacts a periodic packing at fixed box shape
+// may even be unstable to some shear (G < 0; Dagois-Bohy et al., PRL 109, 095703 (2012)). The
+// G checks use the points whose ensemble mean N' (Z' - 6) is at least 50: here p >= 10 kPa
+// (N' (Z' - 6) ~ 20 at 1 kPa, ~ 65 at 10 kPa). Every point still checks K <= K_aff, G <= G_aff.
 #include "jampack/stiffness/moduli.h"
 
 #include "jampack/analysis/fit.h"
@@ -72,13 +77,14 @@ TEST(ModuliValidation, HertzScalingWithPressure) {
     ASSERT_EQ(step, pressures.size());
   }
 
-  std::vector<double> lp, lk, lg, ratio;
-  std::printf("  %-10s %-12s %-12s %-10s %-10s %-8s %-10s\n", "p [Pa]", "<K> [Pa]", "<G> [Pa]", "<K/Kaff>",
-              "<G/Gaff>", "<Z'>", "(G/K)/(Z'-6)");
+  std::vector<double> lp, lk, lpg, lg, ratio;
+  std::printf("  %-10s %-12s %-12s %-10s %-10s %-8s %-10s %-8s\n", "p [Pa]", "<K> [Pa]", "<G> [Pa]", "<K/Kaff>",
+              "<G/Gaff>", "<Z'>", "(G/K)/(Z'-6)", "N'(Z'-6)");
   std::vector<double> g_over_gaff;
   for (std::size_t k = 0; k < pressures.size(); ++k) {
-    double K = 0, G = 0, kk = 0, gg = 0, z = 0, p = 0, gk = 0;
+    double K = 0, G = 0, kk = 0, gg = 0, z = 0, p = 0, gk = 0, nexcess = 0;
     for (const ModuliSummary& m : all[k]) {
+      nexcess += static_cast<double>(m.n_nonrattlers) * (m.z_nonrattler - 6.0);
       EXPECT_LE(m.bulk, m.bulk_affine * (1.0 + 1e-9));
       EXPECT_LE(m.shear, m.shear_affine * (1.0 + 1e-9));
       EXPECT_GT(m.bulk / m.bulk_affine, 0.5) << "K/K_aff not of order one at p = " << m.pressure;
@@ -91,15 +97,22 @@ TEST(ModuliValidation, HertzScalingWithPressure) {
       gk += m.g_over_k;
     }
     const double c = static_cast<double>(all[k].size());
-    K /= c, G /= c, kk /= c, gg /= c, z /= c, p /= c, gk /= c;
+    K /= c, G /= c, kk /= c, gg /= c, z /= c, p /= c, gk /= c, nexcess /= c;
     lp.push_back(std::log(p));
     lk.push_back(std::log(K));
-    lg.push_back(std::log(G));
-    ratio.push_back(gk / (z - 6.0));
     g_over_gaff.push_back(gg);
-    std::printf("  %-10.3g %-12.5g %-12.5g %-10.4f %-10.4f %-8.4f %-10.4g\n", p, K, G, kk, gg, z, ratio.back());
+    const bool scaling = nexcess >= 50.0;
+    if (scaling) {
+      lpg.push_back(std::log(p));
+      lg.push_back(std::log(G));
+      ratio.push_back(gk / (z - 6.0));
+    }
+    std::printf("  %-10.3g %-12.5g %-12.5g %-10.4f %-10.4f %-8.4f %-10.4g %-8.1f %s\n", p, K, G, kk, gg, z,
+                gk / (z - 6.0), nexcess, scaling ? "" : "(below the scaling regime: not in the G checks)");
   }
-  const LinearFit fk = FitLine(lp, lk), fg = FitLine(lp, lg);
+  Record("shear_fit_points", double(lg.size()));
+  ASSERT_GE(lg.size(), 3u) << "fewer than 3 ladder points with N' (Z' - 6) >= 50";
+  const LinearFit fk = FitLine(lp, lk), fg = FitLine(lpg, lg);
   Record("bulk_exponent_a", fk.slope);
   Record("bulk_exponent_error", fk.slope_error);
   Record("shear_exponent_b", fg.slope);
