@@ -4,20 +4,17 @@
 #include "jampack/contact/hertz.h"
 #include "jampack/core/morton.h"
 #include "jampack/core/error.h"
+#include "jampack/core/team.h"
 #include "jampack/neighbor/verlet_list.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <atomic>
-#include <condition_variable>
-#include <mutex>
 #ifdef __SSE2__
 #include <emmintrin.h>
 #endif
 #include <sstream>
-#include <thread>
 
 namespace jampack {
 
@@ -158,80 +155,6 @@ inline bool FastImage(double& d, double L, double half) {
   else if (d < -half) d += L;
   return !(std::fabs(d) > half);
 }
-
-// A fixed team of threads: Run(fn) calls fn(t) for t = 0..size()-1, t = 0 on the caller,
-// and returns when all are done. Idle workers spin for a while (the phases of a step are short
-// and follow each other closely), then sleep on a condition variable (so that a busy machine or
-// a long serial stretch does not cost a core).
-class Team {
- public:
-  explicit Team(int threads) : size_(threads < 1 ? 1 : std::size_t(threads)) {
-    for (std::size_t t = 1; t < size_; ++t) workers_.emplace_back([this, t] { Work(t); });
-  }
-  ~Team() {
-    {
-      std::lock_guard<std::mutex> lock(m_);
-      stop_.store(true);
-      gen_.fetch_add(1);
-    }
-    cv_.notify_all();
-    for (std::thread& w : workers_) w.join();
-  }
-  Team(const Team&) = delete;
-  Team& operator=(const Team&) = delete;
-  std::size_t size() const { return size_; }
-  void Run(const std::function<void(std::size_t)>& fn) {
-    fn_ = &fn;
-    done_.store(0);
-    {
-      std::lock_guard<std::mutex> lock(m_);
-      gen_.fetch_add(1);  // release the workers
-    }
-    cv_.notify_all();
-    fn(0);
-    for (int s = 0; done_.load() != size_ - 1; ++s) Pause(s);
-  }
-
- private:
-  // A waiter polls with a pause kPause times, then with yields (which let another thread of the
-  // machine run) up to kSpin polls; an idle worker then sleeps.
-  static constexpr int kPause = 64, kSpin = 4096;
-  static void Pause(int s) {
-#ifdef __SSE2__
-    if (s < kPause) {
-      _mm_pause();
-      return;
-    }
-#endif
-    (void)s;
-    std::this_thread::yield();
-  }
-  void Work(std::size_t t) {
-    std::uint64_t seen = 0;
-    for (;;) {
-      std::uint64_t g;
-      int s = 0;
-      while ((g = gen_.load()) == seen && s < kSpin) Pause(s++);
-      if (g == seen) {
-        std::unique_lock<std::mutex> lock(m_);
-        cv_.wait(lock, [&] { return gen_.load() != seen; });
-        g = gen_.load();
-      }
-      seen = g;
-      if (stop_.load()) return;
-      (*fn_)(t);
-      done_.fetch_add(1);
-    }
-  }
-  std::size_t size_;
-  std::vector<std::thread> workers_;
-  const std::function<void(std::size_t)>* fn_ = nullptr;
-  std::atomic<std::uint64_t> gen_{0};
-  std::atomic<std::size_t> done_{0};
-  std::atomic<bool> stop_{false};
-  std::mutex m_;
-  std::condition_variable cv_;
-};
 
 // The engine works on the grains in a spatial (cell, Morton) order so that the pairs of a grain
 // are close in memory; RunDem permutes the state in and out (see DemOrder below).
