@@ -4,6 +4,7 @@
 #include "jampack/contact/kernels.h"
 #include "jampack/core/error.h"
 #include "jampack/core/morton.h"
+#include "jampack/core/team.h"
 
 #include <algorithm>
 #include <cmath>
@@ -34,8 +35,18 @@ double WrapCoord(double x, double L) {
 
 }  // namespace
 
-SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, double skin) : law_(law) {
+SoftForceField::~SoftForceField() = default;
+SoftForceField::SoftForceField(SoftForceField&&) noexcept = default;
+SoftForceField& SoftForceField::operator=(SoftForceField&&) noexcept = default;
+
+SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, double skin, int threads)
+    : law_(law) {
   std::string why;
+  if (threads < 1 || threads > 256) {
+    std::ostringstream s;
+    s << "force field: threads must be in [1, 256] (got " << threads << ")";
+    throw Error(s.str());
+  }
   if (!law.IsValid(&why)) throw Error("force field: " + why);
   if (!packing.IsValid(&why)) throw Error("force field: " + why);
   if (!packing.box.IsOrthorhombic()) throw Error("force field: only orthorhombic boxes are supported");
@@ -75,6 +86,11 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   std::stable_sort(order_.begin(), order_.end(), [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });
   radius_.resize(n_);
   for (std::size_t k = 0; k < n_; ++k) radius_[k] = packing.radius[order_[k]];
+  threads_ = threads;
+  if (threads > 1) {
+    team_ = std::make_unique<Team>(threads);
+    sums_.resize((n_ + kSumBlock - 1) / kSumBlock);
+  }
   std::vector<double> q(3 * n_);
   Gather(packing.position, q.data());
   Rebuild(q.data());
@@ -111,7 +127,37 @@ void SoftForceField::Rebuild(const double* q) {
     if (!std::isfinite(q[k])) throw Error("force field: non-finite position");
   ref_.assign(q, q + 3 * n_);
   BuildList(q);
+  if (team_) BuildChunks();
   ++builds_;
+}
+
+// Chunks of whole summation blocks with about equal numbers of listed pairs, and the pairs that
+// cross from a chunk into a later one, by their second grain (in ascending pair order).
+void SoftForceField::BuildChunks() {
+  const std::size_t T = team_->size(), nb = (n_ + kSumBlock - 1) / kSumBlock, np = pj_.size();
+  auto grain = [&](std::size_t b) { return std::min(b * kSumBlock, n_); };
+  cblock_.assign(T + 1, nb);
+  cgrain_.assign(T + 1, n_);
+  cblock_[0] = 0;
+  cgrain_[0] = 0;
+  for (std::size_t t = 1; t < T; ++t) {
+    const std::size_t target = np * t / T;
+    std::size_t b = cblock_[t - 1];
+    while (b < nb && start_[grain(b)] < target) ++b;
+    cblock_[t] = b;
+    cgrain_[t] = grain(b);
+  }
+  xstart_.assign(n_ + 1, 0);
+  for (std::size_t t = 0; t < T; ++t)
+    for (std::size_t p = start_[cgrain_[t]]; p < start_[cgrain_[t + 1]]; ++p)
+      if (pj_[p].j >= cgrain_[t + 1]) ++xstart_[pj_[p].j + 1];
+  for (std::size_t i = 0; i < n_; ++i) xstart_[i + 1] += xstart_[i];
+  xin_.resize(xstart_[n_]);
+  std::vector<std::uint32_t> fill(xstart_.begin(), xstart_.end() - 1);
+  for (std::size_t t = 0; t < T; ++t)
+    for (std::size_t a = cgrain_[t]; a < cgrain_[t + 1]; ++a)
+      for (std::uint32_t p = start_[a]; p < start_[a + 1]; ++p)
+        if (pj_[p].j >= cgrain_[t + 1]) xin_[fill[pj_[p].j]++] = CrossPair{static_cast<std::uint32_t>(a), p};
 }
 
 void SoftForceField::BuildList(const double* q) {
@@ -216,149 +262,269 @@ void SoftForceField::BuildList(const double* q) {
   }
 }
 
-// Pairs are evaluated in blocks of kBlock contacts, in stages: (1) branch vector and distance
-// of each listed pair, the contacts kept; (2) the law's terms, two contacts at a time with SSE2
-// (packed sqrt and division are the same correctly rounded operations as the scalar ones, so
-// the bits equal a straight scalar evaluation); (3) the sums, in pair order. The latency chains
-// of consecutive contacts (sqrt -> sqrt -> division) then overlap.
-void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out, double* diag) const {
+void SoftForceField::Sums::Add(const Sums& s) {
+  energy += s.energy;
+  for (int k = 0; k < 6; ++k) w[k] += s.w[k];
+  fn += s.fn;
+  ov += s.ov;
+  kmax = std::max(kmax, s.kmax);
+  ovmax = std::max(ovmax, s.ovmax);
+  contacts += s.contacts;
+}
+
+namespace {
+
+// A batch of contacts: inputs (branch vector, squared distance, radius sum, law prefactors,
+// grains) and the law's terms. One spare slot for the SSE2 padding.
+constexpr int kBatch = 64;
+struct Batch {
+  alignas(16) double dx[kBatch + 1], dy[kBatch + 1], dz[kBatch + 1], r2[kBatch + 1];
+  alignas(16) double rs[kBatch + 1], c0[kBatch + 1], c1[kBatch + 1], c2[kBatch + 1];
+  alignas(16) double fr[kBatch + 1], U[kBatch + 1], k[kBatch + 1], F[kBatch + 1], del[kBatch + 1];
+  std::uint32_t i[kBatch], j[kBatch];
+};
+
+// The law's terms of the batch's contacts: F, U, k, F / r and delta. Hertz two contacts at a
+// time with SSE2 (packed sqrt and division are the same correctly rounded operations as the
+// scalar ones, so the bits equal a straight scalar evaluation).
+[[gnu::always_inline]] inline void Terms(Batch& b, int cnt, bool hertz, double alpha, double ce) {
+  if (hertz) {
+    if (cnt & 1) {  // pad to an even count with a copy of the last contact (result unused)
+      b.r2[cnt] = b.r2[cnt - 1];
+      b.rs[cnt] = b.rs[cnt - 1];
+      b.c0[cnt] = b.c0[cnt - 1];
+      b.c1[cnt] = b.c1[cnt - 1];
+      b.c2[cnt] = b.c2[cnt - 1];
+    }
+#if defined(__SSE2__)
+    for (int t = 0; t < cnt; t += 2) {
+      const __m128d r = _mm_sqrt_pd(_mm_load_pd(b.r2 + t));
+      const __m128d delta = _mm_sub_pd(_mm_load_pd(b.rs + t), r);
+      const __m128d sd = _mm_sqrt_pd(delta);
+      const __m128d F = kernel::HertzForce(_mm_load_pd(b.c0 + t), delta, sd);
+      _mm_store_pd(b.F + t, F);
+      _mm_store_pd(b.U + t, kernel::HertzEnergy(_mm_load_pd(b.c1 + t), delta, sd));
+      _mm_store_pd(b.k + t, kernel::HertzStiffness(_mm_load_pd(b.c2 + t), sd));
+      _mm_store_pd(b.fr + t, _mm_div_pd(F, r));
+      _mm_store_pd(b.del + t, delta);
+    }
+#else
+    for (int t = 0; t < cnt; ++t) {
+      const double r = std::sqrt(b.r2[t]);
+      const double delta = b.rs[t] - r;
+      const double sd = std::sqrt(delta);
+      b.F[t] = kernel::HertzForce(b.c0[t], delta, sd);
+      b.U[t] = kernel::HertzEnergy(b.c1[t], delta, sd);
+      b.k[t] = kernel::HertzStiffness(b.c2[t], sd);
+      b.fr[t] = b.F[t] / r;
+      b.del[t] = delta;
+    }
+#endif
+  } else {
+    for (int t = 0; t < cnt; ++t) {
+      const double r = std::sqrt(b.r2[t]);
+      const double delta = b.rs[t] - r;
+      const double xo = delta * b.c0[t];
+      const double xa2 = kernel::HarmonicXa2(xo, alpha);
+      b.F[t] = kernel::HarmonicForce(b.c1[t], xa2, xo);
+      b.U[t] = kernel::HarmonicEnergy(ce, xa2, xo);
+      b.k[t] = kernel::HarmonicStiffness(b.c2[t], xa2);
+      b.fr[t] = b.F[t] / r;
+      b.del[t] = delta;
+    }
+  }
+}
+
+}  // namespace
+
+// Pairs are evaluated in batches of kBatch contacts, in stages: (1) branch vector and distance
+// of each listed pair, the contacts kept; (2) the law's terms (Terms); (3) the sums, in pair
+// order. The latency chains of consecutive contacts (sqrt -> sqrt -> division) then overlap.
+// A batch never spans two summation blocks.
+template <bool kChunked>
+void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t b0, std::size_t b1,
+                          std::size_t jend, Sums* per_block, Sums* total) const {
   const std::size_t n = n_;
   const double *x = q, *y = q + n, *z = q + 2 * n;
   double *fx = f, *fy = f + n, *fz = f + 2 * n;
-  std::fill(f, f + 3 * n, 0.0);
-  if (diag) std::fill(diag, diag + n, 0.0);
   const double Lx = L_[0], Ly = L_[1], Lz = L_[2];
-  double energy = 0.0, wxx = 0.0, wyy = 0.0, wzz = 0.0, wyz = 0.0, wxz = 0.0, wxy = 0.0;
-  double sum_fn = 0.0, kmax = 0.0, ovmax = 0.0, sum_ov = 0.0;
-  std::size_t contacts = 0;
   const PairImage* pj = pj_.data();
   const double *rs = radsum_.data(), *c0 = c0_.data(), *c1 = c1_.data(), *c2 = c2_.data();
   const bool hertz = hertz_;
   const double alpha = law_.alpha, ce = law_.epsilon / law_.alpha;
+  Batch bt;
+  int cnt = 0;  // (a register: not in bt, whose int stores could alias it, nor captured)
+  Sums acc;     // the current block's sums
 
-  constexpr int kBlock = 64;
-  alignas(16) double bdx[kBlock + 1], bdy[kBlock + 1], bdz[kBlock + 1], br2[kBlock + 1];
-  alignas(16) double brs[kBlock + 1], bc0[kBlock + 1], bc1[kBlock + 1], bc2[kBlock + 1];
-  alignas(16) double bfr[kBlock + 1], bU[kBlock + 1], bk[kBlock + 1], bF[kBlock + 1], bdel[kBlock + 1];
-  std::uint32_t bi[kBlock], bj[kBlock];
-  int cnt = 0;
-
-  auto flush = [&]() {
+  // Not inlined, with the sums in locals inside: the pair loop below then keeps its own values
+  // (positions of i, box lengths, bases) in registers, and the sums stay in registers here.
+  auto flush = [&](const int cnt) __attribute__((noinline)) {
     if (cnt == 0) return;
-    if (hertz) {
-      if (cnt & 1) {  // pad to an even count with a copy of the last contact (result unused)
-        br2[cnt] = br2[cnt - 1];
-        brs[cnt] = brs[cnt - 1];
-        bc0[cnt] = bc0[cnt - 1];
-        bc1[cnt] = bc1[cnt - 1];
-        bc2[cnt] = bc2[cnt - 1];
-      }
-#if defined(__SSE2__)
-      for (int t = 0; t < cnt; t += 2) {
-        const __m128d r = _mm_sqrt_pd(_mm_load_pd(br2 + t));
-        const __m128d delta = _mm_sub_pd(_mm_load_pd(brs + t), r);
-        const __m128d sd = _mm_sqrt_pd(delta);
-        const __m128d F = kernel::HertzForce(_mm_load_pd(bc0 + t), delta, sd);
-        _mm_store_pd(bF + t, F);
-        _mm_store_pd(bU + t, kernel::HertzEnergy(_mm_load_pd(bc1 + t), delta, sd));
-        _mm_store_pd(bk + t, kernel::HertzStiffness(_mm_load_pd(bc2 + t), sd));
-        _mm_store_pd(bfr + t, _mm_div_pd(F, r));
-        _mm_store_pd(bdel + t, delta);
-      }
-#else
-      for (int t = 0; t < cnt; ++t) {
-        const double r = std::sqrt(br2[t]);
-        const double delta = brs[t] - r;
-        const double sd = std::sqrt(delta);
-        bF[t] = kernel::HertzForce(bc0[t], delta, sd);
-        bU[t] = kernel::HertzEnergy(bc1[t], delta, sd);
-        bk[t] = kernel::HertzStiffness(bc2[t], sd);
-        bfr[t] = bF[t] / r;
-        bdel[t] = delta;
-      }
-#endif
-    } else {
-      for (int t = 0; t < cnt; ++t) {
-        const double r = std::sqrt(br2[t]);
-        const double delta = brs[t] - r;
-        const double xo = delta * bc0[t];
-        const double xa2 = kernel::HarmonicXa2(xo, alpha);
-        bF[t] = kernel::HarmonicForce(bc1[t], xa2, xo);
-        bU[t] = kernel::HarmonicEnergy(ce, xa2, xo);
-        bk[t] = kernel::HarmonicStiffness(bc2[t], xa2);
-        bfr[t] = bF[t] / r;
-        bdel[t] = delta;
-      }
-    }
+    Terms(bt, cnt, hertz, alpha, ce);
+    double energy = acc.energy, wxx = acc.w[0], wyy = acc.w[1], wzz = acc.w[2], wyz = acc.w[3], wxz = acc.w[4],
+           wxy = acc.w[5], sum_fn = acc.fn, sum_ov = acc.ov, kmax = acc.kmax, ovmax = acc.ovmax;
     for (int t = 0; t < cnt; ++t) {
-      const std::uint32_t i = bi[t], j = bj[t];
-      const double fr = bfr[t];
-      const double dx = bdx[t], dy = bdy[t], dz = bdz[t];
+      const std::uint32_t i = bt.i[t], j = bt.j[t];
+      const double fr = bt.fr[t];
+      const double dx = bt.dx[t], dy = bt.dy[t], dz = bt.dz[t];
       const double gx = fr * dx, gy = fr * dy, gz = fr * dz;  // force on j from i
       fx[i] -= gx;
       fy[i] -= gy;
       fz[i] -= gz;
-      fx[j] += gx;
-      fy[j] += gy;
-      fz[j] += gz;
-      energy += bU[t];
+      if (!kChunked || j < jend) {
+        fx[j] += gx;
+        fy[j] += gy;
+        fz[j] += gz;
+      }
+      energy += bt.U[t];
       wxx += gx * dx;
       wyy += gy * dy;
       wzz += gz * dz;
       wyz += gy * dz;
       wxz += gx * dz;
       wxy += gx * dy;
-      sum_fn += bF[t];
-      sum_ov += bdel[t];
-      kmax = std::max(kmax, bk[t]);
-      ovmax = std::max(ovmax, bdel[t] / (0.5 * brs[t]));
+      sum_fn += bt.F[t];
+      sum_ov += bt.del[t];
+      kmax = std::max(kmax, bt.k[t]);
+      ovmax = std::max(ovmax, bt.del[t] / (0.5 * bt.rs[t]));
       if (diag) {
-        diag[i] += bk[t];
-        diag[j] += bk[t];
+        diag[i] += bt.k[t];
+        if (!kChunked || j < jend) diag[j] += bt.k[t];
       }
     }
-    contacts += static_cast<std::size_t>(cnt);
-    cnt = 0;
+    acc.energy = energy;
+    acc.w[0] = wxx;
+    acc.w[1] = wyy;
+    acc.w[2] = wzz;
+    acc.w[3] = wyz;
+    acc.w[4] = wxz;
+    acc.w[5] = wxy;
+    acc.fn = sum_fn;
+    acc.ov = sum_ov;
+    acc.kmax = kmax;
+    acc.ovmax = ovmax;
+    acc.contacts += static_cast<std::size_t>(cnt);
   };
 
-  for (std::size_t i = 0; i < n; ++i) {
-    const double xi = x[i], yi = y[i], zi = z[i];
-    const std::uint32_t p1 = start_[i + 1];
-    for (std::uint32_t p = start_[i]; p < p1; ++p) {
+  for (std::size_t b = b0; b < b1; ++b) {
+    const std::size_t i1 = std::min(n, (b + 1) * kSumBlock);
+    for (std::size_t i = b * kSumBlock; i < i1; ++i) {
+      const double xi = x[i], yi = y[i], zi = z[i];
+      const std::uint32_t p1 = start_[i + 1];
+      for (std::uint32_t p = start_[i]; p < p1; ++p) {
+        const PairImage im = pj[p];
+        const std::uint32_t j = im.j;
+        const double dx = x[j] - xi + im.s[0] * Lx;
+        const double dy = y[j] - yi + im.s[1] * Ly;
+        const double dz = z[j] - zi + im.s[2] * Lz;
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        const double sum = rs[p];
+        if (r2 >= sum * sum) continue;
+        bt.dx[cnt] = dx;
+        bt.dy[cnt] = dy;
+        bt.dz[cnt] = dz;
+        bt.r2[cnt] = r2;
+        bt.rs[cnt] = sum;
+        bt.c0[cnt] = c0[p];
+        bt.c1[cnt] = c1[p];
+        bt.c2[cnt] = c2[p];
+        bt.i[cnt] = static_cast<std::uint32_t>(i);
+        bt.j[cnt] = j;
+        if (++cnt == kBatch) {
+          flush(cnt);
+          cnt = 0;
+        }
+      }
+    }
+    flush(cnt);
+    cnt = 0;
+    if (per_block) per_block[b] = acc;
+    else total->Add(acc);
+    acc = Sums();
+  }
+}
+
+void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size_t g0, std::size_t g1) const {
+  const std::size_t n = n_;
+  const double *x = q, *y = q + n, *z = q + 2 * n;
+  double *fx = f, *fy = f + n, *fz = f + 2 * n;
+  const double Lx = L_[0], Ly = L_[1], Lz = L_[2];
+  const PairImage* pj = pj_.data();
+  const double *rs = radsum_.data(), *c0 = c0_.data(), *c1 = c1_.data(), *c2 = c2_.data();
+  const double alpha = law_.alpha, ce = law_.epsilon / law_.alpha;
+  Batch bt;
+  int cnt = 0;
+  auto flush = [&]() __attribute__((always_inline)) {
+    if (cnt == 0) return;
+    Terms(bt, cnt, hertz_, alpha, ce);
+    for (int t = 0; t < cnt; ++t) {
+      const std::uint32_t j = bt.j[t];
+      const double fr = bt.fr[t];
+      const double gx = fr * bt.dx[t], gy = fr * bt.dy[t], gz = fr * bt.dz[t];  // as in Rows
+      fx[j] += gx;
+      fy[j] += gy;
+      fz[j] += gz;
+      if (diag) diag[j] += bt.k[t];
+    }
+    cnt = 0;
+  };
+  for (std::size_t j = g0; j < g1; ++j)
+    for (std::uint32_t e = xstart_[j]; e < xstart_[j + 1]; ++e) {
+      const std::uint32_t a = xin_[e].a, p = xin_[e].p;
       const PairImage im = pj[p];
-      const std::uint32_t j = im.j;
-      const double dx = x[j] - xi + im.s[0] * Lx;
-      const double dy = y[j] - yi + im.s[1] * Ly;
-      const double dz = z[j] - zi + im.s[2] * Lz;
+      // The branch vector exactly as Rows computes it for this pair.
+      const double dx = x[j] - x[a] + im.s[0] * Lx;
+      const double dy = y[j] - y[a] + im.s[1] * Ly;
+      const double dz = z[j] - z[a] + im.s[2] * Lz;
       const double r2 = dx * dx + dy * dy + dz * dz;
       const double sum = rs[p];
       if (r2 >= sum * sum) continue;
-      bdx[cnt] = dx;
-      bdy[cnt] = dy;
-      bdz[cnt] = dz;
-      br2[cnt] = r2;
-      brs[cnt] = sum;
-      bc0[cnt] = c0[p];
-      bc1[cnt] = c1[p];
-      bc2[cnt] = c2[p];
-      bi[cnt] = static_cast<std::uint32_t>(i);
-      bj[cnt] = j;
-      if (++cnt == kBlock) flush();
+      bt.dx[cnt] = dx;
+      bt.dy[cnt] = dy;
+      bt.dz[cnt] = dz;
+      bt.r2[cnt] = r2;
+      bt.rs[cnt] = sum;
+      bt.c0[cnt] = c0[p];
+      bt.c1[cnt] = c1[p];
+      bt.c2[cnt] = c2[p];
+      bt.j[cnt] = static_cast<std::uint32_t>(j);
+      if (++cnt == kBatch) flush();
     }
-  }
   flush();
-  out->energy = energy;
-  out->virial[0] = wxx;
-  out->virial[1] = wyy;
-  out->virial[2] = wzz;
-  out->virial[3] = wyz;
-  out->virial[4] = wxz;
-  out->virial[5] = wxy;
-  out->contacts = contacts;
-  out->sum_normal_force = sum_fn;
-  out->max_stiffness = kmax;
-  out->max_overlap = ovmax;
-  out->sum_overlap = sum_ov;
+}
+
+void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out, double* diag) const {
+  const std::size_t n = n_, nb = (n + kSumBlock - 1) / kSumBlock;
+  Sums total;
+  if (!team_) {
+    std::fill(f, f + 3 * n, 0.0);
+    if (diag) std::fill(diag, diag + n, 0.0);
+    Rows<false>(q, f, diag, 0, nb, n, nullptr, &total);
+  } else {
+    // Chunk t: zero its grains, add the forces coming in from earlier chunks (pairs listed
+    // before all of the chunk's own), then its rows; the blocks' sums are added in order after.
+    struct {
+      const double* q;
+      double *f, *diag;
+    } a{q, f, diag};
+    team_->Run([this, &a](std::size_t t) {  // (two pointers: no allocation in std::function)
+      const double* q = a.q;
+      double *f = a.f, *diag = a.diag;
+      const std::size_t g0 = cgrain_[t], g1 = cgrain_[t + 1];
+      for (int k = 0; k < 3; ++k) std::fill(f + k * n_ + g0, f + k * n_ + g1, 0.0);
+      if (diag) std::fill(diag + g0, diag + g1, 0.0);
+      if (t > 0) CrossIn(q, f, diag, g0, g1);
+      Rows<true>(q, f, diag, cblock_[t], cblock_[t + 1], g1, sums_.data(), nullptr);
+    });
+    for (std::size_t b = 0; b < nb; ++b) total.Add(sums_[b]);
+  }
+  out->energy = total.energy;
+  for (int k = 0; k < 6; ++k) out->virial[k] = total.w[k];
+  out->contacts = total.contacts;
+  out->sum_normal_force = total.fn;
+  out->max_stiffness = total.kmax;
+  out->max_overlap = total.ovmax;
+  out->sum_overlap = total.ov;
 }
 
 }  // namespace jampack

@@ -1,8 +1,9 @@
 // The lean force loop (soft/force_field.h) against the reference loop of energy.h (forces and
 // virial to 1e-13 relative), the energy gradient by finite differences, Newton's third law, the
-// FCC crystal's analytic pressure, and the shared Hertz kernel bit for bit against the DEM's
-// pair loop and HertzEvaluator.
+// FCC crystal's analytic pressure, the shared Hertz kernel bit for bit against the DEM's
+// pair loop and HertzEvaluator, and every output bit for bit the same for 1-4 threads.
 #include "jampack/contact/kernels.h"
+#include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 #include "jampack/dem/dem.h"
 #include "jampack/soft/energy.h"
@@ -215,6 +216,95 @@ TEST(ForceField, HertzKernelIsBitIdenticalToTheDemPairForce) {
     EXPECT_EQ(std::memcmp(&r.sum_normal_force, &nr.force, sizeof(double)), 0)
         << r.sum_normal_force << " vs " << nr.force;
     EXPECT_EQ(std::memcmp(&fd, &nr.force, sizeof(double)), 0) << fd << " vs " << nr.force;
+  }
+}
+
+// Threads: forces, diag, energy, virial and every other result field are the same bits for
+// 1, 2, 3 and 4 threads, on a Hertz and a harmonic packing (N = 1372 and 864), before and after
+// a list rebuild; and they agree with the reference loop (so the compared numbers are real).
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+struct ThreadedEval {
+  ForceFieldResult r;
+  std::vector<double> f, diag;
+};
+
+// Evaluates at the packing's positions, then moves every grain (beyond skin/2: a rebuild) and
+// evaluates again.
+std::vector<ThreadedEval> EvaluateWithThreads(const Packing& p, const ContactLaw& law, int threads) {
+  SoftForceField ff(p, law, 0.1 * kR0, threads);
+  EXPECT_EQ(ff.threads(), threads);
+  const std::size_t n = p.size();
+  std::vector<double> q(3 * n);
+  ff.Gather(p.position, q.data());
+  std::vector<ThreadedEval> out(2);
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      Rng rng(21);
+      for (double& v : q) v += 0.06 * kR0 * rng.Normal();
+      EXPECT_TRUE(ff.Update(q.data()));
+    }
+    ThreadedEval& e = out[pass];
+    e.f.assign(3 * n, -1.0);
+    e.diag.assign(n, -1.0);
+    ff.Evaluate(q.data(), e.f.data(), &e.r, e.diag.data());
+  }
+  return out;
+}
+
+class FieldThreads : public ::testing::TestWithParam<int> {};
+
+TEST_P(FieldThreads, EveryResultIsBitIdenticalForOneToFourThreads) {
+  const ContactLaw law = Law(GetParam());
+  const Packing p = Disordered(4, GetParam() == 0 ? 7 : 6);
+  const EnergyResult ref = Reference(p, law);
+  const std::vector<ThreadedEval> one = EvaluateWithThreads(p, law, 1);
+  ASSERT_GT(one[0].r.contacts, 3 * p.size());
+  EXPECT_EQ(one[0].r.contacts, ref.n_contacts);
+  EXPECT_NEAR(one[0].r.energy, ref.energy, 1e-13 * ref.energy);
+  EXPECT_GT(one[1].r.contacts, 0u);
+  EXPECT_NE(one[1].r.energy, one[0].r.energy);
+  for (int threads : {2, 3, 4}) {
+    const std::vector<ThreadedEval> t = EvaluateWithThreads(p, law, threads);
+    for (int pass = 0; pass < 2; ++pass) {
+      const ForceFieldResult &a = one[pass].r, &b = t[pass].r;
+      SCOPED_TRACE("threads " + std::to_string(threads) + ", pass " + std::to_string(pass));
+      EXPECT_EQ(a.contacts, b.contacts);
+      EXPECT_TRUE(SameBits(a.energy, b.energy)) << a.energy << " vs " << b.energy;
+      for (int k = 0; k < 6; ++k) EXPECT_TRUE(SameBits(a.virial[k], b.virial[k])) << "virial " << k;
+      EXPECT_TRUE(SameBits(a.sum_normal_force, b.sum_normal_force));
+      EXPECT_TRUE(SameBits(a.max_stiffness, b.max_stiffness));
+      EXPECT_TRUE(SameBits(a.max_overlap, b.max_overlap));
+      EXPECT_TRUE(SameBits(a.sum_overlap, b.sum_overlap));
+      EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0);  // (the struct has no padding: all of it)
+      ASSERT_EQ(t[pass].f.size(), one[pass].f.size());
+      EXPECT_EQ(std::memcmp(t[pass].f.data(), one[pass].f.data(), t[pass].f.size() * sizeof(double)), 0);
+      EXPECT_EQ(std::memcmp(t[pass].diag.data(), one[pass].diag.data(), t[pass].diag.size() * sizeof(double)), 0);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Laws, FieldThreads, ::testing::Values(0, 1),
+                         [](const ::testing::TestParamInfo<int>& i) {
+                           return std::string(i.param == 0 ? "Hertz" : "Harmonic");
+                         });
+
+// Fewer summation blocks than threads (32 grains, 4 threads: empty chunks) and the validation.
+TEST(ForceField, ThreadsOnATinyPackingAndValidation) {
+  const Packing p = Disordered(8, 2);
+  ASSERT_LT(p.size(), SoftForceField::kSumBlock);
+  const std::vector<ThreadedEval> one = EvaluateWithThreads(p, ContactLaw{}, 1);
+  const std::vector<ThreadedEval> four = EvaluateWithThreads(p, ContactLaw{}, 4);
+  ASSERT_GT(one[0].r.contacts, 0u);
+  EXPECT_EQ(std::memcmp(&one[0].r, &four[0].r, sizeof one[0].r), 0);
+  EXPECT_EQ(std::memcmp(one[0].f.data(), four[0].f.data(), one[0].f.size() * sizeof(double)), 0);
+  for (int bad : {0, -1, 257}) {
+    try {
+      SoftForceField ff(p, ContactLaw{}, 0.1 * kR0, bad);
+      ADD_FAILURE() << "no throw for threads = " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("threads must be in [1, 256]"), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -21,15 +21,26 @@
 // Orthorhombic periodic boxes. The list stays complete while no grain has moved more than
 // skin/2 since the last build (NeedsRebuild); positions are never wrapped, so a minimiser's
 // vectors stay continuous across rebuilds.
+//
+// Threads (optional): the grains are split into whole blocks of kSumBlock consecutive grains,
+// and every block's energy, virial and scalar figures are summed over its contacts in pair
+// order, then the blocks' sums in block order; every grain adds its pairs' forces (and diag
+// terms) in ascending pair order, as the serial loop does. With threads, chunk t owns the
+// rows of a run of whole blocks and first gathers, for its own grains, the pairs coming in from
+// earlier chunks (re-evaluated: the same operations, the same bits), then runs its rows without
+// writing to later chunks' grains. So every result is bit-identical for any thread count.
 #include "jampack/core/packing.h"
 #include "jampack/core/types.h"
 #include "jampack/soft/energy.h"
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace jampack {
+
+class Team;
 
 struct ForceFieldResult {
   double energy = 0.0;          // U
@@ -47,7 +58,15 @@ class SoftForceField {
   // Copies radii and box from `packing` and builds the spatial order and the list from its
   // positions. skin > 0 in the packing's length unit. Throws Error for an invalid law or packing,
   // a non-orthorhombic box, or a box shorter than twice the search radius 2 R_max + skin.
-  SoftForceField(const Packing& packing, const ContactLaw& law, double skin);
+  // threads: of the evaluation, in [1, 256] (results do not depend on it; > 1 starts a team of
+  // threads that lives as long as the field).
+  SoftForceField(const Packing& packing, const ContactLaw& law, double skin, int threads = 1);
+  ~SoftForceField();
+  SoftForceField(SoftForceField&&) noexcept;
+  SoftForceField& operator=(SoftForceField&&) noexcept;
+
+  // Grains per summation block (see the top of this file).
+  static constexpr std::size_t kSumBlock = 64;
 
   std::size_t size() const { return n_; }
   const std::vector<std::size_t>& order() const { return order_; }
@@ -70,10 +89,12 @@ class SoftForceField {
   }
   std::int64_t builds() const { return builds_; }
   std::size_t list_size() const { return pj_.size(); }
+  int threads() const { return threads_; }
 
   // Energy and figures at q; forces into f (3n, SoA, overwritten). If diag is given (n), it
   // receives each grain's summed contact stiffness sum_c k_c. The list must be current
-  // (Update first): the pairs beyond it are not seen.
+  // (Update first): the pairs beyond it are not seen. With threads > 1 the evaluation uses the
+  // field's team and scratch: do not call it on one field from two threads at once.
   void Evaluate(const double* q, double* f, ForceFieldResult* out, double* diag = nullptr) const;
 
  private:
@@ -82,7 +103,23 @@ class SoftForceField {
     std::int8_t s[3];  // periodic image of j: d = q_j - q_i + s * L
     std::uint8_t pad;
   };
+  struct CrossPair {  // a pair (a, j) whose second grain j is in a later chunk than a
+    std::uint32_t a, p;  // first grain, index into pj_
+  };
+  struct Sums {  // one summation block's (or the total) energy, virial and scalar figures
+    double energy = 0.0, w[6] = {0, 0, 0, 0, 0, 0}, fn = 0.0, ov = 0.0, kmax = 0.0, ovmax = 0.0;
+    std::size_t contacts = 0;
+    void Add(const Sums& s);
+  };
   void BuildList(const double* q);
+  void BuildChunks();
+  // Rows of the summation blocks [b0, b1): forces, diag and the blocks' sums (into per_block[b]
+  // if given, else added to *total in block order); with kChunked no writes to grains >= jend.
+  template <bool kChunked>
+  void Rows(const double* q, double* f, double* diag, std::size_t b0, std::size_t b1, std::size_t jend,
+            Sums* per_block, Sums* total) const;
+  // Forces (and diag) of the incoming crossing pairs on grains [g0, g1), in ascending pair order.
+  void CrossIn(const double* q, double* f, double* diag, std::size_t g0, std::size_t g1) const;
 
   std::size_t n_ = 0;
   ContactLaw law_;
@@ -98,6 +135,15 @@ class SoftForceField {
   std::vector<double> radsum_;       // R_i + R_j
   std::vector<double> c0_, c1_, c2_;  // law prefactors: Hertz c43, c815, c2; harmonic inv_sigma, cf, ck
   std::int64_t builds_ = 0;
+  // Threads (empty with one): the team, chunk t = summation blocks [cblock_[t], cblock_[t+1]) =
+  // grains [cgrain_[t], cgrain_[t+1]); the crossing pairs by second grain j (CSR, ascending
+  // pair order); scratch for the blocks' sums.
+  int threads_ = 1;
+  std::unique_ptr<Team> team_;
+  std::vector<std::size_t> cblock_, cgrain_;
+  std::vector<std::uint32_t> xstart_;
+  std::vector<CrossPair> xin_;
+  mutable std::vector<Sums> sums_;
 };
 
 }  // namespace jampack
