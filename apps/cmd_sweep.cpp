@@ -164,7 +164,8 @@ std::string StepName(std::size_t k) {
   return buf;
 }
 
-// The options that decide a run's result (for provenance and --resume).
+// The options of a run (provenance; and without force_threads, which does not change a result,
+// the key --resume compares: ResumeKey).
 nlohmann::json RunOptions(const SweepArgs& a) {
   nlohmann::json o = a.soft.ToJson();
   if (!a.input.empty()) o["input"] = a.input;
@@ -182,6 +183,11 @@ nlohmann::json RunOptions(const SweepArgs& a) {
   o["bootstrap"] = a.bootstrap;
   if (a.moduli) o["moduli"] = true;
   return o;
+}
+
+nlohmann::json ResumeKey(nlohmann::json options) {
+  if (options.is_object()) options.erase("force_threads");
+  return options;
 }
 
 // One packing: start, jamming point, sweep, files. Returns its sweep.json content; the
@@ -429,7 +435,7 @@ void RunSweepCommand(const SweepArgs& a) {
     if (a.resume && fs::exists(dir / "sweep.json")) {
       std::ifstream in(dir / "sweep.json");
       nlohmann::json prev = nlohmann::json::parse(in, nullptr, false);
-      if (!prev.is_discarded() && prev.value("options", nlohmann::json()) == options &&
+      if (!prev.is_discarded() && ResumeKey(prev.value("options", nlohmann::json())) == ResumeKey(options) &&
           prev.value("termination", "") == "converged") {
         Log("seed " + std::to_string(seeds[k]) + ": reusing " + (dir / "sweep.json").string());
         results[k] = prev;

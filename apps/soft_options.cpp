@@ -4,6 +4,7 @@
 
 #include <cctype>
 #include <cstdio>
+#include <string>
 
 namespace jampack::app {
 namespace {
@@ -71,6 +72,8 @@ void SoftArgs::AddTo(CLI::App* c) {
   c->add_option("--max-step", max_step, "Largest affine compression step in phi")->capture_default_str();
   c->add_option("--max-strain-step", max_strain_step, "Largest step of the z strain 1 - Lz/Lz0 for --sigma-zz (default 1e-3)");
   c->add_option("--pressure-tol", pressure_tolerance, "Relative tolerance on a target pressure or sigma_zz (default 1e-6)");
+  c->add_option("--force-threads", force_threads,
+                "Threads of the soft stage's force loop, in [1, 256] (default 1; results are bit-identical for any count)");
 }
 
 ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double poisson, double epsilon) {
@@ -110,6 +113,9 @@ MinimizerOptions SoftArgs::Minimizer() const {
   else if (minimizer == "nlopt") m.method = MinimizerOptions::Method::kNlopt;
   else throw Error("--minimizer '" + minimizer + "': use lbfgs, fire or nlopt");
   m.force_tolerance = force_tolerance;
+  if (force_threads < 1 || force_threads > 256)
+    throw Error("--force-threads must be in [1, 256] (got " + std::to_string(force_threads) + ")");
+  m.threads = force_threads;
   std::string why;
   if (!m.IsValid(&why)) throw Error("minimizer: " + why);
   return m;
@@ -119,7 +125,7 @@ nlohmann::json SoftArgs::ToJson() const {
   return {{"law", law},           {"shear_modulus_pa", shear_modulus}, {"poisson", poisson},
           {"epsilon_j", epsilon}, {"minimizer", minimizer},           {"force_tolerance", force_tolerance},
           {"max_step", max_step}, {"max_strain_step", max_strain_step},
-          {"pressure_tolerance", pressure_tolerance}};
+          {"pressure_tolerance", pressure_tolerance}, {"force_threads", force_threads}};
 }
 
 CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,

@@ -21,11 +21,12 @@ struct SoftArgs {
   double max_step = 1e-3;        // largest affine step in phi
   double max_strain_step = 1e-3; // largest step of the z strain 1 - Lz/Lz0 (uniaxial)
   double pressure_tolerance = 1e-6;  // relative, on a target pressure or sigma_zz
+  int force_threads = 1;         // threads of the minimiser's force loop (results do not depend on it)
 
   void AddTo(CLI::App* c);
   ContactLaw Law() const;                 // validated
   MinimizerOptions Minimizer() const;     // validated
-  nlohmann::json ToJson() const;
+  nlohmann::json ToJson() const;  // (force_threads included: provenance, not a result-deciding option)
 };
 
 // Runs the soft stage on `state` with the options in `soft` to the one target that is > 0: an

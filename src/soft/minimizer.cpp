@@ -65,6 +65,8 @@ bool MinimizerOptions::IsValid(std::string* why) const {
     s << "minimizer: floor patience must be > 0 (got " << floor_patience << ")";
   else if (!std::isfinite(verlet_skin) || !(verlet_skin > 0.0))
     s << "minimizer: Verlet skin must be finite and > 0 mean radii (got " << verlet_skin << ")";
+  else if (threads < 1 || threads > 256)
+    s << "minimizer: threads must be in [1, 256] (got " << threads << ")";
   else if (!(f.dt_min > 0.0 && f.dt_min <= f.dt_start && f.dt_start <= f.dt_max) || !std::isfinite(f.dt_max))
     s << "minimizer: FIRE time steps must satisfy 0 < dt_min <= dt_start <= dt_max < inf (got "
       << f.dt_min << ", " << f.dt_start << ", " << f.dt_max << ")";
@@ -201,7 +203,7 @@ class System {
     // evaluation in native units).
     double kbar = 1.0;
     {
-      SoftForceField probe(rp, ReducedLaw(law, l_, f_native_), o.verlet_skin);
+      SoftForceField probe(rp, ReducedLaw(law, l_, f_native_), o.verlet_skin);  // (one evaluation: serial)
       std::vector<double> q(3 * n), f(3 * n), d(n);
       probe.Gather(rp.position, q.data());
       ForceFieldResult r;
@@ -216,7 +218,7 @@ class System {
     rlaw_ = ReducedLaw(law, l_, f0_);
     std::string why;
     if (!rlaw_.IsValid(&why)) throw Error("minimizer: reduced contact law invalid (" + why + ")");
-    field_ = std::make_unique<SoftForceField>(rp, rlaw_, o.verlet_skin);
+    field_ = std::make_unique<SoftForceField>(rp, rlaw_, o.verlet_skin, o.threads);
     q_.resize(3 * n);
     field_->Gather(rp.position, q_.data());
     box_scale_ = rp.box.Lengths().maxCoeff();

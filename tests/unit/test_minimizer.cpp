@@ -5,7 +5,8 @@
 //    removing the global translation) and to its analytic energy with both methods;
 //  - FIRE's energies at accepted steps (P = F.v > 0) do not increase (measured, see the test);
 //  - a dilute random packing (phi = 0.3) relaxes to zero energy and is reported unjammed;
-//  - budgets, the reporter and option validation.
+//  - budgets, the reporter and option validation;
+//  - the force loop's threads change no bit of a minimisation (positions, energy, counts).
 #include "jampack/soft/minimizer.h"
 
 #include "jampack/analysis/contacts.h"
@@ -20,6 +21,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ostream>
 
 namespace jampack {
@@ -305,6 +307,8 @@ TEST(Minimizer, OptionValidation) {
   bad([](MinimizerOptions& o) { o.fire.alpha_start = 0.0; }, "alpha_start");
   bad([](MinimizerOptions& o) { o.lbfgs_memory = 0; }, "L-BFGS memory");
   bad([](MinimizerOptions& o) { o.verlet_skin = -1.0; }, "Verlet skin");
+  bad([](MinimizerOptions& o) { o.threads = 0; }, "threads must be in [1, 256]");
+  bad([](MinimizerOptions& o) { o.threads = 257; }, "threads must be in [1, 256]");
   bad([](MinimizerOptions& o) { o.method = static_cast<MinimizerOptions::Method>(7); }, "unknown method");
 
   // Invalid law and packing.
@@ -361,6 +365,41 @@ TEST(Minimizer, AllMethodsReachTheSameMinimum) {
     EXPECT_LT(worst, 1e-7 * kR) << MethodName(m);
   }
 }
+
+// A random glass of N = 300 (5 summation blocks of the force loop) minimised with 1 and with 2
+// force-loop threads: the same returned positions, energy, residual and counts, bit for bit.
+class ThreadedMethods : public ::testing::TestWithParam<MinimizerOptions::Method> {};
+
+TEST_P(ThreadedMethods, TwoThreadsGiveTheSameBitsAsOne) {
+  const Packing start = RandomPacking(300, 0.7, 23);
+  Packing p1 = start, p2 = start;
+  MinimizerOptions o = Method(GetParam());
+  o.threads = 1;
+  const MinimizerSummary s1 = Minimize(o, Glass(), p1);
+  o.threads = 2;
+  const MinimizerSummary s2 = Minimize(o, Glass(), p2);
+  Print(MethodName(GetParam()), s2);
+  ASSERT_EQ(s1.termination, Termination::kConverged) << s1.message;
+  ASSERT_EQ(s2.termination, Termination::kConverged) << s2.message;
+  EXPECT_GT(s1.contacts, 3u * 300u);
+  EXPECT_EQ(s1.iterations, s2.iterations);
+  EXPECT_EQ(s1.evaluations, s2.evaluations);
+  EXPECT_EQ(s1.neighbor_builds, s2.neighbor_builds);
+  EXPECT_EQ(s1.contacts, s2.contacts);
+  EXPECT_EQ(std::memcmp(&s1.energy, &s2.energy, sizeof(double)), 0) << s1.energy << " vs " << s2.energy;
+  EXPECT_EQ(std::memcmp(&s1.residual, &s2.residual, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&s1.pressure, &s2.pressure, sizeof(double)), 0);
+  ASSERT_EQ(p1.position.size(), p2.position.size());
+  for (std::size_t i = 0; i < p1.size(); ++i)
+    ASSERT_EQ(std::memcmp(p1.position[i].data(), p2.position[i].data(), 3 * sizeof(double)), 0) << "grain " << i;
+  EXPECT_NE(std::memcmp(p1.position[0].data(), start.position[0].data(), 3 * sizeof(double)), 0);  // it moved
+}
+
+INSTANTIATE_TEST_SUITE_P(Minimizer, ThreadedMethods,
+                         ::testing::Values(MinimizerOptions::Method::kFire,
+                                           MinimizerOptions::Method::kLbfgs,
+                                           MinimizerOptions::Method::kNlopt),
+                         [](const auto& info) { return MethodTag(info.param); });
 
 }  // namespace
 }  // namespace jampack

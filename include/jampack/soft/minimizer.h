@@ -33,7 +33,8 @@
 // whatever the material and pressure. Energies and forces are converted back to J and N.
 //
 // Every method evaluates the lean force loop of force_field.h (grains in a spatial order,
-// structure-of-arrays, one pass for energy, forces and the convergence figures).
+// structure-of-arrays, one pass for energy, forces and the convergence figures), on `threads`
+// threads (bit-identical results for any count; the rest of an iteration stays serial).
 //
 // L-BFGS (kLbfgs, ours): two-loop recursion with `lbfgs_memory` pairs, the initial inverse
 // Hessian gamma P^-1 with P the diagonal preconditioner (each grain's summed contact stiffness
@@ -105,6 +106,7 @@ struct MinimizerOptions {
   // Verlet skin [reduced length, i.e. ~mean radii]; the list is rebuilt when a particle has
   // moved more than skin/2 (VerletList::Update before every evaluation).
   double verlet_skin = 0.3;
+  int threads = 1;  // threads of the force loop, in [1, 256] (results do not depend on it)
   FireParameters fire;
   int lbfgs_memory = 10;          // L-BFGS stored pairs (ours and NLopt's vector storage)
   // ours: diagonal (summed contact stiffness) preconditioner. Off by default: measured on
