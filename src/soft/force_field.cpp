@@ -89,7 +89,8 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   threads_ = threads;
   if (threads > 1) {
     team_ = std::make_unique<Team>(threads);
-    sums_.resize((n_ + kSumBlock - 1) / kSumBlock);
+    csums_.resize(team_->size());
+    cterms_.resize(team_->size());
   }
   std::vector<double> q(3 * n_);
   Gather(packing.position, q.data());
@@ -131,22 +132,19 @@ void SoftForceField::Rebuild(const double* q) {
   ++builds_;
 }
 
-// Chunks of whole summation blocks with about equal numbers of listed pairs, and the pairs that
-// cross from a chunk into a later one, by their second grain (in ascending pair order).
+// Chunks of consecutive grains with about equal numbers of listed pairs, room for the terms of
+// their contacts, and the pairs that cross from a chunk into a later one, by their second grain
+// (in ascending pair order).
 void SoftForceField::BuildChunks() {
-  const std::size_t T = team_->size(), nb = (n_ + kSumBlock - 1) / kSumBlock, np = pj_.size();
-  auto grain = [&](std::size_t b) { return std::min(b * kSumBlock, n_); };
-  cblock_.assign(T + 1, nb);
+  const std::size_t T = team_->size(), np = pj_.size();
   cgrain_.assign(T + 1, n_);
-  cblock_[0] = 0;
   cgrain_[0] = 0;
   for (std::size_t t = 1; t < T; ++t) {
-    const std::size_t target = np * t / T;
-    std::size_t b = cblock_[t - 1];
-    while (b < nb && start_[grain(b)] < target) ++b;
-    cblock_[t] = b;
-    cgrain_[t] = grain(b);
+    const std::size_t target = np * t / T;  // first grain whose row starts at or after it
+    const std::size_t i = std::lower_bound(start_.begin(), start_.end(), target) - start_.begin();
+    cgrain_[t] = std::max(cgrain_[t - 1], std::min(i, n_));
   }
+  for (std::size_t t = 1; t < T; ++t) cterms_[t].resize(start_[cgrain_[t + 1]] - start_[cgrain_[t]]);
   xstart_.assign(n_ + 1, 0);
   for (std::size_t t = 0; t < T; ++t)
     for (std::size_t p = start_[cgrain_[t]]; p < start_[cgrain_[t + 1]]; ++p)
@@ -262,16 +260,6 @@ void SoftForceField::BuildList(const double* q) {
   }
 }
 
-void SoftForceField::Sums::Add(const Sums& s) {
-  energy += s.energy;
-  for (int k = 0; k < 6; ++k) w[k] += s.w[k];
-  fn += s.fn;
-  ov += s.ov;
-  kmax = std::max(kmax, s.kmax);
-  ovmax = std::max(ovmax, s.ovmax);
-  contacts += s.contacts;
-}
-
 namespace {
 
 // A batch of contacts: inputs (branch vector, squared distance, radius sum, law prefactors,
@@ -340,11 +328,10 @@ struct Batch {
 // Pairs are evaluated in batches of kBatch contacts, in stages: (1) branch vector and distance
 // of each listed pair, the contacts kept; (2) the law's terms (Terms); (3) the sums, in pair
 // order. The latency chains of consecutive contacts (sqrt -> sqrt -> division) then overlap.
-// A batch never spans two summation blocks.
-template <bool kChunked>
-void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t b0, std::size_t b1,
-                          std::size_t jend, Sums* per_block, Sums* total) const {
-  const std::size_t n = n_;
+template <bool kChunked, bool kStore>
+void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t g0, std::size_t g1, Sums* acc,
+                          Term* terms) const {
+  const std::size_t n = n_, jend = g1;
   const double *x = q, *y = q + n, *z = q + 2 * n;
   double *fx = f, *fy = f + n, *fz = f + 2 * n;
   const double Lx = L_[0], Ly = L_[1], Lz = L_[2];
@@ -354,15 +341,16 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
   const double alpha = law_.alpha, ce = law_.epsilon / law_.alpha;
   Batch bt;
   int cnt = 0;  // (a register: not in bt, whose int stores could alias it, nor captured)
-  Sums acc;     // the current block's sums
 
   // Not inlined, with the sums in locals inside: the pair loop below then keeps its own values
   // (positions of i, box lengths, bases) in registers, and the sums stay in registers here.
   auto flush = [&](const int cnt) __attribute__((noinline)) {
     if (cnt == 0) return;
     Terms(bt, cnt, hertz, alpha, ce);
-    double energy = acc.energy, wxx = acc.w[0], wyy = acc.w[1], wzz = acc.w[2], wyz = acc.w[3], wxz = acc.w[4],
-           wxy = acc.w[5], sum_fn = acc.fn, sum_ov = acc.ov, kmax = acc.kmax, ovmax = acc.ovmax;
+    double energy = acc->energy, wxx = acc->w[0], wyy = acc->w[1], wzz = acc->w[2], wyz = acc->w[3],
+           wxz = acc->w[4], wxy = acc->w[5], sum_fn = acc->fn, sum_ov = acc->ov, kmax = acc->kmax,
+           ovmax = acc->ovmax;
+    Term* out = kStore ? terms + acc->contacts : nullptr;
     for (int t = 0; t < cnt; ++t) {
       const std::uint32_t i = bt.i[t], j = bt.j[t];
       const double fr = bt.fr[t];
@@ -376,15 +364,28 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
         fy[j] += gy;
         fz[j] += gz;
       }
-      energy += bt.U[t];
-      wxx += gx * dx;
-      wyy += gy * dy;
-      wzz += gz * dz;
-      wyz += gy * dz;
-      wxz += gx * dz;
-      wxy += gx * dy;
-      sum_fn += bt.F[t];
-      sum_ov += bt.del[t];
+      if (kStore) {
+        Term& o = out[t];
+        o.energy = bt.U[t];
+        o.w[0] = gx * dx;
+        o.w[1] = gy * dy;
+        o.w[2] = gz * dz;
+        o.w[3] = gy * dz;
+        o.w[4] = gx * dz;
+        o.w[5] = gx * dy;
+        o.fn = bt.F[t];
+        o.ov = bt.del[t];
+      } else {
+        energy += bt.U[t];
+        wxx += gx * dx;
+        wyy += gy * dy;
+        wzz += gz * dz;
+        wyz += gy * dz;
+        wxz += gx * dz;
+        wxy += gx * dy;
+        sum_fn += bt.F[t];
+        sum_ov += bt.del[t];
+      }
       kmax = std::max(kmax, bt.k[t]);
       ovmax = std::max(ovmax, bt.del[t] / (0.5 * bt.rs[t]));
       if (diag) {
@@ -392,56 +393,51 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
         if (!kChunked || j < jend) diag[j] += bt.k[t];
       }
     }
-    acc.energy = energy;
-    acc.w[0] = wxx;
-    acc.w[1] = wyy;
-    acc.w[2] = wzz;
-    acc.w[3] = wyz;
-    acc.w[4] = wxz;
-    acc.w[5] = wxy;
-    acc.fn = sum_fn;
-    acc.ov = sum_ov;
-    acc.kmax = kmax;
-    acc.ovmax = ovmax;
-    acc.contacts += static_cast<std::size_t>(cnt);
+    if (!kStore) {
+      acc->energy = energy;
+      acc->w[0] = wxx;
+      acc->w[1] = wyy;
+      acc->w[2] = wzz;
+      acc->w[3] = wyz;
+      acc->w[4] = wxz;
+      acc->w[5] = wxy;
+      acc->fn = sum_fn;
+      acc->ov = sum_ov;
+    }
+    acc->kmax = kmax;
+    acc->ovmax = ovmax;
+    acc->contacts += static_cast<std::size_t>(cnt);
   };
 
-  for (std::size_t b = b0; b < b1; ++b) {
-    const std::size_t i1 = std::min(n, (b + 1) * kSumBlock);
-    for (std::size_t i = b * kSumBlock; i < i1; ++i) {
-      const double xi = x[i], yi = y[i], zi = z[i];
-      const std::uint32_t p1 = start_[i + 1];
-      for (std::uint32_t p = start_[i]; p < p1; ++p) {
-        const PairImage im = pj[p];
-        const std::uint32_t j = im.j;
-        const double dx = x[j] - xi + im.s[0] * Lx;
-        const double dy = y[j] - yi + im.s[1] * Ly;
-        const double dz = z[j] - zi + im.s[2] * Lz;
-        const double r2 = dx * dx + dy * dy + dz * dz;
-        const double sum = rs[p];
-        if (r2 >= sum * sum) continue;
-        bt.dx[cnt] = dx;
-        bt.dy[cnt] = dy;
-        bt.dz[cnt] = dz;
-        bt.r2[cnt] = r2;
-        bt.rs[cnt] = sum;
-        bt.c0[cnt] = c0[p];
-        bt.c1[cnt] = c1[p];
-        bt.c2[cnt] = c2[p];
-        bt.i[cnt] = static_cast<std::uint32_t>(i);
-        bt.j[cnt] = j;
-        if (++cnt == kBatch) {
-          flush(cnt);
-          cnt = 0;
-        }
+  for (std::size_t i = g0; i < g1; ++i) {
+    const double xi = x[i], yi = y[i], zi = z[i];
+    const std::uint32_t p1 = start_[i + 1];
+    for (std::uint32_t p = start_[i]; p < p1; ++p) {
+      const PairImage im = pj[p];
+      const std::uint32_t j = im.j;
+      const double dx = x[j] - xi + im.s[0] * Lx;
+      const double dy = y[j] - yi + im.s[1] * Ly;
+      const double dz = z[j] - zi + im.s[2] * Lz;
+      const double r2 = dx * dx + dy * dy + dz * dz;
+      const double sum = rs[p];
+      if (r2 >= sum * sum) continue;
+      bt.dx[cnt] = dx;
+      bt.dy[cnt] = dy;
+      bt.dz[cnt] = dz;
+      bt.r2[cnt] = r2;
+      bt.rs[cnt] = sum;
+      bt.c0[cnt] = c0[p];
+      bt.c1[cnt] = c1[p];
+      bt.c2[cnt] = c2[p];
+      bt.i[cnt] = static_cast<std::uint32_t>(i);
+      bt.j[cnt] = j;
+      if (++cnt == kBatch) {
+        flush(cnt);
+        cnt = 0;
       }
     }
-    flush(cnt);
-    cnt = 0;
-    if (per_block) per_block[b] = acc;
-    else total->Add(acc);
-    acc = Sums();
   }
+  flush(cnt);
 }
 
 void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size_t g0, std::size_t g1) const {
@@ -494,15 +490,16 @@ void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size
 }
 
 void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out, double* diag) const {
-  const std::size_t n = n_, nb = (n + kSumBlock - 1) / kSumBlock;
-  Sums total;
+  const std::size_t n = n_;
+  Sums acc;
   if (!team_) {
     std::fill(f, f + 3 * n, 0.0);
     if (diag) std::fill(diag, diag + n, 0.0);
-    Rows<false>(q, f, diag, 0, nb, n, nullptr, &total);
+    Rows<false, false>(q, f, diag, 0, n, &acc, nullptr);
   } else {
     // Chunk t: zero its grains, add the forces coming in from earlier chunks (pairs listed
-    // before all of the chunk's own), then its rows; the blocks' sums are added in order after.
+    // before all of the chunk's own), then its rows: chunk 0 with the running sums, the others
+    // storing their contacts' terms, which are then added on in chunk order.
     struct {
       const double* q;
       double *f, *diag;
@@ -513,18 +510,51 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
       const std::size_t g0 = cgrain_[t], g1 = cgrain_[t + 1];
       for (int k = 0; k < 3; ++k) std::fill(f + k * n_ + g0, f + k * n_ + g1, 0.0);
       if (diag) std::fill(diag + g0, diag + g1, 0.0);
-      if (t > 0) CrossIn(q, f, diag, g0, g1);
-      Rows<true>(q, f, diag, cblock_[t], cblock_[t + 1], g1, sums_.data(), nullptr);
+      csums_[t] = Sums();
+      if (t == 0) {
+        Rows<true, false>(q, f, diag, g0, g1, &csums_[0], nullptr);
+      } else {
+        CrossIn(q, f, diag, g0, g1);
+        Rows<true, true>(q, f, diag, g0, g1, &csums_[t], cterms_[t].data());
+      }
     });
-    for (std::size_t b = 0; b < nb; ++b) total.Add(sums_[b]);
+    acc = csums_[0];
+    double energy = acc.energy, wxx = acc.w[0], wyy = acc.w[1], wzz = acc.w[2], wyz = acc.w[3], wxz = acc.w[4],
+           wxy = acc.w[5], sum_fn = acc.fn, sum_ov = acc.ov;
+    for (std::size_t t = 1; t < csums_.size(); ++t) {
+      const Term* tm = cterms_[t].data();
+      for (std::size_t k = 0, c = csums_[t].contacts; k < c; ++k) {
+        energy += tm[k].energy;
+        wxx += tm[k].w[0];
+        wyy += tm[k].w[1];
+        wzz += tm[k].w[2];
+        wyz += tm[k].w[3];
+        wxz += tm[k].w[4];
+        wxy += tm[k].w[5];
+        sum_fn += tm[k].fn;
+        sum_ov += tm[k].ov;
+      }
+      acc.kmax = std::max(acc.kmax, csums_[t].kmax);
+      acc.ovmax = std::max(acc.ovmax, csums_[t].ovmax);
+      acc.contacts += csums_[t].contacts;
+    }
+    acc.energy = energy;
+    acc.w[0] = wxx;
+    acc.w[1] = wyy;
+    acc.w[2] = wzz;
+    acc.w[3] = wyz;
+    acc.w[4] = wxz;
+    acc.w[5] = wxy;
+    acc.fn = sum_fn;
+    acc.ov = sum_ov;
   }
-  out->energy = total.energy;
-  for (int k = 0; k < 6; ++k) out->virial[k] = total.w[k];
-  out->contacts = total.contacts;
-  out->sum_normal_force = total.fn;
-  out->max_stiffness = total.kmax;
-  out->max_overlap = total.ovmax;
-  out->sum_overlap = total.ov;
+  out->energy = acc.energy;
+  for (int k = 0; k < 6; ++k) out->virial[k] = acc.w[k];
+  out->contacts = acc.contacts;
+  out->sum_normal_force = acc.fn;
+  out->max_stiffness = acc.kmax;
+  out->max_overlap = acc.ovmax;
+  out->sum_overlap = acc.ov;
 }
 
 }  // namespace jampack

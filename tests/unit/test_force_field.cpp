@@ -222,6 +222,7 @@ TEST(ForceField, HertzKernelIsBitIdenticalToTheDemPairForce) {
 // Threads: forces, diag, energy, virial and every other result field are the same bits for
 // 1, 2, 3 and 4 threads, on a Hertz and a harmonic packing (N = 1372 and 864), before and after
 // a list rebuild; and they agree with the reference loop (so the compared numbers are real).
+// (One thread is the serial loop itself: the same code without chunks.)
 bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 struct ThreadedEval {
@@ -289,10 +290,11 @@ INSTANTIATE_TEST_SUITE_P(Laws, FieldThreads, ::testing::Values(0, 1),
                            return std::string(i.param == 0 ? "Hertz" : "Harmonic");
                          });
 
-// Fewer summation blocks than threads (32 grains, 4 threads: empty chunks) and the validation.
+// A tiny packing (32 grains, 4 threads: chunks of a few grains, most pairs crossing) and the
+// validation.
 TEST(ForceField, ThreadsOnATinyPackingAndValidation) {
   const Packing p = Disordered(8, 2);
-  ASSERT_LT(p.size(), SoftForceField::kSumBlock);
+  ASSERT_EQ(p.size(), 32u);
   const std::vector<ThreadedEval> one = EvaluateWithThreads(p, ContactLaw{}, 1);
   const std::vector<ThreadedEval> four = EvaluateWithThreads(p, ContactLaw{}, 4);
   ASSERT_GT(one[0].r.contacts, 0u);

@@ -22,13 +22,15 @@
 // skin/2 since the last build (NeedsRebuild); positions are never wrapped, so a minimiser's
 // vectors stay continuous across rebuilds.
 //
-// Threads (optional): the grains are split into whole blocks of kSumBlock consecutive grains,
-// and every block's energy, virial and scalar figures are summed over its contacts in pair
-// order, then the blocks' sums in block order; every grain adds its pairs' forces (and diag
-// terms) in ascending pair order, as the serial loop does. With threads, chunk t owns the
-// rows of a run of whole blocks and first gathers, for its own grains, the pairs coming in from
-// earlier chunks (re-evaluated: the same operations, the same bits), then runs its rows without
-// writing to later chunks' grains. So every result is bit-identical for any thread count.
+// Threads (optional): every result is bit-identical for any thread count, and to the serial
+// loop. The rows are split into T chunks of consecutive grains (about equal numbers of listed
+// pairs). Chunk t first adds, to its own grains, the pairs coming in from earlier chunks
+// (re-evaluated: the same operations, the same bits; they come first in each grain's ascending
+// pair order), then runs its rows without writing to later chunks' grains, so every grain adds
+// its pairs' forces in ascending pair order, as the serial loop does. The running sums (energy,
+// virial, sum of F_n and of overlaps) are chunk 0's own, continued over the terms that the
+// later chunks store per contact, in chunk order: one running sum in pair order, as serially.
+// (The maxima and the contact count do not depend on the order.)
 #include "jampack/core/packing.h"
 #include "jampack/core/types.h"
 #include "jampack/soft/energy.h"
@@ -64,9 +66,6 @@ class SoftForceField {
   ~SoftForceField();
   SoftForceField(SoftForceField&&) noexcept;
   SoftForceField& operator=(SoftForceField&&) noexcept;
-
-  // Grains per summation block (see the top of this file).
-  static constexpr std::size_t kSumBlock = 64;
 
   std::size_t size() const { return n_; }
   const std::vector<std::size_t>& order() const { return order_; }
@@ -106,18 +105,21 @@ class SoftForceField {
   struct CrossPair {  // a pair (a, j) whose second grain j is in a later chunk than a
     std::uint32_t a, p;  // first grain, index into pj_
   };
-  struct Sums {  // one summation block's (or the total) energy, virial and scalar figures
+  struct Sums {  // running sums (energy, virial W_xx..W_xy, sum F_n, sum delta), maxima, count
     double energy = 0.0, w[6] = {0, 0, 0, 0, 0, 0}, fn = 0.0, ov = 0.0, kmax = 0.0, ovmax = 0.0;
     std::size_t contacts = 0;
-    void Add(const Sums& s);
+  };
+  struct Term {  // one contact's terms of the running sums (chunks after the first)
+    double energy, w[6], fn, ov;
   };
   void BuildList(const double* q);
   void BuildChunks();
-  // Rows of the summation blocks [b0, b1): forces, diag and the blocks' sums (into per_block[b]
-  // if given, else added to *total in block order); with kChunked no writes to grains >= jend.
-  template <bool kChunked>
-  void Rows(const double* q, double* f, double* diag, std::size_t b0, std::size_t b1, std::size_t jend,
-            Sums* per_block, Sums* total) const;
+  // Rows [g0, g1): forces, diag, and the sums into *acc (kStore: the running sums' terms into
+  // terms, in pair order, and only the maxima and the count into *acc); with kChunked no
+  // writes to grains >= g1.
+  template <bool kChunked, bool kStore>
+  void Rows(const double* q, double* f, double* diag, std::size_t g0, std::size_t g1, Sums* acc,
+            Term* terms) const;
   // Forces (and diag) of the incoming crossing pairs on grains [g0, g1), in ascending pair order.
   void CrossIn(const double* q, double* f, double* diag, std::size_t g0, std::size_t g1) const;
 
@@ -135,15 +137,16 @@ class SoftForceField {
   std::vector<double> radsum_;       // R_i + R_j
   std::vector<double> c0_, c1_, c2_;  // law prefactors: Hertz c43, c815, c2; harmonic inv_sigma, cf, ck
   std::int64_t builds_ = 0;
-  // Threads (empty with one): the team, chunk t = summation blocks [cblock_[t], cblock_[t+1]) =
-  // grains [cgrain_[t], cgrain_[t+1]); the crossing pairs by second grain j (CSR, ascending
-  // pair order); scratch for the blocks' sums.
+  // Threads (empty with one): the team, chunk t = grains [cgrain_[t], cgrain_[t+1]); the
+  // crossing pairs by second grain j (CSR, ascending pair order); scratch: per chunk its sums
+  // and (t > 0) its contacts' terms (room for all its listed pairs).
   int threads_ = 1;
   std::unique_ptr<Team> team_;
-  std::vector<std::size_t> cblock_, cgrain_;
+  std::vector<std::size_t> cgrain_;
   std::vector<std::uint32_t> xstart_;
   std::vector<CrossPair> xin_;
-  mutable std::vector<Sums> sums_;
+  mutable std::vector<Sums> csums_;
+  mutable std::vector<std::vector<Term>> cterms_;
 };
 
 }  // namespace jampack
