@@ -113,7 +113,13 @@ void SoftForceField::Scatter(const double* q, std::vector<Vec3>* position) const
 
 bool SoftForceField::NeedsRebuild(const double* q) const {
   if (ref_.size() != 3 * n_) return true;
-  const double limit2 = 0.25 * skin_ * skin_;
+  // A pair's separation changes by at most |dx_i| + |dx_j| + |dL| (its image shift has
+  // components in {-1, 0, 1} for any pair that can touch): the list stays complete while
+  // 2 max |dx| + |dL| <= skin.
+  const double dl = (L_ - ref_L_).norm();
+  if (!(dl < skin_)) return true;
+  const double half = 0.5 * (skin_ - dl);
+  const double limit2 = half * half;
   const double *x = q, *y = q + n_, *z = q + 2 * n_;
   const double *rx = ref_.data(), *ry = rx + n_, *rz = rx + 2 * n_;
   for (std::size_t k = 0; k < n_; ++k) {
@@ -123,10 +129,23 @@ bool SoftForceField::NeedsRebuild(const double* q) const {
   return false;
 }
 
+void SoftForceField::SetBoxLengths(const Vec3& L) {
+  const double cutoff = 2.0 * max_radius_ + skin_;
+  if (!L.allFinite() || !(L.minCoeff() > 0.0)) throw Error("force field: box lengths must be finite and > 0");
+  if (cutoff > 0.5 * L.minCoeff()) {
+    std::ostringstream s;
+    s << "force field: search radius 2*R_max + skin = " << cutoff << " exceeds half the shortest box length "
+      << 0.5 * L.minCoeff() << " (box too small)";
+    throw Error(s.str());
+  }
+  L_ = L;
+}
+
 void SoftForceField::Rebuild(const double* q) {
   for (std::size_t k = 0; k < 3 * n_; ++k)
     if (!std::isfinite(q[k])) throw Error("force field: non-finite position");
   ref_.assign(q, q + 3 * n_);
+  ref_L_ = L_;
   BuildList(q);
   if (team_) BuildChunks();
   ++builds_;

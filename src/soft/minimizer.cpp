@@ -19,6 +19,7 @@
 #include "jampack/soft/minimizer.h"
 
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 #include "jampack/neighbor/verlet_list.h"
 #include "jampack/soft/force_field.h"
 
@@ -67,6 +68,12 @@ bool MinimizerOptions::IsValid(std::string* why) const {
     s << "minimizer: Verlet skin must be finite and > 0 mean radii (got " << verlet_skin << ")";
   else if (threads < 1 || threads > 256)
     s << "minimizer: threads must be in [1, 256] (got " << threads << ")";
+  else if (!std::isfinite(target_pressure) || target_pressure < 0.0)
+    s << "minimizer: target pressure must be finite and >= 0 Pa (got " << target_pressure << ")";
+  else if (!std::isfinite(pressure_tolerance) || !(pressure_tolerance > 0.0 && pressure_tolerance < 1.0))
+    s << "minimizer: pressure tolerance must be in (0, 1) (got " << pressure_tolerance << ")";
+  else if (!(max_phi > 0.0 && max_phi <= limits::kMaxStatePhi))
+    s << "minimizer: max phi must be in (0, " << limits::kMaxStatePhi << "] (got " << max_phi << ")";
   else if (!(f.dt_min > 0.0 && f.dt_min <= f.dt_start && f.dt_start <= f.dt_max) || !std::isfinite(f.dt_max))
     s << "minimizer: FIRE time steps must satisfy 0 < dt_min <= dt_start <= dt_max < inf (got "
       << f.dt_min << ", " << f.dt_start << ", " << f.dt_max << ")";
@@ -179,6 +186,8 @@ struct Eval {
   std::size_t contacts = 0;
   double mean_fn = 0.0, max_f = 0.0, k_max = 0.0, mean_overlap = 0.0;
   double residual = 0.0, floor = 0.0;
+  double pressure_error = 0.0;  // |p / target - 1| (target pressure only)
+  double elastic = 0.0;         // U (energy is U + p V with a target pressure)
   bool finite = true, unjammed = false, converged = false;
 };
 
@@ -219,13 +228,43 @@ class System {
     std::string why;
     if (!rlaw_.IsValid(&why)) throw Error("minimizer: reduced contact law invalid (" + why + ")");
     field_ = std::make_unique<SoftForceField>(rp, rlaw_, o.verlet_skin, o.threads);
-    q_.resize(3 * n);
+    baro_ = o.target_pressure > 0.0;
+    q_.assign(3 * n + (baro_ ? 1 : 0), 0.0);
     field_->Gather(rp.position, q_.data());
     box_scale_ = rp.box.Lengths().maxCoeff();
+    L0_ = rp.box.Lengths();
+    V0_ = L0_.prod();
+    if (baro_) {
+      p_target_ = o.target_pressure * l_ * l_ / f0_;
+      u_scale_ = std::sqrt(static_cast<double>(n));
+      x_.resize(3 * n);
+      // The box may not shrink below the neighbour search's minimum (twice the search radius)
+      // nor beyond a packing fraction of max_phi: a box variable there is treated
+      // as infeasible (non-finite), so the line search steps back and an impossible target
+      // ends as a failure, not an exception.
+      const double vs = si.PackingFraction() * V0_;  // sum of sphere volumes (reduced)
+      const double lmin_cut = 2.0 * (2.0 * rp.MaxRadius() + o.verlet_skin) / L0_.minCoeff();
+      const double lmin_phi = std::cbrt(vs / (o.max_phi * V0_));
+      lambda_min_ = std::max(lmin_cut, lmin_phi);
+    }
   }
 
   std::size_t size() const { return field_->size(); }
-  std::size_t dim() const { return 3 * size(); }
+  // 3n positions, and with a target pressure the box variable u = sqrt(n) ln(L / L_input) last.
+  std::size_t dim() const { return q_.size(); }
+  bool barostat() const { return baro_; }
+  // Box scale L / L_input at q (1 without a target pressure).
+  double BoxScale(const double* q) const { return baro_ ? std::exp(q[3 * size()] / u_scale_) : 1.0; }
+  // The largest displacement of a grain in a step d (reduced length), counting a box step as
+  // the change of a contact distance it causes (2 radii times the strain).
+  double MaxStep(const double* d) const {
+    const std::size_t n = size();
+    double m2 = 0.0;
+    for (std::size_t k = 0; k < n; ++k) m2 = std::max(m2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
+    double m = std::sqrt(m2);
+    if (baro_) m = std::max(m, 2.0 * std::fabs(d[3 * n]) / u_scale_);
+    return m;
+  }
   double* q() { return q_.data(); }
   double length_unit() const { return l_; }
   double force_unit() const { return f0_; }
@@ -234,16 +273,38 @@ class System {
   // Positions back into the caller's order and SI.
   void Export(std::vector<Vec3>* x) const {
     field_->Scatter(q_.data(), x);
-    for (Vec3& v : *x) v *= l_;
+    const double s = l_ * BoxScale(q_.data());
+    for (Vec3& v : *x) v *= s;
+  }
+  // The box at the current q in SI (the input box unless there is a target pressure).
+  Box ExportBox() const {
+    const Vec3 L = L0_ * (l_ * BoxScale(q_.data()));
+    return Box::Orthorhombic(L[0], L[1], L[2]);
   }
 
   // Energy and forces at q into f (3n), and the convergence figures; diag (n) if given.
-  void Evaluate(const double* q, double* f, Eval* e, double* diag = nullptr) {
+  // With a target pressure: f holds -dH/dq (H = U + p V), i.e. the forces times the box scale
+  // for the positions and (tr W - 3 p V) / u_scale for the box variable, and e->energy is H.
+  void Evaluate(const double* qv, double* f, Eval* e, double* diag = nullptr) {
+    const std::size_t n = size();
+    const double* q = qv;
+    double lambda = 1.0;
+    if (baro_) {
+      lambda = BoxScale(qv);
+      if (!std::isfinite(lambda) || !(lambda > lambda_min_)) {
+        e->finite = false;
+        e->converged = false;
+        return;
+      }
+      for (std::size_t k = 0; k < 3 * n; ++k) x_[k] = lambda * qv[k];
+      field_->SetBoxLengths(L0_ * lambda);
+      q = x_.data();
+    }
     field_->Update(q);
     ForceFieldResult r;
     field_->Evaluate(q, f, &r, diag);
-    const std::size_t n = size();
     e->energy = r.energy;
+    e->elastic = r.energy;
     e->contacts = r.contacts;
     double fmax2 = 0.0, xmax = box_scale_;
     bool finite = std::isfinite(r.energy);
@@ -270,6 +331,21 @@ class System {
         r.energy * (f0_ / f_native_) / static_cast<double>(std::max<std::size_t>(1, n));
     e->unjammed = finite && (e->contacts == 0 || native_energy_per_particle < opt_.unjammed_energy);
     e->converged = finite && (e->unjammed || e->residual < opt_.force_tolerance);
+    if (baro_) {
+      const double V = V0_ * lambda * lambda * lambda;
+      const double trw = r.virial[0] + r.virial[1] + r.virial[2];
+      e->pressure_error = std::fabs(trw / (3.0 * V * p_target_) - 1.0);
+      e->energy = r.energy + p_target_ * V;
+      for (std::size_t k = 0; k < 3 * n; ++k) f[k] *= lambda;
+      f[3 * n] = (trw - 3.0 * p_target_ * V) / u_scale_;
+      e->finite = finite && std::isfinite(f[3 * n]);
+      e->unjammed = false;
+      // One figure of merit for the stall clock and the floor: the force residual, or the
+      // pressure error in the same units (pressure_tolerance <-> force_tolerance), whichever
+      // is further from convergence.
+      e->residual = std::max(e->residual, e->pressure_error * opt_.force_tolerance / opt_.pressure_tolerance);
+      e->converged = e->finite && e->residual < opt_.force_tolerance && e->pressure_error < opt_.pressure_tolerance;
+    }
   }
 
  private:
@@ -278,6 +354,12 @@ class System {
   std::unique_ptr<SoftForceField> field_;
   std::vector<double> q_;
   double l_ = 1.0, f0_ = 1.0, f_native_ = 1.0, box_scale_ = 1.0, initial_energy_ = 0.0;
+  // Target pressure (barostat): reduced target, the box variable's scale, input box, and the
+  // scaled positions handed to the field.
+  bool baro_ = false;
+  double p_target_ = 0.0, u_scale_ = 1.0, V0_ = 1.0, lambda_min_ = 0.0;
+  Vec3 L0_ = Vec3::Ones();
+  std::vector<double> x_;
 };
 
 // Stall and round-off floor detection. A 10 % improvement of the best residual resets the
@@ -297,11 +379,17 @@ struct StallClock {
   // ~3*10^4 evaluations while the energy falls steadily by ~0.1 % per 10^3, then the packing
   // settles and converges in a few 10^3 more. Round-off moves the energy by ~1e-13 of itself,
   // far below the threshold, so a run crawling at its floor still stalls.
+  // (With a target pressure the energy is the enthalpy U + p V, and the drop is measured
+  // against the elastic part U: p V is ~10^4 U near jamming.)
   static constexpr double kEnergyProgress = 1e-4;
+  double mark_scale = std::numeric_limits<double>::infinity();
   void Observe(const Eval& e, std::int64_t it) {
-    if (e.residual < 0.9 * mark || e.energy < (1.0 - kEnergyProgress) * mark_energy) {
+    if (e.residual < 0.9 * mark || e.energy < mark_energy - kEnergyProgress * mark_scale) {
       mark = std::min(mark, e.residual);
-      mark_energy = std::min(mark_energy, e.energy);
+      if (e.energy < mark_energy) {
+        mark_energy = e.energy;
+        mark_scale = std::fabs(e.elastic);
+      }
       mark_iteration = it;
     }
   }
@@ -345,7 +433,7 @@ Outcome RunFire(System& sys, const MinimizerOptions& o, Reporter* reporter, Cloc
                 MinimizerSummary* sum, Eval* last) {
   const FireParameters& fp = o.fire;
   double* x = sys.q();
-  const std::size_t n = sys.size(), m = sys.dim();
+  const std::size_t m = sys.dim();
   std::vector<double> F(m), v(m, 0.0), dx(m, 0.0);
   std::vector<double> best_x(x, x + m);
   double best_residual = std::numeric_limits<double>::infinity();
@@ -405,14 +493,11 @@ Outcome RunFire(System& sys, const MinimizerOptions& o, Reporter* reporter, Cloc
     for (std::size_t k = 0; k < m; ++k) v[k] += dt * F[k];
     const double v2 = Dot(v.data(), v.data(), m), f2 = Dot(F.data(), F.data(), m);
     const double mix = f2 > 0.0 ? alpha * std::sqrt(v2 / f2) : 0.0;
-    double dmax2 = 0.0;
     for (std::size_t k = 0; k < m; ++k) {
       v[k] = (1.0 - alpha) * v[k] + mix * F[k];
       dx[k] = dt * v[k];
     }
-    for (std::size_t k = 0; k < n; ++k)
-      dmax2 = std::max(dmax2, dx[k] * dx[k] + dx[n + k] * dx[n + k] + dx[2 * n + k] * dx[2 * n + k]);
-    const double dmax = std::sqrt(dmax2);
+    const double dmax = sys.MaxStep(dx.data());
     if (dmax > fp.max_displacement) {
       const double s = fp.max_displacement / dmax;
       for (double& d : dx) d *= s;
@@ -446,7 +531,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   const std::size_t n = sys.size(), m = sys.dim();
   const int mem = o.lbfgs_memory;
   std::int64_t rejected = 0;  // line-search trials refused
-  std::vector<double> F(m), Fn(m), xn(m), d(m), diag(n), invp(n);
+  std::vector<double> F(m), Fn(m), xn(m), d(m), diag(n), invp(n + 1);
   std::vector<double> S(std::size_t(mem) * m), Y(std::size_t(mem) * m), rho(mem), a(mem);
   int stored = 0, newest = -1;
   Eval e, en;
@@ -463,6 +548,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   // Preconditioner P (per grain, the same for x, y, z): the summed contact stiffness at the
   // current point, refreshed after every accepted step (it is a by-product of the evaluation),
   // floored at 1e-3 of the mean over grains in contact; the identity scaled by that mean when off.
+  // The box variable (target pressure) gets the mean.
   auto set_preconditioner = [&]() {
     double s = 0.0;
     std::size_t c = 0;
@@ -471,11 +557,15 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     const double mean = c > 0 ? s / static_cast<double>(c) : 1.0;
     for (std::size_t k = 0; k < n; ++k)
       invp[k] = o.lbfgs_precondition ? 1.0 / std::max(diag[k], 1e-3 * mean) : 1.0 / mean;
+    invp[n] = 1.0 / mean;
   };
   set_preconditioner();
+  // invp of component k of a vector (3n positions, then the box variable).
+  auto inv_at = [&](std::size_t k) { return k < 3 * n ? invp[k % n] : invp[n]; };
   auto apply_invp = [&](double* v, double scale) {
     for (int c = 0; c < 3; ++c)
       for (std::size_t k = 0; k < n; ++k) v[c * n + k] *= scale * invp[k];
+    for (std::size_t k = 3 * n; k < m; ++k) v[k] *= scale * invp[n];
   };
 
   const double c1 = 1e-4;
@@ -504,6 +594,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
       double yhy = 0.0;
       for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < n; ++k) yhy += yi[c * n + k] * yi[c * n + k] * invp[k];
+      for (std::size_t k = 3 * n; k < m; ++k) yhy += yi[k] * yi[k] * inv_at(k);
       if (yhy > 0.0) gamma = 1.0 / (rho[newest] * yhy);  // s.y / y.P^-1.y
     }
     apply_invp(d.data(), gamma);
@@ -528,9 +619,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
         break;
       }
     }
-    double dmax2 = 0.0;
-    for (std::size_t k = 0; k < n; ++k)
-      dmax2 = std::max(dmax2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
+    const double dmax = sys.MaxStep(d.data());
     // Step cap: lbfgs_max_step, and lbfgs_max_step_overlaps mean contact overlaps (the size of
     // the basin a jammed packing sits in: a longer step along a soft direction can leave it).
     // The overlap cap doubles (up to 64x) after every 1000 evaluations without progress (a
@@ -545,7 +634,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     }
     double cap = o.lbfgs_max_step;
     if (cap_factor > 0.0 && e.mean_overlap > 0.0) cap = std::min(cap, cap_factor * e.mean_overlap);
-    double alpha = std::min(1.0, cap / std::sqrt(dmax2));
+    double alpha = std::min(1.0, cap / dmax);
     bool accepted = false;
     for (int trial = 0; trial < 30; ++trial) {
       for (std::size_t k = 0; k < m; ++k) xn[k] = x[k] + alpha * d[k];
@@ -892,6 +981,10 @@ MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law
 
   // Back to SI (exact: the length unit is a power of two).
   sys.Export(&packing.position);
+  if (sys.barostat()) {
+    packing.box = sys.ExportBox();
+    sum.box_scale = sys.BoxScale(sys.q());
+  }
   sum.neighbor_builds = sys.builds();
 
   // Figures at the returned positions, in SI (the reference loop of energy.h).

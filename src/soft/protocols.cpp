@@ -36,6 +36,8 @@ bool CheckCommon(const ContactLaw& law, const MinimizerOptions& minimizer, const
   std::string w;
   if (!law.IsValid(&w)) return Fail(why, std::string(who) + ": " + w);
   if (!minimizer.IsValid(&w)) return Fail(why, std::string(who) + ": " + w);
+  if (minimizer.target_pressure != 0.0)
+    return Fail(why, std::string(who) + ": the minimiser's target pressure is set by the protocol (leave it 0)");
   return true;
 }
 
@@ -513,6 +515,49 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
 
   CompressionSummary sum;
   sum.phi_initial = phi0;
+  if (options.relax_box) {
+    // One minimisation of the enthalpy U + p_t V over positions and box size, from the affine
+    // estimate of the target's phi (at most max_step away).
+    const double p_in = Evaluate(state.packing, law).pressure;
+    if (!(std::abs(p_in - pt) <= options.relative_tolerance * pt)) {
+      Packing trial = state.packing;
+      const double step = std::min(c.first_step(p_in, phi0), options.max_step);
+      ScaleToPhi(trial, std::clamp(phi0 + (p_in < pt ? step : -step), c.x_min, c.x_max));
+      MinimizerOptions mo = options.minimizer;
+      mo.target_pressure = pt;
+      mo.pressure_tolerance = options.relative_tolerance;
+      mo.max_phi = c.x_max;
+      const MinimizerSummary m = MinimizeHere(mo, law, trial, reporter, &sum);
+      const bool hit = m.termination == Termination::kConverged && std::abs(m.pressure - pt) <= options.relative_tolerance * pt;
+      if (hit || m.termination == Termination::kUserStopped || m.termination == Termination::kWallBudget) {
+        state.packing = trial;
+        sum.termination = hit ? Termination::kConverged : m.termination;
+        Finish(law, state, &sum);
+        std::ostringstream msg;
+        if (hit)
+          msg << "enthalpy minimisation at the target pressure: " << m.message;
+        else
+          msg << "enthalpy minimisation at the target pressure stopped: " << m.message;
+        msg << OverlapNote(sum.max_overlap, law);
+        sum.message = msg.str();
+        sum.wall_seconds = Seconds(t0);
+        return sum;
+      }
+      // Not converged: bracket phi from where it got to (the minimiser returns its best point).
+      char line[300];
+      std::snprintf(line, sizeof line, "enthalpy minimisation did not converge (%s); bracketing phi from phi = %.9g",
+                    m.message.c_str(), trial.PackingFraction());
+      if (!Progressed(reporter, "compress", -1.0, line)) {
+        state.packing = trial;
+        sum.termination = Termination::kUserStopped;
+        Finish(law, state, &sum);
+        sum.message = "stopped by the reporter after the enthalpy minimisation";
+        sum.wall_seconds = Seconds(t0);
+        return sum;
+      }
+      state.packing = trial;
+    }
+  }
   return SolveForTarget(c, pt, options.relative_tolerance, options.max_minimizations, law, options.minimizer,
                         state, reporter, std::move(sum), t0);
 }

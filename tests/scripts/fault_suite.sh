@@ -113,8 +113,8 @@ expect_fault compress_phi_0 "--phi" 10 compress low.jpk --phi 0 -o keep.jpk
 expect_fault dem_servo_pressure_0 "--servo-pressure" 10 dem "$GLASS" --servo-pressure 0 --servo-rate 1 -o keep.jpk
 
 echo "== 4: a failed run never replaces an existing output"
-expect_fault compress_below_jamming "keep.failed.jpk (keep.jpk not touched)" 20 compress low.jpk --pressure 1e5 -o keep.jpk
-expect_file compress_below_jamming keep.failed.jpk
+expect_fault compress_impossible_pressure "keep.failed.jpk (keep.jpk not touched)" 20 compress low.jpk --pressure 1e30 -o keep.jpk
+expect_file compress_impossible_pressure keep.failed.jpk
 expect_fault generate_impossible_pressure "keep.failed.jpk (keep.jpk not touched)" 30 generate --n 60 --pressure 1e30 -o keep.jpk
 expect_file generate_impossible_pressure keep.failed.jpk
 

@@ -6,7 +6,9 @@
 //  - FIRE's energies at accepted steps (P = F.v > 0) do not increase (measured, see the test);
 //  - a dilute random packing (phi = 0.3) relaxes to zero energy and is reported unjammed;
 //  - budgets, the reporter and option validation;
-//  - the force loop's threads change no bit of a minimisation (positions, energy, counts).
+//  - the force loop's threads change no bit of a minimisation (positions, energy, counts);
+//  - with a target pressure (box a variable): a perturbed FCC crystal reaches the analytic
+//    lattice constant for that pressure with every method; a glass ends at a minimum of U + p V.
 #include "jampack/soft/minimizer.h"
 
 #include "jampack/analysis/contacts.h"
@@ -167,6 +169,88 @@ INSTANTIATE_TEST_SUITE_P(Minimizer, CrystalMethods,
                                            MinimizerOptions::Method::kLbfgs,
                                            MinimizerOptions::Method::kNlopt),
                          [](const auto& info) { return MethodTag(info.param); });
+
+// Target pressure (the box a variable too, enthalpy U + p V). Analytic oracle: an FCC crystal
+// of Hertz spheres under pressure p has all 12 bonds at overlap delta with p = 8 F(delta) d / a^3
+// (N_c = 6 N contacts of force F at distance d = a / sqrt(2), V = N a^3 / 4). From the lattice
+// at delta = 1e-2 R, perturbed by ~3e-3 R, with a target of 1.5x its pressure, every method must
+// reach the box length cells * a(p) to 1e-9 and the target pressure to 1e-9.
+class CrystalBarostat : public ::testing::TestWithParam<MinimizerOptions::Method> {};
+
+TEST_P(CrystalBarostat, FccUnderPressureReachesTheAnalyticLattice) {
+  const double estar = EffectiveYoungModulus(Glass().material);
+  auto pressure = [&](double delta) {  // FCC lattice pressure at bond overlap delta [Pa]
+    const double d = 2.0 * kR - delta, a = std::sqrt(2.0) * d;
+    const double F = 4.0 / 3.0 * estar * std::sqrt(kR / 2.0) * std::pow(delta, 1.5);
+    return 8.0 * F * d / (a * a * a);
+  };
+  const double delta0 = 1e-2 * kR;
+  const double target = 1.5 * pressure(delta0);
+  double lo = delta0, hi = 4.0 * delta0;  // bisection for p(delta) = target
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (pressure(mid) < target ? lo : hi) = mid;
+  }
+  const double delta_t = 0.5 * (lo + hi);
+  const double L_exact = 3.0 * std::sqrt(2.0) * (2.0 * kR - delta_t);
+  const double a0 = std::sqrt(2.0) * (2.0 * kR - delta0);
+  Packing p = Fcc(3, a0, kR);
+  Rng rng(5);
+  for (Vec3& x : p.position) x += 3e-3 * kR * Vec3(rng.Normal(), rng.Normal(), rng.Normal());
+  MinimizerOptions o = Method(GetParam());
+  o.target_pressure = target;
+  o.pressure_tolerance = 1e-10;
+  const MinimizerSummary s = Minimize(o, Glass(), p);
+  Print(MethodName(GetParam()), s);
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  const double L = p.box.Lengths()[0];
+  std::printf("  box %.15g m, analytic %.15g m (relative %.3e); p %.12g Pa, target %.12g Pa\n", L, L_exact,
+              L / L_exact - 1.0, s.pressure, target);
+  EXPECT_NEAR(L / L_exact, 1.0, 1e-9);
+  EXPECT_NEAR(s.pressure / target, 1.0, 1e-9);
+  EXPECT_NEAR(s.box_scale, L / (3.0 * a0), 1e-12);
+  EXPECT_EQ(s.contacts, 6u * p.size());
+}
+
+INSTANTIATE_TEST_SUITE_P(Minimizer, CrystalBarostat,
+                         ::testing::Values(MinimizerOptions::Method::kFire,
+                                           MinimizerOptions::Method::kLbfgs,
+                                           MinimizerOptions::Method::kNlopt),
+                         [](const auto& info) { return MethodTag(info.param); });
+
+// On a disordered packing there is no closed form, but the result must be a minimum of the
+// enthalpy H = U + p V over the box size: minimising at fixed box after scaling it by 1 -+ 1e-4
+// (affinely) gives H above the barostat's value on both sides, and the fixed-box minimisation
+// of the barostat's own state leaves its pressure unchanged (to 1e-9).
+TEST(Minimizer, BarostatStateMinimisesTheEnthalpy) {
+  Packing p = RandomPacking(200, 0.7, 13);
+  MinimizerOptions o = Method(MinimizerOptions::Method::kLbfgs);
+  o.target_pressure = 2e8;
+  o.pressure_tolerance = 1e-10;
+  const MinimizerSummary s = Minimize(o, Glass(), p);
+  Print("L-BFGS + box", s);
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  EXPECT_NEAR(s.pressure / o.target_pressure, 1.0, 1e-9);
+  const double h0 = s.energy + o.target_pressure * p.box.Volume();
+  MinimizerOptions fixed = Method(MinimizerOptions::Method::kLbfgs);
+  {
+    Packing q = p;
+    const MinimizerSummary f = Minimize(fixed, Glass(), q);
+    ASSERT_EQ(f.termination, Termination::kConverged) << f.message;
+    EXPECT_NEAR(f.pressure / s.pressure, 1.0, 1e-9);
+  }
+  for (double e : {-1e-4, 1e-4}) {
+    Packing q = p;
+    const double f = 1.0 + e;
+    q.box = q.box.Scaled(f);
+    for (Vec3& x : q.position) x *= f;
+    const MinimizerSummary m = Minimize(fixed, Glass(), q);
+    ASSERT_EQ(m.termination, Termination::kConverged) << m.message;
+    const double h = m.energy + o.target_pressure * q.box.Volume();
+    std::printf("  box x %.4f: H - H0 = %.3e J (H0 = %.6e J)\n", f, h - h0, h0);
+    EXPECT_GT(h, h0);
+  }
+}
 
 // FIRE is not a descent method (it is damped dynamics), but once the restart rule has removed
 // every step with P = F.v <= 0, the energies at the accepted steps should not increase. Measured

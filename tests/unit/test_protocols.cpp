@@ -158,7 +158,12 @@ TEST(Protocols, CompressToPressureFromAbove) {
   EXPECT_LT(s.residual, 1e-10);
 }
 
-// p(phi) along a ladder of compression steps from a jammed packing: strictly increasing.
+// p(phi) along a ladder of small compression steps from a jammed packing: strictly
+// increasing (by > 5 % per step). Steps of 2e-4 in phi (affine contact strain ~7e-5, below the
+// ~1e-4 R overlaps at 1e5 Pa) stay in the packing's basin. Larger steps can trigger real
+// rearrangements of so small a packing, with a stress drop or even unjamming: measured at
+// 2e-3, seeds 1-9, 3 of 9 ladders drop with either route to the 1e5 Pa start (enthalpy
+// minimisation or phi bracketing), with every minimiser; at 2e-4 none does.
 TEST(Protocols, PressureIncreasesAlongLadder) {
   State st = RandomUnjammed(9);
   CompressToPressureOptions start;
@@ -170,7 +175,7 @@ TEST(Protocols, PressureIncreasesAlongLadder) {
   double phi = s0.phi, p = s0.pressure;
   for (int k = 0; k < 5; ++k) {
     CompressToPhiOptions o;
-    o.target_phi = phi + 2e-3;
+    o.target_phi = phi + 2e-4;
     const CompressionSummary s = CompressToPhi(o, st);
     std::printf("  phi %.6f  p %.6g Pa  z %.3f\n", s.phi, s.pressure, s.z_nonrattler);
     ASSERT_EQ(s.termination, Termination::kConverged) << s.message;

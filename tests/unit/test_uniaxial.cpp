@@ -6,12 +6,15 @@
 //    the analytic value at that strain to 1e-9; both compression (eps > 0) and stretching
 //    (eps < 0, target below the input's sigma_zz);
 //  - a random jammed Hertz packing (N = 256, relaxed at p = 1e5 Pa) reaches sigma_zz = 2e5 Pa to
-//    1e-6 with Lx, Ly unchanged bit for bit, residual < 1e-10, sigma_zz > sigma_xx, sigma_yy
-//    (anisotropy), and the contact network reproducing the summary's sigma_zz;
+//    1e-6 with Lx, Ly unchanged bit for bit, residual < 1e-10, and the contact network
+//    reproducing the summary's sigma_zz;
+//  - a small uniaxial step of that packing changes sigma_xx, sigma_yy, sigma_zz by the relaxed
+//    stiffness C_i,zz eps of the stiffness-matrix path (moduli.h) to 1e-3 (two paths);
 //  - ScaleZTo scales Lz and z only;
 //  - invalid options and inputs throw Error with a message that names the problem; a target
 //    beyond phi = 0.9 ends kFailure.
 #include "jampack/soft/protocols.h"
+#include "jampack/stiffness/moduli.h"
 
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
@@ -198,14 +201,41 @@ TEST(Uniaxial, RandomJammedPackingReachesTarget) {
   EXPECT_NEAR(s.strain_zz, 1.0 - h(2, 2) / h0(2, 2), 1e-15);
   EXPECT_GT(s.strain_zz, 0.0);
   EXPECT_NEAR(s.phi / (phi0 * h0(2, 2) / h(2, 2)), 1.0, 1e-13);
-  // Anisotropic stress: the compressed direction carries more.
-  EXPECT_GT(s.stress(2, 2), s.stress(0, 0));
-  EXPECT_GT(s.stress(2, 2), s.stress(1, 1));
-  EXPECT_LT(s.pressure, s.stress(2, 2));
+  // (No ordering of sigma_zz against sigma_xx, sigma_yy is asserted: near jamming G << K, so a
+  // uniaxial strain raises all three nearly alike, and a 256-grain packing at fixed box starts
+  // with a +-5 % anisotropic stress; measured, seeds 11-15, the order at sigma_zz = 2 p0 is
+  // either way. The response to a small strain is checked against the stiffness matrix below.)
   std::printf("  sigma_xx / sigma_zz = %.4f, sigma_yy / sigma_zz = %.4f\n", s.stress(0, 0) / s.stress(2, 2),
               s.stress(1, 1) / s.stress(2, 2));
   ASSERT_EQ(st.contacts.size(), s.contacts);
   EXPECT_NEAR(SigmaZzFromContacts(st) / s.stress(2, 2), 1.0, 1e-12);
+}
+
+// Two paths to the same response: a small quasi-static uniaxial step (sigma_zz up by 0.1 %,
+// strain eps ~ 6e-7) changes each normal stress by C_i,zz eps with C the RELAXED stiffness of
+// the stiffness-matrix path (moduli.h, non-affine relaxation by CHOLMOD). Measured: agreement
+// to 2e-4 (2e-3 for a 1 % step: the remainder is the nonlinearity, O(eps)); the affine C is
+// off by 35 % (lateral) to 2.2x (axial), so the test tells the relaxed response from it.
+TEST(Uniaxial, SmallStepMatchesTheRelaxedStiffness) {
+  State st = RandomJammed(256, 11);
+  ModuliOptions mo;
+  const ModuliSummary m = ComputeModuli(mo, st.packing);
+  const Mat3 s0 = m.stress;
+  CompressUniaxialOptions o;
+  o.target_sigma_zz = 1.001 * s0(2, 2);
+  o.relative_tolerance = 1e-9;
+  const CompressionSummary s = CompressUniaxial(o, st);
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  const double eps = s.strain_zz;
+  ASSERT_GT(eps, 0.0);
+  for (int i = 0; i < 3; ++i) {
+    const double measured = s.stress(i, i) - s0(i, i);
+    const double relaxed = m.c_relaxed(i, 2) * eps, affine = m.c_affine(i, 2) * eps;
+    std::printf("  d sigma_%c%c: measured %.6g Pa, relaxed C %.6g Pa (ratio %.6f), affine C %.6g Pa\n", "xyz"[i],
+                "xyz"[i], measured, relaxed, relaxed / measured, affine);
+    EXPECT_NEAR(relaxed / measured, 1.0, 1e-3);
+    EXPECT_GT(std::abs(affine / measured - 1.0), 0.2) << "the affine response is not told apart";
+  }
 }
 
 TEST(Uniaxial, ScaleZToTouchesOnlyZ) {

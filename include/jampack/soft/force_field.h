@@ -75,8 +75,13 @@ class SoftForceField {
   // Internal radii (in internal order).
   const std::vector<double>& radius() const { return radius_; }
   const Vec3& box_lengths() const { return L_; }
+  // Changes the box lengths (isotropic or not; the caller scales the positions it passes to
+  // match). The list stays valid: NeedsRebuild accounts for the change of the box since the
+  // last build. Throws Error for lengths that are not finite and > 0, or shorter than twice the
+  // search radius.
+  void SetBoxLengths(const Vec3& L);
 
-  // True if some grain moved more than skin/2 since the last build.
+  // True if some grain moved more than (skin - |change of the box lengths|)/2 since the last build.
   bool NeedsRebuild(const double* q) const;
   // Rebuild the list at q.
   void Rebuild(const double* q);
@@ -132,6 +137,7 @@ class SoftForceField {
   std::vector<std::size_t> order_;
   std::vector<double> radius_;
   std::vector<double> ref_;          // positions at the last build (SoA)
+  Vec3 ref_L_ = Vec3::Zero();        // box lengths at the last build
   std::vector<std::uint32_t> start_;  // CSR offsets, n + 1
   std::vector<PairImage> pj_;
   std::vector<double> radsum_;       // R_i + R_j

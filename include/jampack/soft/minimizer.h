@@ -107,6 +107,18 @@ struct MinimizerOptions {
   // moved more than skin/2 (VerletList::Update before every evaluation).
   double verlet_skin = 0.3;
   int threads = 1;  // threads of the force loop, in [1, 256] (results do not depend on it)
+  // Target pressure [Pa]. 0 (default): the box is fixed. > 0: the box is a variable too, scaled
+  // isotropically about the origin (like the protocols' affine steps; the variable is
+  // sqrt(N) mean radii times ln(L/L_input)), and the minimiser looks for a minimum of the
+  // enthalpy U + p V: force balance at a virial pressure equal to the target. Converged when the
+  // force residual is converged (as above) and |p / target_pressure - 1| < pressure_tolerance.
+  // Never "unjammed" (the box shrinks until the grains carry the pressure). Orthorhombic boxes.
+  double target_pressure = 0.0;
+  double pressure_tolerance = 1e-6;  // relative, with target_pressure; in (0, 1)
+  // With target_pressure: the box never shrinks beyond this packing fraction (nor below twice
+  // the neighbour search radius); there the step is refused, so an impossible target ends as a
+  // failure at the bound. In (0, 0.95] (limits::kMaxStatePhi).
+  double max_phi = 0.95;
   FireParameters fire;
   int lbfgs_memory = 10;          // L-BFGS stored pairs (ours and NLopt's vector storage)
   // ours: diagonal (summed contact stiffness) preconditioner. Off by default: measured on
@@ -148,6 +160,7 @@ struct MinimizerSummary {
   double pressure = 0.0;            // virial pressure [Pa]
   Mat3 stress = Mat3::Zero();       // virial stress tensor [Pa] (energy.h), returned positions
   double max_overlap = 0.0;         // max delta / mean radius of the pair
+  double box_scale = 1.0;           // returned box lengths / input box lengths (target_pressure)
   std::size_t contacts = 0;
   bool unjammed = false;
   bool roundoff_limited = false;
@@ -164,8 +177,9 @@ struct MinimizerSummary {
   std::string BriefReport() const;
 };
 
-// Minimises the elastic energy over the particle positions at fixed box and radii. On return
-// packing.position holds the returned configuration (the converged one, or the best seen).
+// Minimises the elastic energy over the particle positions at fixed box and radii (or the
+// enthalpy over positions and box size, with target_pressure). On return packing.position (and
+// packing.box) hold the returned configuration (the converged one, or the best seen).
 // Throws Error for invalid options, law or packing (non-orthorhombic box, box too small for the
 // neighbour search, ...). NLopt failures become a Termination, never an NLopt exception.
 MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law, Packing& packing,

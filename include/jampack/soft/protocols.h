@@ -94,6 +94,12 @@ struct CompressToPressureOptions {
   // max_overlap). A sweep clears it after its first step: the overlap was then reached by its
   // own compression, which the protocols report rather than refuse.
   bool refuse_large_input_overlap = true;
+  // true (default): first ONE minimisation of the enthalpy U + p V over the positions and the
+  // box size (MinimizerOptions::target_pressure), from the input scaled affinely to the
+  // estimated phi of the target (at most max_step away); it ends at the target pressure
+  // directly. Only if it does not converge does the bracketing in phi (below) continue from its
+  // result. false: bracketing only, each point a minimisation at fixed box.
+  bool relax_box = true;
   bool IsValid(std::string* why) const;
 };
 
