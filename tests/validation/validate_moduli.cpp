@@ -1,10 +1,11 @@
 // Elastic moduli of frictionless Hertz packings against the jamming scaling laws (label
-// `validate`; measured 159 s CPU, 400 s wall on the loaded 2-core development machine).
-// Measured (2026-12-14): a = 0.350 +- 0.004, b = 0.705 +- 0.009, <G/G_aff> = 0.0049 at 1 kPa and
-// 0.142 at 10 MPa, <K/K_aff> = 0.82-0.86, (G/K)/(Z'-6) = 0.145 ... 0.117 (spread 1.24). Single
-// packings at 1 kPa can have G < 0 (one of the three here): N = 1000 is small near jamming.
+// `validate`; measured 70 s wall on the loaded 2-core development machine, 5 packings).
+// Measured (2026-12-18, our L-BFGS, enthalpy route to each pressure): a = 0.349 +- 0.004,
+// b = 0.666 +- 0.048 (10 kPa - 10 MPa), median G/G_aff = 0.0062 at 1 kPa and 0.128 at 10 MPa,
+// <K/K_aff> = 0.83-0.86, (G/K)/(Z'-6) = 0.168 ... 0.101 (spread 1.66). Single packings can
+// have G < 0 (see below): N = 1000 is small near jamming.
 //
-// Ensemble: 3 packings of N = 1000 equal glass spheres (R = 0.1 mm), each grown by
+// Ensemble: 5 packings of N = 1000 equal glass spheres (R = 0.1 mm), each grown by
 // Lubachevsky-Stillinger to phi = 0.63 (unjammed), then taken up a pressure ladder
 // p = 1 kPa ... 10 MPa (p/E* = 2.8e-8 ... 2.8e-4), each step CompressToPressure from the previous
 // minimised state (RunSweep). At every step: ComputeModuli (CHOLMOD). Checks (physics.md
@@ -12,9 +13,15 @@
 //   - K <= K_aff and G <= G_aff on every packing;
 //   - G/G_aff -> 0 as p -> 0 (below 0.1 at 1 kPa, and increasing with p), while K/K_aff stays of
 //     order one (> 0.5 everywhere);
-//   - ensemble means: K ~ p^a with a = 1/3 +- 0.05 (least squares in log-log over the ladder),
-//     G ~ p^b with b = 2/3 +- 0.07 over the ladder points in the scaling regime (below);
-//   - G/K ~ (Z - 6): the ratio (G/K)/(Z' - 6) varies by less than a factor 2 over those points.
+//   - K ~ p^a (ensemble mean) with a = 1/3 +- 0.05 (least squares in log-log over the ladder),
+//     G ~ p^b (ensemble median) with b = 2/3 +- 0.07 over the ladder points in the scaling
+//     regime (below);
+//   - G/K ~ (Z - 6): the ratio (median G/K)/(Z' - 6) varies by less than a factor 2 over those.
+// Medians for G: one packing of N = 1000 in a few can be unstable to some shear at fixed box
+// shape even well inside the scaling regime (measured: seed 2 of this ensemble at 1e5 Pa,
+// N'(Z'-6) = 150, G = -1.0e6 Pa with the enthalpy route to the pressure, while the other two
+// have G = 3.1-3.5e6 Pa); a mean over 3 then mixes a saddle into the solid's modulus. Shear-
+// stabilised states (box shape relaxed) would remove them; this version has fixed box shapes.
 // Scaling regime: the jamming scalings of G hold for N' (Z' - 6) >> 1 (Goodrich, Liu & Nagel,
 // PRL 109, 095704 (2012)); with only a few excess contacts a periodic packing at fixed box shape
 // may even be unstable to some shear (G < 0; Dagois-Bohy et al., PRL 109, 095703 (2012)). The
@@ -39,6 +46,12 @@ namespace {
 
 constexpr double kR = 1e-4;  // [m]
 
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
 void Record(const std::string& key, double value) {
   ::testing::Test::RecordProperty(key, std::to_string(value));
   std::printf("  %-34s %.10g\n", key.c_str(), value);
@@ -47,7 +60,7 @@ void Record(const std::string& key, double value) {
 TEST(ModuliValidation, HertzScalingWithPressure) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<double> pressures = LogSpaced(1e3, 1e7, 5);
-  const int kSeeds = 3;
+  const int kSeeds = 5;
   std::vector<std::vector<ModuliSummary>> all(pressures.size());
   for (int seed = 0; seed < kSeeds; ++seed) {
     State st = MakeRandomGas(std::vector<double>(1000, kR), 0.3, 41 + seed);
@@ -78,26 +91,28 @@ TEST(ModuliValidation, HertzScalingWithPressure) {
   }
 
   std::vector<double> lp, lk, lpg, lg, ratio;
-  std::printf("  %-10s %-12s %-12s %-10s %-10s %-8s %-10s %-8s\n", "p [Pa]", "<K> [Pa]", "<G> [Pa]", "<K/Kaff>",
-              "<G/Gaff>", "<Z'>", "(G/K)/(Z'-6)", "N'(Z'-6)");
+  std::printf("  %-10s %-12s %-12s %-10s %-10s %-8s %-10s %-8s\n", "p [Pa]", "<K> [Pa]", "med G [Pa]", "<K/Kaff>",
+              "med G/Gaff", "<Z'>", "(G/K)/(Z'-6)", "N'(Z'-6)");
   std::vector<double> g_over_gaff;
   for (std::size_t k = 0; k < pressures.size(); ++k) {
-    double K = 0, G = 0, kk = 0, gg = 0, z = 0, p = 0, gk = 0, nexcess = 0;
+    double K = 0, kk = 0, z = 0, p = 0, nexcess = 0;
+    std::vector<double> Gs, ggs, gks;
     for (const ModuliSummary& m : all[k]) {
       nexcess += static_cast<double>(m.n_nonrattlers) * (m.z_nonrattler - 6.0);
       EXPECT_LE(m.bulk, m.bulk_affine * (1.0 + 1e-9));
       EXPECT_LE(m.shear, m.shear_affine * (1.0 + 1e-9));
       EXPECT_GT(m.bulk / m.bulk_affine, 0.5) << "K/K_aff not of order one at p = " << m.pressure;
       K += m.bulk;
-      G += m.shear;
+      Gs.push_back(m.shear);
       kk += m.bulk / m.bulk_affine;
-      gg += m.shear / m.shear_affine;
+      ggs.push_back(m.shear / m.shear_affine);
       z += m.z_nonrattler;
       p += m.pressure;
-      gk += m.g_over_k;
+      gks.push_back(m.g_over_k);
     }
     const double c = static_cast<double>(all[k].size());
-    K /= c, G /= c, kk /= c, gg /= c, z /= c, p /= c, gk /= c, nexcess /= c;
+    K /= c, kk /= c, z /= c, p /= c, nexcess /= c;
+    const double G = Median(Gs), gg = Median(ggs), gk = Median(gks);
     lp.push_back(std::log(p));
     lk.push_back(std::log(K));
     g_over_gaff.push_back(gg);
