@@ -47,13 +47,18 @@ for path, law, beta, tol in ((sys.argv[1], "Hertz", 1.50, 0.08), (sys.argv[2], "
         js = json.load(open(path.replace("ensemble.json", "seed-%04d/sweep.json" % s["seed"])))
         excess = js["jamming_point"]["isostatic_excess"]
         isostatic += 0 <= excess <= 2
-        print("     %s seed %d: phi_c %.6f (excess %d)  beta %.4f +- %.4f  theta %.4f +- %.4f  (free fit: phi_c %.6f, beta %.4f)  branch %d rows, %d stress drops" % (
-            law, s["seed"], s["phi_c"], excess, s["beta"], s["beta_error"], s["theta"], s["theta_error"],
-            s["phi_c_free"], s["beta_free"], js["branch_rows"], js["stress_drops"]))
+        if s["beta"] is None or s["theta"] is None:  # branch too short for a fit (collapsed early)
+            print("     %s seed %d: phi_c %.6f (excess %d)  no fit: branch %d rows, %d stress drops" % (
+                law, s["seed"], s["phi_c"], excess, js["branch_rows"], js["stress_drops"]))
+        else:
+            print("     %s seed %d: phi_c %.6f (excess %d)  beta %.4f +- %.4f  theta %.4f +- %.4f  (free fit: phi_c %.6f, beta %.4f)  branch %d rows, %d stress drops" % (
+                law, s["seed"], s["phi_c"], excess, s["beta"], s["beta_error"], s["theta"], s["theta_error"],
+                s["phi_c_free"] or float("nan"), s["beta_free"] or float("nan"), js["branch_rows"], js["stress_drops"]))
         check("%s seed %d phi_c" % (law, s["seed"]), s["phi_c"], 0.634, 0.645)
     n = len(e["per_seed"])
-    betas = [s["beta"] for s in e["per_seed"]]
-    thetas = [s["theta"] for s in e["per_seed"]]
+    betas = [s["beta"] for s in e["per_seed"] if s["beta"] is not None and s["theta"] is not None]
+    thetas = [s["theta"] for s in e["per_seed"] if s["beta"] is not None and s["theta"] is not None]
+    check("%s packings with a fit" % law, len(betas), n - 1, n)
     print("     %s: beta mean %.4f +- %.4f, median %.4f; theta mean %.4f +- %.4f, median %.4f; phi_c %.6f +- %.6f (%d packings)" % (
         law, e["beta"]["mean"], e["beta"]["std_error"], statistics.median(betas), e["theta"]["mean"],
         e["theta"]["std_error"], statistics.median(thetas), e["phi_c"]["mean"], e["phi_c"]["std_error"], n))
