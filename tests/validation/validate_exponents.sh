@@ -5,21 +5,23 @@
 # (Lubachevsky-Stillinger at rate 0.03; phi_c depends on the rate, docs/validation.md), phi_c
 # located by bisection to 1e-6, then a ladder phi - phi_c = 1e-5 ... 1e-2 (13 log-spaced
 # steps: the asymptotic range; towards 1e-1 the local slopes rise, e.g. harmonic from 1.03 to
-# 1.18, see docs/validation.md), for the Hertz law (glass) and the harmonic law. Asserted:
+# 1.18, see docs/validation.md), for the Hertz law (glass) and the harmonic law. Asserted
+# (the issue's ensemble: 8 packings):
 #   phi_c in [0.634, 0.645] (every packing);
-#   isostatic at phi_c: N_c - [3 (N' - 1) + 1] in {0, 1, 2} among non-rattlers (all packings
-#   but at most one);
-#   p ~ (phi - phi_c)^beta:  median beta = 1.50 +- 0.08 (Hertz), 1.00 +- 0.06 (harmonic);
-#   Z' - Z_iso ~ (phi - phi_c)^theta: median theta = 0.50 +- 0.06 (both laws).
-# Medians, not means: at N = 1000 an occasional packing has a compression branch that collapses
-# (with our L-BFGS of session 5: Hertz 2 of 8 after 8-9 rows, harmonic seed 2 after 6 rows with
-# beta 7.7; see docs/validation.md); the means are printed beside them.
-# SEEDS (default 4) and N (default 1000) can be raised for a study (docs/validation.md).
+#   isostatic at phi_c: N_c - [3 (N' - 1) + 1] in {0, 1, 2} among non-rattlers (Hertz: every
+#   packing; harmonic: all but at most one);
+#   Hertz, every packing fitted (its branch before the first stress drop): MEAN beta =
+#   1.50 +- 0.05, MEAN theta = 0.50 +- 0.06;
+#   harmonic, all packings but at most one fitted: median beta = 1.00 +- 0.06, median theta =
+#   0.50 +- 0.06. (Measured 2026-12-18: harmonic seed 6 unjams at its second rung, no fit;
+#   seeds 2 and 8 drop after 7-8 rows with theta 0.67, 0.64: docs/validation.md.)
+# The results do not depend on the machine or the thread count (same seeds, same bits).
+# SEEDS (default 8) and N (default 1000) can be changed for a study.
 # Usage: validate_exponents.sh <jampack binary> <scratch dir>
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
-SEEDS=${SEEDS:-4}
+SEEDS=${SEEDS:-8}
 N=${N:-1000}
 PY=/usr/bin/python3
 mkdir -p "$DIR"; cd "$DIR" || exit 1
@@ -39,7 +41,8 @@ def check(name, value, lo, hi):
     ok = lo <= value <= hi
     bad += not ok
     print("%s %s = %.6g (allowed [%g, %g])" % ("ok  " if ok else "FAIL", name, value, lo, hi))
-for path, law, beta, tol in ((sys.argv[1], "Hertz", 1.50, 0.08), (sys.argv[2], "harmonic", 1.00, 0.06)):
+for path, law, beta, tol in ((sys.argv[1], "Hertz", 1.50, 0.05), (sys.argv[2], "harmonic", 1.00, 0.06)):
+    strict = law == "Hertz"  # every packing used, means
     e = json.load(open(path))
     assert e["failed"] == 0, e["per_seed"]
     isostatic = 0
@@ -58,15 +61,20 @@ for path, law, beta, tol in ((sys.argv[1], "Hertz", 1.50, 0.08), (sys.argv[2], "
     n = len(e["per_seed"])
     betas = [s["beta"] for s in e["per_seed"] if s["beta"] is not None and s["theta"] is not None]
     thetas = [s["theta"] for s in e["per_seed"] if s["beta"] is not None and s["theta"] is not None]
-    check("%s packings with a fit" % law, len(betas), n - 1, n)
+    check("%s packings with a fit" % law, len(betas), n if strict else n - 1, n)
     print("     %s: beta mean %.4f +- %.4f, median %.4f; theta mean %.4f +- %.4f, median %.4f; phi_c %.6f +- %.6f (%d packings)" % (
         law, e["beta"]["mean"], e["beta"]["std_error"], statistics.median(betas), e["theta"]["mean"],
         e["theta"]["std_error"], statistics.median(thetas), e["phi_c"]["mean"], e["phi_c"]["std_error"], n))
-    # Medians: at N = 1000 an occasional packing's compression branch collapses (it unjams again
-    # under compression near phi - phi_c ~ 1e-4; docs/validation.md), which no power law describes.
-    check("%s beta (median)" % law, statistics.median(betas), beta - tol, beta + tol)
-    check("%s theta (median)" % law, statistics.median(thetas), 0.44, 0.56)
-    check("%s packings isostatic at phi_c (excess 0..2)" % law, isostatic, n - 1, n)
+    if strict:
+        check("%s beta (mean, every packing)" % law, statistics.mean(betas), beta - tol, beta + tol)
+        check("%s theta (mean, every packing)" % law, statistics.mean(thetas), 0.44, 0.56)
+        check("%s packings isostatic at phi_c (excess 0..2)" % law, isostatic, n, n)
+    else:
+        # Medians: an occasional harmonic packing's branch collapses (it unjams again under
+        # compression; docs/validation.md), which no power law describes.
+        check("%s beta (median)" % law, statistics.median(betas), beta - tol, beta + tol)
+        check("%s theta (median)" % law, statistics.median(thetas), 0.44, 0.56)
+        check("%s packings isostatic at phi_c (excess 0..2)" % law, isostatic, n - 1, n)
 sys.exit(1 if bad else 0)
 PY
 [ $failures -eq 0 ] && echo "validate_exponents: all passed" || { echo "validate_exponents: $failures failure(s)"; exit 1; }
