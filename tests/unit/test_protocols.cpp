@@ -158,6 +158,35 @@ TEST(Protocols, CompressToPressureFromAbove) {
   EXPECT_LT(s.residual, 1e-10);
 }
 
+// Both routes to a pressure target reach it from an unjammed start (phi = 0.55): the default
+// one enthalpy minimisation (box size a variable) and, with relax_box = false, the bracketing in
+// phi of fixed-box minimisations. Each ends at the target to 1e-6, in force balance and jammed;
+// the enthalpy route in exactly one minimisation; the two packings (different minima of one
+// landscape) jam within 0.01 of each other in phi.
+TEST(Protocols, CompressToPressureBothRoutes) {
+  double phi[2];
+  for (int route = 0; route < 2; ++route) {
+    State st = RandomUnjammed(7);
+    CompressToPressureOptions o;
+    o.target_pressure = 1e5;
+    o.max_step = 0.01;
+    o.relax_box = route == 0;
+    const CompressionSummary s = CompressToPressure(o, st);
+    Print(s);
+    ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+    EXPECT_LT(std::abs(s.pressure / o.target_pressure - 1.0), 1e-6);
+    EXPECT_LT(s.residual, 1e-10);
+    EXPECT_GE(s.isostatic_excess, 0);
+    if (route == 0) {
+      EXPECT_EQ(s.minimizations, 1);
+    } else {
+      EXPECT_GT(s.minimizations, 1);
+    }
+    phi[route] = s.phi;
+  }
+  EXPECT_NEAR(phi[0], phi[1], 0.01);
+}
+
 // p(phi) along a ladder of small compression steps from a jammed packing: strictly
 // increasing (by > 5 % per step). Steps of 2e-4 in phi (affine contact strain ~7e-5, below the
 // ~1e-4 R overlaps at 1e5 Pa) stay in the packing's basin. Larger steps can trigger real
