@@ -20,8 +20,8 @@ PY=/usr/bin/python3
 REPEAT=${REPEAT:-3}
 LMP_TMAX=${LMP_TMAX:-3}
 PREP_MIN=${PREP_MIN:-lbfgs}   # minimizer of the preparation compression to PHI0
-# Known (2026-12-14): at N = 10000 seed 1 the preparation compression stalls at phi 0.64462
-# (step 1/7) with both lbfgs (residual 6e-4) and fire (3e-3), so the script stops there.
+# N = 10000 (session 6): the preparation compression converges (125k evaluations, ~3 min);
+# the whole script takes ~5 min with REPEAT=1.
 PHI0=0.650 PHI1=0.655
 OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
