@@ -1,7 +1,8 @@
 #pragma once
-// Energy minimisation of a frictionless soft-sphere packing at fixed box: FIRE 2.0, our own
-// L-BFGS with a force-based line search (the default), or NLopt's L-BFGS, behind one interface (Ceres / OpenMM style: options in, summary out, positions
-// updated in place).
+// Energy minimisation of a frictionless soft-sphere packing at fixed box (or, with a target
+// pressure, of the enthalpy with the box size a variable): FIRE 2.0, our own L-BFGS with a
+// force-based line search (the protocols' default), or NLopt's L-BFGS, behind one interface
+// (Ceres / OpenMM style: options in, summary out, positions updated in place).
 //
 // Convergence. With F_i the net force on particle i and <F_n> the mean normal force over the
 // current contacts, the packing is converged when
