@@ -60,13 +60,7 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   skin_ = skin;
   L_ = packing.box.Lengths();
   max_radius_ = n_ > 0 ? packing.MaxRadius() : 0.0;
-  const double cutoff = 2.0 * max_radius_ + skin_;
-  if (cutoff > 0.5 * L_.minCoeff()) {
-    std::ostringstream s;
-    s << "force field: search radius 2*R_max + skin = " << cutoff << " exceeds half the shortest box length "
-      << 0.5 * L_.minCoeff() << " (box too small)";
-    throw Error(s.str());
-  }
+  CheckBoxLengths(L_);
   hertz_ = law.kind == ContactLaw::kHertz;
   if (hertz_) e_star_ = EffectiveYoungModulus(law.material);
 
@@ -129,15 +123,19 @@ bool SoftForceField::NeedsRebuild(const double* q) const {
   return false;
 }
 
-void SoftForceField::SetBoxLengths(const Vec3& L) {
-  const double cutoff = 2.0 * max_radius_ + skin_;
+void SoftForceField::CheckBoxLengths(const Vec3& L) const {
   if (!L.allFinite() || !(L.minCoeff() > 0.0)) throw Error("force field: box lengths must be finite and > 0");
+  const double cutoff = 2.0 * max_radius_ + skin_;
   if (cutoff > 0.5 * L.minCoeff()) {
     std::ostringstream s;
     s << "force field: search radius 2*R_max + skin = " << cutoff << " exceeds half the shortest box length "
       << 0.5 * L.minCoeff() << " (box too small)";
     throw Error(s.str());
   }
+}
+
+void SoftForceField::SetBoxLengths(const Vec3& L) {
+  CheckBoxLengths(L);
   L_ = L;
 }
 
@@ -289,6 +287,32 @@ struct Batch {
   alignas(16) double rs[kBatch + 1], c0[kBatch + 1], c1[kBatch + 1], c2[kBatch + 1];
   alignas(16) double fr[kBatch + 1], U[kBatch + 1], k[kBatch + 1], F[kBatch + 1], del[kBatch + 1];
   std::uint32_t i[kBatch], j[kBatch];
+  // Stages pair p of the list, a grain at (xa, ya, za) to grain j (image s), as slot cnt when
+  // the two overlap: branch vector d = x_j - x_a + s L, its square and the pair's constants.
+  // True if staged.
+  // (The one computation of a pair's geometry: the rows and the chunks' incoming pairs must
+  // give the same bits.)
+  [[gnu::always_inline]] bool Stage(int cnt, const double* x, const double* y, const double* z, double xa,
+                                    double ya, double za, std::uint32_t j, const std::int8_t* s, double Lx,
+                                    double Ly, double Lz, std::uint32_t p, const double* radsum,
+                                    const double* k0, const double* k1, const double* k2) {
+    const double ddx = x[j] - xa + s[0] * Lx;
+    const double ddy = y[j] - ya + s[1] * Ly;
+    const double ddz = z[j] - za + s[2] * Lz;
+    const double rr = ddx * ddx + ddy * ddy + ddz * ddz;
+    const double sum = radsum[p];
+    if (rr >= sum * sum) return false;
+    dx[cnt] = ddx;
+    dy[cnt] = ddy;
+    dz[cnt] = ddz;
+    r2[cnt] = rr;
+    rs[cnt] = sum;
+    c0[cnt] = k0[p];
+    c1[cnt] = k1[p];
+    c2[cnt] = k2[p];
+    this->j[cnt] = j;
+    return true;
+  }
 };
 
 // The law's terms of the batch's contacts: F, U, k, F / r and delta. Hertz two contacts at a
@@ -433,23 +457,8 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
     const std::uint32_t p1 = start_[i + 1];
     for (std::uint32_t p = start_[i]; p < p1; ++p) {
       const PairImage im = pj[p];
-      const std::uint32_t j = im.j;
-      const double dx = x[j] - xi + im.s[0] * Lx;
-      const double dy = y[j] - yi + im.s[1] * Ly;
-      const double dz = z[j] - zi + im.s[2] * Lz;
-      const double r2 = dx * dx + dy * dy + dz * dz;
-      const double sum = rs[p];
-      if (r2 >= sum * sum) continue;
-      bt.dx[cnt] = dx;
-      bt.dy[cnt] = dy;
-      bt.dz[cnt] = dz;
-      bt.r2[cnt] = r2;
-      bt.rs[cnt] = sum;
-      bt.c0[cnt] = c0[p];
-      bt.c1[cnt] = c1[p];
-      bt.c2[cnt] = c2[p];
+      if (!bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2)) continue;
       bt.i[cnt] = static_cast<std::uint32_t>(i);
-      bt.j[cnt] = j;
       if (++cnt == kBatch) {
         flush(cnt);
         cnt = 0;
@@ -486,23 +495,10 @@ void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size
   for (std::size_t j = g0; j < g1; ++j)
     for (std::uint32_t e = xstart_[j]; e < xstart_[j + 1]; ++e) {
       const std::uint32_t a = xin_[e].a, p = xin_[e].p;
-      const PairImage im = pj[p];
       // The branch vector exactly as Rows computes it for this pair.
-      const double dx = x[j] - x[a] + im.s[0] * Lx;
-      const double dy = y[j] - y[a] + im.s[1] * Ly;
-      const double dz = z[j] - z[a] + im.s[2] * Lz;
-      const double r2 = dx * dx + dy * dy + dz * dz;
-      const double sum = rs[p];
-      if (r2 >= sum * sum) continue;
-      bt.dx[cnt] = dx;
-      bt.dy[cnt] = dy;
-      bt.dz[cnt] = dz;
-      bt.r2[cnt] = r2;
-      bt.rs[cnt] = sum;
-      bt.c0[cnt] = c0[p];
-      bt.c1[cnt] = c1[p];
-      bt.c2[cnt] = c2[p];
-      bt.j[cnt] = static_cast<std::uint32_t>(j);
+      if (!bt.Stage(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, Lx, Ly, Lz, p, rs, c0,
+                    c1, c2))
+        continue;
       if (++cnt == kBatch) flush();
     }
   flush();

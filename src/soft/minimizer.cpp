@@ -242,9 +242,8 @@ class System {
       // nor beyond a packing fraction of max_phi: a box variable there is treated
       // as infeasible (non-finite), so the line search steps back and an impossible target
       // ends as a failure, not an exception.
-      const double vs = si.PackingFraction() * V0_;  // sum of sphere volumes (reduced)
       const double lmin_cut = 2.0 * (2.0 * rp.MaxRadius() + o.verlet_skin) / L0_.minCoeff();
-      const double lmin_phi = std::cbrt(vs / (o.max_phi * V0_));
+      const double lmin_phi = std::cbrt(rp.PackingFraction() / o.max_phi);
       lambda_min_ = std::max(lmin_cut, lmin_phi);
     }
   }
@@ -560,8 +559,6 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     invp[n] = 1.0 / mean;
   };
   set_preconditioner();
-  // invp of component k of a vector (3n positions, then the box variable).
-  auto inv_at = [&](std::size_t k) { return k < 3 * n ? invp[k % n] : invp[n]; };
   auto apply_invp = [&](double* v, double scale) {
     for (int c = 0; c < 3; ++c)
       for (std::size_t k = 0; k < n; ++k) v[c * n + k] *= scale * invp[k];
@@ -594,7 +591,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
       double yhy = 0.0;
       for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < n; ++k) yhy += yi[c * n + k] * yi[c * n + k] * invp[k];
-      for (std::size_t k = 3 * n; k < m; ++k) yhy += yi[k] * yi[k] * inv_at(k);
+      for (std::size_t k = 3 * n; k < m; ++k) yhy += yi[k] * yi[k] * invp[n];
       if (yhy > 0.0) gamma = 1.0 / (rho[newest] * yhy);  // s.y / y.P^-1.y
     }
     apply_invp(d.data(), gamma);

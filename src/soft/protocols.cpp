@@ -528,34 +528,25 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
       mo.pressure_tolerance = options.relative_tolerance;
       mo.max_phi = c.x_max;
       const MinimizerSummary m = MinimizeHere(mo, law, trial, reporter, &sum);
-      const bool hit = m.termination == Termination::kConverged && std::abs(m.pressure - pt) <= options.relative_tolerance * pt;
-      if (hit || m.termination == Termination::kUserStopped || m.termination == Termination::kWallBudget) {
-        state.packing = trial;
-        sum.termination = hit ? Termination::kConverged : m.termination;
+      state.packing = trial;
+      // Ends the protocol at the minimised state (Finish: the figures of the final packing).
+      auto end = [&](Termination t, const std::string& message, bool overlap_note) {
+        sum.termination = t;
         Finish(law, state, &sum);
-        std::ostringstream msg;
-        if (hit)
-          msg << "enthalpy minimisation at the target pressure: " << m.message;
-        else
-          msg << "enthalpy minimisation at the target pressure stopped: " << m.message;
-        msg << OverlapNote(sum.max_overlap, law);
-        sum.message = msg.str();
+        sum.message = overlap_note ? message + OverlapNote(sum.max_overlap, law) : message;
         sum.wall_seconds = Seconds(t0);
         return sum;
-      }
+      };
+      const bool hit = m.termination == Termination::kConverged && std::abs(m.pressure - pt) <= options.relative_tolerance * pt;
+      if (hit) return end(Termination::kConverged, "enthalpy minimisation at the target pressure: " + m.message, true);
+      if (m.termination == Termination::kUserStopped || m.termination == Termination::kWallBudget)
+        return end(m.termination, "enthalpy minimisation at the target pressure stopped: " + m.message, true);
       // Not converged: bracket phi from where it got to (the minimiser returns its best point).
       char line[300];
       std::snprintf(line, sizeof line, "enthalpy minimisation did not converge (%s); bracketing phi from phi = %.9g",
                     m.message.c_str(), trial.PackingFraction());
-      if (!Progressed(reporter, "compress", -1.0, line)) {
-        state.packing = trial;
-        sum.termination = Termination::kUserStopped;
-        Finish(law, state, &sum);
-        sum.message = "stopped by the reporter after the enthalpy minimisation";
-        sum.wall_seconds = Seconds(t0);
-        return sum;
-      }
-      state.packing = trial;
+      if (!Progressed(reporter, "compress", -1.0, line))
+        return end(Termination::kUserStopped, "stopped by the reporter after the enthalpy minimisation", false);
     }
   }
   return SolveForTarget(c, pt, options.relative_tolerance, options.max_minimizations, law, options.minimizer,

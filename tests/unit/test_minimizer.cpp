@@ -50,6 +50,13 @@ Packing RandomPacking(std::size_t n, double phi, std::uint64_t seed) {
 // FCC crystal of cells^3 cubic cells, lattice constant a [m].
 Packing Fcc(int cells, double a, double R) { return testing_support::Fcc(cells, a, R); }
 
+// Every grain displaced at random by ~3e-3 R (seed 5).
+Packing Perturbed(Packing p) {
+  Rng rng(5);
+  for (Vec3& x : p.position) x += 3e-3 * kR * Vec3(rng.Normal(), rng.Normal(), rng.Normal());
+  return p;
+}
+
 ContactLaw Glass() { return ContactLaw{}; }  // Hertz, G = 29 GPa, nu = 0.2
 
 MinimizerOptions Method(MinimizerOptions::Method m) {
@@ -118,10 +125,14 @@ TEST_P(GlassMethods, RandomGlassReachesForceBalance) {
   EXPECT_LT(s.max_overlap, 0.2);
 }
 
+// The three methods, for every suite that runs them all.
+auto AllMethods() {
+  return ::testing::Values(MinimizerOptions::Method::kFire, MinimizerOptions::Method::kLbfgs,
+                           MinimizerOptions::Method::kNlopt);
+}
+
 INSTANTIATE_TEST_SUITE_P(Minimizer, GlassMethods,
-                         ::testing::Values(MinimizerOptions::Method::kFire,
-                                           MinimizerOptions::Method::kLbfgs,
-                                           MinimizerOptions::Method::kNlopt),
+                         AllMethods(),
                          [](const auto& info) { return MethodTag(info.param); });
 
 // Both methods from the same start. On the random glass above they find different local minima
@@ -135,9 +146,7 @@ TEST_P(CrystalMethods, PerturbedFccReturnsToTheLattice) {
   const double delta = 1e-2 * kR;
   const double a = std::sqrt(2.0) * (2.0 * kR - delta);  // nearest-neighbour distance a/sqrt(2)
   const Packing lattice = Fcc(3, a, kR);
-  Packing p = lattice;
-  Rng rng(5);
-  for (Vec3& x : p.position) x += 3e-3 * kR * Vec3(rng.Normal(), rng.Normal(), rng.Normal());
+  Packing p = Perturbed(lattice);
   const MinimizerSummary s = Minimize(Method(GetParam()), Glass(), p);
   Print(MethodName(GetParam()), s);
   ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
@@ -165,9 +174,7 @@ TEST_P(CrystalMethods, PerturbedFccReturnsToTheLattice) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Minimizer, CrystalMethods,
-                         ::testing::Values(MinimizerOptions::Method::kFire,
-                                           MinimizerOptions::Method::kLbfgs,
-                                           MinimizerOptions::Method::kNlopt),
+                         AllMethods(),
                          [](const auto& info) { return MethodTag(info.param); });
 
 // Target pressure (the box a variable too, enthalpy U + p V). Analytic oracle: an FCC crystal
@@ -194,9 +201,7 @@ TEST_P(CrystalBarostat, FccUnderPressureReachesTheAnalyticLattice) {
   const double delta_t = 0.5 * (lo + hi);
   const double L_exact = 3.0 * std::sqrt(2.0) * (2.0 * kR - delta_t);
   const double a0 = std::sqrt(2.0) * (2.0 * kR - delta0);
-  Packing p = Fcc(3, a0, kR);
-  Rng rng(5);
-  for (Vec3& x : p.position) x += 3e-3 * kR * Vec3(rng.Normal(), rng.Normal(), rng.Normal());
+  Packing p = Perturbed(Fcc(3, a0, kR));
   MinimizerOptions o = Method(GetParam());
   o.target_pressure = target;
   o.pressure_tolerance = 1e-10;
@@ -213,9 +218,7 @@ TEST_P(CrystalBarostat, FccUnderPressureReachesTheAnalyticLattice) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Minimizer, CrystalBarostat,
-                         ::testing::Values(MinimizerOptions::Method::kFire,
-                                           MinimizerOptions::Method::kLbfgs,
-                                           MinimizerOptions::Method::kNlopt),
+                         AllMethods(),
                          [](const auto& info) { return MethodTag(info.param); });
 
 // On a disordered packing there is no closed form, but the result must be a minimum of the
@@ -480,9 +483,7 @@ TEST_P(ThreadedMethods, TwoThreadsGiveTheSameBitsAsOne) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Minimizer, ThreadedMethods,
-                         ::testing::Values(MinimizerOptions::Method::kFire,
-                                           MinimizerOptions::Method::kLbfgs,
-                                           MinimizerOptions::Method::kNlopt),
+                         AllMethods(),
                          [](const auto& info) { return MethodTag(info.param); });
 
 }  // namespace

@@ -117,6 +117,7 @@ class SoftForceField {
   struct Term {  // one contact's terms of the running sums (chunks after the first)
     double energy, w[6], fn, ov;
   };
+  void CheckBoxLengths(const Vec3& L) const;  // Error unless finite, > 0, >= twice the search radius
   void BuildList(const double* q);
   void BuildChunks();
   // Rows [g0, g1): forces, diag, and the sums into *acc (kStore: the running sums' terms into
