@@ -56,6 +56,7 @@ struct SweepArgs {
   std::string dphi = "1e-5:1e-1:20";
   std::string pressures;
   bool no_locate = false;
+  bool no_fire_retry = false;
   double phi_tol = 1e-6;
   int bootstrap = 200;
   std::string output;
@@ -155,7 +156,8 @@ nlohmann::json RowJson(const SweepRow& r) {
           {"residual_force", r.residual},
           {"isostatic_excess", r.isostatic_excess},
           {"nonrattlers", r.nonrattlers},
-          {"iterations", r.iterations}};
+          {"iterations", r.iterations},
+          {"fire_retry", r.fire_retry}};
 }
 
 std::string StepName(std::size_t k) {
@@ -179,6 +181,7 @@ nlohmann::json RunOptions(const SweepArgs& a) {
   if (a.pressures.empty()) o["delta_phi"] = a.dphi;
   else o["pressures_pa"] = a.pressures;
   o["locate_phi_c"] = !a.no_locate;
+  o["fire_retry"] = !a.no_fire_retry;
   o["phi_tolerance"] = a.phi_tol;
   o["bootstrap"] = a.bootstrap;
   if (a.moduli) o["moduli"] = true;
@@ -239,6 +242,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   so.law = law;
   so.minimizer = mo;
   so.max_step = a.soft.max_step;
+  so.retry_drops_with_fire = !a.no_fire_retry;
   so.relative_tolerance = a.soft.pressure_tolerance;
   so.fit.bootstrap = a.bootstrap;
   so.fit.seed = seed;
@@ -294,6 +298,10 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   out["ladder"] = s.pressure_ladder ? "pressure" : "delta_phi";
   out["branch_rows"] = s.branch_rows;    // rows used by the fits (continuous branch)
   out["stress_drops"] = s.stress_drops;  // rearrangements that released stress
+  out["fire_retries"] = s.fire_retries;  // steps redone with FIRE that stayed on the branch
+  if (s.fire_retries > 0)
+    Log(prefix + std::to_string(s.fire_retries) +
+        " step(s) left the branch with L-BFGS and were redone with FIRE, which stayed on it");
   if (s.stress_drops > 0)
     Log(prefix + std::to_string(s.stress_drops) + " stress drop(s) along the ladder; the fits use the first " +
         std::to_string(s.branch_rows) + " rows (the continuous branch)");
@@ -537,6 +545,7 @@ void AddSweepCommand(CLI::App& app) {
   auto* p = c->add_option("--pressures", args->pressures, "Instead: a pressure ladder [Pa], log-spaced FROM:TO:STEPS");
   d->excludes(p);
   c->add_flag("--no-locate", args->no_locate, "Do not locate phi_c by bisection: the delta-phi ladder is then above the input phi and the fits use a free phi_c");
+  c->add_flag("--no-fire-retry", args->no_fire_retry, "Keep a step whose p or phi dropped (default: redo it from the previous step with FIRE and keep FIRE's state if it stays on the branch)");
   c->add_option("--phi-tol", args->phi_tol, "Bisection bracket width on phi_c (default 1e-6)");
   c->add_option("--bootstrap", args->bootstrap, "Bootstrap resamples of the fits (default 200)");
   c->add_option("-o,--output", args->output, "Output directory (created)")->required();

@@ -3,6 +3,7 @@
 #include "jampack/core/error.h"
 #include "jampack/io/atomic_file.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -122,29 +123,60 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
     throw Error(m.str());
   }
   out.termination = Termination::kConverged;
-  for (std::size_t k = 0; k < ladder.size(); ++k) {
-    CompressionSummary s;
-    double target = 0.0;
+  auto Step = [&](std::size_t k, const MinimizerOptions& minimizer, double max_step, State& state,
+                  double* target) {
     if (out.pressure_ladder) {
       CompressToPressureOptions o;
-      o.target_pressure = target = ladder[k];
+      o.target_pressure = *target = ladder[k];
       o.relative_tolerance = options.relative_tolerance;
-      o.max_step = options.max_step;
+      o.max_step = max_step;
       o.max_minimizations = options.max_minimizations;
       o.law = options.law;
-      o.minimizer = options.minimizer;
+      o.minimizer = minimizer;
       o.refuse_large_input_overlap = k == 0;
-      s = CompressToPressure(o, start, reporter);
-    } else {
-      CompressToPhiOptions o;
-      o.target_phi = target = phi_ref + ladder[k];
-      o.max_step = options.max_step;
-      o.law = options.law;
-      o.minimizer = options.minimizer;
-      o.refuse_large_input_overlap = k == 0;
-      s = CompressToPhi(o, start, reporter);
+      return CompressToPressure(o, state, reporter);
     }
-    out.rows.push_back(MakeRow(static_cast<int>(k), target, s));
+    CompressToPhiOptions o;
+    o.target_phi = *target = phi_ref + ladder[k];
+    o.max_step = max_step;
+    o.law = options.law;
+    o.minimizer = minimizer;
+    o.refuse_large_input_overlap = k == 0;
+    return CompressToPhi(o, state, reporter);
+  };
+  const bool may_retry =
+      options.retry_drops_with_fire && options.minimizer.method != MinimizerOptions::Method::kFire;
+  for (std::size_t k = 0; k < ladder.size(); ++k) {
+    double target = 0.0;
+    State before;
+    if (may_retry && k > 0) before = start;
+    CompressionSummary s = Step(k, options.minimizer, options.max_step, start, &target);
+    SweepRow row = MakeRow(static_cast<int>(k), target, s);
+    auto drop = [&](const SweepRow& r) {
+      return !(r.pressure > out.rows.back().pressure) || !(r.phi > out.rows.back().phi);
+    };
+    if (may_retry && k > 0 && s.termination == Termination::kConverged && drop(row)) {
+      // The minimiser's path left the branch (a stress drop or an unjamming): redo the step
+      // from the previous state in ten affine substeps, each minimised along FIRE's
+      // damped-dynamics path (closer to the landscape's descent than L-BFGS's long steps), and
+      // keep it if it stays on the branch.
+      MinimizerOptions fire = options.minimizer;
+      fire.method = MinimizerOptions::Method::kFire;
+      const double rung = out.pressure_ladder ? std::abs(row.phi - out.rows.back().phi)
+                                              : ladder[k] - ladder[k - 1];
+      const double substep = std::min(options.max_step, std::max(rung / 10.0, 1e-9));
+      CompressionSummary f = Step(k, fire, substep, before, &target);
+      SweepRow frow = MakeRow(static_cast<int>(k), target, f);
+      frow.iterations += row.iterations;
+      if (f.termination == Termination::kConverged && !drop(frow)) {
+        frow.fire_retry = true;
+        ++out.fire_retries;
+        start = std::move(before);
+        s = std::move(f);
+        row = frow;
+      }
+    }
+    out.rows.push_back(row);
     if (callback) callback(start, s);
     if (s.termination != Termination::kConverged) {
       std::ostringstream m;

@@ -5,11 +5,16 @@
 //    1.5 +- 0.01 (affine FCC: p ~ eps^(3/2), phi - phi_0 ~ 3 phi_0 eps at small strain eps);
 //  - the CSV has the comment, units and column lines and one line per step;
 //  - a delta-phi ladder reaches phi_0 + delta_phi exactly;
-//  - bad ladders throw Error.
+//  - bad ladders throw Error;
+//  - a step that leaves the compression branch with L-BFGS (harmonic N = 100, seed 6: the
+//    packing unjams under compression) is redone with FIRE, which keeps p increasing.
 #include "jampack/soft/sweep.h"
 
 #include "jampack/analysis/power_law.h"
 #include "jampack/core/error.h"
+#include "jampack/core/size_distribution.h"
+#include "jampack/hard/lubachevsky_stillinger.h"
+#include "jampack/soft/jamming_point.h"
 
 #include "support/lattice.h"
 
@@ -185,6 +190,57 @@ TEST(Sweep, ContinuousBranchEndsAtTheFirstStressDrop) {
   EXPECT_EQ(drops, 2u);
   EXPECT_EQ(ContinuousBranch(rows({{0.64, 1}, {0.64, 2}}), &drops), 1u);  // phi did not increase
   EXPECT_EQ(ContinuousBranch({}, &drops), 0u);
+}
+
+// The sweep CLI's per-seed start (generate --rate 0.03 --seed 6 --n 100, then the bisection),
+// harmonic law with epsilon 1e-6 J.
+TEST(Sweep, AStepThatLeavesTheBranchIsRedoneWithFire) {
+  const std::uint64_t seed = 6;
+  State start = MakeRandomGas(SizeDistribution::Parse("mono", kR), 100, 0.2, seed);
+  HardSphereOptions ho;
+  ho.growth_rate = 0.03;
+  ho.seed = seed;
+  ASSERT_EQ(RunHardSphere(ho, start).termination, Termination::kConverged);
+  ContactLaw law;
+  law.kind = ContactLaw::kHarmonic;
+  law.epsilon = 1e-6;
+  JammingPointOptions jo;
+  jo.law = law;
+  const JammingPointSummary js = LocateJammingPoint(jo, start);
+  ASSERT_EQ(js.termination, Termination::kConverged) << js.message;
+
+  SweepOptions o;
+  o.law = law;
+  o.delta_phi = LogSpaced(1e-5, 1e-2, 13);
+  o.max_step = 0.05;
+  o.phi_c = js.phi_c;
+  o.fit.bootstrap = 0;
+  o.retry_drops_with_fire = false;
+  State a = start;
+  const SweepSummary without = RunSweep(o, a);
+  ASSERT_EQ(without.termination, Termination::kConverged) << without.message;
+  // The case this test is about: L-BFGS alone leaves the branch somewhere on this ladder.
+  ASSERT_LT(without.branch_rows, without.rows.size());
+
+  o.retry_drops_with_fire = true;
+  State b = start;
+  const SweepSummary with = RunSweep(o, b);
+  ASSERT_EQ(with.termination, Termination::kConverged) << with.message;
+  EXPECT_GE(with.fire_retries, 1u);
+  EXPECT_EQ(with.stress_drops, 0u);
+  EXPECT_EQ(with.branch_rows, with.rows.size());  // p and phi increase on every step
+  std::size_t flagged = 0;
+  for (std::size_t k = 0; k < with.rows.size(); ++k) {
+    flagged += with.rows[k].fire_retry;
+    if (k > 0) EXPECT_GT(with.rows[k].pressure, with.rows[k - 1].pressure) << "step " << k;
+    // Every row is a converged, jammed minimum at its target.
+    EXPECT_NEAR(with.rows[k].phi, js.phi_c + o.delta_phi[k], 1e-12);
+    EXPECT_LT(with.rows[k].residual, 1e-6);
+  }
+  EXPECT_EQ(flagged, with.fire_retries);
+  // The steps before the first drop are the same computation with and without the retry.
+  for (std::size_t k = 0; k < without.branch_rows; ++k)
+    EXPECT_EQ(with.rows[k].pressure, without.rows[k].pressure) << "step " << k;
 }
 
 TEST(Sweep, LogSpaced) {

@@ -8,13 +8,13 @@
 # 1.18, see docs/validation.md), for the Hertz law (glass) and the harmonic law. Asserted
 # (the issue's ensemble: 8 packings):
 #   phi_c in [0.634, 0.645] (every packing);
-#   isostatic at phi_c: N_c - [3 (N' - 1) + 1] in {0, 1, 2} among non-rattlers (Hertz: every
-#   packing; harmonic: all but at most one);
-#   Hertz, every packing fitted (its branch before the first stress drop): MEAN beta =
-#   1.50 +- 0.05, MEAN theta = 0.50 +- 0.06;
-#   harmonic, all packings but at most one fitted: median beta = 1.00 +- 0.06, median theta =
-#   0.50 +- 0.06. (Measured 2026-12-18: harmonic seed 6 unjams at its second rung, no fit;
-#   seeds 2 and 8 drop after 7-8 rows with theta 0.67, 0.64: docs/validation.md.)
+#   isostatic at phi_c: N_c - [3 (N' - 1) + 1] in {0, 1, 2} among non-rattlers, every packing;
+#   every packing fitted (its branch before the first stress drop; a step that leaves the
+#   branch with L-BFGS is redone with FIRE by the sweep, which keeps harmonic seed 6 jammed);
+#   Hertz: MEAN beta = 1.50 +- 0.05, MEAN theta = 0.50 +- 0.06;
+#   harmonic: MEAN beta = 1.00 +- 0.06, MEDIAN theta = 0.50 +- 0.06 (measured 2026-12-18:
+#   seeds 2 and 8 drop after 7-8 rows, FIRE too, with theta 0.67 +- 0.10 and 0.64 +- 0.03,
+#   so the mean is 0.5615: docs/validation.md).
 # The results do not depend on the machine or the thread count (same seeds, same bits).
 # SEEDS (default 8) and N (default 1000) can be changed for a study.
 # Usage: validate_exponents.sh <jampack binary> <scratch dir>
@@ -61,7 +61,7 @@ for path, law, beta, tol in ((sys.argv[1], "Hertz", 1.50, 0.05), (sys.argv[2], "
     n = len(e["per_seed"])
     betas = [s["beta"] for s in e["per_seed"] if s["beta"] is not None and s["theta"] is not None]
     thetas = [s["theta"] for s in e["per_seed"] if s["beta"] is not None and s["theta"] is not None]
-    check("%s packings with a fit" % law, len(betas), n if strict else n - 1, n)
+    check("%s packings with a fit (every packing used)" % law, len(betas), n, n)
     print("     %s: beta mean %.4f +- %.4f, median %.4f; theta mean %.4f +- %.4f, median %.4f; phi_c %.6f +- %.6f (%d packings)" % (
         law, e["beta"]["mean"], e["beta"]["std_error"], statistics.median(betas), e["theta"]["mean"],
         e["theta"]["std_error"], statistics.median(thetas), e["phi_c"]["mean"], e["phi_c"]["std_error"], n))
@@ -70,11 +70,12 @@ for path, law, beta, tol in ((sys.argv[1], "Hertz", 1.50, 0.05), (sys.argv[2], "
         check("%s theta (mean, every packing)" % law, statistics.mean(thetas), 0.44, 0.56)
         check("%s packings isostatic at phi_c (excess 0..2)" % law, isostatic, n, n)
     else:
-        # Medians: an occasional harmonic packing's branch collapses (it unjams again under
-        # compression; docs/validation.md), which no power law describes.
-        check("%s beta (median)" % law, statistics.median(betas), beta - tol, beta + tol)
-        check("%s theta (median)" % law, statistics.median(thetas), 0.44, 0.56)
-        check("%s packings isostatic at phi_c (excess 0..2)" % law, isostatic, n - 1, n)
+        # Harmonic: beta on the mean of every packing; theta on the median, because two of the
+        # eight branches end after 7-8 rows at a genuine stress drop (FIRE's retry drops too) and
+        # their theta fits carry errors of 0.03-0.10 (docs/validation.md).
+        check("%s beta (mean, every packing)" % law, statistics.mean(betas), beta - tol, beta + tol)
+        check("%s theta (median, every packing)" % law, statistics.median(thetas), 0.44, 0.56)
+        check("%s packings isostatic at phi_c (excess 0..2)" % law, isostatic, n, n)
 sys.exit(1 if bad else 0)
 PY
 [ $failures -eq 0 ] && echo "validate_exponents: all passed" || { echo "validate_exponents: $failures failure(s)"; exit 1; }

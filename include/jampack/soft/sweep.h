@@ -60,6 +60,12 @@ struct SweepOptions {
   double max_step = 1e-3;            // both ladders
   int max_minimizations = 100;       // pressure ladder, per step
   PowerLawOptions fit;               // bootstrap settings of the fits
+  // A step (after the first) whose minimised state has a lower p or phi than the previous
+  // step's is redone from the previous state with FIRE 2.0 (same tolerances), and FIRE's state
+  // is kept when it stays on the branch (SweepRow::fire_retry). Only when minimizer is not FIRE.
+  // Measured: harmonic N = 1000 seed 6 unjams at its second rung with both L-BFGS (ours and
+  // NLopt's: long steps along soft directions leave the basin) and stays jammed with FIRE.
+  bool retry_drops_with_fire = true;
   // Jamming point of the start [-] (LocateJammingPoint), or NaN: unknown (the delta-phi ladder
   // is then above the starting phi, and the fits use the free phi_c).
   double phi_c = std::numeric_limits<double>::quiet_NaN();
@@ -77,7 +83,8 @@ struct SweepRow {
   double residual = 0.0;       // last minimisation's residual
   long isostatic_excess = 0;   // N_c - [3 (N' - 1) + 1] among non-rattlers
   std::size_t nonrattlers = 0; // N'
-  std::int64_t iterations = 0; // minimiser iterations of the step
+  std::int64_t iterations = 0; // minimiser iterations of the step (with a retry's)
+  bool fire_retry = false;     // the step was redone with FIRE (SweepOptions::retry_drops_with_fire)
 };
 
 struct SweepSummary {
@@ -87,6 +94,7 @@ struct SweepSummary {
   std::vector<SweepRow> rows;
   std::size_t branch_rows = 0;   // rows[0, branch_rows): the continuous branch used by the fits
   std::size_t stress_drops = 0;  // rows whose p or phi did not increase over the previous one
+  std::size_t fire_retries = 0;  // steps redone with FIRE that then stayed on the branch
   bool fit_ok = false;
   std::string fit_message;
   PowerLawFit fit;             // p = A (phi - phi_c)^beta: beta = fit.b, phi_c = fit.x_c
