@@ -48,6 +48,46 @@ struct GenerateArgs {
   std::string resume;
 };
 
+// Every option that shapes the result, for checkpoints: --resume continues with exactly these.
+nlohmann::json ArgsJson(const GenerateArgs& a) {
+  return {{"n", a.n}, {"phi", a.phi}, {"jam", a.jam}, {"rate", a.rate}, {"seed", a.seed},
+          {"size_dist", a.size_dist}, {"radius", a.radius}, {"radii_file", a.radii_file}, {"from", a.from},
+          {"initial_phi", a.initial_phi}, {"jam_pressure", a.jam_pressure}, {"max_events", a.max_events},
+          {"max_seconds", a.max_seconds}, {"max_time", a.max_time}, {"gap_tol", a.gap_tol},
+          {"slowdown", {a.slowdown_pressure, a.slowdown_exponent, a.slowdown_floor, a.slowdown_end}},
+          {"pressure", a.pressure}, {"sigma_zz", a.sigma_zz}, {"soft", a.soft.ToJson()}};
+}
+
+// The options of an interrupted run from its checkpoint; the output, JSON and checkpoint
+// settings stay those of the resuming command line.
+GenerateArgs ArgsFromCheckpoint(const GenerateArgs& now, const nlohmann::json& j) {
+  GenerateArgs a = now;
+  a.n = j.at("n").get<long long>();
+  a.phi = j.at("phi").get<double>();
+  a.jam = j.at("jam").get<bool>();
+  a.rate = j.at("rate").get<double>();
+  a.seed = j.at("seed").get<std::uint64_t>();
+  a.size_dist = j.at("size_dist").get<std::string>();
+  a.radius = j.at("radius").get<double>();
+  a.radii_file = j.at("radii_file").get<std::string>();
+  a.from = j.at("from").get<std::string>();
+  a.initial_phi = j.at("initial_phi").get<double>();
+  a.jam_pressure = j.at("jam_pressure").get<double>();
+  a.max_events = j.at("max_events").get<long long>();
+  a.max_seconds = j.at("max_seconds").get<double>();
+  a.max_time = j.at("max_time").get<double>();
+  a.gap_tol = j.at("gap_tol").get<double>();
+  const auto& sd = j.at("slowdown");
+  a.slowdown_pressure = sd.at(0).get<double>();
+  a.slowdown_exponent = sd.at(1).get<double>();
+  a.slowdown_floor = sd.at(2).get<double>();
+  a.slowdown_end = sd.at(3).get<double>();
+  a.pressure = j.at("pressure").get<double>();
+  a.sigma_zz = j.at("sigma_zz").get<double>();
+  a.soft = SoftArgs::FromJson(j.at("soft"));
+  return a;
+}
+
 // Log lines, plus atomic checkpoint files when asked for.
 class GenerateReporter : public LogReporter {
  public:
@@ -88,21 +128,60 @@ std::vector<double> ReadRadiiFile(const std::string& path) {
   return r;
 }
 
+// The hard-sphere stage's figures (JSON summary and, without timings, the output's header).
+nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed) {
+  nlohmann::json js;
+  js["n"] = state.packing.size();
+  js["phi"] = s.phi;
+  js["reduced_pressure"] = s.reduced_pressure;
+  js["phi_j_estimate"] = std::isfinite(s.phi_j_estimate) ? nlohmann::json(s.phi_j_estimate) : nlohmann::json();
+  js["events"] = s.events;
+  js["collisions"] = s.collisions;
+  js["list_rebuilds"] = s.list_rebuilds;
+  js["rescales"] = s.rescales;
+  js["stale_predictions"] = s.stale_predictions;
+  js["events_per_second"] = s.events_per_second;
+  js["wall_seconds"] = s.wall_seconds;
+  js["contacts_per_nonrattler"] = s.contacts_per_nonrattler;
+  js["rattler_fraction"] = s.rattler_fraction;
+  js["isostatic_excess"] = s.isostatic_excess;
+  js["min_relative_gap"] = s.min_relative_gap;
+  js["q6"] = s.q6;
+  js["seed"] = seed;
+  js["termination"] = TerminationName(s.termination);
+  js["verdict"] = s.verdict;
+  js["box_m"] = state.packing.box.Lengths()[0];
+  return js;
+}
+
 void RunGenerate(GenerateArgs a) {
-  if (!a.resume.empty()) {
-    // Continue an interrupted run: the checkpoint holds the packing and the original options.
-    const State ck = ReadAnyState(a.resume);
-    if (!ck.meta.contains("options")) throw Error(a.resume + ": not a jampack generate checkpoint (no options in its header)");
-    const auto& op = ck.meta["options"];
-    a.rate = op.value("rate", a.rate);
-    a.seed = op.value("seed", a.seed) + 1;  // fresh velocities, reproducibly
-    a.phi = op.value("target_phi", 0.0);
-    a.jam = a.phi == 0.0;
-    a.jam_pressure = op.value("jam_pressure", a.jam_pressure);
-    a.gap_tol = op.value("gap_tolerance", a.gap_tol);
-    a.from = a.resume;
+  // --resume: the checkpoint holds the packing, the engine state or the finished hard-sphere
+  // stage, the original options and provenance; the run continues to the same bytes as the
+  // uninterrupted one.
+  State ck;
+  const bool resume = !a.resume.empty();
+  bool resume_soft = false;  // the checkpoint was written after the hard-sphere stage
+  if (resume) {
+    ck = ReadAnyState(a.resume);
+    const auto& m = ck.meta;
+    if (!m.contains("generate_args") || !m.contains("options") || !m.contains("provenance") ||
+        !m.contains("checkpoint") || !m["checkpoint"].is_object())
+      throw Error(a.resume + ": not a checkpoint of `jampack generate` of this version (no generate_args, options, "
+                  "provenance or checkpoint in its header)");
+    const std::string stage = m["checkpoint"].value("stage", std::string());
+    if (stage == "soft") resume_soft = true;
+    else if (stage != "hard-sphere" || !m.contains("hard_sphere_engine"))
+      throw Error(a.resume + ": checkpoint of an unknown stage '" + stage + "'");
+    if (!resume_soft && m["checkpoint"].value("events", 0LL) <= 0)
+      throw Error(a.resume + ": malformed checkpoint (no events)");
+    try {
+      a = ArgsFromCheckpoint(a, m["generate_args"]);
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(a.resume + ": malformed generate_args in the checkpoint header (" + std::string(e.what()) + ")");
+    }
     if (a.checkpoint.empty()) a.checkpoint = a.resume;
-    Log("resuming from " + a.resume);
+    Log("resuming from " + a.resume + " (" + stage + " stage" +
+        (resume_soft ? ")" : ", " + std::to_string(m["checkpoint"].value("events", 0LL)) + " events)"));
   }
   HardSphereOptions o;
   o.growth_rate = a.rate;
@@ -125,7 +204,10 @@ void RunGenerate(GenerateArgs a) {
 
   State state;
   nlohmann::json opts;
-  if (!a.from.empty()) {
+  if (resume) {
+    state = ck;
+    opts = ck.meta["options"];
+  } else if (!a.from.empty()) {
     state = ReadAnyState(a.from);
     {
       const double ratio = state.packing.MaxRadius() / state.packing.MinRadius();
@@ -168,58 +250,62 @@ void RunGenerate(GenerateArgs a) {
     Log("random gas: " + std::to_string(a.n) + " spheres (" + dist.Describe() + "), phi " +
         std::to_string(phi0) + ", box " + std::to_string(state.packing.box.Lengths()[0]) + " m");
   }
-  opts["rate"] = a.rate;
-  opts["seed"] = a.seed;
-  opts["target_phi"] = o.target_phi;
-  opts["jam_pressure"] = o.jam_pressure;
-  opts["max_events"] = a.max_events;
-  opts["max_seconds"] = a.max_seconds;
-  opts["gap_tolerance"] = a.gap_tol;
+  if (!resume) {
+    opts["rate"] = a.rate;
+    opts["seed"] = a.seed;
+    opts["target_phi"] = o.target_phi;
+    opts["jam_pressure"] = o.jam_pressure;
+    opts["max_events"] = a.max_events;
+    opts["max_seconds"] = a.max_seconds;
+    opts["gap_tolerance"] = a.gap_tol;
+  }
 
-  // Checkpoints carry the options, so that --resume can continue the run.
+  // Checkpoints carry the options and the provenance, so that --resume can continue the run.
+  const nlohmann::json provenance = resume ? ck.meta["provenance"] : Provenance();
   state.meta = nlohmann::json::object();
-  state.meta["provenance"] = Provenance();
+  state.meta["provenance"] = provenance;
   state.meta["seed"] = a.seed;
   state.meta["options"] = opts;
+  state.meta["generate_args"] = ArgsJson(a);
   GenerateReporter reporter(a.checkpoint);
-  const HardSphereSummary s = RunHardSphere(o, state, &reporter);
-  Log(s.BriefReport());
-  Log(s.verdict);
+  nlohmann::json js;
+  HardSphereSummary s;
+  if (resume_soft) {
+    // The hard-sphere stage had finished: its figures are in the checkpoint.
+    js = ck.meta.at("hard_sphere");
+    s.termination = Termination::kConverged;
+    s.phi = js.at("phi").get<double>();
+  } else {
+    if (resume) {
+      o.resume = true;
+      state.meta["hard_sphere_engine"] = ck.meta["hard_sphere_engine"];
+    }
+    s = RunHardSphere(o, state, &reporter);
+    state.meta.erase("hard_sphere_engine");
+    Log(s.BriefReport());
+    Log(s.verdict);
+    js = HardSphereJson(s, state, a.seed);
+  }
   const bool hard_failed = s.termination == Termination::kFailure;
   const bool stress_target = a.pressure > 0.0 || a.sigma_zz > 0.0;
   const bool soft = !hard_failed && (stress_target || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12)));
   CompressionSummary cs;
   if (soft) {
+    if (!a.checkpoint.empty() && !resume_soft) {
+      // The soft stage restarts from here on --resume (it is deterministic from its start).
+      State snap = state;
+      snap.meta["checkpoint"] = {{"stage", "soft"}};
+      snap.meta["hard_sphere"] = WithoutTimings(js);
+      reporter.OnCheckpoint(snap);
+    }
     if (!stress_target) Log("hard spheres jammed below the target phi: continuing as soft spheres");
     cs = RunSoftTarget(a.soft, stress_target ? 0.0 : a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
     opts["soft"] = a.soft.ToJson();
     Log(cs.BriefReport());
   }
 
-  nlohmann::json js;
-  js["n"] = state.packing.size();
-  js["phi"] = s.phi;
-  js["reduced_pressure"] = s.reduced_pressure;
-  js["phi_j_estimate"] = std::isfinite(s.phi_j_estimate) ? nlohmann::json(s.phi_j_estimate) : nlohmann::json();
-  js["events"] = s.events;
-  js["collisions"] = s.collisions;
-  js["list_rebuilds"] = s.list_rebuilds;
-  js["rescales"] = s.rescales;
-  js["stale_predictions"] = s.stale_predictions;
-  js["events_per_second"] = s.events_per_second;
-  js["wall_seconds"] = s.wall_seconds;
-  js["contacts_per_nonrattler"] = s.contacts_per_nonrattler;
-  js["rattler_fraction"] = s.rattler_fraction;
-  js["isostatic_excess"] = s.isostatic_excess;
-  js["min_relative_gap"] = s.min_relative_gap;
-  js["q6"] = s.q6;
-  js["seed"] = a.seed;
-  js["termination"] = TerminationName(s.termination);
-  js["verdict"] = s.verdict;
-  js["box_m"] = state.packing.box.Lengths()[0];
-
   state.meta = nlohmann::json::object();
-  state.meta["provenance"] = Provenance();
+  state.meta["provenance"] = provenance;
   state.meta["seed"] = a.seed;
   state.meta["options"] = opts;
   state.meta["hard_sphere"] = WithoutTimings(js);
@@ -280,7 +366,12 @@ void ValidateGenerateArgs(const GenerateArgs& a, const CLI::Option* n_opt) {
     throw Error(buf);
   }
   if (!a.output.empty()) CheckOutputFile("-o", a.output);
-  if (!a.checkpoint.empty()) CheckOutputFile("--checkpoint", a.checkpoint);
+  if (!a.checkpoint.empty()) {
+    if (FormatFromPath(a.checkpoint) != FileFormat::kNative)
+      throw Error("--checkpoint " + a.checkpoint + ": must be a .jpk file (the native format keeps every bit, "
+                  "which a bit-exact --resume needs)");
+    CheckOutputFile("--checkpoint", a.checkpoint);
+  }
 }
 
 }  // namespace
@@ -313,9 +404,9 @@ void AddGenerateCommand(CLI::App& app) {
   auto* p_opt = c->add_option("--pressure", args->pressure, "After the hard-sphere stage, compress the soft (Hertz) packing to this isotropic pressure [Pa]");
   auto* szz_opt = c->add_option("--sigma-zz", args->sigma_zz, "After the hard-sphere stage, compress the soft packing uniaxially (box height only) to this sigma_zz [Pa]");
   args->soft.AddTo(c);
-  c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot to this file during the run (atomic)");
+  c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot (.jpk) to this file during the run (atomic; also when the soft stage starts)");
   c->add_option("--checkpoint-every", args->checkpoint_every, "Seconds between checkpoints (default 300)");
-  c->add_option("--resume", args->resume, "Continue an interrupted run from its checkpoint file (options are read from it)");
+  c->add_option("--resume", args->resume, "Continue an interrupted run from its checkpoint file (options are read from it; the output is the uninterrupted run's, bit for bit)");
   c->callback([args, n_opt, phi, p_opt, szz_opt] {
     // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
     RequirePositiveIfGiven(phi, args->phi, "");

@@ -128,6 +128,21 @@ nlohmann::json SoftArgs::ToJson() const {
           {"pressure_tolerance", pressure_tolerance}, {"force_threads", force_threads}};
 }
 
+SoftArgs SoftArgs::FromJson(const nlohmann::json& j) {
+  SoftArgs a;
+  a.law = j.at("law").get<std::string>();
+  a.shear_modulus = j.at("shear_modulus_pa").get<double>();
+  a.poisson = j.at("poisson").get<double>();
+  a.epsilon = j.at("epsilon_j").get<double>();
+  a.minimizer = j.at("minimizer").get<std::string>();
+  a.force_tolerance = j.at("force_tolerance").get<double>();
+  a.max_step = j.at("max_step").get<double>();
+  a.max_strain_step = j.at("max_strain_step").get<double>();
+  a.pressure_tolerance = j.at("pressure_tolerance").get<double>();
+  a.force_threads = j.at("force_threads").get<int>();
+  return a;
+}
+
 CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
                                  State& state, Reporter* reporter, nlohmann::json& opts) {
   if (sigma_zz > 0.0) {

@@ -27,6 +27,7 @@ struct SoftArgs {
   ContactLaw Law() const;                 // validated
   MinimizerOptions Minimizer() const;     // validated
   nlohmann::json ToJson() const;  // (force_threads included: provenance, not a result-deciding option)
+  static SoftArgs FromJson(const nlohmann::json& j);  // inverse of ToJson (nlohmann exceptions if malformed)
 };
 
 // Runs the soft stage on `state` with the options in `soft` to the one target that is > 0: an

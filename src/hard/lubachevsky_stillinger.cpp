@@ -238,10 +238,19 @@ class Simulation {
       sum.message = "already at or above the target phi";
       return Finish(sum, wall());
     }
-    BuildGrid(has_target ? o_.target_phi : std::max(0.70, sum.phi_initial + 0.02));
-    Resync();
-    ResetWindow();
     double window_start_collisions = 0;
+    if (resume_) {
+      // The saved engine state is the one right before a global Resync() (the checkpoint is
+      // taken at a global synchronisation), so continuing with the same Resync() repeats the
+      // uninterrupted run bit for bit.
+      Restore(*resume_, &sum, &window_start_collisions);
+      BuildGrid(grid_phi_);
+      Resync();
+    } else {
+      BuildGrid(has_target ? o_.target_phi : std::max(0.70, sum.phi_initial + 0.02));
+      Resync();
+      ResetWindow();
+    }
     for (;;) {
       const int i = heap_.Top();
       const Event e = ev_[i];
@@ -324,6 +333,17 @@ class Simulation {
           RescaleVelocities();
           ++rescales_;
         }
+        // Checkpoints are taken only here, between a synchronisation and the Resync() that every
+        // run does at this point, so a resumed run continues exactly as an uninterrupted one.
+        if (reporter && o_.checkpoint_seconds > 0.0 && wall() - last_checkpoint_ >= o_.checkpoint_seconds) {
+          last_checkpoint_ = wall();
+          State snap = *input_;
+          Snapshot(snap);
+          snap.meta["checkpoint"] = {{"stage", "hard-sphere"}, {"phi", PhiNow()}, {"events", events_},
+                                     {"reduced_pressure", last_pressure_}};
+          snap.meta["hard_sphere_engine"] = EngineState(sum, window_start_collisions);
+          reporter->OnCheckpoint(snap);
+        }
         Resync();
       }
       if (o_.max_events > 0 && events_ >= o_.max_events) {
@@ -373,13 +393,6 @@ class Simulation {
           sum.message = "jammed: reduced pressure above the threshold";
           break;
         }
-        if (reporter && o_.checkpoint_seconds > 0.0 && w - last_checkpoint_ >= o_.checkpoint_seconds) {
-          last_checkpoint_ = w;
-          State snap = *input_;
-          Snapshot(snap);
-          snap.meta["checkpoint"] = {{"phi", PhiNow()}, {"events", events_}, {"reduced_pressure", ps.pressure}};
-          reporter->OnCheckpoint(snap);
-        }
         if (o_.max_wall_seconds > 0.0 && w >= o_.max_wall_seconds) {
           sum.termination = Termination::kWallBudget;
           sum.message = "reached the wall-clock budget";
@@ -403,6 +416,110 @@ class Simulation {
     state.velocity.clear();  // thermal velocities have no SI scale; a restart draws new ones
     state.contacts.clear();
   }
+  // The whole dynamic state at a global synchronisation (all particles at t = 0, in slot
+  // order), with the run's counters, pressure windows and history: what Restore() needs to
+  // continue bit for bit. Doubles are JSON numbers, which nlohmann writes in their shortest
+  // round-trip form and reads back exactly.
+  nlohmann::json EngineState(const HardSphereSummary& sum, double window_start_collisions) const {
+    nlohmann::json j;
+    j["format"] = kEngineFormat;
+    j["n"] = n_;
+    j["options"] = OptionsKey();
+    std::vector<double> x(3 * std::size_t(n_)), v(3 * std::size_t(n_));
+    for (int i = 0; i < n_; ++i)
+      for (int k = 0; k < 3; ++k) {
+        x[3 * std::size_t(i) + k] = p_[i].x[k];
+        v[3 * std::size_t(i) + k] = p_[i].v[k];
+      }
+    j["x"] = x;
+    j["v"] = v;
+    j["id"] = id_;
+    j["count"] = count_;
+    j["L"] = {L_[0], L_[1], L_[2]};
+    j["scalars"] = {scale_, mean_r_si_, phi_coef_, a_max_, s0_, t_, t_base_, gamma_, grid_phi_, ke_,
+                    ke_target_, window_t0_, ke_integral_, virial_, run_virial_, run_ke_integral_,
+                    run_time_, last_pressure_, window_start_collisions, sum.phi_initial};
+    j["counters"] = {events_, collisions_, list_rebuilds_, rescales_, stale_, sorted_at_collisions_,
+                     sum.grid_rebuilds};
+    nlohmann::json h = nlohmann::json::array();
+    for (const PressureSample& ps : sum.history) h.push_back({ps.time, ps.phi, ps.pressure, ps.events});
+    j["history"] = h;
+    return j;
+  }
+  void Restore(const nlohmann::json& j, HardSphereSummary* sum, double* window_start_collisions) {
+    auto bad = [](const std::string& why) {
+      throw Error("hard-sphere checkpoint: " + why + " (not a checkpoint of this version, or damaged)");
+    };
+    try {
+      if (!j.is_object() || j.value("format", std::string()) != kEngineFormat) bad("unknown engine format");
+      if (j.at("n").get<int>() != n_) bad("particle count differs from the state's");
+      if (j.at("options") != OptionsKey())
+        bad("written with other hard-sphere options (" + j.at("options").dump() + ", now " + OptionsKey().dump() + ")");
+      const auto x = j.at("x").get<std::vector<double>>(), v = j.at("v").get<std::vector<double>>();
+      const auto id = j.at("id").get<std::vector<int>>();
+      const auto count = j.at("count").get<std::vector<std::uint32_t>>();
+      const auto L = j.at("L").get<std::vector<double>>();
+      const auto sc = j.at("scalars").get<std::vector<double>>();
+      const auto ct = j.at("counters").get<std::vector<std::int64_t>>();
+      const std::size_t n = std::size_t(n_);
+      if (x.size() != 3 * n || v.size() != 3 * n || id.size() != n || count.size() != n || L.size() != 3 ||
+          sc.size() != 20 || ct.size() != 7)
+        bad("arrays of the wrong length");
+      std::vector<char> seen(n, 0);
+      for (int i : id) {
+        if (i < 0 || std::size_t(i) >= n || seen[i]) bad("particle order is not a permutation");
+        seen[i] = 1;
+      }
+      for (double d : x) if (!std::isfinite(d)) bad("non-finite position");
+      for (double d : v) if (!std::isfinite(d)) bad("non-finite velocity");
+      for (double d : sc) if (!std::isfinite(d)) bad("non-finite scalar");
+      for (int k = 0; k < 3; ++k) {
+        L_[k] = L[k];
+        halfL_[k] = 0.5 * L_[k];
+      }
+      scale_ = sc[0], mean_r_si_ = sc[1], phi_coef_ = sc[2], a_max_ = sc[3], s0_ = sc[4], t_ = sc[5];
+      t_base_ = sc[6], gamma_ = sc[7], grid_phi_ = sc[8], ke_ = sc[9], ke_target_ = sc[10];
+      window_t0_ = sc[11], ke_integral_ = sc[12], virial_ = sc[13], run_virial_ = sc[14];
+      run_ke_integral_ = sc[15], run_time_ = sc[16], last_pressure_ = sc[17];
+      *window_start_collisions = sc[18];
+      sum->phi_initial = sc[19];
+      events_ = ct[0], collisions_ = ct[1], list_rebuilds_ = ct[2], rescales_ = ct[3], stale_ = ct[4];
+      sorted_at_collisions_ = ct[5];
+      sum->grid_rebuilds = ct[6];
+      id_ = id;
+      count_ = count;
+      const Packing& p = input_->packing;
+      for (std::size_t i = 0; i < n; ++i) {
+        Particle& q = p_[i];
+        for (int k = 0; k < 3; ++k) {
+          q.x[k] = x[3 * i + k];
+          q.v[k] = v[3 * i + k];
+        }
+        q.t = t_;
+        q.a = p.radius[id_[i]] / mean_r_si_;
+      }
+      sum->history.clear();
+      for (const auto& h : j.at("history")) {
+        PressureSample ps;
+        ps.time = h.at(0).get<double>();
+        ps.phi = h.at(1).get<double>();
+        ps.pressure = h.at(2).get<double>();
+        ps.events = h.at(3).get<std::int64_t>();
+        sum->history.push_back(ps);
+      }
+    } catch (const nlohmann::json::exception& e) {
+      bad(std::string("malformed engine state: ") + e.what());
+    }
+  }
+  // The options a checkpoint must have been written with (those that shape the trajectory).
+  nlohmann::json OptionsKey() const {
+    return {{"growth_rate", o_.growth_rate}, {"target_phi", o_.target_phi}, {"jam_pressure", o_.jam_pressure},
+            {"rescale_tolerance", o_.rescale_tolerance}, {"window", o_.window_collisions_per_particle},
+            {"slowdown", {o_.slowdown_pressure, o_.slowdown_exponent, o_.slowdown_floor, o_.slowdown_end_pressure}},
+            {"max_time", o_.max_time}, {"seed", o_.seed}};
+  }
+  void ResumeFrom(const nlohmann::json* engine) { resume_ = engine; }
+
   // Writes the final configuration back (SI) into the state.
   void Store(State& state) {
     Synchronise();
@@ -476,6 +593,7 @@ class Simulation {
 
   // --- cells ------------------------------------------------------------------------------
   void BuildGrid(double phi_grid) {
+    grid_phi_ = phi_grid;
     // Cells at least one maximum diameter wide at phi_grid; an axis with fewer than 3 such
     // cells uses one cell and the minimum image instead.
     const double s_grid = std::cbrt(phi_grid / phi_coef_);
@@ -828,6 +946,9 @@ class Simulation {
   int nc_[3] = {1, 1, 1};
   double scale_ = 1.0, mean_r_si_ = 1.0, phi_coef_ = 0.0, a_max_ = 1.0;
   double s0_ = 0.0, t_ = 0.0, t_base_ = 0.0, grid_limit_s_ = kInf;
+  double grid_phi_ = 0.0;                  // argument of the last BuildGrid
+  const nlohmann::json* resume_ = nullptr; // engine state to continue from (Restore), or none
+  static constexpr const char* kEngineFormat = "jampack-ls-engine-1";
   static constexpr double kResortCollisionsPerParticle = 20.0;
   // Bounding spheres are (1 + kShell) times the particle (Donev et al.'s neighbour-list shell).
   static constexpr double kShell = 0.2;
@@ -885,6 +1006,12 @@ HardSphereSummary RunHardSphere(const HardSphereOptions& options, State& state, 
     throw Error("target phi must be below 0.7405 (the densest packing of equal spheres)");
   (void)phi0;
   Simulation sim(options, state);
+  if (options.resume) {
+    if (!state.meta.is_object() || !state.meta.contains("hard_sphere_engine"))
+      throw Error("hard-sphere resume: the state holds no engine state (meta.hard_sphere_engine); "
+                  "it is not a hard-sphere checkpoint");
+    sim.ResumeFrom(&state.meta["hard_sphere_engine"]);
+  }
   HardSphereSummary sum = sim.Run(reporter);
   sim.Store(state);
 

@@ -1,10 +1,12 @@
 // System-level invariants of the Lubachevsky-Stillinger stage (hard/lubachevsky_stillinger.h):
 // no overlaps, momentum and energy conservation at zero growth, reproducibility, exact target
-// phi, option validation and input errors, and the random-gas initial condition.
+// phi, option validation and input errors, the random-gas initial condition, and checkpoints:
+// taking them changes nothing, and a run resumed from one ends in the same bits.
 #include "jampack/hard/lubachevsky_stillinger.h"
 
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
+#include "jampack/core/reporter.h"
 #include "jampack/core/size_distribution.h"
 
 #include <gtest/gtest.h>
@@ -341,6 +343,65 @@ TEST(RandomGas, RejectsBadInput) {
   EXPECT_THROW(MakeRandomGas(std::vector<double>(10, kR), 0.31, 1), Error);
   EXPECT_THROW(MakeRandomGas({kR, -kR, kR}, 0.2, 1), Error);
   EXPECT_THROW(MakeRandomGas({kR, std::nan(""), kR}, 0.2, 1), Error);
+}
+
+// Keeps every checkpoint snapshot the stage offers.
+class KeepCheckpoints : public Reporter {
+ public:
+  void OnCheckpoint(const State& snapshot) override { snapshots.push_back(snapshot); }
+  std::vector<State> snapshots;
+};
+
+TEST(HardSphere, ResumedFromACheckpointEndsInTheSameBits) {
+  HardSphereOptions o;  // to jamming (reduced pressure 1e12)
+  o.growth_rate = 0.03;
+  o.seed = 3;
+  const State gas = MonoGas(300, 0.2, 3);
+  State plain = gas;
+  const HardSphereSummary ref = RunHardSphere(o, plain);
+  ASSERT_EQ(ref.termination, Termination::kConverged) << ref.message;
+
+  HardSphereOptions ck = o;
+  ck.checkpoint_seconds = 1e-12;  // one at every global synchronisation
+  KeepCheckpoints keep;
+  State with = gas;
+  const HardSphereSummary s = RunHardSphere(ck, with, &keep);
+  ASSERT_GE(keep.snapshots.size(), 3u);
+  // Taking checkpoints does not change the run.
+  EXPECT_EQ(s.events, ref.events);
+  EXPECT_EQ(with.packing.position, plain.packing.position);
+
+  for (std::size_t k : {std::size_t(0), keep.snapshots.size() / 2, keep.snapshots.size() - 1}) {
+    State r = keep.snapshots[k];
+    ASSERT_TRUE(r.meta.contains("hard_sphere_engine"));
+    HardSphereOptions ro = o;
+    ro.resume = true;
+    const HardSphereSummary rs = RunHardSphere(ro, r);
+    ASSERT_EQ(rs.termination, Termination::kConverged) << rs.message;
+    EXPECT_EQ(r.packing.position, plain.packing.position) << "resumed from checkpoint " << k;
+    EXPECT_EQ(r.packing.box.Lengths(), plain.packing.box.Lengths());
+    EXPECT_EQ(rs.events, ref.events);
+    EXPECT_EQ(rs.collisions, ref.collisions);
+    EXPECT_EQ(rs.rescales, ref.rescales);
+    EXPECT_EQ(rs.reduced_pressure, ref.reduced_pressure);
+    EXPECT_EQ(rs.history.size(), ref.history.size());
+    EXPECT_EQ(rs.phi_initial, ref.phi_initial);
+    EXPECT_EQ(rs.contacts_nonrattler, ref.contacts_nonrattler);
+  }
+
+  // A resume needs the engine state, written with the same options.
+  State no_engine = gas;
+  HardSphereOptions ro = o;
+  ro.resume = true;
+  EXPECT_THROW(RunHardSphere(ro, no_engine), Error);
+  State other = keep.snapshots[0];
+  ro.growth_rate = 0.02;
+  try {
+    RunHardSphere(ro, other);
+    ADD_FAILURE() << "a checkpoint of another growth rate was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("other hard-sphere options"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

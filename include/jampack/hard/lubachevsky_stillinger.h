@@ -59,9 +59,16 @@ struct HardSphereOptions {
   double fit_max_pressure = 1e9;
   // Contact network at the end: relative gap below which two spheres touch.
   double contact_gap_tolerance = 1e-9;
-  // Wall-clock interval between Reporter::OnCheckpoint snapshots [s] (0 = none). A snapshot
-  // holds the packing at that moment (SI, as on output); restarting from it draws new velocities.
+  // Wall-clock interval between Reporter::OnCheckpoint snapshots [s] (0 = none). A snapshot is
+  // taken at the first global synchronisation after the interval (every 20 collisions per
+  // particle) and holds the packing at that moment (SI, as on output) plus, in
+  // meta["hard_sphere_engine"], the engine's whole state (reduced positions and velocities,
+  // particle order, counters, pressure windows and history).
   double checkpoint_seconds = 0.0;
+  // Continue from such a snapshot (given as the state): the run then ends in the same bytes as
+  // the uninterrupted run with the same options (Error if the state holds no engine state or it
+  // was written with other trajectory-shaping options).
+  bool resume = false;
   // Seed for the initial Maxwell-Boltzmann velocities.
   std::uint64_t seed = 1;
 

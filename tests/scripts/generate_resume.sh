@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# `jampack generate --checkpoint` killed (SIGKILL) and continued with `--resume` ends in the same
+# bytes as the uninterrupted run with the same command line, whichever stage the kill hit:
+#  - during the hard-sphere stage (the checkpoint holds the event-driven engine's whole state at
+#    a global synchronisation, which every run does at the same point);
+#  - during the soft stage (the checkpoint written when it starts: it is deterministic from there);
+# and a resume refuses what it cannot continue: a file without a checkpoint header, a checkpoint
+# with a damaged engine state, a --checkpoint path that is not .jpk.
+# Usage: generate_resume.sh <jampack binary> <scratch dir>
+set -uo pipefail
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
+
+# The same command line in three directories, so that the provenance (it records the command)
+# is the same too.
+ARGS=(generate --n 2000 --seed 5 --pressure 1e5 --checkpoint ck.jpk --checkpoint-every 0.2 -o out.jpk)
+mkdir -p ref hs soft
+(cd ref && "$JAMPACK" -q "${ARGS[@]}") || fail "uninterrupted run exited $?"
+
+# wait_for DIR PATTERN: until the checkpoint in DIR has PATTERN in its header (at most 60 s).
+wait_for() {
+  for _ in $(seq 600); do
+    [ -s "$1/ck.jpk" ] && head -n 2 "$1/ck.jpk" | grep -q "$2" && return 0
+    sleep 0.1
+  done
+  return 1
+}
+
+for stage in hs soft; do
+  pattern='"stage":"hard-sphere"'
+  [ $stage = soft ] && pattern='"stage":"soft"'
+  (cd $stage && exec "$JAMPACK" -q "${ARGS[@]}") &
+  pid=$!
+  if wait_for $stage "$pattern"; then
+    kill -9 $pid 2> /dev/null
+    wait $pid 2> /dev/null
+    [ ! -e $stage/out.jpk ] || fail "$stage: the killed run wrote its output before the kill (kill came too late)"
+    cp $stage/ck.jpk $stage-checkpoint.jpk  # the resumed run goes on writing ck.jpk
+    (cd $stage && "$JAMPACK" -q generate --resume ck.jpk -o out.jpk) || fail "$stage: resume exited $?"
+    cmp -s ref/out.jpk $stage/out.jpk || fail "$stage: the resumed run's output differs from the uninterrupted run's"
+  else
+    kill -9 $pid 2> /dev/null
+    fail "$stage: no checkpoint of that stage appeared within 60 s"
+  fi
+done
+
+# Refusals: one error line, nothing written.
+"$JAMPACK" -q generate --n 100 --seed 1 -o plain.jpk || fail "plain run exited $?"
+expect_failure resume_plain r1.jpk "not a checkpoint" -q generate --resume plain.jpk -o r1.jpk
+if [ -s hs-checkpoint.jpk ]; then
+  # Drop one particle's velocity triple from the engine state: the lengths no longer match.
+  $PY - hs-checkpoint.jpk damaged.jpk <<'PY' || fail "could not damage the checkpoint"
+import json, sys
+lines = open(sys.argv[1]).read().split("\n")
+meta = json.loads(lines[1][5:])
+meta["hard_sphere_engine"]["v"] = meta["hard_sphere_engine"]["v"][3:]
+lines[1] = "meta " + json.dumps(meta)
+open(sys.argv[2], "w").write("\n".join(lines))
+PY
+  expect_failure resume_damaged r2.jpk "hard-sphere checkpoint" -q generate --resume damaged.jpk -o r2.jpk
+fi
+expect_failure checkpoint_not_jpk r3.jpk ".jpk" generate --n 100 --checkpoint ck.xyz -o r3.jpk
+finish
