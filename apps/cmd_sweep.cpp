@@ -12,7 +12,8 @@
 //                    first step from which every later step has G above round-off
 // Ensembles (--seeds with more than one seed) add DIR/ensemble.json and DIR/ensemble.csv with
 // the per-seed phi_c, beta and theta and their means and standard errors. --resume reuses every
-// seed whose sweep.json exists with the same options.
+// seed whose sweep.json exists with the same options and whose files all read back whole; a
+// seed run with other options is refused unless --overwrite.
 #include "commands.h"
 #include "common.h"
 #include "jampack/analysis/statistics.h"
@@ -23,6 +24,7 @@
 #include "jampack/hard/lubachevsky_stillinger.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
+#include "jampack/io/state_file.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/sweep.h"
 #include "jampack/stiffness/moduli.h"
@@ -63,6 +65,7 @@ struct SweepArgs {
   bool no_states = false;
   bool moduli = false;
   bool resume = false;
+  bool overwrite = false;
   bool json = false;
 };
 
@@ -388,6 +391,74 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   return out;
 }
 
+// --resume: whether the finished packing in `dir` (its sweep.json already parsed into `prev`,
+// with the same options) can be reused as it is. Every file the run wrote must be there and
+// whole: each state parses and records the same options, sweep.csv has one line per row, and
+// moduli.csv is there when asked for. *why says what is missing or broken otherwise.
+bool ReusableSeed(const SweepArgs& a, const nlohmann::json& options, const nlohmann::json& prev,
+                  const fs::path& dir, std::string* why) {
+  if (prev.value("termination", "") != "converged") {
+    *why = "its sweep did not finish";
+    return false;
+  }
+  if (!prev.contains("rows") || !prev["rows"].is_array()) {
+    *why = "sweep.json has no rows";
+    return false;
+  }
+  const std::size_t rows = prev["rows"].size();
+  std::vector<std::string> states;
+  if (a.input.empty()) states.push_back("start.jpk");
+  if (!a.no_locate) states.push_back("jammed.jpk");
+  if (!a.no_states)
+    for (std::size_t k = 0; k < rows; ++k) states.push_back(StepName(k));
+  for (const std::string& f : states) {
+    try {
+      const State st = ReadStateFile((dir / f).string());
+      if (!st.meta.contains("options") || ResumeKey(st.meta["options"]) != ResumeKey(options)) {
+        *why = f + " records other options";
+        return false;
+      }
+    } catch (const std::exception& e) {
+      *why = e.what();
+      return false;
+    }
+  }
+  std::vector<std::string> tables = {"sweep.csv"};
+  if (a.moduli) tables.push_back("moduli.csv");
+  for (const std::string& f : tables) {
+    std::ifstream in(dir / f);
+    if (!in) {
+      *why = (dir / f).string() + " is missing";
+      return false;
+    }
+    std::size_t data = 0;
+    bool header = false;
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      if (!header) header = true;
+      else ++data;
+    }
+    const bool complete = f == "sweep.csv" ? data == rows : data > 0;
+    if (!complete) {
+      *why = (dir / f).string() + " is incomplete (" + std::to_string(data) + " data lines for " +
+             std::to_string(rows) + " rows)";
+      return false;
+    }
+  }
+  return true;
+}
+
+// The first top-level option whose value differs between two option sets, as "key: A -> B".
+std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now) {
+  for (auto it = now.begin(); it != now.end(); ++it)
+    if (!was.contains(it.key()) || was[it.key()] != it.value())
+      return it.key() + ": " + (was.contains(it.key()) ? was[it.key()].dump() : "(unset)") + " -> " + it.value().dump();
+  for (auto it = was.begin(); it != was.end(); ++it)
+    if (!now.contains(it.key())) return it.key() + ": " + it.value().dump() + " -> (unset)";
+  return "(none)";
+}
+
 double Number(const nlohmann::json& j, const char* key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
 }
@@ -432,23 +503,50 @@ void RunSweepCommand(const SweepArgs& a) {
   const fs::path root(a.output);
   fs::create_directories(root);
 
+  // --resume: a finished packing's directory with other options is refused (before any work)
+  // unless --overwrite; then it is recomputed.
+  auto seed_dir = [&](std::uint64_t seed) {
+    char name[32];
+    std::snprintf(name, sizeof name, "seed-%04llu", static_cast<unsigned long long>(seed));
+    return a.input.empty() ? root / name : root;
+  };
+  std::vector<nlohmann::json> previous(seeds.size());
+  if (a.resume)
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      const fs::path f = seed_dir(seeds[k]) / "sweep.json";
+      if (!fs::exists(f)) continue;
+      std::ifstream in(f);
+      previous[k] = nlohmann::json::parse(in, nullptr, false);
+      if (previous[k].is_discarded() || !previous[k].is_object()) {
+        Log(f.string() + ": unreadable, its packing is redone");
+        previous[k] = nlohmann::json();
+        continue;
+      }
+      const nlohmann::json was = ResumeKey(previous[k].value("options", nlohmann::json::object()));
+      if (was != ResumeKey(options)) {
+        if (!a.overwrite)
+          throw Error(f.string() + " was run with other options (" + FirstDifference(was, ResumeKey(options)) +
+                      "); use another -o directory, the same options, or --overwrite to recompute it");
+        Log(f.string() + ": other options (" + FirstDifference(was, ResumeKey(options)) + "), recomputed (--overwrite)");
+        previous[k] = nlohmann::json();
+      }
+    }
+
   std::vector<nlohmann::json> results(seeds.size());
   std::vector<std::string> errors(seeds.size());
   const int threads = ThreadsFor(seeds.size(), a.threads);
   if (seeds.size() > 1) Log("ensemble of " + std::to_string(seeds.size()) + " packings on " + std::to_string(threads) + " threads");
   ParallelFor(seeds.size(), threads, [&](std::size_t k) {
-    char name[32];
-    std::snprintf(name, sizeof name, "seed-%04llu", static_cast<unsigned long long>(seeds[k]));
-    const fs::path dir = a.input.empty() ? root / name : root;
-    if (a.resume && fs::exists(dir / "sweep.json")) {
-      std::ifstream in(dir / "sweep.json");
-      nlohmann::json prev = nlohmann::json::parse(in, nullptr, false);
-      if (!prev.is_discarded() && ResumeKey(prev.value("options", nlohmann::json())) == ResumeKey(options) &&
-          prev.value("termination", "") == "converged") {
-        Log("seed " + std::to_string(seeds[k]) + ": reusing " + (dir / "sweep.json").string());
-        results[k] = prev;
+    const fs::path dir = seed_dir(seeds[k]);
+    if (!previous[k].is_null()) {
+      std::string why;
+      if (ReusableSeed(a, options, previous[k], dir, &why)) {
+        Log("seed " + std::to_string(seeds[k]) + ": reusing " + (dir / "sweep.json").string() +
+            " (every file checked)");
+        results[k] = previous[k];
         return;
       }
+      Log("seed " + std::to_string(seeds[k]) + ": redoing it: " + why);
     }
     try {
       results[k] = RunOne(a, options, input.get(), seeds[k], dir, seeds.size() > 1);
@@ -551,7 +649,8 @@ void AddSweepCommand(CLI::App& app) {
   c->add_option("-o,--output", args->output, "Output directory (created)")->required();
   c->add_flag("--no-states", args->no_states, "Do not write the state of every step");
   c->add_flag("--moduli", args->moduli, "Elastic moduli (stiffness matrix, CHOLMOD) at every step: moduli.csv, and the rigidity onset in sweep.json");
-  c->add_flag("--resume", args->resume, "Reuse the finished packings already in the output directory (same options)");
+  c->add_flag("--resume", args->resume, "Reuse the finished packings already in the output directory (same options; every file is checked, and a missing or broken one makes its packing run again)");
+  c->add_flag("--overwrite", args->overwrite, "With --resume: recompute packings that were run with other options (otherwise refused)");
   c->add_flag("--json", args->json, "Print the JSON summary (one packing's sweep.json without rows, or ensemble.json) on stdout");
   c->callback([args] { RunSweepCommand(*args); });
 }

@@ -7,7 +7,9 @@
 #    std / sqrt(n);
 #  - the result does not depend on the thread count: --threads 1 and --threads 2 give
 #    byte-identical CSV and state files;
-#  - --resume reuses finished seeds (no new files, same ensemble numbers);
+#  - --resume reuses finished seeds (no new files, same ensemble numbers), checks every file it
+#    reuses (a truncated or deleted state makes its seed run again, to the same bytes), and
+#    refuses a directory run with other options;
 #  - --moduli writes K, G per step within the affine bounds and the onset of shear rigidity;
 #  - `compress --phi-c` locates the jamming point of a state and reports it in its JSON;
 #  - bad input fails with one error line, a non-zero exit and no output directory.
@@ -66,6 +68,24 @@ sleep 1
 "$JAMPACK" sweep "${common[@]}" --resume -o t2 > /dev/null 2> resume.err || fail "sweep --resume exited $?"
 grep -q 'reusing' resume.err || fail "--resume did not reuse the finished seeds"
 [ "$(stat -c %Y t2/seed-0003/sweep.csv)" = "$before" ] || fail "--resume rewrote a finished seed"
+
+# --resume checks every file it reuses: a truncated step state and a deleted jammed state make
+# their packings run again (to the same bytes), the intact seed is reused.
+cp t2/seed-0003/step-02.jpk step-02.orig
+cp t2/seed-0004/jammed.jpk jammed.orig
+head -c 300 step-02.orig > t2/seed-0003/step-02.jpk
+rm t2/seed-0004/jammed.jpk
+"$JAMPACK" sweep "${common[@]}" --resume -o t2 > /dev/null 2> resume2.err || fail "sweep --resume (broken files) exited $?"
+grep -q 'seed 3: redoing it: .*step-02.jpk' resume2.err || fail "--resume did not redo seed 3 (truncated step-02.jpk): $(grep seed resume2.err)"
+grep -q 'seed 4: redoing it: .*jammed.jpk' resume2.err || fail "--resume did not redo seed 4 (deleted jammed.jpk): $(grep seed resume2.err)"
+for pair in "step-02.orig t2/seed-0003/step-02.jpk" "jammed.orig t2/seed-0004/jammed.jpk"; do
+  set -- $pair
+  cmp -s <(sed 2d "$1") <(sed 2d "$2") || fail "--resume: $2 was not rewritten to the same state"
+done
+# A resume with other options is refused (nothing touched) unless --overwrite.
+before=$(stat -c %Y t2/seed-0003/sweep.json)
+expect_failure resume_other_options - "other options" -q sweep "${common[@]}" --phi-tol 2e-6 --resume -o t2
+[ "$(stat -c %Y t2/seed-0003/sweep.json)" = "$before" ] || fail "a refused --resume touched sweep.json"
 
 # compress --phi-c on one of the states
 "$JAMPACK" -q compress t2/seed-0003/start.jpk --phi-c -o pc.jpk --json > pc.json || fail "compress --phi-c exited $?"
