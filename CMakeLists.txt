@@ -13,6 +13,19 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 option(JAMPACK_BUILD_TESTS "Build the test suite" ON)
 option(JAMPACK_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer build (scripts/sanitize.sh): every target
+# instrumented, any finding fatal, and -Werror for the project's own code.
+option(JAMPACK_SANITIZE "Build with -fsanitize=address,undefined and -Werror" OFF)
+if(JAMPACK_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  set(JAMPACK_WERROR -Werror)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    # With clang the same instrumented build also gives the libFuzzer targets (tests/fuzz).
+    add_compile_options(-fsanitize=fuzzer-no-link)
+    set(JAMPACK_FUZZ ON)
+  endif()
+endif()
 
 # --- dependencies (all from Debian packages; see scripts/setup.sh) ---
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -38,27 +51,32 @@ file(GLOB_RECURSE JAMPACK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 add_library(jampack_lib ${JAMPACK_SOURCES})
 # The DEM and soft force loops: -O3 and no errno from sqrt (neither changes a result: no FP reassociation
 # or contraction; sqrt of a negative number is still NaN).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/dem/dem.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/force_field.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/minimizer.cpp
-  PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
+if(NOT JAMPACK_SANITIZE)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/dem/dem.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/force_field.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/minimizer.cpp
+    PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
+endif()
 set_target_properties(jampack_lib PROPERTIES OUTPUT_NAME jampack)
 target_include_directories(jampack_lib PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(jampack_lib PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE NLopt::nlopt CHOLMOD::CHOLMOD PkgConfig::FFTW3 Threads::Threads)
-target_compile_options(jampack_lib PRIVATE -Wall -Wextra)
+target_compile_options(jampack_lib PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 
 # --- the command-line tool: apps/*.cpp ---
 file(GLOB JAMPACK_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(jampack ${JAMPACK_APP_SOURCES})
 target_link_libraries(jampack PRIVATE jampack_lib CLI11::CLI11)
-target_compile_options(jampack PRIVATE -Wall -Wextra)
+target_compile_options(jampack PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 # `jampack report` runs scripts/report.py from the source tree (or $JAMPACK_SCRIPTS).
 target_compile_definitions(jampack PRIVATE JAMPACK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(JAMPACK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(JAMPACK_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(JAMPACK_BUILD_BENCH)
   find_package(benchmark QUIET)

@@ -102,32 +102,6 @@ class GenerateReporter : public LogReporter {
   std::string path_;
 };
 
-std::vector<double> ReadRadiiFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error("cannot open radii file " + path);
-  std::vector<double> r;
-  std::string line;
-  for (int ln = 1; std::getline(in, line); ++ln) {
-    const auto hash = line.find('#');
-    if (hash != std::string::npos) line.resize(hash);
-    std::istringstream ss(line);
-    std::string tok;
-    if (!(ss >> tok)) continue;
-    char* end = nullptr;
-    const double v = std::strtod(tok.c_str(), &end);
-    if (end == tok.c_str() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
-      throw Error(path + ":" + std::to_string(ln) + ": radius '" + tok + "' must be a finite number > 0 [m]");
-    if (!(v >= limits::kMinRadius && v <= limits::kMaxRadius)) {
-      char buf[96];
-      std::snprintf(buf, sizeof buf, "' is outside the accepted range [%g, %g] m", limits::kMinRadius, limits::kMaxRadius);
-      throw Error(path + ":" + std::to_string(ln) + ": radius '" + tok + buf);
-    }
-    r.push_back(v);
-  }
-  if (r.empty()) throw Error(path + ": no radii found");
-  return r;
-}
-
 // The hard-sphere stage's figures (JSON summary and, without timings, the output's header).
 nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed) {
   nlohmann::json js;

@@ -9,7 +9,10 @@ foreach(src ${UNIT_TESTS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE JAMPACK_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     JAMPACK_BINARY="$<TARGET_FILE:jampack>" JAMPACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  add_dependencies(${name} jampack)
+  target_compile_options(${name} PRIVATE ${JAMPACK_WERROR})
+  if(NOT JAMPACK_SANITIZE)  # scripts/sanitize.sh builds and runs test executables only
+    add_dependencies(${name} jampack)
+  endif()
   gtest_discover_tests(${name} TEST_PREFIX "${name}." PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 endforeach()
 file(GLOB VALIDATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/validation/*.cpp)

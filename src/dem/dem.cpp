@@ -150,7 +150,7 @@ struct Ledger {
 // Minimum image of one orthorhombic component d (|d| < 1.5 L): the same value as
 // d - L nearbyint(d / L) except for |d| within rounding of L/2 (never a contact: the list
 // refuses boxes shorter than 2 (2 R_max + skin)). Returns false if d is further out.
-inline bool FastImage(double& d, double L, double half) {
+[[maybe_unused]] inline bool FastImage(double& d, double L, double half) {
   if (d > half) d -= L;
   else if (d < -half) d += L;
   return !(std::fabs(d) > half);
@@ -363,10 +363,10 @@ class Engine {
     const double dz = x[i][2] - x[j][2];
     const double dz1 = dz > halfL[2] ? dz - L[2] : (dz < -halfL[2] ? dz + L[2] : dz);  // FastImage
     d[2] = dz1;
-    if (!(!(std::fabs(dz1) > halfL[2]) & (_mm_movemask_pd(out) == 0))) d = box_.MinimumImage(x[i] - x[j]);
+    if (!(int(!(std::fabs(dz1) > halfL[2])) & int(_mm_movemask_pd(out) == 0))) d = box_.MinimumImage(x[i] - x[j]);
 #else
     Vec3 d = x[i] - x[j];
-    if (!(FastImage(d[0], L[0], halfL[0]) & FastImage(d[1], L[1], halfL[1]) & FastImage(d[2], L[2], halfL[2])))
+    if (!(int(FastImage(d[0], L[0], halfL[0])) & int(FastImage(d[1], L[1], halfL[1])) & int(FastImage(d[2], L[2], halfL[2]))))
       d = box_.MinimumImage(x[i] - x[j]);
 #endif
     return d;

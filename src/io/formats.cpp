@@ -2,6 +2,7 @@
 
 #include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
+#include "jampack/core/limits.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/state_file.h"
 #include "text.h"
@@ -9,8 +10,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <ostream>
 #include <unordered_map>
 
@@ -478,6 +482,34 @@ void WriteXyzrTable(const State& state, const std::string& path) {
   });
 }
 }  // namespace
+
+std::vector<double> ReadRadiiFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("cannot open radii file " + path);
+  std::vector<double> r;
+  std::string line;
+  for (int ln = 1; std::getline(in, line); ++ln) {
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream ss(line);
+    std::string tok, extra;
+    if (!(ss >> tok)) continue;
+    if (ss >> extra)
+      throw Error(path + ":" + std::to_string(ln) + ": one radius per line expected, found also '" + extra + "'");
+    char* end = nullptr;
+    const double v = std::strtod(tok.c_str(), &end);
+    if (end == tok.c_str() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
+      throw Error(path + ":" + std::to_string(ln) + ": radius '" + tok + "' must be a finite number > 0 [m]");
+    if (!(v >= limits::kMinRadius && v <= limits::kMaxRadius)) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "' is outside the accepted range [%g, %g] m", limits::kMinRadius, limits::kMaxRadius);
+      throw Error(path + ":" + std::to_string(ln) + ": radius '" + tok + buf);
+    }
+    r.push_back(v);
+  }
+  if (r.empty()) throw Error(path + ": no radii found");
+  return r;
+}
 
 State ReadXyzrTable(const std::string& path, std::optional<Vec3> box_lengths) {
   LineReader in(path, io_detail::ReadWholeFile(path));

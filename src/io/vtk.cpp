@@ -57,8 +57,10 @@ void DataArray(std::ostream& out, const char* type, const std::string& name, int
 std::string Vec3Text(const Vec3& v) { return Dec17(v[0]) + ' ' + Dec17(v[1]) + ' ' + Dec17(v[2]); }
 
 void Extra(std::ostream& out, const NamedArrays& extra) {
-  for (const auto& [name, values] : extra)
-    DataArray(out, "Float64", name, 1, values.size(), [&](std::size_t k) { return Dec17(values[k]); });
+  for (const auto& named : extra) {
+    const std::vector<double>& values = named.second;  // (no structured binding: lambdas capture it)
+    DataArray(out, "Float64", named.first, 1, values.size(), [&](std::size_t k) { return Dec17(values[k]); });
+  }
 }
 
 void Header(std::ostream& out, std::size_t points, std::size_t verts, std::size_t lines) {

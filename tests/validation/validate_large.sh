@@ -19,12 +19,18 @@ DIR=$2
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 mkdir -p "$DIR"
 bad=0
+# Both seeds at once (one core each: the test holds 2 processors).
+start=$(date +%s)
+declare -A pid
 for seed in 1 3; do
   rm -f "$DIR/g$seed.jpk" "$DIR/g$seed.json"
-  start=$(date +%s)
-  "$JAMPACK" -q generate --n 10000 --seed "$seed" --pressure 1e5 -o "$DIR/g$seed.jpk" --json > "$DIR/g$seed.json" 2> "$DIR/g$seed.err"
+  "$JAMPACK" -q generate --n 10000 --seed "$seed" --pressure 1e5 -o "$DIR/g$seed.jpk" --json > "$DIR/g$seed.json" 2> "$DIR/g$seed.err" &
+  pid[$seed]=$!
+done
+for seed in 1 3; do
+  wait "${pid[$seed]}"
   rc=$?
-  echo "seed $seed: generate exit $rc, $(( $(date +%s) - start )) s"
+  echo "seed $seed: generate exit $rc, $(( $(date +%s) - start )) s (both seeds at once)"
   if [ $rc -ne 0 ]; then
     echo "FAIL seed $seed: generate exited $rc: $(tail -1 "$DIR/g$seed.err")"
     bad=1

@@ -42,6 +42,9 @@ void WriteLammpsData(const State& state, const std::string& path, double density
 State ReadLammpsData(const std::string& path);
 State ReadExtendedXyz(const std::string& path);
 State ReadXyzrTable(const std::string& path, std::optional<Vec3> box_lengths = std::nullopt);
+// A radii file [m]: one radius per line, '#' starts a comment, blank lines skipped; each in
+// [limits::kMinRadius, kMaxRadius]. Error "path:line: ..." otherwise, or if there is none.
+std::vector<double> ReadRadiiFile(const std::string& path);
 
 // LAMMPS dump: coordination (contacts per particle) and rattler (0/1, recursive, < 4 contacts)
 // columns from `contacts` (e.g. StateContactForces, analysis/contact_forces.h), then the extra

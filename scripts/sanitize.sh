@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# AddressSanitizer + UndefinedBehaviorSanitizer job (run by scripts/test.sh, hence by CI): a clang
+# Debug build (-O0 -g1, every target instrumented, any finding fatal, -Werror for the project's
+# own code) in build-asan of the library and a subset of the unit tests that touches every module
+# (core, io, contact, analysis, hard, soft, stiffness, dem), then those tests. Slow tests are
+# filtered out to keep CI within its budget (measured: ~6 min on the 2-core machine with the
+# build and the fuzz runs); bench/sanitize_full.sh runs the whole unit label the same way.
+# Usage: scripts/sanitize.sh [build dir, default build-asan]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+B=${1:-build-asan}
+JOBS=${JOBS:-$(nproc)}
+# test executable -> gtest filter ("*" = all its tests)
+declare -A TESTS=(
+  [test_core]="-CellList.MatchesBruteForceManyCells" [test_io]="*" [test_contact]="*" [test_contacts]="*"
+  [test_hard_sphere]="HardSphere.BudgetsAndReporter:HardSphere.Options*:HardSphere.Rejects*:RandomGas.NoOverlapsExactPhi:RandomGas.RejectsBadInput"
+  [test_energy]="-*ForcesAreMinusGradientOfEnergy*" [test_force_field]="*"
+  [test_minimizer]="-*ThreadedMethods*:*BarostatStateMinimisesTheEnthalpy:*RoundoffFloorIsReportedHonestly"
+  [test_stiffness]="-Moduli.RelaxedBelowAffineOnEveryPacking:Stiffness.CholmodMatchesDenseSolve:Moduli.LinearResponseMatchesBruteForce"
+  [test_dem]="Dem.BadInput:Dem.HeadOnHertzCollision:Dem.ObliqueImpactSlidingAndSticking:Dem.TsujiDampingGivesTheRestitution"
+)
+CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
+  -DJAMPACK_BUILD_BENCH=OFF > /dev/null
+cmake --build "$B" -j "$JOBS" --target "${!TESTS[@]}" >&2
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+failed=0
+for t in $(printf '%s\n' "${!TESTS[@]}" | sort); do
+  start=$SECONDS
+  if "$B/tests/$t" --gtest_filter="${TESTS[$t]}" > "$B/$t.log" 2>&1; then
+    echo "sanitize: $t passed ($(grep -o '[0-9]* tests\? from [0-9]* test suites\? ran' "$B/$t.log" | head -1), $((SECONDS - start)) s)"
+  else
+    echo "sanitize: $t FAILED (log: $B/$t.log)"
+    tail -n 30 "$B/$t.log"
+    failed=$((failed + 1))
+  fi
+done
+[ $failed -eq 0 ] && echo "sanitize: all ${#TESTS[@]} test executables passed under ASan + UBSan" || {
+  echo "sanitize: $failed test executable(s) failed"; exit 1; }
+# A short run of every file-reader fuzzer from the same build (bench/fuzz.sh for longer runs).
+bash bench/fuzz.sh "${FUZZ_SECONDS:-3}" "$B"
