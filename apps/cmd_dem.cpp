@@ -17,6 +17,8 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -43,8 +45,9 @@ struct DemCmdArgs {
   std::int64_t max_steps = 50000000;
   std::int64_t chunk = 200;
   std::string load = "servo";    // servo | increments (stage 3)
-  double checkpoint_every = 60;  // [s] wall; 0 = every chunk
+  double checkpoint_every = 60;  // [s] wall; --protocol: 0 = every chunk
   bool resume = false;
+  std::string checkpoint;        // plain run: snapshot file (.jpk)
 };
 
 namespace fs = std::filesystem;
@@ -252,6 +255,44 @@ void AppendFrame(std::ostringstream& out, const DemFrame& f, const std::vector<d
   }
 }
 
+// Log lines, plus the plain run's checkpoints: the snapshot (with the options that shaped it and
+// the length of the dump so far) and, with --dump, the dump text so far in CHECKPOINT.dump
+// (written first, so that it is never shorter than the snapshot says).
+class DemReporter : public LogReporter {
+ public:
+  DemReporter(std::string path, nlohmann::json key, nlohmann::json provenance, const std::ostringstream* dump)
+      : path_(std::move(path)), key_(std::move(key)), provenance_(std::move(provenance)), dump_(dump) {}
+  void OnCheckpoint(const State& snapshot) override {
+    if (path_.empty()) return;
+    State snap = snapshot;
+    std::size_t bytes = 0;
+    if (dump_) {
+      const std::string text = dump_->str();
+      bytes = text.size();
+      WriteFileAtomic(path_ + ".dump", [&](std::ostream& out) { out << text; });
+    }
+    snap.meta["dem_run"] = {{"options", key_}, {"dump_bytes", bytes}, {"provenance", provenance_}};
+    WriteStateFile(snap, path_);
+    Log("checkpoint written to " + path_ + " (step " + std::to_string(snap.meta["dem"]["resume"]["step"].get<long long>()) + ")");
+  }
+
+ private:
+  std::string path_;
+  nlohmann::json key_, provenance_;
+  const std::ostringstream* dump_;
+};
+
+// The first key whose value differs between two option objects (for a refused --resume).
+std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now) {
+  for (auto it = now.begin(); it != now.end(); ++it)
+    if (!was.contains(it.key()) || was[it.key()] != it.value())
+      return it.key() + " (checkpoint " + (was.contains(it.key()) ? was[it.key()].dump() : "none") + ", now " +
+             it.value().dump() + ")";
+  for (auto it = was.begin(); it != was.end(); ++it)
+    if (!now.contains(it.key())) return it.key();
+  return {};
+}
+
 void RunDemCommand(const DemCmdArgs& a) {
   if (!a.protocol.empty()) return RunPaperProtocol(a);
   if (a.input.empty()) throw Error("dem: give an input state (or --protocol paper)");
@@ -260,10 +301,59 @@ void RunDemCommand(const DemCmdArgs& a) {
   const Material mat = a.dem.OwnMaterial();
   if (a.dump_every < 0) throw Error("--dump-every must be >= 0");
   if (a.dump_every > 0 && a.dump.empty()) throw Error("--dump-every needs --dump FILE");
+  if (a.resume && a.checkpoint.empty())
+    throw Error("--resume needs --checkpoint FILE (the snapshot of the interrupted run), or --protocol paper");
+  if (!a.checkpoint.empty()) {
+    if (FormatFromPath(a.checkpoint) != FileFormat::kNative)
+      throw Error("--checkpoint " + a.checkpoint + ": must be a .jpk file (the native format keeps every bit, "
+                  "which a bit-exact --resume needs)");
+    CheckOutputFile("--checkpoint", a.checkpoint);
+    if (!(a.checkpoint_every > 0.0)) throw Error("--checkpoint-every must be > 0 s with --checkpoint");
+    if (!a.output.empty() && fs::absolute(a.output) == fs::absolute(a.checkpoint))
+      throw Error("--checkpoint " + a.checkpoint + ": must differ from -o");
+  }
   if (!a.output.empty()) CheckOutputFile("-o", a.output);
   if (!a.dump.empty()) CheckOutputFile("--dump", a.dump, /*state_format=*/false);
-  State state = ReadAnyState(a.input);
+  // What shapes the result (not --threads, which does not change it): a resume must match.
+  nlohmann::json key = a.dem.ToJson();
+  key["shear_modulus_pa"] = mat.shear_modulus;
+  key["poisson"] = mat.poisson;
+  key["density_kg_m3"] = mat.density;
+  key["dump"] = !a.dump.empty();
+  key["dump_every"] = a.dump_every;
   std::ostringstream dump;
+  State state;
+  nlohmann::json provenance = Provenance();  // a resumed run keeps the interrupted run's
+  if (a.resume) {
+    if (!fs::exists(a.checkpoint)) throw Error("--resume: " + a.checkpoint + ": no checkpoint to resume from");
+    state = ReadAnyState(a.checkpoint);
+    const nlohmann::json& m = state.meta;
+    if (!m.is_object() || !m.contains("dem_run") || !m["dem_run"].is_object() || !m["dem_run"].contains("options") ||
+        !m.contains("dem") || !m["dem"].is_object() || !m["dem"].contains("resume"))
+      throw Error("--resume: " + a.checkpoint + ": not a checkpoint of a plain `jampack dem` run");
+    const std::string diff = FirstDifference(m["dem_run"]["options"], key);
+    if (!diff.empty())
+      throw Error("--resume: " + a.checkpoint + " was written with other options: " + diff +
+                  "; resume with the options of the interrupted run");
+    if (!a.dump.empty()) {
+      const std::size_t bytes = m["dem_run"].value("dump_bytes", std::size_t(0));
+      const std::string dpath = a.checkpoint + ".dump";
+      std::ifstream in(dpath, std::ios::binary);
+      std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      if (!in.good() && !in.eof()) throw Error("--resume: " + dpath + ": cannot be read");
+      if (text.size() < bytes)
+        throw Error("--resume: " + dpath + ": " + std::to_string(text.size()) + " bytes, the checkpoint needs " +
+                    std::to_string(bytes) + " (the dump so far is lost; run again without --resume)");
+      dump << text.substr(0, bytes);
+    }
+    if (m["dem_run"].contains("provenance")) provenance = m["dem_run"]["provenance"];
+    state.meta.erase("dem_run");
+    o.resume = true;
+    Log("resuming from " + a.checkpoint + " (step " +
+        std::to_string(m["dem"]["resume"].value("step", 0LL)) + " of " + std::to_string(o.steps) + ")");
+  } else {
+    state = ReadAnyState(a.input);
+  }
   const std::vector<double> radii = state.packing.radius;
   if (!a.dump.empty()) {
     o.output_every = a.dump_every;
@@ -272,8 +362,9 @@ void RunDemCommand(const DemCmdArgs& a) {
       return true;
     };
   }
-  LogReporter reporter;
-  const DemSummary s = RunDem(o, mat, state, Flags().quiet ? nullptr : &reporter);
+  DemReporter reporter(a.checkpoint, key, provenance, a.dump.empty() ? nullptr : &dump);
+  if (!a.checkpoint.empty()) o.checkpoint_seconds = a.checkpoint_every;
+  const DemSummary s = RunDem(o, mat, state, Flags().quiet && a.checkpoint.empty() ? nullptr : &reporter);
   Log(s.BriefReport());
   nlohmann::json js;
   js["termination"] = TerminationName(s.termination);
@@ -306,7 +397,7 @@ void RunDemCommand(const DemCmdArgs& a) {
   opts["shear_modulus_pa"] = mat.shear_modulus;
   opts["poisson"] = mat.poisson;
   opts["density_kg_m3"] = mat.density;
-  state.meta["provenance"] = Provenance();
+  state.meta["provenance"] = provenance;
   state.meta["options"] = opts;
   state.meta["dem"]["summary"] = WithoutTimings(js);
   // A failed run never replaces the requested outputs: they go to OUT.failed.EXT.
@@ -328,6 +419,11 @@ void RunDemCommand(const DemCmdArgs& a) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);
     js["output"] = a.output;
+  }
+  if (!a.checkpoint.empty()) {  // the run is complete: its snapshot is no longer needed
+    std::error_code ec;
+    fs::remove(a.checkpoint, ec);
+    fs::remove(a.checkpoint + ".dump", ec);
   }
   if (a.json) std::cout << js.dump(2) << std::endl;
 }
@@ -363,8 +459,14 @@ void AddDemCommand(CLI::App& app) {
   c->add_option("--load", a->load,
                 "--protocol: how sigma_zz reaches each target: servo (stress servo, default) or increments (secant "
                 "strain steps with relaxations)");
-  c->add_option("--checkpoint-every", a->checkpoint_every, "--protocol: write DIR/checkpoint.jpk every S wall seconds (0 = every chunk; default 60)");
-  c->add_flag("--resume", a->resume, "--protocol: continue from DIR/checkpoint.jpk (same result bit for bit)");
+  c->add_option("--checkpoint", a->checkpoint,
+                "Write a restartable snapshot (.jpk, atomic; with --dump also FILE.dump) every --checkpoint-every "
+                "seconds; removed when the run completes");
+  c->add_option("--checkpoint-every", a->checkpoint_every,
+                "Seconds between checkpoints (default 60); --protocol: DIR/checkpoint.jpk, 0 = every chunk");
+  c->add_flag("--resume", a->resume,
+              "Continue an interrupted run (same command line plus --resume) from --checkpoint FILE, or with "
+              "--protocol from DIR/checkpoint.jpk: the same result bit for bit");
   c->callback([a] { RunDemCommand(*a); });
 }
 

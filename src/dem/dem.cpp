@@ -8,6 +8,7 @@
 #include "jampack/neighbor/verlet_list.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -67,6 +68,8 @@ bool DemOptions::IsValid(std::string* why) const {
     s << "dem: strain rate must be finite (got " << strain_rate.transpose() << " 1/s)";
   else if (output_every < 0)
     s << "dem: output interval must be >= 0 steps (got " << output_every << ")";
+  else if (!std::isfinite(checkpoint_seconds) || checkpoint_seconds < 0.0)
+    s << "dem: checkpoint interval must be >= 0 s (0 = none) (got " << checkpoint_seconds << ")";
   else if (!std::isfinite(servo.pressure) || servo.pressure < 0.0)
     s << "dem: servo target pressure must be > 0 Pa (compressive stress is positive; 0 = off) (got "
       << servo.pressure << " Pa)";
@@ -929,6 +932,12 @@ class Engine {
   // bstart_[t+1])) and bout_ their terms; fstart_/fidx_ per grain its crossing pairs (CSR).
   std::vector<std::size_t> part_, pstart_, bnd_, bstart_, fstart_, fidx_;
   std::vector<PairOut> bout_;
+  // What a step takes from the last one besides the State (a snapshot stores them, a resumed run
+  // restores them): per grain force [N], torque [N m], and the contact torque and non-conservative
+  // force of the last evaluation (in the *_old_ arrays after Forces()'s swap).
+  std::array<std::pair<const char*, std::vector<Vec3>*>, 4> CarriedArrays() {
+    return {{{"force", &force_}, {"torque", &torque_}, {"contact_torque", &tc_old_}, {"nonconservative_force", &gnc_old_}}};
+  }
   // Per grain: force and torque (final), contact torque and non-conservative force of this and
   // of the last evaluation, and the ledger terms of this evaluation.
   std::vector<Vec3> force_, torque_, tc_, tc_old_, gnc_, gnc_old_, pevd_;
@@ -1078,7 +1087,28 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   if (!state.packing.box.IsOrthorhombic()) throw Error("dem: only orthorhombic boxes are supported");
 
   const double dt_r = RayleighTime(material, state.packing.MinRadius());
-  const double dt = DemTimeStep(options, material, state);
+  // A resumed run continues with the snapshot's step, time step and energy ledger.
+  nlohmann::json resume;
+  if (options.resume) {
+    if (!state.meta.is_object() || !state.meta.contains("dem") || !state.meta["dem"].is_object() ||
+        !state.meta["dem"].contains("resume"))
+      throw Error("dem: resume: the state is not a snapshot of a DEM run (no meta.dem.resume)");
+    resume = state.meta["dem"]["resume"];
+    for (const char* k : {"step", "steps", "time_step", "initial_energy", "dissipated", "stiffness_change", "box_work",
+                          "max_overlap", "neighbor_builds"})
+      if (!resume.is_object() || !resume.contains(k) || !resume[k].is_number())
+        throw Error(std::string("dem: resume: the snapshot's meta.dem.resume has no number '") + k + "'");
+    if (resume["steps"].get<std::int64_t>() != options.steps)
+      throw Error("dem: resume: the snapshot is of a run of " + std::to_string(resume["steps"].get<std::int64_t>()) +
+                  " steps, not " + std::to_string(options.steps));
+    const std::int64_t done = resume["step"].get<std::int64_t>();
+    const double rdt = resume["time_step"].get<double>();
+    if (done < 0 || done > options.steps) throw Error("dem: resume: the snapshot's step is out of range");
+    if (!(rdt > 0.0) || !std::isfinite(rdt) || (rdt > kDemMaxRayleighFraction * dt_r && !options.allow_unstable))
+      throw Error("dem: resume: the snapshot's time step is not valid for this state and options");
+    if (StoredOrder(state).empty()) throw Error("dem: resume: the snapshot has no valid meta.dem.order");
+  }
+  const double dt = options.resume ? resume["time_step"].get<double>() : DemTimeStep(options, material, state);
 
   // Work on a copy so that an Error leaves the caller's state untouched.
   State work = state;
@@ -1092,13 +1122,69 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   DemSummary sum;
   sum.time_step = dt;
   sum.rayleigh_time = dt_r;
+  std::int64_t step = 0;
+  if (options.resume) {
+    step = resume["step"].get<std::int64_t>();
+    eng.initial_energy_ = resume["initial_energy"].get<double>();
+    eng.led_.dissipated = resume["dissipated"].get<double>();
+    eng.led_.stiffness_change = resume["stiffness_change"].get<double>();
+    eng.led_.box_work = resume["box_work"].get<double>();
+    eng.led_.max_overlap = std::max(eng.led_.max_overlap, resume["max_overlap"].get<double>());
+    eng.builds_ += resume["neighbor_builds"].get<std::size_t>();
+    // The last step's forces, torques and servo rate as they were (recomputing them from the
+    // state would use the full-step velocities in the damping terms, not the half-step ones).
+    const std::size_t n = work.packing.size();
+    for (auto [key, a] : eng.CarriedArrays()) {
+      const nlohmann::json& v = resume.contains(key) ? resume[key] : nlohmann::json();
+      if (!v.is_array() || v.size() != 3 * n)
+        throw Error(std::string("dem: resume: the snapshot's meta.dem.resume has no '") + key + "' of 3N numbers");
+      for (std::size_t k = 0; k < n; ++k)
+        for (int c = 0; c < 3; ++c) {
+          const nlohmann::json& e = v[3 * order[k] + std::size_t(c)];
+          if (!e.is_number()) throw Error(std::string("dem: resume: meta.dem.resume.") + key + " holds a non-number");
+          (*a)[k][c] = e.get<double>();
+        }
+    }
+    if (!resume.contains("rate") || !resume["rate"].is_array() || resume["rate"].size() != 3 ||
+        !resume["rate"][0].is_number() || !resume["rate"][1].is_number() || !resume["rate"][2].is_number())
+      throw Error("dem: resume: the snapshot's meta.dem.resume has no 'rate' of 3 numbers");
+    for (int c = 0; c < 3; ++c) eng.rate_[c] = resume["rate"][c].get<double>();
+  }
   sum.initial_energy = eng.initial_energy_;
   double max_overlap = eng.led_.max_overlap;
+  // The snapshot after `step` (caller's order), for Reporter::OnCheckpoint.
+  auto last_checkpoint = t0;
+  auto checkpoint = [&](std::int64_t done) {
+    eng.WriteContacts();
+    State snap = work;
+    PermuteOut(snap, order);
+    if (!snap.meta.is_object()) snap.meta = nlohmann::json::object();
+    nlohmann::json d = nlohmann::json::object();
+    d["order"] = order;
+    d["resume"] = {{"step", done},
+                   {"steps", options.steps},
+                   {"time_step", dt},
+                   {"initial_energy", eng.initial_energy_},
+                   {"dissipated", eng.led_.dissipated},
+                   {"stiffness_change", eng.led_.stiffness_change},
+                   {"box_work", eng.led_.box_work},
+                   {"max_overlap", max_overlap},
+                   {"neighbor_builds", eng.builds_}};
+    const std::size_t n = work.packing.size();
+    std::vector<double> f(3 * n);
+    for (auto [key, a] : eng.CarriedArrays()) {  // the caller's order, x y z per grain
+      for (std::size_t k = 0; k < n; ++k)
+        for (int c = 0; c < 3; ++c) f[3 * order[k] + std::size_t(c)] = (*a)[k][c];
+      d["resume"][key] = f;
+    }
+    d["resume"]["rate"] = {eng.rate_[0], eng.rate_[1], eng.rate_[2]};  // [1/s] of the next step
+    snap.meta["dem"] = d;
+    reporter->OnCheckpoint(snap);
+  };
   sum.termination = Termination::kConverged;
   const std::int64_t report_every =
       options.output_every > 0 ? options.output_every : std::max<std::int64_t>(1, options.steps / 100);
   sum.strain_rate = eng.rate_;
-  std::int64_t step = 0;
   while (step < options.steps) {
     const Vec3 rate = eng.rate_;
     eng.Step();
@@ -1129,6 +1215,13 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
       sum.termination = Termination::kUserStopped;
       sum.message = "stopped at step " + std::to_string(step);
       break;
+    }
+    if (reporter && options.checkpoint_seconds > 0.0 && step < options.steps) {
+      const auto now = std::chrono::steady_clock::now();
+      if (std::chrono::duration<double>(now - last_checkpoint).count() >= options.checkpoint_seconds) {
+        checkpoint(step);
+        last_checkpoint = now;
+      }
     }
   }
   if (options.on_frame && sum.termination != Termination::kUserStopped) options.on_frame(eng.Frame(step));

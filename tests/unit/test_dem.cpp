@@ -371,6 +371,78 @@ TEST(Dem, StopAndResumeIsBitForBit) {
   }
 }
 
+// A snapshot taken by Reporter::OnCheckpoint in the middle of a run (servo, strain, friction,
+// damping), written to a file, read back and resumed with DemOptions::resume ends in the
+// uninterrupted run's state and energy ledger bit for bit; a snapshot of another run length, or
+// a state without one, is refused.
+TEST(Dem, CheckpointSnapshotResumesBitForBit) {
+  const Material mat = Glass(0.3);
+  DemOptions o;
+  o.restitution = 0.6;
+  o.tangential_damping = 0.5;
+  o.global_damping = 1e3;
+  o.time_step = 0.05 * RayleighTime(mat, 0.95 * kR);
+  o.steps = 500;
+  o.strain_rate = Vec3(-1, -1, 0) * (0.004 / (o.steps * o.time_step));
+  o.servo.stress = Vec3(0, 0, 1e6);  // z follows a stress servo (its rate is carried too)
+  o.servo.max_rate = 0.004 / (o.steps * o.time_step);
+  const State start = Dense(7, 0.63, 0.2);
+  State one = start;
+  const DemSummary full = RunDem(o, mat, one);
+  // Every step is a checkpoint; keep the one after step 237.
+  struct Keep : Reporter {
+    State snap;
+    void OnCheckpoint(const State& s) override {
+      if (s.meta["dem"]["resume"]["step"].get<long long>() == 237) snap = s;
+    }
+  } keep;
+  DemOptions oc = o;
+  oc.checkpoint_seconds = 1e-12;
+  State ignored = start;
+  const DemSummary with = RunDem(oc, mat, ignored, &keep);
+  EXPECT_EQ(with.dissipated, full.dissipated);  // taking snapshots does not perturb the run
+  EXPECT_EQ(ignored.packing.position, one.packing.position);
+  ASSERT_EQ(keep.snap.packing.size(), start.packing.size());
+  const std::string path = (std::filesystem::temp_directory_path() / "jampack_test_dem_snapshot.jpk").string();
+  WriteStateFile(keep.snap, path);
+  State two = ReadStateFile(path);
+  std::filesystem::remove(path);
+  DemOptions orr = o;
+  orr.resume = true;
+  const DemSummary rest = RunDem(orr, mat, two);
+  EXPECT_EQ(rest.steps, full.steps);
+  EXPECT_EQ(rest.time_step, full.time_step);
+  EXPECT_EQ(rest.initial_energy, full.initial_energy);
+  EXPECT_EQ(rest.dissipated, full.dissipated);
+  EXPECT_EQ(rest.stiffness_change, full.stiffness_change);
+  EXPECT_EQ(rest.box_work, full.box_work);
+  EXPECT_EQ(rest.energy_error, full.energy_error);
+  EXPECT_EQ(rest.max_overlap, full.max_overlap);
+  EXPECT_EQ(rest.stress, full.stress);
+  EXPECT_GT(full.dissipated, 0.0);
+  EXPECT_NE(full.box_work, 0.0);
+  EXPECT_EQ(one.packing.box.Lengths(), two.packing.box.Lengths());
+  for (std::size_t i = 0; i < one.packing.size(); ++i) {
+    ASSERT_EQ(one.packing.position[i], two.packing.position[i]) << i;
+    ASSERT_EQ(one.velocity[i], two.velocity[i]) << i;
+    ASSERT_EQ(one.angular_velocity[i], two.angular_velocity[i]) << i;
+  }
+  ASSERT_EQ(one.contacts.size(), two.contacts.size());
+  EXPECT_GT(full.sliding_contacts, 0u);
+  for (std::size_t c = 0; c < one.contacts.size(); ++c) {
+    EXPECT_EQ(one.contacts[c].normal_force, two.contacts[c].normal_force);
+    EXPECT_EQ(one.contacts[c].tangential, two.contacts[c].tangential);
+  }
+  EXPECT_EQ(one.meta["dem"], two.meta["dem"]);
+  // A resume refuses what is not a snapshot of this run.
+  State plain = start;
+  ExpectThrowWith([&] { RunDem(orr, mat, plain); }, "not a snapshot of a DEM run");
+  DemOptions longer = orr;
+  longer.steps = 600;
+  State again = keep.snap;
+  ExpectThrowWith([&] { RunDem(longer, mat, again); }, "a run of 500 steps, not 600");
+}
+
 // The engine works on the grains in a spatial order of its own (stored in meta["dem"]["order"]
 // and reused by a resumed run): the caller sees its own order everywhere (state, contacts with
 // i < j sorted, frames), any valid stored order gives the same physics up to round-off, and an

@@ -187,6 +187,15 @@ struct DemOptions {
   std::int64_t output_every = 0;    // frames (on_frame, Reporter) every K steps; 0 = only at the end
   // Called with every frame; return false to stop the run (Termination::kUserStopped).
   std::function<bool(const DemFrame&)> on_frame;
+  // Wall-clock interval between Reporter::OnCheckpoint snapshots [s] (0 = none). A snapshot is
+  // the whole run state after a step: the State (contacts with their history, velocities) and
+  // meta["dem"]["resume"] (step, time step, energy ledger). Taking one does not perturb the run.
+  double checkpoint_seconds = 0.0;
+  // Continue the run of a snapshot: the state must carry meta["dem"]["resume"] written with the
+  // same `steps`; the run goes on from the snapshot's step with its time step and ledger, and
+  // ends in the uninterrupted run's state and summary bit for bit (neighbor_builds and
+  // wall_seconds aside).
+  bool resume = false;
 
   bool IsValid(std::string* why) const;
 };
