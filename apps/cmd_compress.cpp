@@ -24,6 +24,8 @@ struct CompressArgs {
   SoftArgs soft;
   std::string output;
   bool json = false;
+  std::string checkpoint;  // directory of finished minimisations
+  bool resume = false;
 };
 
 void RunCompress(const CompressArgs& a) {
@@ -36,9 +38,20 @@ void RunCompress(const CompressArgs& a) {
   a.soft.Law();  // validate the options before reading the input
   a.soft.Minimizer();
   if (!a.output.empty()) CheckOutputFile("-o", a.output);
+  PrepareMinimizationCheckpoint(a.checkpoint, a.resume, a.output);
   State state = ReadAnyState(a.input);
   LogReporter reporter(2.0);
   nlohmann::json opts = a.soft.ToJson();
+  // --checkpoint: every finished minimisation is kept; --resume replays them (same bits).
+  std::unique_ptr<DirectoryMinimizationCache> cache;
+  SoftArgs soft = a.soft;
+  nlohmann::json provenance = Provenance();
+  if (!a.checkpoint.empty()) {
+    cache = std::make_unique<DirectoryMinimizationCache>(a.checkpoint);
+    soft.cache = cache.get();
+    provenance = cache->RunProvenance(a.resume);
+    if (a.resume) Log("resuming: " + std::to_string(cache->Entries()) + " finished minimisations in " + a.checkpoint);
+  }
   opts["input"] = a.input;
   CompressionSummary s;
   nlohmann::json jp;
@@ -46,19 +59,19 @@ void RunCompress(const CompressArgs& a) {
     JammingPointOptions jo;
     jo.phi_tolerance = a.phi_tol;
     jo.law = a.soft.Law();
-    jo.minimizer = a.soft.Minimizer();
+    jo.minimizer = soft.Minimizer();
     opts["locate_phi_c"] = true;
     opts["phi_tolerance"] = a.phi_tol;
     const JammingPointSummary j = LocateJammingPoint(jo, state, &reporter);
     Log(j.BriefReport());
     // The figures of the returned packing (just above phi_c), as for the other targets.
-    s = RunSoftTarget(a.soft, state.packing.PackingFraction(), 0.0, 0.0, state, nullptr, opts);
+    s = RunSoftTarget(soft, state.packing.PackingFraction(), 0.0, 0.0, state, nullptr, opts);
     s.termination = j.termination;
     s.message = j.message;
     s.wall_seconds += j.wall_seconds;
     jp = JammingPointJson(j);
   } else {
-    s = RunSoftTarget(a.soft, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
+    s = RunSoftTarget(soft, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
   }
   Log(s.BriefReport());
   nlohmann::json js = CompressionJson(s);
@@ -69,7 +82,7 @@ void RunCompress(const CompressArgs& a) {
   js["n"] = state.packing.size();
   nlohmann::json prev = state.meta;
   state.meta = nlohmann::json::object();
-  state.meta["provenance"] = Provenance();
+  state.meta["provenance"] = provenance;
   if (prev.contains("seed")) state.meta["seed"] = prev["seed"];
   state.meta["options"] = opts;
   state.meta["input_meta"] = prev;
@@ -87,6 +100,10 @@ void RunCompress(const CompressArgs& a) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);
     js["output"] = a.output;
+  }
+  if (cache) {
+    if (a.resume) Log("reused " + std::to_string(cache->hits()) + " finished minimisations");
+    cache->Remove();  // the run completed
   }
   if (a.json) std::cout << js.dump(2) << std::endl;
 }
@@ -111,6 +128,12 @@ void AddCompressCommand(CLI::App& app) {
   args->soft.AddTo(c);
   c->add_option("-o,--output", args->output, "Output state (written atomically); contacts carry normal forces");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");
+  c->add_option("--checkpoint", args->checkpoint,
+                "Keep every finished minimisation in this directory (one .jpk each, atomic); removed when the run "
+                "completes");
+  c->add_flag("--resume", args->resume,
+              "Continue an interrupted run (same command line plus --resume): the minimisations in --checkpoint DIR "
+              "whose input and options match bit for bit are reused, so the output is the uninterrupted run's");
   c->callback([args, phi, p, szz] {
     // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
     RequirePositiveIfGiven(phi, args->phi, "");

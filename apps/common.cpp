@@ -4,12 +4,14 @@
 #include "jampack/core/limits.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
+#include "jampack/io/state_file.h"
 #include "jampack/version.h"
 
 #include <cstdio>
 #include <cmath>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <unistd.h>
 #include <iostream>
 #include <mutex>
@@ -194,6 +196,101 @@ void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::
     throw Error(option->get_name() + " must be a finite value > 0" + (unit.empty() ? "" : " [" + unit + "]") +
                 " (got " + buf + "; leave the option out for none)");
   }
+}
+
+std::string DirectoryMinimizationCache::Path(std::uint64_t key) const {
+  char name[40];
+  std::snprintf(name, sizeof name, "min-%016llx.jpk", static_cast<unsigned long long>(key));
+  return (fs::path(dir_) / name).string();
+}
+
+bool DirectoryMinimizationCache::Lookup(std::uint64_t key, Packing& packing, MinimizerSummary& summary) {
+  const std::string path = Path(key);
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return false;
+  try {
+    const State st = ReadStateFile(path);
+    const nlohmann::json& m = st.meta.at("minimization");
+    char hex[20];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
+    if (m.at("key").get<std::string>() != hex || m.at("version").get<std::string>() != kVersion ||
+        m.at("git").get<std::string>() != kGitDescribe)
+      return false;
+    if (st.packing.size() != packing.size() || st.packing.radius != packing.radius) return false;
+    MinimizerSummary s = MinimizerSummaryFromJson(m.at("summary"));
+    packing.position = st.packing.position;
+    packing.box = st.packing.box;
+    summary = std::move(s);
+  } catch (const std::exception&) {
+    return false;  // unreadable or damaged: redo it
+  }
+  ++hits_;
+  return true;
+}
+
+void DirectoryMinimizationCache::Store(std::uint64_t key, const Packing& packing, const MinimizerSummary& summary) {
+  State st;
+  st.packing = packing;
+  char hex[20];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
+  st.meta = {{"minimization",
+              {{"key", hex}, {"version", kVersion}, {"git", kGitDescribe}, {"summary", MinimizerSummaryToJson(summary)}}}};
+  WriteStateFile(st, Path(key));
+  ++stores_;
+}
+
+std::size_t DirectoryMinimizationCache::Entries() const {
+  std::size_t n = 0;
+  std::error_code ec;
+  if (!fs::is_directory(dir_, ec)) return 0;
+  for (const auto& e : fs::directory_iterator(dir_, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("min-", 0) == 0 && e.path().extension() == ".jpk") ++n;
+  }
+  return n;
+}
+
+nlohmann::json DirectoryMinimizationCache::RunProvenance(bool resume) const {
+  const std::string path = (fs::path(dir_) / "provenance.json").string();
+  if (resume) {
+    std::ifstream in(path);
+    nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+    if (j.is_object() && j.contains("command")) return j;
+  }
+  nlohmann::json j = Provenance();
+  WriteFileAtomic(path, [&](std::ostream& out) { out << j.dump() << "\n"; });
+  return j;
+}
+
+void DirectoryMinimizationCache::Remove() const {
+  std::error_code ec;
+  fs::remove(fs::path(dir_) / "provenance.json", ec);
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir_, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("min-", 0) == 0 && e.path().extension() == ".jpk") files.push_back(e.path());
+  }
+  for (const fs::path& f : files) fs::remove(f, ec);
+  if (fs::is_empty(dir_, ec)) fs::remove(dir_, ec);
+}
+
+void PrepareMinimizationCheckpoint(const std::string& dir, bool resume, const std::string& output) {
+  if (dir.empty()) {
+    if (resume) throw Error("--resume needs --checkpoint DIR (the directory of the interrupted run)");
+    return;
+  }
+  CheckOutputDirectory("--checkpoint", dir);
+  std::error_code ec;
+  if (!output.empty() && fs::absolute(output, ec).lexically_normal() == fs::absolute(dir, ec).lexically_normal())
+    throw Error("--checkpoint " + dir + ": must differ from -o");
+  const std::size_t n = DirectoryMinimizationCache(dir).Entries();
+  if (resume && !fs::is_directory(dir, ec)) throw Error("--resume: " + dir + ": no checkpoint to resume from");
+  if (!resume && n > 0)
+    throw Error("--checkpoint " + dir + ": holds " + std::to_string(n) +
+                " finished minimisations of an earlier run; add --resume to continue it (they are reused only where "
+                "the input and the options match bit for bit), or remove the directory");
+  fs::create_directories(dir, ec);
+  if (ec) throw Error("--checkpoint " + dir + ": cannot create the directory (" + ec.message() + ")");
 }
 
 }  // namespace jampack::app

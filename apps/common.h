@@ -2,6 +2,7 @@
 // Helpers shared by the subcommands: logging to stderr, the JSON summary on stdout, provenance.
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
+#include "jampack/soft/minimization_cache.h"
 
 #include <CLI/CLI.hpp>
 
@@ -79,5 +80,36 @@ class LogReporter : public Reporter {
   std::string prefix_;  // e.g. "seed 3: " when several runs log at once
   double last_ = -1e30;
 };
+
+// The --checkpoint DIR of commands made of minimisations (compress): one DIR/min-<key>.jpk per
+// finished minimisation (a state file: positions and box bit for bit; meta.minimization: key,
+// version and git of the build, the exact summary). A file that is missing, unreadable,
+// truncated or of another build is a miss (the minimisation is redone and the file rewritten).
+class DirectoryMinimizationCache : public MinimizationCache {
+ public:
+  explicit DirectoryMinimizationCache(std::string dir) : dir_(std::move(dir)) {}
+  bool Lookup(std::uint64_t key, Packing& packing, MinimizerSummary& summary) override;
+  void Store(std::uint64_t key, const Packing& packing, const MinimizerSummary& summary) override;
+  std::size_t hits() const { return hits_; }
+  std::size_t stores() const { return stores_; }
+  // Entries in the directory now (min-*.jpk files).
+  std::size_t Entries() const;
+  // The provenance of the run: a fresh run records Provenance() in DIR/provenance.json; a
+  // resumed one returns the interrupted run's from there (so its output is the same bytes).
+  nlohmann::json RunProvenance(bool resume) const;
+  // The run completed: remove the entries and provenance.json, and the directory if it is then
+  // empty.
+  void Remove() const;
+
+ private:
+  std::string Path(std::uint64_t key) const;
+  std::string dir_;
+  std::size_t hits_ = 0, stores_ = 0;
+};
+
+// --checkpoint DIR / --resume of such a command, checked up front: DIR must be a directory (or
+// creatable); without --resume it must hold no entries (an earlier run's are kept, not mixed in
+// silently); with --resume it must exist. Creates DIR.
+void PrepareMinimizationCheckpoint(const std::string& dir, bool resume, const std::string& output);
 
 }  // namespace jampack::app

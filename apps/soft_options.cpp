@@ -116,6 +116,7 @@ MinimizerOptions SoftArgs::Minimizer() const {
   if (force_threads < 1 || force_threads > 256)
     throw Error("--force-threads must be in [1, 256] (got " + std::to_string(force_threads) + ")");
   m.threads = force_threads;
+  m.cache = cache;
   std::string why;
   if (!m.IsValid(&why)) throw Error("minimizer: " + why);
   return m;

@@ -1,6 +1,7 @@
 #pragma once
 // Command-line options of the quasi-static soft stage, shared by `generate` and `compress`.
 #include "jampack/soft/jamming_point.h"
+#include "jampack/soft/minimization_cache.h"
 #include "jampack/soft/protocols.h"
 
 #include <CLI/CLI.hpp>
@@ -22,6 +23,7 @@ struct SoftArgs {
   double max_strain_step = 1e-3; // largest step of the z strain 1 - Lz/Lz0 (uniaxial)
   double pressure_tolerance = 1e-6;  // relative, on a target pressure or sigma_zz
   int force_threads = 1;         // threads of the minimiser's force loop (results do not depend on it)
+  MinimizationCache* cache = nullptr;  // finished minimisations to reuse (--checkpoint DIR); not serialised
 
   void AddTo(CLI::App* c);
   ContactLaw Law() const;                 // validated

@@ -22,6 +22,7 @@
 #include "jampack/core/limits.h"
 #include "jampack/neighbor/verlet_list.h"
 #include "jampack/soft/force_field.h"
+#include "jampack/soft/minimization_cache.h"
 
 #include <nlopt.hpp>
 
@@ -954,8 +955,9 @@ Outcome RunNloptLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter
 
 }  // namespace
 
-MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law, Packing& packing,
-                          Reporter* reporter) {
+namespace {
+MinimizerSummary MinimizeNow(const MinimizerOptions& options, const ContactLaw& law, Packing& packing,
+                             Reporter* reporter) {
   const Clock::time_point t0 = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
@@ -1059,6 +1061,26 @@ MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law
   if (!sum.nlopt_result.empty()) msg << "; last NLopt run: " << sum.nlopt_result;
   sum.message = msg.str();
   sum.wall_seconds = Seconds(t0);
+  return sum;
+}
+}  // namespace
+
+MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law, Packing& packing,
+                          Reporter* reporter) {
+  if (!options.cache) return MinimizeNow(options, law, packing, reporter);
+  std::string why;  // (bad input fails here as it would without a cache)
+  if (!options.IsValid(&why)) throw Error(why);
+  if (!law.IsValid(&why)) throw Error("minimizer: " + why);
+  if (!packing.IsValid(&why)) throw Error("minimizer: " + why);
+  const std::uint64_t key = MinimizationKey(options, law, packing);
+  Packing hit = packing;
+  MinimizerSummary sum;
+  if (options.cache->Lookup(key, hit, sum)) {
+    packing = std::move(hit);
+    return sum;
+  }
+  sum = MinimizeNow(options, law, packing, reporter);
+  if (sum.termination != Termination::kUserStopped) options.cache->Store(key, packing, sum);
   return sum;
 }
 

@@ -67,6 +67,8 @@
 
 namespace jampack {
 
+class MinimizationCache;  // minimization_cache.h
+
 // FIRE 2.0 (Guenole et al., Comput. Mater. Sci. 173, 109584 (2020)), semi-implicit Euler, with
 // the "initial delay" and the half step back on P = F.v <= 0. Times in reduced units (above).
 struct FireParameters {
@@ -138,6 +140,9 @@ struct MinimizerOptions {
   // Record the energy [J] at every accepted FIRE step (P > 0) in MinimizerSummary::energy_history.
   bool record_energies = false;
   std::int64_t report_every = 1000;  // Reporter call every this many iterations
+  // Finished minimisations to reuse and to add to (minimization_cache.h); not owned, not part
+  // of the result (nullptr: none).
+  MinimizationCache* cache = nullptr;
 
   bool IsValid(std::string* why) const;
 };
