@@ -9,6 +9,7 @@
 #include "soft_options.h"
 
 #include <cmath>
+#include <filesystem>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -17,6 +18,8 @@
 
 namespace jampack::app {
 namespace {
+
+namespace fs = std::filesystem;
 
 struct GenerateArgs {
   long long n = 0;
@@ -264,6 +267,7 @@ void RunGenerate(GenerateArgs a) {
   const bool stress_target = a.pressure > 0.0 || a.sigma_zz > 0.0;
   const bool soft = !hard_failed && (stress_target || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12)));
   CompressionSummary cs;
+  std::unique_ptr<DirectoryMinimizationCache> cache;
   if (soft) {
     if (!a.checkpoint.empty() && !resume_soft) {
       // The soft stage restarts from here on --resume (it is deterministic from its start).
@@ -273,7 +277,21 @@ void RunGenerate(GenerateArgs a) {
       reporter.OnCheckpoint(snap);
     }
     if (!stress_target) Log("hard spheres jammed below the target phi: continuing as soft spheres");
-    cs = RunSoftTarget(a.soft, stress_target ? 0.0 : a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
+    // With --checkpoint, the soft stage's finished minimisations go to CHECKPOINT.d, which a
+    // resumed run replays (the same bits) instead of redoing them.
+    SoftArgs soft_args = a.soft;
+    if (!a.checkpoint.empty()) {
+      cache = std::make_unique<DirectoryMinimizationCache>(a.checkpoint + ".d");
+      if (!resume_soft) cache->Remove();  // an older run's entries
+      std::error_code ec;
+      fs::create_directories(a.checkpoint + ".d", ec);
+      if (ec) throw Error("--checkpoint " + a.checkpoint + ".d: cannot create the directory (" + ec.message() + ")");
+      soft_args.cache = cache.get();
+      if (resume_soft && cache->Entries() > 0)
+        Log("resuming the soft stage: " + std::to_string(cache->Entries()) + " finished minimisations in " +
+            a.checkpoint + ".d");
+    }
+    cs = RunSoftTarget(soft_args, stress_target ? 0.0 : a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
     opts["soft"] = a.soft.ToJson();
     Log(cs.BriefReport());
   }
@@ -307,6 +325,7 @@ void RunGenerate(GenerateArgs a) {
     Log("wrote " + a.output);
     js["output"] = a.output;
   }
+  if (cache) cache->Remove();  // the soft stage completed
   if (a.json) std::cout << js.dump(2) << std::endl;
 }
 
@@ -378,7 +397,7 @@ void AddGenerateCommand(CLI::App& app) {
   auto* p_opt = c->add_option("--pressure", args->pressure, "After the hard-sphere stage, compress the soft (Hertz) packing to this isotropic pressure [Pa]");
   auto* szz_opt = c->add_option("--sigma-zz", args->sigma_zz, "After the hard-sphere stage, compress the soft packing uniaxially (box height only) to this sigma_zz [Pa]");
   args->soft.AddTo(c);
-  c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot (.jpk) to this file during the run (atomic; also when the soft stage starts)");
+  c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot (.jpk) to this file during the run (atomic; also when the soft stage starts; the soft stage's finished minimisations go to FILE.d)");
   c->add_option("--checkpoint-every", args->checkpoint_every, "Seconds between checkpoints (default 300)");
   c->add_option("--resume", args->resume, "Continue an interrupted run from its checkpoint file (options are read from it; the output is the uninterrupted run's, bit for bit)");
   c->callback([args, n_opt, phi, p_opt, szz_opt] {
