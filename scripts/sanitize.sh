@@ -17,7 +17,8 @@ declare -A TESTS=(
   [test_energy]="-*ForcesAreMinusGradientOfEnergy*" [test_force_field]="*"
   [test_minimizer]="-*ThreadedMethods*:*BarostatStateMinimisesTheEnthalpy:*RoundoffFloorIsReportedHonestly"
   [test_stiffness]="-Moduli.RelaxedBelowAffineOnEveryPacking:Stiffness.CholmodMatchesDenseSolve:Moduli.LinearResponseMatchesBruteForce"
-  [test_dem]="Dem.BadInput:Dem.HeadOnHertzCollision:Dem.ObliqueImpactSlidingAndSticking:Dem.TsujiDampingGivesTheRestitution"
+  [test_dem]="Dem.BadInput:Dem.HeadOnHertzCollision:Dem.ObliqueImpactSlidingAndSticking:Dem.TsujiDampingGivesTheRestitution:Dem.CheckpointSnapshotResumesBitForBit"
+  [test_minimization_cache]="*KeyCovers*:*SummaryJsonIsExact"
 )
 CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
   -DJAMPACK_BUILD_BENCH=OFF > /dev/null

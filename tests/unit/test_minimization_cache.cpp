@@ -66,7 +66,7 @@ class MemoryCache : public MinimizationCache {
 bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 TEST(MinimizationCache, KeyCoversInputBitsAndResultShapingOptionsOnly) {
-  const State st = LsJammed(64, 3);
+  const State st = MakeRandomGas(std::vector<double>(64, kR), 0.3, 3);
   const MinimizerOptions o;
   const ContactLaw law;
   const std::uint64_t k = MinimizationKey(o, law, st.packing);
@@ -89,8 +89,8 @@ TEST(MinimizationCache, KeyCoversInputBitsAndResultShapingOptionsOnly) {
 }
 
 TEST(MinimizationCache, SummaryJsonIsExact) {
-  State st = LsJammed(128, 9);
-  ScaleToPhi(st.packing, st.packing.PackingFraction() * 1.02);
+  State st = MakeRandomGas(std::vector<double>(100, kR), 0.3, 5);
+  ScaleToPhi(st.packing, 0.68);  // a random glass above jamming
   MinimizerOptions o;
   o.method = MinimizerOptions::Method::kFire;
   o.record_energies = true;
