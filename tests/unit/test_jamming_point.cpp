@@ -14,6 +14,7 @@
 #include "jampack/soft/sweep.h"
 
 #include "support/lattice.h"
+#include "support/hard_sphere.h"
 
 #include <gtest/gtest.h>
 
@@ -29,14 +30,7 @@ const double kR = 1e-4;  // [m]
 
 State Fcc(int cells, double R) { return testing_support::FccState(cells, testing_support::FccTouching(R), R); }
 
-State LsJammed(std::size_t n, std::uint64_t seed) {
-  State st = MakeRandomGas(std::vector<double>(n, kR), 0.3, seed);
-  HardSphereOptions o;
-  o.seed = seed;
-  const HardSphereSummary s = RunHardSphere(o, st);
-  EXPECT_EQ(s.termination, Termination::kConverged) << s.message;
-  return st;
-}
+State LsJammed(std::size_t n, std::uint64_t seed) { return testing_support::LsJammed(n, seed, kR); }
 
 TEST(JammingPoint, FccJamsWhereSpheresTouch) {
   State st = Fcc(3, kR);

@@ -11,6 +11,8 @@
 #include "jampack/hard/lubachevsky_stillinger.h"
 #include "jampack/soft/jamming_point.h"
 
+#include "support/hard_sphere.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -26,14 +28,7 @@ namespace {
 
 const double kR = 1e-4;  // [m]
 
-State LsJammed(std::size_t n, std::uint64_t seed) {
-  State st = MakeRandomGas(std::vector<double>(n, kR), 0.3, seed);
-  HardSphereOptions o;
-  o.seed = seed;
-  const HardSphereSummary s = RunHardSphere(o, st);
-  EXPECT_EQ(s.termination, Termination::kConverged) << s.message;
-  return st;
-}
+State LsJammed(std::size_t n, std::uint64_t seed) { return testing_support::LsJammed(n, seed, kR); }
 
 struct Killed : std::runtime_error {
   Killed() : std::runtime_error("killed") {}
