@@ -282,6 +282,10 @@ namespace {
 // A batch of contacts: inputs (branch vector, squared distance, radius sum, law prefactors,
 // grains) and the law's terms. One spare slot for the SSE2 padding.
 constexpr int kBatch = 64;
+// Lists of at least this many pairs use the branch-free staging loop (Rows; crossover measured
+// between N = 3000 (1.1e4 pairs: 6.5 ns per pair with the branch, 7.8 without) and 10^4 (5e4
+// pairs: 13.2 against 8.0 ns), bench/force_field.cpp; both loops give the same bits).
+constexpr std::size_t kBranchFreePairs = 20000;
 struct Batch {
   alignas(16) double dx[kBatch + 1], dy[kBatch + 1], dz[kBatch + 1], r2[kBatch + 1];
   alignas(16) double rs[kBatch + 1], c0[kBatch + 1], c1[kBatch + 1], c2[kBatch + 1];
@@ -301,7 +305,8 @@ struct Batch {
     const double ddz = z[j] - za + s[2] * Lz;
     const double rr = ddx * ddx + ddy * ddy + ddz * ddz;
     const double sum = radsum[p];
-    if (rr >= sum * sum) return false;
+    // The slot is written whatever the outcome (a caller may advance cnt by the result
+    // without a branch; a non-contact's slot is overwritten by the next pair).
     dx[cnt] = ddx;
     dy[cnt] = ddy;
     dz[cnt] = ddz;
@@ -311,7 +316,7 @@ struct Batch {
     c1[cnt] = k1[p];
     c2[cnt] = k2[p];
     this->j[cnt] = j;
-    return true;
+    return rr < sum * sum;
   }
 };
 
@@ -452,16 +457,36 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
     acc->contacts += static_cast<std::size_t>(cnt);
   };
 
-  for (std::size_t i = g0; i < g1; ++i) {
-    const double xi = x[i], yi = y[i], zi = z[i];
-    const std::uint32_t p1 = start_[i + 1];
-    for (std::uint32_t p = start_[i]; p < p1; ++p) {
-      const PairImage im = pj[p];
-      if (!bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2)) continue;
-      bt.i[cnt] = static_cast<std::uint32_t>(i);
-      if (++cnt == kBatch) {
-        flush(cnt);
-        cnt = 0;
+  // Two loops with the same results: a branch on the contact test, which the predictor learns
+  // on short lists (the contact pattern barely changes between evaluations), and a branch-free
+  // one (every listed pair staged, kept only if in contact) for long lists, where the pattern is
+  // too long to learn and every other pair would be a misprediction (bench/force_field.cpp).
+  if (pj_.size() < kBranchFreePairs) {
+    for (std::size_t i = g0; i < g1; ++i) {
+      const double xi = x[i], yi = y[i], zi = z[i];
+      const std::uint32_t p1 = start_[i + 1];
+      for (std::uint32_t p = start_[i]; p < p1; ++p) {
+        const PairImage im = pj[p];
+        if (!bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2)) continue;
+        bt.i[cnt] = static_cast<std::uint32_t>(i);
+        if (++cnt == kBatch) {
+          flush(cnt);
+          cnt = 0;
+        }
+      }
+    }
+  } else {
+    for (std::size_t i = g0; i < g1; ++i) {
+      const double xi = x[i], yi = y[i], zi = z[i];
+      const std::uint32_t p1 = start_[i + 1];
+      for (std::uint32_t p = start_[i]; p < p1; ++p) {
+        const PairImage im = pj[p];
+        bt.i[cnt] = static_cast<std::uint32_t>(i);
+        cnt += bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2);
+        if (cnt == kBatch) {
+          flush(cnt);
+          cnt = 0;
+        }
       }
     }
   }

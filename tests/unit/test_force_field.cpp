@@ -74,8 +74,10 @@ class FieldLaws : public ::testing::TestWithParam<int> {};
 
 TEST_P(FieldLaws, ForcesAndVirialEqualTheReferenceLoop) {
   const ContactLaw law = Law(GetParam());
-  for (std::uint64_t seed : {1u, 2u, 3u}) {
-    const Packing p = Disordered(seed);
+  // Seeds 1-3: 256 grains (the staging loop with a branch on the contact test); seed 4: 5324
+  // grains, ~3e4 listed pairs (the branch-free loop of long lists).
+  for (std::uint64_t seed : {1u, 2u, 3u, 4u}) {
+    const Packing p = Disordered(seed, seed == 4 ? 11 : 4);
     const EnergyResult ref = Reference(p, law);
     const FieldEval fe = EvaluateField(p, law);
     ASSERT_GT(ref.n_contacts, 0u);
@@ -257,7 +259,8 @@ class FieldThreads : public ::testing::TestWithParam<int> {};
 
 TEST_P(FieldThreads, EveryResultIsBitIdenticalForOneToFourThreads) {
   const ContactLaw law = Law(GetParam());
-  const Packing p = Disordered(4, GetParam() == 0 ? 7 : 6);
+  // Hertz: 5324 grains (the branch-free staging loop of long lists); harmonic: 864.
+  const Packing p = Disordered(4, GetParam() == 0 ? 11 : 6);
   const EnergyResult ref = Reference(p, law);
   const std::vector<ThreadedEval> one = EvaluateWithThreads(p, law, 1);
   ASSERT_GT(one[0].r.contacts, 3 * p.size());
