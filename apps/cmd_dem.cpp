@@ -228,7 +228,10 @@ void RunPaperProtocol(const DemCmdArgs& a) {
                        {"schedule", ScheduleToJson(s.schedule)},  // [steps, rate_x, rate_y, rate_z [1/s]] (convert --replay)
                        {"provenance", Provenance()}};
   WriteFileAtomic((dir / "dem.json").string(), [&](std::ostream& os) { os << js.dump(2) << "\n"; });
-  if (s.termination == Termination::kConverged) fs::remove(ckpt);
+  if (s.termination == Termination::kConverged) {
+    fs::remove(ckpt);
+    RemoveStaleTemporaries(ckpt.string());
+  }
   if (a.json) std::cout << js.dump(2) << std::endl;
   if (s.termination != Termination::kConverged) throw Error("dem protocol did not finish: " + s.message);
 }
@@ -424,6 +427,8 @@ void RunDemCommand(const DemCmdArgs& a) {
     std::error_code ec;
     fs::remove(a.checkpoint, ec);
     fs::remove(a.checkpoint + ".dump", ec);
+    RemoveStaleTemporaries(a.checkpoint);
+    RemoveStaleTemporaries(a.checkpoint + ".dump");
   }
   if (a.json) std::cout << js.dump(2) << std::endl;
 }

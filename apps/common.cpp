@@ -198,6 +198,17 @@ void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::
   }
 }
 
+void RemoveStaleTemporaries(const std::string& path) {
+  std::error_code ec;
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  const std::string prefix = p.filename().string() + ".tmp.";
+  std::vector<fs::path> stale;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().filename().string().rfind(prefix, 0) == 0) stale.push_back(e.path());
+  for (const fs::path& f : stale) fs::remove(f, ec);
+}
+
 std::string DirectoryMinimizationCache::Path(std::uint64_t key) const {
   char name[40];
   std::snprintf(name, sizeof name, "min-%016llx.jpk", static_cast<unsigned long long>(key));
@@ -264,11 +275,10 @@ nlohmann::json DirectoryMinimizationCache::RunProvenance(bool resume) const {
 
 void DirectoryMinimizationCache::Remove() const {
   std::error_code ec;
-  fs::remove(fs::path(dir_) / "provenance.json", ec);
-  std::vector<fs::path> files;
+  std::vector<fs::path> files;  // entries, provenance.json, and temporaries a killed run left
   for (const auto& e : fs::directory_iterator(dir_, ec)) {
     const std::string name = e.path().filename().string();
-    if (name.rfind("min-", 0) == 0 && e.path().extension() == ".jpk") files.push_back(e.path());
+    if (name.rfind("min-", 0) == 0 || name.rfind("provenance.json", 0) == 0) files.push_back(e.path());
   }
   for (const fs::path& f : files) fs::remove(f, ec);
   if (fs::is_empty(dir_, ec)) fs::remove(dir_, ec);

@@ -81,6 +81,10 @@ class LogReporter : public Reporter {
   double last_ = -1e30;
 };
 
+// Removes PATH.tmp.* (the temporaries of atomic writes of PATH that a killed run left behind;
+// PATH itself is always whole). Used when a run that owns PATH completes or resumes.
+void RemoveStaleTemporaries(const std::string& path);
+
 // The --checkpoint DIR of commands made of minimisations (compress): one DIR/min-<key>.jpk per
 // finished minimisation (a state file: positions and box bit for bit; meta.minimization: key,
 // version and git of the build, the exact summary). A file that is missing, unreadable,
