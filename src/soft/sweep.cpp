@@ -90,11 +90,15 @@ bool SweepOptions::IsValid(std::string* why) const {
   return true;
 }
 
+namespace {
+// Row b does not continue the branch of row a: its p or phi did not increase.
+bool LeavesBranch(const SweepRow& a, const SweepRow& b) { return !(b.pressure > a.pressure) || !(b.phi > a.phi); }
+}  // namespace
+
 std::size_t ContinuousBranch(const std::vector<SweepRow>& rows, std::size_t* drops) {
   std::size_t end = rows.size(), n = 0;
   for (std::size_t k = 1; k < rows.size(); ++k) {
-    const SweepRow &a = rows[k - 1], &b = rows[k];
-    if (!(b.pressure > a.pressure) || !(b.phi > a.phi)) {
+    if (LeavesBranch(rows[k - 1], rows[k])) {
       ++n;
       if (end == rows.size()) end = k;
     }
@@ -152,9 +156,7 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
     if (may_retry && k > 0) before = start;
     CompressionSummary s = Step(k, options.minimizer, options.max_step, start, &target);
     SweepRow row = MakeRow(static_cast<int>(k), target, s);
-    auto drop = [&](const SweepRow& r) {
-      return !(r.pressure > out.rows.back().pressure) || !(r.phi > out.rows.back().phi);
-    };
+    auto drop = [&](const SweepRow& r) { return LeavesBranch(out.rows.back(), r); };
     if (may_retry && k > 0 && s.termination == Termination::kConverged && drop(row)) {
       // The minimiser's path left the branch (a stress drop or an unjamming): redo the step
       // from the previous state in ten affine substeps, each minimised along FIRE's
