@@ -40,6 +40,8 @@ if [ "$n" -ge 4 ]; then
 else
   fail "fewer than 4 minimisations in the checkpoint directory within 30 s ($n)"
 fi
+touch afile
+expect_failure checkpoint_is_a_file r4.jpk "not a directory" -q compress hs.jpk --phi-c --checkpoint afile -o r4.jpk
 expect_failure resume_without r2.jpk "--resume needs --checkpoint" -q compress hs.jpk --phi-c --resume -o r2.jpk
 expect_failure resume_missing r3.jpk "no checkpoint to resume" -q compress hs.jpk --phi-c --checkpoint none --resume \
   -o r3.jpk

@@ -3,8 +3,9 @@
 # strain rate, a dump) killed with SIGKILL and continued with the same command line plus
 # `--resume` ends in the same output bytes and the same dump as the uninterrupted run; two
 # identical runs give identical files (no timing figure in the state file); a resume refuses a
-# checkpoint of other options, a file that is not a checkpoint, --resume without --checkpoint and
-# a checkpoint that is not .jpk, and a completed run removes its checkpoint.
+# checkpoint of other options, a file that is not a checkpoint, --resume without --checkpoint, a
+# checkpoint that is not .jpk or is the output, a zero interval; a completed run removes its
+# checkpoint.
 # Usage: dem_resume.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
@@ -52,6 +53,9 @@ expect_failure not_a_checkpoint r3.jpk "not a checkpoint of a plain" -q dem star
   --resume -o r3.jpk
 expect_failure resume_without r4.jpk "--resume needs --checkpoint" -q dem start.jpk --steps 10 --resume -o r4.jpk
 expect_failure not_jpk r5.jpk "must be a .jpk" -q dem start.jpk --steps 10 --checkpoint ck.xyz -o r5.jpk
+expect_failure every_zero r7.jpk "--checkpoint-every must be > 0" -q dem start.jpk --steps 10 --checkpoint ck7.jpk \
+  --checkpoint-every 0 -o r7.jpk
+expect_failure same_as_output r8.jpk "must differ from -o" -q dem start.jpk --steps 10 --checkpoint r8.jpk -o r8.jpk
 expect_failure no_checkpoint r6.jpk "no checkpoint to resume" -q dem start.jpk --steps 10 --checkpoint none.jpk \
   --resume -o r6.jpk
 finish
