@@ -317,11 +317,14 @@ void RunDemCommand(const DemCmdArgs& a) {
   }
   if (!a.output.empty()) CheckOutputFile("-o", a.output);
   if (!a.dump.empty()) CheckOutputFile("--dump", a.dump, /*state_format=*/false);
-  // What shapes the result (not --threads, which does not change it): a resume must match.
-  nlohmann::json key = a.dem.ToJson();
-  key["shear_modulus_pa"] = mat.shear_modulus;
-  key["poisson"] = mat.poisson;
-  key["density_kg_m3"] = mat.density;
+  // The options recorded in the output; with the dump settings, what shapes the result (not
+  // --threads, which does not change it): a resume must match.
+  nlohmann::json opts = a.dem.ToJson();
+  opts["law"] = "hertz";  // read back by analyze, moduli, convert --to vtk (StateLawArgs)
+  opts["shear_modulus_pa"] = mat.shear_modulus;
+  opts["poisson"] = mat.poisson;
+  opts["density_kg_m3"] = mat.density;
+  nlohmann::json key = opts;
   key["dump"] = !a.dump.empty();
   key["dump_every"] = a.dump_every;
   std::ostringstream dump;
@@ -395,11 +398,6 @@ void RunDemCommand(const DemCmdArgs& a) {
   js["neighbor_builds"] = s.neighbor_builds;
   js["wall_seconds"] = s.wall_seconds;
   js["atom_steps_per_second"] = s.wall_seconds > 0 ? double(state.packing.size()) * double(s.steps) / s.wall_seconds : 0.0;
-  nlohmann::json opts = a.dem.ToJson();
-  opts["law"] = "hertz";  // read back by analyze, moduli, convert --to vtk (StateLawArgs)
-  opts["shear_modulus_pa"] = mat.shear_modulus;
-  opts["poisson"] = mat.poisson;
-  opts["density_kg_m3"] = mat.density;
   state.meta["provenance"] = provenance;
   state.meta["options"] = opts;
   state.meta["dem"]["summary"] = WithoutTimings(js);

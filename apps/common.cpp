@@ -209,10 +209,16 @@ void RemoveStaleTemporaries(const std::string& path) {
   for (const fs::path& f : stale) fs::remove(f, ec);
 }
 
+namespace {
+std::string KeyHex(std::uint64_t key) {
+  char hex[20];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
+  return hex;
+}
+}  // namespace
+
 std::string DirectoryMinimizationCache::Path(std::uint64_t key) const {
-  char name[40];
-  std::snprintf(name, sizeof name, "min-%016llx.jpk", static_cast<unsigned long long>(key));
-  return (fs::path(dir_) / name).string();
+  return (fs::path(dir_) / ("min-" + KeyHex(key) + ".jpk")).string();
 }
 
 bool DirectoryMinimizationCache::Lookup(std::uint64_t key, Packing& packing, MinimizerSummary& summary) {
@@ -222,9 +228,7 @@ bool DirectoryMinimizationCache::Lookup(std::uint64_t key, Packing& packing, Min
   try {
     const State st = ReadStateFile(path);
     const nlohmann::json& m = st.meta.at("minimization");
-    char hex[20];
-    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
-    if (m.at("key").get<std::string>() != hex || m.at("version").get<std::string>() != kVersion ||
+    if (m.at("key").get<std::string>() != KeyHex(key) || m.at("version").get<std::string>() != kVersion ||
         m.at("git").get<std::string>() != kGitDescribe)
       return false;
     if (st.packing.size() != packing.size() || st.packing.radius != packing.radius) return false;
@@ -242,10 +246,8 @@ bool DirectoryMinimizationCache::Lookup(std::uint64_t key, Packing& packing, Min
 void DirectoryMinimizationCache::Store(std::uint64_t key, const Packing& packing, const MinimizerSummary& summary) {
   State st;
   st.packing = packing;
-  char hex[20];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
   st.meta = {{"minimization",
-              {{"key", hex}, {"version", kVersion}, {"git", kGitDescribe}, {"summary", MinimizerSummaryToJson(summary)}}}};
+              {{"key", KeyHex(key)}, {"version", kVersion}, {"git", kGitDescribe}, {"summary", MinimizerSummaryToJson(summary)}}}};
   WriteStateFile(st, Path(key));
   ++stores_;
 }

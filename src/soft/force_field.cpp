@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <type_traits>
 #include <sstream>
 
 #if defined(__SSE2__)
@@ -461,35 +462,31 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
   // on short lists (the contact pattern barely changes between evaluations), and a branch-free
   // one (every listed pair staged, kept only if in contact) for long lists, where the pattern is
   // too long to learn and every other pair would be a misprediction (bench/force_field.cpp).
-  if (pj_.size() < kBranchFreePairs) {
+  auto rows = [&](auto branch_free) {
     for (std::size_t i = g0; i < g1; ++i) {
       const double xi = x[i], yi = y[i], zi = z[i];
       const std::uint32_t p1 = start_[i + 1];
       for (std::uint32_t p = start_[i]; p < p1; ++p) {
         const PairImage im = pj[p];
-        if (!bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2)) continue;
         bt.i[cnt] = static_cast<std::uint32_t>(i);
-        if (++cnt == kBatch) {
-          flush(cnt);
-          cnt = 0;
+        const bool contact = bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2);
+        if constexpr (decltype(branch_free)::value) {
+          cnt += contact;
+        } else {
+          if (!contact) continue;
+          ++cnt;
         }
-      }
-    }
-  } else {
-    for (std::size_t i = g0; i < g1; ++i) {
-      const double xi = x[i], yi = y[i], zi = z[i];
-      const std::uint32_t p1 = start_[i + 1];
-      for (std::uint32_t p = start_[i]; p < p1; ++p) {
-        const PairImage im = pj[p];
-        bt.i[cnt] = static_cast<std::uint32_t>(i);
-        cnt += bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2);
         if (cnt == kBatch) {
           flush(cnt);
           cnt = 0;
         }
       }
     }
-  }
+  };
+  if (pj_.size() < kBranchFreePairs)
+    rows(std::false_type());
+  else
+    rows(std::true_type());
   flush(cnt);
 }
 

@@ -1068,10 +1068,8 @@ MinimizerSummary MinimizeNow(const MinimizerOptions& options, const ContactLaw& 
 MinimizerSummary Minimize(const MinimizerOptions& options, const ContactLaw& law, Packing& packing,
                           Reporter* reporter) {
   if (!options.cache) return MinimizeNow(options, law, packing, reporter);
-  std::string why;  // (bad input fails here as it would without a cache)
-  if (!options.IsValid(&why)) throw Error(why);
-  if (!law.IsValid(&why)) throw Error("minimizer: " + why);
-  if (!packing.IsValid(&why)) throw Error("minimizer: " + why);
+  // (Only a valid input was ever stored, and the key covers all of it: bad input misses and
+  // fails in MinimizeNow as it would without a cache.)
   const std::uint64_t key = MinimizationKey(options, law, packing);
   Packing hit = packing;
   MinimizerSummary sum;
