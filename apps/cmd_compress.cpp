@@ -55,24 +55,10 @@ void RunCompress(const CompressArgs& a) {
   opts["input"] = a.input;
   CompressionSummary s;
   nlohmann::json jp;
-  if (a.locate) {
-    JammingPointOptions jo;
-    jo.phi_tolerance = a.phi_tol;
-    jo.law = a.soft.Law();
-    jo.minimizer = soft.Minimizer();
-    opts["locate_phi_c"] = true;
-    opts["phi_tolerance"] = a.phi_tol;
-    const JammingPointSummary j = LocateJammingPoint(jo, state, &reporter);
-    Log(j.BriefReport());
-    // The figures of the returned packing (just above phi_c), as for the other targets.
-    s = RunSoftTarget(soft, state.packing.PackingFraction(), 0.0, 0.0, state, nullptr, opts);
-    s.termination = j.termination;
-    s.message = j.message;
-    s.wall_seconds += j.wall_seconds;
-    jp = JammingPointJson(j);
-  } else {
+  if (a.locate)
+    s = RunJammingPoint(soft, a.phi_tol, state, &reporter, opts, &jp);
+  else
     s = RunSoftTarget(soft, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
-  }
   Log(s.BriefReport());
   nlohmann::json js = CompressionJson(s);
   if (!jp.is_null()) {
@@ -80,6 +66,8 @@ void RunCompress(const CompressArgs& a) {
     js["jamming_point"] = jp;
   }
   js["n"] = state.packing.size();
+  const JammingVerdict verdict = StateVerdict(state.packing, a.soft.Law());
+  AddVerdict(js, verdict);
   nlohmann::json prev = state.meta;
   state.meta = nlohmann::json::object();
   state.meta["provenance"] = provenance;
@@ -96,6 +84,7 @@ void RunCompress(const CompressArgs& a) {
     if (a.json) std::cout << js.dump(2) << std::endl;
     throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message + where);
   }
+  Log(verdict.line);
   if (!a.output.empty()) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);

@@ -13,6 +13,7 @@
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
 #include "jampack/io/state_file.h"
+#include "soft_options.h"
 
 #include <chrono>
 #include <cstdio>
@@ -25,6 +26,26 @@
 
 namespace jampack::app {
 namespace {
+
+// The one verdict of a DEM state, from the normal (Hertz) contacts of the run's material. With
+// friction the frictionless isostatic count and normal-force balance do not decide jamming
+// (tangential forces carry load, Z' may be anywhere from 4 to 6): the line says so.
+JammingVerdict DemVerdict(const Packing& packing, const Material& mat, double friction) {
+  ContactLaw law;
+  law.kind = ContactLaw::kHertz;
+  law.material = mat;
+  JammingVerdict v = StateVerdict(packing, law);
+  if (friction > 0.0 && v.soft) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "NOT ASSESSED (frictional, mu = %g): Z' = %.4f, rattlers %.2f %%; the frictionless isostatic and "
+                  "normal-force tests do not apply to frictional grains",
+                  friction, v.z_nonrattler, 100.0 * v.rattler_fraction);
+    v.jammed = false;
+    v.line = buf;
+  }
+  return v;
+}
 
 struct DemCmdArgs {
   std::string input, output, dump;
@@ -227,6 +248,9 @@ void RunPaperProtocol(const DemCmdArgs& a) {
                        {"rows", rows}, {"options", opts},
                        {"schedule", ScheduleToJson(s.schedule)},  // [steps, rate_x, rate_y, rate_z [1/s]] (convert --replay)
                        {"provenance", Provenance()}};
+  const JammingVerdict verdict = DemVerdict(state.packing, mat, a.dem.friction);
+  AddVerdict(js, verdict);
+  Log("dem: final state: " + verdict.line);
   WriteFileAtomic((dir / "dem.json").string(), [&](std::ostream& os) { os << js.dump(2) << "\n"; });
   if (s.termination == Termination::kConverged) {
     fs::remove(ckpt);
@@ -404,6 +428,9 @@ void RunDemCommand(const DemCmdArgs& a) {
   // A failed run never replaces the requested outputs: they go to OUT.failed.EXT.
   const bool failed = s.termination == Termination::kFailure;
   js["failed"] = failed;
+  const JammingVerdict verdict = DemVerdict(state.packing, mat, a.dem.friction);
+  AddVerdict(js, verdict);
+  if (!failed) Log(verdict.line);
   if (!a.dump.empty()) {
     const std::string text = dump.str();
     const std::string path = failed ? FailedPath(a.dump) : a.dump;

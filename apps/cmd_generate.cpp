@@ -25,6 +25,8 @@ struct GenerateArgs {
   long long n = 0;
   double phi = 0.0;
   bool jam = false;
+  bool hard_only = false;  // --hard-sphere-only: end after the hard-sphere stage
+  double phi_tol = 1e-6;   // --phi-tol: bracket width of the jamming point (--jam)
   double rate = 1e-2;
   std::uint64_t seed = 1;
   std::string size_dist = "mono";
@@ -58,7 +60,8 @@ nlohmann::json ArgsJson(const GenerateArgs& a) {
           {"initial_phi", a.initial_phi}, {"jam_pressure", a.jam_pressure}, {"max_events", a.max_events},
           {"max_seconds", a.max_seconds}, {"max_time", a.max_time}, {"gap_tol", a.gap_tol},
           {"slowdown", {a.slowdown_pressure, a.slowdown_exponent, a.slowdown_floor, a.slowdown_end}},
-          {"pressure", a.pressure}, {"sigma_zz", a.sigma_zz}, {"soft", a.soft.ToJson()}};
+          {"pressure", a.pressure}, {"sigma_zz", a.sigma_zz}, {"soft", a.soft.ToJson()},
+          {"hard_sphere_only", a.hard_only}, {"phi_tol", a.phi_tol}};
 }
 
 // The options of an interrupted run from its checkpoint; the output, JSON and checkpoint
@@ -88,6 +91,8 @@ GenerateArgs ArgsFromCheckpoint(const GenerateArgs& now, const nlohmann::json& j
   a.pressure = j.at("pressure").get<double>();
   a.sigma_zz = j.at("sigma_zz").get<double>();
   a.soft = SoftArgs::FromJson(j.at("soft"));
+  a.hard_only = j.at("hard_sphere_only").get<bool>();
+  a.phi_tol = j.at("phi_tol").get<double>();
   return a;
 }
 
@@ -260,13 +265,19 @@ void RunGenerate(GenerateArgs a) {
     s = RunHardSphere(o, state, &reporter);
     state.meta.erase("hard_sphere_engine");
     Log(s.BriefReport());
-    Log(s.verdict);
     js = HardSphereJson(s, state, a.seed);
   }
   const bool hard_failed = s.termination == Termination::kFailure;
   const bool stress_target = a.pressure > 0.0 || a.sigma_zz > 0.0;
-  const bool soft = !hard_failed && (stress_target || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12)));
+  // --jam (the default): the soft stage locates the jamming point from the hard-sphere packing
+  // and ends just above it, unless --hard-sphere-only.
+  // A hard-sphere stage stopped by a budget (--max-events, --max-seconds, --max-time; e.g.
+  // equilibrium MD at --rate 0) did not jam: it ends there.
+  const bool locate = a.jam && !stress_target && !a.hard_only && s.termination == Termination::kConverged;
+  const bool soft = !hard_failed && (stress_target || locate ||
+                                     (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12)));
   CompressionSummary cs;
+  nlohmann::json jp;  // the jamming point (--jam)
   std::unique_ptr<DirectoryMinimizationCache> cache;
   if (soft) {
     if (!a.checkpoint.empty() && !resume_soft) {
@@ -276,7 +287,8 @@ void RunGenerate(GenerateArgs a) {
       snap.meta["hard_sphere"] = WithoutTimings(js);
       reporter.OnCheckpoint(snap);
     }
-    if (!stress_target) Log("hard spheres jammed below the target phi: continuing as soft spheres");
+    if (locate) Log("hard-sphere stage done: locating the jamming point of the soft (" + a.soft.law + ") packing");
+    else if (!stress_target) Log("hard spheres jammed below the target phi: continuing as soft spheres");
     // With --checkpoint, the soft stage's finished minimisations go to CHECKPOINT.d, which a
     // resumed run replays (the same bits) instead of redoing them.
     SoftArgs soft_args = a.soft;
@@ -291,7 +303,10 @@ void RunGenerate(GenerateArgs a) {
         Log("resuming the soft stage: " + std::to_string(cache->Entries()) + " finished minimisations in " +
             a.checkpoint + ".d");
     }
-    cs = RunSoftTarget(soft_args, stress_target ? 0.0 : a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
+    if (locate)
+      cs = RunJammingPoint(soft_args, a.phi_tol, state, &reporter, opts, &jp);
+    else
+      cs = RunSoftTarget(soft_args, stress_target ? 0.0 : a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
     opts["soft"] = a.soft.ToJson();
     Log(cs.BriefReport());
   }
@@ -301,32 +316,49 @@ void RunGenerate(GenerateArgs a) {
   state.meta["seed"] = a.seed;
   state.meta["options"] = opts;
   state.meta["hard_sphere"] = WithoutTimings(js);
+  // The summary: the final state's figures and verdict at the top, each stage under its key.
+  nlohmann::json out;
+  out["n"] = state.packing.size();
+  out["seed"] = a.seed;
+  out["hard_sphere"] = js;
+  out["phi"] = state.packing.PackingFraction();
   if (soft) {
-    const nlohmann::json cj = CompressionJson(cs);
+    nlohmann::json cj = CompressionJson(cs);
+    if (!jp.is_null()) {
+      cj["phi_c"] = jp["phi_c"];
+      out["phi_c"] = jp["phi_c"];
+      out["jamming_point"] = jp;
+      state.meta["jamming_point"] = jp;
+    }
     state.meta["compress"] = WithoutTimings(cj);
-    js["soft"] = cj;
-    js["phi"] = cs.phi;  // the final packing
-    js["pressure"] = cs.pressure;
+    out["soft"] = cj;
+    out["phi"] = cs.phi;  // the final packing
+    out["pressure"] = cs.pressure;
   }
+  // The one verdict, for the state this command writes.
+  const JammingVerdict verdict =
+      StateVerdict(state.packing, a.soft.Law(), soft ? std::nan("") : s.reduced_pressure);
+  AddVerdict(out, verdict);
   // A failed run never replaces the requested output: its last state goes to OUT.failed.EXT.
   const bool soft_failed = soft && cs.termination != Termination::kConverged;
   const bool failed = hard_failed || soft_failed;
-  js["failed"] = failed;
+  out["failed"] = failed;
   if (failed) {
     const std::string where = WriteFailedState(state, a.output);
-    if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
-    if (a.json) std::cout << js.dump(2) << std::endl;
+    if (where.find(" was written to ") != std::string::npos) out["output"] = FailedPath(a.output);
+    if (a.json) std::cout << out.dump(2) << std::endl;
     if (hard_failed) throw Error("hard-sphere stage failed: " + s.message + where);
     throw Error("soft stage did not reach its target (" + std::string(TerminationName(cs.termination)) + "): " +
                 cs.message + where);
   }
+  Log(verdict.line);
   if (!a.output.empty()) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);
-    js["output"] = a.output;
+    out["output"] = a.output;
   }
   if (cache) cache->Remove();  // the soft stage completed
-  if (a.json) std::cout << js.dump(2) << std::endl;
+  if (a.json) std::cout << out.dump(2) << std::endl;
 }
 
 // Up-front checks of the options that do not need the input (ranges in core/limits.h).
@@ -374,8 +406,15 @@ void AddGenerateCommand(CLI::App& app) {
   CLI::App* c = app.add_subcommand("generate", "Grow a random hard-sphere gas (Lubachevsky-Stillinger) to a target phi or to jamming");
   auto* n_opt = c->add_option("--n", args->n, "Number of spheres");
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (hard spheres: < 0.7405 for equal spheres)");
-  auto* jam = c->add_flag("--jam", args->jam, "Grow until jammed (reduced pressure above --jam-pressure); the default");
+  auto* jam = c->add_flag("--jam", args->jam,
+                          "Make a jammed packing (the default): grow hard spheres until jammed (reduced pressure above "
+                          "--jam-pressure), then locate the jamming point phi_c of the soft packing by bisection and end "
+                          "just above it (isostatic, in force balance)");
   phi->excludes(jam);
+  c->add_flag("--hard-sphere-only", args->hard_only,
+                                "With --jam: end after the hard-sphere stage (the Lubachevsky-Stillinger packing, "
+                                "usually hypostatic at fixed growth rate)");
+  c->add_option("--phi-tol", args->phi_tol, "With --jam: bracket width of the jamming point phi_c (default 1e-6)");
   c->add_option("--rate", args->rate, "Growth rate d<d>/dt in units of the thermal speed (dimensionless, default 1e-2; 0 = equilibrium MD)");
   c->add_option("--seed", args->seed, "Random seed (positions, sizes, velocities)");
   c->add_option("--size-dist", args->size_dist, "mono | bi:LARGE_FRACTION:RATIO | uniform:WIDTH | gauss:WIDTH (WIDTH = std/mean of the radius)");
@@ -411,6 +450,10 @@ void AddGenerateCommand(CLI::App& app) {
     if (args->sigma_zz < 0.0 || !std::isfinite(args->sigma_zz)) throw Error("--sigma-zz must be a finite stress > 0 [Pa]");
     if ((args->phi > 0.0) + (args->pressure > 0.0) + (args->sigma_zz > 0.0) > 1)
       throw Error("give at most one of --phi, --pressure and --sigma-zz");
+    if (args->hard_only && (args->pressure > 0.0 || args->sigma_zz > 0.0 || args->phi > 0.0))
+      throw Error("--hard-sphere-only ends after the hard-sphere stage: it cannot be used with --phi, --pressure or "
+                  "--sigma-zz");
+    if (!(args->phi_tol > 0.0 && args->phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
     args->soft.Law();        // validate before the (long) hard-sphere stage
     args->soft.Minimizer();
     ValidateGenerateArgs(*args, n_opt);

@@ -13,6 +13,7 @@
 #include "jampack/core/error.h"
 #include "jampack/io/lammps_import.h"
 #include "jampack/io/state_file.h"
+#include "soft_options.h"
 
 #include <cmath>
 #include <cstdio>
@@ -26,6 +27,7 @@ namespace {
 struct ImportOptions {
   std::string dump, pair_local, output, frame = "last", units, pair_columns;
   bool json = false;
+  StateLawArgs law;  // for the verdict of the imported frame
 };
 
 void RunImport(const ImportOptions& o) {
@@ -48,6 +50,7 @@ void RunImport(const ImportOptions& o) {
   }
   if (!columns.empty() && o.pair_local.empty()) throw Error("--pair-local-columns needs --pair-local FILE");
 
+  o.law.CommandLineLaw();  // validated before the input is read
   CheckOutputFile("-o", o.output, /*state_format=*/false);  // always native, whatever the name
   LammpsFrame frame = ReadLammpsDumpFrame(o.dump, fo);
   for (const std::string& note : frame.notes) Log("import-lammps: note: " + note);
@@ -76,12 +79,17 @@ void RunImport(const ImportOptions& o) {
     Log(line);
   }
   frame.state.meta["provenance"] = Provenance();
+  // The one verdict of the imported frame, under the law given on the command line (default:
+  // the seed's Hertz glass).
+  const JammingVerdict verdict = StateVerdict(frame.state.packing, o.law.CommandLineLaw());
+  AddVerdict(j, verdict);
   WriteStateFile(frame.state, o.output);
   char buf[160];
   std::snprintf(buf, sizeof buf, "frame %zu of %zu (timestep %lld), %zu spheres, phi = %.6f, units %s", frame.frame,
                 frame.frames, static_cast<long long>(frame.timestep), frame.state.packing.size(),
                 frame.state.packing.PackingFraction(), frame.units.style.c_str());
   Log("import-lammps: " + o.dump + " -> " + o.output + ": " + buf);
+  Log("import-lammps: " + verdict.line);
   if (o.json) std::cout << j.dump() << '\n';
 }
 
@@ -106,6 +114,7 @@ void AddImportCommand(CLI::App& app) {
                   "Meaning of each --pair-local column, e.g. 'patom1 patom2 dist eng force fx fy fz p1 p2 p3' "
                   "(- skips one; default: the file's column names)");
   cmd->add_flag("--json", o->json, "Print a JSON summary on stdout");
+  o->law.AddTo(cmd, "For the verdict of the imported frame: ");
   cmd->callback([o] { RunImport(*o); });
 }
 

@@ -4,6 +4,7 @@
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
+#include "soft_options.h"
 
 #include <cmath>
 #include <cstdio>
@@ -19,6 +20,7 @@ struct InfoOptions {
   std::string input;
   std::vector<double> box;  // for x y z r tables without a "# box" comment
   bool json = false;
+  StateLawArgs law;  // for the verdict of a soft state (default: the file's recorded law)
 };
 
 // meta[key], or meta.provenance[key] (where the generator may have put it); null if absent.
@@ -94,6 +96,16 @@ void RunInfo(const InfoOptions& o) {
                      {"n_rattlers", net.n_rattlers},
                      {"isostatic_excess", net.isostatic_excess}};
   }
+  // The one verdict (stiffness/jamming_verdict.h), under the file's contact law.
+  std::string law_text;
+  const ContactLaw law = o.law.ForState(state.meta, &law_text);
+  double reduced_pressure = std::nan("");
+  if (state.meta.contains("hard_sphere") && state.meta["hard_sphere"].is_object() &&
+      state.meta["hard_sphere"].contains("reduced_pressure") && state.meta["hard_sphere"]["reduced_pressure"].is_number())
+    reduced_pressure = state.meta["hard_sphere"]["reduced_pressure"].get<double>();
+  const JammingVerdict verdict = StateVerdict(p, law, reduced_pressure);
+  AddVerdict(j, verdict);
+  j["verdict_law"] = law_text;
   j["meta"] = state.meta;
 
   if (o.json) {
@@ -115,7 +127,7 @@ void RunInfo(const InfoOptions& o) {
             << "version         " << Text(j["version"]) << '\n'
             << "min gap         ";
   if (!analysable) {
-    std::cout << "n/a (needs an orthorhombic box)\ncontacts        n/a\n";
+    std::cout << "n/a (needs an orthorhombic box)\ncontacts        n/a\nverdict         " << verdict.line << '\n';
     return;
   }
   if (std::isfinite(gap.min_relative_gap))
@@ -124,7 +136,9 @@ void RunInfo(const InfoOptions& o) {
     std::cout << "no pair within reach\n";
   std::cout << "contacts        " << net.pairs.size() << " (z = " << Fmt("%.4f", net.z_mean) << ", "
             << net.n_rattlers << " rattlers, z' = " << Fmt("%.4f", net.z_nonrattler)
-            << ", isostatic excess " << net.isostatic_excess << ")\n";
+            << ", isostatic excess " << net.isostatic_excess << ")\n"
+            << "verdict         " << verdict.line << '\n'
+            << "                (" << (verdict.soft ? "soft contacts, forces under " + law_text : "no overlaps: hard-sphere contacts within 1e-9 of R_i+R_j") << ")\n";
 }
 
 }  // namespace
@@ -135,6 +149,7 @@ void AddInfoCommand(CLI::App& app) {
   cmd->add_option("input", o->input, "Packing file (.jpk, .xyz, .data/.lmp, .txt/.dat/.xyzr)")->required();
   cmd->add_option("--box", o->box, "Box lengths LX LY LZ [m] for x y z r tables")->expected(3);
   cmd->add_flag("--json", o->json, "Print the summary as JSON on stdout");
+  o->law.AddTo(cmd, "For the verdict of a soft state: ");
   cmd->callback([o] { RunInfo(*o); });
 }
 

@@ -267,9 +267,14 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
     state.meta = meta_for("just above the jamming point");
     state.meta["jamming_point"] = out["jamming_point"];
     WriteState(state, (dir / "jammed.jpk").string(), FileFormat::kNative);
+    const JammingVerdict v = StateVerdict(state.packing, law);
+    out["jamming_point"]["verdict"] = v.line;
+    out["jamming_point"]["jammed"] = v.jammed;
+    Log(prefix + "jammed.jpk: " + v.line);
   }
 
   std::size_t step = 0;
+  JammingVerdict last_verdict;  // of the last rung (the final state)
   std::vector<ModuliSummary> moduli;
   ModuliOptions mod;
   mod.law = law;
@@ -284,6 +289,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
           copy.meta["compress"] = WithoutTimings(CompressionJson(c));
           WriteState(copy, (dir / StepName(step)).string(), FileFormat::kNative);
         }
+        last_verdict = StateVerdict(st.packing, law);
         if (a.moduli && c.termination == Termination::kConverged) {
           moduli.push_back(ComputeModuli(mod, st.packing));
           Log(prefix + "step " + std::to_string(step) + ": " + moduli.back().BriefReport());
@@ -295,6 +301,10 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   Log(prefix + s.fit_message);
   if (s.fit_fixed_ok || !s.fit_fixed_message.empty()) Log(prefix + s.fit_fixed_message);
   Log(prefix + s.z_fit_message);
+  if (step > 0) {
+    Log(prefix + "final state (step " + std::to_string(step - 1) + "): " + last_verdict.line);
+    AddVerdict(out, last_verdict);
+  }
 
   out["termination"] = TerminationName(s.termination);
   out["message"] = s.message;

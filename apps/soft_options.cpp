@@ -1,8 +1,11 @@
 #include "soft_options.h"
 
+#include "common.h"
+
 #include "jampack/core/error.h"
 
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <string>
 
@@ -199,6 +202,53 @@ nlohmann::json CompressionJson(const CompressionSummary& s) {
   if (s.uniaxial) j["strain_zz"] = s.strain_zz;  // 1 - Lz/Lz0, compressive positive
   j["phi_c"] = nullptr;  // not located by these protocols
   return j;
+}
+
+CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& state, Reporter* reporter,
+                                   nlohmann::json& opts, nlohmann::json* jamming_point) {
+  JammingPointOptions jo;
+  jo.phi_tolerance = phi_tol;
+  jo.law = soft.Law();
+  jo.minimizer = soft.Minimizer();
+  opts["locate_phi_c"] = true;
+  opts["phi_tolerance"] = phi_tol;
+  const JammingPointSummary j = LocateJammingPoint(jo, state, reporter);
+  Log(j.BriefReport());
+  // The figures of the returned packing (just above phi_c), as for the other targets.
+  CompressionSummary s = RunSoftTarget(soft, state.packing.PackingFraction(), 0.0, 0.0, state, nullptr, opts);
+  s.termination = j.termination;
+  s.message = j.message;
+  s.wall_seconds += j.wall_seconds;
+  if (jamming_point) *jamming_point = JammingPointJson(j);
+  return s;
+}
+
+JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law, double hard_sphere_reduced_pressure) {
+  if (!packing.box.IsOrthorhombic()) {
+    JammingVerdict v;
+    v.line = "NOT ASSESSED: the jamming verdict needs an orthorhombic box";
+    return v;
+  }
+  JammingVerdictOptions o;
+  o.hard_sphere_reduced_pressure = hard_sphere_reduced_pressure;
+  return AssessJamming(packing, law, o);
+}
+
+nlohmann::json VerdictJson(const JammingVerdict& v) {
+  return {{"line", v.line},
+          {"jammed", v.jammed},
+          {"soft", v.soft},
+          {"contacts", v.contacts},
+          {"isostatic_excess", v.isostatic_excess},
+          {"z_nonrattler", v.z_nonrattler},
+          {"rattler_fraction", v.rattler_fraction},
+          {"residual_force", std::isfinite(v.residual) ? nlohmann::json(v.residual) : nlohmann::json()}};
+}
+
+void AddVerdict(nlohmann::json& summary, const JammingVerdict& v) {
+  summary["verdict"] = v.line;
+  summary["jammed"] = v.jammed;
+  summary["final_state"] = VerdictJson(v);
 }
 
 }  // namespace jampack::app

@@ -3,10 +3,12 @@
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/minimization_cache.h"
 #include "jampack/soft/protocols.h"
+#include "jampack/stiffness/jamming_verdict.h"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -70,5 +72,23 @@ nlohmann::json JammingPointJson(const JammingPointSummary& s);
 
 // The summary fields every soft-stage command prints with --json.
 nlohmann::json CompressionJson(const CompressionSummary& s);
+
+// The jamming point from any input (a dilute gas, a hard-sphere packing, an overcompressed
+// packing): LocateJammingPoint with the soft options and bracket width phi_tol, then the
+// figures of the returned packing (just above phi_c) as a CompressionSummary; *jamming_point
+// gets JammingPointJson. Shared by `compress --phi-c` and `generate --jam`.
+CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& state, Reporter* reporter,
+                                   nlohmann::json& opts, nlohmann::json* jamming_point);
+
+// The one verdict of a state a command wrote or read (stiffness/jamming_verdict.h); a box
+// the verdict does not handle gives a line that says so (jammed false) instead of an error.
+JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law,
+                            double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN());
+// Its figures for --json and state headers: {"line", "jammed", "soft", "contacts",
+// "isostatic_excess", "z_nonrattler", "rattler_fraction", "residual_force"}.
+nlohmann::json VerdictJson(const JammingVerdict& v);
+// Sets the top-level "verdict" (the line) and "jammed" of a command's JSON summary and
+// "final_state" (VerdictJson).
+void AddVerdict(nlohmann::json& summary, const JammingVerdict& v);
 
 }  // namespace jampack::app

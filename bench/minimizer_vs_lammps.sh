@@ -71,7 +71,7 @@ EOF
 jget() { $PY -c "import json,sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])" "$@"; }
 
 # 1. start state
-$J -q generate --n "$N" --jam --seed 1 -o start.jpk
+$J -q generate --n "$N" --jam --hard-sphere-only --seed 1 -o start.jpk
 $J -q compress start.jpk --phi $PHI0 --minimizer "$PREP_MIN" -o c.jpk --json > c.json
 $J -q convert c.jpk --to lammps-data -o c.data
 $PY scale.py c.data cs.data "$($PY -c "print(($PHI0/$PHI1)**(1/3))")"

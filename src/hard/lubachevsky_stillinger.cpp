@@ -1039,11 +1039,17 @@ HardSphereSummary RunHardSphere(const HardSphereOptions& options, State& state, 
   {
     char buf[400];
     const long need = net.n_nonrattlers > 0 ? 3 * (long(net.n_nonrattlers) - 1) + 1 : 0;
-    const char* what;
-    if (net.n_nonrattlers == 0) what = "NOT JAMMED: no rigid backbone";
-    else if (net.isostatic_excess < 0) what = "NOT JAMMED (hypostatic)";
-    else if (net.isostatic_excess <= 2) what = "JAMMED, isostatic";
-    else what = "JAMMED, hyperstatic (or gap tolerance too loose)";
+    // The words of the one verdict (stiffness/jamming_verdict.h), with the counts beside.
+    char head[96];
+    std::snprintf(head, sizeof head, "hard spheres at reduced pressure %.3g", sum.reduced_pressure);
+    const char* kind = net.isostatic_excess <= 2 ? "isostatic" : "hyperstatic (or gap tolerance too loose)";
+    char what[256];
+    if (net.n_nonrattlers == 0)
+      std::snprintf(what, sizeof what, "NOT JAMMED: %s, no rigid backbone", head);
+    else if (net.isostatic_excess < 0)
+      std::snprintf(what, sizeof what, "NOT JAMMED: %s, contact network hypostatic", head);
+    else
+      std::snprintf(what, sizeof what, "JAMMED (%s): %s contact network", head, kind);
     std::snprintf(buf, sizeof buf,
                   "%s: %zu contacts among %zu non-rattlers vs isostatic %ld (excess %+ld), "
                   "Z' = %.3f, rattlers %.2f%%, Q6 = %.3f%s",

@@ -7,6 +7,7 @@
 #include "input_checks.h"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -14,6 +15,8 @@
 
 namespace jampack {
 namespace {
+
+constexpr double kMaxBracketStep = 0.032;  // largest bracketing step in phi [-]
 
 bool Fail(std::string* why, const std::string& m) {
   if (why) *why = m;
@@ -142,13 +145,17 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   const bool start_jammed = cur.jammed;
   (start_jammed ? hi : lo) = std::move(cur);
   (start_jammed ? have_hi : have_lo) = true;
+  // Steps double after each trial (at most kMaxBracketStep), so that a dilute gas or an
+  // overcompressed packing is bracketed in a few trials; the bisection narrows the bracket.
+  double step = options.initial_step;
   while (!(have_hi && have_lo)) {
     if (Budget()) {
       msg << "minimisation budget exhausted while bracketing phi_c";
       return Finish(Termination::kEventBudget);
     }
     const Trial& from = start_jammed ? hi : lo;
-    const double phi = from.phi + (start_jammed ? -1.0 : 1.0) * options.initial_step;
+    const double phi = from.phi + (start_jammed ? -1.0 : 1.0) * step;
+    step = std::min(2.0 * step, std::max(options.initial_step, kMaxBracketStep));
     if (phi > kMaxProtocolPhi || phi < 0.05) {
       msg << "no jamming transition found for phi in [0.05, " << kMaxProtocolPhi << "]";
       return Finish(Termination::kFailure);

@@ -100,7 +100,7 @@ DATA=$(cd "$SUPPORT/../../data" && pwd)
 "$JAMPACK" -q analyze "$DATA/glass_n300_p1e5.jpk" --forces -o example --json > example.json || fail "analyze data/ example exited $?"
 $PY -c "import json; a = json.load(open('example.json')); assert abs(a['pressure_pa'] / 1e5 - 1) < 1e-5 and a['residual_force'] < 1e-9, a['pressure_pa']" \
   && echo "ok   data/glass_n300_p1e5.jpk: p = 100 kPa, in force balance" || fail "data/ example"
-"$JAMPACK" -q generate --n 100 --seed 1 -o hard.jpk || fail "generate (hard spheres) exited $?"
+"$JAMPACK" -q generate --n 100 --seed 1 --hard-sphere-only -o hard.jpk || fail "generate (hard spheres) exited $?"
 expect_failure hard_sphere_forces bad1 "no contact forces" analyze hard.jpk --forces -o bad1
 "$JAMPACK" -q analyze hard.jpk -o hard --json > hard.json || fail "analyze of a hard-sphere state exited $?"
 $PY -c "import json; a = json.load(open(\"hard.json\")); assert not a[\"has_forces\"] and \"forces\" not in a and a[\"gr\"][\"contact_peak\"][\"g\"] > 10, a.get(\"note\")" && echo "ok   hard-sphere state: structure only" || fail "hard-sphere analysis"

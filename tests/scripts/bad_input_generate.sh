@@ -39,7 +39,10 @@ else
   if ! "$PY" - good.stdout <<'EOF'
 import json, math, sys
 with open(sys.argv[1]) as f:
-    j = json.load(f)
+    top = json.load(f)
+# The final state's figures and verdict at the top level, the hard-sphere stage's under its key.
+j = dict(top["hard_sphere"])
+for k in ("n", "phi", "seed"): j[k] = top[k]
 keys = ["n", "phi", "reduced_pressure", "phi_j_estimate", "events", "events_per_second",
         "wall_seconds", "contacts_per_nonrattler", "rattler_fraction", "q6", "seed"]
 missing = [k for k in keys if k not in j]
@@ -57,6 +60,9 @@ else:
     # Dense fluid at 0.5, grown at rate 1e-2: Z of order 10 (Carnahan-Starling 13), far from jamming.
     if not 3.0 < j["reduced_pressure"] < 50.0: problems.append("reduced_pressure = %r" % j["reduced_pressure"])
     if not 0.0 <= j["rattler_fraction"] <= 1.0: problems.append("rattler_fraction = %r" % j["rattler_fraction"])
+    # The one verdict describes the written state: a fluid at 0.5 is not jammed.
+    if top.get("jammed") is not False or not top.get("verdict", "").startswith("NOT JAMMED: hard spheres"):
+        problems.append("verdict = %r, jammed = %r" % (top.get("verdict"), top.get("jammed")))
 if problems:
     print("; ".join(problems), file=sys.stderr)
     sys.exit(1)

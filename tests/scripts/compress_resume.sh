@@ -9,7 +9,7 @@
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
-"$JAMPACK" -q generate --n 500 --seed 4 -o hs.jpk || fail "generate exited $?"
+"$JAMPACK" -q generate --n 500 --seed 4 --hard-sphere-only -o hs.jpk || fail "generate exited $?"
 ARGS=(compress ../hs.jpk --phi-c --checkpoint ck -o out.jpk)
 mkdir -p ref cut
 (cd ref && "$JAMPACK" -q "${ARGS[@]}") || fail "uninterrupted run exited $?"

@@ -66,7 +66,7 @@ expect_fault() {
 # expect_file NAME PATH: the failed run's partial result must be where the message says.
 expect_file() { [ -s "$2" ] || fail "$1: $2 was not written"; rm -f "$2"; }
 # A long run (tens of seconds), to show that a path or option check comes before it.
-LONG=(generate --n 20000 --jam --seed 1)
+LONG=(generate --n 20000 --jam --hard-sphere-only --seed 1)
 
 echo "== 1: crashes and hangs"
 expect_fault radius_tiny "--radius" 10 generate --n 50 --phi 0.3 --radius 1e-300 -o keep.jpk

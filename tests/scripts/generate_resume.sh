@@ -44,7 +44,7 @@ for stage in hs soft; do
 done
 
 # Refusals: one error line, nothing written.
-"$JAMPACK" -q generate --n 100 --seed 1 -o plain.jpk || fail "plain run exited $?"
+"$JAMPACK" -q generate --n 100 --seed 1 --hard-sphere-only -o plain.jpk || fail "plain run exited $?"
 expect_failure resume_plain r1.jpk "not a checkpoint" -q generate --resume plain.jpk -o r1.jpk
 if [ -s hs-checkpoint.jpk ]; then
   # Drop one particle's velocity triple from the engine state: the lengths no longer match.

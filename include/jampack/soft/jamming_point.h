@@ -11,9 +11,11 @@
 // unjammed.
 //
 // Protocol:
-//   1. minimise at the input phi_0; if unjammed, compress in steps of initial_step (each from
-//      the last unjammed packing) until a trial jams; if jammed, decompress from the jammed
-//      packing in steps of initial_step until a trial unjams;
+//   1. minimise at the input phi_0; if unjammed, compress in steps (each from the last
+//      unjammed packing) until a trial jams; if jammed, decompress from the jammed packing in
+//      steps until a trial unjams. The first step is initial_step and each next one doubles, up
+//      to 0.032 in phi: a dilute gas (phi 0.3) or an overcompressed packing (0.70) is bracketed
+//      in ~10 trials, and a start near phi_c in one or two;
 //   2. bisect [phi_lo, phi_hi] (phi_lo unjammed, phi_hi jammed), every trial starting from the
 //      JAMMED packing at phi_hi scaled down (a small decompression stays in the same basin,
 //      while re-jamming from below near phi_c is critically slow), until

@@ -1,0 +1,68 @@
+#pragma once
+// One jamming verdict for a state, with the same words in every command that writes or reads a
+// state (generate, compress, sweep, dem, import-lammps, info).
+//
+// Two kinds of state:
+//  - SOFT (some pair overlaps by more than gap_tolerance (R_i + R_j)): the force-bearing contacts
+//    under the contact law (delta > 0), rattlers removed recursively (fewer than 4 contacts),
+//    the isostatic excess N_c - [3 (N' - 1) + 1] of the non-rattlers (periodic, frictionless),
+//    and the force balance max_i |F_i| / <F_n>. JAMMED when the backbone is non-empty, in
+//    force balance (below force_balance_tolerance) and not hypostatic (excess >= 0).
+//  - HARD SPHERES (no overlap beyond gap_tolerance): contacts are the pairs within the gap
+//    tolerance, as in the Lubachevsky-Stillinger engine; JAMMED when that network has a
+//    backbone and is not hypostatic. Forces are not defined; the reduced pressure is quoted
+//    when known (options).
+// Excess 0, 1 or 2 is "isostatic" (a periodic packing has up to two contacts beyond the count
+// at the jamming point), more is "hyperstatic".
+//
+// What the verdict does not test (yet): stability to shear of the cell (the relaxed elastic
+// tensor, `moduli`) and the Hessian's zero modes; the line says so.
+//
+// Lines (examples):
+//   JAMMED: isostatic (excess 0), Z' = 5.9959, rattlers 2.00 %, force balance 1.5e-07; shear stability not tested
+//   NOT JAMMED: contact network hypostatic (excess -119: at least 119 floppy modes), Z' = 5.741, rattlers 6.50 %
+//   NOT JAMMED: not in force balance (largest net force 3.2e-02 of the mean contact force), Z' = 6.10
+//   NOT JAMMED: no rigid backbone (12 contacts, every grain a rattler)
+// Hard spheres add "hard spheres at reduced pressure 1e+12" after the first word.
+#include "jampack/core/packing.h"
+#include "jampack/soft/energy.h"
+
+#include <cstddef>
+#include <limits>
+#include <string>
+
+namespace jampack {
+
+struct JammingVerdictOptions {
+  // Largest max_i |F_i| / <F_n> of a soft state in force balance [-]. Default 1e-6: minimised
+  // packings reach 1e-12 far above phi_c and ~1e-7 within 1e-6 of it (the round-off floor
+  // grows as the overlaps shrink).
+  double force_balance_tolerance = 1e-6;
+  // Hard spheres touch when their gap is below gap_tolerance (R_i + R_j); overlaps larger than
+  // this make the state soft [-]. Default 1e-9 (the Lubachevsky-Stillinger engine's).
+  double gap_tolerance = 1e-9;
+  // Reduced pressure PV/NkT of a hard-sphere state, quoted in its line when finite [-].
+  double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN();
+  bool IsValid(std::string* why) const;
+};
+
+struct JammingVerdict {
+  bool jammed = false;
+  bool soft = false;                  // overlapping contacts (else hard spheres)
+  std::size_t contacts = 0;           // all contacts (soft: delta > 0; hard: gap < tolerance)
+  std::size_t n_rattlers = 0;
+  std::size_t n_nonrattlers = 0;      // N'
+  std::size_t contacts_nonrattler = 0;  // N_c
+  long isostatic_excess = 0;          // N_c - [3 (N' - 1) + 1] (0 without a backbone)
+  double z_nonrattler = 0.0;          // 2 N_c / N'
+  double rattler_fraction = 0.0;
+  double residual = std::numeric_limits<double>::quiet_NaN();  // soft: max_i |F_i| / <F_n> [-]
+  std::string line;                   // the one-line verdict
+};
+
+// The verdict of a packing under a contact law (used for soft states). Orthorhombic boxes only;
+// Error for another box, an invalid packing, law or options.
+JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law,
+                             const JammingVerdictOptions& options = {});
+
+}  // namespace jampack

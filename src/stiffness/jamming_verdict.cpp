@@ -1,0 +1,103 @@
+// One jamming verdict for a state (see jamming_verdict.h).
+#include "jampack/stiffness/jamming_verdict.h"
+
+#include "jampack/analysis/contacts.h"
+#include "jampack/core/error.h"
+#include "jampack/stiffness/moduli.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <utility>
+#include <vector>
+
+namespace jampack {
+
+bool JammingVerdictOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (!std::isfinite(force_balance_tolerance) || !(force_balance_tolerance > 0.0))
+    s << "jamming verdict: force balance tolerance must be finite and > 0 (got " << force_balance_tolerance << ")";
+  else if (!std::isfinite(gap_tolerance) || !(gap_tolerance >= 0.0) || gap_tolerance > 1e-2)
+    s << "jamming verdict: gap tolerance must be in [0, 1e-2] (got " << gap_tolerance << ")";
+  else
+    return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, const JammingVerdictOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (!packing.IsValid(&why)) throw Error("jamming verdict: " + why);
+  if (!law.IsValid(&why)) throw Error("jamming verdict: " + why);
+  if (!packing.box.IsOrthorhombic()) throw Error("jamming verdict: only orthorhombic boxes are supported");
+  const std::size_t n = packing.size();
+
+  JammingVerdict v;
+  const GapReport gap = MinimumGap(packing);
+  v.soft = std::isfinite(gap.min_relative_gap) && gap.min_relative_gap < -options.gap_tolerance;
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  std::vector<PairContact> force_contacts;
+  if (v.soft) {
+    force_contacts = ForceContacts(packing, law);
+    pairs.reserve(force_contacts.size());
+    for (const PairContact& c : force_contacts) pairs.emplace_back(c.i, c.j);
+  } else {
+    ContactNetworkOptions co;
+    co.gap_tolerance = options.gap_tolerance;
+    pairs = FindContacts(packing, co).pairs;
+  }
+  v.contacts = pairs.size();
+  const std::vector<char> rattler = RecursiveRattlers(n, pairs, 4);
+  for (char r : rattler) v.n_rattlers += r ? 1 : 0;
+  v.n_nonrattlers = n - v.n_rattlers;
+  for (const auto& pr : pairs)
+    if (!rattler[pr.first] && !rattler[pr.second]) ++v.contacts_nonrattler;
+  v.rattler_fraction = n > 0 ? static_cast<double>(v.n_rattlers) / static_cast<double>(n) : 0.0;
+  if (v.n_nonrattlers > 0) {
+    v.z_nonrattler = 2.0 * static_cast<double>(v.contacts_nonrattler) / static_cast<double>(v.n_nonrattlers);
+    v.isostatic_excess =
+        static_cast<long>(v.contacts_nonrattler) - (3 * (static_cast<long>(v.n_nonrattlers) - 1) + 1);
+  }
+  if (v.soft) v.residual = ResidualForce(force_contacts, n);
+
+  const bool balanced = !v.soft || v.residual <= options.force_balance_tolerance;
+  v.jammed = v.n_nonrattlers > 0 && balanced && v.isostatic_excess >= 0;
+
+  std::string hard;  // "hard spheres at reduced pressure P" for hard-sphere states
+  if (!v.soft) {
+    char b[96];
+    if (std::isfinite(options.hard_sphere_reduced_pressure))
+      std::snprintf(b, sizeof b, "hard spheres at reduced pressure %.3g", options.hard_sphere_reduced_pressure);
+    else
+      std::snprintf(b, sizeof b, "hard spheres");
+    hard = b;
+  }
+  char figures[160];
+  std::snprintf(figures, sizeof figures, "Z' = %.4f, rattlers %.2f %%", v.z_nonrattler, 100.0 * v.rattler_fraction);
+  char buf[512];
+  if (v.n_nonrattlers == 0) {
+    std::snprintf(buf, sizeof buf, "NOT JAMMED: %s%sno rigid backbone (%zu contacts, every grain a rattler)",
+                  hard.c_str(), hard.empty() ? "" : ", ", v.contacts);
+  } else if (!balanced) {
+    std::snprintf(buf, sizeof buf,
+                  "NOT JAMMED: not in force balance (largest net force %.2e of the mean contact force), excess %ld, %s",
+                  v.residual, v.isostatic_excess, figures);
+  } else if (v.isostatic_excess < 0) {
+    std::snprintf(buf, sizeof buf,
+                  "NOT JAMMED: %s%scontact network hypostatic (excess %ld: at least %ld floppy modes), %s",
+                  hard.c_str(), hard.empty() ? "" : ", ", v.isostatic_excess, -v.isostatic_excess, figures);
+  } else {
+    const char* kind = v.isostatic_excess <= 2 ? "isostatic" : "hyperstatic";
+    if (v.soft)
+      std::snprintf(buf, sizeof buf, "JAMMED: %s (excess %ld), %s, force balance %.1e; shear stability not tested",
+                    kind, v.isostatic_excess, figures, v.residual);
+    else
+      std::snprintf(buf, sizeof buf, "JAMMED (%s): %s contact network (excess %ld), %s; shear stability not tested",
+                    hard.c_str(), kind, v.isostatic_excess, figures);
+  }
+  v.line = buf;
+  return v;
+}
+
+}  // namespace jampack
