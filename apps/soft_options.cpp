@@ -210,6 +210,7 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
   jo.phi_tolerance = phi_tol;
   jo.law = soft.Law();
   jo.minimizer = soft.Minimizer();
+  jo.max_isostatic_excess = 2;  // the packing at the jamming point: isostatic (excess 0, 1 or 2)
   opts["locate_phi_c"] = true;
   opts["phi_tolerance"] = phi_tol;
   const JammingPointSummary j = LocateJammingPoint(jo, state, reporter);
@@ -242,7 +243,8 @@ nlohmann::json VerdictJson(const JammingVerdict& v) {
           {"isostatic_excess", v.isostatic_excess},
           {"z_nonrattler", v.z_nonrattler},
           {"rattler_fraction", v.rattler_fraction},
-          {"residual_force", std::isfinite(v.residual) ? nlohmann::json(v.residual) : nlohmann::json()}};
+          {"residual_force", std::isfinite(v.residual) ? nlohmann::json(v.residual) : nlohmann::json()},
+          {"roundoff_floor", std::isfinite(v.roundoff_floor) ? nlohmann::json(v.roundoff_floor) : nlohmann::json()}};
 }
 
 void AddVerdict(nlohmann::json& summary, const JammingVerdict& v) {

@@ -76,7 +76,8 @@ nlohmann::json CompressionJson(const CompressionSummary& s);
 // The jamming point from any input (a dilute gas, a hard-sphere packing, an overcompressed
 // packing): LocateJammingPoint with the soft options and bracket width phi_tol, then the
 // figures of the returned packing (just above phi_c) as a CompressionSummary; *jamming_point
-// gets JammingPointJson. Shared by `compress --phi-c` and `generate --jam`.
+// gets JammingPointJson. The bisection goes on below phi_tol (to phi_tol / 64) while the
+// jammed end has an isostatic excess above 2. Shared by `compress --phi-c` and `generate --jam`.
 CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& state, Reporter* reporter,
                                    nlohmann::json& opts, nlohmann::json* jamming_point);
 
@@ -85,7 +86,7 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
 JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law,
                             double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN());
 // Its figures for --json and state headers: {"line", "jammed", "soft", "contacts",
-// "isostatic_excess", "z_nonrattler", "rattler_fraction", "residual_force"}.
+// "isostatic_excess", "z_nonrattler", "rattler_fraction", "residual_force", "roundoff_floor"}.
 nlohmann::json VerdictJson(const JammingVerdict& v);
 // Sets the top-level "verdict" (the line) and "jammed" of a command's JSON summary and
 // "final_state" (VerdictJson).

@@ -42,6 +42,8 @@ bool JammingPointOptions::IsValid(std::string* why) const {
     s << "jamming point: initial step must be in (0, 0.05] (got " << initial_step << ")";
   else if (max_minimizations < 1)
     s << "jamming point: max minimizations must be >= 1 (got " << max_minimizations << ")";
+  else if (max_isostatic_excess < -1)
+    s << "jamming point: max isostatic excess must be >= 0, or -1 for off (got " << max_isostatic_excess << ")";
   else {
     std::string w;
     if (!law.IsValid(&w)) return Fail(why, "jamming point: " + w);
@@ -176,8 +178,14 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   //    packing, whose basin may differ: a packing that rearranged on the way down can jam again
   //    below phi_lo. Then phi_lo is stale: step down from the packing that jammed there (steps
   //    doubling from the bracket width) until one unjams, and bisect again.
+  auto Narrow = [&]() {
+    const double w = hi.phi - lo.phi;
+    if (w > options.phi_tolerance) return true;
+    return options.max_isostatic_excess >= 0 && hi.net.isostatic_excess > options.max_isostatic_excess &&
+           w > options.phi_tolerance / 64.0;
+  };
   for (;;) {
-    while (hi.phi - lo.phi > options.phi_tolerance) {
+    while (Narrow()) {
       if (Budget()) {
         msg << "minimisation budget exhausted with phi_c in [" << lo.phi << ", " << hi.phi << "]";
         return Finish(Termination::kEventBudget);

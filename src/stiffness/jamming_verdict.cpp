@@ -5,7 +5,9 @@
 #include "jampack/core/error.h"
 #include "jampack/stiffness/moduli.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <sstream>
 #include <utility>
@@ -17,6 +19,8 @@ bool JammingVerdictOptions::IsValid(std::string* why) const {
   std::ostringstream s;
   if (!std::isfinite(force_balance_tolerance) || !(force_balance_tolerance > 0.0))
     s << "jamming verdict: force balance tolerance must be finite and > 0 (got " << force_balance_tolerance << ")";
+  else if (!std::isfinite(roundoff_factor) || !(roundoff_factor >= 1.0))
+    s << "jamming verdict: round-off factor must be finite and >= 1 (got " << roundoff_factor << ")";
   else if (!std::isfinite(gap_tolerance) || !(gap_tolerance >= 0.0) || gap_tolerance > 1e-2)
     s << "jamming verdict: gap tolerance must be in [0, 1e-2] (got " << gap_tolerance << ")";
   else
@@ -59,9 +63,20 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
     v.isostatic_excess =
         static_cast<long>(v.contacts_nonrattler) - (3 * (static_cast<long>(v.n_nonrattlers) - 1) + 1);
   }
-  if (v.soft) v.residual = ResidualForce(force_contacts, n);
+  if (v.soft) {
+    v.residual = ResidualForce(force_contacts, n);
+    double k_max = 0.0, sum_f = 0.0;
+    for (const PairContact& c : force_contacts) {
+      k_max = std::max(k_max, c.stiffness);
+      sum_f += c.normal_force;
+    }
+    const Vec3 L = packing.box.Lengths();
+    const double mean_f = force_contacts.empty() ? 0.0 : sum_f / static_cast<double>(force_contacts.size());
+    v.roundoff_floor = mean_f > 0.0 ? std::numeric_limits<double>::epsilon() * L.maxCoeff() * k_max / mean_f : 0.0;
+  }
 
-  const bool balanced = !v.soft || v.residual <= options.force_balance_tolerance;
+  const bool balanced = !v.soft || v.residual <= std::max(options.force_balance_tolerance,
+                                                          options.roundoff_factor * v.roundoff_floor);
   v.jammed = v.n_nonrattlers > 0 && balanced && v.isostatic_excess >= 0;
 
   std::string hard;  // "hard spheres at reduced pressure P" for hard-sphere states

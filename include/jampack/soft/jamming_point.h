@@ -49,6 +49,11 @@ struct JammingPointOptions {
   double phi_tolerance = 1e-6;   // final bracket width phi_hi - phi_lo [-]
   double initial_step = 1e-3;    // bracketing step in phi [-]
   int max_minimizations = 200;   // budget over all trials
+  // With a value >= 0: once the bracket is phi_tolerance wide, go on bisecting (down to
+  // phi_tolerance / 64) while the jammed end has more than this many contacts beyond the
+  // isostatic count. Near phi_c the excess grows as ~N (phi - phi_c)^(1/2): at N = 1000 and
+  // 5e-7 above phi_c it can be 3. -1 (default): off.
+  int max_isostatic_excess = -1;
   ContactLaw law;                // default: Hertz, the seed's glass
   MinimizerOptions minimizer = ProtocolMinimizerDefaults();
   bool IsValid(std::string* why) const;

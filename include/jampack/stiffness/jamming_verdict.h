@@ -7,7 +7,8 @@
 //    under the contact law (delta > 0), rattlers removed recursively (fewer than 4 contacts),
 //    the isostatic excess N_c - [3 (N' - 1) + 1] of the non-rattlers (periodic, frictionless),
 //    and the force balance max_i |F_i| / <F_n>. JAMMED when the backbone is non-empty, in
-//    force balance (below force_balance_tolerance) and not hypostatic (excess >= 0).
+//    force balance (below force_balance_tolerance, or within roundoff_factor round-off floors)
+//    and not hypostatic (excess >= 0).
 //  - HARD SPHERES (no overlap beyond gap_tolerance): contacts are the pairs within the gap
 //    tolerance, as in the Lubachevsky-Stillinger engine; JAMMED when that network has a
 //    backbone and is not hypostatic. Forces are not defined; the reduced pressure is quoted
@@ -38,6 +39,10 @@ struct JammingVerdictOptions {
   // packings reach 1e-12 far above phi_c and ~1e-7 within 1e-6 of it (the round-off floor
   // grows as the overlaps shrink).
   double force_balance_tolerance = 1e-6;
+  // A residual within this many round-off floors also counts as balanced [-]. The floor is
+  // eps L k_max / <F_n> (soft/minimizer.h: positions of magnitude L set the overlaps to ~eps L
+  // only), which exceeds 1e-7 within ~1e-7 of phi_c; 10 is the minimiser's own floor band.
+  double roundoff_factor = 10.0;
   // Hard spheres touch when their gap is below gap_tolerance (R_i + R_j); overlaps larger than
   // this make the state soft [-]. Default 1e-9 (the Lubachevsky-Stillinger engine's).
   double gap_tolerance = 1e-9;
@@ -57,6 +62,7 @@ struct JammingVerdict {
   double z_nonrattler = 0.0;          // 2 N_c / N'
   double rattler_fraction = 0.0;
   double residual = std::numeric_limits<double>::quiet_NaN();  // soft: max_i |F_i| / <F_n> [-]
+  double roundoff_floor = std::numeric_limits<double>::quiet_NaN();  // soft: eps L k_max / <F_n> [-]
   std::string line;                   // the one-line verdict
 };
 

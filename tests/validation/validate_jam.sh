@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# The README's main job makes a jammed packing (label `validate`): `jampack generate --n 1000
+# --jam --seed S` for seeds 1-4 (Lubachevsky-Stillinger to jamming, then the jamming point of
+# the Hertz packing by bisection, ending just above phi_c). Asserted, per seed:
+#   exit status 0, "jammed": true and a verdict "JAMMED: isostatic";
+#   isostatic excess N_c - [3 (N' - 1) + 1] in {0, 1, 2} (at most two contacts beyond the count
+#   at the jamming point, periodic frictionless), phi_c in [0.63, 0.66] (random close packing),
+#   the written phi above phi_c by at most the bisection tolerance 1e-6 (the bisection goes on,
+#   to 1.6e-8, while the excess is above 2: at 5e-7 above phi_c one seed in four has excess 3);
+#   the written state re-analysed without jampack code (scripts/hertz_analyze.py, brute-force
+#   numpy): the same number of contacts, the same excess after recursive rattler removal
+#   (fewer than 4 contacts), and force balance max|F|/<F_n> equal to ours and below the
+#   verdict's tolerance, max(1e-6, 10 round-off floors eps L k_max/<F_n>): within 1e-7 of phi_c
+#   the overlaps are ~1e-8 R and the floor itself is ~1e-7.
+# ~40 s on the 2-core development machine (two seeds at a time).
+# Usage: validate_jam.sh <jampack binary> <scratch dir>
+set -uo pipefail
+JAMPACK=$(realpath "$1")
+DIR=$2
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
+mkdir -p "$DIR"
+bad=0
+for pair in "1 2" "3 4"; do
+  declare -A pid=()
+  for seed in $pair; do
+    rm -f "$DIR/j$seed.jpk" "$DIR/j$seed.json"
+    "$JAMPACK" -q generate --n 1000 --jam --seed "$seed" -o "$DIR/j$seed.jpk" --json > "$DIR/j$seed.json" 2> "$DIR/j$seed.err" &
+    pid[$seed]=$!
+  done
+  for seed in $pair; do
+    wait "${pid[$seed]}"; rc=$?
+    if [ "$rc" -ne 0 ]; then echo "FAIL seed $seed: generate exited $rc: $(tail -1 "$DIR/j$seed.err")"; bad=1; fi
+  done
+done
+for seed in 1 2 3 4; do
+  [ -s "$DIR/j$seed.json" ] || continue
+  /usr/bin/python3 - "$DIR/j$seed.json" "$DIR/j$seed.jpk" "$seed" "$ROOT/scripts" <<'PY' || bad=1
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[4])
+import hertz_analyze as ha
+g = json.load(open(sys.argv[1])); seed = sys.argv[3]
+f = g["final_state"]
+bad = 0
+def check(name, ok, detail):
+    global bad
+    bad += not ok
+    print("%s seed %s %s: %s" % ("ok  " if ok else "FAIL", seed, name, detail))
+check("verdict JAMMED", g["jammed"] is True and g["verdict"].startswith("JAMMED: isostatic"), g["verdict"])
+check("isostatic excess in {0,1,2}", 0 <= f["isostatic_excess"] <= 2, "excess %d, Z' = %.4f" % (f["isostatic_excess"], f["z_nonrattler"]))
+check("phi_c of random close packing", 0.63 <= g["phi_c"] <= 0.66, "phi_c = %.9f" % g["phi_c"])
+check("written phi just above phi_c", 0 < g["phi"] - g["phi_c"] <= 1e-6, "phi - phi_c = %.3g" % (g["phi"] - g["phi_c"]))
+a = ha.analyze(sys.argv[2])
+check("independent contact count", a["contacts"] == f["contacts"], "%d vs %d" % (a["contacts"], f["contacts"]))
+tol = max(1e-6, 10 * f["roundoff_floor"])
+check("independent force balance", a["residual"] <= tol and abs(a["residual"] / f["residual_force"] - 1) < 1e-3,
+      "max|F|/<F_n> = %.3g (jampack %.3g, tolerance %.3g)" % (a["residual"], f["residual_force"], tol))
+# Rattler removal and the isostatic count, brute force.
+box, r, x, _ = ha.read(sys.argv[2])
+n = len(r)
+d = x[:, None, :] - x[None, :, :]
+d -= box * np.round(d / box)
+dist = np.sqrt((d ** 2).sum(-1))
+touch = (dist < r[:, None] + r[None, :]) & ~np.eye(n, dtype=bool)
+alive = np.ones(n, dtype=bool)
+while True:
+    deg = (touch & alive[None, :]).sum(1)
+    drop = alive & (deg < 4)
+    if not drop.any():
+        break
+    alive &= ~drop
+nc = int((touch & alive[:, None] & alive[None, :]).sum() // 2)
+excess = nc - (3 * (int(alive.sum()) - 1) + 1)
+check("independent isostatic excess", excess == f["isostatic_excess"], "%d vs %d (%d rattlers)" % (excess, f["isostatic_excess"], n - alive.sum()))
+sys.exit(1 if bad else 0)
+PY
+done
+exit $bad
