@@ -6,6 +6,8 @@
 #include "jampack/stiffness/moduli.h"
 
 #include <algorithm>
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <limits>
 #include <cstdio>
@@ -28,6 +30,30 @@ bool JammingVerdictOptions::IsValid(std::string* why) const {
   if (why) *why = s.str();
   return false;
 }
+
+namespace {
+
+// The strain that dominates the softest eigenvector of the relaxed C (Mandel form, Voigt order
+// xx, yy, zz, yz, xz, xy): a simple shear "yz" / "xz" / "xy", or for a mostly normal vector the
+// pure shear of its largest positive and negative components, e.g. "xx-yy".
+std::string SoftestStrain(const Matrix6& c_relaxed) {
+  Eigen::SelfAdjointEigenSolver<Matrix6> es(MandelSymmetric(c_relaxed));
+  const Vector6 u = es.eigenvectors().col(0);
+  static const char* kName[6] = {"xx", "yy", "zz", "yz", "xz", "xy"};
+  int big = 0;
+  for (int k = 1; k < 6; ++k)
+    if (std::abs(u[k]) > std::abs(u[big])) big = k;
+  if (big >= 3) return kName[big];
+  int hi = 0, lo = 0;
+  for (int k = 1; k < 3; ++k) {
+    if (u[k] > u[hi]) hi = k;
+    if (u[k] < u[lo]) lo = k;
+  }
+  if (hi == lo) return kName[big];
+  return std::string(kName[std::min(hi, lo)]) + "-" + kName[std::max(hi, lo)];
+}
+
+}  // namespace
 
 JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, const JammingVerdictOptions& options) {
   std::string why;
@@ -104,7 +130,38 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
                   hard.c_str(), hard.empty() ? "" : ", ", v.isostatic_excess, -v.isostatic_excess, figures);
   } else {
     const char* kind = v.isostatic_excess <= 2 ? "isostatic" : "hyperstatic";
-    if (v.soft)
+    std::string unstable;  // why a balanced, non-hypostatic soft state is not a stable minimum
+    if (v.soft && options.test_stability) {
+      ModuliOptions mo;
+      mo.law = law;
+      mo.require_equilibrium = false;  // balance was checked above, against the round-off floor too
+      try {
+        const ModuliSummary m = ComputeModuli(mo, packing);
+        v.stability_tested = true;
+        v.hessian_positive_definite = m.positive_definite;
+        v.shear_stable = m.rigid;
+        v.c_min_eigenvalue = m.min_eigenvalue;
+        v.c_max_eigenvalue = m.max_eigenvalue;
+        if (!m.positive_definite) unstable = "floppy (the Hessian has a zero mode beyond the translations)";
+        if (!m.rigid) v.unstable_strain = SoftestStrain(m.c_relaxed);
+      } catch (const Error& e) {
+        if (std::string(e.what()).find("not positive semi-definite") == std::string::npos) throw;
+        v.stability_tested = true;
+        unstable = "not a stable energy minimum (the Hessian has a negative eigenvalue)";
+      }
+    }
+    if (!unstable.empty()) {
+      v.jammed = false;
+      std::snprintf(buf, sizeof buf, "NOT JAMMED: %s, excess %ld, %s, force balance %.1e", unstable.c_str(),
+                    v.isostatic_excess, figures, v.residual);
+    } else if (v.stability_tested && v.shear_stable) {
+      std::snprintf(buf, sizeof buf, "JAMMED, shear-stable: %s (excess %ld), %s, force balance %.1e", kind,
+                    v.isostatic_excess, figures, v.residual);
+    } else if (v.stability_tested) {
+      std::snprintf(buf, sizeof buf,
+                    "JAMMED, unstable to shear (%s): %s (excess %ld), %s, force balance %.1e; relaxed C eigenvalue %.3g Pa",
+                    v.unstable_strain.c_str(), kind, v.isostatic_excess, figures, v.residual, v.c_min_eigenvalue);
+    } else if (v.soft)
       std::snprintf(buf, sizeof buf, "JAMMED: %s (excess %ld), %s, force balance %.1e; shear stability not tested",
                     kind, v.isostatic_excess, figures, v.residual);
     else

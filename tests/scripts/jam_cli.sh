@@ -21,7 +21,8 @@ source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$D
 $PY - j.json j.err info.txt info.json <<'PY' || fail "generate --jam: verdict"
 import json, sys
 g = json.load(open(sys.argv[1]))
-assert g["jammed"] is True and g["verdict"].startswith("JAMMED: isostatic"), g["verdict"]
+assert g["jammed"] is True and g["verdict"].startswith("JAMMED") and "isostatic (excess" in g["verdict"], g["verdict"]
+assert g["final_state"]["hessian_positive_definite"] is True, g["final_state"]
 f = g["final_state"]
 assert 0 <= f["isostatic_excess"] <= 2, f
 assert f["residual_force"] <= 1e-6, f

@@ -2,8 +2,10 @@
 //  - compressed FCC: every sphere has 12 soft contacts, N_c = 6N, so the isostatic excess is
 //    6N - [3(N - 1) + 1] = 3N + 2 (hyperstatic), no rattlers, and the forces cancel by symmetry
 //    (residual at round-off): JAMMED, for the Hertz and the harmonic law alike;
-//  - compressed simple cubic: N_c = 3N, excess exactly 2: "isostatic" (the verdict does not yet
-//    test shear stability, and says so);
+//  - compressed FCC is also stable: positive definite Hessian and relaxed C ("shear-stable");
+//  - compressed simple cubic: N_c = 3N, excess exactly 2: "isostatic" by counting, but its
+//    straight chains buckle (negative Hessian eigenvalues from the pre-stress): NOT JAMMED once
+//    the stiffness matrix is tested;
 //  - one displaced sphere in the FCC crystal: the net force on it is the sum of its contact
 //    forces, far from zero: NOT JAMMED, not in force balance;
 //  - FCC at exact contact (no overlap): a hard-sphere network with the same count, with the
@@ -16,6 +18,7 @@
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
 #include "jampack/soft/jamming_point.h"
+#include "jampack/stiffness/moduli.h"
 
 #include "support/expect_error.h"
 #include "support/hard_sphere.h"
@@ -24,6 +27,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 namespace jampack {
@@ -56,8 +60,21 @@ TEST(JammingVerdict, CompressedFccIsJammedHyperstaticForBothLaws) {
     EXPECT_DOUBLE_EQ(v.z_nonrattler, 12.0);
     EXPECT_LT(v.residual, 1e-10);  // round-off: eps L / delta ~ 5e-13 per contact, 12 contacts
     EXPECT_TRUE(v.jammed) << v.line;
-    EXPECT_TRUE(StartsWith(v.line, "JAMMED: hyperstatic (excess " + std::to_string(3 * n + 2) + ")")) << v.line;
-    EXPECT_NE(v.line.find("shear stability not tested"), std::string::npos) << v.line;
+    // FCC resists every strain: positive definite Hessian and relaxed C (cubic: C11 - C12 and
+    // C44 > 0 under compression).
+    EXPECT_TRUE(v.stability_tested);
+    EXPECT_TRUE(v.hessian_positive_definite);
+    EXPECT_TRUE(v.shear_stable);
+    EXPECT_GT(v.c_min_eigenvalue, 0.0);
+    EXPECT_TRUE(StartsWith(v.line, "JAMMED, shear-stable: hyperstatic (excess " + std::to_string(3 * n + 2) + ")"))
+        << v.line;
+    // Without the stiffness-matrix test the line says what it did not test.
+    JammingVerdictOptions o;
+    o.test_stability = false;
+    const JammingVerdict u = AssessJamming(p, law, o);
+    EXPECT_FALSE(u.stability_tested);
+    EXPECT_TRUE(StartsWith(u.line, "JAMMED: hyperstatic (excess " + std::to_string(3 * n + 2) + ")")) << u.line;
+    EXPECT_NE(u.line.find("shear stability not tested"), std::string::npos) << u.line;
   }
 }
 
@@ -72,11 +89,20 @@ TEST(JammingVerdict, SimpleCubicHasExcessTwo) {
         p.position.push_back(a * Vec3(x + 0.5, y + 0.5, z + 0.5));
         p.radius.push_back(kR);
       }
-  const JammingVerdict v = AssessJamming(p, ContactLaw{});
+  JammingVerdictOptions o;
+  o.test_stability = false;
+  const JammingVerdict v = AssessJamming(p, ContactLaw{}, o);
   EXPECT_EQ(v.contacts, 3u * p.size());
   EXPECT_EQ(v.isostatic_excess, 2);
   EXPECT_TRUE(v.jammed);
   EXPECT_TRUE(StartsWith(v.line, "JAMMED: isostatic (excess 2)")) << v.line;
+  // The counting alone passes, but the compressed chains buckle: a transverse displacement
+  // costs -F/r per contact (pre-stress) and nothing else, so the Hessian has negative
+  // eigenvalues and the stiffness-matrix test says so.
+  const JammingVerdict w = AssessJamming(p, ContactLaw{});
+  EXPECT_TRUE(w.stability_tested);
+  EXPECT_FALSE(w.jammed);
+  EXPECT_TRUE(StartsWith(w.line, "NOT JAMMED: not a stable energy minimum")) << w.line;
 }
 
 TEST(JammingVerdict, DisplacedSphereIsNotInForceBalance) {
@@ -130,6 +156,17 @@ TEST(JammingVerdict, JammingPointPacking) {
   EXPECT_EQ(v.isostatic_excess, s.isostatic_excess);
   EXPECT_NEAR(v.z_nonrattler, s.z_nonrattler, 1e-12);
   EXPECT_LE(v.residual, 1e-6);
+  // Shear stability is moduli's rigidity test of the relaxed C; the line names the softest strain.
+  const ModuliSummary m = ComputeModuli(ModuliOptions{}, st.packing);
+  EXPECT_TRUE(v.stability_tested);
+  EXPECT_EQ(v.hessian_positive_definite, m.positive_definite);
+  EXPECT_EQ(v.shear_stable, m.rigid);
+  EXPECT_DOUBLE_EQ(v.c_min_eigenvalue, m.min_eigenvalue);
+  if (v.shear_stable)
+    EXPECT_TRUE(StartsWith(v.line, "JAMMED, shear-stable: ")) << v.line;
+  else
+    EXPECT_TRUE(StartsWith(v.line, "JAMMED, unstable to shear (" + v.unstable_strain + "): ")) << v.line;
+  std::printf("  %s\n", v.line.c_str());
 }
 
 TEST(JammingVerdict, RejectsBadOptionsAndTriclinicBoxes) {

@@ -2,7 +2,10 @@
 # The README's main job makes a jammed packing (label `validate`): `jampack generate --n 1000
 # --jam --seed S` for seeds 1-4 (Lubachevsky-Stillinger to jamming, then the jamming point of
 # the Hertz packing by bisection, ending just above phi_c). Asserted, per seed:
-#   exit status 0, "jammed": true and a verdict "JAMMED: isostatic";
+#   exit status 0, "jammed": true and a verdict "JAMMED..., isostatic (excess E)";
+#   the certificate: the Hessian (rattlers removed, one grain pinned) positive definite, i.e. no
+#   zero mode beyond the translations; shear stability as the relaxed C says (at fixed cell
+#   shape such small packings are often unstable to one shear: Dagois-Bohy et al. 2012);
 #   isostatic excess N_c - [3 (N' - 1) + 1] in {0, 1, 2} (at most two contacts beyond the count
 #   at the jamming point, periodic frictionless), phi_c in [0.63, 0.66] (random close packing),
 #   the written phi above phi_c by at most the bisection tolerance 1e-6 (the bisection goes on,
@@ -46,7 +49,11 @@ def check(name, ok, detail):
     global bad
     bad += not ok
     print("%s seed %s %s: %s" % ("ok  " if ok else "FAIL", seed, name, detail))
-check("verdict JAMMED", g["jammed"] is True and g["verdict"].startswith("JAMMED: isostatic"), g["verdict"])
+check("verdict JAMMED", g["jammed"] is True and g["verdict"].startswith("JAMMED") and "isostatic (excess" in g["verdict"], g["verdict"])
+check("certificate: Hessian positive definite", f["stability_tested"] is True and f["hessian_positive_definite"] is True,
+      "shear-stable %s, smallest eigenvalue of relaxed C %.3g Pa" % (f["shear_stable"], f["c_min_eigenvalue_pa"]))
+check("shear verdict matches C", f["shear_stable"] == (f["c_min_eigenvalue_pa"] > 0) and
+      (f["shear_stable"] or g["verdict"].startswith("JAMMED, unstable to shear (%s)" % f["unstable_strain"])), g["verdict"])
 check("isostatic excess in {0,1,2}", 0 <= f["isostatic_excess"] <= 2, "excess %d, Z' = %.4f" % (f["isostatic_excess"], f["z_nonrattler"]))
 check("phi_c of random close packing", 0.63 <= g["phi_c"] <= 0.66, "phi_c = %.9f" % g["phi_c"])
 check("written phi just above phi_c", 0 < g["phi"] - g["phi_c"] <= 1e-6, "phi - phi_c = %.3g" % (g["phi"] - g["phi_c"]))

@@ -16,11 +16,21 @@
 // Excess 0, 1 or 2 is "isostatic" (a periodic packing has up to two contacts beyond the count
 // at the jamming point), more is "hyperstatic".
 //
-// What the verdict does not test (yet): stability to shear of the cell (the relaxed elastic
-// tensor, `moduli`) and the Hessian's zero modes; the line says so.
+// Stability (test_stability, soft states that pass the tests above): the stiffness matrix of
+// moduli.h (rattlers removed, one grain pinned). Its Hessian must be positive definite (no zero
+// mode beyond the global translations: else floppy, NOT JAMMED; a negative eigenvalue: not an
+// energy minimum, NOT JAMMED), and the relaxed elastic tensor C decides stability against
+// shear of the cell: "shear-stable" when its smallest eigenvalue (Mandel form) is positive
+// (above moduli's rigidity tolerance), else "unstable to shear (S)" with S the strain
+// component that dominates the softest eigenvector (yz, xz, xy, or a pure shear such as
+// xx-yy). A small periodic packing at fixed cell shape is often unstable to some shear
+// (Dagois-Bohy et al., PRL 109, 095703 (2012)). Without the test the line ends "shear
+// stability not tested".
 //
 // Lines (examples):
-//   JAMMED: isostatic (excess 0), Z' = 5.9959, rattlers 2.00 %, force balance 1.5e-07; shear stability not tested
+//   JAMMED, shear-stable: isostatic (excess 0), Z' = 5.9959, rattlers 2.00 %, force balance 1.5e-07
+//   JAMMED, unstable to shear (xz): isostatic (excess 1), ..., force balance 4.2e-08; relaxed C eigenvalue -3.1 Pa
+//   NOT JAMMED: floppy (the Hessian has a zero mode beyond the translations), excess 0, Z' = ...
 //   NOT JAMMED: contact network hypostatic (excess -119: at least 119 floppy modes), Z' = 5.741, rattlers 6.50 %
 //   NOT JAMMED: not in force balance (largest net force 3.2e-02 of the mean contact force), Z' = 6.10
 //   NOT JAMMED: no rigid backbone (12 contacts, every grain a rattler)
@@ -48,6 +58,9 @@ struct JammingVerdictOptions {
   double gap_tolerance = 1e-9;
   // Reduced pressure PV/NkT of a hard-sphere state, quoted in its line when finite [-].
   double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN();
+  // Test the stiffness matrix (zero modes, shear stability; ComputeModuli, ~0.1 s at N = 10^3,
+  // ~2 s at 10^4 with OpenBLAS, minutes and GB at 10^5).
+  bool test_stability = true;
   bool IsValid(std::string* why) const;
 };
 
@@ -63,6 +76,12 @@ struct JammingVerdict {
   double rattler_fraction = 0.0;
   double residual = std::numeric_limits<double>::quiet_NaN();  // soft: max_i |F_i| / <F_n> [-]
   double roundoff_floor = std::numeric_limits<double>::quiet_NaN();  // soft: eps L k_max / <F_n> [-]
+  // Stability (test_stability and a soft state that passed the other tests)
+  bool stability_tested = false;
+  bool hessian_positive_definite = false;  // no zero mode beyond the translations
+  bool shear_stable = false;          // relaxed C positive definite (Mandel form)
+  double c_min_eigenvalue = 0.0, c_max_eigenvalue = 0.0;  // of the relaxed C, Mandel form [Pa]
+  std::string unstable_strain;        // dominant strain of the softest mode of C when not shear-stable
   std::string line;                   // the one-line verdict
 };
 
