@@ -184,20 +184,59 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     return options.max_isostatic_excess >= 0 && hi.net.isostatic_excess > options.max_isostatic_excess &&
            w > options.phi_tolerance / 64.0;
   };
+  // Secant steps: in one basin just above phi_c, p ~ (phi - phi_c)^(alpha - 1) (Hertz 3/2), so
+  // x = p^(1/(alpha - 1)) is linear in phi and the last two jammed trials extrapolate phi_c.
+  // While the estimate still moves, the next trial goes a quarter tolerance above it (expected
+  // jammed: a new hi, and a better estimate); once two estimates agree within that quarter, a
+  // quarter below it (expected unjammed: the bracket closes). Any trial inside (phi_lo, phi_hi)
+  // keeps the invariant (lo unjammed, hi jammed), and a secant step that does not halve the
+  // bracket is followed by a bisection, so the search converges as plain bisection would at worst.
+  const double law_exponent = options.law.kind == ContactLaw::kHertz ? 1.5 : options.law.alpha - 1.0;
+  auto X = [&](double p) { return p > 0.0 ? std::pow(p, 1.0 / law_exponent) : 0.0; };
+  double prev_phi = 0.0, prev_x = 0.0;  // the jammed trial before hi (more compressed)
+  bool have_prev = false, force_bisection = false, have_est = false;
+  double last_est = 0.0;
+  long hi_version = 0, lo_hi_version = -1;  // lo ran from the current hi's packing when equal
   for (;;) {
     while (Narrow()) {
       if (Budget()) {
         msg << "minimisation budget exhausted with phi_c in [" << lo.phi << ", " << hi.phi << "]";
         return Finish(Termination::kEventBudget);
       }
-      const double mid = 0.5 * (lo.phi + hi.phi);
-      Trial t = Run(hi.packing, mid);
+      const double w = hi.phi - lo.phi;
+      const double q = 0.25 * std::min(w, options.phi_tolerance);
+      double next = 0.5 * (lo.phi + hi.phi);
+      bool secant = false;
+      if (have_prev && !force_bisection) {
+        const double x1 = X(hi.m.pressure);
+        if (x1 > 0.0 && prev_x > x1 && prev_phi > hi.phi) {
+          const double est = hi.phi - x1 * (prev_phi - hi.phi) / (prev_x - x1);
+          const double target = (have_est && std::abs(est - last_est) < q) ? est - q : est + q;
+          last_est = est;
+          have_est = true;
+          if (target > lo.phi + 0.01 * w && target < hi.phi - 0.01 * w) {
+            next = target;
+            secant = true;
+          }
+        }
+      }
+      Trial t = Run(hi.packing, next);
       if (!t.ok) return Failed(t);
-      if (t.jammed)
+      const double new_w = t.jammed ? t.phi - lo.phi : hi.phi - t.phi;
+      force_bisection = secant && new_w > 0.5 * w;
+      if (t.jammed) {
+        prev_phi = hi.phi;
+        prev_x = X(hi.m.pressure);
+        have_prev = true;
         hi = std::move(t);
-      else
+        ++hi_version;
+      } else {
         lo = std::move(t);
+        lo_hi_version = hi_version;
+      }
     }
+    // The check below is the lo trial itself when lo ran from the current hi's packing.
+    if (lo_hi_version == hi_version) break;
     if (Budget()) {
       msg << "minimisation budget exhausted while checking phi_c in [" << lo.phi << ", " << hi.phi << "]";
       return Finish(Termination::kEventBudget);
@@ -208,6 +247,8 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     ++out.restarts;
     double step = 2.0 * (hi.phi - lo.phi);
     hi = std::move(check);
+    ++hi_version;
+    have_prev = have_est = false;  // another basin: the old secant points do not apply
     for (;;) {
       if (Budget()) {
         msg << "minimisation budget exhausted while re-bracketing phi_c below " << hi.phi;
@@ -221,9 +262,11 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
       if (!t.ok) return Failed(t);
       if (!t.jammed) {
         lo = std::move(t);
+        lo_hi_version = hi_version;
         break;
       }
       hi = std::move(t);
+      ++hi_version;
       step *= 2.0;
     }
   }

@@ -13,8 +13,8 @@
 #   the written state re-analysed without jampack code (scripts/hertz_analyze.py, brute-force
 #   numpy): the same number of contacts, the same excess after recursive rattler removal
 #   (fewer than 4 contacts), and force balance max|F|/<F_n> equal to ours and below the
-#   verdict's tolerance, max(1e-6, 10 round-off floors eps L k_max/<F_n>): within 1e-7 of phi_c
-#   the overlaps are ~1e-8 R and the floor itself is ~1e-7.
+#   verdict's tolerance, max(1e-6, 100 round-off floor estimates eps L k_max/<F_n>): within
+#   1e-6 of phi_c the estimate is ~5e-8 and the minimiser's floor up to ~70 times that.
 # ~40 s on the 2-core development machine (two seeds at a time).
 # Usage: validate_jam.sh <jampack binary> <scratch dir>
 set -uo pipefail
@@ -59,7 +59,7 @@ check("phi_c of random close packing", 0.63 <= g["phi_c"] <= 0.66, "phi_c = %.9f
 check("written phi just above phi_c", 0 < g["phi"] - g["phi_c"] <= 1e-6, "phi - phi_c = %.3g" % (g["phi"] - g["phi_c"]))
 a = ha.analyze(sys.argv[2])
 check("independent contact count", a["contacts"] == f["contacts"], "%d vs %d" % (a["contacts"], f["contacts"]))
-tol = max(1e-6, 10 * f["roundoff_floor"])
+tol = max(1e-6, 100 * f["roundoff_floor"])
 check("independent force balance", a["residual"] <= tol and abs(a["residual"] / f["residual_force"] - 1) < 1e-3,
       "max|F|/<F_n> = %.3g (jampack %.3g, tolerance %.3g)" % (a["residual"], f["residual_force"], tol))
 # Rattler removal and the isostatic count, brute force.

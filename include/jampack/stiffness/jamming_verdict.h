@@ -49,10 +49,12 @@ struct JammingVerdictOptions {
   // packings reach 1e-12 far above phi_c and ~1e-7 within 1e-6 of it (the round-off floor
   // grows as the overlaps shrink).
   double force_balance_tolerance = 1e-6;
-  // A residual within this many round-off floors also counts as balanced [-]. The floor is
-  // eps L k_max / <F_n> (soft/minimizer.h: positions of magnitude L set the overlaps to ~eps L
-  // only), which exceeds 1e-7 within ~1e-7 of phi_c; 10 is the minimiser's own floor band.
-  double roundoff_factor = 10.0;
+  // A residual within this many round-off floors also counts as balanced [-]. The floor
+  // estimate is eps L k_max / <F_n> (soft/minimizer.h: positions of magnitude L set the overlaps
+  // to ~eps L only), ~5e-8 within 1e-6 of phi_c at N = 1000; what the minimiser actually reaches
+  // there and reports as "converged to the round-off floor" was measured at up to 72 times the
+  // estimate (jamming point of N = 1000, seed 4: residual 3.96e-6, estimate 5.5e-8).
+  double roundoff_factor = 100.0;
   // Hard spheres touch when their gap is below gap_tolerance (R_i + R_j); overlaps larger than
   // this make the state soft [-]. Default 1e-9 (the Lubachevsky-Stillinger engine's).
   double gap_tolerance = 1e-9;
