@@ -36,6 +36,11 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# Spectra (header-only Lanczos eigensolver; Debian libspectra-dev): stiffness/modes.cpp only.
+find_path(SPECTRA_INCLUDE_DIR Spectra/SymEigsShiftSolver.h)
+if(NOT SPECTRA_INCLUDE_DIR)
+  message(FATAL_ERROR "Spectra not found (Spectra/SymEigsShiftSolver.h): apt-get install libspectra-dev, see scripts/setup.sh")
+endif()
 
 # --- version header ---
 execute_process(COMMAND git describe --always --dirty --tags
@@ -56,6 +61,8 @@ if(NOT JAMPACK_SANITIZE)
     ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/minimizer.cpp
     PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
 endif()
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/stiffness/modes.cpp
+  PROPERTIES INCLUDE_DIRECTORIES ${SPECTRA_INCLUDE_DIR})
 set_target_properties(jampack_lib PROPERTIES OUTPUT_NAME jampack)
 target_include_directories(jampack_lib PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/generated)

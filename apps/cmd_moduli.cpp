@@ -1,10 +1,12 @@
 // jampack moduli: elastic moduli of a frictionless packing from its stiffness matrix (affine and
-// relaxed C_ijkl, K, G, shear components, G/K, EMT, rigidity). See stiffness/moduli.h.
+// relaxed C_ijkl, K, G, shear components, G/K, EMT, rigidity), and the lowest Hessian eigenvalues
+// with the zero-mode count (a jamming certificate). See stiffness/moduli.h and stiffness/modes.h.
 #include "commands.h"
 #include "soft_options.h"
 #include "common.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
+#include "jampack/stiffness/modes.h"
 #include "jampack/stiffness/moduli.h"
 
 #include <cmath>
@@ -26,6 +28,7 @@ struct ModuliArgs {
   int min_contacts = 4;
   double regularization = 1e-10;
   double rigidity_tolerance = 1e-6;
+  int modes = 20;  // lowest Hessian eigenvalues (stiffness/modes.h); 0 = off
 };
 
 std::string Fmt(const char* f, double v) {
@@ -102,6 +105,46 @@ nlohmann::json SummaryJson(const ModuliSummary& s) {
   return j;
 }
 
+nlohmann::json ModesJson(const LowestModesSummary& m) {
+  nlohmann::json j;
+  j["termination"] = TerminationName(m.termination);
+  j["message"] = m.message;
+  j["network"] = m.network;
+  j["rattlers"] = m.rattlers;
+  j["dofs"] = m.dofs;
+  j["eigenvalues_n_per_m"] = m.eigenvalues;
+  j["mean_diagonal_n_per_m"] = m.mean_diagonal;
+  j["zero_threshold_n_per_m"] = m.zero_threshold;
+  j["sigma_n_per_m"] = m.sigma;
+  j["zero_modes"] = m.zero_modes;
+  j["zero_modes_lower_bound"] = m.zero_modes_lower_bound;
+  j["negative_modes"] = m.negative_modes;
+  j["jammed"] = m.jammed;
+  j["iterations"] = m.iterations;
+  j["solves"] = m.operations;
+  j["factor_seconds"] = m.factor_seconds;
+  j["eigen_seconds"] = m.eigen_seconds;
+  j["wall_seconds"] = m.wall_seconds;
+  return j;
+}
+
+void PrintModes(const LowestModesSummary& m) {
+  std::printf("\nlowest modes     %zu eigenvalues of H beyond the 3 translations (%zu dofs, rattlers %s)\n",
+              m.eigenvalues.size(), m.dofs, m.rattlers.c_str());
+  for (std::size_t i = 0; i < m.eigenvalues.size(); ++i) {
+    if (i % 5 == 0) std::printf("  [N/m]  ");
+    std::printf(" %13.6e", m.eigenvalues[i]);
+    if (i % 5 == 4 || i + 1 == m.eigenvalues.size()) std::printf("\n");
+  }
+  std::printf("zero modes       %s%zu beyond the translations (|lambda| <= %.3g N/m = %.0e of the mean diagonal), "
+              "%zu negative\n",
+              m.zero_modes_lower_bound ? ">= " : "", m.zero_modes, m.zero_threshold,
+              m.mean_diagonal > 0.0 ? m.zero_threshold / m.mean_diagonal : 0.0, m.negative_modes);
+  std::printf("certificate      %s\n", m.message.c_str());
+  std::printf("modes time       factorisation %.3g s, Lanczos %.3g s (%ld solves), total %.3g s\n", m.factor_seconds,
+              m.eigen_seconds, m.operations, m.wall_seconds);
+}
+
 void PrintText(const std::string& file, const std::string& law, const ModuliSummary& s) {
   auto row = [](const char* name, double aff, double rel, const std::string& emt) {
     std::printf("%-16s %14.6g %14.6g %14s\n", name, aff, rel, emt.c_str());
@@ -165,6 +208,14 @@ void RunModuli(const ModuliArgs& a) {
     std::string why;
     if (!o.IsValid(&why)) throw Error(why);
   }
+  if (a.modes < 0) throw Error("--modes " + std::to_string(a.modes) + ": must be >= 0 (0 = no eigenvalues)");
+  LowestModesOptions mo;
+  mo.k = a.modes > 0 ? a.modes : 1;
+  mo.min_contacts = a.min_contacts;
+  {
+    std::string why;
+    if (!mo.IsValid(&why)) throw Error(why);
+  }
   const State state = ReadAnyState(a.input);
   std::string law_text;
   o.law = a.law.ForState(state.meta, &law_text);
@@ -185,14 +236,22 @@ void RunModuli(const ModuliArgs& a) {
   const ModuliSummary s = ComputeModuliFromContacts(o, contacts, state.packing.size(), state.packing.box.Volume(),
                                                     state.packing.PackingFraction());
   Log(s.BriefReport());
+  LowestModesSummary modes;
+  if (a.modes > 0) {
+    modes = LowestModesFromContacts(mo, contacts, state.packing.size(), "contact law (" + law_text + ")");
+    Log(modes.BriefReport());
+    if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
+  }
   if (a.json) {
     nlohmann::json j = SummaryJson(s);
     j["file"] = a.input;
     j["law"] = law_text;
     j["forced"] = residual > a.max_residual;
+    j["modes"] = a.modes > 0 ? ModesJson(modes) : nlohmann::json(nullptr);
     std::cout << j.dump(2) << std::endl;
   } else {
     PrintText(a.input, law_text, s);
+    if (a.modes > 0) PrintModes(modes);
   }
 }
 
@@ -215,6 +274,9 @@ void AddModuliCommand(CLI::App& app) {
                 "Relative shift for a singular Hessian (times its mean diagonal; default 1e-10)");
   c->add_option("--rigidity-tol", a->rigidity_tolerance,
                 "Rigid when the smallest eigenvalue of C exceeds this times the largest (default 1e-6)");
+  c->add_option("--modes", a->modes,
+                "Lowest K eigenvalues of the Hessian beyond the translations and the zero-mode count "
+                "(jamming certificate, stiffness/modes.h; default 20, 0 = off)");
   c->callback([a] { RunModuli(*a); });
 }
 

@@ -25,6 +25,7 @@
 #include "jampack/soft/protocols.h"
 
 #include "support/lattice.h"
+#include "support/soft_jammed.h"
 
 #include <gtest/gtest.h>
 
@@ -78,33 +79,10 @@ std::vector<PairContact> BondContacts(const Packing& p, double bond, double forc
 double MaxAbs(const Matrix6& m) { return m.cwiseAbs().maxCoeff(); }
 
 // ---------------------------------------------------------------------------------------------
-// Random jammed packings (as in test_protocols.cpp): random placement at phi = 0.55, relaxed
-// below jamming, then compressed to the target pressure.
+// Random jammed packings (support/soft_jammed.h).
 
 State Jammed(std::size_t n, std::uint64_t seed, double pressure) {
-  State st;
-  Packing& p = st.packing;
-  const double L = std::cbrt(n * 4.0 / 3.0 * M_PI * kR * kR * kR / 0.55);
-  p.box = Box::Cubic(L);
-  Rng rng(seed);
-  for (std::size_t i = 0; i < n; ++i) {
-    p.radius.push_back(kR);
-    p.position.push_back(Vec3(rng.Uniform(0, L), rng.Uniform(0, L), rng.Uniform(0, L)));
-  }
-  const MinimizerSummary m = Minimize(ProtocolMinimizerDefaults(), ContactLaw{}, p);
-  EXPECT_EQ(m.termination, Termination::kConverged) << m.message;
-  CompressToPressureOptions o;
-  o.target_pressure = pressure;
-  o.max_step = 0.01;
-  o.relative_tolerance = 1e-3;
-  const CompressionSummary s = CompressToPressure(o, st);
-  EXPECT_EQ(s.termination, Termination::kConverged) << s.message;
-  // Force balance to the round-off floor (eps L k_max / <F_n> ~ 1e-10 at N = 100, p = 1e4 Pa;
-  // minimizer.h accepts twice the floor estimate).
-  EXPECT_LT(s.residual, 3e-10);
-  std::printf("  jammed N = %zu seed %llu: phi %.6f p %.6g Pa Z' %.3f rattlers %.3f residual %.2g\n", n,
-              static_cast<unsigned long long>(seed), s.phi, s.pressure, s.z_nonrattler, s.rattler_fraction, s.residual);
-  return st;
+  return testing_support::SoftJammed(n, seed, pressure, kR);
 }
 
 const State& JammedCached(std::size_t n, std::uint64_t seed, double pressure) {

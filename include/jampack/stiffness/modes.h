@@ -1,0 +1,123 @@
+#pragma once
+// A jamming certificate from the lowest eigenvalues of the stiffness (Hessian) matrix.
+//
+// A packing is jammed (rigid and stable at fixed box) when its Hessian, restricted to the
+// non-rattlers, has no zero or negative eigenvalue beyond the three rigid translations of a
+// periodic cell. LowestModes computes the k lowest eigenvalues of that Hessian and counts the
+// zero modes among them.
+//
+// Two matrices, two physical meanings:
+//  - LowestModes (contact law): H = d^2U/dx dx of the soft packing, as in hessian.h: per
+//    force-bearing contact k n n^T - (F/r)(I - n n^T), the pre-stress term included. Eigenvalues
+//    are the squared vibration frequencies times the mass (unit masses), [N/m]. A zero mode is a
+//    floppy mode of the energy landscape, a negative one a saddle (not an energy minimum).
+//  - LowestModesUnitSprings (bare contact network): H = sum over contacts of n n^T (unit springs,
+//    1 N/m, no pre-stress) on the geometric contacts of FindContacts (analysis/contacts.h: pairs
+//    within a relative gap tolerance), so that a hard-sphere packing can be certified too. Its
+//    null space is the space of first-order floppy motions of the contact network (the kernel
+//    of the rigidity/compatibility matrix): zero modes = 3N' - 3 - rank(H), and Maxwell counting
+//    gives zero modes >= 3(N' - 1) - N_c = -(isostatic excess) - 1 (contacts.h counts the excess
+//    against 3(N' - 1) + 1, the +1 being the pressure's degree of freedom; every state of
+//    self-stress, e.g. the contact forces of a packing in force balance, adds one zero mode more).
+//    Zero unit-spring modes beyond the translations: not rigid to first order. None: rigid.
+//
+// Rattlers: removed recursively with the rule of hessian.h / moduli.h (fewer than min_contacts
+// contacts among the others, default 4 = d + 1), rows, columns and contacts touching one left
+// out; each would otherwise add 3 trivial zero modes. min_contacts = 0 keeps every particle (then
+// an isolated rattler shows up as 3 zero modes).
+//
+// Translations: NOT removed by pinning a particle (as moduli.h does for its solve): pinning is a
+// constraint that changes the spectrum. Instead the shift-invert operator is projected on the
+// complement of the three rigid translations t_a of the kept particles,
+//     y = P (H - sigma I)^-1 P x,   P = I - sum_a t_a t_a^T / N',
+// which commutes with H (H t_a = 0 exactly: every contact adds +K and -K). The translations then
+// have nu = 0 (lambda = infinity) and are never among the lowest: the k eigenvalues returned are
+// the k lowest of H beyond the translations, and zero_modes counts zero modes beyond them.
+//
+// Method: Spectra 1.0 (SymEigsShiftSolver, implicitly restarted Lanczos with full
+// reorthogonalisation) on nu = 1/(lambda - sigma), with (H - sigma I) factorised once by CHOLMOD
+// (SparseCholesky) and one solve per Lanczos step. sigma = -zero_tolerance * mean diagonal of H
+// (see the option). If H has an eigenvalue below sigma the factorisation fails: sigma is moved
+// down by 100x at a time (at most to -(mean diagonal)) and the negative eigenvalues are counted
+// (negative_modes: not an energy minimum). Degenerate eigenvalues (a crystal, a floppy network's
+// null space) are found because the Krylov basis is larger than k (krylov_dimension) and
+// round-off seeds every direction; the zero-mode count of a network with more than k zero modes
+// is only a lower bound (zero_modes_lower_bound).
+//
+// Units: SI; eigenvalues and the mean diagonal in N/m (unit springs: 1 N/m per contact).
+#include "jampack/analysis/contacts.h"
+#include "jampack/core/packing.h"
+#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/soft/energy.h"
+#include "jampack/stiffness/sparse_cholesky.h"
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace jampack {
+
+struct LowestModesOptions {
+  int k = 20;  // number of lowest eigenvalues (beyond the 3 translations), >= 1
+  // A mode is zero when |lambda| <= zero_tolerance * (mean diagonal entry of H), in (0, 1).
+  // Default 1e-8: round-off leaves a true zero mode at ~1e-15 of the mean diagonal, while the
+  // softest mode of a jammed packing sits at ~(Delta Z)^2 or ~1/L^2 of it (>= 1e-6 for the
+  // packings of this code). Also sets the shift: sigma = -zero_tolerance * mean diagonal.
+  double zero_tolerance = 1e-8;
+  int min_contacts = 4;          // rattler rule (recursive; 4 = d + 1); 0 keeps all particles
+  // Spectra's convergence: a Ritz value nu is accepted when its residual is below
+  // tolerance * |nu|; the eigenvalue error is of order tolerance^2 (symmetric problem). In (0, 1).
+  double tolerance = 1e-12;
+  int max_restarts = 1000;       // Spectra's maxit (implicit restarts), >= 1
+  // Lanczos basis size (Spectra's ncv); 0 = max(2k + 1, k + 20), clamped to the matrix size.
+  // Must exceed k when given.
+  int krylov_dimension = 0;
+  bool IsValid(std::string* why) const;
+};
+
+struct LowestModesSummary {
+  Termination termination = Termination::kFailure;  // kConverged: all k (or all there are) converged
+  std::string message;               // one line: what was computed, the verdict, warnings
+  std::string network;               // "contact law (hertz)", "unit springs", ...
+  // Network
+  std::size_t n = 0, n_rattlers = 0, n_nonrattlers = 0;
+  std::size_t contacts = 0;          // contacts given
+  std::size_t contacts_nonrattler = 0;  // N_c
+  std::string rattlers;              // how rattlers were treated (one phrase)
+  std::size_t dofs = 0;              // 3 N' (translations projected out, not pinned)
+  // Spectrum
+  double mean_diagonal = 0.0;        // mean diagonal entry of H [N/m]
+  double sigma = 0.0;                // shift of the factorised matrix H - sigma I [N/m], < 0
+  double zero_threshold = 0.0;       // zero_tolerance * mean_diagonal [N/m]
+  std::vector<double> eigenvalues;   // the lowest, ascending [N/m] (min(k, dofs - 4) of them)
+  std::size_t zero_modes = 0;        // |lambda| <= zero_threshold, beyond the 3 translations
+  bool zero_modes_lower_bound = false;  // every computed eigenvalue was zero: there may be more
+  std::size_t negative_modes = 0;    // lambda < -zero_threshold among those computed (not a minimum)
+  bool jammed = false;               // converged, no zero and no negative mode, N' > 0
+  // Solver
+  CholeskyInfo factor;               // CHOLMOD figures of H - sigma I
+  long iterations = 0;               // Spectra restarts
+  long operations = 0;               // solves (matrix operations)
+  double assembly_seconds = 0.0, factor_seconds = 0.0, eigen_seconds = 0.0, wall_seconds = 0.0;
+
+  std::string BriefReport() const;
+};
+
+// The k lowest eigenvalues of the Hessian of `packing` under `law` (force-bearing contacts from
+// ForceContacts: orthorhombic box; Error otherwise, or for invalid options, packing or law).
+// Force balance is not checked (the Hessian is defined anywhere; moduli.h needs balance).
+LowestModesSummary LowestModes(const LowestModesOptions& options, const Packing& packing, const ContactLaw& law);
+
+// The same for the bare contact network with unit springs, H = sum n n^T (1 N/m, no pre-stress),
+// on FindContacts(packing, network) (pairs with gap < gap_tolerance (R_i + R_j); orthorhombic
+// box). network.min_contacts is ignored: options.min_contacts is the rattler rule.
+LowestModesSummary LowestModesUnitSprings(const LowestModesOptions& options, const Packing& packing,
+                                          const ContactNetworkOptions& network = {});
+
+// The core: the Hessian of a contact list of n particles (hessian.h: PairStiffnessBlock of each
+// contact's force and stiffness; force 0 and stiffness 1 N/m give unit springs). `network` only
+// labels the summary.
+LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, const std::vector<PairContact>& contacts,
+                                           std::size_t n, const std::string& network = "contact list");
+
+}  // namespace jampack

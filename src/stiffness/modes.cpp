@@ -1,0 +1,287 @@
+#include "jampack/stiffness/modes.h"
+
+#include "jampack/core/error.h"
+#include "jampack/stiffness/hessian.h"
+#include "jampack/stiffness/moduli.h"  // ForceContacts
+
+#include <Eigen/Eigenvalues>
+#include <Spectra/SymEigsShiftSolver.h>
+#include <Spectra/Util/SimpleRandom.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <sstream>
+
+namespace jampack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string Fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+// P x: removes the three rigid translations (the mean of each Cartesian component over the
+// particles) from a vector of 3 N' displacements.
+void ProjectOutTranslations(double* x, Eigen::Index dofs) {
+  const Eigen::Index np = dofs / 3;
+  if (np == 0) return;
+  for (int a = 0; a < 3; ++a) {
+    double mean = 0.0;
+    for (Eigen::Index i = 0; i < np; ++i) mean += x[3 * i + a];
+    mean /= static_cast<double>(np);
+    for (Eigen::Index i = 0; i < np; ++i) x[3 * i + a] -= mean;
+  }
+}
+
+// Spectra's matrix operation for the shift-invert mode: y = P (H - sigma I)^-1 P x with the
+// factor of H - sigma I made beforehand by CHOLMOD (set_shift only checks that Spectra's sigma
+// is the factorised one).
+class ProjectedShiftInvert {
+ public:
+  using Scalar = double;
+  ProjectedShiftInvert(const SparseCholesky& chol, Eigen::Index n, double sigma) : chol_(chol), n_(n), sigma_(sigma) {}
+  Eigen::Index rows() const { return n_; }
+  Eigen::Index cols() const { return n_; }
+  void set_shift(const Scalar& sigma) {
+    if (sigma != sigma_) throw Error("modes: internal: Spectra's shift differs from the factorised one");
+  }
+  void perform_op(const Scalar* x_in, Scalar* y_out) const {
+    Eigen::MatrixXd b = Eigen::Map<const Eigen::VectorXd>(x_in, n_);
+    ProjectOutTranslations(b.data(), n_);
+    const Eigen::MatrixXd y = chol_.Solve(b);
+    std::copy(y.data(), y.data() + n_, y_out);
+    ProjectOutTranslations(y_out, n_);
+  }
+
+ private:
+  const SparseCholesky& chol_;
+  Eigen::Index n_;
+  double sigma_;
+};
+
+int KrylovDimension(const LowestModesOptions& o, int nev) {
+  if (o.krylov_dimension > 0) return std::max(o.krylov_dimension, nev + 1);
+  return std::max(2 * nev + 1, nev + 20);
+}
+
+}  // namespace
+
+bool LowestModesOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (k < 1)
+    s << "modes: the number of eigenvalues k must be >= 1 (got " << k << ")";
+  else if (!std::isfinite(zero_tolerance) || !(zero_tolerance > 0.0) || zero_tolerance >= 1.0)
+    s << "modes: the zero-mode tolerance must be in (0, 1) (got " << zero_tolerance << ")";
+  else if (min_contacts < 0)
+    s << "modes: rattler threshold (minimum contacts) must be >= 0 (got " << min_contacts << ")";
+  else if (!std::isfinite(tolerance) || !(tolerance > 0.0) || tolerance >= 1.0)
+    s << "modes: the eigenvalue tolerance must be in (0, 1) (got " << tolerance << ")";
+  else if (max_restarts < 1)
+    s << "modes: max restarts must be >= 1 (got " << max_restarts << ")";
+  else if (krylov_dimension < 0 || (krylov_dimension > 0 && krylov_dimension <= k))
+    s << "modes: the Krylov dimension must be 0 (automatic) or > k = " << k << " (got " << krylov_dimension << ")";
+  else
+    return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, const std::vector<PairContact>& contacts,
+                                           std::size_t n, const std::string& network) {
+  const auto t_start = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (n == 0) throw Error("modes: the packing has no particles");
+  LowestModesSummary s;
+  s.network = network;
+  s.n = n;
+  s.contacts = contacts.size();
+
+  auto t0 = Clock::now();
+  StiffnessOptions so;
+  so.min_contacts = options.min_contacts;
+  so.pin_one_particle = false;  // translations projected out below, not pinned
+  const StiffnessSystem sys = AssembleStiffness(contacts, n, so);
+  s.assembly_seconds = Since(t0);
+  s.n_rattlers = sys.n_rattlers;
+  s.n_nonrattlers = n - sys.n_rattlers;
+  s.contacts_nonrattler = sys.kept.size();
+  s.dofs = sys.dofs();
+  {
+    std::ostringstream r;
+    if (options.min_contacts > 0)
+      r << "removed recursively (fewer than " << options.min_contacts << " contacts): " << s.n_rattlers
+        << " rattlers, their trivial zero modes not counted";
+    else
+      r << "kept (min_contacts 0): a rattler's free motions count as zero modes";
+    s.rattlers = r.str();
+  }
+  const Eigen::Index dofs = static_cast<Eigen::Index>(s.dofs);
+  const Eigen::Index modes_available = dofs - 3;  // beyond the translations
+  if (modes_available <= 0) {
+    s.termination = Termination::kConverged;
+    s.message = "no rigid network: every particle is a rattler (nothing to certify)";
+    s.wall_seconds = Since(t_start);
+    return s;
+  }
+  s.mean_diagonal = sys.hessian.diagonal().mean();
+  if (!(s.mean_diagonal > 0.0) || !std::isfinite(s.mean_diagonal)) {
+    std::ostringstream m;
+    m << "modes: the Hessian's mean diagonal is " << s.mean_diagonal
+      << " N/m (no stiff contact among the non-rattlers): nothing to certify";
+    throw Error(m.str());
+  }
+  s.zero_threshold = options.zero_tolerance * s.mean_diagonal;
+  const int nev = static_cast<int>(std::min<Eigen::Index>(options.k, modes_available));
+  const int ncv_auto = KrylovDimension(options, nev);
+
+  std::vector<double> lambda;
+  if (ncv_auto > modes_available) {
+    // Too small for Lanczos (the Krylov basis would fill the complement of the translations):
+    // dense, with the translations moved above the spectrum by + c T T^T (H T = 0, so exact).
+    t0 = Clock::now();
+    Eigen::MatrixXd h = FullFromUpper(sys.hessian).toDense();
+    const double c = 2.0 * h.cwiseAbs().rowwise().sum().maxCoeff() + 1.0;  // > Gershgorin bound
+    const Eigen::Index np = dofs / 3;
+    for (Eigen::Index i = 0; i < np; ++i)
+      for (Eigen::Index j = 0; j < np; ++j)
+        for (int a = 0; a < 3; ++a) h(3 * i + a, 3 * j + a) += c / static_cast<double>(np);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(h, Eigen::EigenvaluesOnly);
+    if (es.info() != Eigen::Success) throw Error("modes: dense eigenvalue solver failed");
+    for (int i = 0; i < nev; ++i) lambda.push_back(es.eigenvalues()[i]);
+    s.eigen_seconds = Since(t0);
+    s.sigma = 0.0;
+  } else {
+    // Shift: sigma = -zero_tolerance * mean diagonal. H is positive semi-definite at a minimum, so
+    // H - sigma I is positive definite even with zero modes: they sit at -sigma, ~1e7 x above the
+    // round-off (~1e-15 of the diagonal) that could make a zero mode slightly negative. A shift
+    // this small keeps the zero modes (nu = 1/|sigma|) within 1/zero_tolerance of the soft modes
+    // (nu ~ 1/lambda), so their Lanczos round-off (~eps nu_max) stays below 1e-9 of the others.
+    // If H - sigma I is not positive definite (an eigenvalue below sigma: not a minimum), sigma
+    // moves down 100x at a time, at most to -(mean diagonal).
+    SparseCholesky chol;
+    t0 = Clock::now();
+    double sigma = -s.zero_threshold;
+    bool ok = false;
+    for (;;) {
+      ok = chol.Factorize(sys.hessian, -sigma);
+      if (ok || -sigma >= s.mean_diagonal) break;
+      sigma = std::max(100.0 * sigma, -s.mean_diagonal);
+    }
+    s.factor_seconds = Since(t0);
+    s.factor = chol.info();
+    s.sigma = sigma;
+    if (!ok) {
+      std::ostringstream m;
+      m << "modes: H - sigma I is not positive definite even at sigma = -" << s.mean_diagonal
+        << " N/m (the mean diagonal): the Hessian has eigenvalues far below zero (not an energy minimum)";
+      throw Error(m.str());
+    }
+    t0 = Clock::now();
+    ProjectedShiftInvert op(chol, dofs, sigma);
+    const Eigen::Index ncv = std::min<Eigen::Index>(ncv_auto, modes_available);
+    try {
+      Spectra::SymEigsShiftSolver<ProjectedShiftInvert> eigs(op, nev, ncv, sigma);
+      // A deterministic start vector (Spectra's own fixed-seed generator), projected.
+      Spectra::SimpleRandom<double> rng(0);
+      Eigen::VectorXd v0 = rng.random_vec(dofs);
+      ProjectOutTranslations(v0.data(), dofs);
+      eigs.init(v0.data());
+      const Eigen::Index nconv =
+          eigs.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,
+                       Spectra::SortRule::SmallestAlge);
+      s.iterations = static_cast<long>(eigs.num_iterations());
+      s.operations = static_cast<long>(eigs.num_operations());
+      const Eigen::VectorXd ev = eigs.eigenvalues();
+      for (Eigen::Index i = 0; i < ev.size(); ++i) lambda.push_back(ev[i]);
+      if (eigs.info() != Spectra::CompInfo::Successful) {
+        std::ostringstream m;
+        m << "Lanczos did not converge: " << nconv << " of " << nev << " eigenvalues after " << s.iterations
+          << " restarts (raise max_restarts or the Krylov dimension)";
+        s.termination = Termination::kFailure;
+        s.message = m.str();
+      }
+    } catch (const Error&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw Error(std::string("modes: Spectra failed: ") + e.what());
+    }
+    s.eigen_seconds = Since(t0);
+  }
+  std::sort(lambda.begin(), lambda.end());
+  s.eigenvalues = lambda;
+  for (double l : lambda) {
+    if (std::abs(l) <= s.zero_threshold) ++s.zero_modes;
+    if (l < -s.zero_threshold) ++s.negative_modes;
+  }
+  s.zero_modes_lower_bound = !lambda.empty() && lambda.back() <= s.zero_threshold &&
+                             static_cast<Eigen::Index>(lambda.size()) < modes_available;
+  s.wall_seconds = Since(t_start);
+  if (s.message.empty()) {
+    s.termination = Termination::kConverged;
+    s.jammed = s.zero_modes == 0 && s.negative_modes == 0 && !lambda.empty();
+    std::ostringstream m;
+    if (s.jammed)
+      m << "jammed: no zero or negative mode beyond the 3 translations";
+    else if (s.negative_modes > 0)
+      m << "NOT a minimum: " << s.negative_modes << " negative eigenvalue(s)";
+    else
+      m << "NOT jammed: " << (s.zero_modes_lower_bound ? "at least " : "") << s.zero_modes
+        << " zero mode(s) beyond the 3 translations";
+    m << " (lowest " << lambda.size() << ", lambda_1 = " << Fmt("%.4g", lambda.front()) << " N/m = "
+      << Fmt("%.3g", lambda.front() / s.mean_diagonal) << " of the mean diagonal)";
+    s.message = m.str();
+  }
+  return s;
+}
+
+LowestModesSummary LowestModes(const LowestModesOptions& options, const Packing& packing, const ContactLaw& law) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (!packing.box.IsOrthorhombic()) throw Error("modes: only orthorhombic boxes are supported for packings");
+  const std::vector<PairContact> contacts = ForceContacts(packing, law);
+  return LowestModesFromContacts(options, contacts, packing.size(),
+                                 law.kind == ContactLaw::kHertz ? "contact law (hertz)" : "contact law (harmonic)");
+}
+
+LowestModesSummary LowestModesUnitSprings(const LowestModesOptions& options, const Packing& packing,
+                                          const ContactNetworkOptions& network) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (!network.IsValid(&why)) throw Error("modes: " + why);
+  if (!packing.IsValid(&why)) throw Error("modes: " + why);
+  if (!packing.box.IsOrthorhombic()) throw Error("modes: only orthorhombic boxes are supported for packings");
+  const ContactNetwork net = FindContacts(packing, network);
+  std::vector<PairContact> contacts;
+  contacts.reserve(net.pairs.size());
+  for (const auto& [i, j] : net.pairs) {
+    PairContact c;
+    c.i = i;
+    c.j = j;
+    c.branch = packing.box.MinimumImage(packing.position[j] - packing.position[i]);
+    c.normal_force = 0.0;  // no pre-stress
+    c.stiffness = 1.0;     // unit spring [N/m]
+    contacts.push_back(c);
+  }
+  return LowestModesFromContacts(options, contacts, packing.size(),
+                                 "unit springs (gap tolerance " + Fmt("%.3g", network.gap_tolerance) + ")");
+}
+
+std::string LowestModesSummary::BriefReport() const {
+  std::ostringstream s;
+  s << "modes: " << network << ", " << eigenvalues.size() << " lowest of " << dofs << " dofs (N' = " << n_nonrattlers
+    << "), zero modes " << (zero_modes_lower_bound ? ">= " : "") << zero_modes << ", negative " << negative_modes;
+  if (!eigenvalues.empty())
+    s << ", lambda = " << Fmt("%.4g", eigenvalues.front()) << " .. " << Fmt("%.4g", eigenvalues.back()) << " N/m";
+  s << ", " << operations << " solves; " << message << "; " << Fmt("%.3g", wall_seconds) << " s";
+  return s.str();
+}
+
+}  // namespace jampack
