@@ -2,7 +2,9 @@
 # `jampack moduli` from the command line: a jammed Hertz packing gives relaxed moduli below the
 # affine ones (K, G), G/G_aff small and K/K_aff of order one, the law is taken from the file's
 # provenance, text and JSON outputs agree; a state out of force balance is refused with a
-# message that says so (and names --force), and --force computes it with a warning.
+# message that says so (and names --force), and --force computes it with a warning; --modes:
+# the 20 lowest Hessian eigenvalues ascending and positive, no zero mode (jammed), in JSON and
+# text, --modes 0 turns them off, --modes -1 is refused.
 # Usage: moduli_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
@@ -24,11 +26,17 @@ assert d["positive_definite"] and not d["regularized"]
 assert d["emt"]["bulk"] > 0 and abs(d["emt"]["shear_frictionless"] / d["emt"]["bulk"] - 0.6) < 1e-12
 assert len(d["c_relaxed"]) == 6 and len(d["c_relaxed"][0]) == 6
 assert d["dofs"] == 3 * (d["n_nonrattlers"] - 1)
+m = d["modes"]
+ev = m["eigenvalues_n_per_m"]
+assert m["termination"] == "converged" and len(ev) == 20, m
+assert all(a <= b for a, b in zip(ev, ev[1:])) and ev[0] > m["zero_threshold_n_per_m"] > 0, ev
+assert m["zero_modes"] == 0 and m["negative_modes"] == 0 and m["jammed"] and m["sigma_n_per_m"] < 0, m
+assert m["dofs"] == 3 * d["n_nonrattlers"], m["dofs"]
 print("ok   moduli --json: K = %.4g Pa (K/K_aff %.3f), G = %.4g Pa (G/G_aff %.4f), %s" % (
     d["bulk"], d["bulk"] / d["bulk_affine"], d["shear"], d["shear"] / d["shear_affine"], d["solver"]))
 PY
 "$JAMPACK" -q moduli p.jpk > m.txt || fail "moduli (text) exited $?"
-for key in "K  " "G  " "C relaxed" "verdict" "EMT"; do grep -q "$key" m.txt || fail "text output has no '$key'"; done
+for key in "K  " "G  " "C relaxed" "verdict" "EMT" "lowest modes" "zero modes       0 beyond" "certificate      jammed"; do grep -q "$key" m.txt || fail "text output has no '$key'"; done
 "$JAMPACK" -q moduli p.jpk --solver eigen --json > e.json || fail "moduli --solver eigen exited $?"
 $PY - m.json e.json <<'PY' || fail "cholmod and eigen disagree"
 import json, sys
@@ -62,7 +70,11 @@ d = json.load(open(sys.argv[1]))
 assert d["forced"] and d["residual_force"] > 1e-6 and "WARNING" in d["message"], d["message"]
 print("ok   --force: residual %.3g, %s" % (d["residual_force"], d["message"]))
 PY
+"$JAMPACK" -q moduli p.jpk --modes 0 --json > m0.json || fail "moduli --modes 0 exited $?"
+$PY -c 'import json, sys; assert json.load(open(sys.argv[1]))["modes"] is None' m0.json || fail "--modes 0 still computed modes"
 # Bad options: one error line.
+"$JAMPACK" moduli p.jpk --modes -1 > /dev/null 2> k.err; rc=$?
+{ [ "$rc" -ne 0 ] && [ "$(wc -l < k.err)" -eq 1 ] && grep -q -- "--modes" k.err; } || fail "bad --modes: rc=$rc $(cat k.err)"
 "$JAMPACK" moduli p.jpk --solver nope > /dev/null 2> s.err; rc=$?
 { [ "$rc" -ne 0 ] && [ "$(wc -l < s.err)" -eq 1 ] && grep -q "solver" s.err; } || fail "bad --solver: rc=$rc $(cat s.err)"
 

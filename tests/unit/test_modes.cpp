@@ -5,7 +5,8 @@
 //  - compressed FCC crystal (Hertz, pre-stressed): every eigenvalue beyond the 3 translations
 //    positive, and the lowest 30 equal the analytic phonon spectrum of the 3x3x3-cell crystal,
 //    D(q) = sum over the 12 neighbours of (1 - cos q.d) K_d on the 108 allowed wave vectors, to
-//    1e-9 (degenerate shells of 6 and 12 modes included);
+//    1e-9 (degenerate shells of 6 and 12 modes included), and all 321 by the dense route (k too
+//    large for a Lanczos basis);
 //  - unit-spring network of a hypostatic hard-sphere packing: zero modes = 3N' - 3 - rank(H) (dense
 //    rank), >= 3(N' - 1) - N_c = -(isostatic excess) - 1 (Maxwell), non-zero ones equal to dense;
 //  - invalid options and a non-orthorhombic box rejected with an Error.
@@ -116,6 +117,16 @@ TEST(Modes, CompressedFccIsJammedWithPhononSpectrum) {
   ASSERT_EQ(phonon.size(), 324u);
   for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(phonon[i]), 1e-12 * s.mean_diagonal);  // q = 0
   for (int i = 0; i < 30; ++i) EXPECT_NEAR(s.eigenvalues[i] / phonon[i + 3], 1.0, 1e-9) << i;
+
+  // k beyond what Lanczos can hold (its basis would fill the 321 modes): the dense route, the
+  // whole spectrum beyond the translations.
+  o.k = 400;
+  const LowestModesSummary all_modes = LowestModes(o, p, law);
+  ASSERT_EQ(all_modes.termination, Termination::kConverged) << all_modes.message;
+  ASSERT_EQ(all_modes.eigenvalues.size(), 321u);
+  for (int i = 0; i < 321; ++i) EXPECT_NEAR(all_modes.eigenvalues[i] / phonon[i + 3], 1.0, 1e-9) << i;
+  EXPECT_EQ(all_modes.zero_modes, 0u);
+  EXPECT_TRUE(all_modes.jammed);
 }
 
 // Unit springs on the contacts of a hard-sphere packing, with a gap tolerance tight enough that
