@@ -61,8 +61,10 @@ if(NOT JAMPACK_SANITIZE)
     ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/minimizer.cpp
     PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
 endif()
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/stiffness/modes.cpp
-  PROPERTIES INCLUDE_DIRECTORIES ${SPECTRA_INCLUDE_DIR})
+if(NOT SPECTRA_INCLUDE_DIR STREQUAL "/usr/include")  # -I/usr/include would break <cmath>'s include_next
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/stiffness/modes.cpp
+    PROPERTIES INCLUDE_DIRECTORIES ${SPECTRA_INCLUDE_DIR})
+endif()
 set_target_properties(jampack_lib PROPERTIES OUTPUT_NAME jampack)
 target_include_directories(jampack_lib PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -245,6 +245,8 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
 LowestModesSummary LowestModes(const LowestModesOptions& options, const Packing& packing, const ContactLaw& law) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
+  if (!packing.IsValid(&why)) throw Error("modes: " + why);
+  if (!law.IsValid(&why)) throw Error("modes: " + why);
   if (!packing.box.IsOrthorhombic()) throw Error("modes: only orthorhombic boxes are supported for packings");
   const std::vector<PairContact> contacts = ForceContacts(packing, law);
   return LowestModesFromContacts(options, contacts, packing.size(),

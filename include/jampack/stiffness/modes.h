@@ -89,7 +89,7 @@ struct LowestModesSummary {
   double mean_diagonal = 0.0;        // mean diagonal entry of H [N/m]
   double sigma = 0.0;                // shift of the factorised matrix H - sigma I [N/m], < 0
   double zero_threshold = 0.0;       // zero_tolerance * mean_diagonal [N/m]
-  std::vector<double> eigenvalues;   // the lowest, ascending [N/m] (min(k, dofs - 4) of them)
+  std::vector<double> eigenvalues;   // the lowest, ascending [N/m] (min(k, dofs - 3) of them)
   std::size_t zero_modes = 0;        // |lambda| <= zero_threshold, beyond the 3 translations
   bool zero_modes_lower_bound = false;  // every computed eigenvalue was zero: there may be more
   std::size_t negative_modes = 0;    // lambda < -zero_threshold among those computed (not a minimum)
