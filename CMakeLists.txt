@@ -36,6 +36,11 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# Spectra (header-only Lanczos eigensolver; Debian libspectra-dev): stiffness/modes.cpp only.
+find_path(SPECTRA_INCLUDE_DIR Spectra/SymEigsShiftSolver.h)
+if(NOT SPECTRA_INCLUDE_DIR)
+  message(FATAL_ERROR "Spectra not found (Spectra/SymEigsShiftSolver.h): apt-get install libspectra-dev, see scripts/setup.sh")
+endif()
 
 # --- version header ---
 execute_process(COMMAND git describe --always --dirty --tags
@@ -55,6 +60,10 @@ if(NOT JAMPACK_SANITIZE)
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/dem/dem.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/force_field.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/soft/minimizer.cpp
     PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
+endif()
+if(NOT SPECTRA_INCLUDE_DIR STREQUAL "/usr/include")  # -I/usr/include would break <cmath>'s include_next
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/stiffness/modes.cpp
+    PROPERTIES INCLUDE_DIRECTORIES ${SPECTRA_INCLUDE_DIR})
 endif()
 set_target_properties(jampack_lib PROPERTIES OUTPUT_NAME jampack)
 target_include_directories(jampack_lib PUBLIC
