@@ -210,7 +210,6 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
   jo.phi_tolerance = phi_tol;
   jo.law = soft.Law();
   jo.minimizer = soft.Minimizer();
-  jo.max_isostatic_excess = 2;  // the packing at the jamming point: isostatic (excess 0, 1 or 2)
   opts["locate_phi_c"] = true;
   opts["phi_tolerance"] = phi_tol;
   const JammingPointSummary j = LocateJammingPoint(jo, state, reporter);

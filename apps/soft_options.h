@@ -76,8 +76,8 @@ nlohmann::json CompressionJson(const CompressionSummary& s);
 // The jamming point from any input (a dilute gas, a hard-sphere packing, an overcompressed
 // packing): LocateJammingPoint with the soft options and bracket width phi_tol, then the
 // figures of the returned packing (just above phi_c) as a CompressionSummary; *jamming_point
-// gets JammingPointJson. The bisection goes on below phi_tol (to phi_tol / 64) while the
-// jammed end has an isostatic excess above 2. Shared by `compress --phi-c` and `generate --jam`.
+// gets JammingPointJson (the bisection goes on below phi_tol, to phi_tol / 64, while the
+// jammed end has an isostatic excess above 2). Shared by `compress --phi-c` and `generate --jam`.
 CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& state, Reporter* reporter,
                                    nlohmann::json& opts, nlohmann::json* jamming_point);
 

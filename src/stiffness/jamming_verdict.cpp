@@ -3,6 +3,7 @@
 
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
+#include "jampack/stiffness/modes.h"
 #include "jampack/stiffness/moduli.h"
 
 #include <algorithm>
@@ -126,8 +127,9 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
                   v.residual, v.isostatic_excess, figures);
   } else if (v.isostatic_excess < 0) {
     std::snprintf(buf, sizeof buf,
-                  "NOT JAMMED: %s%scontact network hypostatic (excess %ld: at least %ld floppy modes), %s",
-                  hard.c_str(), hard.empty() ? "" : ", ", v.isostatic_excess, -v.isostatic_excess, figures);
+                  "NOT JAMMED: %s%scontact network hypostatic (excess %ld: at least %ld floppy modes at fixed cell), %s",
+                  hard.c_str(), hard.empty() ? "" : ", ", v.isostatic_excess,
+                  std::max(0L, -v.isostatic_excess - 1), figures);
   } else {
     const char* kind = v.isostatic_excess <= 2 ? "isostatic" : "hyperstatic";
     std::string unstable;  // why a balanced, non-hypostatic soft state is not a stable minimum
@@ -142,7 +144,21 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
         v.shear_stable = m.rigid;
         v.c_min_eigenvalue = m.min_eigenvalue;
         v.c_max_eigenvalue = m.max_eigenvalue;
-        if (!m.positive_definite) unstable = "floppy (the Hessian has a zero mode beyond the translations)";
+        if (!m.positive_definite) {
+          // How many: the lowest eigenvalues (modes.h) count the zero modes.
+          LowestModesOptions lo;
+          const LowestModesSummary z = LowestModes(lo, packing, law);
+          v.zero_modes = static_cast<long>(z.zero_modes);
+          char b[160];
+          if (z.termination == Termination::kConverged && z.zero_modes > 0)
+            std::snprintf(b, sizeof b, "floppy (%s%zu zero modes of the Hessian beyond the translations)",
+                          z.zero_modes_lower_bound ? "at least " : "", z.zero_modes);
+          else
+            std::snprintf(b, sizeof b, "floppy (the Hessian has a zero mode beyond the translations)");
+          unstable = b;
+        } else {
+          v.zero_modes = 0;
+        }
         if (!m.rigid) v.unstable_strain = SoftestStrain(m.c_relaxed);
       } catch (const Error& e) {
         if (std::string(e.what()).find("not positive semi-definite") == std::string::npos) throw;

@@ -113,6 +113,7 @@ TEST(MinimizationCache, SummaryJsonIsExact) {
 TEST(MinimizationCache, InterruptedBisectionResumesBitForBit) {
   const State start = LsJammed(128, 9);
   JammingPointOptions jo;
+  jo.phi_tolerance = 1e-8;  // enough trials that a kill after 5 leaves several to redo
   State ref = start;
   const JammingPointSummary full = LocateJammingPoint(jo, ref);
   ASSERT_EQ(full.termination, Termination::kConverged) << full.message;

@@ -52,8 +52,10 @@ struct JammingPointOptions {
   // With a value >= 0: once the bracket is phi_tolerance wide, go on bisecting (down to
   // phi_tolerance / 64) while the jammed end has more than this many contacts beyond the
   // isostatic count. Near phi_c the excess grows as ~N (phi - phi_c)^(1/2): at N = 1000 and
-  // 5e-7 above phi_c it can be 3. -1 (default): off.
-  int max_isostatic_excess = -1;
+  // 5e-7 above phi_c it can be 3. Default 2: the returned packing is isostatic (excess 0, 1 or
+  // 2) whenever phi_tolerance / 64 allows; a crystal, hyperstatic at its jamming point, costs six
+  // more trials. -1: off.
+  int max_isostatic_excess = 2;
   ContactLaw law;                // default: Hertz, the seed's glass
   MinimizerOptions minimizer = ProtocolMinimizerDefaults();
   bool IsValid(std::string* why) const;

@@ -31,7 +31,9 @@
 //   JAMMED, shear-stable: isostatic (excess 0), Z' = 5.9959, rattlers 2.00 %, force balance 1.5e-07
 //   JAMMED, unstable to shear (xz): isostatic (excess 1), ..., force balance 4.2e-08; relaxed C eigenvalue -3.1 Pa
 //   NOT JAMMED: floppy (the Hessian has a zero mode beyond the translations), excess 0, Z' = ...
-//   NOT JAMMED: contact network hypostatic (excess -119: at least 119 floppy modes), Z' = 5.741, rattlers 6.50 %
+//   NOT JAMMED: contact network hypostatic (excess -119: at least 118 floppy modes at fixed cell), Z' = 5.741, ...
+// (Maxwell: 3 (N' - 1) - N_c zero modes at least, at fixed cell; the isostatic count's +1 is the
+// pressure's degree of freedom.)
 //   NOT JAMMED: not in force balance (largest net force 3.2e-02 of the mean contact force), Z' = 6.10
 //   NOT JAMMED: no rigid backbone (12 contacts, every grain a rattler)
 // Hard spheres add "hard spheres at reduced pressure 1e+12" after the first word.
@@ -81,6 +83,7 @@ struct JammingVerdict {
   // Stability (test_stability and a soft state that passed the other tests)
   bool stability_tested = false;
   bool hessian_positive_definite = false;  // no zero mode beyond the translations
+  long zero_modes = -1;               // counted by LowestModes when not positive definite (-1: not counted)
   bool shear_stable = false;          // relaxed C positive definite (Mandel form)
   double c_min_eigenvalue = 0.0, c_max_eigenvalue = 0.0;  // of the relaxed C, Mandel form [Pa]
   std::string unstable_strain;        // dominant strain of the softest mode of C when not shear-stable
