@@ -242,8 +242,12 @@ void RunModuli(const ModuliArgs& a) {
     Log(modes.BriefReport());
     if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
   }
+  // The one verdict of the state, in the words every command uses (stiffness/jamming_verdict.h).
+  const JammingVerdict verdict = StateVerdict(state.packing, o.law);
+  Log(verdict.line);
   if (a.json) {
     nlohmann::json j = SummaryJson(s);
+    AddVerdict(j, verdict);
     j["file"] = a.input;
     j["law"] = law_text;
     j["forced"] = residual > a.max_residual;
@@ -252,6 +256,7 @@ void RunModuli(const ModuliArgs& a) {
   } else {
     PrintText(a.input, law_text, s);
     if (a.modes > 0) PrintModes(modes);
+    std::printf("jamming verdict  %s\n", verdict.line.c_str());
   }
 }
 

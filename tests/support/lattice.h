@@ -27,6 +27,20 @@ inline Packing Fcc(int cells, double a, double R, double offset = 0.25) {
   return p;
 }
 
+// Simple cubic crystal: cells^3 spheres of radius R [m] on a lattice of constant a [m] in a
+// cubic periodic box, at the cell centres.
+inline Packing SimpleCubic(int cells, double a, double R) {
+  Packing p;
+  p.box = Box::Cubic(cells * a);
+  for (int x = 0; x < cells; ++x)
+    for (int y = 0; y < cells; ++y)
+      for (int z = 0; z < cells; ++z) {
+        p.position.push_back(a * Vec3(x + 0.5, y + 0.5, z + 0.5));
+        p.radius.push_back(R);
+      }
+  return p;
+}
+
 // The same as a State (no velocities or contacts).
 inline State FccState(int cells, double a, double R) {
   State st;

@@ -54,26 +54,21 @@ TEST(JammingPoint, FccJamsWhereSpheresTouch) {
 // to phi 0.70 are both bracketed within a small budget (the bracketing step doubles), and each
 // ends just above a phi_c of random close packing with an isostatic network (excess 0..2).
 TEST(JammingPoint, FromDiluteGasAndFromOvercompressed) {
-  State gas = MakeRandomGas(std::vector<double>(150, kR), 0.3, 11);
-  JammingPointOptions o;
-  o.max_minimizations = 40;
-  const JammingPointSummary s = LocateJammingPoint(o, gas);
-  std::printf("  gas: %s\n", s.BriefReport().c_str());
-  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
-  EXPECT_GT(s.phi_c, 0.60);
-  EXPECT_LT(s.phi_c, 0.66);
-  EXPECT_GE(s.isostatic_excess, 0);
-  EXPECT_LE(s.isostatic_excess, 2);
-
-  State over = gas;
-  ScaleToPhi(over.packing, 0.70);
-  const JammingPointSummary d = LocateJammingPoint(o, over);
-  std::printf("  overcompressed: %s\n", d.BriefReport().c_str());
-  ASSERT_EQ(d.termination, Termination::kConverged) << d.message;
-  EXPECT_GT(d.phi_c, 0.60);
-  EXPECT_LT(d.phi_c, 0.66);
-  EXPECT_GE(d.isostatic_excess, 0);
-  EXPECT_LE(d.isostatic_excess, 2);
+  // The gas first; then its jammed packing overcompressed to 0.70.
+  State st = MakeRandomGas(std::vector<double>(150, kR), 0.3, 11);
+  for (int run = 0; run < 2; ++run) {
+    if (run == 1) ScaleToPhi(st.packing, 0.70);
+    const State start = st;
+    JammingPointOptions o;
+    o.max_minimizations = 40;
+    const JammingPointSummary s = LocateJammingPoint(o, st);
+    std::printf("  from phi %.2f: %s\n", start.packing.PackingFraction(), s.BriefReport().c_str());
+    ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+    EXPECT_GT(s.phi_c, 0.60);
+    EXPECT_LT(s.phi_c, 0.66);
+    EXPECT_GE(s.isostatic_excess, 0);
+    EXPECT_LE(s.isostatic_excess, 2);
+  }
 }
 
 TEST(JammingPoint, RandomPackingBisectionAgreesWithPressureFit) {

@@ -79,16 +79,7 @@ TEST(JammingVerdict, CompressedFccIsJammedHyperstaticForBothLaws) {
 }
 
 TEST(JammingVerdict, SimpleCubicHasExcessTwo) {
-  Packing p;
-  const int cells = 4;
-  const double a = 2.0 * kR * (1.0 - 1e-3);
-  p.box = Box::Cubic(cells * a);
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z) {
-        p.position.push_back(a * Vec3(x + 0.5, y + 0.5, z + 0.5));
-        p.radius.push_back(kR);
-      }
+  const Packing p = testing_support::SimpleCubic(4, 2.0 * kR * (1.0 - 1e-3), kR);
   JammingVerdictOptions o;
   o.test_stability = false;
   const JammingVerdict v = AssessJamming(p, ContactLaw{}, o);

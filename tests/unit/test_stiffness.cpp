@@ -45,17 +45,7 @@ const double kR = 1e-4;  // [m]
 
 Packing Fcc(int cells, double a, double R) { return testing_support::Fcc(cells, a, R); }
 
-Packing SimpleCubic(int cells, double a, double R) {
-  Packing p;
-  p.box = Box::Cubic(cells * a);
-  for (int x = 0; x < cells; ++x)
-    for (int y = 0; y < cells; ++y)
-      for (int z = 0; z < cells; ++z) {
-        p.position.push_back(a * Vec3(x + 0.5, y + 0.5, z + 0.5));
-        p.radius.push_back(R);
-      }
-  return p;
-}
+using testing_support::SimpleCubic;
 
 // Every pair at distance `bond` (to 1e-9) as a contact with force F and stiffness k.
 std::vector<PairContact> BondContacts(const Packing& p, double bond, double force, double k) {
