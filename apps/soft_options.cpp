@@ -106,6 +106,7 @@ nlohmann::json JammingPointJson(const JammingPointSummary& s) {
           {"isostatic_excess", s.isostatic_excess},
           {"minimizations", s.minimizations},
           {"hypostatic_stalls", s.hypostatic_stalls},
+          {"other_stalls", s.other_stalls},
           {"restarts", s.restarts}};
 }
 

@@ -19,6 +19,7 @@ declare -A TESTS=(
   [test_stiffness]="-Moduli.RelaxedBelowAffineOnEveryPacking:Stiffness.CholmodMatchesDenseSolve:Moduli.LinearResponseMatchesBruteForce"
   [test_dem]="Dem.BadInput:Dem.HeadOnHertzCollision:Dem.ObliqueImpactSlidingAndSticking:Dem.TsujiDampingGivesTheRestitution:Dem.CheckpointSnapshotResumesBitForBit"
   [test_minimization_cache]="*KeyCovers*:*SummaryJsonIsExact"
+  [test_modes]="*" [test_jamming_verdict]="-*LubachevskyStillinger*:*JammingPointPacking"
 )
 CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
   -DJAMPACK_BUILD_BENCH=OFF > /dev/null

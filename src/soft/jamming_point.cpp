@@ -58,10 +58,11 @@ std::string JammingPointSummary::BriefReport() const {
   std::snprintf(buf, sizeof buf,
                 "jamming point: %s; phi_c = %.9f (bracket [%.9f, %.9f]), at phi_hi p = %.4g Pa, "
                 "z' = %.4f, excess %ld, rattlers %.2f %%, %lld minimisations (%lld hypostatic "
-                "stalls, %lld re-brackets), %.2f s",
+                "stalls, %lld other stalls, %lld re-brackets), %.2f s",
                 TerminationName(termination), phi_c, phi_lo, phi_hi, pressure, z_nonrattler,
                 isostatic_excess, 100.0 * rattler_fraction, static_cast<long long>(minimizations),
-                static_cast<long long>(hypostatic_stalls), static_cast<long long>(restarts),
+                static_cast<long long>(hypostatic_stalls), static_cast<long long>(other_stalls),
+                static_cast<long long>(restarts),
                 wall_seconds);
   return buf;
 }
@@ -91,10 +92,10 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     if (t.m.termination == Termination::kConverged) {
       t.ok = true;
       t.jammed = !t.m.unjammed;
-    } else if (t.m.termination == Termination::kFailure && t.m.stalled && t.net.isostatic_excess < 0) {
-      t.ok = true;  // hypostatic stall: still unjamming
+    } else if (t.m.termination == Termination::kFailure && t.m.stalled) {
+      t.ok = true;  // a stall: still relaxing critically slowly; counted unjammed (step 3 checks)
       t.jammed = false;
-      ++out.hypostatic_stalls;
+      ++(t.net.isostatic_excess < 0 ? out.hypostatic_stalls : out.other_stalls);
     }
     if (reporter) {
       char line[200];
@@ -186,9 +187,9 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   };
   // Secant steps: in one basin just above phi_c, p ~ (phi - phi_c)^(alpha - 1) (Hertz 3/2), so
   // x = p^(1/(alpha - 1)) is linear in phi and the last two jammed trials extrapolate phi_c.
-  // While the estimate still moves, the next trial goes a quarter tolerance above it (expected
-  // jammed: a new hi, and a better estimate); once two estimates agree within that quarter, a
-  // quarter below it (expected unjammed: the bracket closes). Any trial inside (phi_lo, phi_hi)
+  // While the estimate still moves, the next trial goes a quarter tolerance q above it
+  // (expected jammed: a new hi, and a better estimate); once two estimates agree within q, q
+  // below it (expected unjammed: the bracket closes). Any trial inside (phi_lo, phi_hi)
   // keeps the invariant (lo unjammed, hi jammed), and a secant step that does not halve the
   // bracket is followed by a bisection, so the search converges as plain bisection would at worst.
   const double law_exponent = options.law.kind == ContactLaw::kHertz ? 1.5 : options.law.alpha - 1.0;
@@ -211,6 +212,9 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
         const double x1 = X(hi.m.pressure);
         if (x1 > 0.0 && prev_x > x1 && prev_phi > hi.phi) {
           const double est = hi.phi - x1 * (prev_phi - hi.phi) / (prev_x - x1);
+          // (Measured: aiming a quarter of the way to hi instead, so that no trial decompresses
+          // from far above to the edge of phi_c, brought N = 1000 back to bisection's 13 trials;
+          // a stall there at N = 10^4 is counted unjammed and corrected by step 3.)
           const double target = (have_est && std::abs(est - last_est) < q) ? est - q : est + q;
           last_est = est;
           have_est = true;

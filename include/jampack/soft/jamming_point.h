@@ -8,7 +8,8 @@
 // or epsilon for the harmonic law: 1e-25 by default, i.e. overlaps ~1e-10 R), otherwise
 // UNJAMMED. A minimisation that stalls on a hypostatic network (fewer contacts among
 // non-rattlers than 3 (N' - 1) + 1, a packing still unjamming critically slowly) counts as
-// unjammed.
+// unjammed; so does one that stalls on another network (counted apart: other_stalls), since
+// the final check of step 3 corrects a wrong "unjammed".
 //
 // Protocol:
 //   1. minimise at the input phi_0; if unjammed, compress in steps (each from the last
@@ -76,6 +77,10 @@ struct JammingPointSummary {
   std::int64_t minimizations = 0;
   std::int64_t iterations = 0;
   std::int64_t hypostatic_stalls = 0;  // trials counted unjammed because they stalled hypostatic
+  // Trials that stalled on a network that is not hypostatic (critically slow relaxation just
+  // above phi_c at large N): counted unjammed too. If one was in fact jammed, phi_lo sits above
+  // phi_c and step 3 (the check from the final packing) finds it and re-brackets.
+  std::int64_t other_stalls = 0;
   std::int64_t restarts = 0;       // step 3 found phi_lo stale and re-bracketed
   double wall_seconds = 0.0;
 
