@@ -210,7 +210,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
       bool secant = false;
       if (have_prev && !force_bisection) {
         const double x1 = X(hi.m.pressure);
-        if (x1 > 0.0 && prev_x > x1 && prev_phi > hi.phi) {
+        if (x1 > 0.0 && prev_x > x1) {  // (prev_phi > hi.phi always: hi only moves down)
           const double est = hi.phi - x1 * (prev_phi - hi.phi) / (prev_x - x1);
           // (Measured: aiming a quarter of the way to hi instead, so that no trial decompresses
           // from far above to the edge of phi_c, brought N = 1000 back to bisection's 13 trials;

@@ -138,7 +138,9 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
       mo.law = law;
       mo.require_equilibrium = false;  // balance was checked above, against the round-off floor too
       try {
-        const ModuliSummary m = ComputeModuli(mo, packing);
+        // The force-bearing contacts found above feed both the moduli and the mode count.
+        const ModuliSummary m = ComputeModuliFromContacts(mo, force_contacts, n, packing.box.Volume(),
+                                                          packing.PackingFraction());
         v.stability_tested = true;
         v.hessian_positive_definite = m.positive_definite;
         v.shear_stable = m.rigid;
@@ -147,7 +149,7 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
         if (!m.positive_definite) {
           // How many: the lowest eigenvalues (modes.h) count the zero modes.
           LowestModesOptions lo;
-          const LowestModesSummary z = LowestModes(lo, packing, law);
+          const LowestModesSummary z = LowestModesFromContacts(lo, force_contacts, n, "contact law");
           v.zero_modes = static_cast<long>(z.zero_modes);
           char b[160];
           if (z.termination == Termination::kConverged && z.zero_modes > 0)
