@@ -1,5 +1,6 @@
 // jampack compress: quasi-static compression of an existing state (frictionless soft spheres):
-// isotropic to a target packing fraction or pressure, or uniaxial (z only) to a target sigma_zz.
+// isotropic to a target packing fraction or pressure, or uniaxial (z only) to a target sigma_zz,
+// or a simple shear of the cell at fixed volume (--shear PLANE:GAMMA).
 #include "commands.h"
 #include "common.h"
 #include "jampack/core/error.h"
@@ -21,6 +22,8 @@ struct CompressArgs {
   bool locate = false;
   double phi_tol = 1e-6;
   double sigma_zz = 0.0;
+  std::string shear;       // PLANE:GAMMA, e.g. xz:1e-3
+  int shear_steps = 1;
   SoftArgs soft;
   std::string output;
   bool json = false;
@@ -32,8 +35,26 @@ void RunCompress(const CompressArgs& a) {
   if (a.pressure < 0.0 || !std::isfinite(a.pressure)) throw Error("--pressure must be a finite pressure > 0 [Pa]");
   if (a.phi < 0.0 || !std::isfinite(a.phi)) throw Error("--phi must be a packing fraction in (0, 0.9]");
   if (a.sigma_zz < 0.0 || !std::isfinite(a.sigma_zz)) throw Error("--sigma-zz must be a finite stress > 0 [Pa]");
-  if ((a.phi > 0.0) + (a.pressure > 0.0) + (a.sigma_zz > 0.0) + a.locate != 1)
-    throw Error("give exactly one of --phi, --pressure, --sigma-zz and --phi-c");
+  if ((a.phi > 0.0) + (a.pressure > 0.0) + (a.sigma_zz > 0.0) + a.locate + !a.shear.empty() != 1)
+    throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
+  SimpleShearOptions so;
+  if (!a.shear.empty()) {
+    const std::size_t colon = a.shear.find(':');
+    char* end = nullptr;
+    so.plane = a.shear.substr(0, colon);
+    so.strain = colon == std::string::npos ? std::nan("") : std::strtod(a.shear.c_str() + colon + 1, &end);
+    if (colon == std::string::npos || end == a.shear.c_str() + colon + 1 || *end != '\0')
+      throw Error("--shear '" + a.shear + "': use PLANE:GAMMA, e.g. xz:1e-3 (plane yz, xz or xy)");
+    so.steps = a.shear_steps;
+    so.law = a.soft.Law();
+    so.minimizer = a.soft.Minimizer();
+    if (a.soft.relax_cell != "none")
+      throw Error("--shear prescribes the cell: it does not combine with --relax-cell " + a.soft.relax_cell);
+    std::string why;
+    if (!so.IsValid(&why)) throw Error("--shear: " + why);
+  } else if (a.shear_steps != 1) {
+    throw Error("--shear-steps goes with --shear");
+  }
   if (!(a.phi_tol > 0.0 && a.phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
   a.soft.Law();  // validate the options before reading the input
   a.soft.Minimizer();
@@ -55,9 +76,15 @@ void RunCompress(const CompressArgs& a) {
   opts["input"] = a.input;
   CompressionSummary s;
   nlohmann::json jp;
-  if (a.locate)
+  if (a.locate) {
     s = RunJammingPoint(soft, a.phi_tol, state, &reporter, opts, &jp);
-  else
+  } else if (!a.shear.empty()) {
+    so.minimizer = soft.Minimizer();  // (with the checkpoint cache)
+    opts["shear_plane"] = so.plane;
+    opts["shear_strain"] = so.strain;
+    opts["shear_steps"] = so.steps;
+    s = ShearSimple(so, state, &reporter);
+  } else
     s = RunSoftTarget(soft, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
   Log(s.BriefReport());
   nlohmann::json js = CompressionJson(s);
@@ -66,7 +93,18 @@ void RunCompress(const CompressArgs& a) {
     js["jamming_point"] = jp;
   }
   js["n"] = state.packing.size();
-  const JammingVerdict verdict = StateVerdict(state.packing, a.soft.Law());
+  if (!a.shear.empty()) {
+    // The stress tensor after every step (virial, compressive positive; tau = -sigma_ab).
+    nlohmann::json steps = nlohmann::json::array();
+    for (const CompressionPoint& pt : s.history) {
+      nlohmann::json sig = nlohmann::json::array();
+      for (int r = 0; r < 3; ++r) sig.push_back({pt.stress(r, 0), pt.stress(r, 1), pt.stress(r, 2)});
+      steps.push_back({{"gamma", pt.strain}, {"sigma", sig}, {"pressure", pt.pressure}, {"residual_force", pt.residual},
+                       {"termination", TerminationName(pt.termination)}});
+    }
+    js["shear"] = {{"plane", so.plane}, {"strain", s.shear_strain}, {"steps", steps}};
+  }
+  const JammingVerdict verdict = StateVerdict(state.packing, a.soft.Law(), std::nan(""), a.soft.CellStrains());
   AddVerdict(js, verdict);
   nlohmann::json prev = state.meta;
   state.meta = nlohmann::json::object();
@@ -85,6 +123,7 @@ void RunCompress(const CompressArgs& a) {
     throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message + where);
   }
   Log(verdict.line);
+  if (const std::string hint = ShearHint(verdict, a.soft); !hint.empty()) Log(hint);
   if (!a.output.empty()) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);
@@ -114,6 +153,15 @@ void AddCompressCommand(CLI::App& app) {
   pc->excludes(p);
   pc->excludes(szz);
   c->add_option("--phi-tol", args->phi_tol, "Bisection bracket width on phi_c (default 1e-6)");
+  auto* sh = c->add_option("--shear", args->shear,
+                           "Simple shear at fixed volume, PLANE:GAMMA (plane yz: y += gamma z, xz: x += gamma z, xy: x += "
+                           "gamma y; |gamma| <= 1): the cell tilts (triclinic), the grains follow affinely and relax; the "
+                           "stress tensor after each step is in --json under shear.steps");
+  c->add_option("--shear-steps", args->shear_steps, "Equal increments of --shear, each minimised (default 1)");
+  sh->excludes(phi);
+  sh->excludes(p);
+  sh->excludes(szz);
+  sh->excludes(pc);
   args->soft.AddTo(c);
   c->add_option("-o,--output", args->output, "Output state (written atomically); contacts carry normal forces");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");

@@ -337,7 +337,7 @@ void RunGenerate(GenerateArgs a) {
   }
   // The one verdict, for the state this command writes.
   const JammingVerdict verdict =
-      StateVerdict(state.packing, a.soft.Law(), soft ? std::nan("") : s.reduced_pressure);
+      StateVerdict(state.packing, a.soft.Law(), soft ? std::nan("") : s.reduced_pressure, soft ? a.soft.CellStrains() : 0);
   AddVerdict(out, verdict);
   // A failed run never replaces the requested output: its last state goes to OUT.failed.EXT.
   const bool soft_failed = soft && cs.termination != Termination::kConverged;
@@ -352,6 +352,7 @@ void RunGenerate(GenerateArgs a) {
                 cs.message + where);
   }
   Log(verdict.line);
+  if (const std::string hint = soft ? ShearHint(verdict, a.soft) : ""; !hint.empty()) Log(hint);
   if (!a.output.empty()) {
     WriteState(state, a.output, FormatFromPath(a.output));
     Log("wrote " + a.output);
@@ -456,6 +457,7 @@ void AddGenerateCommand(CLI::App& app) {
     if (!(args->phi_tol > 0.0 && args->phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
     args->soft.Law();        // validate before the (long) hard-sphere stage
     args->soft.Minimizer();
+    if (!args->hard_only) args->soft.CheckRelaxCell(args->pressure > 0.0, args->sigma_zz > 0.0);
     ValidateGenerateArgs(*args, n_opt);
     RunGenerate(*args);
   });

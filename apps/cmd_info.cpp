@@ -64,6 +64,7 @@ void RunInfo(const InfoOptions& o) {
   j["n"] = n;
   j["box"] = {L[0], L[1], L[2]};
   j["box_orthorhombic"] = p.box.IsOrthorhombic();
+  j["box_tilts"] = {p.box.h()(0, 1), p.box.h()(0, 2), p.box.h()(1, 2)};  // xy, xz, yz [m]
   j["volume"] = p.box.Volume();
   j["phi"] = p.PackingFraction();
   j["radius_min"] = p.MinRadius();
@@ -77,8 +78,8 @@ void RunInfo(const InfoOptions& o) {
   j["seed"] = MetaValue(state.meta, "seed");
   j["version"] = MetaValue(state.meta, "version");
 
-  // The gap and contact analysis supports orthorhombic boxes only; other boxes still get the rest.
-  const bool analysable = p.box.IsOrthorhombic();
+  // The gap and contact analysis takes any cell.
+  const bool analysable = true;
   GapReport gap;
   ContactNetwork net;
   j["min_relative_gap"] = nullptr;  // JSON has no infinity: +inf (no pair within reach) is null too
@@ -103,7 +104,7 @@ void RunInfo(const InfoOptions& o) {
   if (state.meta.contains("hard_sphere") && state.meta["hard_sphere"].is_object() &&
       state.meta["hard_sphere"].contains("reduced_pressure") && state.meta["hard_sphere"]["reduced_pressure"].is_number())
     reduced_pressure = state.meta["hard_sphere"]["reduced_pressure"].get<double>();
-  const JammingVerdict verdict = StateVerdict(p, law, reduced_pressure);
+  const JammingVerdict verdict = StateVerdict(p, law, reduced_pressure, CellStrainsOf(state.meta));
   AddVerdict(j, verdict);
   j["verdict_law"] = law_text;
   j["meta"] = state.meta;
@@ -115,7 +116,11 @@ void RunInfo(const InfoOptions& o) {
   std::cout << "file            " << o.input << '\n'
             << "n               " << n << '\n'
             << "box             " << Fmt("%.9g", L[0]) << " x " << Fmt("%.9g", L[1]) << " x " << Fmt("%.9g", L[2])
-            << " m" << (p.box.IsOrthorhombic() ? "" : " (triclinic)") << '\n'
+            << " m"
+            << (p.box.IsOrthorhombic() ? std::string()
+                                       : Fmt(" (triclinic: tilts xy %.9g", p.box.h()(0, 1)) +
+                                             Fmt(" xz %.9g", p.box.h()(0, 2)) + Fmt(" yz %.9g m)", p.box.h()(1, 2)))
+            << '\n'
             << "volume          " << Fmt("%.9g", p.box.Volume()) << " m^3\n"
             << "phi             " << Fmt("%.9f", p.PackingFraction()) << '\n'
             << "radius          min " << Fmt("%.9g", p.MinRadius()) << "  mean " << Fmt("%.9g", mean) << "  max "
@@ -136,7 +141,7 @@ void RunInfo(const InfoOptions& o) {
     std::cout << "no pair within reach\n";
   std::cout << "contacts        " << net.pairs.size() << " (z = " << Fmt("%.4f", net.z_mean) << ", "
             << net.n_rattlers << " rattlers, z' = " << Fmt("%.4f", net.z_nonrattler)
-            << ", isostatic excess " << net.isostatic_excess << ")\n"
+            << ", isostatic excess " << net.isostatic_excess << (CellStrainsOf(state.meta) ? " at fixed cell" : "") << ")\n"
             << "verdict         " << verdict.line << '\n'
             << "                (" << (verdict.soft ? "soft contacts, forces under " + law_text : "no overlaps: hard-sphere contacts within 1e-9 of R_i+R_j") << ")\n";
 }

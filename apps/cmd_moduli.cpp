@@ -6,6 +6,7 @@
 #include "common.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
+#include "jampack/io/atomic_file.h"
 #include "jampack/stiffness/modes.h"
 #include "jampack/stiffness/moduli.h"
 
@@ -29,6 +30,9 @@ struct ModuliArgs {
   double regularization = 1e-10;
   double rigidity_tolerance = 1e-6;
   int modes = 20;  // lowest Hessian eigenvalues (stiffness/modes.h); 0 = off
+  std::string dos;         // vibrational density of states table (CSV), "" = off
+  double density = 2500.0; // grain density for the masses [kg/m^3]
+  int dos_bins = 50;
 };
 
 std::string Fmt(const char* f, double v) {
@@ -216,6 +220,15 @@ void RunModuli(const ModuliArgs& a) {
     std::string why;
     if (!mo.IsValid(&why)) throw Error(why);
   }
+  SpectrumOptions sp;
+  sp.density = a.density;
+  sp.bins = a.dos_bins;
+  sp.min_contacts = a.min_contacts;
+  if (!a.dos.empty()) {
+    std::string why;
+    if (!sp.IsValid(&why)) throw Error("--dos: " + why);
+    CheckOutputFile("--dos", a.dos, false);
+  }
   const State state = ReadAnyState(a.input);
   std::string law_text;
   o.law = a.law.ForState(state.meta, &law_text);
@@ -242,8 +255,19 @@ void RunModuli(const ModuliArgs& a) {
     Log(modes.BriefReport());
     if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
   }
+  VibrationalSpectrum spectrum;
+  if (!a.dos.empty()) {
+    spectrum = ComputeVibrationalSpectrum(sp, contacts, state.packing.radius);
+    Log(spectrum.BriefReport());
+    WriteDosTable(a.dos, spectrum,
+                  {"vibrational density of states of " + a.input + " (jampack moduli --dos; law " + law_text +
+                       ", density " + Fmt("%.6g", a.density) + " kg/m^3, rattlers removed)",
+                   std::to_string(spectrum.omega.size()) + " modes beyond the translations; omega* = " +
+                       Fmt("%.9g", spectrum.omega_star) + " rad/s (the lowest frequency where D reaches half its maximum)"});
+    Log("wrote " + a.dos);
+  }
   // The one verdict of the state, in the words every command uses (stiffness/jamming_verdict.h).
-  const JammingVerdict verdict = StateVerdict(state.packing, o.law);
+  const JammingVerdict verdict = StateVerdict(state.packing, o.law, std::nan(""), CellStrainsOf(state.meta));
   Log(verdict.line);
   if (a.json) {
     nlohmann::json j = SummaryJson(s);
@@ -252,6 +276,16 @@ void RunModuli(const ModuliArgs& a) {
     j["law"] = law_text;
     j["forced"] = residual > a.max_residual;
     j["modes"] = a.modes > 0 ? ModesJson(modes) : nlohmann::json(nullptr);
+    if (!a.dos.empty())
+      j["dos"] = {{"file", a.dos},
+                  {"modes", spectrum.omega.size()},
+                  {"omega_star_rad_s", spectrum.omega_star},
+                  {"omega_max_rad_s", spectrum.omega_max},
+                  {"negative_modes", spectrum.negative_modes},
+                  {"sum_rule_error", spectrum.trace_check},
+                  {"density_kg_m3", a.density}};
+    else
+      j["dos"] = nullptr;
     std::cout << j.dump(2) << std::endl;
   } else {
     PrintText(a.input, law_text, s);
@@ -282,6 +316,11 @@ void AddModuliCommand(CLI::App& app) {
   c->add_option("--modes", a->modes,
                 "Lowest K eigenvalues of the Hessian beyond the translations and the zero-mode count "
                 "(jamming certificate, stiffness/modes.h; default 20, 0 = off)");
+  c->add_option("--dos", a->dos,
+                "Write the vibrational density of states D(omega) to this CSV (all modes of the mass-weighted Hessian, "
+                "dense: N' <= 2000) and report omega*");
+  c->add_option("--density", a->density, "Grain density for the masses of --dos [kg/m^3] (default 2500, glass)");
+  c->add_option("--dos-bins", a->dos_bins, "Histogram bins of --dos, equal widths in [0, omega_max] (default 50)");
   c->callback([a] { RunModuli(*a); });
 }
 

@@ -17,6 +17,8 @@
 #include "jampack/core/error.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
+#include "jampack/stiffness/modes.h"
+#include "jampack/stiffness/moduli.h"
 
 #include <algorithm>
 #include <cstdlib>
@@ -37,6 +39,8 @@ struct ReportArgs {
   std::string python;          // default: /usr/bin/python3 if present, else python3
   std::string script;          // default: $JAMPACK_SCRIPTS/report.py or the source tree's scripts/report.py
   AnalyzeArgs analysis;
+  bool dos = false;            // the vibrational density of states of every state (N' <= 2000)
+  double density = 2500.0;     // [kg/m^3]
 };
 
 nlohmann::json ReadJson(const fs::path& path) {
@@ -133,8 +137,23 @@ void RunReport(const ReportArgs& a) {
     const std::vector<fs::path>& states = states_of[k];
     for (const fs::path& st : states) {
       const fs::path dir = out / "data" / name / st.stem();
-      const nlohmann::json j = AnalyzeState(ReadAnyState(st.string()), st.string(), analysis, dir.string());
+      const State state = ReadAnyState(st.string());
+      const nlohmann::json j = AnalyzeState(state, st.string(), analysis, dir.string());
+      nlohmann::json dos = nullptr;
+      if (a.dos && !IsDemRun(pk)) {
+        // D(omega) of the frictionless state under its law (stiffness/modes.h), as moduli --dos.
+        std::string law_text;
+        const ContactLaw law = analysis.law.ForState(state.meta, &law_text);
+        SpectrumOptions so;
+        so.density = a.density;
+        const VibrationalSpectrum v = ComputeVibrationalSpectrum(so, ForceContacts(state.packing, law), state.packing.radius);
+        const fs::path csv = dir / "dos.csv";
+        WriteDosTable(csv.string(), v, {"vibrational density of states of " + st.string() + " (jampack report --dos)"});
+        dos = {{"file", fs::absolute(csv).string()}, {"omega_star_rad_s", v.omega_star}, {"omega_max_rad_s", v.omega_max},
+               {"modes", v.omega.size()}, {"z_nonrattler", v.z_nonrattler}};
+      }
       pj["states"].push_back({{"state", st.string()},
+                              {"dos", dos},
                               {"analysis", fs::absolute(dir).string()},
                               {"phi", j["phi"]},
                               {"pressure_pa", j["pressure_pa"]},
@@ -172,6 +191,10 @@ void AddReportCommand(CLI::App& app) {
   c->add_option("input", a->input, "Sweep directory (jampack sweep -o DIR): one packing or an ensemble of seed-*/")->required();
   c->add_option("-o,--output", a->output, "Output directory (default report)");
   c->add_option("--python", a->python, "Python interpreter with matplotlib (default /usr/bin/python3)");
+  c->add_flag("--dos", a->dos,
+              "Also the vibrational density of states of every state (dense, N' <= 2000; ~6 s each at N = 1000): "
+              "figure 4, D(omega) and omega* against Z' - 6");
+  c->add_option("--density", a->density, "Grain density for --dos [kg/m^3] (default 2500)");
   c->add_option("--script", a->script, "Figure script (default scripts/report.py of the source tree, or $JAMPACK_SCRIPTS)");
   a->analysis.AddTo(c);
   c->callback([a] { RunReport(*a); });

@@ -267,7 +267,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
     state.meta = meta_for("just above the jamming point");
     state.meta["jamming_point"] = out["jamming_point"];
     WriteState(state, (dir / "jammed.jpk").string(), FileFormat::kNative);
-    const JammingVerdict v = StateVerdict(state.packing, law);
+    const JammingVerdict v = StateVerdict(state.packing, law, std::nan(""), a.soft.CellStrains());
     out["jamming_point"]["verdict"] = v.line;
     out["jamming_point"]["jammed"] = v.jammed;
     Log(prefix + "jammed.jpk: " + v.line);
@@ -289,7 +289,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
           copy.meta["compress"] = WithoutTimings(CompressionJson(c));
           WriteState(copy, (dir / StepName(step)).string(), FileFormat::kNative);
         }
-        last_verdict = StateVerdict(st.packing, law);
+        last_verdict = StateVerdict(st.packing, law, std::nan(""), a.soft.CellStrains());
         if (a.moduli && c.termination == Termination::kConverged) {
           moduli.push_back(ComputeModuli(mod, st.packing));
           Log(prefix + "step " + std::to_string(step) + ": " + moduli.back().BriefReport());
@@ -484,6 +484,7 @@ void RunSweepCommand(const SweepArgs& a) {
   CheckOutputDirectory("-o", a.output);
   a.soft.Law();
   a.soft.Minimizer();
+  a.soft.CheckRelaxCell(false, false);  // (the sweep locates phi_c at fixed volume first)
   if (a.pressures.empty()) ParseLadder("--dphi", a.dphi);
   else ParseLadder("--pressures", a.pressures);
   if (!(a.phi_tol > 0.0) || !(a.phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");

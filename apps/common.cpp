@@ -305,4 +305,17 @@ void PrepareMinimizationCheckpoint(const std::string& dir, bool resume, const st
   if (ec) throw Error("--checkpoint " + dir + ": cannot create the directory (" + ec.message() + ")");
 }
 
+void WriteDosTable(const std::string& path, const jampack::VibrationalSpectrum& v,
+                   const std::vector<std::string>& comment) {
+  jampack::WriteFileAtomic(path, [&](std::ostream& out) {
+    for (const std::string& c : comment) out << "# " << c << "\n";
+    out << "omega_lo_rad_s,omega_hi_rad_s,dos_s_per_rad\n";
+    char line[128];
+    for (std::size_t k = 0; k < v.dos.size(); ++k) {
+      std::snprintf(line, sizeof line, "%.9g,%.9g,%.9g\n", v.bin_edges[k], v.bin_edges[k + 1], v.dos[k]);
+      out << line;
+    }
+  });
+}
+
 }  // namespace jampack::app

@@ -3,6 +3,7 @@
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
 #include "jampack/soft/minimization_cache.h"
+#include "jampack/stiffness/modes.h"
 
 #include <CLI/CLI.hpp>
 
@@ -115,5 +116,10 @@ class DirectoryMinimizationCache : public MinimizationCache {
 // creatable); without --resume it must hold no entries (an earlier run's are kept, not mixed in
 // silently); with --resume it must exist. Creates DIR.
 void PrepareMinimizationCheckpoint(const std::string& dir, bool resume, const std::string& output);
+
+// The vibrational density of states as CSV (omega_lo_rad_s, omega_hi_rad_s, dos_s_per_rad), written
+// atomically; `comment` lines (without '#') first. Shared by `moduli --dos` and `report --dos`.
+void WriteDosTable(const std::string& path, const jampack::VibrationalSpectrum& v,
+                   const std::vector<std::string>& comment = {});
 
 }  // namespace jampack::app

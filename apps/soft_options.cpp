@@ -75,6 +75,10 @@ void SoftArgs::AddTo(CLI::App* c) {
   c->add_option("--max-step", max_step, "Largest affine compression step in phi")->capture_default_str();
   c->add_option("--max-strain-step", max_strain_step, "Largest step of the z strain 1 - Lz/Lz0 for --sigma-zz (default 1e-3)");
   c->add_option("--pressure-tol", pressure_tolerance, "Relative tolerance on a target pressure or sigma_zz (default 1e-6)");
+  c->add_option("--relax-cell", relax_cell,
+                "Cell strains relaxed with the positions: none (default), shape (the five shape strains at fixed "
+                "volume; all six at a --pressure target), all (all six strains: --pressure only). Small periodic "
+                "packings in a fixed cell are often unstable to some shear; with the shape relaxed they are not");
   c->add_option("--force-threads", force_threads,
                 "Threads of the soft stage's force loop, in [1, 256] (default 1; results are bit-identical for any count)");
 }
@@ -121,6 +125,8 @@ MinimizerOptions SoftArgs::Minimizer() const {
     throw Error("--force-threads must be in [1, 256] (got " + std::to_string(force_threads) + ")");
   m.threads = force_threads;
   m.cache = cache;
+  if (relax_cell == "shape" || relax_cell == "all") m.relax_cell = MinimizerOptions::CellRelax::kShape;
+  else if (relax_cell != "none") throw Error("--relax-cell '" + relax_cell + "': use none, shape or all");
   std::string why;
   if (!m.IsValid(&why)) throw Error("minimizer: " + why);
   return m;
@@ -130,7 +136,8 @@ nlohmann::json SoftArgs::ToJson() const {
   return {{"law", law},           {"shear_modulus_pa", shear_modulus}, {"poisson", poisson},
           {"epsilon_j", epsilon}, {"minimizer", minimizer},           {"force_tolerance", force_tolerance},
           {"max_step", max_step}, {"max_strain_step", max_strain_step},
-          {"pressure_tolerance", pressure_tolerance}, {"force_threads", force_threads}};
+          {"pressure_tolerance", pressure_tolerance}, {"force_threads", force_threads},
+          {"relax_cell", relax_cell}};
 }
 
 SoftArgs SoftArgs::FromJson(const nlohmann::json& j) {
@@ -145,11 +152,22 @@ SoftArgs SoftArgs::FromJson(const nlohmann::json& j) {
   a.max_strain_step = j.at("max_strain_step").get<double>();
   a.pressure_tolerance = j.at("pressure_tolerance").get<double>();
   a.force_threads = j.at("force_threads").get<int>();
+  a.relax_cell = j.value("relax_cell", std::string("none"));  // (absent before triclinic cells)
   return a;
+}
+
+void SoftArgs::CheckRelaxCell(bool pressure_target, bool sigma_zz_target) const {
+  if (relax_cell == "all" && !pressure_target)
+    throw Error("--relax-cell all needs a --pressure target (at a prescribed phi, and at the jamming point, the "
+                "volume is fixed: use --relax-cell shape)");
+  if (relax_cell != "none" && sigma_zz_target)
+    throw Error("--relax-cell " + relax_cell + " does not combine with --sigma-zz (the uniaxial protocol "
+                "prescribes the lateral cell)");
 }
 
 CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
                                  State& state, Reporter* reporter, nlohmann::json& opts) {
+  soft.CheckRelaxCell(pressure > 0.0, sigma_zz > 0.0);
   if (sigma_zz > 0.0) {
     CompressUniaxialOptions o;
     o.target_sigma_zz = sigma_zz;
@@ -207,6 +225,7 @@ nlohmann::json CompressionJson(const CompressionSummary& s) {
 
 CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& state, Reporter* reporter,
                                    nlohmann::json& opts, nlohmann::json* jamming_point) {
+  soft.CheckRelaxCell(false, false);
   JammingPointOptions jo;
   jo.phi_tolerance = phi_tol;
   jo.law = soft.Law();
@@ -226,18 +245,30 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
 
 constexpr std::size_t kStabilityTestMaxN = 20000;
 
-JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law, double hard_sphere_reduced_pressure) {
-  if (!packing.box.IsOrthorhombic()) {
-    JammingVerdict v;
-    v.line = "NOT ASSESSED: the jamming verdict needs an orthorhombic box";
-    return v;
-  }
+JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law, double hard_sphere_reduced_pressure,
+                            int cell_strains) {
   JammingVerdictOptions o;
   o.hard_sphere_reduced_pressure = hard_sphere_reduced_pressure;
+  o.cell_strains = cell_strains;
   // The stiffness-matrix test (zero modes, shear stability) costs ~2 s at N = 10^4 and minutes
   // and GB at 10^5: every command runs it up to kStabilityTestMaxN grains; `moduli` beyond.
   o.test_stability = packing.size() <= kStabilityTestMaxN;
   return AssessJamming(packing, law, o);
+}
+
+std::string ShearHint(const JammingVerdict& v, const SoftArgs& soft) {
+  if (!v.jammed || !v.stability_tested || v.shear_stable || soft.relax_cell != "none") return "";
+  return "hint: small periodic packings in a fixed cell are often unstable to some shear; --relax-cell shape "
+         "relaxes the cell's shape with the grains and gives a shear-stable packing";
+}
+
+int CellStrainsOf(const nlohmann::json& meta) {
+  for (const char* path : {"/options/relax_cell", "/options/soft/relax_cell"}) {
+    const nlohmann::json::json_pointer p(path);
+    if (meta.contains(p) && meta.at(p).is_string())
+      return meta.at(p).get<std::string>() == "none" ? 0 : kCellShapeStrains;
+  }
+  return 0;
 }
 
 nlohmann::json VerdictJson(const JammingVerdict& v) {

@@ -1,5 +1,6 @@
 #pragma once
 // Command-line options of the quasi-static soft stage, shared by `generate` and `compress`.
+#include "jampack/analysis/contacts.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/minimization_cache.h"
 #include "jampack/soft/protocols.h"
@@ -25,11 +26,20 @@ struct SoftArgs {
   double max_strain_step = 1e-3; // largest step of the z strain 1 - Lz/Lz0 (uniaxial)
   double pressure_tolerance = 1e-6;  // relative, on a target pressure or sigma_zz
   int force_threads = 1;         // threads of the minimiser's force loop (results do not depend on it)
+  // none | shape | all: which cell strains relax with the positions in every minimisation
+  // (MinimizerOptions::relax_cell): none, the five shape strains at fixed volume (all six
+  // at a pressure target), or all six (pressure targets only).
+  std::string relax_cell = "none";
   MinimizationCache* cache = nullptr;  // finished minimisations to reuse (--checkpoint DIR); not serialised
 
   void AddTo(CLI::App* c);
   ContactLaw Law() const;                 // validated
   MinimizerOptions Minimizer() const;     // validated
+  // Error unless --relax-cell fits the target: "all" needs a pressure target, and no relaxation
+  // combines with the uniaxial sigma_zz protocol.
+  void CheckRelaxCell(bool pressure_target, bool sigma_zz_target) const;
+  // The cell strains the verdict's isostatic count adds (JammingVerdictOptions::cell_strains).
+  int CellStrains() const { return relax_cell == "none" ? 0 : kCellShapeStrains; }
   nlohmann::json ToJson() const;  // (force_threads included: provenance, not a result-deciding option)
   static SoftArgs FromJson(const nlohmann::json& j);  // inverse of ToJson (nlohmann exceptions if malformed)
 };
@@ -83,8 +93,17 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
 
 // The one verdict of a state a command wrote or read (stiffness/jamming_verdict.h); a box
 // the verdict does not handle gives a line that says so (jammed false) instead of an error.
+// cell_strains: JammingVerdictOptions::cell_strains (SoftArgs::CellStrains, or CellStrainsOf a
+// state's provenance).
 JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law,
-                            double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN());
+                            double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN(),
+                            int cell_strains = 0);
+// The cell strains recorded in a state's provenance (meta.options.relax_cell or
+// meta.options.soft.relax_cell; 0 when absent or "none").
+int CellStrainsOf(const nlohmann::json& meta);
+// A log line for a soft state that is unstable to shear in a cell that was not relaxed: how to
+// make a shear-stable one ("" otherwise).
+std::string ShearHint(const JammingVerdict& v, const SoftArgs& soft);
 // Its figures for --json and state headers: {"line", "jammed", "soft", "contacts",
 // "isostatic_excess", "z_nonrattler", "rattler_fraction", "residual_force", "roundoff_floor"}.
 nlohmann::json VerdictJson(const JammingVerdict& v);

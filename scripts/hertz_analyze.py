@@ -1,7 +1,8 @@
 """Independent Hertz analysis (G = 29 GPa, nu = 0.2) of a LAMMPS data file or a .jpk.
 
-Brute force over all pairs (numpy, minimum image), sharing no code with jampack: energy [J],
-virial pressure [Pa], contacts, max |F| [N], <F_n> [N] and the residual max|F|/<F_n>, as JSON on
+Brute force over all pairs (numpy, minimum image; .jpk cells may be triclinic, images by
+rounding fractional coordinates), sharing no code with jampack: energy [J], virial pressure
+and stress tensor [Pa, compressive positive], contacts, max |F| [N], <F_n> [N] and the residual max|F|/<F_n>, as JSON on
 stdout. Usage: hertz_analyze.py STATE. Used by bench/minimizer_vs_lammps.sh and the validation
 scripts to check written states."""
 import json, sys
@@ -16,7 +17,7 @@ def read(path):
         L = [hexf(v) for v in lines[2].split()[1:]]
         n = int(lines[3].split()[1])
         a = np.array([[hexf(v) for v in l.split()[:4]] for l in lines[4:4 + n]])
-        return np.array([L[0], L[4], L[8]]), a[:, 0], a[:, 1:4], 2500.0
+        return np.array(L).reshape(3, 3), a[:, 0], a[:, 1:4], 2500.0
     box = np.zeros(3); lo = np.zeros(3); rows = []; sec = None; rho = 2500.0
     for l in lines[1:]:
         s = l.split('#')[0].split()
@@ -30,16 +31,21 @@ def read(path):
             rows.append((int(s[0]), float(s[2]) / 2, float(s[4]), float(s[5]), float(s[6])))
             rho = float(s[3])
     a = np.array(sorted(rows))
-    return box, a[:, 1], a[:, 2:5] - lo, rho
+    return np.diag(box), a[:, 1], a[:, 2:5] - lo, rho
 def analyze(path):
-    box, r, x, rho = read(path)
+    h, r, x, rho = read(path)
+    box = np.diag(h).copy(); tilted = np.count_nonzero(h - np.diag(box)) > 0; hinv = np.linalg.inv(h)
     n = len(r)
-    F = np.zeros((n, 3)); energy = 0.0; W = 0.0; fns = []; ks = []
+    F = np.zeros((n, 3)); energy = 0.0; W = 0.0; S = np.zeros((3, 3)); fns = []; ks = []
     chunk = max(1, 4_000_000 // n)
     for i0 in range(0, n, chunk):
         i1 = min(n, i0 + chunk)
         d = x[i0:i1, None, :] - x[None, :, :]
-        d -= box * np.round(d / box)
+        if tilted:
+            f = d @ hinv.T
+            d = (f - np.round(f)) @ h.T
+        else:
+            d -= box * np.round(d / box)
         dist = np.sqrt((d * d).sum(-1))
         sig = r[i0:i1, None] + r[None, :]
         ii, jj = np.nonzero((dist < sig) & (np.arange(i0, i1)[:, None] < np.arange(n)[None, :]))
@@ -51,13 +57,14 @@ def analyze(path):
         energy += (8.0 / 15.0 * ESTAR * np.sqrt(rs) * delta ** 2.5).sum()
         W += (fn * dd).sum()
         fv = (fn / dd)[:, None] * d[ii, jj]
+        S += fv.T @ d[ii, jj]
         np.add.at(F, i0 + ii, fv); np.add.at(F, jj, -fv)
         fns.append(fn); ks.append(2 * ESTAR * np.sqrt(rs * delta))
     fns = np.concatenate(fns); ks = np.concatenate(ks)
-    V = box.prod(); fmax = np.sqrt((F * F).sum(1)).max()
+    V = abs(np.linalg.det(h)); fmax = np.sqrt((F * F).sum(1)).max()
     m = rho * 4.0 / 3.0 * np.pi * r ** 3
     return dict(n=n, phi=(4.0 / 3.0 * np.pi * r ** 3).sum() / V, contacts=len(fns), energy=energy,
-                pressure=W / (3 * V), max_force=fmax, mean_fn=fns.mean(), residual=fmax / fns.mean(),
+                pressure=W / (3 * V), stress=(S / V).tolist(), max_force=fmax, mean_fn=fns.mean(), residual=fmax / fns.mean(),
                 fire_dt_si=0.1 * np.sqrt(m.mean() / ks.mean()))
 if __name__ == '__main__':
     print(json.dumps(analyze(sys.argv[1])))

@@ -10,6 +10,7 @@ and writes into OUT:
   fig2_force_distribution.{png,svg}   P(f/<f>) at several stresses, log scale, exponential and Gaussian fits
   fig2_participation.{png,svg}        participation number vs pressure
   fig3_force_chains.{png,svg}         3-D force chains at the lowest and highest stress, coloured by force
+  fig4_dos.{png,svg}                  (report --dos) D(omega) at several stresses, omega* against Z' - 6
   report.md, report.html              fitted numbers next to the seed paper's
 Exit status non-zero with one line on stderr when an input is missing or malformed.
 """
@@ -257,6 +258,37 @@ def fig3(pk, out):
     save(fig, out, "fig3_force_chains")
 
 
+def fig4(pk, out):
+    """D(omega) of a few states and omega* against Delta z = Z' - 6 (Silbert, Liu & Nagel 2005)."""
+    sts = [s for s in pk["states"] if s.get("dos")]
+    if not sts:
+        return False
+    sts.sort(key=lambda s: s["pressure_pa"])
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for st in pick_states(sts):
+        names, d = read_csv(st["dos"]["file"])
+        c = {n: k for k, n in enumerate(names)}
+        w = (d[:, c["omega_lo_rad_s"]] + d[:, c["omega_hi_rad_s"]]) / 2
+        a.plot(w, d[:, c["dos_s_per_rad"]], label="p = %.3g Pa" % st["pressure_pa"])
+    a.set_xlabel(r"$\omega$ [rad/s]")
+    a.set_ylabel(r"$D(\omega)$ [s/rad]")
+    a.legend(fontsize=8)
+    a.set_title("vibrational density of states")
+    pts = [(s["dos"]["z_nonrattler"] - 6.0, s["dos"]["omega_star_rad_s"]) for s in sts
+           if s["dos"]["z_nonrattler"] > 6.0 and s["dos"]["omega_star_rad_s"] > 0]
+    if pts:
+        x, y = zip(*pts)
+        b.loglog(x, y, "o")
+        ref = [y[0] * xx / x[0] for xx in x]
+        b.loglog(x, ref, "--", label=r"$\omega^* \propto \Delta z$")
+        b.legend(fontsize=8)
+    b.set_xlabel(r"$\Delta z = Z' - 6$")
+    b.set_ylabel(r"$\omega^*$ [rad/s]")
+    b.set_title(r"characteristic frequency $\omega^*$")
+    save(fig, out, "fig4_dos")
+    return True
+
+
 def fmt(v, e=None, digits=4):
     if v is None:
         return "-"
@@ -340,7 +372,9 @@ def report_md(packings, out):
     for k, v in PAPER.items():
         lines.append("| %s | %s |" % (k, v))
     lines += ["", "## Figures", ""]
-    figs = FIGURES
+    figs = list(FIGURES)
+    if any(s.get("dos") for s in packings[0]["states"]):
+        figs.append(("fig4_dos", "Fig. 4: vibrational density of states and omega* against Delta z"))
     for f, cap in figs:
         lines.append("![%s](%s.png)" % (cap, f))
         lines.append("")
@@ -407,6 +441,7 @@ def main():
     fig1(packings, out)
     fig2(packings[0], out)
     fig3(packings[0], out)
+    fig4(packings[0], out)
     lines, _ = report_md(packings, out)
     report_html(lines, out)
 

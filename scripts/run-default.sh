@@ -6,4 +6,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 mkdir -p out
-./build/jampack generate --n 1000 --jam --seed 1 -o out/packing.jpk --json "$@"
+./build/jampack generate --n 1000 --jam --relax-cell shape --seed 1 -o out/packing.jpk --json "$@"

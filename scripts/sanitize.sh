@@ -12,7 +12,7 @@ B=${1:-build-asan}
 JOBS=${JOBS:-$(nproc)}
 # test executable -> gtest filter ("*" = all its tests)
 declare -A TESTS=(
-  [test_core]="-CellList.MatchesBruteForceManyCells" [test_io]="*" [test_contact]="*" [test_contacts]="*"
+  [test_core]="-CellList.MatchesBruteForceManyCells:CellList.TriclinicFindsEveryPairWithItsShortestImage" [test_io]="*" [test_contact]="*" [test_contacts]="*"
   [test_hard_sphere]="HardSphere.BudgetsAndReporter:HardSphere.Options*:HardSphere.Rejects*:RandomGas.NoOverlapsExactPhi:RandomGas.RejectsBadInput"
   [test_energy]="-*ForcesAreMinusGradientOfEnergy*" [test_force_field]="*"
   [test_minimizer]="-*ThreadedMethods*:*BarostatStateMinimisesTheEnthalpy:*RoundoffFloorIsReportedHonestly"
@@ -20,6 +20,7 @@ declare -A TESTS=(
   [test_dem]="Dem.BadInput:Dem.HeadOnHertzCollision:Dem.ObliqueImpactSlidingAndSticking:Dem.TsujiDampingGivesTheRestitution:Dem.CheckpointSnapshotResumesBitForBit"
   [test_minimization_cache]="*KeyCovers*:*SummaryJsonIsExact"
   [test_modes]="*" [test_jamming_verdict]="-*LubachevskyStillinger*:*JammingPointPacking"
+  [test_triclinic]="TriclinicForceField.Rejects*:CellRelax.Shape*"
 )
 CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
   -DJAMPACK_BUILD_BENCH=OFF > /dev/null

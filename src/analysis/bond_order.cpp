@@ -41,7 +41,6 @@ BondOrder ComputeBondOrder(const Packing& packing, const BondOrderOptions& optio
   }
   std::string why;
   if (!packing.IsValid(&why)) throw Error("bond order: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("bond order: only orthorhombic boxes are supported");
 
   const std::size_t n = packing.size();
   const double f = options.cutoff_factor;

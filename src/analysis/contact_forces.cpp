@@ -65,7 +65,6 @@ std::vector<PairContact> StateContactForces(const State& state, const ContactLaw
   std::string why;
   if (!state.packing.IsValid(&why)) throw Error("contact forces: " + why);
   if (!law.IsValid(&why)) throw Error("contact forces: " + why);
-  if (!state.packing.box.IsOrthorhombic()) throw Error("contact forces: only orthorhombic boxes are supported");
   std::vector<PairContact> forces = ForceContacts(state.packing, law);  // case 1
   for (const PairContact& c : forces)
     if (c.overlap > kRoundOffOverlap * (state.packing.radius[c.i] + state.packing.radius[c.j])) return forces;

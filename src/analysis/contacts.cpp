@@ -26,15 +26,23 @@ bool ContactNetworkOptions::IsValid(std::string* why) const {
     s << "rattler threshold (minimum contacts) must be >= 0 (got " << min_contacts << ")";
     return fail(s.str());
   }
+  if (cell_strains != 0 && cell_strains != kCellShapeStrains) {
+    std::ostringstream s;
+    s << "cell strains must be 0 (fixed cell) or " << kCellShapeStrains << " (shape relaxed) (got " << cell_strains << ")";
+    return fail(s.str());
+  }
   return true;
+}
+
+long IsostaticExcess(std::size_t contacts_nonrattler, std::size_t n_nonrattlers, int cell_strains) {
+  if (n_nonrattlers == 0) return 0;
+  return static_cast<long>(contacts_nonrattler) - (3 * (static_cast<long>(n_nonrattlers) - 1) + 1 + cell_strains);
 }
 
 namespace {
 void CheckPacking(const Packing& packing, const char* who) {
   std::string why;
   if (!packing.IsValid(&why)) throw Error(std::string(who) + ": " + why);
-  if (!packing.box.IsOrthorhombic())
-    throw Error(std::string(who) + ": only orthorhombic boxes are supported");
 }
 }  // namespace
 
@@ -86,7 +94,7 @@ ContactNetwork FindContacts(const Packing& packing, const ContactNetworkOptions&
   if (net.n_nonrattlers > 0) {
     const long np = static_cast<long>(net.n_nonrattlers);
     net.z_nonrattler = 2.0 * static_cast<double>(nc) / static_cast<double>(np);
-    net.isostatic_excess = static_cast<long>(nc) - (3 * (np - 1) + 1);
+    net.isostatic_excess = IsostaticExcess(nc, net.n_nonrattlers, options.cell_strains);
   } else {
     net.z_nonrattler = 0.0;
     net.isostatic_excess = 0;

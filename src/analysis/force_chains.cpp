@@ -23,7 +23,10 @@ ForceChains FindForceChains(const Packing& packing, const std::vector<PairContac
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
   if (!packing.IsValid(&why)) throw Error("force chains: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("force chains: the box must be orthorhombic");
+  // Layers along the axis: the cell's height along z is h_zz in any cell of LAMMPS's form (only c
+  // has a z component); along x or y the cell must be orthorhombic.
+  if (!(packing.box.IsOrthorhombic() || (packing.box.IsUpperTriangular() && options.axis == 2)))
+    throw Error("force chains: along x or y the box must be orthorhombic (along z any upper-triangular cell)");
   if (force.size() != contacts.size()) {
     std::ostringstream s;
     s << "force chains: " << force.size() << " forces for " << contacts.size() << " contacts";
@@ -58,7 +61,7 @@ ForceChains FindForceChains(const Packing& packing, const std::vector<PairContac
   const double threshold = options.above_mean_only ? out.mean_force : -1.0;
 
   const int a = options.axis;
-  const double L = packing.box.Lengths()(a);
+  const double L = packing.box.h()(a, a);
   const double layer = options.layer * 2.0 * packing.MeanRadius();
   std::vector<char> contact_on(contacts.size(), 0);
   for (std::size_t start = 0; start < n; ++start) {

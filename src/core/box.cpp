@@ -17,10 +17,20 @@ Box Box::Orthorhombic(double Lx, double Ly, double Lz) {
   return FromMatrix(h);
 }
 
+Box Box::Triclinic(double lx, double ly, double lz, double xy, double xz, double yz) {
+  Mat3 h;
+  h << lx, xy, xz,  //
+      0.0, ly, yz,  //
+      0.0, 0.0, lz;
+  return FromMatrix(h);
+}
+
 Box Box::FromMatrix(const Mat3& h) {
   Box b;
   b.h_ = h;
   b.h_inv_ = h.inverse();
+  const double w = 0.5 * b.PerpendicularWidths().minCoeff();
+  b.half_width2_ = w * w;
   return b;
 }
 
@@ -42,7 +52,17 @@ Vec3 Box::MinimumImage(const Vec3& d) const {
   }
   Vec3 s = h_inv_ * d;
   for (int k = 0; k < 3; ++k) s[k] -= std::nearbyint(s[k]);
-  return h_ * s;
+  // The rounded image is the shortest when it is shorter than half the smallest width; else
+  // (small or strongly tilted cells) the shortest is among its 26 neighbours.
+  Vec3 best = h_ * s;
+  if (best.squaredNorm() < half_width2_) return best;
+  for (int a = -1; a <= 1; ++a)
+    for (int b = -1; b <= 1; ++b)
+      for (int c = -1; c <= 1; ++c) {
+        const Vec3 t = h_ * (s + Vec3(a, b, c));
+        if (t.squaredNorm() < best.squaredNorm()) best = t;
+      }
+  return best;
 }
 
 Vec3 Box::Wrap(const Vec3& x) const {

@@ -4,16 +4,21 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace jampack {
 
 CellList::CellList(const Box& box, const std::vector<Vec3>& position, double cutoff)
     : box_(box), pos_(position), cutoff_(cutoff) {
-  if (!box.IsOrthorhombic()) throw Error("cell list: only orthorhombic boxes are supported");
   if (!(cutoff > 0.0)) throw Error("cell list: cutoff must be > 0");  // also rejects NaN
-  const Vec3 L = box.Lengths();
+  // Cells in fractional coordinates, at least `cutoff` wide between opposite faces: every pair
+  // closer than the cutoff is then in neighbouring cells, in any cell shape.
+  // (A cutoff beyond half the smallest width: all pairs, each with its shortest image.)
+  const Vec3 L = box.PerpendicularWidths();
+  if (!box.IsOrthorhombic() && !(cutoff < 0.5 * L.minCoeff())) all_pairs_ = true;
   // Cells at least `cutoff` wide, computed in double (L/cutoff may exceed INT_MAX). In a sparse
   // box cap the total at ~2 cells per particle: wider cells stay correct and the list stays O(N).
+  if (all_pairs_) return;
   double want[3], total = 1.0;
   for (int k = 0; k < 3; ++k) {
     want[k] = std::max(1.0, std::floor(L[k] / cutoff));

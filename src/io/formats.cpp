@@ -585,14 +585,27 @@ void WriteLammpsDump(const State& state, const std::string& path, const std::vec
                      const NamedArrays& extra, std::int64_t timestep) {
   CheckWritable(state, path);
   const Packing& p = state.packing;
-  if (!p.box.IsOrthorhombic()) throw Error("cannot write " + path + ": LAMMPS dumps need an orthorhombic box here");
+  if (!p.box.IsUpperTriangular())
+    throw Error("cannot write " + path + ": LAMMPS dumps need an upper-triangular (LAMMPS-form) cell");
   CheckNamedArrays(extra, p.size(), "particles",
                    {"id", "type", "radius", "x", "y", "z", "coordination", "rattler"}, path);
   const std::vector<int> z = ContactCoordination(p.size(), contacts);
   const std::vector<char> rattler = ContactRattlers(p.size(), contacts);
   WriteFileAtomic(path, [&](std::ostream& out) {
-    out << "ITEM: TIMESTEP\n" << timestep << "\nITEM: NUMBER OF ATOMS\n" << p.size() << "\nITEM: BOX BOUNDS pp pp pp\n";
-    for (int k = 0; k < 3; ++k) out << "0 " << Dec17(p.box.h()(k, k)) << '\n';
+    out << "ITEM: TIMESTEP\n" << timestep << "\nITEM: NUMBER OF ATOMS\n" << p.size();
+    const Mat3& h = p.box.h();
+    if (p.box.IsOrthorhombic()) {
+      out << "\nITEM: BOX BOUNDS pp pp pp\n";
+      for (int k = 0; k < 3; ++k) out << "0 " << Dec17(h(k, k)) << '\n';
+    } else {
+      // LAMMPS's triclinic bounds: the bounding box of the cell, then the tilt on each line.
+      const double xy = h(0, 1), xz = h(0, 2), yz = h(1, 2);
+      const double xlo = std::min({0.0, xy, xz, xy + xz}), xhi = h(0, 0) + std::max({0.0, xy, xz, xy + xz});
+      out << "\nITEM: BOX BOUNDS xy xz yz pp pp pp\n"
+          << Dec17(xlo) << ' ' << Dec17(xhi) << ' ' << Dec17(xy) << '\n'
+          << Dec17(std::min(0.0, yz)) << ' ' << Dec17(h(1, 1) + std::max(0.0, yz)) << ' ' << Dec17(xz) << '\n'
+          << "0 " << Dec17(h(2, 2)) << ' ' << Dec17(yz) << '\n';
+    }
     out << "ITEM: ATOMS id type radius x y z coordination rattler";
     for (const auto& column : extra) out << ' ' << column.first;
     out << '\n';

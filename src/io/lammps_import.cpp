@@ -41,6 +41,7 @@ struct FrameHead {
   std::size_t found = 0;         // rows present (< n: truncated)
   bool header_cut = false;       // the file ends inside the header
   double lo[3] = {0, 0, 0}, len[3] = {0, 0, 0};
+  double tilt[3] = {0, 0, 0};    // xy, xz, yz (triclinic boxes)
   std::vector<std::string> columns;
   int columns_line = 0;
   std::string units;             // ITEM: UNITS, "" if absent
@@ -134,8 +135,18 @@ bool ReadHead(Cursor& cur, const DumpKind& kind, bool first, FrameHead* h) {
               ", found " + Quote(line));
     h->lo[k] = ParseFinite(in, t[0], "box bound");
     h->len[k] = ParseFinite(in, t[1], "box bound") - h->lo[k];
-    if (tilted && ParseFinite(in, t[2], "box tilt") != 0.0)
-      in.Fail("triclinic dump boxes are not supported (tilt factor " + std::string(t[2]) + " != 0)");
+    if (tilted) h->tilt[k] = ParseFinite(in, t[2], "box tilt");
+    // A triclinic dump gives the bounding box of the cell (LAMMPS Howto triclinic): the cell's
+    // own lo and length follow from the tilts (x from all three lines, y from yz).
+    if (tilted && k == 2) {
+      const double xy = h->tilt[0], xz = h->tilt[1], yz = h->tilt[2];
+      h->lo[0] -= std::min({0.0, xy, xz, xy + xz});
+      h->len[0] -= std::max({0.0, xy, xz, xy + xz}) - std::min({0.0, xy, xz, xy + xz});
+      h->lo[1] -= std::min(0.0, yz);
+      h->len[1] -= std::max(0.0, yz) - std::min(0.0, yz);
+      for (int a = 0; a < 3; ++a)
+        if (!(h->len[a] > 0.0)) in.Fail("box bounds: the triclinic cell has no positive extent along " + std::string(1, char('x' + a)));
+    }
     if (!(h->len[k] > 0.0)) in.Fail("box bounds: upper bound must exceed lower bound");
   }
   if (!item(kind.columns_item, false)) return h->header_cut = true;
@@ -331,7 +342,12 @@ LammpsFrame ReadFrame(const std::string& path, const LammpsFrameOptions& options
     if (!(row.radius > 0.0)) in.Fail("atom " + std::to_string(row.id) + ": radius must be > 0");
     plausible.Radius(in, row.radius, "atom " + std::to_string(row.id));
     const Vec3 x = triple(t, c.pos, "position" + who);
-    for (int a = 0; a < 3; ++a) row.x[a] = (c.scaled ? x[a] * h.len[a] : x[a] - h.lo[a]) * u.length;
+    if (c.scaled) {  // fractional: x = h s (h upper triangular, the tilts in h's first rows)
+      row.x = Vec3(x[0] * h.len[0] + x[1] * h.tilt[0] + x[2] * h.tilt[1], x[1] * h.len[1] + x[2] * h.tilt[2],
+                   x[2] * h.len[2]) * u.length;
+    } else {
+      for (int a = 0; a < 3; ++a) row.x[a] = (x[a] - h.lo[a]) * u.length;
+    }
     if (c.v[0] >= 0) row.v = triple(t, c.v, "velocity" + who) * u.Velocity();
     if (c.w[0] >= 0) row.w = triple(t, c.w, "angular velocity" + who) * u.AngularVelocity();
     if (c.f[0] >= 0) row.f = triple(t, c.f, "force" + who) * u.Force();
@@ -340,7 +356,11 @@ LammpsFrame ReadFrame(const std::string& path, const LammpsFrameOptions& options
   std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.id < b.id; });
 
   State& s = out.state;
-  s.packing.box = Box::Orthorhombic(h.len[0] * u.length, h.len[1] * u.length, h.len[2] * u.length);
+  if (h.tilt[0] == 0.0 && h.tilt[1] == 0.0 && h.tilt[2] == 0.0)
+    s.packing.box = Box::Orthorhombic(h.len[0] * u.length, h.len[1] * u.length, h.len[2] * u.length);
+  else
+    s.packing.box = Box::Triclinic(h.len[0] * u.length, h.len[1] * u.length, h.len[2] * u.length,
+                                   h.tilt[0] * u.length, h.tilt[1] * u.length, h.tilt[2] * u.length);
   nlohmann::json types = nlohmann::json::array(), ids = nlohmann::json::array();
   for (const Row& row : rows) {
     s.packing.radius.push_back(row.radius);

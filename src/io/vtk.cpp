@@ -63,11 +63,18 @@ void Extra(std::ostream& out, const NamedArrays& extra) {
   }
 }
 
-void Header(std::ostream& out, std::size_t points, std::size_t verts, std::size_t lines) {
+// The periodic cell as field data "cell_vectors": a, b, c (the columns of h) [m], so a viewer or a
+// script can draw or unwrap a triclinic cell.
+void Header(std::ostream& out, std::size_t points, std::size_t verts, std::size_t lines, const Box& box) {
   out << "<?xml version=\"1.0\"?>\n"
          "<!-- written by jampack; SI units (m, N) -->\n"
          "<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
          "  <PolyData>\n"
+         "    <FieldData>\n"
+         "      <DataArray type=\"Float64\" Name=\"cell_vectors\" NumberOfTuples=\"3\" NumberOfComponents=\"3\" "
+         "format=\"ascii\">\n       ";
+  for (int c = 0; c < 3; ++c) out << ' ' << Vec3Text(box.h().col(c));
+  out << "\n      </DataArray>\n    </FieldData>\n"
       << "    <Piece NumberOfPoints=\"" << points << "\" NumberOfVerts=\"" << verts << "\" NumberOfLines=\""
       << lines << "\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
 }
@@ -93,7 +100,7 @@ void WriteVtkParticles(const Packing& packing, const std::vector<PairContact>& c
   const std::vector<int> z = ContactCoordination(n, contacts);
   const std::vector<char> rattler = ContactRattlers(n, contacts);
   WriteFileAtomic(path, [&](std::ostream& out) {
-    Header(out, n, n, 0);
+    Header(out, n, n, 0, packing.box);
     out << "      <PointData Scalars=\"radius\">\n";
     DataArray(out, "Float64", "radius", 1, n, [&](std::size_t k) { return Dec17(packing.radius[k]); });
     DataArray(out, "Int32", "coordination", 1, n, [&](std::size_t k) { return std::to_string(z[k]); });
@@ -115,7 +122,7 @@ void WriteVtkContacts(const Packing& packing, const std::vector<PairContact>& co
   const std::size_t m = contacts.size();
   CheckNamedArrays(extra, m, "contacts", {"force", "overlap", "i", "j"}, path);
   WriteFileAtomic(path, [&](std::ostream& out) {
-    Header(out, 2 * m, 0, m);
+    Header(out, 2 * m, 0, m, packing.box);
     out << "      <CellData Scalars=\"force\">\n";
     DataArray(out, "Float64", "force", 1, m, [&](std::size_t k) { return Dec17(contacts[k].normal_force); });
     DataArray(out, "Float64", "overlap", 1, m, [&](std::size_t k) { return Dec17(contacts[k].overlap); });

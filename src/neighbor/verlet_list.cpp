@@ -20,13 +20,13 @@ VerletList::VerletList(double skin) : skin_(skin) {
 void VerletList::Build(const Packing& packing) {
   std::string why;
   if (!packing.IsValid(&why)) throw Error("verlet list: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("verlet list: only orthorhombic boxes are supported");
   const double cutoff = 2.0 * packing.MaxRadius() + skin_;
-  const Vec3 L = packing.box.Lengths();
-  if (cutoff > 0.5 * L.minCoeff()) {
+  const Vec3 L = packing.box.PerpendicularWidths();
+  if (!(cutoff < 0.5 * L.minCoeff()) && !(packing.box.IsOrthorhombic() && cutoff <= 0.5 * L.minCoeff())) {
     std::ostringstream s;
     s << "verlet list: search radius 2*R_max + skin = " << cutoff
-      << " exceeds half the shortest box length " << 0.5 * L.minCoeff() << " (box too small)";
+      << " exceeds half the shortest box " << (packing.box.IsOrthorhombic() ? "length " : "width ")
+      << 0.5 * L.minCoeff() << " (box too small" << (packing.box.IsOrthorhombic() ? "" : " or too tilted") << ")";
     throw Error(s.str());
   }
 
@@ -60,9 +60,10 @@ bool VerletList::NeedsRebuild(const Packing& packing) const {
   // for displacements beyond 1.5 L.
   const Vec3 L = box_.Lengths();
   const Vec3 half = 0.5 * L;
+  const bool ortho = box_.IsOrthorhombic();
   for (std::size_t i = 0; i < n; ++i) {
     Vec3 d = packing.position[i] - reference_[i];
-    bool fast = true;
+    bool fast = ortho;
     for (int k = 0; k < 3; ++k) {
       if (d[k] > half[k]) d[k] -= L[k];
       else if (d[k] < -half[k]) d[k] += L[k];

@@ -50,7 +50,8 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   }
   if (!law.IsValid(&why)) throw Error("force field: " + why);
   if (!packing.IsValid(&why)) throw Error("force field: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("force field: only orthorhombic boxes are supported");
+  if (!packing.box.IsUpperTriangular())
+    throw Error("force field: the cell matrix must be upper triangular (LAMMPS's triclinic convention)");
   if (!std::isfinite(skin) || !(skin > 0.0)) {
     std::ostringstream s;
     s << "force field: skin must be finite and > 0 (got " << skin << ")";
@@ -59,9 +60,11 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   n_ = packing.size();
   if (n_ >= (std::size_t(1) << 32) - 1) throw Error("force field: too many particles (at most 2^32 - 2)");
   skin_ = skin;
-  L_ = packing.box.Lengths();
+  const Mat3& h = packing.box.h();
+  L_ = Vec3(h(0, 0), h(1, 1), h(2, 2));
+  tilt_ = Vec3(h(0, 1), h(0, 2), h(1, 2));
   max_radius_ = n_ > 0 ? packing.MaxRadius() : 0.0;
-  CheckBoxLengths(L_);
+  CheckBox(L_, tilt_);
   hertz_ = law.kind == ContactLaw::kHertz;
   if (hertz_) e_star_ = EffectiveYoungModulus(law.material);
 
@@ -70,8 +73,9 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   std::vector<std::uint64_t> code(n_);
   for (std::size_t i = 0; i < n_; ++i) {
     std::uint64_t c[3];
+    const Vec3 xi = tilted() ? packing.box.Wrap(packing.position[i]) : packing.position[i];
     for (int k = 0; k < 3; ++k) {
-      const double w = WrapCoord(packing.position[i][k], L_[k]);
+      const double w = WrapCoord(xi[k], L_[k]);
       c[k] = static_cast<std::uint64_t>(std::min(w / cell, 2097151.0));
     }
     code[i] = MortonSpread3(c[0]) | MortonSpread3(c[1]) << 1 | MortonSpread3(c[2]) << 2;
@@ -108,10 +112,10 @@ void SoftForceField::Scatter(const double* q, std::vector<Vec3>* position) const
 
 bool SoftForceField::NeedsRebuild(const double* q) const {
   if (ref_.size() != 3 * n_) return true;
-  // A pair's separation changes by at most |dx_i| + |dx_j| + |dL| (its image shift has
-  // components in {-1, 0, 1} for any pair that can touch): the list stays complete while
-  // 2 max |dx| + |dL| <= skin.
-  const double dl = (L_ - ref_L_).norm();
+  // A pair's separation changes by at most |dx_i| + |dx_j| + |dh s| <= ... + |dL| + |d tilts|_1
+  // (its image shift s has components in {-1, 0, 1} for any pair that can touch): the list
+  // stays complete while 2 max |dx| + |dL| + |d tilts|_1 <= skin.
+  const double dl = (L_ - ref_L_).norm() + (tilt_ - ref_tilt_).lpNorm<1>();
   if (!(dl < skin_)) return true;
   const double half = 0.5 * (skin_ - dl);
   const double limit2 = half * half;
@@ -124,27 +128,46 @@ bool SoftForceField::NeedsRebuild(const double* q) const {
   return false;
 }
 
-void SoftForceField::CheckBoxLengths(const Vec3& L) const {
+Vec3 SoftForceField::Widths(const Vec3& L, const Vec3& tilt) {
+  if (tilt.isZero(0.0)) return L;
+  return Box::Triclinic(L[0], L[1], L[2], tilt[0], tilt[1], tilt[2]).PerpendicularWidths();
+}
+
+void SoftForceField::CheckBox(const Vec3& L, const Vec3& tilt) const {
   if (!L.allFinite() || !(L.minCoeff() > 0.0)) throw Error("force field: box lengths must be finite and > 0");
+  if (!tilt.allFinite()) throw Error("force field: box tilts must be finite");
   const double cutoff = 2.0 * max_radius_ + skin_;
-  if (cutoff > 0.5 * L.minCoeff()) {
+  const Vec3 w = Widths(L, tilt);
+  if (!(cutoff <= 0.5 * w.minCoeff())) {
     std::ostringstream s;
-    s << "force field: search radius 2*R_max + skin = " << cutoff << " exceeds half the shortest box length "
-      << 0.5 * L.minCoeff() << " (box too small)";
+    s << "force field: search radius 2*R_max + skin = " << cutoff << " exceeds half the shortest box "
+      << (tilt.isZero(0.0) ? "length " : "width ") << 0.5 * w.minCoeff() << " (box too small"
+      << (tilt.isZero(0.0) ? "" : " or too tilted") << ")";
     throw Error(s.str());
   }
 }
 
 void SoftForceField::SetBoxLengths(const Vec3& L) {
-  CheckBoxLengths(L);
+  CheckBox(L, tilt_);
   L_ = L;
 }
+
+void SoftForceField::SetBox(const Mat3& h) {
+  if (!(h(1, 0) == 0.0 && h(2, 0) == 0.0 && h(2, 1) == 0.0))
+    throw Error("force field: the cell matrix must be upper triangular (LAMMPS's triclinic convention)");
+  const Vec3 L(h(0, 0), h(1, 1), h(2, 2)), tilt(h(0, 1), h(0, 2), h(1, 2));
+  CheckBox(L, tilt);
+  L_ = L;
+  tilt_ = tilt;
+}
+
 
 void SoftForceField::Rebuild(const double* q) {
   for (std::size_t k = 0; k < 3 * n_; ++k)
     if (!std::isfinite(q[k])) throw Error("force field: non-finite position");
   ref_.assign(q, q + 3 * n_);
   ref_L_ = L_;
+  ref_tilt_ = tilt_;
   BuildList(q);
   if (team_) BuildChunks();
   ++builds_;
@@ -180,10 +203,19 @@ void SoftForceField::BuildList(const double* q) {
   const std::size_t n = n_;
   const double *x = q, *y = q + n, *z = q + 2 * n;
   const double cutoff = 2.0 * max_radius_ + skin_;
+  const bool tilted = this->tilted();
+  const double xy = tilt_[0], xz = tilt_[1], yz = tilt_[2];
+  const Vec3 width = Widths(L_, tilt_);  // (cells in fractional coordinates, >= cutoff between faces)
+  // Fractional coordinates of a vector in the tilted cell (h upper triangular: back substitution).
+  auto fractional = [&](double vx, double vy, double vz, double* f) {
+    f[2] = vz / L_[2];
+    f[1] = (vy - yz * f[2]) / L_[1];
+    f[0] = (vx - xy * f[1] - xz * f[2]) / L_[0];
+  };
   int nc[3];
   bool all_pairs = false;
   for (int k = 0; k < 3; ++k) {
-    nc[k] = static_cast<int>(std::floor(L_[k] / cutoff));
+    nc[k] = static_cast<int>(std::floor(width[k] / cutoff));
     nc[k] = std::min(nc[k], 1 << 20);
     if (nc[k] < 3) all_pairs = true;
   }
@@ -206,13 +238,29 @@ void SoftForceField::BuildList(const double* q) {
     pi.j = static_cast<std::uint32_t>(j);
     pi.pad = 0;
     double d2 = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      const double s = -std::nearbyint(raw[k] / L_[k]);
-      if (!(std::fabs(s) <= 127.0))
-        throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
-      pi.s[k] = static_cast<std::int8_t>(s);
-      const double d = raw[k] + s * L_[k];
-      d2 += d * d;
+    if (!tilted) {
+      for (int k = 0; k < 3; ++k) {
+        const double s = -std::nearbyint(raw[k] / L_[k]);
+        if (!(std::fabs(s) <= 127.0))
+          throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
+        pi.s[k] = static_cast<std::int8_t>(s);
+        const double d = raw[k] + s * L_[k];
+        d2 += d * d;
+      }
+    } else {
+      // Fractional components rounded, d = raw + h s: the one image closer than half the
+      // smallest width, if any.
+      double s[3];
+      fractional(raw[0], raw[1], raw[2], s);
+      for (double& v : s) v = -std::nearbyint(v);
+      for (int k = 0; k < 3; ++k) {
+        if (!(std::fabs(s[k]) <= 127.0))
+          throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
+        pi.s[k] = static_cast<std::int8_t>(s[k]);
+      }
+      const double d[3] = {raw[0] + s[0] * L_[0] + (s[1] * xy + s[2] * xz), raw[1] + s[1] * L_[1] + s[2] * yz,
+                           raw[2] + s[2] * L_[2]};
+      d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
     }
     const double rc = radius_[i] + radius_[j] + skin_;
     if (d2 >= rc * rc) return;
@@ -246,8 +294,18 @@ void SoftForceField::BuildList(const double* q) {
   std::vector<std::uint32_t> cell_of(n), count(ncell + 1, 0), members(n);
   int ci[3];
   for (std::size_t i = 0; i < n; ++i) {
-    const double w[3] = {WrapCoord(x[i], L_[0]), WrapCoord(y[i], L_[1]), WrapCoord(z[i], L_[2])};
-    for (int k = 0; k < 3; ++k) ci[k] = std::min(nc[k] - 1, static_cast<int>(w[k] / L_[k] * nc[k]));
+    if (tilted) {  // fractional coordinates in [0, 1)
+      double f[3];
+      fractional(x[i], y[i], z[i], f);
+      for (int k = 0; k < 3; ++k) {
+        double w = f[k] - std::floor(f[k]);
+        if (!(w >= 0.0) || w >= 1.0) w = 0.0;
+        ci[k] = std::min(nc[k] - 1, static_cast<int>(w * nc[k]));
+      }
+    } else {
+      const double w[3] = {WrapCoord(x[i], L_[0]), WrapCoord(y[i], L_[1]), WrapCoord(z[i], L_[2])};
+      for (int k = 0; k < 3; ++k) ci[k] = std::min(nc[k] - 1, static_cast<int>(w[k] / L_[k] * nc[k]));
+    }
     const std::size_t c = (std::size_t(ci[2]) * nc[1] + ci[1]) * nc[0] + ci[0];
     cell_of[i] = static_cast<std::uint32_t>(c);
     ++count[c + 1];
@@ -297,13 +355,19 @@ struct Batch {
   // True if staged.
   // (The one computation of a pair's geometry: the rows and the chunks' incoming pairs must
   // give the same bits.)
+  // kTilt: a triclinic cell, d = x_j - x_a + h s with the tilts xy, xz, yz of h (sh[3..5]).
+  template <bool kTilt>
   [[gnu::always_inline]] bool Stage(int cnt, const double* x, const double* y, const double* z, double xa,
-                                    double ya, double za, std::uint32_t j, const std::int8_t* s, double Lx,
-                                    double Ly, double Lz, std::uint32_t p, const double* radsum,
-                                    const double* k0, const double* k1, const double* k2) {
-    const double ddx = x[j] - xa + s[0] * Lx;
-    const double ddy = y[j] - ya + s[1] * Ly;
-    const double ddz = z[j] - za + s[2] * Lz;
+                                    double ya, double za, std::uint32_t j, const std::int8_t* s, const double* sh,
+                                    std::uint32_t p, const double* radsum, const double* k0, const double* k1,
+                                    const double* k2) {
+    double ddx = x[j] - xa + s[0] * sh[0];
+    double ddy = y[j] - ya + s[1] * sh[1];
+    const double ddz = z[j] - za + s[2] * sh[2];
+    if constexpr (kTilt) {
+      ddx += s[1] * sh[3] + s[2] * sh[4];
+      ddy += s[2] * sh[5];
+    }
     const double rr = ddx * ddx + ddy * ddy + ddz * ddz;
     const double sum = radsum[p];
     // The slot is written whatever the outcome (a caller may advance cnt by the result
@@ -383,7 +447,7 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
   const std::size_t n = n_, jend = g1;
   const double *x = q, *y = q + n, *z = q + 2 * n;
   double *fx = f, *fy = f + n, *fz = f + 2 * n;
-  const double Lx = L_[0], Ly = L_[1], Lz = L_[2];
+  const double sh[6] = {L_[0], L_[1], L_[2], tilt_[0], tilt_[1], tilt_[2]};
   const PairImage* pj = pj_.data();
   const double *rs = radsum_.data(), *c0 = c0_.data(), *c1 = c1_.data(), *c2 = c2_.data();
   const bool hertz = hertz_;
@@ -462,14 +526,15 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
   // on short lists (the contact pattern barely changes between evaluations), and a branch-free
   // one (every listed pair staged, kept only if in contact) for long lists, where the pattern is
   // too long to learn and every other pair would be a misprediction (bench/force_field.cpp).
-  auto rows = [&](auto branch_free) {
+  auto rows = [&](auto branch_free, auto tilt) {
     for (std::size_t i = g0; i < g1; ++i) {
       const double xi = x[i], yi = y[i], zi = z[i];
       const std::uint32_t p1 = start_[i + 1];
       for (std::uint32_t p = start_[i]; p < p1; ++p) {
         const PairImage im = pj[p];
         bt.i[cnt] = static_cast<std::uint32_t>(i);
-        const bool contact = bt.Stage(cnt, x, y, z, xi, yi, zi, im.j, im.s, Lx, Ly, Lz, p, rs, c0, c1, c2);
+        const bool contact =
+            bt.Stage<decltype(tilt)::value>(cnt, x, y, z, xi, yi, zi, im.j, im.s, sh, p, rs, c0, c1, c2);
         if constexpr (decltype(branch_free)::value) {
           cnt += contact;
         } else {
@@ -483,10 +548,14 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
       }
     }
   };
-  if (pj_.size() < kBranchFreePairs)
-    rows(std::false_type());
-  else
-    rows(std::true_type());
+  const bool long_list = pj_.size() >= kBranchFreePairs;
+  if (!tilted()) {
+    if (!long_list) rows(std::false_type(), std::false_type());
+    else rows(std::true_type(), std::false_type());
+  } else {
+    if (!long_list) rows(std::false_type(), std::true_type());
+    else rows(std::true_type(), std::true_type());
+  }
   flush(cnt);
 }
 
@@ -494,7 +563,8 @@ void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size
   const std::size_t n = n_;
   const double *x = q, *y = q + n, *z = q + 2 * n;
   double *fx = f, *fy = f + n, *fz = f + 2 * n;
-  const double Lx = L_[0], Ly = L_[1], Lz = L_[2];
+  const double sh[6] = {L_[0], L_[1], L_[2], tilt_[0], tilt_[1], tilt_[2]};
+  const bool tilted = this->tilted();
   const PairImage* pj = pj_.data();
   const double *rs = radsum_.data(), *c0 = c0_.data(), *c1 = c1_.data(), *c2 = c2_.data();
   const double alpha = law_.alpha, ce = law_.epsilon / law_.alpha;
@@ -518,9 +588,12 @@ void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size
     for (std::uint32_t e = xstart_[j]; e < xstart_[j + 1]; ++e) {
       const std::uint32_t a = xin_[e].a, p = xin_[e].p;
       // The branch vector exactly as Rows computes it for this pair.
-      if (!bt.Stage(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, Lx, Ly, Lz, p, rs, c0,
-                    c1, c2))
-        continue;
+      const bool contact =
+          tilted ? bt.Stage<true>(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, sh, p, rs,
+                                  c0, c1, c2)
+                 : bt.Stage<false>(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, sh, p, rs,
+                                   c0, c1, c2);
+      if (!contact) continue;
       if (++cnt == kBatch) flush();
     }
   flush();

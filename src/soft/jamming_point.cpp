@@ -78,6 +78,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   std::ostringstream msg;
   ContactNetworkOptions co;
   co.gap_tolerance = 0.0;  // any overlap is a contact, as in the energy
+  co.cell_strains = RelaxedCellStrains(options.minimizer);  // a relaxed cell's strains count too
 
   // One trial: scale a copy of `from` to phi and minimise.
   auto Run = [&](const Packing& from, double phi) {

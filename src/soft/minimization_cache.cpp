@@ -45,6 +45,7 @@ std::uint64_t MinimizationKey(const MinimizerOptions& o, const ContactLaw& law, 
   f.D(o.verlet_skin);
   f.D(o.target_pressure);
   f.D(o.pressure_tolerance);
+  f.D(static_cast<double>(static_cast<int>(o.relax_cell)));
   f.D(o.max_phi);
   const FireParameters& p = o.fire;
   for (double x : {p.dt_start, p.dt_max, p.dt_min, p.f_inc, p.f_dec, p.alpha_start, p.f_alpha, p.max_displacement})

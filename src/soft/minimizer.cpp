@@ -18,6 +18,7 @@
 //    exception is rethrown after optimize() returns.
 #include "jampack/soft/minimizer.h"
 
+#include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
 #include "jampack/core/limits.h"
 #include "jampack/neighbor/verlet_list.h"
@@ -36,6 +37,10 @@
 #include <sstream>
 
 namespace jampack {
+
+int RelaxedCellStrains(const MinimizerOptions& o) {
+  return o.relax_cell == MinimizerOptions::CellRelax::kIsotropic ? 0 : kCellShapeStrains;
+}
 
 const char* MethodName(MinimizerOptions::Method m) {
   switch (m) {
@@ -71,6 +76,11 @@ bool MinimizerOptions::IsValid(std::string* why) const {
     s << "minimizer: threads must be in [1, 256] (got " << threads << ")";
   else if (!std::isfinite(target_pressure) || target_pressure < 0.0)
     s << "minimizer: target pressure must be finite and >= 0 Pa (got " << target_pressure << ")";
+  else if (relax_cell == CellRelax::kAll && !(target_pressure > 0.0))
+    s << "minimizer: relaxing all six cell strains needs a target pressure > 0 Pa";
+  else if (relax_cell == CellRelax::kShape && target_pressure != 0.0)
+    s << "minimizer: relaxing the cell shape at fixed volume takes no target pressure (got "
+      << target_pressure << " Pa; use all six strains at a pressure)";
   else if (!std::isfinite(pressure_tolerance) || !(pressure_tolerance > 0.0 && pressure_tolerance < 1.0))
     s << "minimizer: pressure tolerance must be in (0, 1) (got " << pressure_tolerance << ")";
   else if (!(max_phi > 0.0 && max_phi <= limits::kMaxStatePhi))
@@ -230,31 +240,56 @@ class System {
     if (!rlaw_.IsValid(&why)) throw Error("minimizer: reduced contact law invalid (" + why + ")");
     field_ = std::make_unique<SoftForceField>(rp, rlaw_, o.verlet_skin, o.threads);
     baro_ = o.target_pressure > 0.0;
-    q_.assign(3 * n + (baro_ ? 1 : 0), 0.0);
+    shape_ = o.relax_cell == MinimizerOptions::CellRelax::kShape;
+    cell_ = shape_ || (baro_ && o.relax_cell == MinimizerOptions::CellRelax::kAll);
+    q_.assign(3 * n + (cell_ ? 6 : baro_ ? 1 : 0), 0.0);
     field_->Gather(rp.position, q_.data());
     box_scale_ = rp.box.Lengths().maxCoeff();
     L0_ = rp.box.Lengths();
-    V0_ = L0_.prod();
-    if (baro_) {
-      p_target_ = o.target_pressure * l_ * l_ / f0_;
+    h0_ = rp.box.h();
+    ortho0_ = rp.box.IsOrthorhombic();
+    V0_ = ortho0_ ? L0_.prod() : rp.box.Volume();
+    min_width_ = 2.0 * (2.0 * rp.MaxRadius() + o.verlet_skin);
+    if (cell_ || baro_) {  // the cell variables' scale, and the deformed positions handed to the field
       u_scale_ = std::sqrt(static_cast<double>(n));
       x_.resize(3 * n);
+    }
+    if (baro_) {
+      p_target_ = o.target_pressure * l_ * l_ / f0_;
       // The box may not shrink below the neighbour search's minimum (twice the search radius)
       // nor beyond a packing fraction of max_phi: a box variable there is treated
       // as infeasible (non-finite), so the line search steps back and an impossible target
       // ends as a failure, not an exception.
-      const double lmin_cut = 2.0 * (2.0 * rp.MaxRadius() + o.verlet_skin) / L0_.minCoeff();
+      const double lmin_cut = min_width_ / rp.box.PerpendicularWidths().minCoeff();
       const double lmin_phi = std::cbrt(rp.PackingFraction() / o.max_phi);
       lambda_min_ = std::max(lmin_cut, lmin_phi);
     }
   }
 
   std::size_t size() const { return field_->size(); }
-  // 3n positions, and with a target pressure the box variable u = sqrt(n) ln(L / L_input) last.
+  // 3n positions, and with a target pressure the box variable u = sqrt(n) ln(L / L_input) last,
+  // or with relax_cell kAll six cell variables (CellMatrix).
   std::size_t dim() const { return q_.size(); }
-  bool barostat() const { return baro_; }
+  bool cell_varies() const { return baro_ || cell_; }
   // Box scale L / L_input at q (1 without a target pressure).
-  double BoxScale(const double* q) const { return baro_ ? std::exp(q[3 * size()] / u_scale_) : 1.0; }
+  double BoxScale(const double* q) const {
+    if (cell_) return std::cbrt(CellMatrix(q).determinant());
+    return baro_ ? std::exp(q[3 * size()] / u_scale_) : 1.0;
+  }
+  // relax_cell kAll: the deformation F (upper triangular) of the input cell, h = F h_input, x = F q:
+  // F_aa = exp(u_a / sqrt n) (u_0..u_2 = xx, yy, zz), F_12 = u_3 / sqrt n (yz), F_02 = u_4 / sqrt n
+  // (xz), F_01 = u_5 / sqrt n (xy), u = q[3n..3n+5]. kShape (volume fixed): F_22 =
+  // exp(-(u_0 + u_1) / sqrt n) instead, and u_2 unused (its force is zero, so it never moves).
+  Mat3 CellMatrix(const double* q) const {
+    const double* u = q + 3 * size();
+    Mat3 F = Mat3::Zero();
+    for (int a = 0; a < 3; ++a) F(a, a) = std::exp(u[a] / u_scale_);
+    if (shape_) F(2, 2) = std::exp(-(u[0] + u[1]) / u_scale_);
+    F(1, 2) = u[3] / u_scale_;
+    F(0, 2) = u[4] / u_scale_;
+    F(0, 1) = u[5] / u_scale_;
+    return F;
+  }
   // The largest displacement of a grain in a step d (reduced length), counting a box step as
   // the change of a contact distance it causes (2 radii times the strain).
   double MaxStep(const double* d) const {
@@ -262,7 +297,11 @@ class System {
     double m2 = 0.0;
     for (std::size_t k = 0; k < n; ++k) m2 = std::max(m2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
     double m = std::sqrt(m2);
-    if (baro_) m = std::max(m, 2.0 * std::fabs(d[3 * n]) / u_scale_);
+    if (cell_) {
+      for (int a = 0; a < 6; ++a) m = std::max(m, 2.0 * std::fabs(d[3 * n + a]) / u_scale_);
+    } else if (baro_) {
+      m = std::max(m, 2.0 * std::fabs(d[3 * n]) / u_scale_);
+    }
     return m;
   }
   double* q() { return q_.data(); }
@@ -273,11 +312,18 @@ class System {
   // Positions back into the caller's order and SI.
   void Export(std::vector<Vec3>* x) const {
     field_->Scatter(q_.data(), x);
+    if (cell_) {
+      const Mat3 F = CellMatrix(q_.data()) * l_;
+      for (Vec3& v : *x) v = F * v;
+      return;
+    }
     const double s = l_ * BoxScale(q_.data());
     for (Vec3& v : *x) v *= s;
   }
   // The box at the current q in SI (the input box unless there is a target pressure).
   Box ExportBox() const {
+    if (cell_) return Box::FromMatrix(CellMatrix(q_.data()) * h0_ * l_);
+    if (!ortho0_) return Box::FromMatrix(h0_ * (l_ * BoxScale(q_.data())));
     const Vec3 L = L0_ * (l_ * BoxScale(q_.data()));
     return Box::Orthorhombic(L[0], L[1], L[2]);
   }
@@ -289,7 +335,25 @@ class System {
     const std::size_t n = size();
     const double* q = qv;
     double lambda = 1.0;
-    if (baro_) {
+    Mat3 F = Mat3::Identity();
+    if (cell_) {
+      F = CellMatrix(qv);
+      const Box cell = Box::FromMatrix(F * h0_);
+      if (!F.allFinite() || (baro_ && !(F.determinant() > lambda_min_ * lambda_min_ * lambda_min_)) ||
+          !(cell.PerpendicularWidths().minCoeff() > min_width_)) {
+        e->finite = false;
+        e->converged = false;
+        return;
+      }
+      const double *qx = qv, *qy = qv + n, *qz = qv + 2 * n;
+      for (std::size_t k = 0; k < n; ++k) {
+        x_[k] = F(0, 0) * qx[k] + F(0, 1) * qy[k] + F(0, 2) * qz[k];
+        x_[n + k] = F(1, 1) * qy[k] + F(1, 2) * qz[k];
+        x_[2 * n + k] = F(2, 2) * qz[k];
+      }
+      field_->SetBox(cell.h());
+      q = x_.data();
+    } else if (baro_) {
       lambda = BoxScale(qv);
       if (!std::isfinite(lambda) || !(lambda > lambda_min_)) {
         e->finite = false;
@@ -297,7 +361,8 @@ class System {
         return;
       }
       for (std::size_t k = 0; k < 3 * n; ++k) x_[k] = lambda * qv[k];
-      field_->SetBoxLengths(L0_ * lambda);
+      if (ortho0_) field_->SetBoxLengths(L0_ * lambda);
+      else field_->SetBox(h0_ * lambda);
       q = x_.data();
     }
     field_->Update(q);
@@ -331,7 +396,48 @@ class System {
         r.energy * (f0_ / f_native_) / static_cast<double>(std::max<std::size_t>(1, n));
     e->unjammed = finite && (e->contacts == 0 || native_energy_per_particle < opt_.unjammed_energy);
     e->converged = finite && (e->unjammed || e->residual < opt_.force_tolerance);
-    if (baro_) {
+    if (cell_) {
+      // -dH/dq = F^T f; -dH/dF = (W - p V I) F^-T, restricted to the six upper entries and
+      // times dF/du (F_aa / sqrt n on the diagonal, 1 / sqrt n off it; kShape: p = 0, V fixed,
+      // and F_22 moves with u_0 and u_1).
+      const double V = shape_ ? V0_ : V0_ * F.determinant();
+      const Mat3 W = r.Virial();
+      Mat3 G = W;
+      for (int a = 0; a < 3; ++a) G(a, a) -= p_target_ * V;
+      G = G * F.inverse().transpose();
+      double *gx = f, *gy = f + n, *gz = f + 2 * n;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double a = gx[k], b = gy[k], c = gz[k];
+        gx[k] = F(0, 0) * a;
+        gy[k] = F(0, 1) * a + F(1, 1) * b;
+        gz[k] = F(0, 2) * a + F(1, 2) * b + F(2, 2) * c;
+      }
+      double* fu = f + 3 * n;
+      for (int a = 0; a < 3; ++a) fu[a] = G(a, a) * F(a, a) / u_scale_;
+      if (shape_) {
+        fu[0] -= G(2, 2) * F(2, 2) / u_scale_;
+        fu[1] -= G(2, 2) * F(2, 2) / u_scale_;
+        fu[2] = 0.0;
+      }
+      fu[3] = G(1, 2) / u_scale_;
+      fu[4] = G(0, 2) / u_scale_;
+      fu[5] = G(0, 1) / u_scale_;
+      // The stress error: every component of W / V - p I against p (kShape: p = tr W / 3V,
+      // the deviatoric stress against the pressure).
+      const double pref = shape_ ? W.trace() / (3.0 * V) : p_target_;
+      double err = 0.0;
+      for (int a = 0; a < 3; ++a)
+        for (int b = a; b < 3; ++b) err = std::max(err, std::fabs(W(a, b) / V - (a == b ? pref : 0.0)));
+      e->pressure_error = pref > 0.0 ? err / pref : 0.0;
+      e->energy = r.energy + p_target_ * V;
+      bool fin = finite;
+      for (int a = 0; a < 6; ++a) fin = fin && std::isfinite(fu[a]);
+      e->finite = fin;
+      if (!shape_) e->unjammed = false;  // (at fixed volume the packing may unjam, as at fixed cell)
+      e->residual = std::max(e->residual, e->pressure_error * opt_.force_tolerance / opt_.pressure_tolerance);
+      e->converged = e->finite && (e->unjammed || (e->residual < opt_.force_tolerance &&
+                                                   e->pressure_error < opt_.pressure_tolerance));
+    } else if (baro_) {
       const double V = V0_ * lambda * lambda * lambda;
       const double trw = r.virial[0] + r.virial[1] + r.virial[2];
       e->pressure_error = std::fabs(trw / (3.0 * V * p_target_) - 1.0);
@@ -356,8 +462,9 @@ class System {
   double l_ = 1.0, f0_ = 1.0, f_native_ = 1.0, box_scale_ = 1.0, initial_energy_ = 0.0;
   // Target pressure (barostat): reduced target, the box variable's scale, input box, and the
   // scaled positions handed to the field.
-  bool baro_ = false;
-  double p_target_ = 0.0, u_scale_ = 1.0, V0_ = 1.0, lambda_min_ = 0.0;
+  bool baro_ = false, cell_ = false, shape_ = false, ortho0_ = true;
+  double p_target_ = 0.0, u_scale_ = 1.0, V0_ = 1.0, lambda_min_ = 0.0, min_width_ = 0.0;
+  Mat3 h0_ = Mat3::Identity();  // the input cell (reduced units)
   Vec3 L0_ = Vec3::Ones();
   std::vector<double> x_;
 };
@@ -964,7 +1071,8 @@ MinimizerSummary MinimizeNow(const MinimizerOptions& options, const ContactLaw& 
   if (!law.IsValid(&why)) throw Error("minimizer: " + why);
   if (!packing.IsValid(&why)) throw Error("minimizer: " + why);
   if (packing.size() == 0) throw Error("minimizer: the packing has no particles");
-  if (!packing.box.IsOrthorhombic()) throw Error("minimizer: only orthorhombic boxes are supported");
+  if (!packing.box.IsUpperTriangular())
+    throw Error("minimizer: the cell matrix must be upper triangular (LAMMPS's triclinic convention)");
 
   MinimizerSummary sum;
   sum.method = options.method;
@@ -980,7 +1088,7 @@ MinimizerSummary MinimizeNow(const MinimizerOptions& options, const ContactLaw& 
 
   // Back to SI (exact: the length unit is a power of two).
   sys.Export(&packing.position);
-  if (sys.barostat()) {
+  if (sys.cell_varies()) {
     packing.box = sys.ExportBox();
     sum.box_scale = sys.BoxScale(sys.q());
   }

@@ -49,7 +49,8 @@ EnergyResult Evaluate(const Packing& p, const ContactLaw& law) {
 
 
 // Fills the summary figures from the final packing and writes the contact network to the state.
-void Finish(const ContactLaw& law, State& state, CompressionSummary* s) {
+// With the cell shape relaxed the isostatic count has its strains too (RelaxedCellStrains).
+void Finish(const ContactLaw& law, const MinimizerOptions& mo, State& state, CompressionSummary* s) {
   const EnergyResult r = Evaluate(state.packing, law);
   s->phi = state.packing.PackingFraction();
   s->pressure = r.pressure;
@@ -59,6 +60,7 @@ void Finish(const ContactLaw& law, State& state, CompressionSummary* s) {
   s->max_overlap = r.max_overlap;
   ContactNetworkOptions co;
   co.gap_tolerance = 0.0;  // any overlap is a contact, as in the energy
+  co.cell_strains = RelaxedCellStrains(mo);
   const ContactNetwork net = FindContacts(state.packing, co);
   s->z_mean = 2.0 * static_cast<double>(r.n_contacts) / static_cast<double>(state.packing.size());
   s->z_nonrattler = net.z_nonrattler;
@@ -93,6 +95,18 @@ bool Progressed(Reporter* reporter, const char* stage, double fraction, const st
   return !reporter || reporter->OnProgress(Progress{stage, fraction, line});
 }
 
+// Step k of n of a stepped protocol reported; false if the reporter stops the run (before the
+// last step: the summary then says so).
+bool StepReported(Reporter* reporter, const char* stage, int k, int n, const char* line, CompressionSummary* sum,
+                  std::ostringstream& msg) {
+  if (Progressed(reporter, stage, n > 0 ? double(k) / n : 1.0, line)) return true;
+  if (k < n) {
+    sum->termination = Termination::kUserStopped;
+    msg << "stopped by the reporter after step " << k << "/" << n;
+  }
+  return false;
+}
+
 std::string OverlapNote(double max_overlap, const ContactLaw& law) {
   if (law.kind != ContactLaw::kHertz || max_overlap <= kMaxHertzOverlap) return "";
   std::ostringstream s;
@@ -107,8 +121,8 @@ double CheckProtocolInput(const State& state, const ContactLaw& law, bool refuse
   std::string why;
   if (!state.IsValid(&why)) throw Error(std::string(who) + ": " + why);
   if (state.packing.size() == 0) throw Error(std::string(who) + ": the packing has no particles");
-  if (!state.packing.box.IsOrthorhombic())
-    throw Error(std::string(who) + ": only orthorhombic boxes are supported");
+  if (!state.packing.box.IsUpperTriangular())
+    throw Error(std::string(who) + ": the cell matrix must be upper triangular (LAMMPS's triclinic convention)");
   const double phi = state.packing.PackingFraction();
   if (!(phi > 0.0) || !std::isfinite(phi))
     throw Error(std::string(who) + ": input packing fraction is not positive");
@@ -161,7 +175,11 @@ bool CompressToPressureOptions::IsValid(std::string* why) const {
 
 std::string CompressionSummary::BriefReport() const {
   char stress_part[160];
-  if (uniaxial)
+  if (!shear_plane.empty()) {
+    const int a = shear_plane[0] - 'x', b = shear_plane[1] - 'x';
+    std::snprintf(stress_part, sizeof stress_part, "gamma_%s = %.6e, tau_%s = -sigma_%s = %.9g Pa, p = %.9g Pa",
+                  shear_plane.c_str(), shear_strain, shear_plane.c_str(), shear_plane.c_str(), -stress(a, b), pressure);
+  } else if (uniaxial)
     std::snprintf(stress_part, sizeof stress_part,
                   "sigma_zz = %.9g Pa (sigma_xx %.6g, sigma_yy %.6g, p %.6g Pa), eps_zz = %.6e", stress(2, 2),
                   stress(0, 0), stress(1, 1), pressure, strain_zz);
@@ -169,13 +187,91 @@ std::string CompressionSummary::BriefReport() const {
     std::snprintf(stress_part, sizeof stress_part, "p = %.9g Pa", pressure);
   char buf[768];
   std::snprintf(buf, sizeof buf,
-                "compress%s: %s; phi %.6f -> %.10f, %s, z = %.4f (non-rattlers %.4f, "
+                "%s%s: %s; phi %.6f -> %.10f, %s, z = %.4f (non-rattlers %.4f, "
                 "rattlers %.2f %%, excess %ld), residual %.2g, %lld minimisations, %lld "
                 "iterations, %.2f s",
-                uniaxial ? " (uniaxial)" : "", TerminationName(termination), phi_initial, phi, stress_part,
+                shear_plane.empty() ? "compress" : "shear", uniaxial ? " (uniaxial)" : "", TerminationName(termination),
+                phi_initial, phi, stress_part,
                 z_mean, z_nonrattler, 100.0 * rattler_fraction, isostatic_excess, residual,
                 static_cast<long long>(minimizations), static_cast<long long>(iterations), wall_seconds);
   return buf;
+}
+
+// ----------------------------------------------------------------------------- simple shear
+bool SimpleShearOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (plane != "yz" && plane != "xz" && plane != "xy")
+    s << "simple shear: plane must be yz, xz or xy (got '" << plane << "')";
+  else if (!std::isfinite(strain) || strain == 0.0 || std::fabs(strain) > 1.0)
+    s << "simple shear: strain must be nonzero with |strain| <= 1 (got " << strain << ")";
+  else if (steps < 1 || steps > 1000000)
+    s << "simple shear: steps must be in [1, 10^6] (got " << steps << ")";
+  else if (minimizer.relax_cell != MinimizerOptions::CellRelax::kIsotropic)
+    s << "simple shear: the cell is prescribed (the minimiser may not relax it)";
+  else {
+    std::string w;
+    if (!CheckCommon(law, minimizer, "simple shear", &w)) {
+      if (why) *why = w;
+      return false;
+    }
+    return true;
+  }
+  if (why) *why = s.str();
+  return false;
+}
+
+CompressionSummary ShearSimple(const SimpleShearOptions& options, State& state, Reporter* reporter) {
+  const Clock::time_point t0 = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  const double phi0 = CheckProtocolInput(state, options.law, options.refuse_large_input_overlap, "simple shear");
+  const int a = options.plane[0] - 'x', b = options.plane[1] - 'x';
+  CompressionSummary sum;
+  sum.phi_initial = phi0;
+  sum.shear_plane = options.plane;
+  sum.termination = Termination::kConverged;
+  Packing& p = state.packing;
+  std::ostringstream msg;
+  const int n = options.steps;
+  double gamma = 0.0;
+  for (int k = 1; k <= n; ++k) {
+    const double target = options.strain * k / n, dg = target - gamma;
+    // F = I + dg e_a e_b^T on the cell (row a += dg row b) and on every grain.
+    Mat3 h = p.box.h();
+    h.row(a) += dg * h.row(b);
+    // Fold a tilt beyond half its edge back by a lattice vector (c -= k b, c -= k a, b -= k a).
+    auto fold = [&h](int col, int by) {
+      const double f = std::nearbyint(h(by, col) / h(by, by));
+      if (f != 0.0) h.col(col) -= f * h.col(by);
+    };
+    fold(2, 1);
+    fold(2, 0);
+    fold(1, 0);
+    for (Vec3& x : p.position) x[a] += dg * x[b];
+    p.box = Box::FromMatrix(h);
+    gamma = target;
+    const MinimizerSummary m = MinimizeHere(options.minimizer, options.law, p, reporter, &sum);
+    sum.history.back().strain = gamma;
+    sum.shear_strain = gamma;
+    if (m.termination != Termination::kConverged) {
+      sum.termination = m.termination;
+      msg << "minimisation at gamma_" << options.plane << " = " << gamma << " (step " << k << "/" << n
+          << ") did not converge: " << m.message;
+      break;
+    }
+    char line[200];
+    std::snprintf(line, sizeof line, "step %d/%d: gamma_%s %.6e, tau %.6g Pa, p %.6g Pa, residual %.2g", k, n,
+                  options.plane.c_str(), gamma, -m.stress(a, b), m.pressure, m.residual);
+    if (!StepReported(reporter, "shear", k, n, line, &sum, msg)) break;
+  }
+  Finish(options.law, options.minimizer, state, &sum);
+  if (sum.termination == Termination::kConverged)
+    msg << "sheared to gamma_" << options.plane << " = " << sum.shear_strain << " in " << n << " steps, tau = "
+        << -sum.stress(a, b) << " Pa, p = " << sum.pressure << " Pa" << (sum.unjammed ? " (unjammed)" : "");
+  msg << OverlapNote(sum.max_overlap, options.law);
+  sum.message = msg.str();
+  sum.wall_seconds = Seconds(t0);
+  return sum;
 }
 
 // ----------------------------------------------------------------------------- to phi
@@ -210,15 +306,9 @@ CompressionSummary CompressToPhi(const CompressToPhiOptions& options, State& sta
     char line[160];
     std::snprintf(line, sizeof line, "step %d/%d: phi %.8f, p %.6g Pa, residual %.2g", k, n,
                   p.PackingFraction(), m.pressure, m.residual);
-    if (!Progressed(reporter, "compress", n > 0 ? double(k) / n : 1.0, line)) {
-      if (k < n) {
-        sum.termination = Termination::kUserStopped;
-        msg << "stopped by the reporter after step " << k << "/" << n;
-      }
-      break;
-    }
+    if (!StepReported(reporter, "compress", k, n, line, &sum, msg)) break;
   }
-  Finish(options.law, state, &sum);
+  Finish(options.law, options.minimizer, state, &sum);
   if (sum.termination == Termination::kConverged)
     msg << "reached phi = " << sum.phi << " in " << n << " affine steps, p = " << sum.pressure << " Pa"
         << (sum.unjammed ? " (unjammed)" : "");
@@ -284,7 +374,7 @@ CompressionSummary SolveForTarget(const Control& c, double target, double tolera
   auto done = [&](Termination t, const Packing& best) {
     sum.termination = t;
     state.packing = best;
-    Finish(law, state, &sum);
+    Finish(law, minimizer, state, &sum);
     msg << OverlapNote(sum.max_overlap, law);
     sum.message = msg.str();
     sum.wall_seconds = Seconds(t0);
@@ -525,6 +615,8 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
       ScaleToPhi(trial, std::clamp(phi0 + (p_in < pt ? step : -step), c.x_min, c.x_max));
       MinimizerOptions mo = options.minimizer;
       mo.target_pressure = pt;
+      // A relaxed cell shape at a target pressure: all six strains (the volume follows p).
+      if (mo.relax_cell != MinimizerOptions::CellRelax::kIsotropic) mo.relax_cell = MinimizerOptions::CellRelax::kAll;
       mo.pressure_tolerance = options.relative_tolerance;
       mo.max_phi = c.x_max;
       const MinimizerSummary m = MinimizeHere(mo, law, trial, reporter, &sum);
@@ -532,7 +624,7 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
       // Ends the protocol at the minimised state (Finish: the figures of the final packing).
       auto end = [&](Termination t, const std::string& message, bool overlap_note) {
         sum.termination = t;
-        Finish(law, state, &sum);
+        Finish(law, options.minimizer, state, &sum);
         sum.message = overlap_note ? message + OverlapNote(sum.max_overlap, law) : message;
         sum.wall_seconds = Seconds(t0);
         return sum;
@@ -583,6 +675,8 @@ CompressionSummary CompressUniaxial(const CompressUniaxialOptions& options, Stat
   const Clock::time_point t0 = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
+  if (!state.packing.box.IsOrthorhombic())
+    throw Error("compress uniaxial: only orthorhombic boxes are supported (the protocol strains z alone)");
   const double phi0 = CheckProtocolInput(state, options.law, options.refuse_large_input_overlap, "compress uniaxial");
   const ContactLaw& law = options.law;
   const double st = options.target_sigma_zz;

@@ -26,6 +26,9 @@ bool JammingVerdictOptions::IsValid(std::string* why) const {
     s << "jamming verdict: round-off factor must be finite and >= 1 (got " << roundoff_factor << ")";
   else if (!std::isfinite(gap_tolerance) || !(gap_tolerance >= 0.0) || gap_tolerance > 1e-2)
     s << "jamming verdict: gap tolerance must be in [0, 1e-2] (got " << gap_tolerance << ")";
+  else if (cell_strains != 0 && cell_strains != kCellShapeStrains)
+    s << "jamming verdict: cell strains must be 0 (fixed cell) or " << kCellShapeStrains << " (shape relaxed) (got "
+      << cell_strains << ")";
   else
     return true;
   if (why) *why = s.str();
@@ -61,7 +64,6 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
   if (!options.IsValid(&why)) throw Error(why);
   if (!packing.IsValid(&why)) throw Error("jamming verdict: " + why);
   if (!law.IsValid(&why)) throw Error("jamming verdict: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("jamming verdict: only orthorhombic boxes are supported");
   const std::size_t n = packing.size();
 
   JammingVerdict v;
@@ -87,8 +89,7 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
   v.rattler_fraction = n > 0 ? static_cast<double>(v.n_rattlers) / static_cast<double>(n) : 0.0;
   if (v.n_nonrattlers > 0) {
     v.z_nonrattler = 2.0 * static_cast<double>(v.contacts_nonrattler) / static_cast<double>(v.n_nonrattlers);
-    v.isostatic_excess =
-        static_cast<long>(v.contacts_nonrattler) - (3 * (static_cast<long>(v.n_nonrattlers) - 1) + 1);
+    v.isostatic_excess = IsostaticExcess(v.contacts_nonrattler, v.n_nonrattlers, options.cell_strains);
   }
   if (v.soft) {
     v.residual = ResidualForce(force_contacts, n);
@@ -127,11 +128,14 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
                   v.residual, v.isostatic_excess, figures);
   } else if (v.isostatic_excess < 0) {
     std::snprintf(buf, sizeof buf,
-                  "NOT JAMMED: %s%scontact network hypostatic (excess %ld: at least %ld floppy modes at fixed cell), %s",
+                  "NOT JAMMED: %s%scontact network hypostatic (excess %ld: at least %ld floppy modes %s), %s",
                   hard.c_str(), hard.empty() ? "" : ", ", v.isostatic_excess,
-                  std::max(0L, -v.isostatic_excess - 1), figures);
+                  std::max(0L, -v.isostatic_excess - 1), options.cell_strains ? "with the cell shape free" : "at fixed cell",
+                  figures);
   } else {
-    const char* kind = v.isostatic_excess <= 2 ? "isostatic" : "hyperstatic";
+    const char* kind = options.cell_strains ? (v.isostatic_excess <= 2 ? "isostatic with the cell shape free"
+                                                                       : "hyperstatic with the cell shape free")
+                                            : (v.isostatic_excess <= 2 ? "isostatic" : "hyperstatic");
     std::string unstable;  // why a balanced, non-hypostatic soft state is not a stable minimum
     if (v.soft && options.test_stability) {
       ModuliOptions mo;

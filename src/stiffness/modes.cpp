@@ -247,7 +247,6 @@ LowestModesSummary LowestModes(const LowestModesOptions& options, const Packing&
   if (!options.IsValid(&why)) throw Error(why);
   if (!packing.IsValid(&why)) throw Error("modes: " + why);
   if (!law.IsValid(&why)) throw Error("modes: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("modes: only orthorhombic boxes are supported for packings");
   const std::vector<PairContact> contacts = ForceContacts(packing, law);
   return LowestModesFromContacts(options, contacts, packing.size(),
                                  law.kind == ContactLaw::kHertz ? "contact law (hertz)" : "contact law (harmonic)");
@@ -259,7 +258,6 @@ LowestModesSummary LowestModesUnitSprings(const LowestModesOptions& options, con
   if (!options.IsValid(&why)) throw Error(why);
   if (!network.IsValid(&why)) throw Error("modes: " + why);
   if (!packing.IsValid(&why)) throw Error("modes: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("modes: only orthorhombic boxes are supported for packings");
   const ContactNetwork net = FindContacts(packing, network);
   std::vector<PairContact> contacts;
   contacts.reserve(net.pairs.size());
@@ -283,6 +281,116 @@ std::string LowestModesSummary::BriefReport() const {
   if (!eigenvalues.empty())
     s << ", lambda = " << Fmt("%.4g", eigenvalues.front()) << " .. " << Fmt("%.4g", eigenvalues.back()) << " N/m";
   s << ", " << operations << " solves; " << message << "; " << Fmt("%.3g", wall_seconds) << " s";
+  return s.str();
+}
+
+bool SpectrumOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (!std::isfinite(density) || !(density > 0.0))
+    s << "spectrum: density must be finite and > 0 kg/m^3 (got " << density << ")";
+  else if (min_contacts < 0)
+    s << "spectrum: rattler threshold (minimum contacts) must be >= 0 (got " << min_contacts << ")";
+  else if (max_dofs < 6)
+    s << "spectrum: max dofs must be >= 6 (got " << max_dofs << ")";
+  else if (bins < 4 || bins > 100000)
+    s << "spectrum: bins must be in [4, 10^5] (got " << bins << ")";
+  else
+    return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+VibrationalSpectrum ComputeVibrationalSpectrum(const SpectrumOptions& options, const std::vector<PairContact>& contacts,
+                                               const std::vector<double>& radius) {
+  const auto t0 = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  const std::size_t n = radius.size();
+  if (n == 0) throw Error("spectrum: the packing has no particles");
+  StiffnessOptions so;
+  so.min_contacts = options.min_contacts;
+  so.pin_one_particle = false;
+  const StiffnessSystem sys = AssembleStiffness(contacts, n, so);
+  VibrationalSpectrum out;
+  out.n_nonrattlers = n - sys.n_rattlers;
+  out.dofs = sys.dofs();
+  out.z_nonrattler = out.n_nonrattlers ? 2.0 * static_cast<double>(sys.kept.size()) / out.n_nonrattlers : 0.0;
+  if (out.dofs < 6) throw Error("spectrum: no rigid network (every particle is a rattler)");
+  if (out.dofs > options.max_dofs) {
+    std::ostringstream m;
+    m << "spectrum: " << out.dofs << " degrees of freedom exceed the dense solver's limit " << options.max_dofs
+      << " (3 N' with N' = " << out.n_nonrattlers << "; use the lowest modes for larger packings)";
+    throw Error(m.str());
+  }
+  // M^-1/2 H M^-1/2, dense and full (the assembled matrix is its upper triangle).
+  Eigen::VectorXd w(static_cast<Eigen::Index>(out.dofs));
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t b = sys.node_block[i];
+    if (b < 0) continue;
+    const double m = options.density * 4.0 / 3.0 * M_PI * radius[i] * radius[i] * radius[i];
+    for (int k = 0; k < 3; ++k) w[3 * b + k] = 1.0 / std::sqrt(m);
+  }
+  Eigen::MatrixXd a = Eigen::MatrixXd(sys.hessian);  // upper triangle, then mirrored
+  a.triangularView<Eigen::StrictlyLower>() = a.transpose();
+  a = w.asDiagonal() * a * w.asDiagonal();
+  const double trace = a.trace();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(a, Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success) throw Error("spectrum: the dense eigensolver did not converge");
+  std::vector<double> lam(es.eigenvalues().data(), es.eigenvalues().data() + es.eigenvalues().size());
+  double sum = 0.0;
+  for (double l : lam) sum += l;
+  out.trace_check = trace > 0.0 ? std::fabs(sum - trace) / trace : 0.0;
+  // Drop the three translations: the three eigenvalues nearest zero.
+  std::vector<std::size_t> idx(lam.size());
+  for (std::size_t k = 0; k < idx.size(); ++k) idx[k] = k;
+  std::partial_sort(idx.begin(), idx.begin() + 3, idx.end(),
+                    [&](std::size_t x, std::size_t y) { return std::fabs(lam[x]) < std::fabs(lam[y]); });
+  std::vector<char> drop(lam.size(), 0);
+  for (int k = 0; k < 3; ++k) drop[idx[k]] = 1;
+  for (std::size_t k = 0; k < lam.size(); ++k) {
+    if (drop[k]) continue;
+    const double om = lam[k] >= 0.0 ? std::sqrt(lam[k]) : -std::sqrt(-lam[k]);
+    if (lam[k] < 0.0) ++out.negative_modes;
+    out.omega.push_back(om);
+  }
+  std::sort(out.omega.begin(), out.omega.end());
+  out.omega_max = out.omega.empty() ? 0.0 : std::max(0.0, out.omega.back());
+  const int nb = options.bins;
+  out.bin_edges.resize(nb + 1);
+  out.dos.assign(nb, 0.0);
+  const double width = out.omega_max / nb;
+  for (int k = 0; k <= nb; ++k) out.bin_edges[k] = width * k;
+  if (width > 0.0) {
+    for (double om : out.omega) {
+      if (om < 0.0) continue;
+      const int k = std::min(nb - 1, static_cast<int>(om / width));
+      out.dos[k] += 1.0;
+    }
+    for (double& d : out.dos) d /= static_cast<double>(out.omega.size()) * width;
+    // omega*: where D first reaches half its maximum (between bin centres).
+    const double half = 0.5 * *std::max_element(out.dos.begin(), out.dos.end());
+    for (int k = 0; k < nb; ++k) {
+      if (out.dos[k] < half) continue;
+      const double ck = (k + 0.5) * width;
+      if (k == 0) {
+        out.omega_star = ck;
+      } else {
+        const double cp = (k - 0.5) * width, dp = out.dos[k - 1];
+        out.omega_star = cp + (half - dp) / (out.dos[k] - dp) * (ck - cp);
+      }
+      break;
+    }
+  }
+  out.seconds = Since(t0);
+  return out;
+}
+
+std::string VibrationalSpectrum::BriefReport() const {
+  std::ostringstream s;
+  s << "vibrational DOS: " << omega.size() << " modes of N' = " << n_nonrattlers << " non-rattlers (dense), omega "
+    << Fmt("%.4g", omega.empty() ? 0.0 : omega.front()) << " .. " << Fmt("%.4g", omega_max) << " rad/s, omega* = "
+    << Fmt("%.4g", omega_star) << " rad/s (half the maximum of D), " << negative_modes << " negative, sum rule "
+    << Fmt("%.1e", trace_check) << "; " << Fmt("%.3g", seconds) << " s";
   return s.str();
 }
 

@@ -195,7 +195,6 @@ std::vector<PairContact> ForceContacts(const Packing& packing, const ContactLaw&
   std::string why;
   if (!packing.IsValid(&why)) throw Error("moduli: " + why);
   if (!law.IsValid(&why)) throw Error("moduli: " + why);
-  if (!packing.box.IsOrthorhombic()) throw Error("moduli: only orthorhombic boxes are supported for packings");
   VerletList list(0.05 * packing.MinRadius());
   list.Build(packing);
   return ComputeEnergy(packing, law, list, true).contacts;

@@ -48,6 +48,28 @@ PY
 mkdir -p empty
 expect_failure not_a_sweep - "no sweep.json" report empty -o bad1
 [ -e bad1 ] && fail "bad1 was created by a failing run"
+# --dos: the vibrational density of states of every state, figure 4, and each D normalised
+# (sum D d_omega = 1), omega* within (0, omega_max], growing with the stress from the lowest to the
+# highest state (the low-frequency modes deplete with compression).
+"$JAMPACK" -q report sw -o repd --dos || fail "report --dos exited $?"
+$PY - repd <<'PY' || fail "report --dos: D(omega) and figure 4"
+import csv, json, os, sys
+rep = sys.argv[1]
+idx = json.load(open(os.path.join(rep, "data", "index.json")))
+sts = sorted(idx["packings"][0]["states"], key=lambda s: s["pressure_pa"])
+for st in sts:
+    d = st["dos"]
+    rows = [r for r in csv.reader(open(d["file"])) if r and not r[0].startswith("#")][1:]
+    total = sum((float(r[1]) - float(r[0])) * float(r[2]) for r in rows)
+    assert abs(total - 1) < 1e-6, (d["file"], total)
+    assert 0 < d["omega_star_rad_s"] <= d["omega_max_rad_s"], d
+assert sts[-1]["dos"]["omega_star_rad_s"] > sts[0]["dos"]["omega_star_rad_s"], [s["dos"] for s in sts]
+for ext in ("png", "svg"):
+    assert os.path.getsize(os.path.join(rep, "fig4_dos." + ext)) > 1000
+assert "fig4_dos.png" in open(os.path.join(rep, "report.md")).read()
+print("ok   report --dos: %d spectra, omega* %.4g -> %.4g rad/s, figure 4" % (
+    len(sts), sts[0]["dos"]["omega_star_rad_s"], sts[-1]["dos"]["omega_star_rad_s"]))
+PY
 "$JAMPACK" -q sweep --n 100 --seeds 1..1 --dphi 1e-3:1e-2:2 --bootstrap 0 --no-states -o nostates || fail "sweep --no-states exited $?"
 expect_failure no_states bad2 "without --no-states" report nostates -o bad2
 expect_failure missing_dir bad3 "not a directory" report nowhere -o bad3

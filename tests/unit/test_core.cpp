@@ -400,16 +400,42 @@ TEST(CellList, HugeSparseBoxDoesNotAllocateCellsPerVolume) {
   for (const auto& [key, d] : expect2) EXPECT_LT((got2.at(key) - d).norm(), 1e-3);
 }
 
-TEST(CellList, RejectsNonPositiveCutoffAndTriclinicBox) {
+TEST(CellList, RejectsNonPositiveCutoff) {
   std::vector<Vec3> x = {Vec3(0, 0, 0)};
   const Box box = Box::Cubic(1.0);
   EXPECT_THROW(CellList(box, x, 0.0), Error);
   EXPECT_THROW(CellList(box, x, -1.0), Error);
   EXPECT_THROW(CellList(box, x, std::nan("")), Error);
-  Mat3 h = Mat3::Identity();
-  h(0, 1) = 0.2;
-  const Box tri = Box::FromMatrix(h);
-  EXPECT_THROW(CellList(tri, x, 0.1), Error);
+}
+
+// In a triclinic cell every pair closer than the cutoff is found once, with the shortest image
+// (brute force: every pair, images in [-2, 2]^3), for cells from nearly cubic to strongly tilted,
+// and (tilt xy = 1.3 Ly: the x faces 2.9 apart, half of it below the cutoff) all pairs.
+TEST(CellList, TriclinicFindsEveryPairWithItsShortestImage) {
+  for (const Vec3 t : {Vec3(0.05, 0.0, 0.0), Vec3(0.4, -0.3, 0.2), Vec3(-0.5, 0.5, -0.5), Vec3(1.3, 0.0, 0.0)}) {
+    const Box box = Box::Triclinic(6.0, 5.0, 7.0, t[0] * 5.0, t[1] * 7.0, t[2] * 7.0);
+    Rng rng(5);
+    std::vector<Vec3> x(400);
+    for (Vec3& v : x) v = box.FromFractional(Vec3(rng.Uniform(-0.5, 1.5), rng.Uniform(0, 1), rng.Uniform(0, 1)));
+    const double rc = 0.9;
+    std::map<std::pair<std::size_t, std::size_t>, Vec3> want;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      for (std::size_t j = i + 1; j < x.size(); ++j)
+        for (int a = -2; a <= 2; ++a)
+          for (int b = -2; b <= 2; ++b)
+            for (int c = -2; c <= 2; ++c) {
+              const Vec3 d = x[j] - x[i] + box.h() * Vec3(a, b, c);
+              const auto it = want.find({i, j});
+              if (d.norm() < rc && (it == want.end() || d.norm() < it->second.norm())) want[{i, j}] = d;
+            }
+    std::map<std::pair<std::size_t, std::size_t>, Vec3> got;
+    CellList(box, x, rc).ForEachPair([&](std::size_t i, std::size_t j, const Vec3& d) {
+      EXPECT_TRUE(got.emplace(std::make_pair(i, j), d).second) << "pair found twice";
+    });
+    ASSERT_GT(want.size(), 100u);
+    ASSERT_EQ(got.size(), want.size());
+    for (const auto& [key, d] : want) EXPECT_LT((got.at(key) - d).norm(), 1e-12);
+  }
 }
 
 }  // namespace

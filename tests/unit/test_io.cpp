@@ -596,6 +596,37 @@ TEST_F(io, LammpsDumpRoundTrip) {
   EXPECT_NE(text.find("ITEM: ATOMS id type radius x y z coordination rattler\n1 1 "), std::string::npos);
   ExpectGeometryClose(s, ReadAnyState(p), false);
   EXPECT_EQ(ReadAnyState(p).meta["source"]["format"], "lammps-dump");
+  // A triclinic cell: LAMMPS's bounding-box form with the tilts, read back to the same cell
+  // (scaled positions xs ys zs too: x = h s).
+  const State t = PlainState(40, true, false, 32);
+  WriteState(t, p, FileFormat::kLammpsDump);
+  EXPECT_NE(ReadText(p).find("ITEM: BOX BOUNDS xy xz yz pp pp pp\n"), std::string::npos);
+  // (x - xlo with xlo recomputed from the bounds and tilts: rounding of ~1e-16 of the box length,
+  // so positions are compared at the box's scale.)
+  auto same_cell = [&](const State& a, const State& b) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) ExpectClose(a.packing.box.h()(r, c), b.packing.box.h()(r, c), "box");
+  };
+  {
+    const State r = ReadAnyState(p);
+    same_cell(t, r);
+    ASSERT_EQ(r.packing.size(), t.packing.size());
+    for (std::size_t i = 0; i < t.packing.size(); ++i)
+      EXPECT_LE((r.packing.position[i] - t.packing.position[i]).norm(), 1e-15 * 1.3e-3) << i;
+  }
+  {
+    const Mat3& h = t.packing.box.h();
+    std::string text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS xy xz yz pp pp pp\n";
+    const double xy = h(0, 1), xz = h(0, 2), yz = h(1, 2);
+    char b[400];
+    std::snprintf(b, sizeof b, "%.17g %.17g %.17g\n%.17g %.17g %.17g\n0 %.17g %.17g\nITEM: ATOMS id xs ys zs radius\n1 0.25 0.5 0.75 1e-4\n",
+                  std::min({0.0, xy, xz, xy + xz}), h(0, 0) + std::max({0.0, xy, xz, xy + xz}), xy, std::min(0.0, yz),
+                  h(1, 1) + std::max(0.0, yz), xz, h(2, 2), yz);
+    WriteText(p, text + b);
+    const State r = ReadAnyState(p);
+    same_cell(t, r);
+    EXPECT_LE((r.packing.position[0] - h * Vec3(0.25, 0.5, 0.75)).norm(), 1e-15 * 1.3e-3);
+  }
 
   // Coordination and rattler columns from the given contacts; extra columns after them; a
   // reader takes the columns by name, in any order, diameter for radius, ids in any order.
@@ -628,7 +659,7 @@ TEST_F(io, LammpsDumpBadInput) {
   } cases[] = {
       {"ITEM: TIMESTEP\n", 2, "expected the timestep"},
       {"ITEM: NUMBER OF ATOMS\n1\n", 1, "expected 'ITEM: TIMESTEP'"},
-      {head + "ITEM: BOX BOUNDS xy xz yz pp pp pp\n0 1 0.5\n", 6, "triclinic"},
+      {head + "ITEM: BOX BOUNDS xy xz yz pp pp pp\n0 1 2\n0 1 0\n0 1 0\n", 8, "no positive extent along x"},
       {head + "ITEM: BOX BOUNDS pp ff pp\n", 5, "fully periodic"},
       {head + "ITEM: BOX BOUNDS pp pp pp\n0 1\n1 1\n", 7, "upper bound"},
       {head + box + "ITEM: ATOMS id x y z\n", 9, "no 'radius'"},
@@ -729,7 +760,11 @@ TEST_F(io, VtkAndDumpRejectBadArrays) {
   expect([&] { WritePvd({{NAN, "a.vtp"}}, Path("e.pvd")); }, "non-finite time");
   EXPECT_EQ(Files().size(), 0u);  // nothing written
   const State tri = PlainState(5, true, false, 44);
-  expect([&] { WriteState(tri, Path("t.dump"), FileFormat::kLammpsDump); }, "orthorhombic");
+  State lower = tri;  // a cell not in LAMMPS's upper-triangular form
+  Mat3 hl = lower.packing.box.h();
+  hl(1, 0) = 1e-5;
+  lower.packing.box = Box::FromMatrix(hl);
+  expect([&] { WriteState(lower, Path("t.dump"), FileFormat::kLammpsDump); }, "upper-triangular");
 }
 
 // ------------------------------------------------------------------ atomic writes
@@ -877,11 +912,19 @@ TEST_F(io, LammpsImportScaledDiameterAndBoxes) {
   EXPECT_EQ(f.state.packing.position[1], Vec3(0.5, 2, 6));
   EXPECT_EQ(f.state.packing.position[0], Vec3(0, 4, 4));
   EXPECT_EQ(f.state.packing.radius, (std::vector<double>{0.5, 0.25}));
-  // Zero tilts are an orthorhombic box; a nonzero tilt or a non-periodic boundary is an Error.
+  // Zero tilts are an orthorhombic box; a nonzero tilt a triclinic cell (the bounds are the
+  // cell's bounding box: xz = 0.5 makes lx = 2 - 0.5); a non-periodic boundary is an Error.
   WriteText(p, Head(0, 1, "id x y z radius", "xy xz yz pp pp pp\n0 2 0\n0 3 0\n0 4 0\n") + "1 1 1 1 0.5\n");
   EXPECT_EQ(ReadLammpsDumpFrame(p).state.packing.box.h()(2, 2), 4.0);
+  EXPECT_TRUE(ReadLammpsDumpFrame(p).state.packing.box.IsOrthorhombic());
   WriteText(p, Head(0, 1, "id x y z radius", "xy xz yz pp pp pp\n0 2 0\n0 3 0.5\n0 4 0\n") + "1 1 1 1 0.5\n");
-  ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 7, "triclinic dump boxes are not supported (tilt factor 0.5");
+  {
+    Mat3 want;
+    want << 1.5, 0.0, 0.5, 0.0, 3.0, 0.0, 0.0, 0.0, 4.0;
+    const LammpsFrame tf = ReadLammpsDumpFrame(p);
+    EXPECT_EQ(tf.state.packing.box.h(), want);
+    EXPECT_EQ(tf.state.packing.position[0], Vec3(1, 1, 1));
+  }
   WriteText(p, Head(0, 1, "id x y z radius", "pp ff pp\n0 1\n0 1\n0 1\n") + "1 0 0 0 0.5\n");
   ExpectErrorAt([&] { ReadLammpsDumpFrame(p); }, p, 5, "boundary 'pp ff pp'");
   // Missing or mixed position columns, partial vectors.

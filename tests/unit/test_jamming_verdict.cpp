@@ -160,7 +160,7 @@ TEST(JammingVerdict, JammingPointPacking) {
   std::printf("  %s\n", v.line.c_str());
 }
 
-TEST(JammingVerdict, RejectsBadOptionsAndTriclinicBoxes) {
+TEST(JammingVerdict, RejectsBadOptionsAndTooTiltedCells) {
   JammingVerdictOptions o;
   o.force_balance_tolerance = 0.0;
   testing_support::ExpectThrowWith([&] { AssessJamming(CompressedFcc(1e-3), ContactLaw{}, o); },
@@ -170,9 +170,24 @@ TEST(JammingVerdict, RejectsBadOptionsAndTriclinicBoxes) {
   testing_support::ExpectThrowWith([&] { AssessJamming(CompressedFcc(1e-3), ContactLaw{}, o); }, "gap tolerance");
   Packing p = CompressedFcc(1e-3);
   Mat3 h = p.box.h();
-  h(0, 1) = 0.1 * h(0, 0);
+  h(0, 1) = 20.0 * h(0, 0);
   p.box = Box::FromMatrix(h);
-  testing_support::ExpectThrowWith([&] { AssessJamming(p, ContactLaw{}); }, "orthorhombic");
+  testing_support::ExpectThrowWith([&] { AssessJamming(p, ContactLaw{}); }, "too tilted");
+}
+
+// The same crystal in a cell tilted by one cube edge (xy = a: the images move by a lattice
+// vector) gets the same verdict, excess and lowest eigenvalue of C.
+TEST(JammingVerdict, TiltedCellOfTheSameCrystalGivesTheSameVerdict) {
+  const Packing p = CompressedFcc(1e-3);
+  Packing t = p;
+  const Vec3 L = p.box.Lengths();
+  t.box = Box::Triclinic(L[0], L[1], L[2], 0.5 * L[0], 0.0, 0.0);  // 2 cells: a = L / 2
+  const JammingVerdict a = AssessJamming(p, ContactLaw{}), b = AssessJamming(t, ContactLaw{});
+  std::printf("  %s\n  %s\n", a.line.c_str(), b.line.c_str());
+  EXPECT_TRUE(b.jammed && b.shear_stable);
+  EXPECT_EQ(a.contacts, b.contacts);
+  EXPECT_EQ(a.isostatic_excess, b.isostatic_excess);
+  EXPECT_NEAR(b.c_min_eigenvalue / a.c_min_eigenvalue, 1.0, 1e-9);
 }
 
 }  // namespace

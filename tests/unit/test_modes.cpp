@@ -192,6 +192,43 @@ TEST(Modes, HypostaticHardSphereNetworkHasMaxwellZeroModes) {
   }
 }
 
+// The vibrational density of states (ComputeVibrationalSpectrum): the sum rule sum omega^2 =
+// tr(M^-1 H), its lowest mode equal to the sparse route's lowest eigenvalue over the mass, D
+// normalised, omega scaling as 1 / sqrt(density) exactly, and the dense limit enforced.
+TEST(Spectrum, SumRuleLowestModeNormalisationAndMassScaling) {
+  const State st = testing_support::SoftJammed(100, 11, 1e6, kR);
+  const ContactLaw law;
+  const std::vector<PairContact> contacts = ForceContacts(st.packing, law);
+  SpectrumOptions o;
+  const VibrationalSpectrum v = ComputeVibrationalSpectrum(o, contacts, st.packing.radius);
+  std::printf("  %s\n", v.BriefReport().c_str());
+  EXPECT_EQ(v.omega.size(), 3 * v.n_nonrattlers - 3);
+  EXPECT_LT(v.trace_check, 1e-12);
+  EXPECT_EQ(v.negative_modes, 0u);
+  double integral = 0.0;
+  for (std::size_t k = 0; k < v.dos.size(); ++k) integral += v.dos[k] * (v.bin_edges[k + 1] - v.bin_edges[k]);
+  EXPECT_NEAR(integral, 1.0, 1e-12);
+  // Equal radii: omega_min^2 m = the lowest eigenvalue of H beyond the translations.
+  const LowestModesSummary low = LowestModesFromContacts(LowestModesOptions{}, contacts, st.packing.size());
+  const double m = o.density * 4.0 / 3.0 * M_PI * kR * kR * kR;
+  ASSERT_FALSE(low.eigenvalues.empty());
+  EXPECT_NEAR(v.omega.front() * v.omega.front() * m / low.eigenvalues.front(), 1.0, 1e-8);
+  EXPECT_GT(v.omega_star, 0.0);
+  EXPECT_LE(v.omega_star, v.omega_max);
+  SpectrumOptions heavy = o;
+  heavy.density = 4.0 * o.density;
+  const VibrationalSpectrum w = ComputeVibrationalSpectrum(heavy, contacts, st.packing.radius);
+  ASSERT_EQ(w.omega.size(), v.omega.size());
+  for (std::size_t k = 0; k < v.omega.size(); k += 17) EXPECT_NEAR(w.omega[k] / v.omega[k], 0.5, 1e-9) << k;
+  SpectrumOptions small = o;
+  small.max_dofs = 100;
+  testing_support::ExpectThrowWith([&] { ComputeVibrationalSpectrum(small, contacts, st.packing.radius); },
+                                   "dense solver's limit");
+  small = o;
+  small.density = 0.0;
+  testing_support::ExpectThrowWith([&] { ComputeVibrationalSpectrum(small, contacts, st.packing.radius); }, "density");
+}
+
 TEST(Modes, BadOptionsAndBoxesThrowClearly) {
   using testing_support::ExpectThrowWith;
   const Packing p = testing_support::Fcc(2, testing_support::FccTouching(kR) * 0.999, kR);
@@ -220,10 +257,9 @@ TEST(Modes, BadOptionsAndBoxesThrowClearly) {
 
   Packing tri = p;
   Mat3 h = Mat3::Identity() * tri.box.Lengths()[0];
-  h(0, 1) = 0.1 * h(0, 0);
+  h(0, 1) = 20.0 * h(0, 0);  // the x faces closer than twice the search radius
   tri.box = Box::FromMatrix(h);
-  ExpectThrowWith([&] { LowestModes({}, tri, law); }, "orthorhombic");
-  ExpectThrowWith([&] { LowestModesUnitSprings({}, tri); }, "orthorhombic");
+  ExpectThrowWith([&] { LowestModes({}, tri, law); }, "box too small or too tilted");
   ExpectThrowWith([&] { LowestModesFromContacts({}, {}, 0); }, "no particles");
 }
 

@@ -211,7 +211,10 @@ TEST(Verlet, RejectsBadInput) {
   Mat3 h = p.box.h();
   h(0, 1) = 0.1;
   p.box = Box::FromMatrix(h);
-  EXPECT_THROW(ok.Build(p), Error);  // triclinic
+  EXPECT_NO_THROW(ok.Build(p));  // triclinic: the x faces 0.995 apart, 0.45 < 0.4975
+  h(0, 1) = 0.5;
+  p.box = Box::FromMatrix(h);
+  EXPECT_THROW(ok.Build(p), Error);  // 0.45 > 0.447
   Packing empty;
   EXPECT_THROW(ok.Build(empty), Error);
 }

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
-# The README's main job makes a jammed packing (label `validate`): `jampack generate --n 1000
-# --jam --seed S` for seeds 1-4 (Lubachevsky-Stillinger to jamming, then the jamming point of
-# the Hertz packing by bisection, ending just above phi_c). Asserted, per seed:
-#   exit status 0, "jammed": true and a verdict "JAMMED..., isostatic (excess E)";
+# The README's main job makes a certified jammed packing (label `validate`): `jampack generate
+# --n 1000 --jam --relax-cell shape --seed S` for seeds 1-4 (Lubachevsky-Stillinger to jamming,
+# then the jamming point of the Hertz packing by bisection with the five shape strains of the
+# cell relaxed at every trial, ending just above phi_c). Asserted, per seed:
+#   exit status 0, "jammed": true and the verdict "JAMMED, shear-stable: isostatic with the cell
+#   shape free (excess E)";
 #   the certificate: the Hessian (rattlers removed, one grain pinned) positive definite, i.e. no
-#   zero mode beyond the translations; shear stability as the relaxed C says (at fixed cell
-#   shape such small packings are often unstable to one shear: Dagois-Bohy et al. 2012);
-#   isostatic excess N_c - [3 (N' - 1) + 1] in {0, 1, 2} (at most two contacts beyond the count
-#   at the jamming point, periodic frictionless), phi_c in [0.63, 0.66] (random close packing),
+#   zero mode beyond the translations, and the relaxed C positive definite (shear-stable; at
+#   fixed cell such small packings are often unstable to one shear: Dagois-Bohy et al. 2012);
+#   isostatic excess N_c - [3 (N' - 1) + 1 + 5] in {0, 1, 2} (the five shape strains count as
+#   degrees of freedom), phi_c in [0.63, 0.66] (random close packing),
 #   the written phi above phi_c by at most the bisection tolerance 1e-6 (the bisection goes on,
 #   to 1.6e-8, while the excess is above 2: at 5e-7 above phi_c one seed in four has excess 3);
 #   the written state re-analysed without jampack code (scripts/hertz_analyze.py, brute-force
@@ -15,7 +17,7 @@
 #   (fewer than 4 contacts), and force balance max|F|/<F_n> equal to ours and below the
 #   verdict's tolerance, max(1e-6, 100 round-off floor estimates eps L k_max/<F_n>): within
 #   1e-6 of phi_c the estimate is ~5e-8 and the minimiser's floor up to ~70 times that.
-# ~40 s on the 2-core development machine (two seeds at a time).
+# ~45 s on the 2-core development machine (two seeds at a time).
 # Usage: validate_jam.sh <jampack binary> <scratch dir>
 set -uo pipefail
 JAMPACK=$(realpath "$1")
@@ -27,7 +29,7 @@ for pair in "1 2" "3 4"; do
   declare -A pid=()
   for seed in $pair; do
     rm -f "$DIR/j$seed.jpk" "$DIR/j$seed.json"
-    "$JAMPACK" -q generate --n 1000 --jam --seed "$seed" -o "$DIR/j$seed.jpk" --json > "$DIR/j$seed.json" 2> "$DIR/j$seed.err" &
+    "$JAMPACK" -q generate --n 1000 --jam --relax-cell shape --seed "$seed" -o "$DIR/j$seed.jpk" --json > "$DIR/j$seed.json" 2> "$DIR/j$seed.err" &
     pid[$seed]=$!
   done
   for seed in $pair; do
@@ -49,24 +51,29 @@ def check(name, ok, detail):
     global bad
     bad += not ok
     print("%s seed %s %s: %s" % ("ok  " if ok else "FAIL", seed, name, detail))
-check("verdict JAMMED", g["jammed"] is True and g["verdict"].startswith("JAMMED") and "isostatic (excess" in g["verdict"], g["verdict"])
+check("verdict JAMMED, shear-stable", g["jammed"] is True and
+      g["verdict"].startswith("JAMMED, shear-stable: isostatic with the cell shape free (excess"), g["verdict"])
 check("certificate: Hessian positive definite", f["stability_tested"] is True and f["hessian_positive_definite"] is True,
       "shear-stable %s, smallest eigenvalue of relaxed C %.3g Pa" % (f["shear_stable"], f["c_min_eigenvalue_pa"]))
-check("shear verdict matches C", f["shear_stable"] == (f["c_min_eigenvalue_pa"] > 0) and
-      (f["shear_stable"] or g["verdict"].startswith("JAMMED, unstable to shear (%s)" % f["unstable_strain"])), g["verdict"])
+check("shear-stable: relaxed C positive definite", f["shear_stable"] is True and f["c_min_eigenvalue_pa"] > 0,
+      "smallest eigenvalue %.3g Pa" % f["c_min_eigenvalue_pa"])
 check("isostatic excess in {0,1,2}", 0 <= f["isostatic_excess"] <= 2, "excess %d, Z' = %.4f" % (f["isostatic_excess"], f["z_nonrattler"]))
 check("phi_c of random close packing", 0.63 <= g["phi_c"] <= 0.66, "phi_c = %.9f" % g["phi_c"])
 check("written phi just above phi_c", 0 < g["phi"] - g["phi_c"] <= 1e-6, "phi - phi_c = %.3g" % (g["phi"] - g["phi_c"]))
 a = ha.analyze(sys.argv[2])
 check("independent contact count", a["contacts"] == f["contacts"], "%d vs %d" % (a["contacts"], f["contacts"]))
 tol = max(1e-6, 100 * f["roundoff_floor"])
-check("independent force balance", a["residual"] <= tol and abs(a["residual"] / f["residual_force"] - 1) < 1e-3,
+# (The two evaluations agree to 1e-3, or to round-off: two floor estimates, as near phi_c the
+# residual is itself at the floor and the two codes round the branch vectors differently.)
+check("independent force balance", a["residual"] <= tol and
+      abs(a["residual"] - f["residual_force"]) <= 1e-3 * f["residual_force"] + 2 * f["roundoff_floor"],
       "max|F|/<F_n> = %.3g (jampack %.3g, tolerance %.3g)" % (a["residual"], f["residual_force"], tol))
 # Rattler removal and the isostatic count, brute force.
-box, r, x, _ = ha.read(sys.argv[2])
+h, r, x, _ = ha.read(sys.argv[2])  # (triclinic: images by rounding fractional coordinates)
 n = len(r)
 d = x[:, None, :] - x[None, :, :]
-d -= box * np.round(d / box)
+fr = d @ np.linalg.inv(h).T
+d = (fr - np.round(fr)) @ h.T
 dist = np.sqrt((d ** 2).sum(-1))
 touch = (dist < r[:, None] + r[None, :]) & ~np.eye(n, dtype=bool)
 alive = np.ones(n, dtype=bool)
@@ -77,7 +84,7 @@ while True:
         break
     alive &= ~drop
 nc = int((touch & alive[:, None] & alive[None, :]).sum() // 2)
-excess = nc - (3 * (int(alive.sum()) - 1) + 1)
+excess = nc - (3 * (int(alive.sum()) - 1) + 1 + 5)
 check("independent isostatic excess", excess == f["isostatic_excess"], "%d vs %d (%d rattlers)" % (excess, f["isostatic_excess"], n - alive.sum()))
 sys.exit(1 if bad else 0)
 PY

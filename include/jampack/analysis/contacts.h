@@ -17,8 +17,19 @@ struct ContactNetworkOptions {
   // A particle with fewer than this many contacts (among non-rattlers) is a rattler; removed
   // recursively. d + 1 = 4 for frictionless spheres in 3-D.
   int min_contacts = 4;
+  // Strains of the cell relaxed with the positions, counted as degrees of freedom by the
+  // isostatic count: 0 (fixed cell) or kCellShapeStrains (the shape relaxed).
+  int cell_strains = 0;
   bool IsValid(std::string* why) const;
 };
+
+// The five shape strains of a periodic cell (all six at a prescribed pressure, whose volume
+// strain the pressure fixes): what a relaxed cell adds to the isostatic count.
+constexpr int kCellShapeStrains = 5;
+
+// N_c - [3 (N' - 1) + 1 + cell_strains]: the isostatic excess of a periodic frictionless network
+// of N' non-rattlers and N_c contacts among them (0 without a backbone).
+long IsostaticExcess(std::size_t contacts_nonrattler, std::size_t n_nonrattlers, int cell_strains = 0);
 
 struct ContactNetwork {
   std::vector<std::pair<std::size_t, std::size_t>> pairs;  // i < j, all contacts
@@ -31,8 +42,8 @@ struct ContactNetwork {
   double z_mean = 0.0;                // 2 * pairs / N
   double z_nonrattler = 0.0;          // 2 N_c / N'
   double rattler_fraction = 0.0;
-  // N_c - [3(N'-1) + 1]: 0 means exactly isostatic for a periodic frictionless packing;
-  // negative means hypostatic (not jammed).
+  // IsostaticExcess (with the options' cell strains): 0 means exactly isostatic for a periodic
+  // frictionless packing; negative means hypostatic (not jammed).
   long isostatic_excess = 0;
 };
 

@@ -1,5 +1,6 @@
 #pragma once
-// Cell list for neighbour searches in an orthorhombic periodic box. Cells are at least `cutoff`
+// Cell list for neighbour searches in a periodic cell of any shape (cells in fractional
+// coordinates, at least `cutoff` between opposite faces). Cells are at least `cutoff`
 // wide, with at least 3 cells per direction when the box allows (else falls back to all pairs).
 #include "jampack/core/box.h"
 #include "jampack/core/types.h"

@@ -1,5 +1,5 @@
 #pragma once
-// Verlet neighbour list with a skin, built on top of CellList (orthorhombic periodic box).
+// Verlet neighbour list with a skin, built on top of CellList (any periodic cell).
 //
 // Build() stores every pair i < j with |d_ij| < R_i + R_j + skin (d_ij = minimum image of
 // x_j - x_i), together with the reference positions, radii and box. The list stays complete

@@ -18,7 +18,8 @@
 // compressive positive). Units: whatever the caller's packing is in (SI, or a stage's reduced
 // units), consistently.
 //
-// Orthorhombic periodic boxes. The list stays complete while no grain has moved more than
+// Periodic cells: orthorhombic, or triclinic with h upper triangular (LAMMPS's convention; the
+// images of the list then add the tilts, d = q_j - q_i + h s). The list stays complete while no grain has moved more than
 // skin/2 since the last build (NeedsRebuild); positions are never wrapped, so a minimiser's
 // vectors stay continuous across rebuilds.
 //
@@ -59,7 +60,7 @@ class SoftForceField {
  public:
   // Copies radii and box from `packing` and builds the spatial order and the list from its
   // positions. skin > 0 in the packing's length unit. Throws Error for an invalid law or packing,
-  // a non-orthorhombic box, or a box shorter than twice the search radius 2 R_max + skin.
+  // a cell matrix that is not upper triangular, or a box shorter than twice the search radius 2 R_max + skin.
   // threads: of the evaluation, in [1, 256] (results do not depend on it; > 1 starts a team of
   // threads that lives as long as the field).
   SoftForceField(const Packing& packing, const ContactLaw& law, double skin, int threads = 1);
@@ -75,13 +76,18 @@ class SoftForceField {
   // Internal radii (in internal order).
   const std::vector<double>& radius() const { return radius_; }
   const Vec3& box_lengths() const { return L_; }
+  bool tilted() const { return tilt_[0] != 0.0 || tilt_[1] != 0.0 || tilt_[2] != 0.0; }
   // Changes the box lengths (isotropic or not; the caller scales the positions it passes to
   // match). The list stays valid: NeedsRebuild accounts for the change of the box since the
   // last build. Throws Error for lengths that are not finite and > 0, or shorter than twice the
   // search radius.
   void SetBoxLengths(const Vec3& L);
+  // Changes the whole cell (upper triangular h; lengths and tilts), as SetBoxLengths. Throws
+  // Error for a lower entry that is not zero, or a cell narrower than twice the search radius.
+  void SetBox(const Mat3& h);
 
-  // True if some grain moved more than (skin - |change of the box lengths|)/2 since the last build.
+  // True if some grain moved more than (skin - |change of the box lengths| - |change of the
+  // tilts|_1)/2 since the last build.
   bool NeedsRebuild(const double* q) const;
   // Rebuild the list at q.
   void Rebuild(const double* q);
@@ -117,7 +123,9 @@ class SoftForceField {
   struct Term {  // one contact's terms of the running sums (chunks after the first)
     double energy, w[6], fn, ov;
   };
-  void CheckBoxLengths(const Vec3& L) const;  // Error unless finite, > 0, >= twice the search radius
+  // Error unless finite, > 0, and the perpendicular widths >= twice the search radius.
+  void CheckBox(const Vec3& L, const Vec3& tilt) const;
+  static Vec3 Widths(const Vec3& L, const Vec3& tilt);  // perpendicular widths
   void BuildList(const double* q);
   void BuildChunks();
   // Rows [g0, g1): forces, diag, and the sums into *acc (kStore: the running sums' terms into
@@ -135,10 +143,12 @@ class SoftForceField {
   double e_star_ = 0.0;
   double skin_ = 0.0, max_radius_ = 0.0;
   Vec3 L_ = Vec3::Ones();
+  Vec3 tilt_ = Vec3::Zero();         // xy, xz, yz
   std::vector<std::size_t> order_;
   std::vector<double> radius_;
   std::vector<double> ref_;          // positions at the last build (SoA)
   Vec3 ref_L_ = Vec3::Zero();        // box lengths at the last build
+  Vec3 ref_tilt_ = Vec3::Zero();     // and tilts
   std::vector<std::uint32_t> start_;  // CSR offsets, n + 1
   std::vector<PairImage> pj_;
   std::vector<double> radsum_;       // R_i + R_j

@@ -72,7 +72,7 @@ struct JammingPointSummary {
   double energy_per_particle = 0.0;  // at phi_hi [J]
   double z_nonrattler = 0.0;       // at phi_hi
   double rattler_fraction = 0.0;   // at phi_hi
-  long isostatic_excess = 0;       // at phi_hi: N_c - [3 (N' - 1) + 1]
+  long isostatic_excess = 0;       // at phi_hi: N_c - [3 (N' - 1) + 1] (+ 5 with the cell shape relaxed)
   double residual = 0.0;           // of the phi_hi minimisation
   std::int64_t minimizations = 0;
   std::int64_t iterations = 0;

@@ -118,6 +118,19 @@ struct MinimizerOptions {
   // Never "unjammed" (the box shrinks until the grains carry the pressure). Orthorhombic boxes.
   double target_pressure = 0.0;
   double pressure_tolerance = 1e-6;  // relative, with target_pressure; in (0, 1)
+  // With target_pressure: how the cell may deform. kIsotropic (default): one scale, as above.
+  // kAll: all six strains of the cell are variables (h = F h_input with F upper triangular, the
+  // cell stays in LAMMPS's triclinic form; the variables are sqrt(N) ln F_aa and sqrt(N) F_ab),
+  // i.e. the enthalpy U + p V is minimised over positions and cell shape: the stationary point
+  // has force balance and the stress tensor W / V = p I, shear stresses zero (the
+  // shear-stabilised packings of Dagois-Bohy et al., PRL 109, 095703 (2012)). Converged when
+  // every component of W / V - p I is below pressure_tolerance * p (and the forces as above).
+  // kShape (no target pressure): the energy at fixed volume with the five shape strains free
+  // (F_22 = 1 / (F_00 F_11)); converged when the deviatoric stress is below pressure_tolerance
+  // times the pressure; the packing may unjam as at fixed cell. kIsotropic without a target
+  // pressure: the cell is fixed.
+  enum class CellRelax { kIsotropic, kShape, kAll };
+  CellRelax relax_cell = CellRelax::kIsotropic;
   // With target_pressure: the box never shrinks beyond this packing fraction (nor below twice
   // the neighbour search radius); there the step is refused, so an impossible target ends as a
   // failure at the bound. In (0, 0.95] (limits::kMaxStatePhi).
@@ -147,6 +160,10 @@ struct MinimizerOptions {
   bool IsValid(std::string* why) const;
 };
 const char* MethodName(MinimizerOptions::Method m);
+// The cell strains a minimisation with these options relaxes, as the isostatic count takes them
+// (ContactNetworkOptions::cell_strains): 0 for a fixed or isotropically scaled cell, else
+// kCellShapeStrains.
+int RelaxedCellStrains(const MinimizerOptions& o);
 
 struct MinimizerSummary {
   Termination termination = Termination::kFailure;

@@ -119,8 +119,28 @@ struct CompressUniaxialOptions {
   bool IsValid(std::string* why) const;
 };
 
+// Simple shear of the cell at fixed volume (ShearSimple): each of `steps` equal increments dg
+// deforms the cell and the grains affinely by F = I + dg e_a e_b^T (plane "yz": y += dg z; "xz":
+// x += dg z; "xy": x += dg y; the cell stays in LAMMPS's upper-triangular form, its tilt growing
+// by dg times the cell's extent along b), then minimises the energy at fixed cell. The total
+// engineering shear strain is `strain`. A tilt beyond half the corresponding edge is folded back
+// by a lattice vector (LAMMPS's box flip: the same periodic system). The stress tensor after every
+// step is in the summary's history (CompressionPoint::strain, ::stress); the virial stress is
+// compressive positive, so a positive strain of an elastic packing gives a negative sigma_ab
+// (tau_ab = -sigma_ab = G gamma).
+struct SimpleShearOptions {
+  std::string plane = "xz";  // "yz", "xz" or "xy"
+  double strain = 1e-3;      // total engineering shear strain gamma, nonzero, |gamma| <= 1
+  int steps = 1;             // increments, each followed by a minimisation at fixed cell, in [1, 10^6]
+  ContactLaw law;
+  MinimizerOptions minimizer = ProtocolMinimizerDefaults();  // relax_cell must be kIsotropic (fixed cell)
+  bool refuse_large_input_overlap = true;
+  bool IsValid(std::string* why) const;
+};
+
 // One minimised point of a protocol.
 struct CompressionPoint {
+  double strain = 0.0;     // ShearSimple: the shear strain gamma after this step (else 0)
   double phi = 0.0;
   double pressure = 0.0;   // [Pa]
   Mat3 stress = Mat3::Zero();  // virial stress tensor [Pa]
@@ -153,6 +173,9 @@ struct CompressionSummary {
   // box height); BriefReport then also shows sigma_xx, sigma_yy, sigma_zz.
   bool uniaxial = false;
   double strain_zz = 0.0;
+  // ShearSimple: the plane ("yz", "xz", "xy"; empty otherwise) and the total strain applied.
+  std::string shear_plane;
+  double shear_strain = 0.0;
   std::int64_t iterations = 0;    // minimiser iterations, all minimisations
   std::int64_t minimizations = 0;
   std::vector<CompressionPoint> history;
@@ -167,6 +190,7 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
                                       Reporter* reporter = nullptr);
 CompressionSummary CompressUniaxial(const CompressUniaxialOptions& options, State& state,
                                     Reporter* reporter = nullptr);
+CompressionSummary ShearSimple(const SimpleShearOptions& options, State& state, Reporter* reporter = nullptr);
 
 // Scales box and positions (about the origin) so that the packing fraction becomes phi.
 void ScaleToPhi(Packing& packing, double phi);

@@ -65,6 +65,13 @@ struct JammingVerdictOptions {
   // Test the stiffness matrix (zero modes, shear stability; ComputeModuli, ~0.1 s at N = 10^3,
   // ~2 s at 10^4 with OpenBLAS, minutes and GB at 10^5).
   bool test_stability = true;
+  // Strains of the cell that were relaxed with the positions (soft/minimizer.h relax_cell): 0
+  // (fixed cell) or kCellShapeStrains = 5 (the shape at fixed volume, or all six strains at a
+  // prescribed pressure; analysis/contacts.h).
+  // The isostatic count adds them: N_c - [3 (N' - 1) + 1 + cell_strains], the contacts a
+  // network needs to be rigid against the translations and the cell's shape changes (the
+  // counting of Dagois-Bohy et al., PRL 109, 095703 (2012)).
+  int cell_strains = 0;
   bool IsValid(std::string* why) const;
 };
 
@@ -75,7 +82,7 @@ struct JammingVerdict {
   std::size_t n_rattlers = 0;
   std::size_t n_nonrattlers = 0;      // N'
   std::size_t contacts_nonrattler = 0;  // N_c
-  long isostatic_excess = 0;          // N_c - [3 (N' - 1) + 1] (0 without a backbone)
+  long isostatic_excess = 0;          // N_c - [3 (N' - 1) + 1 + cell_strains] (0 without a backbone)
   double z_nonrattler = 0.0;          // 2 N_c / N'
   double rattler_fraction = 0.0;
   double residual = std::numeric_limits<double>::quiet_NaN();  // soft: max_i |F_i| / <F_n> [-]

@@ -104,7 +104,7 @@ struct LowestModesSummary {
 };
 
 // The k lowest eigenvalues of the Hessian of `packing` under `law` (force-bearing contacts from
-// ForceContacts: orthorhombic box; Error otherwise, or for invalid options, packing or law).
+// ForceContacts, any cell; Error for invalid options, packing or law).
 // Force balance is not checked (the Hessian is defined anywhere; moduli.h needs balance).
 LowestModesSummary LowestModes(const LowestModesOptions& options, const Packing& packing, const ContactLaw& law);
 
@@ -119,5 +119,43 @@ LowestModesSummary LowestModesUnitSprings(const LowestModesOptions& options, con
 // labels the summary.
 LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, const std::vector<PairContact>& contacts,
                                            std::size_t n, const std::string& network = "contact list");
+
+// The vibrational density of states D(omega) of a soft packing: ALL eigenvalues of the mass-
+// weighted Hessian M^-1/2 H M^-1/2 (H as LowestModes: pre-stress included, rattlers removed
+// recursively), by Eigen's dense SelfAdjointEigenSolver, so at most max_dofs = 3 N' (N' <= 2000
+// by default; O(dofs^3): ~2 s at N' = 1000, ~1 min at 2000). Masses m_i = density (4/3) pi R_i^3.
+// omega_k = sqrt(lambda_k) [rad/s] for the 3 N' - 3 modes beyond the translations (the three
+// smallest |lambda|, zero to round-off, are dropped); a negative lambda (not a minimum) gives a
+// negative omega = -sqrt(-lambda), counted in negative_modes. D is a histogram on `bins` equal
+// bins in [0, omega_max], normalised so that sum D d_omega = 1 [s/rad].
+// omega_star: the lowest frequency at which D reaches half of its maximum (linear interpolation
+// between bin centres): the characteristic frequency of the excess of low-frequency modes that
+// Silbert, Liu & Nagel (PRL 95, 098301 (2005)) find to scale as omega* ~ Delta z near jamming.
+struct SpectrumOptions {
+  double density = 2500.0;      // grain material density [kg/m^3] (glass)
+  int min_contacts = 4;         // rattler rule, as LowestModesOptions
+  std::size_t max_dofs = 6000;  // largest 3 N' for the dense solver
+  int bins = 50;                // histogram bins, in [4, 10^5]
+  bool IsValid(std::string* why) const;
+};
+
+struct VibrationalSpectrum {
+  std::size_t n_nonrattlers = 0, dofs = 0;
+  double z_nonrattler = 0.0;     // 2 N_c / N' of the network the spectrum is of
+  std::vector<double> omega;     // ascending [rad/s], 3 N' - 3 values
+  std::size_t negative_modes = 0;
+  double omega_max = 0.0;        // [rad/s]
+  std::vector<double> bin_edges; // bins + 1 edges [rad/s]
+  std::vector<double> dos;       // D per bin [s/rad]
+  double omega_star = 0.0;       // [rad/s] (0 if undefined)
+  double trace_check = 0.0;      // |sum omega^2 - tr(M^-1 H)| / tr(M^-1 H) (the sum rule; round-off)
+  double seconds = 0.0;
+  std::string BriefReport() const;
+};
+
+// From force-bearing contacts (ForceContacts) of n particles with radii `radius` [m]. Error for
+// invalid options, more than max_dofs degrees of freedom, or no rigid network.
+VibrationalSpectrum ComputeVibrationalSpectrum(const SpectrumOptions& options, const std::vector<PairContact>& contacts,
+                                               const std::vector<double>& radius);
 
 }  // namespace jampack
