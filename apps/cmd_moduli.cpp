@@ -32,7 +32,7 @@ struct ModuliArgs {
   int modes = 20;  // lowest Hessian eigenvalues (stiffness/modes.h); 0 = off
   std::string dos;         // vibrational density of states table (CSV), "" = off
   double density = 2500.0; // grain density for the masses [kg/m^3]
-  int dos_bins = 50;
+  int dos_bins = 100;
 };
 
 std::string Fmt(const char* f, double v) {
@@ -320,7 +320,7 @@ void AddModuliCommand(CLI::App& app) {
                 "Write the vibrational density of states D(omega) to this CSV (all modes of the mass-weighted Hessian, "
                 "dense: N' <= 2000) and report omega*");
   c->add_option("--density", a->density, "Grain density for the masses of --dos [kg/m^3] (default 2500, glass)");
-  c->add_option("--dos-bins", a->dos_bins, "Histogram bins of --dos, equal widths in [0, omega_max] (default 50)");
+  c->add_option("--dos-bins", a->dos_bins, "Histogram bins of --dos, equal widths in [0, omega_max] (default 100)");
   c->callback([a] { RunModuli(*a); });
 }
 

@@ -135,7 +135,7 @@ struct SpectrumOptions {
   double density = 2500.0;      // grain material density [kg/m^3] (glass)
   int min_contacts = 4;         // rattler rule, as LowestModesOptions
   std::size_t max_dofs = 6000;  // largest 3 N' for the dense solver
-  int bins = 50;                // histogram bins, in [4, 10^5]
+  int bins = 100;               // histogram bins, in [4, 10^5] (50 flattens omega* near phi_c at N = 1000)
   bool IsValid(std::string* why) const;
 };
 
