@@ -2,6 +2,7 @@
 #include "jampack/dem/dem.h"
 
 #include "jampack/contact/hertz.h"
+#include "jampack/contact/mindlin.h"
 #include "jampack/core/morton.h"
 #include "jampack/core/error.h"
 #include "jampack/core/team.h"
@@ -676,18 +677,12 @@ class Engine {
       double fn = resume ? hs.fn : g.nforce - g.cn * vn;
       const double fcrit = mu * std::fabs(fn);
       const Vec3 wr = R[i] * w[i] + R[j] * w[j];
-      const Vec3 vt = vr - vn * n - wr.cross(n);
+      const Vec3 vt = kernel::TangentialPart(vr, n, wr);
       Vec3 h = touching ? hs.h : Vec3::Zero();
       Vec3 h_old = h;  // after the frame update, before the increment
       o.what = 8;
       if (update) {
-        const double rsht = h.dot(n);
-        if (std::fabs(rsht) > kFrameEpsilon * fcrit) {
-          const double mag2 = h.squaredNorm();
-          h -= rsht * n;
-          const double prj2 = h.squaredNorm();
-          h *= prj2 > 0.0 ? std::sqrt(mag2 / prj2) : 0.0;  // |h| kept
-        }
+        kernel::RotateIntoTangentPlane(h, n, kFrameEpsilon * fcrit);
         h_old = h;
         if (touching && hs.ikt > 0.0) {
           o.stf = 0.5 * h.squaredNorm() * (ikt - hs.ikt);
@@ -696,22 +691,7 @@ class Engine {
         h -= kt * dt * vt;
       }
       Vec3 ft = h - ct * vt;
-      bool sliding = false;
-      if (!resume) {
-        const double fs2 = ft.squaredNorm();
-        if (fs2 > (1.0 - 1e-12) * (fcrit * fcrit)) {  // (no sqrt for the clearly sticking ones)
-          const double fs = std::sqrt(fs2);
-          if (fs > fcrit) {
-            sliding = true;
-            if (h.squaredNorm() != 0.0) {
-              ft *= fcrit / fs;
-              h = ft + ct * vt;
-            } else {
-              ft.setZero();
-            }
-          }
-        }
-      }
+      const bool sliding = !resume && kernel::CoulombCap(ft, h, ct, vt, fcrit);
       const Vec3 tor = n.cross(ft);
       const double li = lammps_lever ? R[i] - 0.5 * g.delta : R[i];
       const double lj = lammps_lever ? R[j] - 0.5 * g.delta : R[j];

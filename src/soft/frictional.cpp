@@ -1,0 +1,702 @@
+// The frictional quasi-static stage (include/jampack/soft/frictional.h has the scheme).
+#include "jampack/soft/frictional.h"
+
+#include "jampack/contact/kernels.h"
+#include "jampack/contact/material.h"
+#include "jampack/contact/mindlin.h"
+#include "jampack/core/error.h"
+#include "jampack/neighbor/verlet_list.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <unordered_map>
+
+namespace jampack {
+namespace {
+
+constexpr double kFrameEpsilon = 1e-10;  // as the DEM (LAMMPS pair granular EPSILON)
+constexpr double kSlidingFraction = 1.0 - 1e-9;
+
+std::uint64_t Key(std::size_t i, std::size_t j, std::size_t n) { return std::uint64_t(i) * n + j; }
+
+// The committed history of a state: spring (force on the lower index) per pair i < j.
+std::unordered_map<std::uint64_t, Vec3> ReadHistory(const State& st) {
+  const std::size_t n = st.packing.size();
+  std::unordered_map<std::uint64_t, Vec3> hist;
+  hist.reserve(st.contacts.size() * 2 + 1);
+  for (std::size_t k = 0; k < st.contacts.size(); ++k) {
+    const Contact& c = st.contacts[k];
+    if (c.i < 0 || c.j < 0 || std::size_t(c.i) >= n || std::size_t(c.j) >= n || c.i == c.j) {
+      std::ostringstream s;
+      s << "contact history: entry " << k << " names particles (" << c.i << ", " << c.j << ") of a packing of " << n
+        << " grains";
+      throw Error(s.str());
+    }
+    std::size_t i = std::size_t(c.i), j = std::size_t(c.j);
+    Vec3 h = c.tangential;
+    if (i > j) {
+      std::swap(i, j);
+      h = -h;
+    }
+    hist[Key(i, j, n)] = h;
+  }
+  return hist;
+}
+
+// One increment's evaluator: grains at committed positions X (cell h0) carried by F to the cell
+// h1 = F h0, then displaced by u; rotation increments theta.
+class Increment {
+ public:
+  Increment(const FrictionalOptions& o, const State& st, const Mat3& F)
+      : n_(st.packing.size()), mu_(o.material.friction) {
+    const Packing& pk = st.packing;
+    h0_ = pk.box.h();
+    h1_ = F * h0_;
+    dh_ = h1_ - h0_;
+    current_.box = Box::FromMatrix(h1_);
+    current_.radius = pk.radius;
+    current_.position.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) current_.position[i] = F * pk.position[i];
+    base0_ = pk.position;
+    theta_.assign(n_, Vec3::Zero());
+    e_star_ = EffectiveYoungModulus(o.material);
+    kt_pre_ = 8.0 * EffectiveShearModulus(o.material);
+    l_ = pk.MeanRadius();
+    hist_ = ReadHistory(st);
+    list_ = VerletList(o.verlet_skin * l_);
+    force_.assign(n_, Vec3::Zero());
+    torque_.assign(n_, Vec3::Zero());
+    // Every stored spring must belong to a touching pair of the committed state.
+    for (const auto& [key, h] : hist_) {
+      const std::size_t i = std::size_t(key / n_), j = std::size_t(key % n_);
+      const Vec3 d = pk.box.MinimumImage(pk.position[i] - pk.position[j]);
+      const double gap = d.norm() - (pk.radius[i] + pk.radius[j]);
+      if (gap > 1e-9 * (pk.radius[i] + pk.radius[j])) {
+        std::ostringstream s;
+        s << "contact history: particles " << i << " and " << j << " have a stored contact but do not touch (gap "
+          << gap << " m)";
+        throw Error(s.str());
+      }
+    }
+  }
+
+  std::size_t size() const { return n_; }
+  std::vector<Vec3>& position() { return current_.position; }
+  std::vector<Vec3>& theta() { return theta_; }
+  const std::vector<Vec3>& force() const { return force_; }
+  const std::vector<Vec3>& torque() const { return torque_; }
+  double mean_normal_force() const { return mean_fn_; }
+  double mean_stiffness() const { return mean_kn_; }
+  std::size_t contacts() const { return n_contacts_; }
+  double max_overlap() const { return max_overlap_; }  // max delta / ((R_i + R_j) / 2)
+
+  // Forces and torques at the current displacement; with `commit` also the new history and the report.
+  void Evaluate(std::vector<Contact>* out = nullptr, FrictionalReport* rep = nullptr, double* dissipated = nullptr) {
+    if (list_.Update(current_)) Rebuild();
+    std::fill(force_.begin(), force_.end(), Vec3::Zero());
+    std::fill(torque_.begin(), torque_.end(), Vec3::Zero());
+    const std::vector<double>& R = current_.radius;
+    const std::vector<Vec3>& x = current_.position;
+    double sum_fn = 0.0, sum_kn = 0.0, max_ov = 0.0;
+    std::size_t nc = 0;
+    std::vector<int> count;
+    if (rep) {
+      *rep = FrictionalReport{};
+      rep->mobilisation_histogram.assign(10, 0);
+      count.assign(n_, 0);
+    }
+    const auto& pairs = list_.pairs();
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const std::size_t i = pairs[p].i, j = pairs[p].j;
+      const Vec3 d = x[i] - x[j] + h1_ * shift_[p];
+      const double radsum = R[i] + R[j];
+      const double r2 = d.squaredNorm();
+      if (!(r2 < radsum * radsum)) continue;
+      const double r = std::sqrt(r2);
+      const Vec3 n = d * (1.0 / r);
+      const double delta = radsum - r;
+      const double sd = std::sqrt(delta);
+      const double fn = kernel::HertzForce(hk_[p].c43, delta, sd);
+      const double a = kernel::HertzContactRadius(hk_[p].srstar, sd);
+      double kt = kernel::MindlinStiffness(kt_pre_, a);
+      double fcrit = mu_ * fn;
+      const bool use_frozen = frozen_on_ && frozen_[p].valid;
+      if (use_frozen) {
+        kt = frozen_[p].kt;
+        fcrit = std::min(fcrit, frozen_[p].fcrit);  // an unloading contact's cap follows F_n down
+      }
+      // Relative displacement since the committed state (translations, the cell's strain) and
+      // the rotation increments at the contact point.
+      const Vec3 du = (x[i] - base0(i)) - (x[j] - base0(j)) + dh_ * shift_[p];
+      const Vec3 wr = R[i] * theta_[i] + R[j] * theta_[j];
+      const Vec3 dut = kernel::TangentialPart(du, n, wr);
+      Vec3 h = hc_[p];
+      if (use_frozen)
+        h = frozen_[p].h;
+      else
+        kernel::RotateIntoTangentPlane(h, n, kFrameEpsilon * fcrit);
+      h -= kt * dut;
+      Vec3 ft = h;
+      const Vec3 trial = h;
+      const bool sliding = kernel::CoulombCap(ft, h, 0.0, Vec3::Zero(), fcrit);
+      const Vec3 f = fn * n + ft;
+      force_[i] += f;
+      force_[j] -= f;
+      const Vec3 tor = n.cross(ft);
+      torque_[i] -= R[i] * tor;
+      torque_[j] -= R[j] * tor;
+      sum_fn += fn;
+      max_ov = std::max(max_ov, delta / (0.5 * radsum));
+      sum_kn += kernel::HertzStiffness(hk_[p].c2, sd);
+      ++nc;
+      if (out) {
+        Contact c;
+        c.i = Index(i);
+        c.j = Index(j);
+        c.shift = -shift_[p];  // r_j image = x_j + h shift; d = x_i - that
+        c.normal_force = fn;
+        c.tangential = ft;
+        out->push_back(c);
+      }
+      if (dissipated && sliding && kt > 0.0) *dissipated += fcrit * (trial - ft).norm() / kt;
+      if (rep) {
+        ++count[i];
+        ++count[j];
+        rep->elastic_normal += kernel::HertzEnergy(hk_[p].c815, delta, sd);
+        if (kt > 0.0) rep->elastic_tangential += 0.5 * ft.squaredNorm() / kt;
+        for (int aa = 0; aa < 3; ++aa)
+          for (int b = 0; b < 3; ++b) rep->stress(aa, b) += f[aa] * d[b];
+        if (mu_ > 0.0 && fcrit > 0.0) {
+          const double m = ft.norm() / fcrit;
+          rep->max_mobilisation = std::max(rep->max_mobilisation, m);
+          rep->mobilisation_histogram[std::min<std::size_t>(9, std::size_t(std::max(0.0, m) * 10.0))]++;
+          if (m >= kSlidingFraction) ++rep->sliding;
+        }
+      }
+    }
+    n_contacts_ = nc;
+    max_overlap_ = max_ov;
+    mean_fn_ = nc ? sum_fn / double(nc) : 0.0;
+    mean_kn_ = nc ? sum_kn / double(nc) : 0.0;
+    if (rep) {
+      rep->contacts = nc;
+      rep->mean_normal_force = mean_fn_;
+      const double V = current_.box.Volume();
+      rep->stress /= V;
+      rep->pressure = rep->stress.trace() / 3.0;
+      rep->phi = current_.PackingFraction();
+      rep->z = n_ ? 2.0 * double(nc) / double(n_) : 0.0;
+      // Frictional rattlers: fewer than 2 contacts, removed recursively.
+      std::vector<std::vector<std::size_t>> adj(n_);
+      for (std::size_t p = 0; p < pairs.size(); ++p) {
+        const std::size_t a = pairs[p].i, b = pairs[p].j;
+        const Vec3 dd = x[a] - x[b] + h1_ * shift_[p];
+        if (dd.squaredNorm() < (R[a] + R[b]) * (R[a] + R[b])) {
+          adj[a].push_back(b);
+          adj[b].push_back(a);
+        }
+      }
+      std::vector<char> rattler(n_, 0);
+      std::vector<int> cnt = count;
+      std::vector<std::size_t> queue;
+      for (std::size_t i = 0; i < n_; ++i)
+        if (cnt[i] < 2) {
+          rattler[i] = 1;
+          queue.push_back(i);
+        }
+      while (!queue.empty()) {
+        const std::size_t i = queue.back();
+        queue.pop_back();
+        for (std::size_t o : adj[i])
+          if (!rattler[o] && --cnt[o] < 2) {
+            rattler[o] = 1;
+            queue.push_back(o);
+          }
+      }
+      std::size_t nr = 0, links = 0;
+      for (std::size_t i = 0; i < n_; ++i) {
+        nr += rattler[i];
+        if (!rattler[i])
+          for (std::size_t o : adj[i]) links += !rattler[o];
+      }
+      links /= 2;
+      rep->rattlers = nr;
+      rep->z_nonrattler = n_ > nr ? 2.0 * double(links) / double(n_ - nr) : 0.0;
+      double rf = 0.0, rt = 0.0;
+      for (std::size_t i = 0; i < n_; ++i) {
+        rf = std::max(rf, force_[i].norm());
+        rt = std::max(rt, torque_[i].norm() / R[i]);
+      }
+      rep->residual_force = mean_fn_ > 0.0 ? rf / mean_fn_ : 0.0;
+      rep->residual_torque = mean_fn_ > 0.0 ? rt / mean_fn_ : 0.0;
+    }
+  }
+
+  // Freezing (the fixed point of the slip set): the Mindlin stiffness k_t, the cap mu F_n and the
+  // stored spring rotated into the tangent plane, of every touching pair at the current
+  // configuration, are held while FIRE runs, so the tangential forces derive from a potential
+  // (the Huber function of the tangential displacement, whose gradient is the return-mapped
+  // force) and FIRE, which needs a downhill direction, cannot orbit as it does in the
+  // non-conservative field of a cap that follows F_n(delta). Unfreeze() goes back to the live law.
+  void Freeze() {
+    frozen_on_ = false;
+    if (list_.Update(current_)) Rebuild();
+    frozen_map_.clear();
+    const auto& pairs = list_.pairs();
+    const std::vector<double>& R = current_.radius;
+    const std::vector<Vec3>& x = current_.position;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const std::size_t i = pairs[p].i, j = pairs[p].j;
+      const Vec3 d = x[i] - x[j] + h1_ * shift_[p];
+      const double radsum = R[i] + R[j];
+      const double r2 = d.squaredNorm();
+      if (!(r2 < radsum * radsum)) continue;
+      const double r = std::sqrt(r2);
+      const Vec3 n = d * (1.0 / r);
+      const double sd = std::sqrt(radsum - r);
+      Frozen f;
+      f.valid = true;
+      f.kt = kernel::MindlinStiffness(kt_pre_, kernel::HertzContactRadius(hk_[p].srstar, sd));
+      f.fcrit = mu_ * kernel::HertzForce(hk_[p].c43, radsum - r, sd);
+      f.h = hc_[p];
+      kernel::RotateIntoTangentPlane(f.h, n, kFrameEpsilon * f.fcrit);
+      frozen_map_[Key(i, j, n_)] = f;
+    }
+    frozen_on_ = true;
+    MapFrozen();
+  }
+  void Unfreeze() { frozen_on_ = false; }
+
+  // The increment's result into `st`: positions (wrapped), rotations, cell, history.
+  double Commit(State& st, FrictionalReport* rep) {
+    std::vector<Contact> contacts;
+    double dissipated = 0.0;
+    Evaluate(&contacts, rep, &dissipated);
+    st.packing.box = current_.box;
+    for (std::size_t i = 0; i < n_; ++i) st.packing.position[i] = current_.box.Wrap(current_.position[i]);
+    if (st.rotation.size() != n_) st.rotation.assign(n_, Vec3::Zero());
+    for (std::size_t i = 0; i < n_; ++i) st.rotation[i] += theta_[i];
+    // Contacts sorted by (i, j); shifts re-expressed for the wrapped positions.
+    for (Contact& c : contacts) {
+      const Vec3 d = st.packing.box.MinimumImage(st.packing.position[c.i] - st.packing.position[c.j]);
+      const Vec3 s = st.packing.box.h_inv() * (st.packing.position[c.i] - st.packing.position[c.j] - d);
+      for (int k = 0; k < 3; ++k) c.shift[k] = std::round(s[k]) + 0.0;
+    }
+    std::sort(contacts.begin(), contacts.end(),
+              [](const Contact& a, const Contact& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+    st.contacts = std::move(contacts);
+    return dissipated;
+  }
+
+ private:
+  // Committed position of grain i carried affinely (the reference of its displacement).
+  const Vec3& base0(std::size_t i) const { return base0_[i]; }
+
+  void Rebuild() {
+    const auto& pairs = list_.pairs();
+    shift_.resize(pairs.size());
+    hc_.resize(pairs.size());
+    hk_.resize(pairs.size());
+    const std::vector<double>& R = current_.radius;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const std::size_t i = pairs[p].i, j = pairs[p].j;
+      const Vec3 raw = current_.position[i] - current_.position[j];
+      const Vec3 d = current_.box.MinimumImage(raw);
+      Vec3 s = h1_.inverse() * (d - raw);
+      for (int k = 0; k < 3; ++k) s[k] = std::round(s[k]);
+      shift_[p] = s;
+      const auto it = hist_.find(Key(i, j, n_));
+      hc_[p] = it == hist_.end() ? Vec3::Zero() : it->second;
+      hk_[p] = kernel::MakeHertzConstants(e_star_, std::sqrt(EffectiveRadius(R[i], R[j])));
+    }
+    MapFrozen();
+  }
+
+  void MapFrozen() {
+    const auto& pairs = list_.pairs();
+    frozen_.assign(pairs.size(), Frozen{});
+    if (!frozen_on_) return;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const auto it = frozen_map_.find(Key(pairs[p].i, pairs[p].j, n_));
+      if (it != frozen_map_.end()) frozen_[p] = it->second;
+    }
+  }
+
+  struct Frozen {
+    bool valid = false;
+    double kt = 0.0, fcrit = 0.0;
+    Vec3 h = Vec3::Zero();
+  };
+  bool frozen_on_ = false;
+  std::vector<Frozen> frozen_;
+  std::unordered_map<std::uint64_t, Frozen> frozen_map_;
+
+  std::size_t n_;
+  double mu_;
+  Mat3 h0_, h1_, dh_;
+  Packing current_;
+  std::vector<Vec3> base0_,  // committed positions X: du = (x_i - X_i) - (x_j - X_j) + (h1 - h0) s
+       theta_, force_, torque_;
+  double e_star_ = 0.0, kt_pre_ = 0.0, l_ = 0.0;
+  std::unordered_map<std::uint64_t, Vec3> hist_;
+  VerletList list_;
+  std::vector<Vec3> shift_, hc_;
+  std::vector<kernel::HertzPairConstants> hk_;
+  double mean_fn_ = 0.0, mean_kn_ = 0.0, max_overlap_ = 0.0;
+  std::size_t n_contacts_ = 0;
+};
+
+// max_i max(|F_i|, |T_i| / R_i) / <F_n>; 0 when no contact is left or every overlap is below
+// unjammed_overlap (a gas: the remnant overlaps close as a power law, nothing to balance).
+double Residual(const Increment& inc, const std::vector<double>& R, double unjammed_overlap) {
+  if (inc.contacts() == 0 || inc.max_overlap() < unjammed_overlap) return 0.0;
+  double m = 0.0;
+  for (std::size_t i = 0; i < inc.size(); ++i)
+    m = std::max({m, inc.force()[i].norm(), inc.torque()[i].norm() / R[i]});
+  return m / inc.mean_normal_force();
+}
+
+void CheckState(const FrictionalOptions& o, const State& st) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error(why);
+  if (!st.IsValid(&why)) throw Error(why);
+  if (st.packing.size() == 0) throw Error("frictional stage: the packing has no grains");
+  if (!st.packing.box.IsUpperTriangular()) throw Error("frictional stage: the cell must be in LAMMPS's upper-triangular form");
+}
+
+}  // namespace
+
+bool FrictionalOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  std::string m;
+  if (!material.IsValid(&m))
+    s << m;
+  else if (!std::isfinite(force_tolerance) || !(force_tolerance > 0.0))
+    s << "frictional stage: force tolerance must be finite and > 0 (got " << force_tolerance << ")";
+  else if (!std::isfinite(unjammed_overlap) || unjammed_overlap < 0.0 || unjammed_overlap > 1e-3)
+    s << "frictional stage: unjammed overlap must be in [0, 1e-3] (got " << unjammed_overlap << ")";
+  else if (max_iterations <= 0)
+    s << "frictional stage: max iterations must be > 0 (got " << max_iterations << ")";
+  else if (!std::isfinite(verlet_skin) || !(verlet_skin > 0.0))
+    s << "frictional stage: Verlet skin must be finite and > 0 mean radii (got " << verlet_skin << ")";
+  else if (!(fire.dt_start > 0.0) || !(fire.dt_max >= fire.dt_start) || !(fire.dt_min > 0.0) ||
+           !(fire.dt_min <= fire.dt_start) || !(fire.max_displacement > 0.0))
+    s << "frictional stage: FIRE time steps must satisfy 0 < dt_min <= dt_start <= dt_max, max displacement > 0";
+  if (s.str().empty()) return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+std::string FrictionalSummary::BriefReport() const {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "%s; %lld increments, %lld FIRE steps; phi %.6f, p = %.6g Pa, Z = %.4f (Z' = %.4f, %zu rattlers), "
+                "%zu contacts (%zu sliding), residual force %.2e torque %.2e, dissipated %.4g J, %.2f s",
+                TerminationName(termination), static_cast<long long>(increments), static_cast<long long>(iterations),
+                report.phi, report.pressure, report.z, report.z_nonrattler, report.rattlers, report.contacts,
+                report.sliding, report.residual_force, report.residual_torque, dissipated, seconds);
+  std::string s = buf;
+  if (!message.empty()) s += " (" + message + ")";
+  return s;
+}
+
+FrictionalReport FrictionalForces(const FrictionalOptions& options, const State& state) {
+  CheckState(options, state);
+  Increment inc(options, state, Mat3::Identity());
+  FrictionalReport rep;
+  inc.Evaluate(nullptr, &rep);
+  return rep;
+}
+
+FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Mat3& deformation, State& state,
+                                      Reporter* reporter, const FrictionalMotion* motion) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CheckState(options, state);
+  if (!deformation.allFinite() || !(deformation.determinant() > 0.0) || deformation(1, 0) != 0.0 ||
+      deformation(2, 0) != 0.0 || deformation(2, 1) != 0.0)
+    throw Error("frictional stage: the deformation must be finite, upper triangular, with a positive determinant");
+  Increment inc(options, state, deformation);
+  const std::size_t n = inc.size();
+  const std::vector<double>& R = state.packing.radius;
+  const FireParameters& fp = options.fire;
+  const double l = state.packing.MeanRadius();
+  FrictionalSummary sum;
+  if (motion) {
+    const std::size_t nd = motion->displacement.size(), nr = motion->rotation.size();
+    if ((nd != 0 && nd != n) || (nr != 0 && nr != n))
+      throw Error("frictional stage: a prescribed motion needs one displacement and one rotation per grain (or none)");
+    for (std::size_t i = 0; i < nd; ++i) inc.position()[i] += motion->displacement[i];
+    for (std::size_t i = 0; i < nr; ++i) inc.theta()[i] += motion->rotation[i];
+    for (std::size_t i = 0; i < nd; ++i)
+      if (!inc.position()[i].allFinite()) throw Error("frictional stage: a prescribed displacement is not finite");
+    for (std::size_t i = 0; i < nr; ++i)
+      if (!inc.theta()[i].allFinite()) throw Error("frictional stage: a prescribed rotation is not finite");
+    if (!motion->equilibrate) {
+      FrictionalSummary kin;
+      kin.increments = 1;
+      kin.dissipated = inc.Commit(state, &kin.report);
+      kin.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return kin;
+    }
+  }
+  // Generalised coordinates q = (x_i, R_i theta_i) in units of l; forces (F_i, T_i / R_i) in f0.
+  inc.Evaluate();
+  double kref = inc.mean_stiffness();
+  if (!(kref > 0.0)) kref = 2.0 * EffectiveYoungModulus(options.material) * l * 1e-3;
+  const double f0 = kref * l;
+  std::vector<Vec3> v(2 * n, Vec3::Zero()), g(2 * n);
+  double dt = fp.dt_start, alpha = fp.alpha_start;
+  std::int64_t npos = 0, nneg = 0;
+  std::vector<Vec3>& x = inc.position();
+  std::vector<Vec3>& th = inc.theta();
+  auto gen = [&]() {
+    for (std::size_t i = 0; i < n; ++i) {
+      g[i] = inc.force()[i] * (1.0 / f0);
+      g[n + i] = inc.torque()[i] * (1.0 / (R[i] * f0));
+    }
+  };
+  // FIRE on the frozen law; each time it converges there, the live law is checked and, if the
+  // slip set or the caps moved, frozen again at the new configuration (the outer fixed point).
+  inc.Freeze();
+  inc.Evaluate();
+  double residual = Residual(inc, R, options.unjammed_overlap);
+  std::int64_t it = 0;
+  for (;; ++it) {
+    if (residual < options.force_tolerance) {
+      inc.Unfreeze();
+      inc.Evaluate();
+      residual = Residual(inc, R, options.unjammed_overlap);
+      if (residual < options.force_tolerance) break;
+      ++sum.refreezes;
+      inc.Freeze();
+      inc.Evaluate();
+      residual = Residual(inc, R, options.unjammed_overlap);
+      std::fill(v.begin(), v.end(), Vec3::Zero());
+      dt = fp.dt_start;
+      alpha = fp.alpha_start;
+      npos = nneg = 0;
+      if (residual < options.force_tolerance) continue;
+    }
+    if (it >= options.max_iterations) {
+      sum.termination = Termination::kEventBudget;
+      sum.message = "FIRE step budget exhausted at residual " + std::to_string(residual);
+      break;
+    }
+    if (reporter && it % 10000 == 0 && it > 0) {
+      Progress pr;
+      pr.stage = "frictional";
+      pr.line = "FIRE step " + std::to_string(it) + ", residual " + std::to_string(residual);
+      if (!reporter->OnProgress(pr)) {
+        sum.termination = Termination::kUserStopped;
+        sum.message = "stopped by the caller";
+        break;
+      }
+    }
+    gen();
+    double P = 0.0, vn2 = 0.0, gn2 = 0.0;
+    for (std::size_t k = 0; k < 2 * n; ++k) {
+      P += g[k].dot(v[k]);
+      vn2 += v[k].squaredNorm();
+      gn2 += g[k].squaredNorm();
+    }
+    if (P > 0.0) {
+      ++npos;
+      nneg = 0;
+      if (npos > fp.n_delay) {
+        dt = std::min(dt * fp.f_inc, fp.dt_max);
+        alpha *= fp.f_alpha;
+      }
+    } else {
+      npos = 0;
+      if (++nneg > fp.max_uphill) {
+        sum.termination = Termination::kFailure;
+        sum.message = "FIRE: too many uphill steps at residual " + std::to_string(residual);
+        break;
+      }
+      if (!(fp.initial_delay && it < fp.n_delay)) {
+        dt = std::max(dt * fp.f_dec, fp.dt_min);
+        alpha = fp.alpha_start;
+      }
+      if (fp.half_step_back)
+        for (std::size_t i = 0; i < n; ++i) {
+          x[i] -= (0.5 * dt * l) * v[i];
+          th[i] -= (0.5 * dt * l / R[i]) * v[n + i];
+        }
+      std::fill(v.begin(), v.end(), Vec3::Zero());
+      vn2 = 0.0;
+    }
+    // Semi-implicit Euler with FIRE's mixing.
+    for (std::size_t k = 0; k < 2 * n; ++k) v[k] += dt * g[k];
+    vn2 = 0.0;
+    for (std::size_t k = 0; k < 2 * n; ++k) vn2 += v[k].squaredNorm();
+    const double mix = gn2 > 0.0 ? alpha * std::sqrt(vn2 / gn2) : 0.0;
+    for (std::size_t k = 0; k < 2 * n; ++k) v[k] = (1.0 - alpha) * v[k] + mix * g[k];
+    for (std::size_t i = 0; i < n; ++i) {
+      Vec3 dx = dt * v[i], dr = dt * v[n + i];
+      const double m = std::max(dx.norm(), dr.norm());
+      if (m > fp.max_displacement) {
+        dx *= fp.max_displacement / m;
+        dr *= fp.max_displacement / m;
+      }
+      x[i] += l * dx;
+      th[i] += (l / R[i]) * dr;
+    }
+    inc.Evaluate();
+    residual = Residual(inc, R, options.unjammed_overlap);
+  }
+  sum.iterations = it;
+  sum.increments = 1;
+  inc.Unfreeze();
+  if (residual < options.force_tolerance) {
+    sum.termination = Termination::kConverged;
+    sum.dissipated = inc.Commit(state, &sum.report);
+  } else {
+    inc.Evaluate(nullptr, &sum.report);
+  }
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return sum;
+}
+
+FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, double target_phi, double max_step,
+                                          State& state, Reporter* reporter) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CheckState(options, state);
+  if (!std::isfinite(target_phi) || !(target_phi > 0.0) || target_phi > 0.95)
+    throw Error("frictional compression: target phi must be in (0, 0.95] (got " + std::to_string(target_phi) + ")");
+  if (!std::isfinite(max_step) || !(max_step > 0.0))
+    throw Error("frictional compression: max step must be finite and > 0 (got " + std::to_string(max_step) + ")");
+  const double phi0 = state.packing.PackingFraction();
+  const long steps = std::max(1L, long(std::ceil(std::fabs(target_phi - phi0) / max_step - 1e-9)));
+  FrictionalSummary total;
+  State work = state;
+  double phi_prev = phi0;
+  for (long k = 1; k <= steps; ++k) {
+    const double phi_next = k == steps ? target_phi : phi0 + (target_phi - phi0) * double(k) / double(steps);
+    const Mat3 F = Mat3::Identity() * std::cbrt(phi_prev / phi_next);
+    FrictionalSummary s = FrictionalIncrement(options, F, work, reporter);
+    total.iterations += s.iterations;
+    total.increments += 1;
+    total.dissipated += s.dissipated;
+    total.report = s.report;
+    if (s.termination != Termination::kConverged) {
+      total.termination = s.termination;
+      total.message = "increment " + std::to_string(k) + " of " + std::to_string(steps) + " (phi " +
+                      std::to_string(phi_next) + "): " + s.message;
+      break;
+    }
+    phi_prev = phi_next;
+    if (reporter) {
+      Progress pr;
+      pr.stage = "frictional";
+      pr.fraction = double(k) / double(steps);
+      pr.line = s.BriefReport();
+      if (!reporter->OnProgress(pr)) {
+        total.termination = Termination::kUserStopped;
+        total.message = "stopped by the caller";
+        break;
+      }
+    }
+  }
+  state = std::move(work);  // the last committed increment (a failed one is not committed)
+  total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return total;
+}
+
+FrictionalSummary FrictionalCompressToPressure(const FrictionalOptions& options, double target_pressure,
+                                               double pressure_tolerance, double max_step, State& state,
+                                               Reporter* reporter) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CheckState(options, state);
+  if (!std::isfinite(target_pressure) || !(target_pressure > 0.0))
+    throw Error("frictional compression: target pressure must be finite and > 0 Pa");
+  if (!std::isfinite(pressure_tolerance) || !(pressure_tolerance > 0.0) || !(pressure_tolerance < 1.0))
+    throw Error("frictional compression: pressure tolerance must be in (0, 1)");
+  if (!std::isfinite(max_step) || !(max_step > 0.0))
+    throw Error("frictional compression: max step must be finite and > 0");
+  // Below jamming nothing needs balancing: overlaps under 1 % of the target's typical overlap,
+  // (p / E*)^(2/3) of the radius, count as a gas (not yet jammed) whatever their residual.
+  FrictionalOptions o = options;
+  const double e_star = EffectiveYoungModulus(options.material);
+  o.unjammed_overlap = std::max(options.unjammed_overlap, 1e-2 * std::pow(target_pressure / e_star, 2.0 / 3.0));
+  FrictionalSummary total;
+  State work = state;
+  FrictionalReport cur;
+  // Equilibrate the input first (its history may not be in balance).
+  {
+    FrictionalSummary s = FrictionalIncrement(o, Mat3::Identity(), work, reporter);
+    total.iterations += s.iterations;
+    total.dissipated += s.dissipated;
+    if (s.termination != Termination::kConverged) {
+      total.termination = s.termination;
+      total.message = "equilibrating the input: " + s.message;
+      total.report = s.report;
+      total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return total;
+    }
+    cur = s.report;
+  }
+  double phi_a = -1.0, p_a = 0.0;  // the previous committed point with p > 0 (for the secant)
+  double cap = max_step;           // largest step still allowed (shrinks on overshoot)
+  while (std::fabs(cur.pressure / target_pressure - 1.0) > pressure_tolerance) {
+    const double phi = cur.phi;
+    double dphi = cap;
+    const bool above = cur.pressure > target_pressure;
+    if (cur.pressure > 0.0 && phi_a > 0.0 && p_a > 0.0 && p_a != cur.pressure) {
+      const double slope = (std::log(cur.pressure) - std::log(p_a)) / (phi - phi_a);
+      if (slope > 0.0) dphi = (std::log(target_pressure) - std::log(cur.pressure)) / slope;
+    }
+    if (above && !(dphi < 0.0)) dphi = -0.5 * cap;
+    if (!above && !(dphi > 0.0)) dphi = cap;
+    dphi = std::clamp(dphi, -cap, cap);
+    if (std::fabs(dphi) < 1e-12) {
+      total.termination = Termination::kFailure;
+      total.message = "increments fell below 1e-12 in phi at p = " + std::to_string(cur.pressure) + " Pa";
+      break;
+    }
+    State trial = work;
+    const Mat3 F = Mat3::Identity() * std::cbrt(phi / (phi + dphi));
+    FrictionalSummary s = FrictionalIncrement(o, F, trial, reporter);
+    total.iterations += s.iterations;
+    if (s.termination != Termination::kConverged) {
+      total.termination = s.termination;
+      total.message = "increment at phi " + std::to_string(phi + dphi) + ": " + s.message;
+      total.report = s.report;
+      break;
+    }
+    // Overshoot beyond the band on the far side: undo and retake it smaller.
+    const bool overshoot = above ? s.report.pressure < target_pressure * (1.0 - pressure_tolerance)
+                                 : s.report.pressure > target_pressure * (1.0 + pressure_tolerance);
+    if (overshoot && std::fabs(dphi) > 1e-9) {
+      cap = 0.5 * std::fabs(dphi);
+      continue;
+    }
+    total.increments += 1;
+    total.dissipated += s.dissipated;
+    if (cur.pressure > 0.0) {
+      phi_a = phi;
+      p_a = cur.pressure;
+    }
+    work = std::move(trial);
+    cur = s.report;
+    cap = std::min(max_step, 2.0 * cap);
+    if (reporter) {
+      Progress pr;
+      pr.stage = "frictional";
+      pr.line = s.BriefReport();
+      if (!reporter->OnProgress(pr)) {
+        total.termination = Termination::kUserStopped;
+        total.message = "stopped by the caller";
+        break;
+      }
+    }
+  }
+  total.report = cur;
+  state = std::move(work);
+  total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return total;
+}
+
+}  // namespace jampack
