@@ -177,15 +177,13 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
   }
   j["has_forces"] = soft;
   const std::vector<int> degree = ContactCoordination(n, contacts);
-  const std::vector<char> rattler = ContactRattlers(n, contacts);
-  Mat3 sigma = Mat3::Zero();
+  // Frictional states (stored tangential forces): stress with the tangential forces, torque
+  // balance, and the frictional rattler rule (fewer than 2 contacts).
+  const bool frictional = HasTangentialForces(state);
+  const std::vector<char> rattler = ContactRattlers(n, contacts, RattlerMinContacts(frictional));
+  const Mat3 sigma = ContactStress(p, contacts);
   std::vector<double> fn;
-  for (const PairContact& c : contacts) {
-    const Vec3 f = c.normal_force * c.branch / c.branch.norm();
-    sigma += f * c.branch.transpose();
-    fn.push_back(c.normal_force);
-  }
-  sigma /= p.box.Volume();
+  for (const PairContact& c : contacts) fn.push_back(c.normal_force);
   std::size_t n_rattlers = 0;
   for (char r : rattler) n_rattlers += r;
   j["n"] = n;
@@ -198,6 +196,10 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
   j["sigma_pa"] = {{sigma(0, 0), sigma(0, 1), sigma(0, 2)}, {sigma(1, 0), sigma(1, 1), sigma(1, 2)},
                    {sigma(2, 0), sigma(2, 1), sigma(2, 2)}};
   j["residual_force"] = soft ? nlohmann::json(ResidualForce(contacts, n)) : nlohmann::json();
+  j["frictional"] = frictional;
+  j["rattler_rule"] = frictional ? "fewer than 2 contacts, recursively (frictional)"
+                                 : "fewer than 4 contacts, recursively (frictionless)";
+  j["residual_torque"] = soft && frictional ? nlohmann::json(ResidualTorque(p, contacts)) : nlohmann::json();
 
   if (args.forces) {
     nlohmann::json fj;

@@ -1,14 +1,20 @@
 // jampack compress: quasi-static compression of an existing state (frictionless soft spheres):
 // isotropic to a target packing fraction or pressure, or uniaxial (z only) to a target sigma_zz,
-// or a simple shear of the cell at fixed volume (--shear PLANE:GAMMA).
+// or a simple shear of the cell at fixed volume (--shear PLANE:GAMMA). With --friction MU > 0
+// the frictional stage (soft/frictional.h: Mindlin springs with history, rotations, Coulomb
+// sliding) takes the --phi, --pressure and --sigma-zz targets.
 #include "commands.h"
 #include "common.h"
 #include "jampack/core/error.h"
+#include "jampack/stiffness/jamming_verdict.h"
 #include "jampack/io/formats.h"
+#include "jampack/soft/frictional.h"
 #include "jampack/soft/jamming_point.h"
 #include "soft_options.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 
@@ -29,7 +35,117 @@ struct CompressArgs {
   bool json = false;
   std::string checkpoint;  // directory of finished minimisations
   bool resume = false;
+  double friction = 0.0;      // Coulomb mu (0: the frictionless stage)
+  bool force_tol_given = false;
 };
+
+nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
+  nlohmann::json sig = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) sig.push_back({r.stress(i, 0), r.stress(i, 1), r.stress(i, 2)});
+  return {{"phi", r.phi},
+          {"pressure_pa", r.pressure},
+          {"stress_pa", sig},
+          {"contacts", r.contacts},
+          {"sliding", r.sliding},
+          {"rattlers", r.rattlers},
+          {"rattler_rule", "fewer than 2 contacts, recursively"},
+          {"z", r.z},
+          {"z_nonrattler", r.z_nonrattler},
+          {"mean_normal_force_n", r.mean_normal_force},
+          {"residual_force", r.residual_force},
+          {"residual_torque", r.residual_torque},
+          {"max_mobilisation", r.max_mobilisation},
+          {"mobilisation_histogram", r.mobilisation_histogram},
+          {"elastic_normal_j", r.elastic_normal},
+          {"elastic_tangential_j", r.elastic_tangential}};
+}
+
+// --friction MU > 0: the frictional quasi-static stage to --phi, --pressure or --sigma-zz.
+void RunFrictional(const CompressArgs& a) {
+  if (a.locate || !a.shear.empty())
+    throw Error("--friction: the frictional stage takes --phi, --pressure or --sigma-zz (--phi-c and --shear are "
+                "frictionless only)");
+  if (a.soft.law != "hertz")
+    throw Error("--friction needs --law hertz (the harmonic law has no tangential stiffness)");
+  if (a.soft.relax_cell != "none") throw Error("--friction: --relax-cell is frictionless only");
+  if (!a.checkpoint.empty() || a.resume) throw Error("--friction: --checkpoint and --resume are frictionless only");
+  FrictionalOptions fo;
+  fo.material = a.soft.Law().material;
+  fo.material.friction = a.friction;
+  if (a.force_tol_given) fo.force_tolerance = a.soft.force_tolerance;
+  std::string why;
+  if (!fo.IsValid(&why)) throw Error("--friction: " + why);
+  if (!(a.soft.max_step > 0.0 && a.soft.max_step <= 0.1)) throw Error("--max-step must be in (0, 0.1]");
+  if (!(a.soft.pressure_tolerance > 0.0 && a.soft.pressure_tolerance < 1.0))
+    throw Error("--pressure-tol must be in (0, 1)");
+  if (!a.output.empty()) CheckOutputFile("-o", a.output);
+  State state = ReadAnyState(a.input);
+  // A history of normal forces only (a frictionless or hard-sphere state) carries no spring:
+  // the springs start from zero at first touch either way, so it is dropped; a tangential
+  // history (DEM, an earlier frictional run) is kept and must name touching pairs.
+  const bool history = std::any_of(state.contacts.begin(), state.contacts.end(),
+                                   [](const Contact& c) { return c.tangential != Vec3::Zero(); });
+  if (!history) state.contacts.clear();
+  Log(history ? "continuing the tangential history of " + std::to_string(state.contacts.size()) + " contacts"
+              : "no tangential history in the input: springs start from zero");
+  nlohmann::json opts = a.soft.ToJson();
+  opts["input"] = a.input;
+  opts["friction"] = a.friction;
+  opts["friction_force_tolerance"] = fo.force_tolerance;
+  LogReporter reporter(2.0);
+  FrictionalSummary s;
+  if (a.pressure > 0.0) {
+    opts["target_pressure_pa"] = a.pressure;
+    s = FrictionalCompressToPressure(fo, a.pressure, a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
+  } else if (a.sigma_zz > 0.0) {
+    opts["target_sigma_zz_pa"] = a.sigma_zz;
+    s = FrictionalCompressToSigmaZz(fo, a.sigma_zz, a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
+  } else {
+    opts["target_phi"] = a.phi;
+    s = FrictionalCompressToPhi(fo, a.phi, a.soft.max_step, state, &reporter);
+  }
+  Log(s.BriefReport());
+  nlohmann::json js = {{"termination", TerminationName(s.termination)},
+                       {"message", s.message},
+                       {"friction", a.friction},
+                       {"increments", s.increments},
+                       {"fire_steps", s.iterations},
+                       {"dissipated_j", s.dissipated},
+                       {"seconds", s.seconds},
+                       {"phi", s.report.phi},
+                       {"pressure", s.report.pressure},
+                       {"sigma_zz", s.report.stress(2, 2)},
+                       {"n", state.packing.size()},
+                       {"equilibrium", FrictionalReportJson(s.report)}};
+  const JammingVerdict verdict = AssessFrictionalState(state, a.soft.Law(), a.friction);
+  AddVerdict(js, verdict);
+  nlohmann::json prev = state.meta;
+  state.meta = nlohmann::json::object();
+  state.meta["provenance"] = Provenance();
+  if (prev.contains("seed")) state.meta["seed"] = prev["seed"];
+  state.meta["options"] = opts;
+  state.meta["input_meta"] = prev;
+  state.meta["compress"] = WithoutTimings(js);
+  const bool failed = s.termination != Termination::kConverged;
+  js["failed"] = failed;
+  if (failed) {
+    const std::string where = WriteFailedState(state, a.output);
+    if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
+    if (a.json) std::cout << js.dump(2) << std::endl;
+    throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message + where);
+  }
+  Log(verdict.line);
+  char line[160];
+  std::snprintf(line, sizeof line, "%zu of %zu contacts sliding, max |F_t|/(mu F_n) %.6f", s.report.sliding,
+                s.report.contacts, s.report.max_mobilisation);
+  Log(line);
+  if (!a.output.empty()) {
+    WriteState(state, a.output, FormatFromPath(a.output));
+    Log("wrote " + a.output + " (with the contacts' tangential history and the grains' rotations)");
+    js["output"] = a.output;
+  }
+  if (a.json) std::cout << js.dump(2) << std::endl;
+}
 
 void RunCompress(const CompressArgs& a) {
   if (a.pressure < 0.0 || !std::isfinite(a.pressure)) throw Error("--pressure must be a finite pressure > 0 [Pa]");
@@ -37,6 +153,9 @@ void RunCompress(const CompressArgs& a) {
   if (a.sigma_zz < 0.0 || !std::isfinite(a.sigma_zz)) throw Error("--sigma-zz must be a finite stress > 0 [Pa]");
   if ((a.phi > 0.0) + (a.pressure > 0.0) + (a.sigma_zz > 0.0) + a.locate + !a.shear.empty() != 1)
     throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
+  if (!(a.friction >= 0.0) || !std::isfinite(a.friction))
+    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(a.friction) + ")");
+  if (a.friction > 0.0) return RunFrictional(a);
   SimpleShearOptions so;
   if (!a.shear.empty()) {
     const std::size_t colon = a.shear.find(':');
@@ -163,7 +282,13 @@ void AddCompressCommand(CLI::App& app) {
   sh->excludes(szz);
   sh->excludes(pc);
   args->soft.AddTo(c);
-  c->add_option("-o,--output", args->output, "Output state (written atomically); contacts carry normal forces");
+  c->add_option("--friction", args->friction,
+                "Coulomb friction coefficient mu (default 0: frictionless). mu > 0: the frictional stage (Hertz + "
+                "Mindlin springs with history, rotations, Coulomb sliding; FIRE on forces and torques, --force-tol "
+                "default 1e-9) to --phi, --pressure or --sigma-zz; an input's tangential history is continued");
+  c->add_option("-o,--output", args->output,
+                "Output state (written atomically); contacts carry normal forces (and, with --friction, the "
+                "tangential springs)");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");
   c->add_option("--checkpoint", args->checkpoint,
                 "Keep every finished minimisation in this directory (one .jpk each, atomic); removed when the run "
@@ -171,7 +296,8 @@ void AddCompressCommand(CLI::App& app) {
   c->add_flag("--resume", args->resume,
               "Continue an interrupted run (same command line plus --resume): the minimisations in --checkpoint DIR "
               "whose input and options match bit for bit are reused, so the output is the uninterrupted run's");
-  c->callback([args, phi, p, szz] {
+  c->callback([args, phi, p, szz, c] {
+    args->force_tol_given = c->get_option("--force-tol")->count() > 0;
     // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
     RequirePositiveIfGiven(phi, args->phi, "");
     RequirePositiveIfGiven(p, args->pressure, "Pa");

@@ -27,24 +27,16 @@
 namespace jampack::app {
 namespace {
 
-// The one verdict of a DEM state, from the normal (Hertz) contacts of the run's material. With
-// friction the frictionless isostatic count and normal-force balance do not decide jamming
-// (tangential forces carry load, Z' may be anywhere from 4 to 6): the line says so.
-JammingVerdict DemVerdict(const Packing& packing, const Material& mat, double friction) {
+// The one verdict of a DEM state under the run's material (Hertz): frictionless, the isostatic
+// count and normal-force balance; with friction and a tangential history, force and torque
+// balance with the stored tangential forces and the frictional rattler rule
+// (AssessFrictionalState).
+JammingVerdict DemVerdict(const State& state, const Material& mat, double friction) {
   ContactLaw law;
   law.kind = ContactLaw::kHertz;
   law.material = mat;
-  JammingVerdict v = StateVerdict(packing, law);
-  if (friction > 0.0 && v.soft) {
-    char buf[320];
-    std::snprintf(buf, sizeof buf,
-                  "NOT ASSESSED (frictional, mu = %g): Z' = %.4f, rattlers %.2f %%; the frictionless isostatic and "
-                  "normal-force tests do not apply to frictional grains",
-                  friction, v.z_nonrattler, 100.0 * v.rattler_fraction);
-    v.jammed = false;
-    v.line = buf;
-  }
-  return v;
+  if (friction > 0.0 && HasTangentialForces(state)) return AssessFrictionalState(state, law, friction);
+  return StateVerdict(state.packing, law);
 }
 
 struct DemCmdArgs {
@@ -248,7 +240,7 @@ void RunPaperProtocol(const DemCmdArgs& a) {
                        {"rows", rows}, {"options", opts},
                        {"schedule", ScheduleToJson(s.schedule)},  // [steps, rate_x, rate_y, rate_z [1/s]] (convert --replay)
                        {"provenance", Provenance()}};
-  const JammingVerdict verdict = DemVerdict(state.packing, mat, a.dem.friction);
+  const JammingVerdict verdict = DemVerdict(state, mat, a.dem.friction);
   AddVerdict(js, verdict);
   Log("dem: final state: " + verdict.line);
   WriteFileAtomic((dir / "dem.json").string(), [&](std::ostream& os) { os << js.dump(2) << "\n"; });
@@ -428,7 +420,7 @@ void RunDemCommand(const DemCmdArgs& a) {
   // A failed run never replaces the requested outputs: they go to OUT.failed.EXT.
   const bool failed = s.termination == Termination::kFailure;
   js["failed"] = failed;
-  const JammingVerdict verdict = DemVerdict(state.packing, mat, a.dem.friction);
+  const JammingVerdict verdict = DemVerdict(state, mat, a.dem.friction);
   AddVerdict(js, verdict);
   if (!failed) Log(verdict.line);
   if (!a.dump.empty()) {

@@ -1,7 +1,9 @@
 // jampack info: summary of a packing file (size, box, packing fraction, radii, gaps, contacts).
 #include "commands.h"
 #include "common.h"
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/analysis/contacts.h"
+#include "jampack/stiffness/jamming_verdict.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
 #include "soft_options.h"
@@ -104,8 +106,28 @@ void RunInfo(const InfoOptions& o) {
   if (state.meta.contains("hard_sphere") && state.meta["hard_sphere"].is_object() &&
       state.meta["hard_sphere"].contains("reduced_pressure") && state.meta["hard_sphere"]["reduced_pressure"].is_number())
     reduced_pressure = state.meta["hard_sphere"]["reduced_pressure"].get<double>();
-  const JammingVerdict verdict = StateVerdict(p, law, reduced_pressure, CellStrainsOf(state.meta));
+  // A frictional state (stored tangential forces): force and torque balance with them, the
+  // frictional rattler rule (fewer than 2 contacts) and its Z' (AssessFrictionalState).
+  const bool frictional = HasTangentialForces(state);
+  double mu = std::nan("");
+  if (state.meta.contains("options") && state.meta["options"].is_object() &&
+      state.meta["options"].contains("friction") && state.meta["options"]["friction"].is_number())
+    mu = state.meta["options"]["friction"].get<double>();
+  const JammingVerdict verdict = frictional ? AssessFrictionalState(state, law, mu)
+                                            : StateVerdict(p, law, reduced_pressure, CellStrainsOf(state.meta));
   AddVerdict(j, verdict);
+  j["frictional"] = frictional;
+  if (frictional) {
+    const std::vector<PairContact> fc = StateContactForces(state, law);
+    const Mat3 sigma = ContactStress(p, fc);
+    j["friction"] = std::isfinite(mu) ? nlohmann::json(mu) : nlohmann::json();
+    j["pressure_pa"] = sigma.trace() / 3.0;
+    j["sigma_zz_pa"] = sigma(2, 2);
+    j["contacts"]["n_rattlers"] = verdict.n_rattlers;
+    j["contacts"]["z_nonrattler"] = verdict.z_nonrattler;
+    j["contacts"]["isostatic_excess"] = verdict.isostatic_excess;
+    j["contacts"]["rattler_rule"] = "fewer than 2 contacts, recursively (frictional)";
+  }
   j["verdict_law"] = law_text;
   j["meta"] = state.meta;
 
@@ -139,9 +161,17 @@ void RunInfo(const InfoOptions& o) {
     std::cout << Fmt("%.6e", gap.min_relative_gap) << " of R_i+R_j (pair " << gap.i << ", " << gap.j << ")\n";
   else
     std::cout << "no pair within reach\n";
-  std::cout << "contacts        " << net.pairs.size() << " (z = " << Fmt("%.4f", net.z_mean) << ", "
+  if (frictional)
+    std::cout << "contacts        " << net.pairs.size() << " (z = " << Fmt("%.4f", net.z_mean) << ", "
+              << verdict.n_rattlers << " rattlers with fewer than 2 contacts, z' = " << Fmt("%.4f", verdict.z_nonrattler)
+              << ", frictional isostatic excess " << verdict.isostatic_excess << ")\n"
+              << "stress          p = " << Fmt("%.6g", j["pressure_pa"].get<double>()) << " Pa, sigma_zz = "
+              << Fmt("%.6g", j["sigma_zz_pa"].get<double>()) << " Pa (normal + tangential forces)\n";
+  else
+    std::cout << "contacts        " << net.pairs.size() << " (z = " << Fmt("%.4f", net.z_mean) << ", "
             << net.n_rattlers << " rattlers, z' = " << Fmt("%.4f", net.z_nonrattler)
-            << ", isostatic excess " << net.isostatic_excess << (CellStrainsOf(state.meta) ? " at fixed cell" : "") << ")\n"
+            << ", isostatic excess " << net.isostatic_excess << (CellStrainsOf(state.meta) ? " at fixed cell" : "") << ")\n";
+  std::cout
             << "verdict         " << verdict.line << '\n'
             << "                (" << (verdict.soft ? "soft contacts, forces under " + law_text : "no overlaps: hard-sphere contacts within 1e-9 of R_i+R_j") << ")\n";
 }

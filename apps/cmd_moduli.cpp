@@ -4,6 +4,7 @@
 #include "commands.h"
 #include "soft_options.h"
 #include "common.h"
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
 #include "jampack/io/formats.h"
 #include "jampack/io/atomic_file.h"
@@ -230,6 +231,10 @@ void RunModuli(const ModuliArgs& a) {
     CheckOutputFile("--dos", a.dos, false);
   }
   const State state = ReadAnyState(a.input);
+  if (HasTangentialForces(state))
+    throw Error(a.input + ": a frictional state (its contacts carry tangential forces): the frictional stiffness "
+                "matrix (tangential springs, rotations, sliding contacts) is not built yet; moduli takes frictionless "
+                "packings");
   std::string law_text;
   o.law = a.law.ForState(state.meta, &law_text);
   Log("moduli: " + a.input + ", law " + law_text);

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <tuple>
 #include <string>
 #include <utility>
 
@@ -61,16 +63,72 @@ std::vector<PairContact> GeometricContacts(const Packing& packing) {
   return out;
 }
 
+namespace {
+
+// The stored tangential forces of a frictional state onto the list (pair and image must match).
+std::vector<PairContact> WithTangential(const State& state, std::vector<PairContact> list) {
+  if (!HasTangentialForces(state)) return list;
+  std::map<std::tuple<std::size_t, std::size_t, long, long, long>, Vec3> stored;
+  for (const Contact& s : state.contacts) {
+    const bool flip = s.i > s.j;
+    const Vec3 shift = flip ? Vec3(-s.shift) : s.shift;
+    stored[{std::size_t(std::min(s.i, s.j)), std::size_t(std::max(s.i, s.j)), std::lround(shift[0]),
+            std::lround(shift[1]), std::lround(shift[2])}] = flip ? Vec3(-s.tangential) : s.tangential;
+  }
+  for (PairContact& c : list) {
+    auto it = stored.find({c.i, c.j, std::lround(c.shift[0]), std::lround(c.shift[1]), std::lround(c.shift[2])});
+    if (it != stored.end()) c.tangential = it->second;
+  }
+  return list;
+}
+
+}  // namespace
+
+bool HasTangentialForces(const State& state) {
+  return std::any_of(state.contacts.begin(), state.contacts.end(),
+                     [](const Contact& c) { return c.tangential != Vec3::Zero(); });
+}
+
 std::vector<PairContact> StateContactForces(const State& state, const ContactLaw& law) {
   std::string why;
   if (!state.packing.IsValid(&why)) throw Error("contact forces: " + why);
   if (!law.IsValid(&why)) throw Error("contact forces: " + why);
   std::vector<PairContact> forces = ForceContacts(state.packing, law);  // case 1
   for (const PairContact& c : forces)
-    if (c.overlap > kRoundOffOverlap * (state.packing.radius[c.i] + state.packing.radius[c.j])) return forces;
+    if (c.overlap > kRoundOffOverlap * (state.packing.radius[c.i] + state.packing.radius[c.j]))
+      return WithTangential(state, std::move(forces));
   forces = StoredForceContacts(state);  // case 2
-  if (!forces.empty()) return forces;
-  return GeometricContacts(state.packing);  // case 3
+  if (!forces.empty()) return WithTangential(state, std::move(forces));
+  return WithTangential(state, GeometricContacts(state.packing));  // case 3
+}
+
+Mat3 ContactStress(const Packing& packing, const std::vector<PairContact>& contacts) {
+  Mat3 sigma = Mat3::Zero();
+  for (const PairContact& c : contacts) {
+    const Vec3 fj = c.normal_force * c.branch / c.branch.norm() - c.tangential;  // on j
+    sigma += fj * c.branch.transpose();
+  }
+  return sigma / packing.box.Volume();
+}
+
+double ResidualTorque(const Packing& packing, const std::vector<PairContact>& contacts) {
+  const std::size_t n = packing.size();
+  std::vector<Vec3> t(n, Vec3::Zero());
+  double sum = 0.0;
+  bool any = false;
+  for (const PairContact& c : contacts) {
+    if (c.i >= n || c.j >= n) throw Error("residual torque: a contact names a particle beyond n");
+    const Vec3 b = c.branch / c.branch.norm();
+    t[c.i] += packing.radius[c.i] * b.cross(c.tangential);
+    t[c.j] += packing.radius[c.j] * b.cross(c.tangential);
+    sum += c.normal_force;
+    any = any || c.tangential != Vec3::Zero();
+  }
+  if (!any || !(sum > 0.0)) return 0.0;
+  const double mean = sum / double(contacts.size());
+  double mx = 0.0;
+  for (std::size_t i = 0; i < n; ++i) mx = std::max(mx, t[i].norm() / (packing.radius[i] * mean));
+  return mx;
 }
 
 std::vector<int> ContactCoordination(std::size_t n, const std::vector<PairContact>& contacts) {

@@ -514,7 +514,7 @@ PairLocalSummary ReadLammpsPairLocal(const std::string& path, LammpsFrame& frame
     const Vec3 n = branch / r_ij;
     const Vec3 fj = std::size_t(c.i) == a[0] ? Vec3(-f1) : f1;  // the force on j
     c.normal_force = fj.dot(n);
-    c.tangential = fj - c.normal_force * n;
+    c.tangential = c.normal_force * n - fj;  // the tangential force on i (State's convention)
     // A purely normal pair force (frictionless LAMMPS run) leaves a remainder of round-off, from
     // the branch vector recomputed here: it is no tangential force.
     if (c.tangential.norm() <= kRoundOffTangential * fj.norm()) c.tangential = Vec3::Zero();
@@ -529,7 +529,7 @@ PairLocalSummary ReadLammpsPairLocal(const std::string& path, LammpsFrame& frame
     std::vector<Vec3> total(p.size(), Vec3::Zero());
     for (const Contact& c : contacts) {
       const Vec3 n = p.box.MinimumImage(p.position[c.j] - p.position[c.i]).normalized();
-      const Vec3 fj = c.normal_force * n + c.tangential;
+      const Vec3 fj = c.normal_force * n - c.tangential;
       total[c.j] += fj;
       total[c.i] -= fj;
     }

@@ -605,13 +605,17 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
   return total;
 }
 
-FrictionalSummary FrictionalCompressToPressure(const FrictionalOptions& options, double target_pressure,
-                                               double pressure_tolerance, double max_step, State& state,
-                                               Reporter* reporter) {
+namespace {
+
+// The stress-target protocols: isotropic (pressure) or uniaxial (sigma_zz, only Lz and z strained).
+FrictionalSummary CompressToStress(const FrictionalOptions& options, double target_pressure,
+                                   double pressure_tolerance, double max_step, State& state, Reporter* reporter,
+                                   bool uniaxial) {
   const auto t0 = std::chrono::steady_clock::now();
   CheckState(options, state);
+  const char* what = uniaxial ? "sigma_zz" : "pressure";
   if (!std::isfinite(target_pressure) || !(target_pressure > 0.0))
-    throw Error("frictional compression: target pressure must be finite and > 0 Pa");
+    throw Error(std::string("frictional compression: target ") + what + " must be finite and > 0 Pa");
   if (!std::isfinite(pressure_tolerance) || !(pressure_tolerance > 0.0) || !(pressure_tolerance < 1.0))
     throw Error("frictional compression: pressure tolerance must be in (0, 1)");
   if (!std::isfinite(max_step) || !(max_step > 0.0))
@@ -638,26 +642,28 @@ FrictionalSummary FrictionalCompressToPressure(const FrictionalOptions& options,
     }
     cur = s.report;
   }
+  const auto measure = [uniaxial](const FrictionalReport& r) { return uniaxial ? r.stress(2, 2) : r.pressure; };
   double phi_a = -1.0, p_a = 0.0;  // the previous committed point with p > 0 (for the secant)
   double cap = max_step;           // largest step still allowed (shrinks on overshoot)
-  while (std::fabs(cur.pressure / target_pressure - 1.0) > pressure_tolerance) {
+  while (std::fabs(measure(cur) / target_pressure - 1.0) > pressure_tolerance) {
     const double phi = cur.phi;
     double dphi = cap;
-    const bool above = cur.pressure > target_pressure;
-    if (cur.pressure > 0.0 && phi_a > 0.0 && p_a > 0.0 && p_a != cur.pressure) {
-      const double slope = (std::log(cur.pressure) - std::log(p_a)) / (phi - phi_a);
-      if (slope > 0.0) dphi = (std::log(target_pressure) - std::log(cur.pressure)) / slope;
+    const bool above = measure(cur) > target_pressure;
+    if (measure(cur) > 0.0 && phi_a > 0.0 && p_a > 0.0 && p_a != measure(cur)) {
+      const double slope = (std::log(measure(cur)) - std::log(p_a)) / (phi - phi_a);
+      if (slope > 0.0) dphi = (std::log(target_pressure) - std::log(measure(cur))) / slope;
     }
     if (above && !(dphi < 0.0)) dphi = -0.5 * cap;
     if (!above && !(dphi > 0.0)) dphi = cap;
     dphi = std::clamp(dphi, -cap, cap);
     if (std::fabs(dphi) < 1e-12) {
       total.termination = Termination::kFailure;
-      total.message = "increments fell below 1e-12 in phi at p = " + std::to_string(cur.pressure) + " Pa";
+      total.message = std::string("increments fell below 1e-12 in phi at ") + what + " = " + std::to_string(measure(cur)) + " Pa";
       break;
     }
     State trial = work;
-    const Mat3 F = Mat3::Identity() * std::cbrt(phi / (phi + dphi));
+    Mat3 F = Mat3::Identity() * std::cbrt(phi / (phi + dphi));
+    if (uniaxial) F = Vec3(1.0, 1.0, phi / (phi + dphi)).asDiagonal();
     FrictionalSummary s = FrictionalIncrement(o, F, trial, reporter);
     total.iterations += s.iterations;
     if (s.termination != Termination::kConverged) {
@@ -667,17 +673,17 @@ FrictionalSummary FrictionalCompressToPressure(const FrictionalOptions& options,
       break;
     }
     // Overshoot beyond the band on the far side: undo and retake it smaller.
-    const bool overshoot = above ? s.report.pressure < target_pressure * (1.0 - pressure_tolerance)
-                                 : s.report.pressure > target_pressure * (1.0 + pressure_tolerance);
+    const bool overshoot = above ? measure(s.report) < target_pressure * (1.0 - pressure_tolerance)
+                                 : measure(s.report) > target_pressure * (1.0 + pressure_tolerance);
     if (overshoot && std::fabs(dphi) > 1e-9) {
       cap = 0.5 * std::fabs(dphi);
       continue;
     }
     total.increments += 1;
     total.dissipated += s.dissipated;
-    if (cur.pressure > 0.0) {
+    if (measure(cur) > 0.0) {
       phi_a = phi;
-      p_a = cur.pressure;
+      p_a = measure(cur);
     }
     work = std::move(trial);
     cur = s.report;
@@ -697,6 +703,20 @@ FrictionalSummary FrictionalCompressToPressure(const FrictionalOptions& options,
   state = std::move(work);
   total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return total;
+}
+
+}  // namespace
+
+FrictionalSummary FrictionalCompressToPressure(const FrictionalOptions& options, double target_pressure,
+                                               double pressure_tolerance, double max_step, State& state,
+                                               Reporter* reporter) {
+  return CompressToStress(options, target_pressure, pressure_tolerance, max_step, state, reporter, false);
+}
+
+FrictionalSummary FrictionalCompressToSigmaZz(const FrictionalOptions& options, double target_sigma_zz,
+                                              double pressure_tolerance, double max_step, State& state,
+                                              Reporter* reporter) {
+  return CompressToStress(options, target_sigma_zz, pressure_tolerance, max_step, state, reporter, true);
 }
 
 }  // namespace jampack

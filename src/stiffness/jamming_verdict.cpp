@@ -1,6 +1,7 @@
 // One jamming verdict for a state (see jamming_verdict.h).
 #include "jampack/stiffness/jamming_verdict.h"
 
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/error.h"
 #include "jampack/stiffness/modes.h"
@@ -190,6 +191,48 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
       std::snprintf(buf, sizeof buf, "JAMMED (%s): %s contact network (excess %ld), %s; shear stability not tested",
                     hard.c_str(), kind, v.isostatic_excess, figures);
   }
+  v.line = buf;
+  return v;
+}
+
+JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, double mu,
+                                     const JammingVerdictOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error("frictional verdict: " + why);
+  const Packing& p = state.packing;
+  const std::size_t n = p.size();
+  const std::vector<PairContact> contacts = StateContactForces(state, law);
+  JammingVerdict v;
+  v.soft = std::any_of(contacts.begin(), contacts.end(), [](const PairContact& c) { return c.normal_force > 0.0; });
+  v.contacts = contacts.size();
+  const std::vector<char> rattler = ContactRattlers(n, contacts, RattlerMinContacts(true));
+  for (char r : rattler) v.n_rattlers += r;
+  v.n_nonrattlers = n - v.n_rattlers;
+  for (const PairContact& c : contacts) v.contacts_nonrattler += !rattler[c.i] && !rattler[c.j];
+  v.rattler_fraction = n ? double(v.n_rattlers) / double(n) : 0.0;
+  v.z_nonrattler = v.n_nonrattlers ? 2.0 * double(v.contacts_nonrattler) / double(v.n_nonrattlers) : 0.0;
+  v.isostatic_excess = v.n_nonrattlers ? long(v.contacts_nonrattler) - (2L * long(v.n_nonrattlers) - 1L) : 0;
+  const double force = ResidualForce(contacts, n), torque = ResidualTorque(p, contacts);
+  v.residual = std::max(force, torque);
+  const double pressure = ContactStress(p, contacts).trace() / 3.0;
+  const bool balanced = v.soft && v.residual <= options.force_balance_tolerance;
+  v.jammed = balanced && pressure > 0.0 && v.n_nonrattlers > 0;
+  char mu_text[48] = "";
+  if (std::isfinite(mu)) std::snprintf(mu_text, sizeof mu_text, ", mu = %g", mu);
+  char buf[512];
+  if (!v.soft)
+    std::snprintf(buf, sizeof buf, "NOT JAMMED (frictional%s): no overlapping contacts", mu_text);
+  else if (!v.jammed)
+    std::snprintf(buf, sizeof buf,
+                  "NOT JAMMED (frictional%s): not in force and torque balance (residual force %.2e, torque %.2e of "
+                  "<F_n>; tolerance %.0e), Z' = %.4f, rattlers (fewer than 2 contacts) %.2f %%",
+                  mu_text, force, torque, options.force_balance_tolerance, v.z_nonrattler, 100.0 * v.rattler_fraction);
+  else
+    std::snprintf(buf, sizeof buf,
+                  "JAMMED (frictional equilibrium%s): force and torque balance (residual %.2e, torque %.2e of <F_n>), "
+                  "p = %.6g Pa with the tangential forces, Z' = %.4f (Z_iso = 4: excess %ld), rattlers (fewer than 2 "
+                  "contacts) %.2f %%; stability under further load not tested (no frictional stiffness matrix yet)",
+                  mu_text, force, torque, pressure, v.z_nonrattler, v.isostatic_excess, 100.0 * v.rattler_fraction);
   v.line = buf;
   return v;
 }

@@ -180,7 +180,7 @@ double ResidualForce(const std::vector<PairContact>& contacts, std::size_t n) {
   double sum = 0.0;
   for (const PairContact& c : contacts) {
     if (c.i >= n || c.j >= n) throw Error("moduli: a contact names a particle beyond n");
-    const Vec3 fj = (c.normal_force / c.branch.norm()) * c.branch;  // on j from i
+    const Vec3 fj = (c.normal_force / c.branch.norm()) * c.branch - c.tangential;  // on j from i
     f[c.j] += fj;
     f[c.i] -= fj;
     sum += c.normal_force;

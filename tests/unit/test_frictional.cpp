@@ -5,8 +5,8 @@
 //    recurrence to 1e-10 (and F_n, k_t the physics.md oracles);
 //  - frictional compression of a random gas to 1e5 Pa: the target to 1e-6, force and torque
 //    balance of every grain recomputed from State::contacts, |F_t| <= mu F_n (1 + 1e-12), the
-//    virial pressure from the contacts (tangential included), dissipated work >= 0, and a
-//    contact network below the frictionless isostatic Z = 6;
+//    virial pressure from the contacts (tangential included), dissipated work > 0;
+//  - the uniaxial protocol: sigma_zz to 1e-6 with Lx, Ly bit for bit, balance and the cap;
 //  - objectivity: a translation or a 90-degree rotation of the whole state (positions, history,
 //    cell images) leaves the forces unchanged / rotated to 1e-12, and a further increment too;
 //  - mu = 0: the same compression step as the frictionless protocol gives its pressure to 1e-10;
@@ -188,9 +188,35 @@ TEST(Frictional, CompressionToPressureIsInEquilibriumWithinTheCap) {
   EXPECT_LT(rep.sliding, rep.contacts);
   EXPECT_GT(rep.elastic_tangential, 0.0);
   EXPECT_NEAR(b.max_ratio, 1.0, 1e-9);
-  // Torque balance with lever arms R_i (the DEM's and LAMMPS's default) leaves an antisymmetric
+  // Torque balance with lever arms R_i (the DEM's --lever radius; its default is LAMMPS's R - delta/2) leaves an antisymmetric
   // stress of order (delta / R) (F_t / F_n) p: here ~2e-6 p.
   EXPECT_LT((rep.stress - rep.stress.transpose()).norm(), 1e-4 * rep.pressure);
+}
+
+// The paper's protocol quasi-statically: sigma_zz raised from the compressed state by straining
+// Lz only. Lx, Ly and the tilts keep their bits; sigma_zz reaches the target; every grain is in
+// force and torque balance; the Coulomb bound holds; the lateral stress stays below sigma_zz.
+TEST(Frictional, UniaxialCompressionToSigmaZz) {
+  State st = CompressedFrictional();
+  const Mat3 h0 = st.packing.box.h();
+  const double target = 1.5 * FrictionalForces(Options(0.3), st).stress(2, 2);
+  const FrictionalSummary r = FrictionalCompressToSigmaZz(Options(0.3), target, 1e-6, 0.005, st);
+  std::printf("  %s\n", r.BriefReport().c_str());
+  ASSERT_EQ(r.termination, Termination::kConverged) << r.message;
+  const Mat3 h = st.packing.box.h();
+  EXPECT_EQ(h(0, 0), h0(0, 0));
+  EXPECT_EQ(h(1, 1), h0(1, 1));
+  EXPECT_EQ(h(0, 1), h0(0, 1));
+  EXPECT_LT(h(2, 2), h0(2, 2));
+  const FrictionalReport rep = FrictionalForces(Options(0.3), st);
+  EXPECT_NEAR(rep.stress(2, 2) / target, 1.0, 1e-6);
+  EXPECT_LT(rep.stress(0, 0), rep.stress(2, 2));
+  EXPECT_LT(rep.stress(1, 1), rep.stress(2, 2));
+  const Balance b = FromContacts(st, 0.3);
+  EXPECT_LT(b.force, 1e-9);
+  EXPECT_LT(b.torque, 1e-9);
+  EXPECT_LE(b.max_ratio, 1.0 + 1e-12);
+  EXPECT_GT(r.dissipated, 0.0);
 }
 
 TEST(Frictional, TranslationAndRotationAreObjective) {

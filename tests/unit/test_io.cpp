@@ -1016,7 +1016,7 @@ TEST_F(io, LammpsImportPairLocalDecomposition) {
     EXPECT_EQ(c[k].j, k + 1);
     const double scale = std::hypot(an[k], tn[k].norm());
     EXPECT_LE(std::fabs(c[k].normal_force - an[k]), 1e-15 * scale) << k << ": " << c[k].normal_force;
-    EXPECT_LE((c[k].tangential - tn[k]).norm(), 1e-15 * scale) << k << ": " << c[k].tangential.transpose();
+    EXPECT_LE((c[k].tangential + tn[k]).norm(), 1e-15 * scale) << k << ": " << c[k].tangential.transpose();  // on i
     EXPECT_EQ(c[k].shift, shift[k]);
   }
   EXPECT_EQ(frame.state.meta["lammps"]["pair_local"]["contacts"], 3);
@@ -1029,7 +1029,7 @@ TEST_F(io, LammpsImportPairLocalDecomposition) {
   EXPECT_FALSE(s1.tangential);
   ASSERT_EQ(frame.state.contacts.size(), 1u);
   EXPECT_LE(std::fabs(frame.state.contacts[0].normal_force - a01), 1e-15 * fj01.norm());
-  EXPECT_LE((frame.state.contacts[0].tangential - t01).norm(), 1e-15 * fj01.norm());
+  EXPECT_LE((frame.state.contacts[0].tangential + t01).norm(), 1e-15 * fj01.norm());
 
   // A purely normal force (frictionless LAMMPS) leaves no tangential round-off behind.
   const Vec3 pure = -a01 * Vec3(3.0 / 5.0, 4.0 / 5.0, 0);  // on patom1 = id 10 = i

@@ -32,7 +32,9 @@ struct Contact {
   Index i = 0, j = 0;          // particle indices, i < j
   Vec3 shift = Vec3::Zero();   // periodic image: r_j_image = r_j + h*shift (integers stored as doubles)
   double normal_force = 0.0;   // [N] (0 for hard-sphere contacts)
-  Vec3 tangential = Vec3::Zero();  // tangential spring / force history [N] (frictional stages)
+  // Tangential force on i [N] (on j the opposite): the Mindlin spring history of the frictional
+  // stages (DEM, soft/frictional.h) and of imported LAMMPS pair forces; zero when frictionless.
+  Vec3 tangential = Vec3::Zero();
 };
 
 // Everything a stage reads or writes: the packing plus optional dynamic state and contacts.

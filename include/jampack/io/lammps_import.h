@@ -38,7 +38,7 @@
 // Each row becomes a Contact with i < j (ranks of the two ids), shift = the periodic image of j
 // nearest to i, n = branch / |branch| with branch = x_j + h*shift - x_i; F_j = the pair force on
 // j (= -F on patom1 or F, as the order requires); normal_force = F_j . n (> 0 repulsive),
-// tangential = F_j - (F_j . n) n, set to 0 when below 1e-12 |F_j| (the round-off left by a
+// tangential = -(F_j - (F_j . n) n) (the tangential force on i, State::contacts' convention), set to 0 when below 1e-12 |F_j| (the round-off left by a
 // normal force along LAMMPS's own branch vector, e.g. in a frictionless run). Rows with zero force (pairs inside the cutoff, not touching)
 // are skipped; a dist column that disagrees with the positions, unknown ids, a pair given twice
 // or a missing timestep are Errors with the line.

@@ -48,6 +48,9 @@ struct PairContact {
   double stiffness = 0.0;        // k_n = dF_n/d(delta) [N/m]
   Vec3 branch = Vec3::Zero();    // d = x_j + h*shift - x_i [m]
   Vec3 shift = Vec3::Zero();     // periodic image of j (integers stored as doubles)
+  // Tangential force on i [N] (on j the opposite): zero from the frictionless laws; a frictional
+  // state's stored history, attached by StateContactForces (analysis/contact_forces.h).
+  Vec3 tangential = Vec3::Zero();
 };
 
 struct EnergyResult {

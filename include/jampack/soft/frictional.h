@@ -126,10 +126,18 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
 // Quasi-static isotropic compression to the pressure `target_pressure` [Pa] (stress with the
 // tangential forces): increments of at most max_step in phi while p is below the target; an
 // increment that passes the target by more than `pressure_tolerance` (relative) is undone and
-// retaken smaller (secant in ln p against ln phi), so the committed path only ever moves towards
+// retaken smaller (secant in ln p against phi), so the committed path only ever moves towards
 // the target. kFailure when the increments fall below 1e-12 in phi.
 FrictionalSummary FrictionalCompressToPressure(const FrictionalOptions& options, double target_pressure,
                                                double pressure_tolerance, double max_step, State& state,
                                                Reporter* reporter = nullptr);
+
+// The paper's uniaxial protocol quasi-statically: only the cell height Lz and the z coordinates
+// are strained (F = diag(1, 1, s)) until sigma_zz (compressive positive, with the tangential
+// forces) is `target_sigma_zz` [Pa] within `pressure_tolerance`; steps, overshoot and failure as
+// FrictionalCompressToPressure, max_step in phi.
+FrictionalSummary FrictionalCompressToSigmaZz(const FrictionalOptions& options, double target_sigma_zz,
+                                              double pressure_tolerance, double max_step, State& state,
+                                              Reporter* reporter = nullptr);
 
 }  // namespace jampack

@@ -102,4 +102,16 @@ struct JammingVerdict {
 JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law,
                              const JammingVerdictOptions& options = {});
 
+// The verdict of a frictional state (HasTangentialForces, analysis/contact_forces.h): the
+// contacts of StateContactForces with their stored tangential forces; rattlers have fewer than
+// 2 contacts (recursively); residual = the larger of max_i |F_i| / <F_n> and max_i |T_i| /
+// (R_i <F_n>); isostatic_excess = N_c - (2 N' - 1) (3 constraints per contact against the 6 N'
+// - 3 degrees of freedom of the non-rattlers, Z_iso = 4). Jammed = in force and torque balance
+// (residual <= options.force_balance_tolerance) with a positive pressure (normal + tangential)
+// and a non-rattler backbone; stability against further load is not tested (no frictional
+// stiffness matrix yet): stability_tested = false and the line says so. `mu` (the Coulomb
+// coefficient, NaN if unknown) is only quoted. Error as AssessJamming.
+JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, double mu,
+                                     const JammingVerdictOptions& options = {});
+
 }  // namespace jampack
