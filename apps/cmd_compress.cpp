@@ -86,6 +86,11 @@ void RunFrictional(const CompressArgs& a) {
   const bool history = std::any_of(state.contacts.begin(), state.contacts.end(),
                                    [](const Contact& c) { return c.tangential != Vec3::Zero(); });
   if (!history) state.contacts.clear();
+  try {
+    FrictionalForces(fo, state);  // the state and its history checked before anything is said or done
+  } catch (const Error& e) {
+    throw Error(a.input + ": " + e.what());
+  }
   Log(history ? "continuing the tangential history of " + std::to_string(state.contacts.size()) + " contacts"
               : "no tangential history in the input: springs start from zero");
   nlohmann::json opts = a.soft.ToJson();

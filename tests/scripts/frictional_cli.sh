@@ -1,0 +1,171 @@
+#!/usr/bin/env bash
+# The frictional quasi-static stage from the command line (issue 14), on a 300-grain Hertz
+# packing jammed frictionlessly at 1e5 Pa:
+#  - `compress --friction 0.3 --pressure 1e6`: the target to 1e-6; numpy, from the written state
+#    alone (positions, radii, the contacts' normal forces and tangential springs), finds every
+#    grain in force and torque balance (< 1e-9 <F_n>), |F_t| <= mu F_n (1 + 1e-12) and the
+#    virial pressure (normal + tangential) equal to the JSON's to 1e-10; `analyze` and `info`
+#    (StateContactForces with the stored tangential forces) give the same pressure to 1e-10 and
+#    the verdict "JAMMED (frictional equilibrium"; the mobilisation histogram counts every contact;
+#  - the written history continues: the same command on the output takes 0 increments;
+#  - the DEM (same Hertz-Mindlin law, lever arm R) started from that state stays there: pressure
+#    to 1e-8, the same contacts;
+#  - quasi-static against DEM: a further isotropic compression by 0.2 % in phi, by the
+#    frictional stage and by the DEM (strain rate 50 000 steps, then 20 000 steps of damped
+#    relaxation at fixed cell), gives pressure and sigma_zz within 1 % and Z within 2 %
+#    (measured at N = 500: 0.08 % and 0.2 %);
+#    (Isotropic strain only: under the DEM's affine remap, as in LAMMPS's fix deform remap x,
+#    the affine part of the relative motion does not load the tangential springs (dem.h); for
+#    isotropic strain it is purely normal, for uniaxial strain it is not, and the two paths then
+#    differ by design: measured at N = 500, sigma_zz 4.6 % and p 2 % lower in the DEM, the same
+#    at a 5 times slower rate. docs/frictional.md.)
+#  - `--sigma-zz 3e6`: sigma_zz to 1e-6 with Lx, Ly unchanged, lateral stress below sigma_zz;
+#  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
+#    that does not exist or a pair that does not touch, moduli of a frictional state) fails with
+#    one line, writes nothing, and an existing output is left as it was.
+# Usage: frictional_cli.sh <jampack binary> <scratch dir>
+set -uo pipefail
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure
+
+"$JAMPACK" -q generate --n 300 --seed 2 --pressure 1e5 -o p.jpk || fail "generate exited $?"
+"$JAMPACK" compress p.jpk --friction 0.3 --pressure 1e6 -o f.jpk --json > f.json 2> f.err ||
+  fail "compress --friction exited $?"
+"$JAMPACK" analyze f.jpk --json > fa.json 2> /dev/null || fail "analyze exited $?"
+"$JAMPACK" info f.jpk --json > fi.json || fail "info exited $?"
+
+$PY - f.jpk f.json fa.json fi.json <<'PY' || fail "frictional equilibrium from the written state"
+import json, sys
+import numpy as np
+path, js, ja, ji = sys.argv[1], *[json.load(open(f)) for f in sys.argv[2:]]
+hx = float.fromhex
+lines = open(path).read().split("\n")
+box = np.array([hx(v) for v in lines[2].split()[1:10]]).reshape(3, 3)
+k = next(i for i, l in enumerate(lines) if l.startswith("particles "))
+n = int(lines[k].split()[1])
+P = np.array([[hx(v) for v in l.split()[:4]] for l in lines[k + 1:k + 1 + n]])
+R, X = P[:, 0], P[:, 1:4]
+k = next(i for i, l in enumerate(lines) if l.startswith("contacts "))
+m = int(lines[k].split()[1])
+C = [l.split() for l in lines[k + 1:k + 1 + m]]
+I = np.array([int(c[0]) for c in C]); J = np.array([int(c[1]) for c in C])
+S = np.array([[hx(v) for v in c[2:5]] for c in C]); FN = np.array([hx(c[5]) for c in C])
+T = np.array([[hx(v) for v in c[6:9]] for c in C])
+D = X[I] - (X[J] + S @ box.T)                     # from j's image to i
+N = D / np.linalg.norm(D, axis=1)[:, None]
+F = FN[:, None] * N + T                           # on i
+F_net = np.zeros((n, 3)); T_net = np.zeros((n, 3))
+np.add.at(F_net, I, F); np.add.at(F_net, J, -F)
+np.add.at(T_net, I, np.cross(-R[I, None] * N, T)); np.add.at(T_net, J, np.cross(R[J, None] * N, -T))
+fn = FN.mean()
+res_f = np.linalg.norm(F_net, axis=1).max() / fn
+res_t = (np.linalg.norm(T_net, axis=1) / R).max() / fn
+p = np.einsum("ki,ki->", F, D) / (3 * abs(np.linalg.det(box)))
+ratio = (np.linalg.norm(T, axis=1) / (0.3 * FN)).max()
+eq = js["equilibrium"]
+checks = [
+    ("termination", js["termination"] == "converged", js["termination"]),
+    ("target pressure 1e-6", abs(js["pressure"] / 1e6 - 1) < 1e-6, js["pressure"]),
+    ("force balance < 1e-9", res_f < 1.001e-9, res_f),      # the stage's tolerance, to numpy's round-off
+    ("torque balance < 1e-9", res_t < 1.001e-9, res_t),
+    ("Coulomb |F_t| <= mu F_n", ratio <= 1 + 1e-12, ratio),
+    ("friction mobilised", ratio > 1 - 1e-9 and eq["sliding"] > 0, (ratio, eq["sliding"])),
+    ("numpy virial p = JSON 1e-10", abs(p / eq["pressure_pa"] - 1) < 1e-10, (p, eq["pressure_pa"])),
+    ("analyze p = JSON 1e-10", abs(ja["pressure_pa"] / eq["pressure_pa"] - 1) < 1e-10, ja["pressure_pa"]),
+    ("info p = JSON 1e-10", abs(ji["pressure_pa"] / eq["pressure_pa"] - 1) < 1e-10, ji["pressure_pa"]),
+    ("analyze residual torque", ja["residual_torque"] < 1.001e-9 and ja["frictional"], ja["residual_torque"]),
+    ("contacts = stored", eq["contacts"] == m == ja["contacts"], (eq["contacts"], m, ja["contacts"])),
+    ("histogram counts every contact", sum(eq["mobilisation_histogram"]) == m, eq["mobilisation_histogram"]),
+    ("verdict", ji["verdict"].startswith("JAMMED (frictional equilibrium, mu = 0.3)") and js["verdict"] == ji["verdict"],
+     ji["verdict"]),
+    ("frictional rattlers", ji["contacts"]["n_rattlers"] == eq["rattlers"], (ji["contacts"]["n_rattlers"], eq["rattlers"])),
+]
+bad = [c for c in checks if not c[1]]
+for name, ok, val in checks:
+    print("%s %s: %s" % ("ok  " if ok else "FAIL", name, val))
+print("     numpy: residual force %.2e, torque %.2e, max |F_t|/(mu F_n) = %.15f, %d sliding of %d" % (
+    res_f, res_t, ratio, eq["sliding"], m))
+sys.exit(1 if bad else 0)
+PY
+
+# The history continues: the output is already at the target.
+"$JAMPACK" compress f.jpk --friction 0.3 --pressure 1e6 -o same.jpk --json > same.json 2> same.err ||
+  fail "compress of the output exited $?"
+grep -q "continuing the tangential history" same.err || fail "the input's history was not continued"
+$PY -c "import json; j = json.load(open('same.json')); assert j['increments'] == 0, j['increments']" ||
+  fail "the output needed increments again"
+
+# The DEM holds the quasi-static equilibrium, and a further compression by both agrees.
+DT=1e-8
+"$JAMPACK" -q dem f.jpk --friction 0.3 --lever radius --restitution 0.5 --dt $DT --steps 2000 -o d0.jpk ||
+  fail "dem from the frictional state exited $?"
+PHI0=$($PY -c "import json; print(repr(json.load(open('fi.json'))['phi']))")
+PHI1=$($PY -c "print(repr($PHI0 * 1.002))")
+RATE=$($PY -c "import math; print(repr(math.log($PHI1 / $PHI0) / (3 * 50000 * $DT)))")
+"$JAMPACK" -q compress f.jpk --friction 0.3 --phi "$PHI1" -o q1.jpk || fail "compress --friction --phi exited $?"
+"$JAMPACK" -q dem f.jpk --friction 0.3 --lever radius --restitution 0.5 --global-damping 2e4 --dt $DT \
+  --strain-rate -"$RATE" -"$RATE" -"$RATE" --steps 50000 -o d1.jpk || fail "dem compression exited $?"
+"$JAMPACK" -q dem d1.jpk --friction 0.3 --lever radius --restitution 0.5 --global-damping 2e4 --dt $DT \
+  --steps 20000 -o d2.jpk || fail "dem relaxation exited $?"
+for s in d0 q1 d2; do "$JAMPACK" analyze $s.jpk --json > $s.json 2> /dev/null || fail "analyze $s exited $?"; done
+$PY - <<'PY' || fail "quasi-static against DEM"
+import json
+a, d0, q, d = [json.load(open(f)) for f in ("fa.json", "d0.json", "q1.json", "d2.json")]
+rel = lambda x, y: abs(x / y - 1)
+checks = [
+    ("DEM holds the QS equilibrium: p 1e-8", rel(d0["pressure_pa"], a["pressure_pa"]) < 1e-8, d0["pressure_pa"]),
+    ("DEM holds the QS equilibrium: contacts", d0["contacts"] == a["contacts"], (d0["contacts"], a["contacts"])),
+    ("same phi 1e-9", rel(q["phi"], d["phi"]) < 1e-9, (q["phi"], d["phi"])),
+    ("QS vs DEM pressure 1 %", rel(q["pressure_pa"], d["pressure_pa"]) < 0.01, (q["pressure_pa"], d["pressure_pa"])),
+    ("QS vs DEM sigma_zz 1 %", rel(q["sigma_pa"][2][2], d["sigma_pa"][2][2]) < 0.01, (q["sigma_pa"][2][2], d["sigma_pa"][2][2])),
+    ("QS vs DEM Z 2 %", rel(q["z_mean"], d["z_mean"]) < 0.02, (q["z_mean"], d["z_mean"])),
+    ("DEM at rest", d["residual_force"] < 1e-6 and d["residual_torque"] < 1e-6, (d["residual_force"], d["residual_torque"])),
+]
+for name, ok, val in checks:
+    print("%s %s: %s" % ("ok  " if ok else "FAIL", name, val))
+print("     QS p %.6g Pa, Z %.4f; DEM p %.6g Pa, Z %.4f: %.3f %% and %.3f %% apart" % (
+    q["pressure_pa"], q["z_mean"], d["pressure_pa"], d["z_mean"], 100 * rel(q["pressure_pa"], d["pressure_pa"]),
+    100 * rel(q["z_mean"], d["z_mean"])))
+raise SystemExit(0 if all(c[1] for c in checks) else 1)
+PY
+
+# The paper's protocol, uniaxial: only Lz shrinks.
+"$JAMPACK" -q compress f.jpk --friction 0.3 --sigma-zz 3e6 -o u.jpk || fail "compress --friction --sigma-zz exited $?"
+"$JAMPACK" analyze u.jpk --json > u.json 2> /dev/null || fail "analyze u exited $?"
+"$JAMPACK" info u.jpk --json > ui.json || fail "info u exited $?"
+$PY - <<'PY' || fail "uniaxial frictional compression"
+import json
+f, u, a = [json.load(open(x)) for x in ("fi.json", "ui.json", "u.json")]
+s = a["sigma_pa"]
+assert abs(s[2][2] / 3e6 - 1) < 1e-6, s[2][2]
+assert f["box"][0] == u["box"][0] and f["box"][1] == u["box"][1] and u["box"][2] < f["box"][2], (f["box"], u["box"])
+assert s[0][0] < s[2][2] and s[1][1] < s[2][2], s
+assert u["verdict"].startswith("JAMMED (frictional equilibrium"), u["verdict"]
+print("ok   --sigma-zz 3e6: sigma_zz %.9g Pa, sigma_xx %.6g, sigma_yy %.6g Pa, Lx Ly unchanged" % (s[2][2], s[0][0], s[1][1]))
+PY
+
+# Bad input: one line, nothing written, an existing output kept.
+expect_failure negative_mu out.jpk "friction" compress p.jpk --friction -0.1 --pressure 1e6 -o out.jpk
+expect_failure nan_mu out.jpk "friction" compress p.jpk --friction nan --pressure 1e6 -o out.jpk
+expect_failure harmonic out.jpk "harmonic" compress p.jpk --friction 0.3 --law harmonic --pressure 1e6 -o out.jpk
+expect_failure phi_c out.jpk "--phi-c" compress p.jpk --friction 0.3 --phi-c -o out.jpk
+expect_failure moduli - "frictional" moduli f.jpk
+$PY - f.jpk <<'PY' || fail "writing the corrupted histories"
+import sys
+lines = open(sys.argv[1]).read().split("\n")
+k = next(i for i, l in enumerate(lines) if l.startswith("contacts "))
+n = int(next(l for l in lines if l.startswith("particles ")).split()[1])
+pairs = {tuple(map(int, l.split()[:2])) for l in lines[k + 1:] if l and l[0].isdigit()}
+first = lines[k + 1].split()
+absent = list(lines); absent[k + 1] = " ".join([first[0], str(n + 5)] + first[2:])
+open("absent.jpk", "w").write("\n".join(absent))
+i = int(first[0]); j = next(j for j in range(n - 1, i, -1) if (i, j) not in pairs)
+apart = list(lines); apart[k + 1] = " ".join([first[0], str(j)] + first[2:])
+open("apart.jpk", "w").write("\n".join(apart))
+PY
+expect_failure absent_grain out.jpk "contact" compress absent.jpk --friction 0.3 --pressure 1e6 -o out.jpk
+expect_failure apart_pair out.jpk "do not touch" compress apart.jpk --friction 0.3 --pressure 1e6 -o out.jpk
+echo keep > kept.jpk
+"$JAMPACK" compress apart.jpk --friction 0.3 --pressure 1e6 -o kept.jpk > /dev/null 2>&1 && fail "apart.jpk was accepted"
+[ "$(cat kept.jpk)" = keep ] || fail "a failed run replaced an existing output"
+
+finish
