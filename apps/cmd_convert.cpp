@@ -3,7 +3,8 @@
 // (io/vtk.h; forces by StateContactForces with the contact law of each file's provenance unless
 // given on the command line; soft_options.h StateLawArgs), or for a sweep
 // directory (cmd_sweep.cpp's layout) OUT/<name>/particles.vtp, OUT/<name>/contacts.vtp for
-// jammed.jpk and every step-KK.jpk, plus OUT/sweep.pvd and OUT/sweep-contacts.pvd with the
+// jammed.jpk and every step-KK.jpk (of a dem --protocol directory: jammed.jpk and every
+// target-KK.jpk), plus OUT/sweep.pvd and OUT/sweep-contacts.pvd with the
 // packing fraction as the time value; an ensemble directory (seed-NNNN/ subdirectories) gives
 // OUT/seed-NNNN/ for each seed.
 #include "commands.h"
@@ -19,6 +20,7 @@
 #include "soft_options.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -54,6 +56,7 @@ std::size_t WriteVtkPair(const State& state, const StateLawArgs& law_args, const
   const std::vector<PairContact> contacts = StateContactForces(state, law);
   // Percolating force chains along z (analysis/force_chains.h) as 0/1 arrays `chain`, so that a
   // Threshold on chain = 1 shows the seed paper's Fig. 3; all 0 without forces.
+  const bool frictional = HasTangentialForces(state);
   std::vector<double> force;
   bool any_force = false;
   for (const PairContact& c : contacts) {
@@ -67,8 +70,20 @@ std::size_t WriteVtkPair(const State& state, const StateLawArgs& law_args, const
     for (const ForceChain& ch : fc.chains)
       for (std::size_t c : ch.contacts) contact_chain[c] = 1.0;
   }
-  WriteVtkParticles(state.packing, contacts, (out / "particles.vtp").string(), {{"chain", grain_chain}});
-  WriteVtkContacts(state.packing, contacts, (out / "contacts.vtp").string(), {{"chain", contact_chain}});
+  // Frictional states: rattlers by the 2-contact rule, and the tangential force of each contact.
+  WriteVtkParticles(state.packing, contacts, (out / "particles.vtp").string(), {{"chain", grain_chain}},
+                    RattlerMinContacts(frictional));
+  NamedArrays contact_arrays = {{"chain", contact_chain}};
+  if (frictional) {
+    std::vector<double> ft, total;
+    for (const PairContact& c : contacts) {
+      ft.push_back(c.tangential.norm());
+      total.push_back(std::hypot(c.normal_force, c.tangential.norm()));
+    }
+    contact_arrays.push_back({"tangential_force", ft});
+    contact_arrays.push_back({"total_force", total});
+  }
+  WriteVtkContacts(state.packing, contacts, (out / "contacts.vtp").string(), contact_arrays);
   return contacts.size();
 }
 
@@ -80,8 +95,9 @@ void CheckOutputDirectory(const fs::path& out) {
 
 // One sweep directory -> OUT/<state>/{particles,contacts}.vtp + OUT/sweep.pvd, sweep-contacts.pvd.
 nlohmann::json ConvertSweepToVtk(const fs::path& dir, const StateLawArgs& law, const fs::path& out) {
-  const std::vector<fs::path> states = SweepStates(dir);
-  if (states.empty()) throw Error(dir.string() + ": no jammed.jpk or step-*.jpk (not a sweep directory?)");
+  const std::vector<fs::path> states = DirectoryStates(dir);
+  if (states.empty())
+    throw Error(dir.string() + ": no jammed.jpk, step-*.jpk or target-*.jpk (not a sweep or dem --protocol directory?)");
   std::vector<PvdEntry> particles, contacts;
   nlohmann::json rows = nlohmann::json::array();
   for (const fs::path& file : states) {
@@ -165,6 +181,14 @@ void RunConvertLammpsDeck(const ConvertOptions& o) {
   State state = ReadAnyState(o.input);
   const LammpsDeckFiles f = WriteLammpsDeck(state, dem, mat, o.output, o.dump_every, segments);
   Log("convert: " + o.input + " -> " + f.input + ", " + f.data + " (LAMMPS deck): " + LammpsPairCoeff(dem, mat));
+  // LAMMPS's data file has no place for pair history: say so where the user reads it.
+  std::size_t springs = 0;
+  for (const Contact& c : state.contacts) springs += c.tangential != Vec3::Zero();
+  if (springs > 0)
+    Log("convert: WARNING the tangential history of " + std::to_string(springs) + " of " +
+        std::to_string(state.contacts.size()) +
+        " contacts is not transferred: LAMMPS starts every contact with a zero spring, so its first steps are not "
+        "this state's continuation");
   if (o.json) {
     nlohmann::json j;
     j["input"] = o.input;
@@ -174,6 +198,7 @@ void RunConvertLammpsDeck(const ConvertOptions& o) {
     j["deck"] = f.input;
     j["pair_coeff"] = LammpsPairCoeff(dem, mat);
     j["time_step"] = DemTimeStep(dem, mat, state);
+    j["tangential_history_dropped"] = springs;
     std::cout << j.dump() << '\n';
   }
 }

@@ -53,21 +53,6 @@ nlohmann::json ReadJson(const fs::path& path) {
   }
 }
 
-// A `jampack dem --protocol paper -o DIR` directory: dem.json and target-KK.jpk states.
-bool IsDemRun(const fs::path& dir) { return fs::exists(dir / "dem.json"); }
-
-// The states of a DEM protocol run in order: jammed.jpk, then target-KK.jpk.
-std::vector<fs::path> DemStates(const fs::path& dir) {
-  std::vector<fs::path> out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (e.is_regular_file() && name.rfind("target-", 0) == 0 && e.path().extension() == ".jpk") out.push_back(e.path());
-  }
-  std::sort(out.begin(), out.end());
-  if (fs::is_regular_file(dir / "jammed.jpk")) out.insert(out.begin(), dir / "jammed.jpk");
-  return out;
-}
-
 // The packings of a sweep directory: DIR itself (it has sweep.json, or dem.json for a DEM
 // protocol run) or its seed-*/ subdirectories.
 std::vector<fs::path> SweepPackings(const fs::path& dir) {

@@ -92,13 +92,13 @@ void Cells(std::ostream& out, const char* tag, std::size_t count, std::size_t si
 }  // namespace
 
 void WriteVtkParticles(const Packing& packing, const std::vector<PairContact>& contacts, const std::string& path,
-                       const NamedArrays& extra) {
+                       const NamedArrays& extra, int rattler_min_contacts) {
   CheckPacking(packing, path);
   CheckContacts(packing, contacts, path);
   const std::size_t n = packing.size();
   CheckNamedArrays(extra, n, "particles", {"radius", "coordination", "rattler", "id"}, path);
   const std::vector<int> z = ContactCoordination(n, contacts);
-  const std::vector<char> rattler = ContactRattlers(n, contacts);
+  const std::vector<char> rattler = ContactRattlers(n, contacts, rattler_min_contacts);
   WriteFileAtomic(path, [&](std::ostream& out) {
     Header(out, n, n, 0, packing.box);
     out << "      <PointData Scalars=\"radius\">\n";

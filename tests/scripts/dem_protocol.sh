@@ -10,7 +10,9 @@
 #  - LAMMPS replaying the run's box history (convert --replay) ends in the same box with sigma_zz
 #    and p within 3 % of ours;
 #  - the stress servo (`dem --servo-stress`) holds sigma_zz; --load increments also meets the targets;
-#  - bad input (a servo target of the wrong sign, no servo rate, ...): one error line, non-zero exit.
+#  - bad input (a servo target of the wrong sign, no servo rate, ...): one error line, non-zero exit;
+#  - `convert DIR --to vtk` converts every state of the run (jammed and each target) with the
+#    contacts' tangential forces.
 # Usage: dem_protocol.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
@@ -218,4 +220,26 @@ expect_failure unstable_dt out1.jpk "--force" dem a/target-01.jpk --steps 10 --d
 "$JAMPACK" -q dem a/target-01.jpk --steps 10 --dt 1e-7 --force -o out2.jpk 2> force.err || fail "dem --force exited $?"
 expect_failure negative_restitution out3.jpk "restitution" dem a/target-01.jpk --steps 10 --restitution -0.5 -o out3.jpk
 expect_failure bad_restitution bad4 "restitution" dem --protocol paper --n 50 --stress 1e5 --restitution 0 -o bad4
+# convert --to vtk of the protocol directory: every state (jammed.jpk and each target-KK.jpk),
+# with the tangential forces of the frictional contacts and the 2-contact rattler rule.
+"$JAMPACK" -q convert a --to vtk -o av || fail "convert DIR --to vtk of a protocol run exited $?"
+$PY - a av <<'PY' || fail "vtk of the protocol directory"
+import os, sys, xml.etree.ElementTree as ET
+d, v = sys.argv[1], sys.argv[2]
+states = sorted(f[:-4] for f in os.listdir(d) if f.startswith("target-") and f.endswith(".jpk"))
+assert len(states) == 2, states
+names = ["jammed"] + states
+for s in names:
+    for f in ("particles.vtp", "contacts.vtp"):
+        assert os.path.exists(os.path.join(v, s, f)), (s, f)
+pvd = ET.parse(os.path.join(v, "sweep.pvd")).getroot()
+files = [e.get("file") for e in pvd.iter("DataSet")]
+assert files == [s + "/particles.vtp" for s in names], files
+c = ET.parse(os.path.join(v, states[-1], "contacts.vtp")).getroot()
+arrays = {a.get("Name"): [float(x) for x in a.text.split()] for a in c.iter("DataArray") if a.get("Name")}
+ft, fn, tot = arrays["tangential_force"], arrays["force"], arrays["total_force"]
+assert max(ft) > 0 and all(abs(t * t - (n * n + f * f)) <= 1e-12 * t * t for t, n, f in zip(tot, fn, ft))
+print("ok   convert --to vtk of a dem --protocol directory: %s, tangential forces up to %.3g N" % (names, max(ft)))
+PY
+
 finish

@@ -20,6 +20,8 @@
 #    differ by design: measured at N = 500, sigma_zz 4.6 % and p 2 % lower in the DEM, the same
 #    at a 5 times slower rate. docs/frictional.md.)
 #  - `--sigma-zz 3e6`: sigma_zz to 1e-6 with Lx, Ly unchanged, lateral stress below sigma_zz;
+#  - `convert --to vtk` writes the tangential forces and the 2-contact rattlers; `convert --to
+#    lammps` says on its log line that the history is not transferred;
 #  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
 #    that does not exist or a pair that does not touch, moduli of a frictional state) fails with
 #    one line, writes nothing, and an existing output is left as it was.
@@ -142,6 +144,24 @@ assert s[0][0] < s[2][2] and s[1][1] < s[2][2], s
 assert u["verdict"].startswith("JAMMED (frictional equilibrium"), u["verdict"]
 print("ok   --sigma-zz 3e6: sigma_zz %.9g Pa, sigma_xx %.6g, sigma_yy %.6g Pa, Lx Ly unchanged" % (s[2][2], s[0][0], s[1][1]))
 PY
+
+# VTK carries the tangential forces and the frictional rattler rule; the LAMMPS deck says it
+# drops the history on the log line.
+"$JAMPACK" -q convert f.jpk --to vtk -o fv || fail "convert --to vtk exited $?"
+$PY - fv fi.json <<'PY' || fail "vtk of a frictional state"
+import json, sys, xml.etree.ElementTree as ET
+v, info = sys.argv[1], json.load(open(sys.argv[2]))
+arr = lambda f: {a.get("Name"): [float(x) for x in a.text.split()]
+                 for a in ET.parse(v + "/" + f).getroot().iter("DataArray") if a.get("Name")}
+c, p = arr("contacts.vtp"), arr("particles.vtp")
+assert "tangential_force" in c and max(c["tangential_force"]) > 0, sorted(c)
+assert int(sum(p["rattler"])) == info["contacts"]["n_rattlers"], (sum(p["rattler"]), info["contacts"]["n_rattlers"])
+print("ok   vtk: tangential_force on %d contacts, %d rattlers (fewer than 2 contacts)" % (
+    len(c["tangential_force"]), int(sum(p["rattler"]))))
+PY
+"$JAMPACK" convert f.jpk --to lammps -o deck > /dev/null 2> deck.err || fail "convert --to lammps exited $?"
+grep -q "WARNING the tangential history of .* contacts is not transferred" deck.err ||
+  fail "convert --to lammps did not say it drops the history"
 
 # Bad input: one line, nothing written, an existing output kept.
 expect_failure negative_mu out.jpk "friction" compress p.jpk --friction -0.1 --pressure 1e6 -o out.jpk

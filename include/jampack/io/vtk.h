@@ -5,7 +5,7 @@
 //  particles.vtp  Points = sphere centres wrapped into the box [m], one vertex cell per point;
 //                 PointData: radius [m] (Float64), coordination (Int32: contacts of the
 //                 particle in the given list), rattler (UInt8 0/1: recursive removal with fewer
-//                 than 4 contacts), id (Int64: the particle index 0..N-1), then the caller's
+//                 than rattler_min_contacts contacts: 4 frictionless, 2 frictional), id (Int64: the particle index 0..N-1), then the caller's
 //                 extra arrays (Float64).
 //  contacts.vtp   one Line per contact from the wrapped centre x_i to x_i + branch (the periodic
 //                 image of j that touches i, so lines may stick out of the box); CellData: force
@@ -35,7 +35,7 @@ namespace jampack {
 
 // `contacts` (i < j, indices < N) give coordination and rattlers (analysis/contact_forces.h).
 void WriteVtkParticles(const Packing& packing, const std::vector<PairContact>& contacts, const std::string& path,
-                       const NamedArrays& extra = {});
+                       const NamedArrays& extra = {}, int rattler_min_contacts = 4);
 void WriteVtkContacts(const Packing& packing, const std::vector<PairContact>& contacts, const std::string& path,
                       const NamedArrays& extra = {});
 
