@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <sstream>
 #include <unordered_map>
@@ -376,6 +377,8 @@ bool FrictionalOptions::IsValid(std::string* why) const {
     s << m;
   else if (!std::isfinite(force_tolerance) || !(force_tolerance > 0.0))
     s << "frictional stage: force tolerance must be finite and > 0 (got " << force_tolerance << ")";
+  else if (!std::isfinite(roundoff_factor) || roundoff_factor < 0.0)
+    s << "frictional stage: round-off factor must be finite and >= 0 (got " << roundoff_factor << ")";
   else if (!std::isfinite(unjammed_overlap) || unjammed_overlap < 0.0 || unjammed_overlap > 1e-3)
     s << "frictional stage: unjammed overlap must be in [0, 1e-3] (got " << unjammed_overlap << ")";
   else if (max_iterations <= 0)
@@ -463,13 +466,23 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   inc.Freeze();
   inc.Evaluate();
   double residual = Residual(inc, R, options.unjammed_overlap);
+  // The tolerance, or the round-off floor when that is higher: positions of magnitude L carry
+  // overlaps to eps L only, so forces to eps L k_n, i.e. eps L <k_n> / <F_n> of <F_n> (near
+  // jamming, where the overlaps are tiny, far above 1e-9).
+  const Vec3 lengths = state.packing.box.Lengths();
+  const double floor =
+      inc.mean_normal_force() > 0.0
+          ? options.roundoff_factor * std::numeric_limits<double>::epsilon() * lengths.maxCoeff() *
+                inc.mean_stiffness() / inc.mean_normal_force()
+          : 0.0;
+  const double tol = std::max(options.force_tolerance, floor);
   std::int64_t it = 0;
   for (;; ++it) {
-    if (residual < options.force_tolerance) {
+    if (residual < tol) {
       inc.Unfreeze();
       inc.Evaluate();
       residual = Residual(inc, R, options.unjammed_overlap);
-      if (residual < options.force_tolerance) break;
+      if (residual < tol) break;
       ++sum.refreezes;
       inc.Freeze();
       inc.Evaluate();
@@ -478,7 +491,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
       dt = fp.dt_start;
       alpha = fp.alpha_start;
       npos = nneg = 0;
-      if (residual < options.force_tolerance) continue;
+      if (residual < tol) continue;
     }
     if (it >= options.max_iterations) {
       sum.termination = Termination::kEventBudget;
@@ -550,7 +563,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   sum.iterations = it;
   sum.increments = 1;
   inc.Unfreeze();
-  if (residual < options.force_tolerance) {
+  if (residual < tol) {
     sum.termination = Termination::kConverged;
     sum.dissipated = inc.Commit(state, &sum.report);
   } else {
@@ -666,6 +679,13 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     if (uniaxial) F = Vec3(1.0, 1.0, phi / (phi + dphi)).asDiagonal();
     FrictionalSummary s = FrictionalIncrement(o, F, trial, reporter);
     total.iterations += s.iterations;
+    // An increment that does not reach equilibrium within its budget (near jamming a large
+    // strain step rearranges the whole fragile network) is undone and retaken 4 times smaller.
+    if (s.termination == Termination::kEventBudget && std::fabs(dphi) > 1e-9) {
+      cap = 0.25 * std::fabs(dphi);
+      ++total.retries;
+      continue;
+    }
     if (s.termination != Termination::kConverged) {
       total.termination = s.termination;
       total.message = "increment at phi " + std::to_string(phi + dphi) + ": " + s.message;

@@ -52,12 +52,17 @@ struct FrictionalOptions {
   Material material;
   // Equilibrium when max_i max(|F_i|, |T_i| / R_i) / <F_n> < force_tolerance (all grains).
   double force_tolerance = 1e-9;
+  // Round-off: the effective tolerance is max(force_tolerance, roundoff_factor eps L <k_n> /
+  // <F_n>), L the longest cell edge (the force precision that positions of magnitude L allow;
+  // ~1e-11 at 1e6 Pa, ~1e-7 at 1 Pa for glass grains). 0: force_tolerance alone.
+  double roundoff_factor = 10.0;
   // Unjammed: when no overlap exceeds this fraction of the pair's mean radius the increment is
   // converged whatever the relative residual (a gas below jamming, whose last overlaps close
   // only as a power law of the FIRE time). 1e-9 R <-> F_n ~ 1e-11 E* R^2.
   double unjammed_overlap = 1e-9;
-  // FIRE steps per increment before kEventBudget.
-  std::int64_t max_iterations = 2000000;
+  // FIRE steps per increment before kEventBudget (the stress-target protocols then undo the
+  // increment and retake it 4 times smaller).
+  std::int64_t max_iterations = 200000;
   // Verlet skin [mean radii].
   double verlet_skin = 0.3;
   // FIRE in reduced units: lengths in mean radii, forces in <k_n> mean radii (<k_n> the mean
@@ -91,6 +96,7 @@ struct FrictionalSummary {
   std::int64_t iterations = 0;        // FIRE steps of the last increment (or of all, in protocols)
   std::int64_t increments = 0;        // strain increments taken (protocols)
   std::int64_t refreezes = 0;         // outer fixed-point iterations beyond the first (see below)
+  std::int64_t retries = 0;           // stress targets: increments over budget, undone and retaken 4x smaller
   double dissipated = 0.0;            // work dissipated by sliding in these increments [J]
   FrictionalReport report;            // of the final state
   double seconds = 0.0;
