@@ -115,6 +115,8 @@ void RunFrictional(const CompressArgs& a) {
                        {"friction", a.friction},
                        {"increments", s.increments},
                        {"fire_steps", s.iterations},
+                       {"refreezes", s.refreezes},
+                       {"retries", s.retries},
                        {"dissipated_j", s.dissipated},
                        {"seconds", s.seconds},
                        {"phi", s.report.phi},

@@ -476,22 +476,23 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
                 inc.mean_stiffness() / inc.mean_normal_force()
           : 0.0;
   const double tol = std::max(options.force_tolerance, floor);
+  // Inexact outer iteration: the frozen problem is solved only to a tenth of the live law's
+  // residual at the last freeze (never below tol), then the law is checked and frozen again;
+  // solving each frozen problem to tol costs hundreds of FIRE restarts per increment.
+  double target = std::max(tol, 0.1 * residual);
   std::int64_t it = 0;
   for (;; ++it) {
-    if (residual < tol) {
+    if (residual < target) {
       inc.Unfreeze();
       inc.Evaluate();
       residual = Residual(inc, R, options.unjammed_overlap);
       if (residual < tol) break;
       ++sum.refreezes;
+      target = std::max(tol, 0.1 * residual);
       inc.Freeze();
       inc.Evaluate();
       residual = Residual(inc, R, options.unjammed_overlap);
-      std::fill(v.begin(), v.end(), Vec3::Zero());
-      dt = fp.dt_start;
-      alpha = fp.alpha_start;
-      npos = nneg = 0;
-      if (residual < tol) continue;
+      if (residual < target) continue;
     }
     if (it >= options.max_iterations) {
       sum.termination = Termination::kEventBudget;
@@ -591,6 +592,7 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
     const Mat3 F = Mat3::Identity() * std::cbrt(phi_prev / phi_next);
     FrictionalSummary s = FrictionalIncrement(options, F, work, reporter);
     total.iterations += s.iterations;
+    total.refreezes += s.refreezes;
     total.increments += 1;
     total.dissipated += s.dissipated;
     total.report = s.report;
@@ -645,6 +647,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
   {
     FrictionalSummary s = FrictionalIncrement(o, Mat3::Identity(), work, reporter);
     total.iterations += s.iterations;
+    total.refreezes += s.refreezes;
     total.dissipated += s.dissipated;
     if (s.termination != Termination::kConverged) {
       total.termination = s.termination;
@@ -679,6 +682,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     if (uniaxial) F = Vec3(1.0, 1.0, phi / (phi + dphi)).asDiagonal();
     FrictionalSummary s = FrictionalIncrement(o, F, trial, reporter);
     total.iterations += s.iterations;
+    total.refreezes += s.refreezes;
     // An increment that does not reach equilibrium within its budget (near jamming a large
     // strain step rearranges the whole fragile network) is undone and retaken 4 times smaller.
     if (s.termination == Termination::kEventBudget && std::fabs(dphi) > 1e-9) {
