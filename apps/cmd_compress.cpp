@@ -7,6 +7,7 @@
 #include "common.h"
 #include "jampack/core/error.h"
 #include "jampack/stiffness/jamming_verdict.h"
+#include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
 #include "jampack/soft/frictional.h"
 #include "jampack/soft/jamming_point.h"
@@ -15,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -36,6 +38,7 @@ struct CompressArgs {
   std::string checkpoint;  // directory of finished minimisations
   bool resume = false;
   double friction = 0.0;      // Coulomb mu (0: the frictionless stage)
+  std::vector<double> sigma_zz_list;  // --sigma-zz as given: one target, or a ramp (with --friction)
   bool force_tol_given = false;
 };
 
@@ -60,6 +63,90 @@ nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
           {"elastic_tangential_j", r.elastic_tangential}};
 }
 
+// --friction MU --sigma-zz S1,S2,...: the paper's uniaxial protocol quasi-statically, one
+// equilibrium per target in the order given, each written as DIR/target-KK.jpk (atomically, as it
+// is reached) with a row of DIR/ramp.csv (rewritten atomically after each target) and
+// DIR/ramp.json at the end. A target not reached stops the run: its last state goes to
+// DIR/target-KK.failed.jpk, the targets before it stay, exit 1.
+void RunFrictionalRamp(const CompressArgs& a, const FrictionalOptions& fo, State& state, nlohmann::json opts,
+                       LogReporter* reporter) {
+  namespace fs = std::filesystem;
+  const fs::path dir(a.output);
+  fs::create_directories(dir);
+  opts["target_sigma_zz_pa"] = a.sigma_zz_list;
+  const nlohmann::json input_meta = state.meta;
+  const ContactLaw law = a.soft.Law();
+  const std::vector<std::string> columns = {
+      "target [1]",         "target_sigma_zz [Pa]", "sigma_zz [Pa]",     "sigma_xx [Pa]",  "sigma_yy [Pa]",
+      "pressure [Pa]",      "phi [1]",              "z_mean [1]",        "z_nonrattler [1]", "rattlers [1]",
+      "contacts [1]",       "sliding [1]",          "max_mobilisation [1]", "residual_force [1]", "residual_torque [1]",
+      "dissipated [J]",     "increments [1]",       "fire_steps [1]",    "seconds [s]"};
+  const std::vector<std::string> comments = {
+      "jampack compress --friction " + std::to_string(a.friction) + " --sigma-zz ramp (quasi-static, uniaxial: Lz and z "
+      "strained only); one row per target, stress with the tangential forces, compressive positive; rattlers: fewer "
+      "than 2 contacts",
+      "options: " + opts.dump()};
+  std::vector<std::vector<double>> rows;
+  nlohmann::json targets = nlohmann::json::array();
+  double dissipated = 0.0;
+  for (std::size_t k = 0; k < a.sigma_zz_list.size(); ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "target-%02zu", k);
+    const double target = a.sigma_zz_list[k];
+    FrictionalSummary s =
+        FrictionalCompressToSigmaZz(fo, target, a.soft.pressure_tolerance, a.soft.max_step, state, reporter);
+    Log(std::string(name) + ": " + s.BriefReport());
+    dissipated += s.dissipated;
+    const JammingVerdict verdict = AssessFrictionalState(state, law, a.friction);
+    nlohmann::json row = {{"target", k},
+                          {"target_sigma_zz_pa", target},
+                          {"termination", TerminationName(s.termination)},
+                          {"message", s.message},
+                          {"increments", s.increments},
+                          {"fire_steps", s.iterations},
+                          {"refreezes", s.refreezes},
+                          {"retries", s.retries},
+                          {"dissipated_j", s.dissipated},
+                          {"seconds", s.seconds},
+                          {"equilibrium", FrictionalReportJson(s.report)}};
+    AddVerdict(row, verdict);
+    State out = state;
+    out.meta = nlohmann::json::object();
+    out.meta["provenance"] = Provenance();
+    if (input_meta.contains("seed")) out.meta["seed"] = input_meta["seed"];
+    out.meta["options"] = opts;
+    out.meta["input_meta"] = input_meta;
+    out.meta["compress"] = WithoutTimings(row);
+    if (s.termination != Termination::kConverged) {
+      const std::string failed = (dir / (std::string(name) + ".failed.jpk")).string();
+      WriteState(out, failed, FileFormat::kNative);
+      targets.push_back(row);
+      if (a.json) std::cout << nlohmann::json{{"targets", targets}, {"failed", true}}.dump(2) << std::endl;
+      throw Error("target " + std::to_string(k) + " (sigma_zz = " + std::to_string(target) + " Pa) not reached (" +
+                  TerminationName(s.termination) + "): " + s.message + "; its last state was written to " + failed +
+                  ", the targets before it stay in " + a.output);
+    }
+    const std::string path = (dir / (std::string(name) + ".jpk")).string();
+    WriteState(out, path, FileFormat::kNative);
+    Log(std::string(name) + ": " + verdict.line);
+    Log("wrote " + path);
+    const FrictionalReport& r = s.report;
+    rows.push_back({double(k), target, r.stress(2, 2), r.stress(0, 0), r.stress(1, 1), r.pressure, r.phi, r.z,
+                    r.z_nonrattler, double(r.rattlers), double(r.contacts), double(r.sliding), r.max_mobilisation,
+                    r.residual_force, r.residual_torque, s.dissipated, double(s.increments), double(s.iterations),
+                    s.seconds});
+    WriteCsvTable((dir / "ramp.csv").string(), comments, columns, rows);
+    row["state"] = path;
+    targets.push_back(row);
+  }
+  nlohmann::json js = {{"provenance", Provenance()}, {"options", opts},       {"friction", a.friction},
+                       {"n", state.packing.size()}, {"targets", targets},     {"dissipated_j", dissipated},
+                       {"failed", false},           {"table", (dir / "ramp.csv").string()}};
+  WriteFileAtomic((dir / "ramp.json").string(), [&](std::ostream& o) { o << js.dump(2) << "\n"; });
+  Log("wrote " + (dir / "ramp.csv").string() + ", " + (dir / "ramp.json").string());
+  if (a.json) std::cout << js.dump(2) << std::endl;
+}
+
 // --friction MU > 0: the frictional quasi-static stage to --phi, --pressure or --sigma-zz.
 void RunFrictional(const CompressArgs& a) {
   if (a.locate || !a.shear.empty())
@@ -78,7 +165,13 @@ void RunFrictional(const CompressArgs& a) {
   if (!(a.soft.max_step > 0.0 && a.soft.max_step <= 0.1)) throw Error("--max-step must be in (0, 0.1]");
   if (!(a.soft.pressure_tolerance > 0.0 && a.soft.pressure_tolerance < 1.0))
     throw Error("--pressure-tol must be in (0, 1)");
-  if (!a.output.empty()) CheckOutputFile("-o", a.output);
+  const bool ramp = a.sigma_zz_list.size() > 1;
+  if (ramp) {
+    if (a.output.empty()) throw Error("--sigma-zz with several targets writes a directory: give -o DIR");
+    CheckOutputDirectory("-o", a.output);
+  } else if (!a.output.empty()) {
+    CheckOutputFile("-o", a.output);
+  }
   State state = ReadAnyState(a.input);
   // A history of normal forces only (a frictionless or hard-sphere state) carries no spring:
   // the springs start from zero at first touch either way, so it is dropped; a tangential
@@ -98,6 +191,7 @@ void RunFrictional(const CompressArgs& a) {
   opts["friction"] = a.friction;
   opts["friction_force_tolerance"] = fo.force_tolerance;
   LogReporter reporter(2.0);
+  if (ramp) return RunFrictionalRamp(a, fo, state, opts, &reporter);
   FrictionalSummary s;
   if (a.pressure > 0.0) {
     opts["target_pressure_pa"] = a.pressure;
@@ -163,6 +257,9 @@ void RunCompress(const CompressArgs& a) {
   if (!(a.friction >= 0.0) || !std::isfinite(a.friction))
     throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(a.friction) + ")");
   if (a.friction > 0.0) return RunFrictional(a);
+  if (a.sigma_zz_list.size() > 1)
+    throw Error("--sigma-zz with several targets (a ramp) needs --friction MU > 0 (frictionless: jampack sweep, or one "
+                "compress per target)");
   SimpleShearOptions so;
   if (!a.shear.empty()) {
     const std::size_t colon = a.shear.find(':');
@@ -270,7 +367,11 @@ void AddCompressCommand(CLI::App& app) {
   c->add_option("input", args->input, "Input state (.jpk, .xyz, .data, x y z r table)")->required();
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (above the input's, at most 0.9)");
   auto* p = c->add_option("--pressure", args->pressure, "Target isotropic pressure [Pa]");
-  auto* szz = c->add_option("--sigma-zz", args->sigma_zz, "Target sigma_zz [Pa]: uniaxial compression, only the box height Lz and z coordinates are strained");
+  auto* szz = c->add_option("--sigma-zz", args->sigma_zz_list,
+                            "Target sigma_zz [Pa]: uniaxial compression, only the box height Lz and z coordinates are "
+                            "strained. With --friction, a comma-separated list is the paper's ramp: -o DIR gets "
+                            "target-KK.jpk per target, ramp.csv and ramp.json")
+                  ->delimiter(',');
   phi->excludes(p);
   szz->excludes(phi);
   szz->excludes(p);
@@ -308,7 +409,8 @@ void AddCompressCommand(CLI::App& app) {
     // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
     RequirePositiveIfGiven(phi, args->phi, "");
     RequirePositiveIfGiven(p, args->pressure, "Pa");
-    RequirePositiveIfGiven(szz, args->sigma_zz, "Pa");
+    for (double s : args->sigma_zz_list) RequirePositiveIfGiven(szz, s, "Pa");
+    args->sigma_zz = args->sigma_zz_list.empty() ? 0.0 : args->sigma_zz_list.front();
     RunCompress(*args);
   });
 }

@@ -2,7 +2,7 @@
 # AddressSanitizer + UndefinedBehaviorSanitizer job (run by scripts/test.sh, hence by CI): a clang
 # Debug build (-O0 -g1, every target instrumented, any finding fatal, -Werror for the project's
 # own code) in build-asan of the library and a subset of the unit tests that touches every module
-# (core, io, contact, analysis, hard, soft, stiffness, dem), then those tests. Slow tests are
+# (core, io, contact, analysis, hard, soft (frictional included), stiffness, dem), then those tests. Slow tests are
 # filtered out to keep CI within its budget (measured: ~6 min on the 2-core machine with the
 # build and the fuzz runs); bench/sanitize_full.sh runs the whole unit label the same way.
 # Usage: scripts/sanitize.sh [build dir, default build-asan]
@@ -21,6 +21,7 @@ declare -A TESTS=(
   [test_minimization_cache]="*KeyCovers*:*SummaryJsonIsExact"
   [test_modes]="*" [test_jamming_verdict]="-*LubachevskyStillinger*:*JammingPointPacking"
   [test_triclinic]="TriclinicForceField.Rejects*:CellRelax.Shape*"
+  [test_frictional]="Frictional.TwoSpheresLoadSlideReverseHysteresis:Frictional.FrictionlessLimitEqualsTheSoftStage:Frictional.BadInputThrowsClearly"
 )
 CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
   -DJAMPACK_BUILD_BENCH=OFF > /dev/null

@@ -20,6 +20,8 @@
 #    differ by design: measured at N = 500, sigma_zz 4.6 % and p 2 % lower in the DEM, the same
 #    at a 5 times slower rate. docs/frictional.md.)
 #  - `--sigma-zz 3e6`: sigma_zz to 1e-6 with Lx, Ly unchanged, lateral stress below sigma_zz;
+#    `--sigma-zz 2e6,4e6 -o DIR` (the ramp): each target to 1e-6 in ramp.csv, phi growing, a
+#    JAMMED state per target; a list without --friction, a zero target or no -o DIR fail clearly;
 #  - `convert --to vtk` writes the tangential forces and the 2-contact rattlers; `convert --to
 #    lammps` says on its log line that the history is not transferred;
 #  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
@@ -144,6 +146,29 @@ assert s[0][0] < s[2][2] and s[1][1] < s[2][2], s
 assert u["verdict"].startswith("JAMMED (frictional equilibrium"), u["verdict"]
 print("ok   --sigma-zz 3e6: sigma_zz %.9g Pa, sigma_xx %.6g, sigma_yy %.6g Pa, Lx Ly unchanged" % (s[2][2], s[0][0], s[1][1]))
 PY
+
+# The paper's ramp quasi-statically: --sigma-zz S1,S2 -o DIR, one state and one table row per target.
+"$JAMPACK" -q compress f.jpk --friction 0.3 --sigma-zz 2e6,4e6 -o ramp || fail "compress --sigma-zz ramp exited $?"
+$PY - <<'PY' || fail "sigma_zz ramp"
+import csv, json, os
+rows = [r for r in csv.reader(l for l in open("ramp/ramp.csv") if not l.startswith("#"))]
+c = {name.split(" ")[0]: k for k, name in enumerate(rows[0])}
+rows = rows[1:]
+num = lambda r, k: float(r[c[k]])
+assert len(rows) == 2, rows
+for r, t in zip(rows, (2e6, 4e6)):
+    assert abs(num(r, "sigma_zz") / t - 1) < 1e-6 and num(r, "target_sigma_zz") == t, (num(r, "sigma_zz"), t)
+    assert num(r, "sigma_xx") < num(r, "sigma_zz") and num(r, "residual_force") < 1.001e-9, r
+assert num(rows[0], "phi") < num(rows[1], "phi"), "phi does not grow along the ramp"
+j = json.load(open("ramp/ramp.json"))
+assert j["failed"] is False and [t["verdict"][:38] for t in j["targets"]] == ["JAMMED (frictional equilibrium, mu = 0"] * 2
+assert all(os.path.exists("ramp/target-%02d.jpk" % k) for k in range(2))
+print("ok   ramp: sigma_zz %.7g, %.7g Pa at phi %.6f, %.6f" % (num(rows[0], "sigma_zz"), num(rows[1], "sigma_zz"),
+      num(rows[0], "phi"), num(rows[1], "phi")))
+PY
+expect_failure ramp_frictionless rampx "needs --friction" compress p.jpk --sigma-zz 1e5,1e6 -o rampx
+expect_failure ramp_zero rampx "sigma-zz" compress p.jpk --friction 0.3 --sigma-zz 1e5,0 -o rampx
+expect_failure ramp_file rampx.jpk "directory" compress p.jpk --friction 0.3 --sigma-zz 1e5,1e6
 
 # VTK carries the tangential forces and the frictional rattler rule; the LAMMPS deck says it
 # drops the history on the log line.
