@@ -476,10 +476,12 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
                 inc.mean_stiffness() / inc.mean_normal_force()
           : 0.0;
   const double tol = std::max(options.force_tolerance, floor);
-  // Inexact outer iteration: the frozen problem is solved only to a tenth of the live law's
-  // residual at the last freeze (never below tol), then the law is checked and frozen again;
-  // solving each frozen problem to tol costs hundreds of FIRE restarts per increment.
-  double target = std::max(tol, 0.1 * residual);
+  // Inexact outer iteration: the frozen problem is solved only to half the live law's residual
+  // at the last freeze (never below tol), then the law is checked and frozen again. Solving each
+  // frozen problem to tol cost 5x more FIRE steps (N = 1000, 1e5 -> 1e6 Pa: factor 1 (to tol)
+  // 333k steps, 0.1 60k, 0.3 29k, 0.5 30k, 0.9 17k steps but 2713 refreezes; +0.2 % in phi: 0.1
+  // 13.6k, 0.3 12.4k, 0.5 5.3k).
+  double target = std::max(tol, 0.5 * residual);
   std::int64_t it = 0;
   for (;; ++it) {
     if (residual < target) {
@@ -488,7 +490,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
       residual = Residual(inc, R, options.unjammed_overlap);
       if (residual < tol) break;
       ++sum.refreezes;
-      target = std::max(tol, 0.1 * residual);
+      target = std::max(tol, 0.5 * residual);
       inc.Freeze();
       inc.Evaluate();
       residual = Residual(inc, R, options.unjammed_overlap);
