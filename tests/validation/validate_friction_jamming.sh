@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Frictional jamming on the quasi-static path (issue 14's validation, at N = 200): one hard-sphere
+# gas (N = 200, seed 4, phi = 0.55) compressed to 1e4 Pa frictionlessly and with mu = 0.01, 0.1
+# and 0.3 (`compress --friction MU --pressure 1e4`: springs from zero, every increment in force
+# and torque balance, through jamming). Asserted:
+#  - every frictional end state: p = 1e4 Pa to 1e-6, force and torque balance below 1e-9 <F_n>
+#    (recomputed by `analyze` from the stored contacts), |F_t| <= mu F_n (1 + 1e-12), the
+#    verdict JAMMED (frictional equilibrium);
+#  - with mu = 0.3 the packing jams below the frictionless one (phi lower by more than 0.01)
+#    with Z' well below 6 (< 5) and at least the frictional isostatic 4;
+#  - phi and Z' fall monotonically with mu (0.01 > 0.1 > 0.3), and mu = 0.01 is within 0.015
+#    of the frictionless phi.
+# Measured (session 12): frictionless phi 0.63177 (Z 5.94), mu = 0.01: 0.63037 (Z' 5.91), 0.1:
+# 0.62240 (5.36), 0.3: 0.61270 (4.46; 17 rattlers, 72 of 409 contacts sliding); 76 s in all. mu = 1 and 10 crawl through the marginal states near jamming
+# (thousands of retried increments; > 3 min at N = 200), so they are not in CI: see
+# bench/friction_sweep_qs.sh and docs/validation.md. ~80 s on 2 cores (the mu = 0.3 run, 60-80 s,
+# beside the others).
+# Usage: validate_friction_jamming.sh <jampack binary> <scratch dir>
+set -uo pipefail
+source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, finish
+
+"$JAMPACK" -q generate --n 200 --seed 4 --phi 0.55 -o gas.jpk || fail "generate --phi 0.55 exited $?"
+"$JAMPACK" -q compress gas.jpk --pressure 1e4 -o mu-0.jpk || fail "frictionless compress exited $?"
+run() {  # run MU: gas.jpk with friction MU to 1e4 Pa, then analyze
+  "$JAMPACK" compress gas.jpk --friction "$1" --pressure 1e4 --max-step 2e-3 -o "mu-$1.jpk" --json \
+    > "mu-$1.json" 2> "mu-$1.log" || { echo "FAIL compress --friction $1: $(tail -1 "mu-$1.log")" >&2; return 1; }
+  "$JAMPACK" analyze "mu-$1.jpk" --json > "an-$1.json" 2> /dev/null
+}
+run 0.3 & P1=$!
+{ run 0.01 && run 0.1; } & P2=$!
+wait $P1 || fail "mu = 0.3"
+wait $P2 || fail "mu = 0.01 or 0.1"
+"$JAMPACK" analyze mu-0.jpk --json > an-0.json 2> /dev/null || fail "analyze of the frictionless state"
+
+$PY - <<'PY' || fail "frictional jamming against mu"
+import json
+mus = ["0.01", "0.1", "0.3"]
+an = {m: json.load(open("an-%s.json" % m)) for m in ["0"] + mus}
+js = {m: json.load(open("mu-%s.json" % m)) for m in mus}
+ok = True
+def check(name, cond, val):
+    global ok
+    ok = ok and cond
+    print("%s %s: %s" % ("ok  " if cond else "FAIL", name, val))
+phi0 = an["0"]["phi"]
+print("     frictionless: phi %.5f, Z %.4f" % (phi0, an["0"]["z_mean"]))
+zp = {}
+for m in mus:
+    e, a = js[m]["equilibrium"], an[m]
+    zp[m] = e["z_nonrattler"]
+    print("     mu = %s: phi %.5f, Z %.4f, Z' %.4f, %d rattlers, %d of %d sliding, %d increments, %.0f s" % (
+        m, e["phi"], e["z"], e["z_nonrattler"], e["rattlers"], e["sliding"], e["contacts"], js[m]["increments"],
+        js[m]["seconds"]))
+    check("mu %s: p = 1e4 Pa to 1e-6" % m, abs(a["pressure_pa"] / 1e4 - 1) < 1e-6, a["pressure_pa"])
+    check("mu %s: balance (analyze)" % m, a["residual_force"] < 1.001e-9 and a["residual_torque"] < 1.001e-9,
+          (a["residual_force"], a["residual_torque"]))
+    check("mu %s: Coulomb bound" % m, e["max_mobilisation"] <= 1 + 1e-12, e["max_mobilisation"])
+    check("mu %s: verdict" % m, js[m]["verdict"].startswith("JAMMED (frictional equilibrium"), js[m]["verdict"][:60])
+    check("mu %s: Z' >= 4" % m, zp[m] >= 4.0, zp[m])
+phi = {m: js[m]["equilibrium"]["phi"] for m in mus}
+check("mu 0.3 jams below the frictionless phi by > 0.01", phi["0.3"] < phi0 - 0.01, (phi["0.3"], phi0))
+check("mu 0.3: Z' well below 6", zp["0.3"] < 5.0, zp["0.3"])
+check("phi falls with mu", phi["0.01"] > phi["0.1"] > phi["0.3"], phi)
+check("Z' falls with mu", zp["0.01"] > zp["0.1"] > zp["0.3"], zp)
+check("mu 0.01 near the frictionless phi", abs(phi["0.01"] - phi0) < 0.015, (phi["0.01"], phi0))
+raise SystemExit(0 if ok else 1)
+PY
+finish
