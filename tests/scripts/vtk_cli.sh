@@ -195,7 +195,7 @@ expect_error() {  # expect_error "pattern" output args...
 }
 mkdir -p empty
 expect_error "no such file" out1 missing --to vtk -o out1
-expect_error "no jammed.jpk or step-" out2 empty --to vtk -o out2
+expect_error "no jammed.jpk, step-" out2 empty --to vtk -o out2
 expect_error "--law 'coulomb'" out3 p.jpk --to vtk --law coulomb -o out3
 expect_error "shear modulus" out4 p.jpk --to vtk --shear-modulus -1 -o out4
 expect_error "poisson\|Poisson" out5 p.jpk --to vtk --poisson 0.7 -o out5
