@@ -42,6 +42,31 @@ struct CompressArgs {
   bool force_tol_given = false;
 };
 
+// The written state's provenance: the run's, the input's seed, the options, the input's own meta
+// and the summary (timings removed, so that reruns write the same bytes).
+void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohmann::json& provenance,
+                   const nlohmann::json& opts, const nlohmann::json& summary) {
+  state.meta = nlohmann::json::object();
+  state.meta["provenance"] = provenance;
+  if (input_meta.contains("seed")) state.meta["seed"] = input_meta["seed"];
+  state.meta["options"] = opts;
+  state.meta["input_meta"] = input_meta;
+  state.meta["compress"] = WithoutTimings(summary);
+}
+
+// A failed run never replaces the requested output: its last state goes to OUT.failed.EXT, the
+// summary (with "failed") to stdout under --json, and the run ends with an Error.
+void FailUnlessConverged(const State& state, Termination termination, const std::string& message,
+                         const CompressArgs& a, nlohmann::json& js) {
+  const bool failed = termination != Termination::kConverged;
+  js["failed"] = failed;
+  if (!failed) return;
+  const std::string where = WriteFailedState(state, a.output);
+  if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
+  if (a.json) std::cout << js.dump(2) << std::endl;
+  throw Error("target not reached (" + std::string(TerminationName(termination)) + "): " + message + where);
+}
+
 nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
   nlohmann::json sig = nlohmann::json::array();
   for (int i = 0; i < 3; ++i) sig.push_back({r.stress(i, 0), r.stress(i, 1), r.stress(i, 2)});
@@ -111,12 +136,7 @@ void RunFrictionalRamp(const CompressArgs& a, const FrictionalOptions& fo, State
                           {"equilibrium", FrictionalReportJson(s.report)}};
     AddVerdict(row, verdict);
     State out = state;
-    out.meta = nlohmann::json::object();
-    out.meta["provenance"] = Provenance();
-    if (input_meta.contains("seed")) out.meta["seed"] = input_meta["seed"];
-    out.meta["options"] = opts;
-    out.meta["input_meta"] = input_meta;
-    out.meta["compress"] = WithoutTimings(row);
+    SetOutputMeta(out, input_meta, Provenance(), opts, row);
     if (s.termination != Termination::kConverged) {
       const std::string failed = (dir / (std::string(name) + ".failed.jpk")).string();
       WriteState(out, failed, FileFormat::kNative);
@@ -220,21 +240,8 @@ void RunFrictional(const CompressArgs& a) {
                        {"equilibrium", FrictionalReportJson(s.report)}};
   const JammingVerdict verdict = AssessFrictionalState(state, a.soft.Law(), a.friction);
   AddVerdict(js, verdict);
-  nlohmann::json prev = state.meta;
-  state.meta = nlohmann::json::object();
-  state.meta["provenance"] = Provenance();
-  if (prev.contains("seed")) state.meta["seed"] = prev["seed"];
-  state.meta["options"] = opts;
-  state.meta["input_meta"] = prev;
-  state.meta["compress"] = WithoutTimings(js);
-  const bool failed = s.termination != Termination::kConverged;
-  js["failed"] = failed;
-  if (failed) {
-    const std::string where = WriteFailedState(state, a.output);
-    if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
-    if (a.json) std::cout << js.dump(2) << std::endl;
-    throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message + where);
-  }
+  SetOutputMeta(state, nlohmann::json(state.meta), Provenance(), opts, js);
+  FailUnlessConverged(state, s.termination, s.message, a, js);
   Log(verdict.line);
   char line[160];
   std::snprintf(line, sizeof line, "%zu of %zu contacts sliding, max |F_t|/(mu F_n) %.6f", s.report.sliding,
@@ -329,22 +336,8 @@ void RunCompress(const CompressArgs& a) {
   }
   const JammingVerdict verdict = StateVerdict(state.packing, a.soft.Law(), std::nan(""), a.soft.CellStrains());
   AddVerdict(js, verdict);
-  nlohmann::json prev = state.meta;
-  state.meta = nlohmann::json::object();
-  state.meta["provenance"] = provenance;
-  if (prev.contains("seed")) state.meta["seed"] = prev["seed"];
-  state.meta["options"] = opts;
-  state.meta["input_meta"] = prev;
-  state.meta["compress"] = WithoutTimings(js);
-  // A failed run never replaces the requested output: its last state goes to OUT.failed.EXT.
-  const bool failed = s.termination != Termination::kConverged;
-  js["failed"] = failed;
-  if (failed) {
-    const std::string where = WriteFailedState(state, a.output);
-    if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
-    if (a.json) std::cout << js.dump(2) << std::endl;
-    throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message + where);
-  }
+  SetOutputMeta(state, nlohmann::json(state.meta), provenance, opts, js);
+  FailUnlessConverged(state, s.termination, s.message, a, js);
   Log(verdict.line);
   if (const std::string hint = ShearHint(verdict, a.soft); !hint.empty()) Log(hint);
   if (!a.output.empty()) {
