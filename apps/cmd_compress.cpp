@@ -88,6 +88,19 @@ nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
           {"elastic_tangential_j", r.elastic_tangential}};
 }
 
+// One frictional protocol's summary: termination, counts, dissipated work, time, the report.
+nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s) {
+  return {{"termination", TerminationName(s.termination)},
+          {"message", s.message},
+          {"increments", s.increments},
+          {"fire_steps", s.iterations},
+          {"refreezes", s.refreezes},
+          {"retries", s.retries},
+          {"dissipated_j", s.dissipated},
+          {"seconds", s.seconds},
+          {"equilibrium", FrictionalReportJson(s.report)}};
+}
+
 // --friction MU --sigma-zz S1,S2,...: the paper's uniaxial protocol quasi-statically, one
 // equilibrium per target in the order given, each written as DIR/target-KK.jpk (atomically, as it
 // is reached) with a row of DIR/ramp.csv (rewritten atomically after each target) and
@@ -123,17 +136,9 @@ void RunFrictionalRamp(const CompressArgs& a, const FrictionalOptions& fo, State
     Log(std::string(name) + ": " + s.BriefReport());
     dissipated += s.dissipated;
     const JammingVerdict verdict = AssessFrictionalState(state, law, a.friction);
-    nlohmann::json row = {{"target", k},
-                          {"target_sigma_zz_pa", target},
-                          {"termination", TerminationName(s.termination)},
-                          {"message", s.message},
-                          {"increments", s.increments},
-                          {"fire_steps", s.iterations},
-                          {"refreezes", s.refreezes},
-                          {"retries", s.retries},
-                          {"dissipated_j", s.dissipated},
-                          {"seconds", s.seconds},
-                          {"equilibrium", FrictionalReportJson(s.report)}};
+    nlohmann::json row = FrictionalSummaryJson(s);
+    row["target"] = k;
+    row["target_sigma_zz_pa"] = target;
     AddVerdict(row, verdict);
     State out = state;
     SetOutputMeta(out, input_meta, Provenance(), opts, row);
@@ -224,20 +229,12 @@ void RunFrictional(const CompressArgs& a) {
     s = FrictionalCompressToPhi(fo, a.phi, a.soft.max_step, state, &reporter);
   }
   Log(s.BriefReport());
-  nlohmann::json js = {{"termination", TerminationName(s.termination)},
-                       {"message", s.message},
-                       {"friction", a.friction},
-                       {"increments", s.increments},
-                       {"fire_steps", s.iterations},
-                       {"refreezes", s.refreezes},
-                       {"retries", s.retries},
-                       {"dissipated_j", s.dissipated},
-                       {"seconds", s.seconds},
-                       {"phi", s.report.phi},
-                       {"pressure", s.report.pressure},
-                       {"sigma_zz", s.report.stress(2, 2)},
-                       {"n", state.packing.size()},
-                       {"equilibrium", FrictionalReportJson(s.report)}};
+  nlohmann::json js = FrictionalSummaryJson(s);
+  js["friction"] = a.friction;
+  js["phi"] = s.report.phi;
+  js["pressure"] = s.report.pressure;
+  js["sigma_zz"] = s.report.stress(2, 2);
+  js["n"] = state.packing.size();
   const JammingVerdict verdict = AssessFrictionalState(state, a.soft.Law(), a.friction);
   AddVerdict(js, verdict);
   SetOutputMeta(state, nlohmann::json(state.meta), Provenance(), opts, js);

@@ -110,19 +110,13 @@ class Increment {
       count.assign(n_, 0);
     }
     const auto& pairs = list_.pairs();
+    PairGeometry g;
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const std::size_t i = pairs[p].i, j = pairs[p].j;
-      const Vec3 d = x[i] - x[j] + h1_ * shift_[p];
-      const double radsum = R[i] + R[j];
-      const double r2 = d.squaredNorm();
-      if (!(r2 < radsum * radsum)) continue;
-      const double r = std::sqrt(r2);
-      const Vec3 n = d * (1.0 / r);
-      const double delta = radsum - r;
-      const double sd = std::sqrt(delta);
-      const double fn = kernel::HertzForce(hk_[p].c43, delta, sd);
-      const double a = kernel::HertzContactRadius(hk_[p].srstar, sd);
-      double kt = kernel::MindlinStiffness(kt_pre_, a);
+      if (!Touching(p, &g)) continue;
+      const Vec3 &d = g.d, &n = g.n;
+      const double radsum = g.radsum, delta = g.delta, sd = g.sd, fn = g.fn;
+      double kt = kernel::MindlinStiffness(kt_pre_, g.a);
       double fcrit = mu_ * fn;
       const bool use_frozen = frozen_on_ && frozen_[p].valid;
       if (use_frozen) {
@@ -247,23 +241,16 @@ class Increment {
     if (list_.Update(current_)) Rebuild();
     frozen_map_.clear();
     const auto& pairs = list_.pairs();
-    const std::vector<double>& R = current_.radius;
-    const std::vector<Vec3>& x = current_.position;
+    PairGeometry g;
     for (std::size_t p = 0; p < pairs.size(); ++p) {
-      const std::size_t i = pairs[p].i, j = pairs[p].j;
-      const Vec3 d = x[i] - x[j] + h1_ * shift_[p];
-      const double radsum = R[i] + R[j];
-      const double r2 = d.squaredNorm();
-      if (!(r2 < radsum * radsum)) continue;
-      const double r = std::sqrt(r2);
-      const Vec3 n = d * (1.0 / r);
-      const double sd = std::sqrt(radsum - r);
+      if (!Touching(p, &g)) continue;
       Frozen f;
       f.valid = true;
-      f.kt = kernel::MindlinStiffness(kt_pre_, kernel::HertzContactRadius(hk_[p].srstar, sd));
-      f.fcrit = mu_ * kernel::HertzForce(hk_[p].c43, radsum - r, sd);
+      f.kt = kernel::MindlinStiffness(kt_pre_, g.a);
+      f.fcrit = mu_ * g.fn;
       f.h = hc_[p];
-      kernel::RotateIntoTangentPlane(f.h, n, kFrameEpsilon * f.fcrit);
+      kernel::RotateIntoTangentPlane(f.h, g.n, kFrameEpsilon * f.fcrit);
+      const std::size_t i = pairs[p].i, j = pairs[p].j;
       frozen_map_[Key(i, j, n_)] = f;
     }
     frozen_on_ = true;
@@ -293,6 +280,29 @@ class Increment {
   }
 
  private:
+  // Pair p of the Verlet list at the current positions: the unit normal n (from j to i), the
+  // overlap delta, the Hertz force F_n and contact radius a; false when it does not touch.
+  struct PairGeometry {
+    Vec3 d = Vec3::Zero(), n = Vec3::Zero();  // d = x_i - x_j(image)
+    double radsum = 0.0, delta = 0.0, sd = 0.0, fn = 0.0, a = 0.0;  // sd = sqrt(delta)
+  };
+  bool Touching(std::size_t p, PairGeometry* g) const {
+    const auto& pr = list_.pairs()[p];
+    const std::vector<double>& R = current_.radius;
+    const std::vector<Vec3>& x = current_.position;
+    const Vec3& d = g->d = x[pr.i] - x[pr.j] + h1_ * shift_[p];
+    g->radsum = R[pr.i] + R[pr.j];
+    const double r2 = d.squaredNorm();
+    if (!(r2 < g->radsum * g->radsum)) return false;
+    const double r = std::sqrt(r2);
+    g->n = d * (1.0 / r);
+    g->delta = g->radsum - r;
+    g->sd = std::sqrt(g->delta);
+    g->fn = kernel::HertzForce(hk_[p].c43, g->delta, g->sd);
+    g->a = kernel::HertzContactRadius(hk_[p].srstar, g->sd);
+    return true;
+  }
+
   // Committed position of grain i carried affinely (the reference of its displacement).
   const Vec3& base0(std::size_t i) const { return base0_[i]; }
 
