@@ -67,40 +67,6 @@ void FailUnlessConverged(const State& state, Termination termination, const std:
   throw Error("target not reached (" + std::string(TerminationName(termination)) + "): " + message + where);
 }
 
-nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
-  nlohmann::json sig = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) sig.push_back({r.stress(i, 0), r.stress(i, 1), r.stress(i, 2)});
-  return {{"phi", r.phi},
-          {"pressure_pa", r.pressure},
-          {"stress_pa", sig},
-          {"contacts", r.contacts},
-          {"sliding", r.sliding},
-          {"rattlers", r.rattlers},
-          {"rattler_rule", "fewer than 2 contacts, recursively"},
-          {"z", r.z},
-          {"z_nonrattler", r.z_nonrattler},
-          {"mean_normal_force_n", r.mean_normal_force},
-          {"residual_force", r.residual_force},
-          {"residual_torque", r.residual_torque},
-          {"max_mobilisation", r.max_mobilisation},
-          {"mobilisation_histogram", r.mobilisation_histogram},
-          {"elastic_normal_j", r.elastic_normal},
-          {"elastic_tangential_j", r.elastic_tangential}};
-}
-
-// One frictional protocol's summary: termination, counts, dissipated work, time, the report.
-nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s) {
-  return {{"termination", TerminationName(s.termination)},
-          {"message", s.message},
-          {"increments", s.increments},
-          {"fire_steps", s.iterations},
-          {"refreezes", s.refreezes},
-          {"retries", s.retries},
-          {"dissipated_j", s.dissipated},
-          {"seconds", s.seconds},
-          {"equilibrium", FrictionalReportJson(s.report)}};
-}
-
 // --friction MU --sigma-zz S1,S2,...: the paper's uniaxial protocol quasi-statically, one
 // equilibrium per target in the order given, each written as DIR/target-KK.jpk (atomically, as it
 // is reached) with a row of DIR/ramp.csv (rewritten atomically after each target) and
@@ -177,19 +143,8 @@ void RunFrictional(const CompressArgs& a) {
   if (a.locate || !a.shear.empty())
     throw Error("--friction: the frictional stage takes --phi, --pressure or --sigma-zz (--phi-c and --shear are "
                 "frictionless only)");
-  if (a.soft.law != "hertz")
-    throw Error("--friction needs --law hertz (the harmonic law has no tangential stiffness)");
-  if (a.soft.relax_cell != "none") throw Error("--friction: --relax-cell is frictionless only");
   if (!a.checkpoint.empty() || a.resume) throw Error("--friction: --checkpoint and --resume are frictionless only");
-  FrictionalOptions fo;
-  fo.material = a.soft.Law().material;
-  fo.material.friction = a.friction;
-  if (a.force_tol_given) fo.force_tolerance = a.soft.force_tolerance;
-  std::string why;
-  if (!fo.IsValid(&why)) throw Error("--friction: " + why);
-  if (!(a.soft.max_step > 0.0 && a.soft.max_step <= 0.1)) throw Error("--max-step must be in (0, 0.1]");
-  if (!(a.soft.pressure_tolerance > 0.0 && a.soft.pressure_tolerance < 1.0))
-    throw Error("--pressure-tol must be in (0, 1)");
+  const FrictionalOptions fo = FrictionalFromArgs(a.soft, a.friction, a.force_tol_given);
   const bool ramp = a.sigma_zz_list.size() > 1;
   if (ramp) {
     if (a.output.empty()) throw Error("--sigma-zz with several targets writes a directory: give -o DIR");
@@ -217,17 +172,8 @@ void RunFrictional(const CompressArgs& a) {
   opts["friction_force_tolerance"] = fo.force_tolerance;
   LogReporter reporter(2.0);
   if (ramp) return RunFrictionalRamp(a, fo, state, opts, &reporter);
-  FrictionalSummary s;
-  if (a.pressure > 0.0) {
-    opts["target_pressure_pa"] = a.pressure;
-    s = FrictionalCompressToPressure(fo, a.pressure, a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
-  } else if (a.sigma_zz > 0.0) {
-    opts["target_sigma_zz_pa"] = a.sigma_zz;
-    s = FrictionalCompressToSigmaZz(fo, a.sigma_zz, a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
-  } else {
-    opts["target_phi"] = a.phi;
-    s = FrictionalCompressToPhi(fo, a.phi, a.soft.max_step, state, &reporter);
-  }
+  const FrictionalSummary s =
+      RunFrictionalTarget(a.soft, fo, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
   Log(s.BriefReport());
   nlohmann::json js = FrictionalSummaryJson(s);
   js["friction"] = a.friction;

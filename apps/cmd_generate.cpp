@@ -5,7 +5,9 @@
 #include "jampack/core/limits.h"
 #include "jampack/core/size_distribution.h"
 #include "jampack/hard/lubachevsky_stillinger.h"
+#include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
+#include "jampack/soft/frictional.h"
 #include "soft_options.h"
 
 #include <cmath>
@@ -51,6 +53,13 @@ struct GenerateArgs {
   double sigma_zz = 0.0;  // soft stage uniaxial target [Pa] (0 = none)
   SoftArgs soft;
   std::string resume;
+  std::vector<double> friction;     // --friction MU[,MU...] (empty: frictionless; one 0: frictionless)
+  double friction_start_phi = 0.55; // hard spheres grow to this phi, then the frictional stage
+  bool force_tol_given = false;
+  // The frictional stage runs when --friction is given with some mu > 0 or with several values.
+  bool Frictional() const {
+    return friction.size() > 1 || (friction.size() == 1 && friction.front() > 0.0);
+  }
 };
 
 // Every option that shapes the result, for checkpoints: --resume continues with exactly these.
@@ -61,7 +70,8 @@ nlohmann::json ArgsJson(const GenerateArgs& a) {
           {"max_seconds", a.max_seconds}, {"max_time", a.max_time}, {"gap_tol", a.gap_tol},
           {"slowdown", {a.slowdown_pressure, a.slowdown_exponent, a.slowdown_floor, a.slowdown_end}},
           {"pressure", a.pressure}, {"sigma_zz", a.sigma_zz}, {"soft", a.soft.ToJson()},
-          {"hard_sphere_only", a.hard_only}, {"phi_tol", a.phi_tol}};
+          {"hard_sphere_only", a.hard_only}, {"phi_tol", a.phi_tol}, {"friction", a.friction},
+          {"friction_start_phi", a.friction_start_phi}};
 }
 
 // The options of an interrupted run from its checkpoint; the output, JSON and checkpoint
@@ -93,6 +103,8 @@ GenerateArgs ArgsFromCheckpoint(const GenerateArgs& now, const nlohmann::json& j
   a.soft = SoftArgs::FromJson(j.at("soft"));
   a.hard_only = j.at("hard_sphere_only").get<bool>();
   a.phi_tol = j.at("phi_tol").get<double>();
+  a.friction = j.value("friction", std::vector<double>());
+  a.friction_start_phi = j.value("friction_start_phi", 0.55);
   return a;
 }
 
@@ -136,6 +148,112 @@ nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, st
   return js;
 }
 
+// --friction MU[,MU...]: the frictional quasi-static stage (soft/frictional.h) from the
+// hard-sphere packing at --friction-start-phi to the target (--pressure, --sigma-zz or --phi),
+// the Mindlin springs loading from zero at first touch. One coefficient writes -o FILE; several
+// start each from the same hard-sphere packing and write DIR/mu-KK.jpk, DIR/friction.csv (one
+// row per mu: phi, Z and Z' at the target, i.e. phi_c(mu) and Z_c(mu) at a low target
+// pressure) and DIR/friction.json. A coefficient whose target is not reached stops the run: its
+// last state goes to OUT.failed.jpk (DIR/mu-KK.failed.jpk), the coefficients before it stay.
+void RunFrictionalStage(const GenerateArgs& a, State hard, const nlohmann::json& hard_json,
+                        const nlohmann::json& provenance, nlohmann::json opts, Reporter* reporter) {
+  namespace fs = std::filesystem;
+  const bool list = a.friction.size() > 1;
+  opts["soft"] = a.soft.ToJson();
+  opts.erase("target_phi");  // the hard-sphere stage's: friction_start_phi
+  opts["friction_start_phi"] = a.friction_start_phi;
+  hard.contacts.clear();  // hard-sphere contacts carry no spring
+  Log("hard-sphere stage done at phi " + std::to_string(hard.packing.PackingFraction()) +
+      ": the frictional stage takes it to the target");
+  const std::vector<std::string> columns = {
+      "mu [1]",          "phi [1]",          "pressure [Pa]",  "sigma_zz [Pa]",        "z_mean [1]",
+      "z_nonrattler [1]", "rattlers [1]",    "contacts [1]",   "sliding [1]",          "max_mobilisation [1]",
+      "residual_force [1]", "residual_torque [1]", "dissipated [J]", "increments [1]", "fire_steps [1]",
+      "seconds [s]"};
+  std::vector<std::vector<double>> rows;
+  nlohmann::json runs = nlohmann::json::array();
+  if (list) fs::create_directories(a.output);
+  for (std::size_t k = 0; k < a.friction.size(); ++k) {
+    const double mu = a.friction[k];
+    const FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
+    char name[32];
+    std::snprintf(name, sizeof name, "mu-%02zu", k);
+    const std::string path = list ? (fs::path(a.output) / (std::string(name) + ".jpk")).string() : a.output;
+    State state = hard;
+    nlohmann::json o = opts;
+    o["friction"] = mu;
+    o["friction_force_tolerance"] = fo.force_tolerance;
+    if (list) Log(std::string(name) + ": mu = " + std::to_string(mu));
+    const FrictionalSummary fs_ = RunFrictionalTarget(a.soft, fo, a.phi, a.pressure, a.sigma_zz, state, reporter, o);
+    Log((list ? std::string(name) + ": " : std::string()) + fs_.BriefReport());
+    nlohmann::json js = FrictionalSummaryJson(fs_);
+    js["friction"] = mu;
+    const JammingVerdict verdict = AssessFrictionalState(state, a.soft.Law(), mu);
+    state.meta = nlohmann::json::object();
+    state.meta["provenance"] = provenance;
+    state.meta["seed"] = a.seed;
+    state.meta["options"] = o;
+    state.meta["hard_sphere"] = hard_json;
+    state.meta["frictional"] = WithoutTimings(js);
+    nlohmann::json out = {{"n", state.packing.size()}, {"seed", a.seed}, {"friction", mu},
+                          {"hard_sphere", hard_json},  {"frictional", js}, {"phi", fs_.report.phi},
+                          {"pressure", fs_.report.pressure}, {"sigma_zz", fs_.report.stress(2, 2)}};
+    AddVerdict(out, verdict);
+    const bool failed = fs_.termination != Termination::kConverged;
+    out["failed"] = failed;
+    if (failed) {
+      std::string where;
+      if (list) {
+        const std::string f = (fs::path(a.output) / (std::string(name) + ".failed.jpk")).string();
+        WriteState(state, f, FileFormat::kNative);
+        where = "; its last state was written to " + f + ", the coefficients before it stay in " + a.output;
+        out["output"] = f;
+      } else {
+        where = WriteFailedState(state, a.output);
+        if (where.find(" was written to ") != std::string::npos) out["output"] = FailedPath(a.output);
+      }
+      runs.push_back(out);
+      if (a.json) std::cout << (list ? nlohmann::json{{"runs", runs}, {"failed", true}} : out).dump(2) << std::endl;
+      throw Error("frictional stage (mu = " + std::to_string(mu) + ") did not reach its target (" +
+                  TerminationName(fs_.termination) + "): " + fs_.message + where);
+    }
+    Log((list ? std::string(name) + ": " : std::string()) + verdict.line);
+    char line[160];
+    std::snprintf(line, sizeof line, "%zu of %zu contacts sliding, max |F_t|/(mu F_n) %.6f", fs_.report.sliding,
+                  fs_.report.contacts, fs_.report.max_mobilisation);
+    Log((list ? std::string(name) + ": " : std::string()) + line);
+    if (!path.empty()) {
+      WriteState(state, path, FormatFromPath(path));
+      Log("wrote " + path + " (with the contacts' tangential history and the grains' rotations)");
+      out["output"] = path;
+    }
+    if (!list) {
+      if (a.json) std::cout << out.dump(2) << std::endl;
+      return;
+    }
+    const FrictionalReport& r = fs_.report;
+    rows.push_back({mu, r.phi, r.pressure, r.stress(2, 2), r.z, r.z_nonrattler, double(r.rattlers),
+                    double(r.contacts), double(r.sliding), r.max_mobilisation, r.residual_force, r.residual_torque,
+                    fs_.dissipated, double(fs_.increments), double(fs_.iterations), fs_.seconds});
+    const std::vector<std::string> comments = {
+        "jampack generate --friction list: one row per Coulomb coefficient, each from the same hard-sphere packing "
+        "(seed " + std::to_string(a.seed) + ", phi " + std::to_string(hard.packing.PackingFraction()) +
+        ") compressed quasi-statically with friction to the target; stress with the tangential forces, "
+        "compressive positive; z_nonrattler without grains of fewer than 2 contacts",
+        "options: " + opts.dump()};
+    WriteCsvTable((fs::path(a.output) / "friction.csv").string(), comments, columns, rows);
+    runs.push_back(out);
+  }
+  const nlohmann::json js = {{"provenance", provenance}, {"options", opts},   {"friction", a.friction},
+                             {"n", hard.packing.size()}, {"seed", a.seed},   {"hard_sphere", hard_json},
+                             {"runs", runs},             {"failed", false},
+                             {"table", (fs::path(a.output) / "friction.csv").string()}};
+  WriteFileAtomic((fs::path(a.output) / "friction.json").string(), [&](std::ostream& o) { o << js.dump(2) << "\n"; });
+  Log("wrote " + (fs::path(a.output) / "friction.csv").string() + ", " +
+      (fs::path(a.output) / "friction.json").string());
+  if (a.json) std::cout << js.dump(2) << std::endl;
+}
+
 void RunGenerate(GenerateArgs a) {
   // --resume: the checkpoint holds the packing, the engine state or the finished hard-sphere
   // stage, the original options and provenance; the run continues to the same bytes as the
@@ -169,7 +287,10 @@ void RunGenerate(GenerateArgs a) {
   o.growth_rate = a.rate;
   // Hard spheres grow to the target phi or until they jam, whichever comes first; the soft
   // stage (Hertz by default) takes over for a pressure target or a phi beyond jamming.
-  o.target_phi = a.jam ? 0.0 : a.phi;
+  // With friction they grow to --friction-start-phi, a loose packing below any frictional
+  // jamming point, and the frictional stage takes it to the target.
+  const bool frictional = a.Frictional();
+  o.target_phi = frictional ? a.friction_start_phi : a.jam ? 0.0 : a.phi;
   o.jam_pressure = a.jam_pressure;
   o.max_events = a.max_events;
   o.max_wall_seconds = a.max_seconds;
@@ -202,6 +323,10 @@ void RunGenerate(GenerateArgs a) {
         throw Error(a.from + buf);
       }
     }
+    if (frictional && o.target_phi <= state.packing.PackingFraction())
+      throw Error(a.from + ": its phi " + std::to_string(state.packing.PackingFraction()) +
+                  " is not below --friction-start-phi " + std::to_string(a.friction_start_phi) +
+                  " (a denser input goes to the frictional stage with `jampack compress --friction`)");
     if (o.target_phi > 0.0 && o.target_phi <= state.packing.PackingFraction())
       throw Error("--phi " + std::to_string(a.phi) + " is not above the input's phi " +
                   std::to_string(state.packing.PackingFraction()));
@@ -223,7 +348,7 @@ void RunGenerate(GenerateArgs a) {
       throw Error("--phi " + std::to_string(a.phi) +
                   " is impossible for equal hard spheres (densest packing 0.7405); compress soft spheres further with `jampack compress`");
     if (a.phi >= 1.0) throw Error("--phi must be below 1");
-    const double phi0 = a.phi > 0.0 ? std::min(a.initial_phi, a.phi) : a.initial_phi;
+    const double phi0 = o.target_phi > 0.0 ? std::min(a.initial_phi, o.target_phi) : a.initial_phi;
     state = MakeRandomGas(dist, static_cast<std::size_t>(a.n), phi0, a.seed);
     opts["n"] = a.n;
     opts["size_dist"] = dist.Describe();
@@ -268,6 +393,10 @@ void RunGenerate(GenerateArgs a) {
     js = HardSphereJson(s, state, a.seed);
   }
   const bool hard_failed = s.termination == Termination::kFailure;
+  if (frictional) {
+    if (hard_failed) throw Error("hard-sphere stage failed: " + s.message);
+    return RunFrictionalStage(a, std::move(state), WithoutTimings(js), provenance, opts, &reporter);
+  }
   const bool stress_target = a.pressure > 0.0 || a.sigma_zz > 0.0;
   // --jam (the default): the soft stage locates the jamming point from the hard-sphere packing
   // and ends just above it, unless --hard-sphere-only.
@@ -391,12 +520,37 @@ void ValidateGenerateArgs(const GenerateArgs& a, const CLI::Option* n_opt) {
                   limits::kMaxJamPressure, a.jam_pressure);
     throw Error(buf);
   }
-  if (!a.output.empty()) CheckOutputFile("-o", a.output);
+  if (!a.output.empty() && a.friction.size() <= 1) CheckOutputFile("-o", a.output);
   if (!a.checkpoint.empty()) {
     if (FormatFromPath(a.checkpoint) != FileFormat::kNative)
       throw Error("--checkpoint " + a.checkpoint + ": must be a .jpk file (the native format keeps every bit, "
                   "which a bit-exact --resume needs)");
     CheckOutputFile("--checkpoint", a.checkpoint);
+  }
+}
+
+// --friction: every coefficient and the frictional stage's options checked before the
+// hard-sphere stage runs.
+void ValidateFriction(const GenerateArgs& a) {
+  for (double mu : a.friction)
+    if (!(mu >= 0.0) || !std::isfinite(mu))
+      throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
+  if (!a.Frictional()) return;  // --friction 0: the frictionless soft stage
+  for (double mu : a.friction) FrictionalFromArgs(a.soft, mu, a.force_tol_given);
+  if (a.hard_only) throw Error("--friction cannot be used with --hard-sphere-only");
+  if (a.pressure <= 0.0 && a.sigma_zz <= 0.0 && a.phi <= 0.0)
+    throw Error("--friction needs a target: --pressure, --sigma-zz or --phi (a low --pressure, e.g. 1e3 Pa, gives phi "
+                "and Z just above the frictional jamming point)");
+  if (!a.checkpoint.empty() || !a.resume.empty())
+    throw Error("--friction: --checkpoint and --resume are frictionless only");
+  if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
+    throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
+  if (a.phi > 0.0 && a.phi <= a.friction_start_phi)
+    throw Error("--phi " + std::to_string(a.phi) + " must be above --friction-start-phi " +
+                std::to_string(a.friction_start_phi));
+  if (a.friction.size() > 1) {
+    if (a.output.empty()) throw Error("--friction with several coefficients writes a directory: give -o DIR");
+    CheckOutputDirectory("-o", a.output);
   }
 }
 
@@ -437,10 +591,22 @@ void AddGenerateCommand(CLI::App& app) {
   auto* p_opt = c->add_option("--pressure", args->pressure, "After the hard-sphere stage, compress the soft (Hertz) packing to this isotropic pressure [Pa]");
   auto* szz_opt = c->add_option("--sigma-zz", args->sigma_zz, "After the hard-sphere stage, compress the soft packing uniaxially (box height only) to this sigma_zz [Pa]");
   args->soft.AddTo(c);
+  auto* fr_opt = c->add_option("--friction", args->friction,
+                               "Coulomb friction coefficient mu, or a comma-separated list (default: frictionless). "
+                               "Hard spheres grow to --friction-start-phi, then the frictional quasi-static stage (Hertz "
+                               "+ Mindlin springs with history, rotations, Coulomb sliding; --force-tol default 1e-9) "
+                               "takes the packing to --pressure, --sigma-zz or --phi. A list starts each mu from the "
+                               "same hard-sphere packing: -o DIR gets mu-KK.jpk per mu, friction.csv and friction.json "
+                               "(phi and Z at the target against mu; a list may include 0)")
+                    ->delimiter(',');
+  auto* fs_opt = c->add_option("--friction-start-phi", args->friction_start_phi,
+                               "With --friction: the packing fraction the hard-sphere stage grows to before the "
+                               "frictional stage, below any frictional jamming point (default 0.55)");
   c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot (.jpk) to this file during the run (atomic; also when the soft stage starts; the soft stage's finished minimisations go to FILE.d)");
   c->add_option("--checkpoint-every", args->checkpoint_every, "Seconds between checkpoints (default 300)");
   c->add_option("--resume", args->resume, "Continue an interrupted run from its checkpoint file (options are read from it; the output is the uninterrupted run's, bit for bit)");
-  c->callback([args, n_opt, phi, p_opt, szz_opt] {
+  c->callback([args, n_opt, phi, p_opt, szz_opt, fr_opt, fs_opt, c] {
+    args->force_tol_given = c->get_option("--force-tol")->count() > 0;
     // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
     RequirePositiveIfGiven(phi, args->phi, "");
     RequirePositiveIfGiven(p_opt, args->pressure, "Pa");
@@ -455,6 +621,8 @@ void AddGenerateCommand(CLI::App& app) {
       throw Error("--hard-sphere-only ends after the hard-sphere stage: it cannot be used with --phi, --pressure or "
                   "--sigma-zz");
     if (!(args->phi_tol > 0.0 && args->phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
+    if (fs_opt->count() > 0 && fr_opt->count() == 0) throw Error("--friction-start-phi goes with --friction");
+    if (fr_opt->count() > 0) ValidateFriction(*args);
     args->soft.Law();        // validate before the (long) hard-sphere stage
     args->soft.Minimizer();
     if (!args->hard_only) args->soft.CheckRelaxCell(args->pressure > 0.0, args->sigma_zz > 0.0);

@@ -165,6 +165,71 @@ void SoftArgs::CheckRelaxCell(bool pressure_target, bool sigma_zz_target) const 
                 "prescribes the lateral cell)");
 }
 
+nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
+  nlohmann::json sig = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) sig.push_back({r.stress(i, 0), r.stress(i, 1), r.stress(i, 2)});
+  return {{"phi", r.phi},
+          {"pressure_pa", r.pressure},
+          {"stress_pa", sig},
+          {"contacts", r.contacts},
+          {"sliding", r.sliding},
+          {"rattlers", r.rattlers},
+          {"rattler_rule", "fewer than 2 contacts, recursively"},
+          {"z", r.z},
+          {"z_nonrattler", r.z_nonrattler},
+          {"mean_normal_force_n", r.mean_normal_force},
+          {"residual_force", r.residual_force},
+          {"residual_torque", r.residual_torque},
+          {"max_mobilisation", r.max_mobilisation},
+          {"mobilisation_histogram", r.mobilisation_histogram},
+          {"elastic_normal_j", r.elastic_normal},
+          {"elastic_tangential_j", r.elastic_tangential}};
+}
+
+// One frictional protocol's summary: termination, counts, dissipated work, time, the report.
+nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s) {
+  return {{"termination", TerminationName(s.termination)},
+          {"message", s.message},
+          {"increments", s.increments},
+          {"fire_steps", s.iterations},
+          {"refreezes", s.refreezes},
+          {"retries", s.retries},
+          {"dissipated_j", s.dissipated},
+          {"seconds", s.seconds},
+          {"equilibrium", FrictionalReportJson(s.report)}};
+}
+
+FrictionalOptions FrictionalFromArgs(const SoftArgs& soft, double mu, bool force_tol_given) {
+  if (!(mu >= 0.0) || !std::isfinite(mu))
+    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
+  if (soft.law != "hertz") throw Error("--friction needs --law hertz (the harmonic law has no tangential stiffness)");
+  if (soft.relax_cell != "none") throw Error("--friction: --relax-cell is frictionless only");
+  FrictionalOptions fo;
+  fo.material = soft.Law().material;
+  fo.material.friction = mu;
+  if (force_tol_given) fo.force_tolerance = soft.force_tolerance;
+  std::string why;
+  if (!fo.IsValid(&why)) throw Error("--friction: " + why);
+  if (!(soft.max_step > 0.0 && soft.max_step <= 0.1)) throw Error("--max-step must be in (0, 0.1]");
+  if (!(soft.pressure_tolerance > 0.0 && soft.pressure_tolerance < 1.0))
+    throw Error("--pressure-tol must be in (0, 1)");
+  return fo;
+}
+
+FrictionalSummary RunFrictionalTarget(const SoftArgs& soft, const FrictionalOptions& fo, double phi, double pressure,
+                                      double sigma_zz, State& state, Reporter* reporter, nlohmann::json& opts) {
+  if (pressure > 0.0) {
+    opts["target_pressure_pa"] = pressure;
+    return FrictionalCompressToPressure(fo, pressure, soft.pressure_tolerance, soft.max_step, state, reporter);
+  }
+  if (sigma_zz > 0.0) {
+    opts["target_sigma_zz_pa"] = sigma_zz;
+    return FrictionalCompressToSigmaZz(fo, sigma_zz, soft.pressure_tolerance, soft.max_step, state, reporter);
+  }
+  opts["target_phi"] = phi;
+  return FrictionalCompressToPhi(fo, phi, soft.max_step, state, reporter);
+}
+
 CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
                                  State& state, Reporter* reporter, nlohmann::json& opts) {
   soft.CheckRelaxCell(pressure > 0.0, sigma_zz > 0.0);

@@ -1,6 +1,7 @@
 #pragma once
 // Command-line options of the quasi-static soft stage, shared by `generate` and `compress`.
 #include "jampack/analysis/contacts.h"
+#include "jampack/soft/frictional.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/minimization_cache.h"
 #include "jampack/soft/protocols.h"
@@ -50,6 +51,23 @@ struct SoftArgs {
 // or target_phi).
 CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
                                  State& state, Reporter* reporter, nlohmann::json& opts);
+
+// The frictional stage's JSON: its equilibrium report, and a protocol's summary (termination,
+// counts, dissipated work, time, the report under "equilibrium").
+nlohmann::json FrictionalReportJson(const FrictionalReport& r);
+nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s);
+
+// The frictional stage's options for --friction MU with the soft options: the material of
+// --shear-modulus and --poisson with friction mu, --force-tol when given on the command line
+// (else the stage's default 1e-9); validated (Error naming the option): mu finite >= 0, Hertz
+// law only, no --relax-cell, --max-step in (0, 0.1], --pressure-tol in (0, 1).
+FrictionalOptions FrictionalFromArgs(const SoftArgs& soft, double mu, bool force_tol_given);
+
+// The frictional stage to the one target that is > 0: an isotropic pressure [Pa], a uniaxial
+// sigma_zz [Pa], else the packing fraction phi (increments of at most --max-step in phi, stress
+// targets within --pressure-tol); adds the target to `opts` as RunSoftTarget does.
+FrictionalSummary RunFrictionalTarget(const SoftArgs& soft, const FrictionalOptions& fo, double phi, double pressure,
+                                      double sigma_zz, State& state, Reporter* reporter, nlohmann::json& opts);
 
 // The contact law from its command-line names: law "hertz" | "harmonic", grain shear modulus
 // [Pa], Poisson ratio, harmonic energy scale [J]; validated (Error with the option's name).
