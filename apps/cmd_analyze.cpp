@@ -6,6 +6,7 @@
 //   coordination.csv                                   contact-number distribution
 //   chains.csv, chain_segments.csv                     percolating force chains (and their geometry)
 //   particles.csv                                      per grain: radius, coordination, rattler, chain, q4, q6
+//   contacts.csv                                       per contact: i, j, branch vector, overlap, f_n, f_t
 #include "analyze.h"
 #include "commands.h"
 #include "common.h"
@@ -336,6 +337,24 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
                       args.order ? bo.local_q6[i] : 0.0});
     tables.Csv((out / "particles.csv").string(), {"jampack analyze: per grain (q4, q6 are 0 without --order)", provenance},
                   {"id [1]", "radius [m]", "coordination [1]", "rattler [1]", "chain [1]", "q4 [1]", "q6 [1]"}, rows);
+  }
+
+  // Per-contact table: the network and forces StateContactForces gives (numpy / pandas users
+  // read it with one call; docs/formats.md).
+  {
+    std::vector<std::vector<double>> rows;
+    rows.reserve(contacts.size());
+    for (const PairContact& c : contacts)
+      rows.push_back({double(c.i), double(c.j), c.branch(0), c.branch(1), c.branch(2), c.overlap, c.normal_force,
+                      c.tangential(0), c.tangential(1), c.tangential(2), c.tangential.norm()});
+    tables.Csv((out / "contacts.csv").string(),
+               {"jampack analyze: per contact (pair i < j); branch = x_j + h shift - x_i, the nearest image, from i "
+                "to j; normal force on i is -f_n branch/|branch|; tangential force on i (on j the opposite), 0 "
+                "for frictionless states",
+                provenance},
+               {"i [1]", "j [1]", "branch_x [m]", "branch_y [m]", "branch_z [m]", "overlap [m]", "f_n [N]",
+                "ft_x [N]", "ft_y [N]", "ft_z [N]", "ft_norm [N]"},
+               std::move(rows));
   }
 
   std::error_code ec;

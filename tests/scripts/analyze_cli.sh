@@ -14,7 +14,7 @@ source "$SUPPORT/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_
 "$JAMPACK" -q convert p.jpk -o p.xyz || fail "convert exited $?"
 "$JAMPACK" -q analyze p.jpk -o an --json > an.json || fail "analyze exited $?"
 for f in analysis.json forces_normal_linear.csv forces_normal_log.csv chains.csv chain_segments.csv \
-         coordination.csv particles.csv gr.csv sk_direct.csv sk_fft.csv; do
+         coordination.csv particles.csv contacts.csv gr.csv sk_direct.csv sk_fft.csv; do
   [ -s "an/$f" ] || fail "analyze did not write an/$f"
 done
 cmp -s an.json an/analysis.json || fail "--json output differs from an/analysis.json"

@@ -10,6 +10,8 @@
 #    spring exactly 0) and jams denser than mu = 0.2 (phi higher by > 0.005) with more contacts;
 #    each row of friction.csv equals `analyze` of its state (phi to 1e-14, p to 1e-10); the
 #    same command again writes byte-identical states (reproducible);
+#  - `analyze`'s contacts.csv alone (numpy) gives every grain's force and torque balance below
+#    1e-9 <F_n> and the virial pressure of analysis.json to 1e-10;
 #  - bad input (negative mu, no target, --hard-sphere-only, --friction-start-phi without
 #    --friction or out of range, --phi below the start, a list without -o DIR, the harmonic
 #    law, --checkpoint) fails with one line before anything runs and writes nothing.
@@ -71,6 +73,34 @@ p0, p2 = rows[0][col["phi [1]"]], rows[1][col["phi [1]"]]
 check("mu = 0 jams denser than mu = 0.2 (by > 0.005)", p0 > p2 + 0.005, (p0, p2))
 check("mu = 0 has more contacts", rows[0][col["contacts [1]"]] > rows[1][col["contacts [1]"]],
       (rows[0][col["contacts [1]"]], rows[1][col["contacts [1]"]]))
+raise SystemExit(0 if ok else 1)
+PY
+
+# analyze's per-contact table (docs/formats.md) holds the whole mechanical state: numpy finds from
+# it alone every grain of f.jpk in force and torque balance and the virial pressure of analysis.json.
+"$JAMPACK" analyze f.jpk -o fa > /dev/null 2>&1 || fail "analyze f.jpk exited $?"
+$PY - <<'PY' || fail "contacts.csv"
+import json, numpy as np
+a = json.load(open("fa/analysis.json"))
+c = np.loadtxt("fa/contacts.csv", delimiter=",", comments="#", skiprows=3)
+i, j = c[:, 0].astype(int), c[:, 1].astype(int)
+b, fn, ft = c[:, 2:5], c[:, 6], c[:, 7:10]
+r = np.array([[float.fromhex(w) for w in l.split()[:1]] for l in open("f.jpk").read().split("\n")[4:104]])[:, 0]
+bl = np.linalg.norm(b, axis=1)
+u = b / bl[:, None]                                  # from i to j
+fi = -fn[:, None] * u + ft                           # force on i; on j the opposite
+F, T = np.zeros((100, 3)), np.zeros((100, 3))
+np.add.at(F, i, fi); np.add.at(F, j, -fi)
+np.add.at(T, i, np.cross(r[i, None] * u, ft)); np.add.at(T, j, np.cross(r[j, None] * u, ft))
+mf = fn.mean()
+ok = len(c) == a["contacts"] and np.allclose(np.linalg.norm(ft, axis=1), c[:, 10], rtol=1e-15, atol=0)
+res_f = np.linalg.norm(F, axis=1).max() / mf
+res_t = (np.linalg.norm(T, axis=1) / r).max() / mf
+L = a["box_m"]
+p = -np.einsum("ka,ka->", fi, b) / (3 * L[0] * L[1] * L[2])
+print("     %d contacts, residual force %.2e torque %.2e, p %.12g (analyze %.12g)" % (len(c), res_f, res_t, p, a["pressure_pa"]))
+ok = ok and res_f < 1.001e-9 and res_t < 1.001e-9 and abs(p / a["pressure_pa"] - 1) < 1e-10
+print("ok   contacts.csv: balance and pressure from the table alone" if ok else "FAIL contacts.csv")
 raise SystemExit(0 if ok else 1)
 PY
 
