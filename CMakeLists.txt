@@ -27,6 +27,8 @@ if(JAMPACK_SANITIZE)
   endif()
 endif()
 
+include(GNUInstallDirs)
+
 # --- dependencies (all from Debian packages; see scripts/setup.sh) ---
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
@@ -67,7 +69,10 @@ if(NOT SPECTRA_INCLUDE_DIR STREQUAL "/usr/include")  # -I/usr/include would brea
 endif()
 set_target_properties(jampack_lib PROPERTIES OUTPUT_NAME jampack)
 target_include_directories(jampack_lib PUBLIC
-  ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(jampack_lib PROPERTIES EXPORT_NAME jampack)
+add_library(jampack::jampack ALIAS jampack_lib)
 target_link_libraries(jampack_lib PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE NLopt::nlopt CHOLMOD::CHOLMOD PkgConfig::FFTW3 Threads::Threads)
 target_compile_options(jampack_lib PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
@@ -79,6 +84,26 @@ target_link_libraries(jampack PRIVATE jampack_lib CLI11::CLI11)
 target_compile_options(jampack PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 # `jampack report` runs scripts/report.py from the source tree (or $JAMPACK_SCRIPTS).
 target_compile_definitions(jampack PRIVATE JAMPACK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# --- install: headers, the static library, the binary, report.py beside it, and a CMake
+# package (find_package(jampack CONFIG) -> target jampack::jampack; tests/consumer uses it) ---
+include(CMakePackageConfigHelpers)
+install(TARGETS jampack_lib EXPORT jampackTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS jampack RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/jampack DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/generated/jampack/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/jampack)
+# `jampack report` looks for PREFIX/share/jampack/report.py beside PREFIX/bin/jampack.
+install(FILES scripts/report.py DESTINATION ${CMAKE_INSTALL_DATADIR}/jampack)
+set(JAMPACK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/jampack)
+install(EXPORT jampackTargets NAMESPACE jampack:: DESTINATION ${JAMPACK_CMAKE_DIR})
+configure_package_config_file(cmake/jampackConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/jampackConfig.cmake
+  INSTALL_DESTINATION ${JAMPACK_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/jampackConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/jampackConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/jampackConfigVersion.cmake
+  cmake/FindCHOLMOD.cmake DESTINATION ${JAMPACK_CMAKE_DIR})
 
 if(JAMPACK_BUILD_TESTS)
   enable_testing()

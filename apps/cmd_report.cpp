@@ -37,7 +37,7 @@ namespace fs = std::filesystem;
 struct ReportArgs {
   std::string input, output = "report";
   std::string python;          // default: /usr/bin/python3 if present, else python3
-  std::string script;          // default: $JAMPACK_SCRIPTS/report.py or the source tree's scripts/report.py
+  std::string script;          // default: DefaultScript()
   AnalyzeArgs analysis;
   bool dos = false;            // the vibrational density of states of every state (N' <= 2000)
   double density = 2500.0;     // [kg/m^3]
@@ -68,8 +68,16 @@ std::vector<fs::path> SweepPackings(const fs::path& dir) {
 
 std::string DefaultPython() { return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3"; }
 
+// $JAMPACK_SCRIPTS/report.py; else the installed copy beside the binary (PREFIX/bin/jampack ->
+// PREFIX/share/jampack/report.py, `cmake --install`); else the source tree's scripts/report.py.
 std::string DefaultScript() {
   if (const char* env = std::getenv("JAMPACK_SCRIPTS")) return (fs::path(env) / "report.py").string();
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share" / "jampack" / "report.py";
+    if (fs::exists(installed, ec)) return installed.string();
+  }
   return (fs::path(JAMPACK_SOURCE_DIR) / "scripts" / "report.py").string();
 }
 
@@ -180,7 +188,7 @@ void AddReportCommand(CLI::App& app) {
               "Also the vibrational density of states of every state (dense, N' <= 2000; ~6 s each at N = 1000): "
               "figure 4, D(omega) and omega* against Z' - 6");
   c->add_option("--density", a->density, "Grain density for --dos [kg/m^3] (default 2500)");
-  c->add_option("--script", a->script, "Figure script (default scripts/report.py of the source tree, or $JAMPACK_SCRIPTS)");
+  c->add_option("--script", a->script, "Figure script (default $JAMPACK_SCRIPTS/report.py, else the installed PREFIX/share/jampack/report.py, else scripts/report.py of the source tree)");
   a->analysis.AddTo(c);
   c->callback([a] { RunReport(*a); });
 }
