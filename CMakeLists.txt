@@ -38,6 +38,7 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(tomlplusplus 3 REQUIRED)  # `jampack run RUN.toml` (Debian libtomlplusplus-dev)
 # Spectra (header-only Lanczos eigensolver; Debian libspectra-dev): stiffness/modes.cpp only.
 find_path(SPECTRA_INCLUDE_DIR Spectra/SymEigsShiftSolver.h)
 if(NOT SPECTRA_INCLUDE_DIR)
@@ -80,7 +81,7 @@ target_compile_options(jampack_lib PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 # --- the command-line tool: apps/*.cpp ---
 file(GLOB JAMPACK_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(jampack ${JAMPACK_APP_SOURCES})
-target_link_libraries(jampack PRIVATE jampack_lib CLI11::CLI11)
+target_link_libraries(jampack PRIVATE jampack_lib CLI11::CLI11 tomlplusplus::tomlplusplus)
 target_compile_options(jampack PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 # `jampack report` runs scripts/report.py from the source tree (or $JAMPACK_SCRIPTS).
 target_compile_definitions(jampack PRIVATE JAMPACK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

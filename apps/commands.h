@@ -15,4 +15,7 @@ void AddAnalyzeCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddImportCommand(CLI::App& app);
 void AddDemCommand(CLI::App& app);
+void AddRunCommand(CLI::App& app);
+// Every subcommand except `run` (main.cpp; `run` executes its stages through them).
+void AddStageCommands(CLI::App& app);
 }  // namespace jampack::app

@@ -21,6 +21,7 @@ namespace jampack::app {
 namespace {
 const auto kStart = std::chrono::steady_clock::now();
 std::string g_cmdline;
+nlohmann::json g_run;  // `jampack run`: the run file and stage of the command being run
 double Elapsed() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - kStart).count();
 }
@@ -41,6 +42,11 @@ void Log(const std::string& line) {
 }
 
 const std::string& CommandLine() { return g_cmdline; }
+void SetRunStage(const nlohmann::json& run) { g_run = run; }
+void SetCommandLine(const std::vector<std::string>& args) {
+  g_cmdline.clear();
+  for (std::size_t i = 0; i < args.size(); ++i) g_cmdline += (i ? " " : "") + args[i];
+}
 void SetCommandLine(int argc, char** argv) {
   g_cmdline.clear();
   for (int i = 0; i < argc; ++i) {
@@ -55,6 +61,7 @@ nlohmann::json Provenance() {
   j["version"] = kVersion;
   j["git"] = kGitDescribe;
   j["command"] = g_cmdline;
+  if (!g_run.is_null()) j["run"] = g_run;
   return j;
 }
 

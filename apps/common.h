@@ -27,6 +27,9 @@ GlobalFlags& Flags();
 // The command line as typed (for provenance headers).
 const std::string& CommandLine();
 void SetCommandLine(int argc, char** argv);
+void SetCommandLine(const std::vector<std::string>& args);
+// `jampack run`: {"file", "sha256" or text, "stage", ...} recorded by Provenance() as "run".
+void SetRunStage(const nlohmann::json& run);
 
 // Provenance block stored in every output's header: program, version, command line, time.
 nlohmann::json Provenance();

@@ -9,6 +9,21 @@
 #include <new>
 #include <string>
 
+namespace jampack::app {
+void AddStageCommands(CLI::App& app) {
+  AddGenerateCommand(app);
+  AddConvertCommand(app);
+  AddInfoCommand(app);
+  AddCompressCommand(app);
+  AddSweepCommand(app);
+  AddModuliCommand(app);
+  AddAnalyzeCommand(app);
+  AddReportCommand(app);
+  AddImportCommand(app);
+  AddDemCommand(app);
+}
+}  // namespace jampack::app
+
 int main(int argc, char** argv) {
   jampack::app::SetCommandLine(argc, argv);
   CLI::App app{"jampack: jammed packings of compressible spheres, and their measurement"};
@@ -16,16 +31,8 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", jampack::app::Flags().quiet, "No log lines on stderr");
   app.require_subcommand(1);
   app.fallthrough();  // global flags (e.g. --quiet) may follow the subcommand
-  jampack::app::AddGenerateCommand(app);
-  jampack::app::AddConvertCommand(app);
-  jampack::app::AddInfoCommand(app);
-  jampack::app::AddCompressCommand(app);
-  jampack::app::AddSweepCommand(app);
-  jampack::app::AddModuliCommand(app);
-  jampack::app::AddAnalyzeCommand(app);
-  jampack::app::AddReportCommand(app);
-  jampack::app::AddImportCommand(app);
-  jampack::app::AddDemCommand(app);
+  jampack::app::AddStageCommands(app);
+  jampack::app::AddRunCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -8,6 +8,7 @@ PACKAGES=(
   build-essential cmake pkg-config git clang libclang-rt-14-dev   # clang: sanitizer + fuzz build
   libeigen3-dev libnlopt-cxx-dev libnlopt-dev libsuitesparse-dev libfftw3-dev
   libgtest-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev
+  libtomlplusplus-dev                             # run files (jampack run RUN.toml)
   libspectra-dev                                  # header-only Lanczos (Spectra) for the lowest Hessian modes
   libopenblas0-serial                             # optimised single-thread BLAS for CHOLMOD (moduli)
   python3-numpy python3-matplotlib python3-ase   # independent readers, plots
