@@ -198,10 +198,14 @@ void RunRun(const std::string& path) {
     CheckStage(path, k, stages[k]);
     for (const std::string& in : stages[k].inputs) {
       bool earlier = false;
-      for (const std::string& o : produced) earlier = earlier || fs::path(o).lexically_normal() == fs::path(in).lexically_normal();
+      const fs::path p = fs::path(in).lexically_normal();
+      for (const std::string& o : produced) {  // the output itself, or a file in an output directory
+        const fs::path rel = p.lexically_relative(fs::path(o).lexically_normal());
+        earlier = earlier || (!rel.empty() && *rel.begin() != "..");
+      }
       if (!earlier && !fs::exists(in))
         throw Error(path + ":" + std::to_string(stages[k].line) + ": stage " + std::to_string(k + 1) + " (" +
-                    stages[k].command + "): input " + in + " does not exist and no earlier stage writes it");
+                    stages[k].command + "): input " + in + " does not exist and no earlier stage writes it (or its directory)");
     }
     produced.insert(produced.end(), stages[k].outputs.begin(), stages[k].outputs.end());
   }
