@@ -13,6 +13,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 option(JAMPACK_BUILD_TESTS "Build the test suite" ON)
 option(JAMPACK_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+option(JAMPACK_BUILD_PYTHON "Build the Python module (needs Python 3 with its headers and pybind11)" ON)
 # AddressSanitizer + UndefinedBehaviorSanitizer build (scripts/sanitize.sh): every target
 # instrumented, any finding fatal, and -Werror for the project's own code.
 option(JAMPACK_SANITIZE "Build with -fsanitize=address,undefined and -Werror" OFF)
@@ -79,6 +80,25 @@ target_link_libraries(jampack PRIVATE jampack_lib CLI11::CLI11)
 target_compile_options(jampack PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 # `jampack report` runs scripts/report.py from the source tree (or $JAMPACK_SCRIPTS).
 target_compile_definitions(jampack PRIVATE JAMPACK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# --- the Python module: python/ (pybind11; skipped with a message when not found) ---
+set(JAMPACK_PYTHON OFF)
+if(JAMPACK_BUILD_PYTHON AND NOT JAMPACK_SANITIZE)
+  find_package(Python3 COMPONENTS Interpreter Development)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    # The static library goes into the module (a shared object): position-independent code.
+    set_target_properties(jampack_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    add_subdirectory(python)
+    set(JAMPACK_PYTHON ON)
+    message(STATUS "jampack: Python module with ${Python3_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
+  else()
+    message(STATUS "jampack: Python module skipped (Python 3 development files or pybind11 not found: "
+                   "apt-get install python3-dev pybind11-dev; or -DJAMPACK_BUILD_PYTHON=OFF)")
+  endif()
+endif()
 
 if(JAMPACK_BUILD_TESTS)
   enable_testing()

@@ -11,6 +11,7 @@ PACKAGES=(
   libspectra-dev                                  # header-only Lanczos (Spectra) for the lowest Hessian modes
   libopenblas0-serial                             # optimised single-thread BLAS for CHOLMOD (moduli)
   python3-numpy python3-matplotlib python3-ase   # independent readers, plots
+  python3-dev pybind11-dev python3-pytest         # the Python module (python/) and its tests
   lammps                                          # peer for cross-checks and benchmarks
 )
 missing=()
@@ -30,6 +31,10 @@ else
 fi
 
 JOBS=${JOBS:-$(nproc)}
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+# The Python module is built for Debian's python3 (the one with python3-numpy and pytest), not
+# whichever python3 comes first on PATH (pyenv, conda).
+PYTHON_FLAG=()
+[ -x /usr/bin/python3 ] && PYTHON_FLAG=(-DPython3_EXECUTABLE=/usr/bin/python3)
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "${PYTHON_FLAG[@]}" >/dev/null
 cmake --build build -j "$JOBS" >&2
 echo "setup: built build/jampack" >&2

@@ -40,3 +40,17 @@ foreach(src ${SCRIPT_TESTS})
   add_test(NAME script_${name} COMMAND bash ${src} $<TARGET_FILE:jampack> ${CMAKE_CURRENT_BINARY_DIR}/script_${name})
   set_tests_properties(script_${name} PROPERTIES LABELS unit TIMEOUT 600)
 endforeach()
+# The Python module's tests (pytest; python/): the built module on PYTHONPATH, the command line
+# for the comparisons with it.
+if(JAMPACK_PYTHON)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE JAMPACK_NO_PYTEST
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(JAMPACK_NO_PYTEST)
+    message(STATUS "jampack: Python tests skipped (${Python3_EXECUTABLE} has no pytest or numpy: apt-get install python3-pytest python3-numpy)")
+  else()
+    add_test(NAME python_module
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python_module PROPERTIES LABELS unit TIMEOUT 300
+      ENVIRONMENT "PYTHONPATH=${JAMPACK_PYTHON_DIR};JAMPACK_BINARY=$<TARGET_FILE:jampack>")
+  endif()
+endif()

@@ -1,0 +1,162 @@
+"""jampack: jammed packings of compressible spheres, from Python.
+
+The stages are the command line's (`jampack generate`, `jampack compress`, `jampack moduli`,
+the per-contact table of `jampack analyze`), run by the same library functions with the same
+options: keyword arguments are the command-line flags with '_' for '-', in SI units
+(m, Pa, J, N). See docs/python.md.
+
+Stages return ``(State, summary)``; ``summary`` is the dict the command prints with ``--json``
+(plus ``stopped`` and ``progress_calls``).
+
+Errors: every failure the library reports (jampack::Error) raises ``jampack.Error``, a subclass
+of ``ValueError``, with the library's one-line message (it names the command-line flag, e.g.
+"--pressure must be a finite value > 0 [Pa] ..."). Bad keyword values raise before any stage
+runs. A stage that does not reach its target raises ``jampack.Error`` with the command's
+message ("soft stage did not reach its target ..."). Unknown keywords raise ``TypeError``.
+
+Progress: ``callback(progress)`` with ``progress = {"stage", "fraction" (or None), "line"}`` is
+called from the library's Reporter while a stage runs (the GIL is released during the stage and
+taken for the call). A return value that is not None and false (``False``, ``0``) stops the run:
+the stage ends (termination "user-stopped"), no further stage runs, and the call returns the
+state as it was then with ``summary["stopped"] = True`` (no exception). An exception raised by
+the callback, or Ctrl-C, stops the stage the same way and is then re-raised.
+"""
+
+from ._jampack import (  # noqa: F401
+    Error,
+    State,
+    __version__,
+    git,
+    read,
+    set_log,
+)
+from . import _jampack
+
+import numpy as _np
+
+__all__ = [
+    "Error", "State", "read", "generate", "compress", "moduli", "contact_forces",
+    "to_ase", "from_ase", "freud_box_points", "set_log", "__version__",
+]
+
+
+def generate(**options):
+    """A random packing: `jampack generate` (Lubachevsky-Stillinger hard spheres, then the soft stage).
+
+    Keywords (the flags of `jampack generate`, SI units; defaults as the CLI's):
+      n                 number of spheres (required unless from_state)
+      seed=1            random seed (sizes, positions, velocities)
+      phi=None          target packing fraction
+      pressure=None     soft (Hertz) stage to this isotropic pressure [Pa]
+      sigma_zz=None     soft stage, uniaxial, to this sigma_zz [Pa]
+      jam=False         locate the jamming point phi_c (also the default when no phi/pressure/
+                        sigma_zz is given, as in the CLI)
+      hard_sphere_only=False, phi_tol=1e-6
+      rate=1e-2, size_dist="mono", radius=1e-4 [m], radii_file=None, initial_phi=0.2,
+      jam_pressure=1e12, max_events=0, max_seconds=0, max_time=0, gap_tol=1e-9,
+      slowdown_pressure=0, slowdown_exponent=0.5, slowdown_floor=0.01, slowdown_end=0
+      friction=None     one Coulomb coefficient mu: hard spheres to friction_start_phi (0.55),
+                        then the frictional stage to the target (a list of mu is CLI only)
+      friction_start_phi=0.55
+      soft stage: law="hertz", shear_modulus=29e9 [Pa], poisson=0.2, epsilon=1e-9 [J],
+        minimizer="lbfgs", force_tol=1e-12 (frictional: 1e-9), max_step=1e-3,
+        max_strain_step=1e-3, pressure_tol=1e-6, relax_cell="none", force_threads=1
+      from_state=None   a State to grow from instead of a random gas (CLI --from)
+      callback=None     progress callable (see the module docstring)
+
+    Returns (State, summary). Not available: --checkpoint/--resume, output files (use
+    State.write), --json (the summary is returned).
+    """
+    return _jampack.generate(**options)
+
+
+def compress(state, **options):
+    """Quasi-static compression of a copy of `state`: `jampack compress` (the input is not changed).
+
+    Exactly one target: phi=, pressure= [Pa], sigma_zz= [Pa] (one value) or phi_c=True (locate
+    the jamming point, phi_tol=1e-6). friction=0.0: frictionless (the soft-stage keywords of
+    generate); friction=mu > 0: the frictional stage (Hertz + Mindlin, soft/frictional.h) to
+    phi, pressure or sigma_zz, continuing a stored tangential history. callback= as in generate.
+    Not available: --shear, a sigma_zz ramp, --checkpoint/--resume.
+    Returns (State, summary).
+    """
+    return _jampack.compress(state, **options)
+
+
+def moduli(state, **options):
+    """Elastic moduli of a frictionless packing in force balance: `jampack moduli` (stiffness/moduli.h).
+
+    Keywords: law, shear_modulus, poisson, epsilon (each not given comes from the law in the
+    state's provenance, else the defaults), max_residual=1e-6, force=False, solver="cholmod",
+    min_contacts=4, regularization=1e-10, rigidity_tol=1e-6.
+    Returns a dict: K, G [Pa] (relaxed), K_affine, G_affine, G_over_K, C / C_affine / C_born
+    (6 x 6 Voigt arrays [Pa]), shear_components, pressure, stress (3 x 3), z_nonrattler,
+    n_rattlers, rigid, positive_definite, K_emt, G_emt, verdict, law, ... (no --modes, --dos).
+    """
+    return _jampack.moduli(state, **options)
+
+
+def contact_forces(state, **options):
+    """The per-contact table of `jampack analyze` (analysis/contact_forces.h StateContactForces).
+
+    Keywords: law, shear_modulus, poisson, epsilon (as moduli). Returns a dict of arrays (copies):
+    i, j (int64, i < j), branch (M, 3) = x_j + h shift - x_i [m], shift (M, 3), overlap (M,) [m],
+    f_n (M,) [N] (normal force on i is -f_n branch/|branch|), f_t (M, 3) tangential force on i [N]
+    (0 frictionless), stiffness (M,) [N/m]; and "law" (which law, from where).
+    """
+    return _jampack.contact_forces(state, **options)
+
+
+def freud_box_points(state):
+    """The pair freud takes: (box dict, points) with the box centred at the origin.
+
+    box = {"Lx", "Ly", "Lz", "xy", "xz", "yz"} in freud's convention (tilts dimensionless:
+    xy = h[0,1]/Ly, xz = h[0,2]/Lz, yz = h[1,2]/Lz), usable as freud.box.Box(**box);
+    points (N, 3) float64: positions wrapped into the cell, shifted by -h (1/2, 1/2, 1/2).
+    Upper-triangular cells only (all jampack cells are).
+    """
+    h = state.box
+    if h[1, 0] != 0.0 or h[2, 0] != 0.0 or h[2, 1] != 0.0:
+        raise ValueError("freud_box_points: the cell matrix must be upper triangular")
+    lx, ly, lz = h[0, 0], h[1, 1], h[2, 2]
+    box = {"Lx": lx, "Ly": ly, "Lz": lz, "xy": h[0, 1] / ly, "xz": h[0, 2] / lz, "yz": h[1, 2] / lz}
+    s = _np.linalg.solve(h, _np.asarray(state.positions).T).T  # fractional coordinates
+    s -= _np.floor(s)
+    points = (s - 0.5) @ h.T
+    return box, points
+
+
+def to_ase(state):
+    """An ase.Atoms of the packing (needs ase): cell = box columns as rows, pbc, positions [m]
+    (ASE's unit is the angstrom: the numbers are metres, unconverted), radii in the array
+    "radius", the header in atoms.info["jampack_meta"]. Lossless for from_ase."""
+    import ase  # optional dependency
+
+    atoms = ase.Atoms(
+        symbols=["X"] * state.n,
+        positions=_np.array(state.positions, dtype=float),
+        cell=_np.array(state.box).T,
+        pbc=True,
+    )
+    atoms.set_array("radius", _np.array(state.radii, dtype=float))
+    if state.velocities is not None:
+        atoms.set_array("jampack_velocity", _np.array(state.velocities, dtype=float))
+    atoms.info["jampack_meta"] = state.meta
+    return atoms
+
+
+def from_ase(atoms, radii=None):
+    """A State from an ase.Atoms: positions as they are, box = cell rows as columns, radii from
+    `radii` or the array "radius" (as to_ase writes), the header from info["jampack_meta"]."""
+    if radii is None:
+        if "radius" not in atoms.arrays:
+            raise ValueError("from_ase: give radii= or an Atoms with a 'radius' array")
+        radii = atoms.arrays["radius"]
+    vel = atoms.arrays.get("jampack_velocity")
+    return State(
+        _np.array(atoms.get_positions(), dtype=float),
+        _np.array(radii, dtype=float),
+        _np.array(atoms.cell.array, dtype=float).T,
+        velocities=vel,
+        meta=atoms.info.get("jampack_meta", {}),
+    )

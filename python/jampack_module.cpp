@@ -1,0 +1,1038 @@
+// The Python module `jampack._jampack` (pybind11), imported by python/jampack/__init__.py.
+//
+// A binding only: every stage calls the library functions the command line calls, with the
+// options the command line builds from the same flags (apps/soft_options.cpp, compiled into
+// this module, turns the soft-stage keywords into library options exactly as for the CLI:
+// SoftArgs::Law/Minimizer, RunSoftTarget, RunJammingPoint, RunFrictionalTarget,
+// FrictionalFromArgs, StateVerdict). The control flow of `generate` and `compress` follows
+// apps/cmd_generate.cpp RunGenerate and apps/cmd_compress.cpp RunCompress/RunFrictional (the
+// file writing, checkpoints, --resume and lists of coefficients or targets left out). Keywords
+// are the command-line flags with '_' for '-'; SI units; error messages are the CLI's (they
+// name the flag, e.g. "--pressure must be ...").
+#include "common.h"
+#include "soft_options.h"
+
+#include "jampack/analysis/contact_forces.h"
+#include "jampack/core/error.h"
+#include "jampack/core/limits.h"
+#include "jampack/core/size_distribution.h"
+#include "jampack/hard/lubachevsky_stillinger.h"
+#include "jampack/io/formats.h"
+#include "jampack/soft/frictional.h"
+#include "jampack/stiffness/jamming_verdict.h"
+#include "jampack/stiffness/moduli.h"
+#include "jampack/version.h"
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace py = pybind11;
+using namespace jampack;
+using app::SoftArgs;
+
+namespace {
+
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles for the numpy views");
+
+// --- JSON <-> Python (through the json module: the meta header is free-form JSON) ---
+py::object JsonToPy(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+nlohmann::json PyToJson(py::handle o) {
+  const std::string s = py::module_::import("json").attr("dumps")(o, py::arg("allow_nan") = false).cast<std::string>();
+  return nlohmann::json::parse(s);
+}
+
+// --- numpy helpers ---
+using DArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+std::vector<Vec3> ToVec3s(py::handle obj, const char* name, std::optional<std::size_t> n = std::nullopt) {
+  DArray a = DArray::ensure(obj);
+  if (!a) throw py::type_error(std::string(name) + " must be an array of floats");
+  if (a.ndim() != 2 || a.shape(1) != 3)
+    throw Error(std::string(name) + " must be an (N, 3) array (got " + std::to_string(a.ndim()) + " dimensions)");
+  if (n && static_cast<std::size_t>(a.shape(0)) != *n)
+    throw Error(std::string(name) + " must have N = " + std::to_string(*n) + " rows (got " +
+                std::to_string(a.shape(0)) + ")");
+  std::vector<Vec3> v(a.shape(0));
+  auto r = a.unchecked<2>();
+  for (py::ssize_t i = 0; i < a.shape(0); ++i) v[i] = Vec3(r(i, 0), r(i, 1), r(i, 2));
+  return v;
+}
+
+std::vector<double> ToDoubles(py::handle obj, const char* name, std::optional<std::size_t> n = std::nullopt) {
+  DArray a = DArray::ensure(obj);
+  if (!a) throw py::type_error(std::string(name) + " must be an array of floats");
+  if (a.ndim() != 1) throw Error(std::string(name) + " must be an (N,) array");
+  if (n && static_cast<std::size_t>(a.shape(0)) != *n)
+    throw Error(std::string(name) + " must have N = " + std::to_string(*n) + " entries (got " +
+                std::to_string(a.shape(0)) + ")");
+  return std::vector<double>(a.data(), a.data() + a.shape(0));
+}
+
+Box ToBox(py::handle obj) {
+  DArray a = DArray::ensure(obj);
+  if (!a) throw py::type_error("box must be an array of floats");
+  Mat3 h = Mat3::Zero();
+  if (a.ndim() == 1 && a.shape(0) == 3) {
+    for (int k = 0; k < 3; ++k) h(k, k) = a.data()[k];
+  } else if (a.ndim() == 2 && a.shape(0) == 3 && a.shape(1) == 3) {
+    auto r = a.unchecked<2>();
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) h(i, k) = r(i, k);
+  } else {
+    throw Error("box must be a (3, 3) cell matrix (columns = cell vectors) or 3 lengths [m]");
+  }
+  Box b = Box::FromMatrix(h);
+  std::string why;
+  if (!b.IsValid(&why)) throw Error("box: " + why);
+  return b;
+}
+
+// A writable (N, 3) view of a vector of Vec3 owned by `base` (the State object).
+py::array Vec3View(std::vector<Vec3>& v, py::handle base) {
+  return py::array_t<double>({static_cast<py::ssize_t>(v.size()), py::ssize_t(3)},
+                             {static_cast<py::ssize_t>(sizeof(Vec3)), static_cast<py::ssize_t>(sizeof(double))},
+                             v.empty() ? nullptr : v.front().data(), base);
+}
+py::array MatCopy(const Mat3& m) {
+  py::array_t<double> a({py::ssize_t(3), py::ssize_t(3)});
+  auto w = a.mutable_unchecked<2>();
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) w(i, k) = m(i, k);
+  return a;
+}
+py::array Mat6Copy(const Matrix6& m) {
+  py::array_t<double> a({py::ssize_t(6), py::ssize_t(6)});
+  auto w = a.mutable_unchecked<2>();
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k) w(i, k) = m(i, k);
+  return a;
+}
+// Optional per-particle arrays (velocities, rotations): set in place when the size is kept, so
+// that views handed out earlier stay valid (the storage never shrinks).
+void SetOptionalVec3(std::vector<Vec3>& dst, py::handle value, std::size_t n, const char* name) {
+  if (value.is_none()) {
+    dst.clear();  // capacity kept: earlier views point at valid (stale) memory
+    return;
+  }
+  const std::vector<Vec3> v = ToVec3s(value, name, n);
+  dst.resize(n);
+  std::copy(v.begin(), v.end(), dst.begin());
+}
+
+// --- keyword arguments: the command-line flags with '_' for '-' ---
+class Kw {
+ public:
+  Kw(const char* function, const py::kwargs& kw) : function_(function), kw_(kw) {}
+  bool Has(const char* name) {
+    used_.insert(name);
+    return kw_.contains(name) && !kw_[name].is_none();
+  }
+  py::object Get(const char* name) {
+    used_.insert(name);
+    return kw_.contains(name) ? py::reinterpret_borrow<py::object>(kw_[name]) : py::none();
+  }
+  std::optional<double> OptDouble(const char* name) {
+    py::object o = Get(name);
+    if (o.is_none()) return std::nullopt;
+    if (py::isinstance<py::bool_>(o) || !(py::isinstance<py::float_>(o) || py::isinstance<py::int_>(o) ||
+                                          py::hasattr(o, "__float__")))
+      throw py::type_error(std::string(function_) + "(): " + name + " must be a number");
+    return o.cast<double>();
+  }
+  double Double(const char* name, double def) { return OptDouble(name).value_or(def); }
+  long long Int(const char* name, long long def) {
+    py::object o = Get(name);
+    if (o.is_none()) return def;
+    if (py::isinstance<py::bool_>(o) || !py::isinstance<py::int_>(o))
+      throw py::type_error(std::string(function_) + "(): " + name + " must be an int");
+    return o.cast<long long>();
+  }
+  bool Bool(const char* name, bool def) {
+    py::object o = Get(name);
+    if (o.is_none()) return def;
+    if (!py::isinstance<py::bool_>(o)) throw py::type_error(std::string(function_) + "(): " + name + " must be a bool");
+    return o.cast<bool>();
+  }
+  std::string Str(const char* name, const std::string& def) {
+    py::object o = Get(name);
+    if (o.is_none()) return def;
+    if (!py::isinstance<py::str>(o)) throw py::type_error(std::string(function_) + "(): " + name + " must be a str");
+    return o.cast<std::string>();
+  }
+  // TypeError for a keyword the function does not take (a typo must not be ignored).
+  void CheckAllUsed() const {
+    for (auto item : kw_) {
+      const std::string k = item.first.cast<std::string>();
+      if (!used_.count(k))
+        throw py::type_error(std::string(function_) + "() got an unexpected keyword argument '" + k + "'");
+    }
+  }
+  // "jampack.generate(n=100, seed=1, pressure=100000.0)" for the provenance header.
+  std::string Call() const {
+    std::string s = std::string("jampack.") + function_ + "(";
+    bool first = true;
+    for (auto item : kw_) {
+      const std::string k = item.first.cast<std::string>();
+      if (k == "callback") continue;
+      s += (first ? "" : ", ") + k + "=" + py::repr(item.second).cast<std::string>();
+      first = false;
+    }
+    return s + ")";
+  }
+
+ private:
+  const char* function_;
+  const py::kwargs& kw_;
+  std::set<std::string> used_;
+};
+
+// The soft-stage flags of generate and compress (apps/soft_options.h SoftArgs::AddTo).
+SoftArgs SoftFromKw(Kw& kw, bool* force_tol_given) {
+  SoftArgs s;
+  s.law = kw.Str("law", s.law);
+  s.shear_modulus = kw.Double("shear_modulus", s.shear_modulus);
+  s.poisson = kw.Double("poisson", s.poisson);
+  s.epsilon = kw.Double("epsilon", s.epsilon);
+  s.minimizer = kw.Str("minimizer", s.minimizer);
+  *force_tol_given = kw.Has("force_tol");
+  s.force_tolerance = kw.Double("force_tol", s.force_tolerance);
+  s.max_step = kw.Double("max_step", s.max_step);
+  s.max_strain_step = kw.Double("max_strain_step", s.max_strain_step);
+  s.pressure_tolerance = kw.Double("pressure_tol", s.pressure_tolerance);
+  s.relax_cell = kw.Str("relax_cell", s.relax_cell);
+  s.force_threads = static_cast<int>(kw.Int("force_threads", s.force_threads));
+  return s;
+}
+
+// apps/common.cpp RequirePositiveIfGiven with a keyword: None is "not given", anything else
+// must be finite and > 0 (the CLI's message, naming the flag).
+double PositiveIfGiven(const std::optional<double>& v, const char* flag, const std::string& unit) {
+  if (!v) return 0.0;
+  if (!(*v > 0.0) || !std::isfinite(*v)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%g", *v);
+    throw Error(std::string(flag) + " must be a finite value > 0" + (unit.empty() ? "" : " [" + unit + "]") +
+                " (got " + buf + "; leave the option out for none)");
+  }
+  return *v;
+}
+
+// --- progress: the library's Reporter, forwarded to a Python callable ---
+// OnProgress is called from the stage (GIL released); it takes the GIL, checks for Ctrl-C and
+// calls callback({"stage", "fraction", "line"}); a return value that is not None and false
+// (False, 0) stops the stage (Reporter: return false -> the stage ends with kUserStopped). An
+// exception in the callback (or KeyboardInterrupt) stops the stage too and is re-raised after it.
+class PyReporter : public Reporter {
+ public:
+  explicit PyReporter(py::object callback) : callback_(std::move(callback)) {}
+  bool OnProgress(const Progress& p) override {
+    if (stopped_) return false;
+    if (callback_.is_none()) {
+      // Only Ctrl-C to check: take the GIL at most every 0.2 s (a busy Python thread holds it
+      // for up to the switch interval, 5 ms, which every report would otherwise wait for).
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_check_ < std::chrono::milliseconds(200)) return true;
+      last_check_ = now;
+    }
+    py::gil_scoped_acquire gil;
+    try {
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+      ++calls_;
+      if (callback_.is_none()) return true;
+      py::dict d;
+      d["stage"] = p.stage;
+      d["fraction"] = p.fraction >= 0.0 ? py::object(py::float_(p.fraction)) : py::object(py::none());
+      d["line"] = p.line;
+      py::object r = callback_(d);
+      if (!r.is_none() && !r.cast<bool>()) stopped_ = true;
+    } catch (py::error_already_set& e) {
+      error_ = std::make_shared<py::error_already_set>(std::move(e));
+      stopped_ = true;
+    }
+    return !stopped_;
+  }
+  bool stopped() const { return stopped_; }
+  long long calls() const { return calls_; }
+  // With the GIL held, after the stage: re-raise the callback's exception.
+  void Rethrow() {
+    if (error_) {
+      auto e = std::move(error_);
+      throw *e;
+    }
+  }
+
+ private:
+  py::object callback_;
+  bool stopped_ = false;
+  long long calls_ = 0;  // reports seen by Python (all of them with a callback)
+  std::chrono::steady_clock::time_point last_check_{};
+  std::shared_ptr<py::error_already_set> error_;
+};
+
+// Runs f() with the GIL released, then re-raises an exception of the callback.
+template <class F>
+auto Released(PyReporter& reporter, F&& f) -> decltype(f()) {
+  std::optional<decltype(f())> r;
+  {
+    py::gil_scoped_release nogil;
+    r.emplace(f());
+  }
+  reporter.Rethrow();
+  return std::move(*r);
+}
+
+nlohmann::json PythonProvenance(const Kw& kw) {
+  nlohmann::json p = app::Provenance();
+  p["command"] = kw.Call();
+  p["interface"] = "python";
+  return p;
+}
+
+// The contact law for a given state (moduli, contact_forces): each of law, shear_modulus,
+// poisson, epsilon given as a keyword wins; the others come from the law recorded in the state's
+// provenance, else the defaults (what the CLI's StateLawArgs::ForState does per flag).
+ContactLaw LawForState(Kw& kw, const State& state, std::string* description) {
+  const std::optional<std::string> law = kw.Has("law") ? std::optional<std::string>(kw.Str("law", "")) : std::nullopt;
+  const std::optional<double> g = kw.OptDouble("shear_modulus"), nu = kw.OptDouble("poisson"),
+                              eps = kw.OptDouble("epsilon");
+  std::string recorded;
+  const ContactLaw base = app::StateLawArgs().ForState(state.meta, &recorded);
+  const ContactLaw out =
+      app::LawFromOptions(law.value_or(base.kind == ContactLaw::kHertz ? "hertz" : "harmonic"),
+                          g.value_or(base.material.shear_modulus), nu.value_or(base.material.poisson),
+                          eps.value_or(base.epsilon));
+  if (description) {
+    char buf[160];
+    if (out.kind == ContactLaw::kHertz)
+      std::snprintf(buf, sizeof buf, "hertz (G = %.6g Pa, nu = %.6g)", out.material.shear_modulus, out.material.poisson);
+    else
+      std::snprintf(buf, sizeof buf, "harmonic (epsilon = %.6g J, alpha = 2)", out.epsilon);
+    const bool given = law || g || nu || eps;
+    *description = std::string(buf) + ", " +
+                   (given ? "keywords over " + recorded.substr(recorded.find(", ") + 2) : recorded.substr(recorded.find(", ") + 2));
+  }
+  return out;
+}
+
+nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed) {
+  nlohmann::json js;  // the fields of apps/cmd_generate.cpp HardSphereJson
+  js["n"] = state.packing.size();
+  js["phi"] = s.phi;
+  js["reduced_pressure"] = s.reduced_pressure;
+  js["phi_j_estimate"] = std::isfinite(s.phi_j_estimate) ? nlohmann::json(s.phi_j_estimate) : nlohmann::json();
+  js["events"] = s.events;
+  js["collisions"] = s.collisions;
+  js["list_rebuilds"] = s.list_rebuilds;
+  js["rescales"] = s.rescales;
+  js["stale_predictions"] = s.stale_predictions;
+  js["events_per_second"] = s.events_per_second;
+  js["wall_seconds"] = s.wall_seconds;
+  js["contacts_per_nonrattler"] = s.contacts_per_nonrattler;
+  js["rattler_fraction"] = s.rattler_fraction;
+  js["isostatic_excess"] = s.isostatic_excess;
+  js["min_relative_gap"] = s.min_relative_gap;
+  js["q6"] = s.q6;
+  js["seed"] = seed;
+  js["termination"] = TerminationName(s.termination);
+  js["verdict"] = s.verdict;
+  js["box_m"] = state.packing.box.Lengths()[0];
+  return js;
+}
+
+py::tuple Result(State state, nlohmann::json summary, const PyReporter& reporter) {
+  summary["stopped"] = reporter.stopped();
+  summary["progress_calls"] = reporter.calls();
+  return py::make_tuple(py::cast(std::move(state)), JsonToPy(summary));
+}
+
+// ---------------------------------------------------------------- generate
+py::tuple Generate(const py::kwargs& kwargs) {
+  Kw kw("generate", kwargs);
+  if (!kw.Has("n") && !kw.Has("from_state")) throw Error("generate(): give n (the number of spheres) or from_state");
+  const bool from = kw.Has("from_state");
+  const long long n = kw.Int("n", 0);
+  const std::optional<double> phi_kw = kw.OptDouble("phi"), p_kw = kw.OptDouble("pressure"),
+                              szz_kw = kw.OptDouble("sigma_zz");
+  bool jam = kw.Bool("jam", false);
+  const bool hard_only = kw.Bool("hard_sphere_only", false);
+  const double phi_tol = kw.Double("phi_tol", 1e-6);
+  const double rate = kw.Double("rate", 1e-2);
+  const long long seed_ll = kw.Int("seed", 1);
+  if (seed_ll < 0) throw Error("--seed must be >= 0 (got " + std::to_string(seed_ll) + ")");
+  const std::uint64_t seed = static_cast<std::uint64_t>(seed_ll);
+  const std::string size_dist = kw.Str("size_dist", "mono");
+  const double radius = kw.Double("radius", 1e-4);
+  const std::string radii_file = kw.Str("radii_file", "");
+  const double initial_phi = kw.Double("initial_phi", 0.2);
+  const double jam_pressure = kw.Double("jam_pressure", 1e12);
+  const long long max_events = kw.Int("max_events", 0);
+  const double max_seconds = kw.Double("max_seconds", 0.0);
+  const double max_time = kw.Double("max_time", 0.0);
+  const double gap_tol = kw.Double("gap_tol", 1e-9);
+  const double slowdown_pressure = kw.Double("slowdown_pressure", 0.0);
+  const double slowdown_exponent = kw.Double("slowdown_exponent", 0.5);
+  const double slowdown_floor = kw.Double("slowdown_floor", 0.01);
+  const double slowdown_end = kw.Double("slowdown_end", 0.0);
+  const std::optional<double> mu_kw = kw.OptDouble("friction");
+  const bool fsp_given = kw.Has("friction_start_phi");
+  const double friction_start_phi = kw.Double("friction_start_phi", 0.55);
+  bool force_tol_given = false;
+  const SoftArgs soft = SoftFromKw(kw, &force_tol_given);
+  py::object callback = kw.Get("callback");
+  const State* from_state = from ? &kw.Get("from_state").cast<const State&>() : nullptr;
+  kw.CheckAllUsed();
+  if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("generate(): callback must be callable");
+
+  // The checks of the command's callback and ValidateGenerateArgs, in the same order.
+  const double phi = PositiveIfGiven(phi_kw, "--phi", "");
+  const double pressure = PositiveIfGiven(p_kw, "--pressure", "Pa");
+  const double sigma_zz = PositiveIfGiven(szz_kw, "--sigma-zz", "Pa");
+  if (phi == 0.0) jam = true;
+  if ((phi > 0.0) + (pressure > 0.0) + (sigma_zz > 0.0) > 1) throw Error("give at most one of --phi, --pressure and --sigma-zz");
+  if (hard_only && (pressure > 0.0 || sigma_zz > 0.0 || phi > 0.0))
+    throw Error("--hard-sphere-only ends after the hard-sphere stage: it cannot be used with --phi, --pressure or "
+                "--sigma-zz");
+  if (!(phi_tol > 0.0 && phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
+  if (fsp_given && !mu_kw) throw Error("--friction-start-phi goes with --friction");
+  const double mu = mu_kw.value_or(0.0);
+  const bool frictional = mu_kw && mu > 0.0;
+  if (mu_kw) {  // ValidateFriction (one coefficient)
+    if (!(mu >= 0.0) || !std::isfinite(mu))
+      throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
+    if (frictional) {
+      app::FrictionalFromArgs(soft, mu, force_tol_given);
+      if (hard_only) throw Error("--friction cannot be used with --hard-sphere-only");
+      if (pressure <= 0.0 && sigma_zz <= 0.0 && phi <= 0.0)
+        throw Error("--friction needs a target: --pressure, --sigma-zz or --phi (a low --pressure, e.g. 1e3 Pa, gives "
+                    "phi and Z just above the frictional jamming point)");
+      if (!(friction_start_phi > 0.0 && friction_start_phi <= 0.6))
+        throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(friction_start_phi) + ")");
+      if (phi > 0.0 && phi <= friction_start_phi)
+        throw Error("--phi " + std::to_string(phi) + " must be above --friction-start-phi " +
+                    std::to_string(friction_start_phi));
+    }
+  }
+  soft.Law();
+  soft.Minimizer();
+  if (!hard_only) soft.CheckRelaxCell(pressure > 0.0, sigma_zz > 0.0);
+  char buf[320];
+  if (!from) {
+    app::CheckParticleCount("--n", n);
+    if (!std::isfinite(radius) || !(radius >= limits::kMinRadius && radius <= limits::kMaxRadius)) {
+      std::snprintf(buf, sizeof buf, "--radius must be in [%g, %g] m (got %g)", limits::kMinRadius, limits::kMaxRadius,
+                    radius);
+      throw Error(buf);
+    }
+    if (!(initial_phi > 0.0 && initial_phi <= 0.3))
+      throw Error("--initial-phi must be in (0, 0.3] (got " + std::to_string(initial_phi) + ")");
+  } else if (kw.Has("n")) {
+    throw Error("--n cannot be used with --from or --resume (the input fixes N)");
+  }
+  if (!std::isfinite(rate) || !(rate >= 0.0 && rate <= limits::kMaxGrowthRate)) {
+    std::snprintf(buf, sizeof buf,
+                  "--rate must be in [0, %g] (got %g): faster growth is outside what the Lubachevsky-Stillinger "
+                  "method is valid for",
+                  limits::kMaxGrowthRate, rate);
+    throw Error(buf);
+  }
+  if (!std::isfinite(jam_pressure) || !(jam_pressure > 0.0 && jam_pressure <= limits::kMaxJamPressure)) {
+    std::snprintf(buf, sizeof buf,
+                  "--jam-pressure must be in (0, %g] (got %g): higher reduced pressures are below the round-off of "
+                  "the gaps and are never reached",
+                  limits::kMaxJamPressure, jam_pressure);
+    throw Error(buf);
+  }
+
+  // RunGenerate: the hard-sphere options.
+  HardSphereOptions o;
+  o.growth_rate = rate;
+  o.target_phi = frictional ? friction_start_phi : jam ? 0.0 : phi;
+  o.jam_pressure = jam_pressure;
+  o.max_events = max_events;
+  o.max_wall_seconds = max_seconds;
+  o.max_time = max_time;
+  o.contact_gap_tolerance = gap_tol;
+  o.slowdown_pressure = slowdown_pressure;
+  o.slowdown_exponent = slowdown_exponent;
+  o.slowdown_floor = slowdown_floor;
+  o.slowdown_end_pressure = slowdown_end;
+  o.seed = seed;
+  o.checkpoint_seconds = 0.0;
+  std::string why;
+  if (!o.IsValid(&why)) throw Error(why);
+
+  State state;
+  nlohmann::json opts;
+  if (from) {
+    state = *from_state;
+    const double ratio = state.packing.MaxRadius() / state.packing.MinRadius();
+    if (!(ratio <= limits::kMaxSizeRatio)) {
+      std::snprintf(buf, sizeof buf,
+                    "from_state: size ratio max/min radius %.4g (radii %.4g to %.4g m) is above %g, the largest the "
+                    "hard-sphere engine handles",
+                    ratio, state.packing.MinRadius(), state.packing.MaxRadius(), limits::kMaxSizeRatio);
+      throw Error(buf);
+    }
+    if (frictional && o.target_phi <= state.packing.PackingFraction())
+      throw Error("from_state: its phi " + std::to_string(state.packing.PackingFraction()) +
+                  " is not below --friction-start-phi " + std::to_string(friction_start_phi));
+    if (o.target_phi > 0.0 && o.target_phi <= state.packing.PackingFraction())
+      throw Error("--phi " + std::to_string(phi) + " is not above the input's phi " +
+                  std::to_string(state.packing.PackingFraction()));
+    opts["from"] = "from_state";
+    opts["from_n"] = state.packing.size();
+  } else {
+    SizeDistribution dist;
+    if (!radii_file.empty()) {
+      dist.kind = SizeDistribution::Kind::kList;
+      dist.radii = ReadRadiiFile(radii_file);
+      std::string w;
+      if (!dist.IsValid(&w)) throw Error("--radii-file " + radii_file + ": " + w);
+    } else {
+      dist = SizeDistribution::Parse(size_dist, radius);
+    }
+    if (dist.kind == SizeDistribution::Kind::kMonodisperse && phi >= M_PI / std::sqrt(18.0))
+      throw Error("--phi " + std::to_string(phi) +
+                  " is impossible for equal hard spheres (densest packing 0.7405); compress soft spheres further with "
+                  "`jampack compress`");
+    if (phi >= 1.0) throw Error("--phi must be below 1");
+    const double phi0 = o.target_phi > 0.0 ? std::min(initial_phi, o.target_phi) : initial_phi;
+    state = MakeRandomGas(dist, static_cast<std::size_t>(n), phi0, seed);
+    opts["n"] = n;
+    opts["size_dist"] = dist.Describe();
+    opts["radius_m"] = radius;
+    opts["initial_phi"] = phi0;
+  }
+  opts["rate"] = rate;
+  opts["seed"] = seed;
+  opts["target_phi"] = o.target_phi;
+  opts["jam_pressure"] = o.jam_pressure;
+  opts["max_events"] = max_events;
+  opts["max_seconds"] = max_seconds;
+  opts["gap_tolerance"] = gap_tol;
+  const nlohmann::json provenance = PythonProvenance(kw);
+  state.meta = nlohmann::json::object();
+  state.meta["provenance"] = provenance;
+  state.meta["seed"] = seed;
+  state.meta["options"] = opts;
+
+  PyReporter reporter(callback);
+  const HardSphereSummary s = Released(reporter, [&] { return RunHardSphere(o, state, &reporter); });
+  state.meta.erase("hard_sphere_engine");
+  nlohmann::json js = HardSphereJson(s, state, seed);
+  nlohmann::json out;
+  out["n"] = state.packing.size();
+  out["seed"] = seed;
+  out["hard_sphere"] = js;
+  out["phi"] = state.packing.PackingFraction();
+  const bool hard_failed = s.termination == Termination::kFailure;
+  if (reporter.stopped()) {  // stopped by the callback: the hard-sphere state as it is, no further stage
+    state.meta["hard_sphere"] = app::WithoutTimings(js);
+    out["termination"] = TerminationName(s.termination);
+    return Result(std::move(state), out, reporter);
+  }
+
+  if (frictional) {  // RunFrictionalStage, one coefficient
+    if (hard_failed) throw Error("hard-sphere stage failed: " + s.message);
+    opts["soft"] = soft.ToJson();
+    opts.erase("target_phi");
+    opts["friction_start_phi"] = friction_start_phi;
+    state.contacts.clear();  // hard-sphere contacts carry no spring
+    const FrictionalOptions fo = app::FrictionalFromArgs(soft, mu, force_tol_given);
+    opts["friction"] = mu;
+    opts["friction_force_tolerance"] = fo.force_tolerance;
+    const FrictionalSummary fs = Released(
+        reporter, [&] { return app::RunFrictionalTarget(soft, fo, phi, pressure, sigma_zz, state, &reporter, opts); });
+    nlohmann::json fj = app::FrictionalSummaryJson(fs);
+    fj["friction"] = mu;
+    state.meta = nlohmann::json::object();
+    state.meta["provenance"] = provenance;
+    state.meta["seed"] = seed;
+    state.meta["options"] = opts;
+    state.meta["hard_sphere"] = app::WithoutTimings(js);
+    state.meta["frictional"] = app::WithoutTimings(fj);
+    out["friction"] = mu;
+    out["frictional"] = fj;
+    out["phi"] = fs.report.phi;
+    out["pressure"] = fs.report.pressure;
+    out["sigma_zz"] = fs.report.stress(2, 2);
+    out["termination"] = TerminationName(fs.termination);
+    if (reporter.stopped()) return Result(std::move(state), out, reporter);
+    if (fs.termination != Termination::kConverged)
+      throw Error("frictional stage (mu = " + std::to_string(mu) + ") did not reach its target (" +
+                  TerminationName(fs.termination) + "): " + fs.message);
+    app::AddVerdict(out, AssessFrictionalState(state, soft.Law(), mu));
+    out["failed"] = false;
+    return Result(std::move(state), out, reporter);
+  }
+
+  const bool stress_target = pressure > 0.0 || sigma_zz > 0.0;
+  const bool locate = jam && !stress_target && !hard_only && s.termination == Termination::kConverged;
+  const bool soft_stage =
+      !hard_failed && (stress_target || locate || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12)));
+  CompressionSummary cs;
+  nlohmann::json jp;
+  if (soft_stage) {
+    cs = Released(reporter, [&] {
+      return locate ? app::RunJammingPoint(soft, phi_tol, state, &reporter, opts, &jp)
+                    : app::RunSoftTarget(soft, stress_target ? 0.0 : phi, pressure, sigma_zz, state, &reporter, opts);
+    });
+    opts["soft"] = soft.ToJson();
+  }
+  state.meta = nlohmann::json::object();
+  state.meta["provenance"] = provenance;
+  state.meta["seed"] = seed;
+  state.meta["options"] = opts;
+  state.meta["hard_sphere"] = app::WithoutTimings(js);
+  out["termination"] = TerminationName(s.termination);
+  if (soft_stage) {
+    nlohmann::json cj = app::CompressionJson(cs);
+    if (!jp.is_null()) {
+      cj["phi_c"] = jp["phi_c"];
+      out["phi_c"] = jp["phi_c"];
+      out["jamming_point"] = jp;
+      state.meta["jamming_point"] = jp;
+    }
+    state.meta["compress"] = app::WithoutTimings(cj);
+    out["soft"] = cj;
+    out["phi"] = cs.phi;
+    out["pressure"] = cs.pressure;
+    out["termination"] = TerminationName(cs.termination);
+  }
+  if (reporter.stopped()) return Result(std::move(state), out, reporter);
+  if (hard_failed) throw Error("hard-sphere stage failed: " + s.message);
+  if (soft_stage && cs.termination != Termination::kConverged)
+    throw Error("soft stage did not reach its target (" + std::string(TerminationName(cs.termination)) + "): " +
+                cs.message);
+  const JammingVerdict verdict = Released(reporter, [&] {
+    return app::StateVerdict(state.packing, soft.Law(), soft_stage ? std::nan("") : s.reduced_pressure,
+                             soft_stage ? soft.CellStrains() : 0);
+  });
+  app::AddVerdict(out, verdict);
+  out["failed"] = false;
+  return Result(std::move(state), out, reporter);
+}
+
+// ---------------------------------------------------------------- compress
+void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohmann::json& provenance,
+                   const nlohmann::json& opts, const nlohmann::json& summary) {
+  state.meta = nlohmann::json::object();  // apps/cmd_compress.cpp SetOutputMeta
+  state.meta["provenance"] = provenance;
+  if (input_meta.contains("seed")) state.meta["seed"] = input_meta["seed"];
+  state.meta["options"] = opts;
+  state.meta["input_meta"] = input_meta;
+  state.meta["compress"] = app::WithoutTimings(summary);
+}
+
+py::tuple Compress(const State& input, const py::kwargs& kwargs) {
+  Kw kw("compress", kwargs);
+  const std::optional<double> phi_kw = kw.OptDouble("phi"), p_kw = kw.OptDouble("pressure"),
+                              szz_kw = kw.OptDouble("sigma_zz");
+  const bool locate = kw.Bool("phi_c", false);
+  const double phi_tol = kw.Double("phi_tol", 1e-6);
+  const double mu = kw.Double("friction", 0.0);
+  bool force_tol_given = false;
+  const SoftArgs soft = SoftFromKw(kw, &force_tol_given);
+  py::object callback = kw.Get("callback");
+  kw.CheckAllUsed();
+  if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("compress(): callback must be callable");
+  const double phi = PositiveIfGiven(phi_kw, "--phi", "");
+  const double pressure = PositiveIfGiven(p_kw, "--pressure", "Pa");
+  const double sigma_zz = PositiveIfGiven(szz_kw, "--sigma-zz", "Pa");
+  if ((phi > 0.0) + (pressure > 0.0) + (sigma_zz > 0.0) + locate != 1)
+    throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
+  if (!(mu >= 0.0) || !std::isfinite(mu))
+    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
+  const nlohmann::json provenance = PythonProvenance(kw);
+  PyReporter reporter(callback);
+  State state = input;
+  const nlohmann::json input_meta = state.meta;
+
+  if (mu > 0.0) {  // RunFrictional
+    if (locate)
+      throw Error("--friction: the frictional stage takes --phi, --pressure or --sigma-zz (--phi-c and --shear are "
+                  "frictionless only)");
+    const FrictionalOptions fo = app::FrictionalFromArgs(soft, mu, force_tol_given);
+    const bool history = std::any_of(state.contacts.begin(), state.contacts.end(),
+                                     [](const Contact& c) { return c.tangential != Vec3::Zero(); });
+    if (!history) state.contacts.clear();
+    try {
+      FrictionalForces(fo, state);
+    } catch (const Error& e) {
+      throw Error(std::string("state: ") + e.what());
+    }
+    nlohmann::json opts = soft.ToJson();
+    opts["input"] = "state";
+    opts["friction"] = mu;
+    opts["friction_force_tolerance"] = fo.force_tolerance;
+    const FrictionalSummary s = Released(
+        reporter, [&] { return app::RunFrictionalTarget(soft, fo, phi, pressure, sigma_zz, state, &reporter, opts); });
+    nlohmann::json js = app::FrictionalSummaryJson(s);
+    js["friction"] = mu;
+    js["phi"] = s.report.phi;
+    js["pressure"] = s.report.pressure;
+    js["sigma_zz"] = s.report.stress(2, 2);
+    js["n"] = state.packing.size();
+    js["tangential_history"] = history;
+    if (!reporter.stopped()) {
+      if (s.termination != Termination::kConverged)
+        throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message);
+      app::AddVerdict(js, AssessFrictionalState(state, soft.Law(), mu));
+    }
+    SetOutputMeta(state, input_meta, provenance, opts, js);
+    js["failed"] = false;
+    return Result(std::move(state), js, reporter);
+  }
+
+  if (!(phi_tol > 0.0 && phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
+  soft.Law();
+  soft.Minimizer();
+  nlohmann::json opts = soft.ToJson();
+  opts["input"] = "state";
+  nlohmann::json jp;
+  const CompressionSummary s = Released(reporter, [&] {
+    return locate ? app::RunJammingPoint(soft, phi_tol, state, &reporter, opts, &jp)
+                  : app::RunSoftTarget(soft, phi, pressure, sigma_zz, state, &reporter, opts);
+  });
+  nlohmann::json js = app::CompressionJson(s);
+  if (!jp.is_null()) {
+    js["phi_c"] = jp["phi_c"];
+    js["jamming_point"] = jp;
+  }
+  js["n"] = state.packing.size();
+  if (!reporter.stopped()) {
+    if (s.termination != Termination::kConverged)
+      throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message);
+    const JammingVerdict verdict = Released(reporter, [&] {
+      return app::StateVerdict(state.packing, soft.Law(), std::nan(""), soft.CellStrains());
+    });
+    app::AddVerdict(js, verdict);
+  }
+  SetOutputMeta(state, input_meta, provenance, opts, js);
+  js["failed"] = false;
+  return Result(std::move(state), js, reporter);
+}
+
+// ---------------------------------------------------------------- moduli
+py::dict ShearDict(const ShearComponents& c) {
+  py::dict d;
+  d["yz"] = c.yz;
+  d["xz"] = c.xz;
+  d["xy"] = c.xy;
+  d["xx_yy"] = c.xx_yy;
+  d["yy_zz"] = c.yy_zz;
+  d["xx_zz"] = c.xx_zz;
+  return d;
+}
+
+py::dict Moduli(const State& state, const py::kwargs& kwargs) {
+  Kw kw("moduli", kwargs);
+  const double max_residual = kw.Double("max_residual", 1e-6);
+  const bool force = kw.Bool("force", false);
+  const std::string solver = kw.Str("solver", "cholmod");
+  const long long min_contacts = kw.Int("min_contacts", 4);
+  const double regularization = kw.Double("regularization", 1e-10);
+  const double rigidity_tol = kw.Double("rigidity_tol", 1e-6);
+  std::string law_text;
+  ModuliOptions o;
+  o.law = LawForState(kw, state, &law_text);
+  kw.CheckAllUsed();
+  // apps/cmd_moduli.cpp RunModuli (without --modes and --dos)
+  if (solver == "cholmod") o.solver = ModuliOptions::Solver::kCholmod;
+  else if (solver == "eigen") o.solver = ModuliOptions::Solver::kEigenLdlt;
+  else if (solver == "dense") o.solver = ModuliOptions::Solver::kDense;
+  else throw Error("--solver '" + solver + "': use cholmod, eigen or dense");
+  o.max_residual = max_residual;
+  o.min_contacts = static_cast<int>(min_contacts);
+  o.regularization = regularization;
+  o.rigidity_tolerance = rigidity_tol;
+  o.require_equilibrium = false;
+  std::string why;
+  if (!o.IsValid(&why)) throw Error(why);
+  if (HasTangentialForces(state))
+    throw Error("state: a frictional state (its contacts carry tangential forces): the frictional stiffness matrix "
+                "(tangential springs, rotations, sliding contacts) is not built yet; moduli takes frictionless "
+                "packings");
+  ModuliSummary s;
+  double residual = 0.0;
+  JammingVerdict verdict;
+  {
+    py::gil_scoped_release nogil;
+    const std::vector<PairContact> contacts = ForceContacts(state.packing, o.law);
+    residual = ResidualForce(contacts, state.packing.size());
+    if (residual > max_residual && !force) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.3g", residual);
+      std::ostringstream m;
+      m << "state: the state is not in force balance: residual max|F_i|/<F_n> = " << buf << " exceeds --max-residual "
+        << max_residual << " (minimise it first, e.g. jampack compress; or pass --force to compute approximate moduli "
+        << "anyway)";
+      throw Error(m.str());
+    }
+    s = ComputeModuliFromContacts(o, contacts, state.packing.size(), state.packing.box.Volume(),
+                                  state.packing.PackingFraction());
+    verdict = app::StateVerdict(state.packing, o.law, std::nan(""), app::CellStrainsOf(state.meta));
+  }
+  py::dict d;
+  d["K"] = s.bulk;
+  d["G"] = s.shear;
+  d["K_affine"] = s.bulk_affine;
+  d["G_affine"] = s.shear_affine;
+  d["G_over_K"] = s.g_over_k;
+  d["G_over_K_affine"] = s.g_over_k_affine;
+  d["C"] = Mat6Copy(s.c_relaxed);
+  d["C_affine"] = Mat6Copy(s.c_affine);
+  d["C_born"] = Mat6Copy(s.c_born);
+  d["shear_components"] = ShearDict(s.shear_components);
+  d["shear_components_affine"] = ShearDict(s.shear_components_affine);
+  d["pressure"] = s.pressure;
+  d["stress"] = MatCopy(s.stress);
+  d["phi"] = s.phi;
+  d["volume"] = s.volume;
+  d["n"] = s.n;
+  d["n_rattlers"] = s.n_rattlers;
+  d["contacts"] = s.contacts;
+  d["contacts_nonrattler"] = s.contacts_nonrattler;
+  d["z_nonrattler"] = s.z_nonrattler;
+  d["residual"] = s.residual;
+  d["forced"] = residual > max_residual;
+  d["positive_definite"] = s.positive_definite;
+  d["regularized"] = s.regularized;
+  d["rigid"] = s.rigid;
+  d["min_eigenvalue"] = s.min_eigenvalue;
+  d["max_eigenvalue"] = s.max_eigenvalue;
+  d["emt_available"] = s.emt_available;
+  d["K_emt"] = s.emt_available ? py::object(py::float_(s.bulk_emt)) : py::object(py::none());
+  d["G_emt"] = s.emt_available ? py::object(py::float_(s.shear_emt)) : py::object(py::none());
+  d["G_emt_noslip"] = s.emt_available ? py::object(py::float_(s.shear_emt_noslip)) : py::object(py::none());
+  d["solver"] = s.solver;
+  d["message"] = s.message;
+  d["law"] = law_text;
+  d["verdict"] = verdict.line;
+  d["jammed"] = verdict.jammed;
+  d["final_state"] = JsonToPy(app::VerdictJson(verdict));
+  d["wall_seconds"] = s.wall_seconds;
+  return d;
+}
+
+// ---------------------------------------------------------------- contact forces
+py::dict ContactForces(const State& state, const py::kwargs& kwargs) {
+  Kw kw("contact_forces", kwargs);
+  std::string law_text;
+  const ContactLaw law = LawForState(kw, state, &law_text);
+  kw.CheckAllUsed();
+  std::vector<PairContact> c;
+  {
+    py::gil_scoped_release nogil;
+    c = StateContactForces(state, law);
+  }
+  const std::size_t m = c.size();
+  py::array_t<std::int64_t> i(m), j(m);
+  py::array_t<double> overlap(m), fn(m), k(m);
+  py::array_t<double> branch({py::ssize_t(m), py::ssize_t(3)}), shift({py::ssize_t(m), py::ssize_t(3)}),
+      ft({py::ssize_t(m), py::ssize_t(3)});
+  auto wi = i.mutable_unchecked<1>(), wj = j.mutable_unchecked<1>();
+  auto wo = overlap.mutable_unchecked<1>(), wf = fn.mutable_unchecked<1>(), wk = k.mutable_unchecked<1>();
+  auto wb = branch.mutable_unchecked<2>(), ws = shift.mutable_unchecked<2>(), wt = ft.mutable_unchecked<2>();
+  for (std::size_t q = 0; q < m; ++q) {
+    wi(q) = static_cast<std::int64_t>(c[q].i);
+    wj(q) = static_cast<std::int64_t>(c[q].j);
+    wo(q) = c[q].overlap;
+    wf(q) = c[q].normal_force;
+    wk(q) = c[q].stiffness;
+    for (int a = 0; a < 3; ++a) {
+      wb(q, a) = c[q].branch(a);
+      ws(q, a) = c[q].shift(a);
+      wt(q, a) = c[q].tangential(a);
+    }
+  }
+  py::dict d;
+  d["i"] = i;
+  d["j"] = j;
+  d["branch"] = branch;
+  d["shift"] = shift;
+  d["overlap"] = overlap;
+  d["f_n"] = fn;
+  d["f_t"] = ft;
+  d["stiffness"] = k;
+  d["law"] = law_text;
+  return d;
+}
+
+py::dict ContactsDict(const State& s) {
+  const std::size_t m = s.contacts.size();
+  py::array_t<std::int64_t> i(m), j(m);
+  py::array_t<double> fn(m), shift({py::ssize_t(m), py::ssize_t(3)}), t({py::ssize_t(m), py::ssize_t(3)});
+  auto wi = i.mutable_unchecked<1>(), wj = j.mutable_unchecked<1>();
+  auto wf = fn.mutable_unchecked<1>();
+  auto ws = shift.mutable_unchecked<2>(), wt = t.mutable_unchecked<2>();
+  for (std::size_t q = 0; q < m; ++q) {
+    const Contact& c = s.contacts[q];
+    wi(q) = c.i;
+    wj(q) = c.j;
+    wf(q) = c.normal_force;
+    for (int a = 0; a < 3; ++a) {
+      ws(q, a) = c.shift(a);
+      wt(q, a) = c.tangential(a);
+    }
+  }
+  py::dict d;
+  d["i"] = i;
+  d["j"] = j;
+  d["shift"] = shift;
+  d["normal_force"] = fn;
+  d["tangential"] = t;
+  return d;
+}
+
+const char* kStateDoc = R"doc(A packing and its state, as the library and the .jpk file hold it (SI units).
+
+State(positions, radii, box, *, velocities=None, angular_velocities=None, rotations=None, meta=None)
+  positions (N, 3) [m], radii (N,) [m], box: (3, 3) cell matrix [m] whose COLUMNS are the cell
+  vectors (or 3 lengths of an orthorhombic box); meta a JSON-able dict.
+
+Arrays:
+  positions, radii, velocities, angular_velocities, rotations: VIEWS (no copy) into the C++
+    storage, writable, kept alive by the State (std::vector<Eigen::Vector3d> is N x 3 packed
+    doubles). Assigning a new array copies it in place (same N; the storage is never reallocated,
+    so views stay valid). velocities/angular_velocities/rotations are None when absent.
+  box: a COPY (3, 3) of the cell matrix h (assign to change the cell).
+  contacts: a COPY, dict of arrays i, j (int64), shift (M, 3) periodic image of j, normal_force
+    (M,) [N], tangential (M, 3) [N] (force on i; the stored contact history).
+  meta: a COPY of the header (dict, via JSON); assign a dict to replace it.
+  phi: sum(4/3 pi r^3) / det(box);  n: number of spheres.
+)doc";
+
+}  // namespace
+
+PYBIND11_MODULE(_jampack, m) {
+  m.doc() = "jampack: jammed packings of compressible spheres (the C++ library behind the `jampack` command)";
+  m.attr("__version__") = kVersion;
+  m.attr("git") = kGitDescribe;
+  app::Flags().quiet = true;  // the apps' log lines (stderr) are off unless set_log(True)
+
+  static py::exception<Error> error(m, "Error", PyExc_ValueError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const Error& e) {
+      PyErr_SetString(error.ptr(), e.what());
+    } catch (const nlohmann::json::exception& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    }
+  });
+
+  m.def("set_log", [](bool on) { app::Flags().quiet = !on; }, py::arg("enabled"),
+        "Print the command line's log lines (stderr) during stages (default off).");
+
+  py::class_<State>(m, "State", kStateDoc)
+      .def(py::init([](py::handle positions, py::handle radii, py::handle box, py::handle velocities,
+                       py::handle angular_velocities, py::handle rotations, py::handle meta) {
+             State s;
+             s.packing.position = ToVec3s(positions, "positions");
+             s.packing.radius = ToDoubles(radii, "radii", s.packing.position.size());
+             s.packing.box = ToBox(box);
+             const std::size_t n = s.packing.size();
+             SetOptionalVec3(s.velocity, velocities, n, "velocities");
+             SetOptionalVec3(s.angular_velocity, angular_velocities, n, "angular_velocities");
+             SetOptionalVec3(s.rotation, rotations, n, "rotations");
+             if (!meta.is_none()) s.meta = PyToJson(meta);
+             if (!s.meta.is_object()) throw Error("meta must be a dict");
+             std::string why;
+             if (!s.IsValid(&why)) throw Error(why);
+             return s;
+           }),
+           py::arg("positions"), py::arg("radii"), py::arg("box"), py::kw_only(), py::arg("velocities") = py::none(),
+           py::arg("angular_velocities") = py::none(), py::arg("rotations") = py::none(),
+           py::arg("meta") = py::none())
+      .def_property_readonly("n", [](const State& s) { return s.packing.size(); })
+      .def_property_readonly("phi", [](const State& s) { return s.packing.PackingFraction(); },
+                             "Packing fraction sum(4/3 pi r^3) / det(box)")
+      .def_property(
+          "positions", [](py::object self) { return Vec3View(self.cast<State&>().packing.position, self); },
+          [](State& s, py::handle a) {
+            const std::vector<Vec3> v = ToVec3s(a, "positions", s.packing.size());
+            std::copy(v.begin(), v.end(), s.packing.position.begin());
+          },
+          "(N, 3) float64 [m], a view")
+      .def_property(
+          "radii",
+          [](py::object self) {
+            std::vector<double>& r = self.cast<State&>().packing.radius;
+            return py::array_t<double>({static_cast<py::ssize_t>(r.size())}, {static_cast<py::ssize_t>(sizeof(double))},
+                                       r.empty() ? nullptr : r.data(), self);
+          },
+          [](State& s, py::handle a) {
+            const std::vector<double> v = ToDoubles(a, "radii", s.packing.size());
+            std::copy(v.begin(), v.end(), s.packing.radius.begin());
+          },
+          "(N,) float64 [m], a view")
+      .def_property(
+          "box", [](const State& s) { return MatCopy(s.packing.box.h()); },
+          [](State& s, py::handle a) { s.packing.box = ToBox(a); }, "(3, 3) cell matrix h [m], columns = cell vectors; a copy")
+      .def_property(
+          "velocities",
+          [](py::object self) -> py::object {
+            State& s = self.cast<State&>();
+            return s.velocity.empty() ? py::object(py::none()) : py::object(Vec3View(s.velocity, self));
+          },
+          [](State& s, py::handle a) { SetOptionalVec3(s.velocity, a, s.packing.size(), "velocities"); },
+          "(N, 3) [m/s] view, or None")
+      .def_property(
+          "angular_velocities",
+          [](py::object self) -> py::object {
+            State& s = self.cast<State&>();
+            return s.angular_velocity.empty() ? py::object(py::none()) : py::object(Vec3View(s.angular_velocity, self));
+          },
+          [](State& s, py::handle a) { SetOptionalVec3(s.angular_velocity, a, s.packing.size(), "angular_velocities"); },
+          "(N, 3) [rad/s] view, or None")
+      .def_property(
+          "rotations",
+          [](py::object self) -> py::object {
+            State& s = self.cast<State&>();
+            return s.rotation.empty() ? py::object(py::none()) : py::object(Vec3View(s.rotation, self));
+          },
+          [](State& s, py::handle a) { SetOptionalVec3(s.rotation, a, s.packing.size(), "rotations"); },
+          "(N, 3) accumulated rotation vectors [rad] view, or None")
+      .def_property_readonly("contacts", &ContactsDict, "The stored contacts (history), a dict of array copies")
+      .def_property(
+          "meta", [](const State& s) { return JsonToPy(s.meta); },
+          [](State& s, py::handle d) {
+            nlohmann::json j = PyToJson(d);
+            if (!j.is_object()) throw Error("meta must be a dict");
+            s.meta = std::move(j);
+          },
+          "The header (provenance, options, stage summaries): a dict copy")
+      .def("write", [](const State& s, const std::string& path) { WriteState(s, path, FormatFromPath(path)); },
+           py::arg("path"),
+           "Write the state: format from the extension as `jampack ... -o PATH` (.jpk native bit-exact, .xyz, "
+           ".data, .dump)")
+      .def("copy", [](const State& s) { return State(s); })
+      .def("__copy__", [](const State& s) { return State(s); })
+      .def("__deepcopy__", [](const State& s, py::handle) { return State(s); }, py::arg("memo"))
+      .def("__repr__", [](const State& s) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "<jampack.State n=%zu phi=%.6f contacts=%zu>", s.packing.size(),
+                      s.packing.size() ? s.packing.PackingFraction() : 0.0, s.contacts.size());
+        return std::string(buf);
+      });
+
+  m.def("read", [](const std::string& path) { return ReadAnyState(path); }, py::arg("path"),
+        "Read a state file (.jpk, .xyz, .data, .dump, x y z r table), as the commands read their input.");
+  m.def("generate", &Generate, "See jampack.generate (python/jampack/__init__.py).");
+  m.def("compress", &Compress, py::arg("state"), "See jampack.compress.");
+  m.def("moduli", &Moduli, py::arg("state"), "See jampack.moduli.");
+  m.def("contact_forces", &ContactForces, py::arg("state"), "See jampack.contact_forces.");
+}

@@ -1,0 +1,284 @@
+"""Tests of the Python module (run by ctest: tests/CMakeLists.txt sets PYTHONPATH to the built
+module and JAMPACK_BINARY to the command line; run by hand with
+PYTHONPATH=build/python JAMPACK_BINARY=build/jampack python3 -m pytest tests/python)."""
+
+import math
+import os
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import jampack
+
+JAMPACK = os.environ.get("JAMPACK_BINARY", "")
+
+
+@pytest.fixture(scope="module")
+def packed():
+    """The packing of issue 16's example, at N = 100: generate(n=100, pressure=1e5, seed=1)."""
+    return jampack.generate(n=100, pressure=1e5, seed=1)
+
+
+def body(path):
+    """A .jpk file without its meta line (which holds the command that made it)."""
+    lines = open(path).read().splitlines()
+    assert lines[0] == "jampack-state 1" and lines[1].startswith("meta ")
+    return lines[2:]
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_generate_equals_cli_bit_for_bit(packed, tmp_path):
+    cli = tmp_path / "cli.jpk"
+    subprocess.run([JAMPACK, "-q", "generate", "--n", "100", "--seed", "1", "--pressure", "1e5", "-o", str(cli)],
+                   check=True)
+    ref = jampack.read(str(cli))
+    s, _ = packed
+    # arrays, bit for bit
+    assert np.array_equal(s.positions, ref.positions)
+    assert np.array_equal(s.radii, ref.radii)
+    assert np.array_equal(s.box, ref.box)
+    # and the written file, byte for byte after the meta line (box, particles, contacts)
+    py = tmp_path / "py.jpk"
+    s.write(str(py))
+    assert body(py) == body(cli)
+    # the header records the same options and stage summaries, and says where it came from
+    m, mr = s.meta, ref.meta
+    assert m["options"] == mr["options"]
+    assert m["compress"] == mr["compress"]
+    assert m["hard_sphere"] == mr["hard_sphere"]
+    assert m["provenance"]["command"].startswith("jampack.generate(")
+
+
+def test_arrays_shapes_dtypes_units(packed):
+    s, summary = packed
+    assert s.n == 100
+    assert s.positions.shape == (100, 3) and s.positions.dtype == np.float64
+    assert s.radii.shape == (100,) and s.radii.dtype == np.float64
+    assert s.box.shape == (3, 3) and s.box.dtype == np.float64
+    assert np.all(s.radii == 1e-4)  # metres: the default radius
+    L = s.box[0, 0]
+    assert 5e-4 < L < 2e-3  # 100 spheres of radius 0.1 mm at phi ~ 0.64: L = 0.87 mm
+    assert np.all(s.box == np.diag(np.diag(s.box)))
+    phi = np.sum(4.0 / 3.0 * math.pi * s.radii**3) / np.linalg.det(s.box)
+    assert abs(phi - s.phi) <= 1e-14 * phi
+    assert abs(summary["phi"] - s.phi) <= 1e-14
+    assert abs(summary["pressure"] - 1e5) <= 1e-6 * 1e5 * 1.0001  # --pressure-tol 1e-6
+    assert summary["stopped"] is False and summary["failed"] is False and summary["jammed"] is True
+    c = s.contacts
+    m = len(c["i"])
+    assert m == summary["soft"]["contacts"] and m > 0
+    assert c["i"].dtype == np.int64 and c["shift"].shape == (m, 3) and c["tangential"].shape == (m, 3)
+    assert np.all(c["i"] < c["j"]) and np.all(c["normal_force"] > 0)
+    assert s.velocities is None or s.velocities.shape == (100, 3)
+    assert isinstance(s.meta, dict)
+
+
+def test_positions_are_a_view_and_assignment_keeps_it(packed):
+    s = packed[0].copy()
+    v = s.positions
+    v[0, 0] += 1e-6  # writes through
+    assert s.positions[0, 0] == v[0, 0]
+    new = np.array(s.positions) * 1.0
+    new[1] = [0.0, 0.0, 0.0]
+    s.positions = new
+    assert np.array_equal(v, new)  # the old view sees the new values (same storage)
+    with pytest.raises(ValueError, match="N = 100 rows"):
+        s.positions = np.zeros((5, 3))
+    assert packed[0].positions[0, 0] != s.positions[0, 0]  # copy() is a deep copy
+
+
+def test_read_write_roundtrip(packed, tmp_path):
+    s, _ = packed
+    p = tmp_path / "s.jpk"
+    s.write(str(p))
+    r = jampack.read(str(p))
+    assert np.array_equal(r.positions, s.positions) and np.array_equal(r.radii, s.radii)
+    assert np.array_equal(r.box, s.box) and r.meta == s.meta
+    for k in ("i", "j", "shift", "normal_force", "tangential"):
+        assert np.array_equal(r.contacts[k], s.contacts[k])
+
+
+def test_state_constructor():
+    L = 1e-3
+    s = jampack.State(np.array([[0.0, 0.0, 0.0], [5e-4, 5e-4, 5e-4]]), np.array([1e-4, 1e-4]), [L, L, L],
+                      meta={"note": "two spheres"})
+    assert s.n == 2 and np.array_equal(s.box, np.diag([L] * 3))
+    assert abs(s.phi - 2 * 4 / 3 * math.pi * 1e-12 / L**3) < 1e-15
+    assert s.meta == {"note": "two spheres"}
+    with pytest.raises(ValueError):
+        jampack.State(np.zeros((2, 3)), np.array([1e-4, -1.0]), [L, L, L])
+
+
+def test_callback_false_stops_the_run():
+    calls = []
+
+    def cb(p):
+        calls.append(p)
+        return False  # stop at the first progress report
+
+    s, summary = jampack.generate(n=200, seed=2, pressure=1e5, callback=cb)
+    assert summary["stopped"] is True
+    assert summary["termination"] == "user-stopped"
+    assert len(calls) == 1 and calls[0]["stage"] == "hard-sphere" and isinstance(calls[0]["line"], str)
+    assert "soft" not in summary  # no further stage ran
+    assert s.phi < 0.6  # stopped in the hard-sphere stage, well before jamming
+    # a callback that returns None (e.g. prints) does not stop
+    seen = []
+    s2, summary2 = jampack.generate(n=100, pressure=1e5, seed=1, callback=lambda p: seen.append(p["stage"]))
+    assert summary2["stopped"] is False and len(seen) > 0 and summary2["progress_calls"] == len(seen)
+
+
+def test_callback_exception_propagates():
+    def cb(p):
+        raise KeyError("from the callback")
+
+    with pytest.raises(KeyError, match="from the callback"):
+        jampack.generate(n=100, seed=1, pressure=1e5, callback=cb)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(n=100, pressure=-1.0), "--pressure must be a finite value > 0 [Pa] (got -1; leave the option out for none)"),
+        (dict(n=100, phi=0.6, pressure=1e5), "give at most one of --phi, --pressure and --sigma-zz"),
+        (dict(n=100, rate=1.0), "--rate must be in [0, 0.1] (got 1)"),
+        (dict(n=0, pressure=1e5), "--n must be a number of spheres in [1, "),
+        (dict(n=100, pressure=1e5, minimizer="newton"), "--minimizer 'newton': use lbfgs, fire or nlopt"),
+        (dict(n=100, pressure=1e5, law="hooke"), "--law 'hooke': use hertz or harmonic"),
+    ],
+)
+def test_bad_option_raises_value_error_with_the_library_message(kwargs, message):
+    calls = []
+    with pytest.raises(ValueError) as e:
+        jampack.generate(callback=lambda p: calls.append(p), **kwargs)
+    assert str(e.value).startswith(message), str(e.value)
+    assert isinstance(e.value, jampack.Error)
+    assert calls == []  # raised before any stage ran
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_bad_option_message_is_the_cli_message(tmp_path):
+    r = subprocess.run([JAMPACK, "generate", "--n", "100", "--pressure", "-1"], capture_output=True, text=True)
+    assert r.returncode != 0
+    with pytest.raises(ValueError) as e:
+        jampack.generate(n=100, pressure=-1.0)
+    assert str(e.value) in r.stderr, (str(e.value), r.stderr)
+
+
+def test_unknown_keyword_is_a_type_error():
+    with pytest.raises(TypeError, match="unexpected keyword argument 'presure'"):
+        jampack.generate(n=100, presure=1e5)
+
+
+def test_compress_bad_target(packed):
+    with pytest.raises(ValueError, match="give exactly one of --phi, --pressure, --sigma-zz, --phi-c"):
+        jampack.compress(packed[0])
+    with pytest.raises(ValueError, match="--friction must be a finite Coulomb coefficient"):
+        jampack.compress(packed[0], pressure=2e5, friction=-0.5)
+
+
+def test_gil_released_during_a_stage():
+    """A second Python thread runs while the C++ stage runs (no callback: nothing of the stage
+    takes the GIL). With the GIL held for the whole call, the thread could only run at the
+    call's start and end (the interpreter's switch interval, 5 ms); released, it runs
+    throughout: samples in the middle half of the call's duration."""
+    stamps = []
+    done = threading.Event()
+
+    def spin():
+        k = 0
+        while not done.is_set():
+            k += 1
+            if k % 200 == 0:
+                stamps.append(time.monotonic())
+
+    t = threading.Thread(target=spin)
+    t.start()
+    try:
+        t0 = time.monotonic()
+        jampack.generate(n=150, seed=4, pressure=1e5)
+        t1 = time.monotonic()
+    finally:
+        done.set()
+        t.join()
+    T = t1 - t0
+    assert T > 0.1, T  # long enough for the test to mean something
+    middle = [x for x in stamps if t0 + 0.25 * T < x < t1 - 0.25 * T]
+    assert len(middle) > 10, (len(middle), len(stamps), T)
+
+
+def test_compress_and_contact_force_balance(packed):
+    s0, _ = packed
+    s, summary = jampack.compress(s0, pressure=2e5)
+    assert summary["termination"] == "converged" and abs(summary["pressure"] / 2e5 - 1) <= 1.0001e-6
+    assert s0.phi < s.phi  # the input is unchanged, the output denser
+    assert s.meta["input_meta"]["seed"] == 1 and s.meta["options"]["target_pressure_pa"] == 2e5
+    c = jampack.contact_forces(s)
+    m = len(c["i"])
+    assert m == summary["contacts"]
+    assert c["branch"].shape == (m, 3) and c["f_t"].shape == (m, 3) and np.all(c["f_t"] == 0)
+    d = np.linalg.norm(c["branch"], axis=1)
+    assert np.allclose(c["overlap"], s.radii[c["i"]] + s.radii[c["j"]] - d, rtol=0, atol=1e-15)
+    # force balance from the arrays alone: the normal force on i is -f_n n, on j +f_n n
+    f = c["f_n"][:, None] * c["branch"] / d[:, None]
+    net = np.zeros((s.n, 3))
+    np.add.at(net, c["i"], -f)
+    np.add.at(net, c["j"], f)
+    assert np.max(np.linalg.norm(net, axis=1)) < 1e-9 * np.mean(c["f_n"])
+    # pressure from the arrays (virial) = the stage's
+    p = np.sum(c["f_n"] * d) / (3 * np.linalg.det(s.box))
+    assert abs(p / summary["pressure"] - 1) < 1e-10
+
+
+def test_moduli(packed):
+    s, _ = packed
+    m = jampack.moduli(s)
+    assert m["C"].shape == (6, 6)
+    assert m["K"] > 0 and m["G"] > 0 and m["rigid"] in (True, False)
+    assert m["K"] <= m["K_affine"] * (1 + 1e-9) and m["G"] <= m["G_affine"] * (1 + 1e-9)
+    C = m["C"]
+    K = C[:3, :3].sum() / 9  # stiffness/moduli.h: the isotropic average (C is not exactly symmetric)
+    assert abs(K / m["K"] - 1) < 1e-12
+    assert "provenance" in m["law"]
+    with pytest.raises(ValueError, match="--solver 'lu': use cholmod, eigen or dense"):
+        jampack.moduli(s, solver="lu")
+
+
+def test_frictional_compress(packed):
+    s, summary = jampack.compress(packed[0], pressure=1.1e5, friction=0.5)
+    assert summary["termination"] == "converged" and summary["friction"] == 0.5
+    assert s.rotations is not None and s.rotations.shape == (100, 3)
+    c = jampack.contact_forces(s)
+    assert np.any(c["f_t"] != 0)  # the Mindlin springs carry load
+
+
+def test_freud_box_points(packed):
+    s, _ = packed
+    box, pts = jampack.freud_box_points(s)
+    L = np.diag(s.box)
+    assert (box["Lx"], box["Ly"], box["Lz"]) == tuple(L) and box["xy"] == box["xz"] == box["yz"] == 0
+    assert np.all(pts >= -L / 2 - 1e-18) and np.all(pts < L / 2 + 1e-18)
+    # the same points modulo the cell, shifted by half a cell
+    d = (pts + L / 2 - s.positions) / L
+    assert np.allclose(d - np.round(d), 0, atol=1e-12)
+    try:
+        import freud  # noqa: F401
+    except ImportError:
+        return
+    fb = freud.box.Box(**box)
+    assert np.allclose(fb.wrap(pts), pts)
+
+
+def test_ase_roundtrip(packed):
+    ase = pytest.importorskip("ase")
+    s, _ = packed
+    a = jampack.to_ase(s)
+    assert isinstance(a, ase.Atoms) and len(a) == s.n
+    r = jampack.from_ase(a)
+    assert np.array_equal(r.positions, s.positions)
+    assert np.array_equal(r.radii, s.radii)
+    assert np.array_equal(r.box, s.box)
+    assert r.meta == s.meta
