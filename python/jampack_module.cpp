@@ -319,9 +319,11 @@ ContactLaw LawForState(Kw& kw, const State& state, std::string* description) {
       std::snprintf(buf, sizeof buf, "hertz (G = %.6g Pa, nu = %.6g)", out.material.shear_modulus, out.material.poisson);
     else
       std::snprintf(buf, sizeof buf, "harmonic (epsilon = %.6g J, alpha = 2)", out.epsilon);
+    // ForState's description ends in ", from the file's provenance" or ", defaults / command line".
+    const std::string source =
+        recorded.find("from the file's provenance") != std::string::npos ? "the state's provenance" : "the defaults";
     const bool given = law || g || nu || eps;
-    *description = std::string(buf) + ", " +
-                   (given ? "keywords over " + recorded.substr(recorded.find(", ") + 2) : recorded.substr(recorded.find(", ") + 2));
+    *description = std::string(buf) + ", " + (given ? "keywords, the rest from " + source : "from " + source);
   }
   return out;
 }
@@ -768,8 +770,10 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   ModuliSummary s;
   double residual = 0.0;
   JammingVerdict verdict;
+  const State state_copy = state;  // (another Python thread may change `state` while the GIL is released)
   {
     py::gil_scoped_release nogil;
+    const State& state = state_copy;
     const std::vector<PairContact> contacts = ForceContacts(state.packing, o.law);
     residual = ResidualForce(contacts, state.packing.size());
     if (residual > max_residual && !force) {
@@ -834,9 +838,10 @@ py::dict ContactForces(const State& state, const py::kwargs& kwargs) {
   const ContactLaw law = LawForState(kw, state, &law_text);
   kw.CheckAllUsed();
   std::vector<PairContact> c;
+  const State state_copy = state;  // (another Python thread may change `state` while the GIL is released)
   {
     py::gil_scoped_release nogil;
-    c = StateContactForces(state, law);
+    c = StateContactForces(state_copy, law);
   }
   const std::size_t m = c.size();
   py::array_t<std::int64_t> i(m), j(m);

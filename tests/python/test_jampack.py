@@ -242,7 +242,10 @@ def test_moduli(packed):
     C = m["C"]
     K = C[:3, :3].sum() / 9  # stiffness/moduli.h: the isotropic average (C is not exactly symmetric)
     assert abs(K / m["K"] - 1) < 1e-12
-    assert "provenance" in m["law"]
+    assert m["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.2), from the state's provenance"
+    m2 = jampack.moduli(s, poisson=0.3)  # a keyword over the recorded law
+    assert m2["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.3), keywords, the rest from the state's provenance"
+    assert m2["K"] != m["K"]
     with pytest.raises(ValueError, match="--solver 'lu': use cholmod, eigen or dense"):
         jampack.moduli(s, solver="lu")
 
