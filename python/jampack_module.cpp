@@ -929,6 +929,8 @@ PYBIND11_MODULE(_jampack, m) {
   app::Flags().quiet = true;  // the apps' log lines (stderr) are off unless set_log(True)
 
   static py::exception<Error> error(m, "Error", PyExc_ValueError);
+  error.attr("__module__") = "jampack";  // shown as jampack.Error
+  error.attr("__doc__") = "A failure the library reports (jampack::Error): its one-line message. A ValueError.";
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
