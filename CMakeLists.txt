@@ -13,6 +13,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 option(JAMPACK_BUILD_TESTS "Build the test suite" ON)
 option(JAMPACK_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+option(JAMPACK_BUILD_PYTHON "Build the Python module (needs Python 3 with its headers and pybind11)" ON)
 # AddressSanitizer + UndefinedBehaviorSanitizer build (scripts/sanitize.sh): every target
 # instrumented, any finding fatal, and -Werror for the project's own code.
 option(JAMPACK_SANITIZE "Build with -fsanitize=address,undefined and -Werror" OFF)
@@ -105,6 +106,25 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/jampackConfigVersio
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/jampackConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/jampackConfigVersion.cmake
   cmake/FindCHOLMOD.cmake DESTINATION ${JAMPACK_CMAKE_DIR})
+
+# --- the Python module: python/ (pybind11; skipped with a message when not found) ---
+set(JAMPACK_PYTHON OFF)
+if(JAMPACK_BUILD_PYTHON AND NOT JAMPACK_SANITIZE)
+  find_package(Python3 COMPONENTS Interpreter Development)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    # The static library goes into the module (a shared object): position-independent code.
+    set_target_properties(jampack_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    add_subdirectory(python)
+    set(JAMPACK_PYTHON ON)
+    message(STATUS "jampack: Python module with ${Python3_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
+  else()
+    message(STATUS "jampack: Python module skipped (Python 3 development files or pybind11 not found: "
+                   "apt-get install python3-dev pybind11-dev; or -DJAMPACK_BUILD_PYTHON=OFF)")
+  endif()
+endif()
 
 if(JAMPACK_BUILD_TESTS)
   enable_testing()
