@@ -370,6 +370,149 @@ double Residual(const Increment& inc, const std::vector<double>& R, double unjam
   return m / inc.mean_normal_force();
 }
 
+// The frozen problems by L-BFGS (FrictionalOptions::Method::kLbfgs), with the outer fixed point
+// of the slip set as in the FIRE loop: each time the frozen residual is below `target` the live
+// law is checked, and the law frozen again (memory kept) until the live residual is below tol.
+// Generalised coordinates q = (x_i, R_i theta_i) / l, generalised forces (F_i, T_i / R_i) / f0.
+// `it` counts force evaluations; on return `residual` is that of the last evaluation (live
+// when below tol).
+void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vector<double>& R, double f0, double l,
+               double tol, Reporter* reporter, double& target, double& residual, std::int64_t& it,
+               FrictionalSummary& sum) {
+  const std::size_t n = inc.size(), m = 2 * n;
+  const int mem = std::max(1, options.lbfgs_memory);
+  std::vector<Vec3>& x = inc.position();
+  std::vector<Vec3>& th = inc.theta();
+  std::vector<Vec3> g(m), gn(m), d(m), x0(n), th0(n);
+  std::vector<std::vector<Vec3>> S(mem, std::vector<Vec3>(m)), Y(mem, std::vector<Vec3>(m));
+  std::vector<double> rho(mem, 0.0), a(mem, 0.0);
+  int stored = 0, newest = -1;
+  auto gen = [&](std::vector<Vec3>& out) {
+    for (std::size_t i = 0; i < n; ++i) {
+      out[i] = inc.force()[i] * (1.0 / f0);
+      out[n + i] = inc.torque()[i] * (1.0 / (R[i] * f0));
+    }
+  };
+  auto dot = [m](const std::vector<Vec3>& u, const std::vector<Vec3>& v) {
+    double s = 0.0;
+    for (std::size_t k = 0; k < m; ++k) s += u[k].dot(v[k]);
+    return s;
+  };
+  gen(g);
+  std::int64_t next_report = 10000;
+  const double c1 = 1e-4;
+  for (;;) {
+    if (residual < target) {
+      inc.Unfreeze();
+      inc.Evaluate();
+      residual = Residual(inc, R, options.unjammed_overlap);
+      if (residual < tol) return;
+      ++sum.refreezes;
+      target = std::max(tol, 0.5 * residual);
+      inc.Freeze();
+      inc.Evaluate();
+      ++it;
+      residual = Residual(inc, R, options.unjammed_overlap);
+      gen(g);
+      if (residual < target) continue;
+    }
+    if (it >= options.max_iterations) {
+      sum.termination = Termination::kEventBudget;
+      sum.message = "L-BFGS evaluation budget exhausted at residual " + std::to_string(residual);
+      return;
+    }
+    if (reporter && it >= next_report) {
+      next_report = it + 10000;
+      Progress pr;
+      pr.stage = "frictional";
+      pr.line = "L-BFGS evaluation " + std::to_string(it) + ", residual " + std::to_string(residual);
+      if (!reporter->OnProgress(pr)) {
+        sum.termination = Termination::kUserStopped;
+        sum.message = "stopped by the caller";
+        return;
+      }
+    }
+    // Direction d = H g (two-loop recursion; y = g_old - g_new, the change of the gradient).
+    d = g;
+    auto slot = [&](int t) { return (newest - t + mem) % mem; };
+    for (int t = 0; t < stored; ++t) {
+      const int i = slot(t);
+      a[i] = rho[i] * dot(S[i], d);
+      for (std::size_t k = 0; k < m; ++k) d[k] -= a[i] * Y[i][k];
+    }
+    double gamma = 1.0;
+    if (stored > 0) {
+      const double yy = dot(Y[newest], Y[newest]);
+      if (yy > 0.0) gamma = 1.0 / (rho[newest] * yy);
+    }
+    for (Vec3& v : d) v *= gamma;
+    for (int t = stored - 1; t >= 0; --t) {
+      const int i = slot(t);
+      const double b = rho[i] * dot(Y[i], d);
+      for (std::size_t k = 0; k < m; ++k) d[k] += (a[i] - b) * S[i][k];
+    }
+    double g0 = -dot(g, d);
+    if (!(g0 < 0.0)) {  // not downhill: forget the memory, steepest descent
+      stored = 0;
+      d = g;
+      g0 = -dot(g, d);
+      if (!(g0 < 0.0)) {
+        sum.termination = Termination::kFailure;
+        sum.message = "L-BFGS: no downhill direction at residual " + std::to_string(residual);
+        return;
+      }
+    }
+    double dmax = 0.0;
+    for (std::size_t i = 0; i < n; ++i) dmax = std::max({dmax, d[i].norm(), d[n + i].norm()});
+    double alpha = dmax > options.lbfgs_max_step ? options.lbfgs_max_step / dmax : 1.0;
+    x0 = x;
+    th0 = th;
+    bool accepted = false;
+    for (int trial = 0; trial < 30 && it < options.max_iterations; ++trial) {
+      for (std::size_t i = 0; i < n; ++i) {
+        x[i] = x0[i] + (alpha * l) * d[i];
+        th[i] = th0[i] + (alpha * l / R[i]) * d[n + i];
+      }
+      inc.Evaluate();
+      ++it;
+      residual = Residual(inc, R, options.unjammed_overlap);
+      gen(gn);
+      const double g1 = -dot(gn, d);
+      if (residual < target || (std::isfinite(g1) && 0.5 * (g0 + g1) <= c1 * g0)) {
+        accepted = true;
+        break;
+      }
+      const double f = (std::isfinite(g1) && g1 > g0) ? -g0 / (g1 - g0) : 0.1;
+      alpha *= std::clamp(f, 0.1, 0.5);
+    }
+    if (!accepted) {  // back to the start of the line, memory cleared
+      x = x0;
+      th = th0;
+      inc.Evaluate();
+      ++it;
+      residual = Residual(inc, R, options.unjammed_overlap);
+      stored = 0;
+      continue;
+    }
+    // The pair (s, y) = (alpha d, g - gn) when s.y > 0.
+    {
+      const int sl = (newest + 1) % mem;
+      double sy = 0.0;
+      for (std::size_t k = 0; k < m; ++k) {
+        S[sl][k] = alpha * d[k];
+        Y[sl][k] = g[k] - gn[k];
+        sy += S[sl][k].dot(Y[sl][k]);
+      }
+      if (sy > 0.0 && std::isfinite(sy)) {
+        rho[sl] = 1.0 / sy;
+        newest = sl;
+        stored = std::min(stored + 1, mem);
+      }
+    }
+    std::swap(g, gn);
+  }
+}
+
 void CheckState(const FrictionalOptions& o, const State& st) {
   std::string why;
   if (!o.IsValid(&why)) throw Error(why);
@@ -393,6 +536,12 @@ bool FrictionalOptions::IsValid(std::string* why) const {
     s << "frictional stage: unjammed overlap must be in [0, 1e-3] (got " << unjammed_overlap << ")";
   else if (max_iterations <= 0)
     s << "frictional stage: max iterations must be > 0 (got " << max_iterations << ")";
+  else if (method != Method::kLbfgs && method != Method::kFire)
+    s << "frictional stage: unknown minimiser";
+  else if (lbfgs_memory <= 0)
+    s << "frictional stage: L-BFGS memory must be > 0 (got " << lbfgs_memory << ")";
+  else if (!std::isfinite(lbfgs_max_step) || !(lbfgs_max_step > 0.0))
+    s << "frictional stage: L-BFGS max step must be finite and > 0 (got " << lbfgs_max_step << ")";
   else if (!std::isfinite(verlet_skin) || !(verlet_skin > 0.0))
     s << "frictional stage: Verlet skin must be finite and > 0 mean radii (got " << verlet_skin << ")";
   else if (!(fire.dt_start > 0.0) || !(fire.dt_max >= fire.dt_start) || !(fire.dt_min > 0.0) ||
@@ -406,7 +555,7 @@ bool FrictionalOptions::IsValid(std::string* why) const {
 std::string FrictionalSummary::BriefReport() const {
   char buf[512];
   std::snprintf(buf, sizeof buf,
-                "%s; %lld increments, %lld FIRE steps; phi %.6f, p = %.6g Pa, Z = %.4f (Z' = %.4f, %zu rattlers), "
+                "%s; %lld increments, %lld solver steps; phi %.6f, p = %.6g Pa, Z = %.4f (Z' = %.4f, %zu rattlers), "
                 "%zu contacts (%zu sliding), residual force %.2e torque %.2e, dissipated %.4g J, %.2f s",
                 TerminationName(termination), static_cast<long long>(increments), static_cast<long long>(iterations),
                 report.phi, report.pressure, report.z, report.z_nonrattler, report.rattlers, report.contacts,
@@ -493,7 +642,10 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   // 13.6k, 0.3 12.4k, 0.5 5.3k).
   double target = std::max(tol, 0.5 * residual);
   std::int64_t it = 0;
-  for (;; ++it) {
+  if (options.method == FrictionalOptions::Method::kLbfgs)
+    LbfgsLoop(options, inc, R, f0, l, tol, reporter, target, residual, it, sum);
+  else
+    for (;; ++it) {
     if (residual < target) {
       inc.Unfreeze();
       inc.Evaluate();

@@ -65,6 +65,17 @@ struct FrictionalOptions {
   std::int64_t max_iterations = 200000;
   // Verlet skin [mean radii].
   double verlet_skin = 0.3;
+  // The minimiser of each frozen problem. kLbfgs (default): L-BFGS on the 6N generalised
+  // coordinates with the force-based line search of the frictionless stage's own L-BFGS
+  // (minimizer.h: a trial step alpha d is accepted when the trapezoid of the generalised force
+  // along it, alpha (g0 + g1) / 2, is <= 1e-4 alpha g0; else it shrinks to the secant zero of
+  // g within [0.1, 0.5]); the memory is kept across refreezes (the refrozen problem differs
+  // little; clearing it cost 5x more evaluations, N = 200, mu = 0.3, 1e4 Pa: 1.04M against 215k).
+  // kFire: FIRE 2.0 (the `fire` parameters). max_iterations counts force evaluations for both.
+  enum class Method { kLbfgs, kFire };
+  Method method = Method::kLbfgs;
+  int lbfgs_memory = 10;          // stored (s, y) pairs
+  double lbfgs_max_step = 0.1;    // largest generalised displacement of a grain per step [mean radii]
   // FIRE in reduced units: lengths in mean radii, forces in <k_n> mean radii (<k_n> the mean
   // normal stiffness of the increment's first evaluation), unit masses.
   FireParameters fire;
