@@ -208,6 +208,11 @@ FrictionalOptions FrictionalFromArgs(const SoftArgs& soft, double mu, bool force
   fo.material = soft.Law().material;
   fo.material.friction = mu;
   if (force_tol_given) fo.force_tolerance = soft.force_tolerance;
+  // --minimizer: our L-BFGS (the default) or FIRE 2.0 on the frozen problems; NLopt has no
+  // frictional counterpart.
+  if (soft.minimizer == "lbfgs") fo.method = FrictionalOptions::Method::kLbfgs;
+  else if (soft.minimizer == "fire") fo.method = FrictionalOptions::Method::kFire;
+  else throw Error("--minimizer '" + soft.minimizer + "' with --friction: use lbfgs (default) or fire");
   std::string why;
   if (!fo.IsValid(&why)) throw Error("--friction: " + why);
   if (!(soft.max_step > 0.0 && soft.max_step <= 0.1)) throw Error("--max-step must be in (0, 0.1]");

@@ -59,8 +59,9 @@ nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s);
 
 // The frictional stage's options for --friction MU with the soft options: the material of
 // --shear-modulus and --poisson with friction mu, --force-tol when given on the command line
-// (else the stage's default 1e-9); validated (Error naming the option): mu finite >= 0, Hertz
-// law only, no --relax-cell, --max-step in (0, 0.1], --pressure-tol in (0, 1).
+// (else the stage's default 1e-9), --minimizer lbfgs (default) or fire as the solver of the
+// frozen problems; validated (Error naming the option): mu finite >= 0, Hertz law only, no
+// --relax-cell, no --minimizer nlopt, --max-step in (0, 0.1], --pressure-tol in (0, 1).
 FrictionalOptions FrictionalFromArgs(const SoftArgs& soft, double mu, bool force_tol_given);
 
 // The frictional stage to the one target that is > 0: an isotropic pressure [Pa], a uniaxial
