@@ -10,11 +10,12 @@
 #    with Z' well below 6 (< 5) and at least the frictional isostatic 4;
 #  - phi and Z' fall monotonically with mu (0.01 > 0.1 > 0.3), and mu = 0.01 is within 0.015
 #    of the frictionless phi.
-# Measured (session 12): frictionless phi 0.63177 (Z 5.94), mu = 0.01: 0.63037 (Z' 5.91), 0.1:
-# 0.62240 (5.36), 0.3: 0.61270 (4.46; 17 rattlers, 72 of 409 contacts sliding); 76 s in all. mu = 1 and 10 crawl through the marginal states near jamming
-# (thousands of retried increments; > 3 min at N = 200), so they are not in CI: see
-# bench/friction_sweep_qs.sh and docs/validation.md. ~80 s on 2 cores (the mu = 0.3 run, 60-80 s,
-# beside the others).
+# Measured (session 13, L-BFGS on the frozen problems): frictionless phi 0.63177 (Z 5.94), mu =
+# 0.01: 0.62925 (Z' 5.95), 0.1: 0.62240 (5.39), 0.3: 0.61216 (4.64; 15 rattlers, 89 of 429
+# contacts sliding); 32 s on 2 cores with another job running (session 12, FIRE: 0.63037,
+# 0.62240, 0.61270, ~80 s). mu = 1 and 10 crawl through the marginal states near jamming (mu = 1:
+# 7.3e6 evaluations, ~13 min at N = 200), so they are not in CI: see bench/friction_sweep_qs.sh
+# and docs/frictional.md.
 # Usage: validate_friction_jamming.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, finish

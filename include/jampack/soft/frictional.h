@@ -13,12 +13,12 @@
 //              (contact/mindlin.h); the trial spring h = RotateIntoTangentPlane(h_c, n) - k_t du_t;
 //              CoulombCap at mu F_n (return mapping: a sliding contact's spring is scaled to the cap);
 //              force on i F_n n + h, on j the opposite; torques -R_i n x h on i, -R_j n x h on j;
-//   solved by  FIRE 2.0 on the 6N generalised coordinates (x_i, R_i theta_i) with generalised
-//              forces (F_i, T_i / R_i), until max_i max(|F_i|, |T_i|/R_i) < force_tolerance <F_n>,
+//   solved by  L-BFGS (default; or FIRE 2.0, FrictionalOptions::method) on the 6N generalised
+//              coordinates (x_i, R_i theta_i) with generalised forces (F_i, T_i / R_i), until max_i max(|F_i|, |T_i|/R_i) < force_tolerance <F_n>,
 //              with k_t, mu F_n and the rotated spring of each contact frozen at the configuration
-//              where FIRE started (then the tangential force is the gradient of a potential, the
-//              Huber function of du_t, and FIRE converges; with the live cap mu F_n(delta) the
-//              field is not conservative and FIRE orbits at residuals ~1e-4); at convergence the
+//              where the minimiser started (then the tangential force is the gradient of a potential, the
+//              Huber function of du_t, and the minimiser converges; with the live cap mu F_n(delta)
+//              the field is not conservative and FIRE orbits at residuals ~1e-4); at convergence the
 //              live law is checked and, where it differs, frozen again (the outer fixed point of
 //              the slip set, `refreezes`) until the live residual is below the tolerance too;
 //   committed  h_c <- h (sticking and sliding contacts alike), new contacts (not in the history)
@@ -60,7 +60,7 @@ struct FrictionalOptions {
   // converged whatever the relative residual (a gas below jamming, whose last overlaps close
   // only as a power law of the FIRE time). 1e-9 R <-> F_n ~ 1e-11 E* R^2.
   double unjammed_overlap = 1e-9;
-  // FIRE steps per increment before kEventBudget (the stress-target protocols then undo the
+  // Force evaluations (L-BFGS) or FIRE steps per increment before kEventBudget (the stress-target protocols then undo the
   // increment and retake it 4 times smaller).
   std::int64_t max_iterations = 200000;
   // Verlet skin [mean radii].
@@ -104,7 +104,7 @@ struct FrictionalReport {
 struct FrictionalSummary {
   Termination termination = Termination::kConverged;
   std::string message;
-  std::int64_t iterations = 0;        // FIRE steps of the last increment (or of all, in protocols)
+  std::int64_t iterations = 0;        // evaluations (L-BFGS) or FIRE steps of the last increment (of all, in protocols)
   std::int64_t increments = 0;        // strain increments taken (protocols)
   std::int64_t refreezes = 0;         // outer fixed-point iterations beyond the first (see below)
   std::int64_t retries = 0;           // stress targets: increments over budget, undone and retaken 4x smaller
