@@ -14,7 +14,8 @@
 # 0.01: 0.62925 (Z' 5.95), 0.1: 0.62240 (5.39), 0.3: 0.61216 (4.64; 15 rattlers, 89 of 429
 # contacts sliding); 32 s on 2 cores with another job running (session 12, FIRE: 0.63037,
 # 0.62240, 0.61270, ~80 s). mu = 1 and 10 crawl through the marginal states near jamming (mu = 1:
-# 7.3e6 evaluations, ~13 min at N = 200), so they are not in CI: see bench/friction_sweep_qs.sh
+# 7.3e6 evaluations, 215 s at N = 200 beside one other job; mu = 10 did not finish in 30 min), so
+# they are not in CI: see bench/friction_sweep_qs.sh
 # and docs/frictional.md.
 # Usage: validate_friction_jamming.sh <jampack binary> <scratch dir>
 set -uo pipefail
