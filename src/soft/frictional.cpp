@@ -95,7 +95,8 @@ class Increment {
   double max_overlap() const { return max_overlap_; }  // max delta / ((R_i + R_j) / 2)
 
   // Forces and torques at the current displacement; with `commit` also the new history and the report.
-  void Evaluate(std::vector<Contact>* out = nullptr, FrictionalReport* rep = nullptr, double* dissipated = nullptr) {
+  void Evaluate(std::vector<Contact>* out = nullptr, FrictionalReport* rep = nullptr, double* dissipated = nullptr,
+                std::vector<FrictionalContact>* detail = nullptr) {
     if (list_.Update(current_)) Rebuild();
     std::fill(force_.begin(), force_.end(), Vec3::Zero());
     std::fill(torque_.begin(), torque_.end(), Vec3::Zero());
@@ -155,6 +156,18 @@ class Increment {
         c.normal_force = fn;
         c.tangential = ft;
         out->push_back(c);
+      }
+      if (detail) {
+        FrictionalContact fc;
+        fc.i = i;
+        fc.j = j;
+        fc.branch = d;
+        fc.normal_force = fn;
+        fc.normal_stiffness = kernel::HertzStiffness(hk_[p].c2, sd);
+        fc.tangential_stiffness = kt;
+        fc.tangential = ft;
+        fc.sliding = mu_ > 0.0 && fcrit > 0.0 && ft.norm() >= kSlidingFraction * fcrit;
+        detail->push_back(fc);
       }
       if (dissipated && sliding && kt > 0.0) *dissipated += fcrit * (trial - ft).norm() / kt;
       if (rep) {
@@ -571,6 +584,30 @@ FrictionalReport FrictionalForces(const FrictionalOptions& options, const State&
   FrictionalReport rep;
   inc.Evaluate(nullptr, &rep);
   return rep;
+}
+
+std::vector<FrictionalContact> FrictionalContacts(const FrictionalOptions& options, const State& state) {
+  CheckState(options, state);
+  Increment inc(options, state, Mat3::Identity());
+  std::vector<FrictionalContact> out;
+  inc.Evaluate(nullptr, nullptr, nullptr, &out);
+  std::sort(out.begin(), out.end(), [](const FrictionalContact& a, const FrictionalContact& b) {
+    return a.i != b.i ? a.i < b.i : a.j < b.j;
+  });
+  return out;
+}
+
+GrainForces FrictionalGrainForces(const FrictionalOptions& options, const State& state, const Mat3& deformation,
+                                  const FrictionalMotion& motion) {
+  CheckState(options, state);
+  Increment inc(options, state, deformation);
+  const std::size_t n = inc.size(), nd = motion.displacement.size(), nr = motion.rotation.size();
+  if ((nd != 0 && nd != n) || (nr != 0 && nr != n))
+    throw Error("frictional stage: a prescribed motion needs one displacement and one rotation per grain (or none)");
+  for (std::size_t i = 0; i < nd; ++i) inc.position()[i] += motion.displacement[i];
+  for (std::size_t i = 0; i < nr; ++i) inc.theta()[i] += motion.rotation[i];
+  inc.Evaluate();
+  return GrainForces{inc.force(), inc.torque()};
 }
 
 FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Mat3& deformation, State& state,

@@ -1,4 +1,5 @@
 #include "jampack/stiffness/moduli.h"
+#include "moduli_internal.h"
 
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
@@ -208,6 +209,48 @@ ModuliSummary ComputeModuli(const ModuliOptions& options, const Packing& packing
                                    packing.PackingFraction());
 }
 
+void FinishModuliSummary(const ModuliOptions& options, double phi, const std::vector<std::string>& notes,
+                         ModuliSummary& s) {
+  // Averages, components, rigidity.
+  s.bulk_affine = IsotropicBulk(s.c_affine);
+  s.bulk = IsotropicBulk(s.c_relaxed);
+  s.shear_affine = IsotropicShear(s.c_affine);
+  s.shear = IsotropicShear(s.c_relaxed);
+  s.shear_components = ShearModes(s.c_relaxed);
+  s.shear_components_affine = ShearModes(s.c_affine);
+  s.g_over_k = s.bulk != 0.0 ? s.shear / s.bulk : 0.0;
+  s.g_over_k_affine = s.bulk_affine != 0.0 ? s.shear_affine / s.bulk_affine : 0.0;
+  {
+    Eigen::SelfAdjointEigenSolver<Matrix6> es(MandelSymmetric(s.c_relaxed), Eigen::EigenvaluesOnly);
+    s.min_eigenvalue = es.eigenvalues().minCoeff();
+    s.max_eigenvalue = es.eigenvalues().maxCoeff();
+    s.rigid = s.max_eigenvalue > 0.0 && s.min_eigenvalue > options.rigidity_tolerance * s.max_eigenvalue;
+  }
+  if (options.law.kind == ContactLaw::kHertz && phi > 0.0 && s.pressure > 0.0) {
+    const double g = options.law.material.shear_modulus, nu = options.law.material.poisson;
+    const double z = s.z_nonrattler;
+    s.emt_available = true;
+    s.bulk_emt = std::cbrt(z * z * phi * phi * g * g * s.pressure / (18.0 * M_PI * M_PI * (1.0 - nu) * (1.0 - nu)));
+    s.shear_emt = 0.6 * s.bulk_emt;
+    s.shear_emt_noslip = 3.0 * (5.0 - 4.0 * nu) / (5.0 * (2.0 - nu)) * s.bulk_emt;
+  }
+
+  std::ostringstream m;
+  if (s.rigid)
+    m << "rigid";
+  else
+    m << "NOT rigid (a homogeneous strain costs no energy or lowers it: smallest eigenvalue of C "
+      << Fmt("%.3g", s.min_eigenvalue) << " Pa)";
+  if (s.frictional)
+    m << (s.positive_definite ? "; stable (symmetric part of the stiffness matrix positive definite)"
+                              : "; NOT certified stable (symmetric part of the stiffness matrix not positive definite)")
+      << "; " << s.solver;
+  else
+    m << (s.positive_definite ? "; Hessian positive definite" : "; Hessian NOT positive definite") << "; " << s.solver;
+  for (const std::string& note : notes) m << "; " << note;
+  s.message = m.str();
+}
+
 ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std::vector<PairContact>& contacts,
                                         std::size_t n, double volume, double phi) {
   const auto t_start = Clock::now();
@@ -338,40 +381,8 @@ ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std:
   }
   s.c_relaxed = s.c_affine - correction;
 
-  // Averages, components, rigidity.
-  s.bulk_affine = IsotropicBulk(s.c_affine);
-  s.bulk = IsotropicBulk(s.c_relaxed);
-  s.shear_affine = IsotropicShear(s.c_affine);
-  s.shear = IsotropicShear(s.c_relaxed);
-  s.shear_components = ShearModes(s.c_relaxed);
-  s.shear_components_affine = ShearModes(s.c_affine);
-  s.g_over_k = s.bulk != 0.0 ? s.shear / s.bulk : 0.0;
-  s.g_over_k_affine = s.bulk_affine != 0.0 ? s.shear_affine / s.bulk_affine : 0.0;
-  {
-    Eigen::SelfAdjointEigenSolver<Matrix6> es(MandelSymmetric(s.c_relaxed), Eigen::EigenvaluesOnly);
-    s.min_eigenvalue = es.eigenvalues().minCoeff();
-    s.max_eigenvalue = es.eigenvalues().maxCoeff();
-    s.rigid = s.max_eigenvalue > 0.0 && s.min_eigenvalue > options.rigidity_tolerance * s.max_eigenvalue;
-  }
-  if (options.law.kind == ContactLaw::kHertz && phi > 0.0 && s.pressure > 0.0) {
-    const double g = options.law.material.shear_modulus, nu = options.law.material.poisson;
-    const double z = s.z_nonrattler;
-    s.emt_available = true;
-    s.bulk_emt = std::cbrt(z * z * phi * phi * g * g * s.pressure / (18.0 * M_PI * M_PI * (1.0 - nu) * (1.0 - nu)));
-    s.shear_emt = 0.6 * s.bulk_emt;
-    s.shear_emt_noslip = 3.0 * (5.0 - 4.0 * nu) / (5.0 * (2.0 - nu)) * s.bulk_emt;
-  }
+  FinishModuliSummary(options, phi, notes, s);
   s.wall_seconds = Since(t_start);
-
-  std::ostringstream m;
-  if (s.rigid)
-    m << "rigid";
-  else
-    m << "NOT rigid (a homogeneous strain costs no energy or lowers it: smallest eigenvalue of C "
-      << Fmt("%.3g", s.min_eigenvalue) << " Pa)";
-  m << (s.positive_definite ? "; Hessian positive definite" : "; Hessian NOT positive definite") << "; " << s.solver;
-  for (const std::string& note : notes) m << "; " << note;
-  s.message = m.str();
   return s;
 }
 

@@ -56,4 +56,57 @@ inline bool CoulombCap(Vec3& ft, Vec3& h, double ct, const Vec3& vt, double fcri
   return false;
 }
 
+// The 3x3 cross-product matrix [v]x (v x w = [v]x w).
+inline Mat3 CrossMatrix(const Vec3& v) {
+  Mat3 m;
+  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return m;
+}
+
+// The linearised law of one contact at a committed configuration (du = 0), at fixed history: the
+// blocks of the frictional stiffness matrix (stiffness/frictional_stiffness.h; derivation in
+// docs/frictional.md). Generalised coordinates per grain: its translation x and R theta (theta its
+// rotation increment); generalised forces: F and T / R. With dd = dx_i - dx_j and
+// dw = R_i dtheta_i + R_j dtheta_j the changes of the force on i, f = F_n n + F_t, and of the
+// generalised torque on i (and on j, equal), tau = -n x F_t, are
+//   df = -a dd - b dw,    dtau = -c dd - d dw,
+// with P = I - n n^T, F_t the tangential force (on i), and
+//   g = (1/r) n F_t^T + k_t Q + [sliding] mu k_n s n^T     (the tangential part: dF_t = -g dd - k_t Q [n]x dw)
+//   a = k_n n n^T - (F_n / r) P + g,   b = k_t Q [n]x,   c = -(1/r) [F_t]x P - [n]x g,   d = -k_t [n]x Q [n]x.
+// Q = P for a sticking contact. A sliding contact (|F_t| at mu F_n) takes the return mapping's
+// consistent tangent on the loading branch: no tangential stiffness along its slip direction
+// s = F_t / |F_t| (Q = P - s s^T) and a tangential force that follows the cap, mu dF_n s. A
+// contact with no cap (mu F_n = 0) carries no tangential force at all: g = 0, b = c = d = 0.
+// The (1/r) terms are the geometric ones: the normal turning under the pre-stress F_n, and the
+// stored spring turned into the new tangent plane (RotateIntoTangentPlane keeps |h|).
+struct ContactTangent {
+  Mat3 a, b, c, d;  // [N/m]
+};
+inline ContactTangent LinearisedContact(const Vec3& n, double r, double fn, double kn, double kt, const Vec3& ft,
+                                        double mu, bool sliding) {
+  const Mat3 nn = n * n.transpose();
+  const Mat3 p = Mat3::Identity() - nn;
+  ContactTangent t;
+  t.a = kn * nn - (fn / r) * p;
+  t.b.setZero();
+  t.c.setZero();
+  t.d.setZero();
+  if (!(mu * fn > 0.0)) return t;
+  Mat3 q = p;
+  Mat3 g = (1.0 / r) * n * ft.transpose();
+  const double fs = ft.norm();
+  if (sliding && fs > 0.0) {
+    const Vec3 s = ft / fs;
+    q -= s * s.transpose();
+    g += (mu * kn) * s * n.transpose();
+  }
+  g += kt * q;
+  const Mat3 nx = CrossMatrix(n);
+  t.a += g;
+  t.b = kt * q * nx;
+  t.c = -(1.0 / r) * CrossMatrix(ft) * p - nx * g;
+  t.d = -kt * nx * q * nx;
+  return t;
+}
+
 }  // namespace jampack::kernel

@@ -118,6 +118,20 @@ struct FrictionalSummary {
 // The history must name touching pairs of existing grains (else Error).
 FrictionalReport FrictionalForces(const FrictionalOptions& options, const State& state);
 
+// One touching pair of a frictional state, as the frictional stiffness matrix needs it
+// (stiffness/frictional_stiffness.h): the live law at the committed configuration.
+struct FrictionalContact {
+  std::size_t i = 0, j = 0;           // i < j
+  Vec3 branch = Vec3::Zero();         // d = x_i - x_j (image of j nearest to i) [m]; n = d / |d|
+  double normal_force = 0.0;          // F_n [N]
+  double normal_stiffness = 0.0;      // k_n = dF_n / d delta [N/m]
+  double tangential_stiffness = 0.0;  // k_t = 8 G* a [N/m]
+  Vec3 tangential = Vec3::Zero();     // F_t, the tangential force on i [N]
+  bool sliding = false;               // |F_t| >= (1 - 1e-9) mu F_n, mu > 0 (the report's rule)
+};
+// The touching pairs of a state with its stored history (as FrictionalForces; Error as it).
+std::vector<FrictionalContact> FrictionalContacts(const FrictionalOptions& options, const State& state);
+
 // A prescribed motion of one increment, on top of the affine map: displacements [m] and rotation
 // increments [rad] per grain (each empty or of size N). With equilibrate (default) it is only the
 // starting point of the equilibration; without, it is the motion itself: the forces at it are
@@ -134,6 +148,15 @@ struct FrictionalMotion {
 // termination the state is left as it was. Error for invalid options or state.
 FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Mat3& deformation, State& state,
                                       Reporter* reporter = nullptr, const FrictionalMotion* motion = nullptr);
+
+// The forces [N] and torques [N m] on every grain after the affine map `deformation` and the
+// prescribed motion from the committed state, under the live law at fixed history; nothing is
+// committed and nothing minimised (the finite-difference oracle of the stiffness matrix).
+struct GrainForces {
+  std::vector<Vec3> force, torque;
+};
+GrainForces FrictionalGrainForces(const FrictionalOptions& options, const State& state, const Mat3& deformation,
+                                  const FrictionalMotion& motion);
 
 // Quasi-static isotropic compression (or expansion) to packing fraction `target_phi` in equal
 // increments no larger than max_step in phi, each one FrictionalIncrement.

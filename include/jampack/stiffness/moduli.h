@@ -133,6 +133,11 @@ struct ModuliSummary {
   // Rigidity
   bool rigid = false;
   double min_eigenvalue = 0.0, max_eigenvalue = 0.0;  // Mandel form, symmetric part of C [Pa]
+  // Frictional packings (stiffness/frictional_stiffness.h): rotations and tangential springs
+  bool frictional = false;
+  double friction = 0.0;           // mu
+  std::size_t sliding = 0;         // kept contacts at the Coulomb cap
+  bool rotations = false;          // rotational unknowns in the matrix
   // Wall times [s]
   double assembly_seconds = 0.0, factor_seconds = 0.0, solve_seconds = 0.0, wall_seconds = 0.0;
 

@@ -1,0 +1,91 @@
+#pragma once
+// The stiffness matrix of a frictional packing (translations and rotations, tangential Mindlin
+// springs, sliding contacts) and its moduli. docs/frictional.md ("The frictional stiffness
+// matrix") has the derivation and the rules.
+//
+// Unknowns per kept grain: its translation x (3) and R theta (3; theta its rotation increment, R
+// its radius), so every block has the units of a stiffness [N/m]. Generalised forces: F and T / R.
+//   K  = -d(F, T/R) / d(x, R theta)       (dofs x dofs, NOT symmetric in general) [N/m]
+//   Xi = -d(F, T/R) / d e                 (dofs x 6, e the Voigt strain applied affinely) [N]
+//   S  =  d(V sigma_t) / d(x, R theta)    (6 x dofs, sigma_t the tension-positive stress) [N]
+// from the per-contact blocks of kernel::LinearisedContact (contact/mindlin.h), the
+// linearisation of the quasi-static stage's own law at fixed history (soft/frictional.h). With
+// a conservative law S = Xi^T and K = H, the frictionless Hessian (stiffness/hessian.h); here
+// the pre-stressed tangential springs (the geometric terms) and the sliding contacts (the cap
+// follows F_n) make K non-symmetric, so the relaxed moduli come from an LU factorisation:
+//   C = C_aff - (1/V) S K^-1 Xi,
+//   C_aff e = (1/V) d(V sigma_t)|affine - sigma_t tr(E),
+// which for a frictionless packing is moduli.h's Born + pre-stress tensor, term by term.
+//
+// Rules (documented in docs/frictional.md):
+//   * friction mu = 0 (no contact can carry a tangential force): no rotational unknowns, the
+//     frictionless rattler rule (min_contacts = 4): K, Xi, S and C are moduli.h's.
+//   * mu > 0: rattlers are grains with fewer than min_contacts (default 2) contacts, removed
+//     recursively; every other grain keeps its three rotations. A sticking contact resists
+//     relative tangential motion with k_t = 8 G* a; a sliding one (|F_t| = mu F_n) takes the
+//     loading branch of the Coulomb return mapping: no stiffness along its slip direction.
+//   * Translations: one grain pinned (three rigid translations). A spin left free by its
+//     contacts (a grain whose contact normals are all parallel) is a zero mode, reported with
+//     the others by the stability test below, and regularised as moduli.h does.
+//   * Stability: the packing is reported stable (ModuliSummary::positive_definite) when the
+//     symmetric part of K is positive definite after pinning: then every small motion of the
+//     grains costs positive work against the contact forces.
+#include "jampack/soft/frictional.h"
+#include "jampack/stiffness/moduli.h"
+
+#include <Eigen/Sparse>
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace jampack {
+
+struct FrictionalStiffnessOptions {
+  double friction = 0.0;        // Coulomb mu of the contacts (>= 0; 0: the frictionless limit)
+  int min_contacts = 2;         // rattler rule when mu > 0 (mu = 0 always uses 4)
+  bool pin_one_particle = true; // remove the three translations by pinning the best-connected grain
+  bool IsValid(std::string* why) const;
+};
+
+struct FrictionalStiffnessSystem {
+  std::size_t n = 0;
+  std::vector<char> rattler;
+  std::size_t n_rattlers = 0;
+  std::size_t pinned = std::numeric_limits<std::size_t>::max();
+  bool rotations = false;                     // rotational unknowns present (mu > 0)
+  std::vector<std::int64_t> translation_dof;  // first of the grain's 3 translation unknowns, or -1
+  std::vector<std::int64_t> rotation_dof;     // first of its 3 rotation unknowns (R theta), or -1
+  std::vector<std::size_t> kept;              // contacts between kept grains (indices into the input)
+  std::size_t sliding = 0;                    // of them sliding
+  Eigen::SparseMatrix<double> stiffness;      // K, full, dofs x dofs [N/m]
+  Eigen::MatrixXd xi;                         // dofs x 6 [N]
+  Eigen::MatrixXd stress_response;            // S, 6 x dofs [N]
+  Matrix6 affine_response = Matrix6::Zero();  // V d sigma_t / d e at fixed volume, affine [N m]
+  Mat3 tension_volume = Mat3::Zero();         // V sigma_t of the kept contacts (tension positive) [N m]
+  std::size_t dofs() const { return static_cast<std::size_t>(xi.rows()); }
+};
+
+// Assembles K, Xi and S from the contacts of n grains (FrictionalContacts). Error for invalid
+// options or contacts.
+FrictionalStiffnessSystem AssembleFrictionalStiffness(const std::vector<FrictionalContact>& contacts, std::size_t n,
+                                                      const FrictionalStiffnessOptions& options);
+
+// Force and generalised-torque balance of a contact list: max_i max(|F_i|, |T_i| / R_i) / <F_n>.
+double FrictionalResidual(const std::vector<FrictionalContact>& contacts, std::size_t n);
+
+// Moduli of a frictional packing from its contacts (ModuliSummary as moduli.h, with `frictional`
+// set). options.min_contacts is the rattler rule when friction > 0; options.solver kDense uses a
+// dense LU (small systems), the others a sparse LU (Eigen SparseLU, COLAMD ordering); the
+// stability test uses CHOLMOD on the symmetric part. Error when out of balance beyond
+// options.max_residual (unless require_equilibrium is false).
+ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, double friction,
+                                                  const std::vector<FrictionalContact>& contacts, std::size_t n,
+                                                  double volume, double phi = 0.0);
+
+// The same for a state with its stored history, under the frictional law `law` (its material
+// with friction mu).
+ModuliSummary ComputeFrictionalModuli(const ModuliOptions& options, const FrictionalOptions& law, const State& state);
+
+}  // namespace jampack

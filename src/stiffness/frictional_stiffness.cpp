@@ -1,0 +1,362 @@
+// The frictional stiffness matrix and moduli (include/jampack/stiffness/frictional_stiffness.h).
+#include "jampack/stiffness/frictional_stiffness.h"
+
+#include "moduli_internal.h"
+#include "jampack/analysis/contacts.h"
+#include "jampack/contact/mindlin.h"
+#include "jampack/core/error.h"
+#include "jampack/stiffness/sparse_cholesky.h"
+
+#include <Eigen/Dense>
+#include <Eigen/SparseLU>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <utility>
+
+namespace jampack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string Fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+// Voigt vector of the symmetric part of a 3x3 matrix.
+Vector6 SymVoigt(const Mat3& m) { return StressVoigt(0.5 * (m + m.transpose())); }
+
+// One LU back end: factorise K + shift I, solve.
+class LuSolver {
+ public:
+  explicit LuSolver(bool dense) : dense_(dense) {}
+  bool Factor(const Eigen::SparseMatrix<double>& k, double shift) {
+    if (dense_) {
+      if (k.rows() > 20000) throw Error("moduli: the dense solver is for small systems (at most 20000 rows)");
+      Eigen::MatrixXd a = Eigen::MatrixXd(k);
+      a.diagonal().array() += shift;
+      dlu_.compute(a);
+      return dlu_.rank() == a.rows();
+    }
+    Eigen::SparseMatrix<double> a = k;
+    if (shift != 0.0)
+      for (Eigen::Index i = 0; i < a.rows(); ++i) a.coeffRef(i, i) += shift;
+    a.makeCompressed();
+    slu_.analyzePattern(a);
+    slu_.factorize(a);
+    return slu_.info() == Eigen::Success;
+  }
+  Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) {
+    if (dense_) return dlu_.solve(b);
+    Eigen::MatrixXd x = slu_.solve(b);
+    if (slu_.info() != Eigen::Success) throw Error("moduli: the sparse LU solve failed");
+    return x;
+  }
+  std::string Describe() const { return dense_ ? "dense LU (full pivoting)" : "eigen SparseLU, colamd"; }
+
+ private:
+  bool dense_;
+  Eigen::FullPivLU<Eigen::MatrixXd> dlu_;
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> slu_;
+};
+
+}  // namespace
+
+bool FrictionalStiffnessOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (!std::isfinite(friction) || friction < 0.0)
+    s << "frictional stiffness: friction must be finite and >= 0 (got " << friction << ")";
+  else if (min_contacts < 0)
+    s << "frictional stiffness: rattler threshold (minimum contacts) must be >= 0 (got " << min_contacts << ")";
+  else
+    return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+double FrictionalResidual(const std::vector<FrictionalContact>& contacts, std::size_t n) {
+  if (contacts.empty()) return 0.0;
+  std::vector<Vec3> f(n, Vec3::Zero()), tau(n, Vec3::Zero());
+  double sum = 0.0;
+  for (const FrictionalContact& c : contacts) {
+    if (c.i >= n || c.j >= n) throw Error("moduli: a contact names a grain beyond n");
+    const Vec3 nrm = c.branch.normalized();
+    const Vec3 fi = c.normal_force * nrm + c.tangential;
+    f[c.i] += fi;
+    f[c.j] -= fi;
+    const Vec3 t = -nrm.cross(c.tangential);  // T / R on both grains
+    tau[c.i] += t;
+    tau[c.j] += t;
+    sum += c.normal_force;
+  }
+  const double mean = sum / double(contacts.size());
+  double mx = 0.0;
+  for (std::size_t i = 0; i < n; ++i) mx = std::max({mx, f[i].norm(), tau[i].norm()});
+  return mean > 0.0 ? mx / mean : 0.0;
+}
+
+FrictionalStiffnessSystem AssembleFrictionalStiffness(const std::vector<FrictionalContact>& contacts, std::size_t n,
+                                                      const FrictionalStiffnessOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  FrictionalStiffnessSystem sys;
+  sys.n = n;
+  sys.rotations = options.friction > 0.0;
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  pairs.reserve(contacts.size());
+  for (std::size_t c = 0; c < contacts.size(); ++c) {
+    const FrictionalContact& fc = contacts[c];
+    if (fc.i >= n || fc.j >= n || fc.i == fc.j) {
+      std::ostringstream s;
+      s << "frictional stiffness: contact " << c << " (" << fc.i << ", " << fc.j << ") is not a pair of grains < " << n;
+      throw Error(s.str());
+    }
+    const double r = fc.branch.norm();
+    if (!(r > 0.0) || !std::isfinite(r) || !std::isfinite(fc.normal_force) || !std::isfinite(fc.normal_stiffness) ||
+        !std::isfinite(fc.tangential_stiffness) || !fc.tangential.allFinite()) {
+      std::ostringstream s;
+      s << "frictional stiffness: contact " << c << " (" << fc.i << ", " << fc.j
+        << ") has a zero or non-finite branch vector, force or stiffness";
+      throw Error(s.str());
+    }
+    pairs.emplace_back(fc.i, fc.j);
+  }
+  sys.rattler = RecursiveRattlers(n, pairs, sys.rotations ? options.min_contacts : 4);
+  std::vector<int> degree(n, 0);
+  for (std::size_t c = 0; c < contacts.size(); ++c) {
+    const FrictionalContact& fc = contacts[c];
+    if (sys.rattler[fc.i] || sys.rattler[fc.j]) continue;
+    sys.kept.push_back(c);
+    sys.sliding += fc.sliding && sys.rotations ? 1 : 0;
+    ++degree[fc.i];
+    ++degree[fc.j];
+  }
+  for (char r : sys.rattler) sys.n_rattlers += r ? 1 : 0;
+  if (options.pin_one_particle) {
+    int best = -1;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!sys.rattler[i] && degree[i] > best) {
+        best = degree[i];
+        sys.pinned = i;
+      }
+  }
+  sys.translation_dof.assign(n, -1);
+  sys.rotation_dof.assign(n, -1);
+  std::int64_t next = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (sys.rattler[i]) continue;
+    if (i != sys.pinned) {
+      sys.translation_dof[i] = next;
+      next += 3;
+    }
+    if (sys.rotations) {
+      sys.rotation_dof[i] = next;
+      next += 3;
+    }
+  }
+  const Eigen::Index dofs = next;
+  sys.xi = Eigen::MatrixXd::Zero(dofs, 6);
+  sys.stress_response = Eigen::MatrixXd::Zero(6, dofs);
+  Mat3 unit[6];
+  for (int a = 0; a < 6; ++a) unit[a] = VoigtUnitStrain(a);
+
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(sys.kept.size() * (sys.rotations ? 144 : 36));
+  auto add = [&trip](std::int64_t r0, std::int64_t c0, const Mat3& m, double sign) {
+    if (r0 < 0 || c0 < 0) return;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        if (m(a, b) != 0.0) trip.emplace_back(int(r0 + a), int(c0 + b), sign * m(a, b));
+  };
+  for (std::size_t c : sys.kept) {
+    const FrictionalContact& fc = contacts[c];
+    const Vec3& d = fc.branch;
+    const double r = d.norm();
+    const Vec3 nrm = d / r;
+    const kernel::ContactTangent t =
+        kernel::LinearisedContact(nrm, r, fc.normal_force, fc.normal_stiffness,
+                                  sys.rotations ? fc.tangential_stiffness : 0.0,
+                                  sys.rotations ? fc.tangential : Vec3::Zero(), options.friction, fc.sliding);
+    const Vec3 f = fc.normal_force * nrm + (sys.rotations ? fc.tangential : Vec3::Zero());  // force on i
+    const std::int64_t xi_ = sys.translation_dof[fc.i], xj = sys.translation_dof[fc.j];
+    const std::int64_t qi = sys.rotation_dof[fc.i], qj = sys.rotation_dof[fc.j];
+    // K = -d(F, T/R)/d(x, R theta): rows F_i (+), F_j (-), tau_i, tau_j; dd = dx_i - dx_j, dw = dq_i + dq_j.
+    add(xi_, xi_, t.a, 1.0);
+    add(xi_, xj, t.a, -1.0);
+    add(xj, xi_, t.a, -1.0);
+    add(xj, xj, t.a, 1.0);
+    if (sys.rotations) {
+      for (std::int64_t col : {qi, qj}) {
+        add(xi_, col, t.b, 1.0);
+        add(xj, col, t.b, -1.0);
+      }
+      for (std::int64_t row : {qi, qj}) {
+        add(row, xi_, t.c, 1.0);
+        add(row, xj, t.c, -1.0);
+        add(row, qi, t.d, 1.0);
+        add(row, qj, t.d, 1.0);
+      }
+    }
+    // Xi = -d(F, T/R)/de: the affine strain moves d by E_a d.
+    Eigen::Matrix<double, 3, 6> fa, ta;
+    for (int a = 0; a < 6; ++a) {
+      const Vec3 ed = unit[a] * d;
+      fa.col(a) = t.a * ed;
+      ta.col(a) = t.c * ed;
+      // V sigma_t = -sum_c sym(f (x) d): its affine change, and the volume-free part of C_aff.
+      const Vec3 df = -t.a * ed;
+      sys.affine_response.col(a) -= SymVoigt(df * d.transpose() + f * ed.transpose());
+    }
+    if (xi_ >= 0) sys.xi.middleRows<3>(xi_) += fa;
+    if (xj >= 0) sys.xi.middleRows<3>(xj) -= fa;
+    if (sys.rotations) {
+      sys.xi.middleRows<3>(qi) += ta;
+      sys.xi.middleRows<3>(qj) += ta;
+    }
+    // S = d(V sigma_t)/d(x, R theta): df = -a dd - b dw, and d itself moves by dd.
+    Eigen::Matrix<double, 6, 3> sd, sw;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 e = Vec3::Unit(k);
+      sd.col(k) = -SymVoigt(-(t.a * e) * d.transpose() + f * e.transpose());
+      sw.col(k) = -SymVoigt(-(t.b * e) * d.transpose());
+    }
+    if (xi_ >= 0) sys.stress_response.middleCols<3>(xi_) += sd;
+    if (xj >= 0) sys.stress_response.middleCols<3>(xj) -= sd;
+    if (sys.rotations) {
+      sys.stress_response.middleCols<3>(qi) += sw;
+      sys.stress_response.middleCols<3>(qj) += sw;
+    }
+    sys.tension_volume -= f * d.transpose();
+  }
+  sys.tension_volume = (0.5 * (sys.tension_volume + sys.tension_volume.transpose())).eval();
+  sys.stiffness.resize(dofs, dofs);
+  sys.stiffness.setFromTriplets(trip.begin(), trip.end());
+  sys.stiffness.makeCompressed();
+  return sys;
+}
+
+ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, double friction,
+                                                  const std::vector<FrictionalContact>& contacts, std::size_t n,
+                                                  double volume, double phi) {
+  const auto t_start = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (n == 0) throw Error("moduli: the packing has no grains");
+  if (!std::isfinite(volume) || !(volume > 0.0)) throw Error("moduli: the cell volume must be finite and > 0 m^3");
+  ModuliSummary s;
+  s.frictional = true;
+  s.friction = friction;
+  s.n = n;
+  s.volume = volume;
+  s.phi = phi;
+  s.contacts = contacts.size();
+  s.residual = FrictionalResidual(contacts, n);
+  if (options.require_equilibrium && s.residual > options.max_residual) {
+    std::ostringstream m;
+    m << "moduli: the state is not in force and torque balance: residual max(|F_i|, |T_i|/R_i)/<F_n> = "
+      << s.residual << " is above the tolerance " << options.max_residual
+      << " (equilibrate it first; the linear-response formulae assume equilibrium)";
+    throw Error(m.str());
+  }
+  std::vector<std::string> notes;
+  if (s.residual > options.max_residual)
+    notes.push_back("WARNING not in force balance (residual " + Fmt("%.2e", s.residual) + "): moduli are approximate");
+
+  auto t0 = Clock::now();
+  FrictionalStiffnessOptions fo;
+  fo.friction = friction;
+  fo.min_contacts = options.min_contacts;
+  const FrictionalStiffnessSystem sys = AssembleFrictionalStiffness(contacts, n, fo);
+  s.assembly_seconds = Since(t0);
+  s.rotations = sys.rotations;
+  s.sliding = sys.sliding;
+  s.n_rattlers = sys.n_rattlers;
+  s.n_nonrattlers = n - sys.n_rattlers;
+  s.contacts_nonrattler = sys.kept.size();
+  s.z_nonrattler = s.n_nonrattlers ? 2.0 * double(sys.kept.size()) / double(s.n_nonrattlers) : 0.0;
+  s.pinned = sys.pinned;
+  s.dofs = sys.dofs();
+  s.hessian_nonzeros = sys.stiffness.nonZeros();
+
+  double mean_force = 0.0, removed = 0.0;
+  std::vector<char> kept(contacts.size(), 0);
+  for (std::size_t c : sys.kept) kept[c] = 1;
+  for (std::size_t c = 0; c < contacts.size(); ++c) {
+    const FrictionalContact& fc = contacts[c];
+    const Vec3 f = fc.normal_force * fc.branch.normalized() + (friction > 0.0 ? fc.tangential : Vec3::Zero());
+    s.stress += f * fc.branch.transpose();
+    mean_force += fc.normal_force;
+    if (!kept[c]) removed = std::max(removed, fc.normal_force);
+  }
+  s.stress = (0.5 * (s.stress + s.stress.transpose()) / volume).eval();
+  s.pressure = s.stress.trace() / 3.0;
+  if (!contacts.empty()) mean_force /= double(contacts.size());
+  s.removed_force = mean_force > 0.0 ? removed / mean_force : 0.0;
+  s.stress_kept = -sys.tension_volume / volume;
+  const Mat3 tension = -s.stress_kept;
+  // C_aff e = (1/V) d(V sigma_t)|affine - sigma_t tr(E); the Born part alone is not separable
+  // with tangential springs, so c_born holds the fixed-volume term (1/V) d(V sigma_t)/de.
+  s.c_born = sys.affine_response / volume;
+  const Vector6 tv = StressVoigt(tension);
+  for (int b = 0; b < 6; ++b) s.c_affine.col(b) = s.c_born.col(b) - (b < 3 ? tv : Vector6::Zero());
+
+  Matrix6 correction = Matrix6::Zero();
+  if (sys.dofs() > 0) {
+    t0 = Clock::now();
+    // Stability: the symmetric part of K, positive definite (CHOLMOD).
+    {
+      const Eigen::SparseMatrix<double> kt = sys.stiffness.transpose();
+      const Eigen::SparseMatrix<double> sym = 0.5 * (sys.stiffness + kt);
+      SparseMatrix upper64 = sym.triangularView<Eigen::Upper>();
+      upper64.makeCompressed();
+      SparseCholesky chol;
+      const bool pd = chol.Factorize(upper64, 0.0);
+      s.positive_definite = pd && chol.info().pivot_ratio >= options.singular_pivot_ratio;
+      s.factor = chol.info();
+    }
+    LuSolver lu(options.solver == ModuliOptions::Solver::kDense);
+    bool ok = s.positive_definite && lu.Factor(sys.stiffness, 0.0);
+    if (!ok) {
+      s.shift = options.regularization * sys.stiffness.diagonal().mean();
+      s.regularized = true;
+      if (!lu.Factor(sys.stiffness, s.shift)) {
+        std::ostringstream m;
+        m << "moduli: the frictional stiffness matrix is singular even with the shift " << s.shift
+          << " N/m (factorisation of K + shift I failed)";
+        throw Error(m.str());
+      }
+      notes.push_back("stiffness matrix singular or not positive in its symmetric part (zero modes or an unstable "
+                      "direction): regularised solve with K + " + Fmt("%.3g", s.shift) + " N/m I");
+    }
+    s.factor_seconds = Since(t0);
+    t0 = Clock::now();
+    const Eigen::MatrixXd x = lu.Solve(sys.xi);
+    s.solve_seconds = Since(t0);
+    s.solver = lu.Describe();
+    correction = (sys.stress_response * x) / volume;
+  } else {
+    s.positive_definite = false;
+    s.solver = "none";
+    notes.push_back("no rigid network: every grain is a rattler");
+  }
+  s.c_relaxed = s.c_affine - correction;
+  notes.push_back(std::to_string(s.sliding) + " of " + std::to_string(s.contacts_nonrattler) +
+                  " kept contacts sliding" + (sys.rotations ? ", rotations included" : ", mu = 0: no rotations"));
+  FinishModuliSummary(options, phi, notes, s);
+  s.wall_seconds = Since(t_start);
+  return s;
+}
+
+ModuliSummary ComputeFrictionalModuli(const ModuliOptions& options, const FrictionalOptions& law, const State& state) {
+  const std::vector<FrictionalContact> contacts = FrictionalContacts(law, state);
+  return ComputeFrictionalModuliFromContacts(options, law.material.friction, contacts, state.packing.size(),
+                                             state.packing.box.Volume(), state.packing.PackingFraction());
+}
+
+}  // namespace jampack

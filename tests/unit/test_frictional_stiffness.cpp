@@ -1,0 +1,323 @@
+// The frictional stiffness matrix (stiffness/frictional_stiffness.h), against oracles that
+// physics and mathematics fix:
+//  - finite differences: every column of K (6N x 6N, translations and R theta) equals the
+//    central finite-difference derivative of the quasi-static stage's own forces and torques
+//    (FrictionalGrainForces, live law, fixed history) on a 150-grain packing with loaded springs
+//    (all sticking), to 1e-7 of the matrix's largest entry; a sliding contact matches the
+//    one-sided derivative on the loading branch (Richardson-extrapolated) to 1e-7;
+//  - the mu -> 0 limit: on a frictionless packing the matrix is the frictionless Hessian to
+//    1e-12 and C the frictionless moduli to 1e-10;
+//  - brute force: strains of +-1e-7 applied to a frictional packing (mu = 1, no contact slides)
+//    and re-equilibrated by FrictionalIncrement give the stress change C e of the matrix route
+//    within 1e-4 for the three normal strains and the three simple shears (with the rotation
+//    term W sigma - sigma W of the upper-triangular simple shear), hence K and every shear
+//    modulus;
+//  - physics: with sticking springs G/K is above the frictionless value of the same packing.
+#include "jampack/stiffness/frictional_stiffness.h"
+
+#include "jampack/contact/material.h"
+#include "jampack/core/rng.h"
+#include "jampack/soft/minimizer.h"
+#include "jampack/soft/protocols.h"
+#include "jampack/stiffness/hessian.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+namespace jampack {
+namespace {
+
+const double kR = 1e-4;  // [m]
+
+FrictionalOptions Law(double mu) {
+  FrictionalOptions o;
+  o.material.friction = mu;
+  o.force_tolerance = 1e-11;
+  return o;
+}
+
+State RandomGas(std::uint64_t seed, int n) {
+  State st;
+  Packing& p = st.packing;
+  double vs = 0.0;
+  for (int i = 0; i < n; ++i) {
+    p.radius.push_back(kR * (i % 2 ? 1.0 : 1.2));
+    vs += 4.0 / 3.0 * M_PI * std::pow(p.radius.back(), 3);
+  }
+  const double L = std::cbrt(vs / 0.55);
+  p.box = Box::Cubic(L);
+  Rng rng(seed);
+  for (int i = 0; i < n; ++i) p.position.push_back(Vec3(rng.Uniform(0, L), rng.Uniform(0, L), rng.Uniform(0, L)));
+  const MinimizerSummary m = Minimize(ProtocolMinimizerDefaults(), ContactLaw{}, p);
+  EXPECT_EQ(m.termination, Termination::kConverged) << m.message;
+  return st;
+}
+
+// A frictionless jammed packing at 1e5 Pa (150 grains).
+const State& Frictionless() {
+  static const State st = [] {
+    State s = RandomGas(11, 150);
+    CompressToPressureOptions c;
+    c.target_pressure = 1e5;
+    c.max_step = 0.01;
+    const CompressionSummary cs = CompressToPressure(c, s);
+    EXPECT_EQ(cs.termination, Termination::kConverged) << cs.message;
+    return s;
+  }();
+  return st;
+}
+
+// The same compressed with mu = 0.3 to 3e5 Pa: springs loaded from zero, some at the cap.
+const State& Frictional() {
+  static const State st = [] {
+    State s = Frictionless();
+    const FrictionalSummary r = FrictionalCompressToPressure(Law(0.3), 3e5, 1e-6, 0.005, s);
+    EXPECT_EQ(r.termination, Termination::kConverged) << r.message;
+    EXPECT_GT(r.report.sliding, 0u);
+    return s;
+  }();
+  return st;
+}
+
+// Generalised forces (F_i, T_i / R_i) of a motion q = (x, R theta) given as a dof vector.
+Eigen::VectorXd Forces(const FrictionalOptions& law, const State& st, const FrictionalStiffnessSystem& sys,
+                       const Eigen::VectorXd& q) {
+  const std::size_t n = st.packing.size();
+  FrictionalMotion m;
+  m.displacement.assign(n, Vec3::Zero());
+  m.rotation.assign(n, Vec3::Zero());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (sys.translation_dof[i] >= 0) m.displacement[i] = q.segment<3>(sys.translation_dof[i]);
+    if (sys.rotation_dof[i] >= 0) m.rotation[i] = q.segment<3>(sys.rotation_dof[i]) / st.packing.radius[i];
+  }
+  const GrainForces g = FrictionalGrainForces(law, st, Mat3::Identity(), m);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(q.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (sys.translation_dof[i] >= 0) f.segment<3>(sys.translation_dof[i]) = g.force[i];
+    if (sys.rotation_dof[i] >= 0) f.segment<3>(sys.rotation_dof[i]) = g.torque[i] / st.packing.radius[i];
+  }
+  return f;
+}
+
+FrictionalStiffnessSystem AllDofs(const FrictionalOptions& law, const State& st) {
+  FrictionalStiffnessOptions so;
+  so.friction = law.material.friction;
+  so.min_contacts = 0;
+  so.pin_one_particle = false;
+  return AssembleFrictionalStiffness(FrictionalContacts(law, st), st.packing.size(), so);
+}
+
+TEST(FrictionalStiffness, EveryColumnIsTheFiniteDifferenceOfTheStageForces) {
+  // The mu = 0.3 springs evaluated with mu = 10: every contact sticks, every spring is loaded.
+  const State& st = Frictional();
+  const FrictionalOptions law = Law(10.0);
+  const FrictionalStiffnessSystem sys = AllDofs(law, st);
+  ASSERT_TRUE(sys.rotations);
+  EXPECT_EQ(sys.sliding, 0u);
+  const Eigen::MatrixXd k = Eigen::MatrixXd(sys.stiffness);
+  const double kmax = k.cwiseAbs().maxCoeff();
+  // Central differences extrapolated from h and h/2 (error O(h^4)), h = 1e-5 R or 0.1 of the
+  // smallest overlap at the grain (Hertz is not smooth at delta = 0); grains of pairs within
+  // 1e-2 <delta> of touching (closed or open: a contact that
+  // has just formed, or is about to) are left out of the comparison: there the law switches.
+  const std::size_t n = st.packing.size();
+  const std::vector<FrictionalContact> fc = FrictionalContacts(law, st);
+  double mean_overlap = 0.0;
+  for (const FrictionalContact& c : fc) mean_overlap += st.packing.radius[c.i] + st.packing.radius[c.j] - c.branch.norm();
+  mean_overlap /= double(fc.size());
+  std::vector<double> step(n, 1e-5 * kR);
+  std::vector<char> marginal(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const double delta = st.packing.radius[i] + st.packing.radius[j] -
+                           st.packing.box.MinimumImage(st.packing.position[i] - st.packing.position[j]).norm();
+      if (std::abs(delta) < 1e-2 * mean_overlap) marginal[i] = marginal[j] = 1;
+      if (delta > 0.0)
+        for (std::size_t g : {i, j}) step[g] = std::min(step[g], 0.1 * delta);
+    }
+  std::vector<double> dof_step(sys.dofs(), 0.0);
+  for (std::size_t g = 0; g < n; ++g)
+    for (int k = 0; k < 3; ++k) {
+      const double h = marginal[g] ? 0.0 : step[g];
+      if (sys.translation_dof[g] >= 0) dof_step[sys.translation_dof[g] + k] = h;
+      if (sys.rotation_dof[g] >= 0) dof_step[sys.rotation_dof[g] + k] = h;
+    }
+  std::size_t n_marginal = 0;
+  for (char m : marginal) n_marginal += m;
+  double worst = 0.0;
+  const Eigen::Index dofs = Eigen::Index(sys.dofs());
+  for (Eigen::Index c = 0; c < dofs; ++c) {
+    const double h = dof_step[c];
+    if (h == 0.0) continue;
+    auto central = [&](double hh) {
+      Eigen::VectorXd q = Eigen::VectorXd::Zero(dofs);
+      q[c] = hh;
+      const Eigen::VectorXd fp = Forces(law, st, sys, q);
+      q[c] = -hh;
+      return Eigen::VectorXd(-(fp - Forces(law, st, sys, q)) / (2.0 * hh));
+    };
+    Eigen::VectorXd fd = (4.0 * central(0.5 * h) - central(h)) / 3.0 - k.col(c);
+    for (Eigen::Index r = 0; r < dofs; ++r)
+      if (dof_step[r] == 0.0) fd[r] = 0.0;
+    worst = std::max(worst, fd.cwiseAbs().maxCoeff() / kmax);
+  }
+  EXPECT_LE(n_marginal, n / 10);
+  const double asym = (k - k.transpose()).cwiseAbs().maxCoeff() / kmax;
+  std::printf("  %lld dofs (%zu marginal grains left out), max |K - FD| / max |K| = %.3e; max |K - K^T| / max |K| = %.3e\n",
+              static_cast<long long>(dofs), n_marginal, worst, asym);
+  EXPECT_LT(worst, 1e-7);
+  // The loaded springs make K non-symmetric (the geometric terms), slightly.
+  EXPECT_GT(asym, 1e-12);
+  EXPECT_LT(asym, 1e-2);
+}
+
+TEST(FrictionalStiffness, SlidingContactFollowsTheLoadingBranch) {
+  // Two glass spheres along x at delta = 1e-6 m near the origin (small coordinates: little
+  // round-off in the differences), grain 0 turned about z until the contact slides.
+  const double mu = 0.3, overlap = 1e-6;
+  const FrictionalOptions law = Law(mu);
+  State st;
+  const double L = 40 * kR, r0 = 2 * kR - overlap, c0 = 1e-6;
+  st.packing.box = Box::Cubic(L);
+  st.packing.radius = {kR, kR};
+  st.packing.position = {Vec3(c0 + r0, c0, c0), Vec3(c0, c0, c0)};
+  FrictionalMotion turn;
+  turn.rotation = {Vec3(0, 0, 4e-3), Vec3::Zero()};
+  turn.equilibrate = false;
+  FrictionalIncrement(law, Mat3::Identity(), st, nullptr, &turn);
+  const FrictionalStiffnessSystem sys = AllDofs(law, st);
+  ASSERT_EQ(sys.sliding, 1u);
+  const Eigen::MatrixXd k = Eigen::MatrixXd(sys.stiffness);
+  const double kmax = k.cwiseAbs().maxCoeff();
+  const Vec3 s = st.contacts[0].tangential.normalized();  // slip direction (force on 0)
+  // Loading directions: grain 0 moved against its spring (the trial force grows along s), alone,
+  // with a transverse part, with a spin; and opened along the normal (the cap shrinks).
+  std::vector<Eigen::VectorXd> dirs;
+  auto dir = [&](const Vec3& dx0, const Vec3& dq0) {
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(12);
+    v.segment<3>(0) = dx0;
+    v.segment<3>(3) = dq0;
+    dirs.push_back(v.normalized());
+  };
+  dir(-s, Vec3::Zero());
+  dir(-s + 0.3 * Vec3::UnitZ(), Vec3::Zero());
+  dir(-s, 0.2 * Vec3::UnitY());
+  dir(Vec3::UnitX(), Vec3::Zero());
+  dir(Vec3::UnitX() - 0.5 * s, Vec3::Zero());
+  for (const Eigen::VectorXd& v : dirs) {
+    // One-sided on the loading branch: the quadratic through h, 2h, 3h, its slope at 0 (not
+    // from q = 0 itself: the wrapped committed positions leave |F_t| a few 1e-11 below the cap
+    // there), at two steps.
+    auto one_sided = [&](double rel) {
+      const double h = rel * overlap;
+      const Eigen::VectorXd f1 = Forces(law, st, sys, h * v), f2 = Forces(law, st, sys, 2.0 * h * v),
+                            f3 = Forces(law, st, sys, 3.0 * h * v);
+      return Eigen::VectorXd(-(-5.0 * f1 + 8.0 * f2 - 3.0 * f3) / (2.0 * h));
+    };
+    const double coarse = (one_sided(1e-5) - k * v).cwiseAbs().maxCoeff() / kmax;
+    const double err = (one_sided(1e-6) - k * v).cwiseAbs().maxCoeff() / kmax;
+    std::printf("  direction (%+.2f %+.2f %+.2f | %+.2f %+.2f %+.2f): max |K v - FD| / max |K| = %.3e (step 1e-6 delta), "
+                "%.3e (1e-5 delta)\n", v[0], v[1], v[2], v[3], v[4], v[5], err, coarse);
+    EXPECT_LT(err, 1e-7);
+  }
+  // No tangential stiffness along the slip direction: the force on 0 along s changes under a
+  // motion along s by the pre-stress term F_n / r alone.
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(12);
+  v.segment<3>(0) = -s;
+  const Eigen::VectorXd kv = k * v;
+  EXPECT_NEAR(kv.segment<3>(0).dot(s), st.contacts[0].normal_force / r0, 1e-9 * kmax);
+}
+
+TEST(FrictionalStiffness, FrictionlessLimitIsTheHessianAndTheModuli) {
+  const State& st = Frictionless();
+  const FrictionalOptions law = Law(0.0);
+  const std::vector<FrictionalContact> fc = FrictionalContacts(law, st);
+  FrictionalStiffnessOptions so;
+  so.friction = 0.0;
+  const FrictionalStiffnessSystem fs = AssembleFrictionalStiffness(fc, st.packing.size(), so);
+  ASSERT_FALSE(fs.rotations);
+  const std::vector<PairContact> pc = ForceContacts(st.packing, ContactLaw{});
+  const StiffnessSystem hs = AssembleStiffness(pc, st.packing.size());
+  ASSERT_EQ(fs.dofs(), hs.dofs());
+  EXPECT_EQ(fs.pinned, hs.pinned);
+  const Eigen::MatrixXd a = Eigen::MatrixXd(fs.stiffness);
+  const Eigen::MatrixXd b = Eigen::MatrixXd(FullFromUpper(hs.hessian));
+  const double diff = (a - b).cwiseAbs().maxCoeff() / b.cwiseAbs().maxCoeff();
+  const double xdiff = (fs.xi - hs.xi).cwiseAbs().maxCoeff() / hs.xi.cwiseAbs().maxCoeff();
+  ModuliOptions mo;
+  const ModuliSummary m0 = ComputeModuli(mo, st.packing);
+  const ModuliSummary m1 = ComputeFrictionalModuliFromContacts(mo, 0.0, fc, st.packing.size(),
+                                                               st.packing.box.Volume(), st.packing.PackingFraction());
+  const double scale = m0.c_affine.cwiseAbs().maxCoeff();
+  const double caff = (m1.c_affine - m0.c_affine).cwiseAbs().maxCoeff() / scale;
+  const double crel = (m1.c_relaxed - m0.c_relaxed).cwiseAbs().maxCoeff() / scale;
+  std::printf("  K vs H %.3e, Xi %.3e, C_aff %.3e, C %.3e; K = %.6g / %.6g Pa, G = %.6g / %.6g Pa\n", diff, xdiff, caff,
+              crel, m1.bulk, m0.bulk, m1.shear, m0.shear);
+  EXPECT_LT(diff, 1e-12);
+  EXPECT_LT(xdiff, 1e-12);
+  EXPECT_LT(caff, 1e-12);
+  EXPECT_LT(crel, 1e-10);
+  EXPECT_EQ(m1.n_rattlers, m0.n_rattlers);
+  EXPECT_EQ(m1.positive_definite, m0.positive_definite);
+}
+
+// sigma_t (tension positive, symmetric) of a frictional state.
+Mat3 Tension(const FrictionalOptions& law, const State& st) {
+  const FrictionalReport r = FrictionalForces(law, st);
+  return -0.5 * (r.stress + r.stress.transpose());
+}
+
+TEST(FrictionalStiffness, BruteForceStrainsGiveTheMatrixModuli) {
+  // The frictionless packing with mu = 1: every spring starts at zero and none slides at 1e-7.
+  const State& st0 = Frictionless();
+  const FrictionalOptions law = Law(1.0);
+  ModuliOptions mo;
+  mo.min_contacts = 2;
+  const ModuliSummary m = ComputeFrictionalModuli(mo, law, st0);
+  ASSERT_TRUE(m.positive_definite) << m.message;
+  ASSERT_FALSE(m.regularized);
+  const Mat3 s0 = Tension(law, st0);
+  const double eps = 1e-7;
+  double worst = 0.0;
+  for (int a = 0; a < 6; ++a) {
+    int i, j;
+    VoigtPair(a, &i, &j);
+    Mat3 g = Mat3::Zero();  // displacement gradient: e_ii, or the simple shear 2 e_ij = g_ij (i < j)
+    g(i, j) = 1.0;
+    Mat3 ds[2];
+    for (int sgn = 0; sgn < 2; ++sgn) {
+      State st = st0;
+      const double e = sgn ? -eps : eps;
+      const FrictionalSummary r = FrictionalIncrement(law, Mat3::Identity() + e * g, st);
+      ASSERT_EQ(r.termination, Termination::kConverged) << r.message;
+      EXPECT_EQ(r.report.sliding, 0u);
+      ds[sgn] = Tension(law, st);
+    }
+    const Mat3 measured = (ds[0] - ds[1]) / (2.0 * eps);
+    const Mat3 w = 0.5 * (g - g.transpose());
+    Vector6 e = Vector6::Zero();
+    e[a] = 1.0;
+    const Mat3 predicted = [&] {
+      const Vector6 v = m.c_relaxed * e;
+      Mat3 t;
+      t << v[0], v[5], v[4], v[5], v[1], v[3], v[4], v[3], v[2];
+      return Mat3(t + w * s0 - s0 * w);
+    }();
+    const double err = (measured - predicted).norm() / predicted.norm();
+    std::printf("  strain %d: |d sigma| %.6g Pa per unit strain, relative difference %.3e\n", a, predicted.norm(), err);
+    worst = std::max(worst, err);
+  }
+  EXPECT_LT(worst, 1e-4);
+  // Sticking springs stiffen shear more than compression.
+  ModuliOptions m0o;
+  const ModuliSummary m0 = ComputeModuli(m0o, st0.packing);
+  std::printf("  mu = 1: K = %.6g Pa, G = %.6g Pa, G/K = %.4f; frictionless: K = %.6g Pa, G = %.6g Pa, G/K = %.4f\n",
+              m.bulk, m.shear, m.g_over_k, m0.bulk, m0.shear, m0.g_over_k);
+  EXPECT_GT(m.g_over_k, m0.g_over_k);
+  EXPECT_GT(m.shear, m0.shear);
+}
+
+}  // namespace
+}  // namespace jampack
