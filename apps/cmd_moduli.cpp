@@ -1,6 +1,7 @@
-// jampack moduli: elastic moduli of a frictionless packing from its stiffness matrix (affine and
-// relaxed C_ijkl, K, G, shear components, G/K, EMT, rigidity), and the lowest Hessian eigenvalues
-// with the zero-mode count (a jamming certificate). See stiffness/moduli.h and stiffness/modes.h.
+// jampack moduli: elastic moduli of a packing from its stiffness matrix (affine and relaxed
+// C_ijkl, K, G, shear components, G/K, EMT, rigidity), and for frictionless packings the lowest
+// Hessian eigenvalues with the zero-mode count (a jamming certificate). See stiffness/moduli.h,
+// stiffness/frictional_stiffness.h and stiffness/modes.h.
 #include "commands.h"
 #include "soft_options.h"
 #include "common.h"
@@ -9,7 +10,9 @@
 #include "jampack/io/formats.h"
 #include "jampack/io/atomic_file.h"
 #include "jampack/stiffness/modes.h"
+#include "jampack/stiffness/frictional_stiffness.h"
 #include "jampack/stiffness/moduli.h"
+#include "jampack/stiffness/jamming_verdict.h"
 
 #include <cmath>
 #include <cstdio>
@@ -27,7 +30,9 @@ struct ModuliArgs {
   double max_residual = 1e-6;
   StateLawArgs law;  // --law, --shear-modulus, --poisson, --epsilon (default: the file's)
   std::string solver = "cholmod";
-  int min_contacts = 4;
+  int min_contacts = -1;  // -1: 4 (frictionless) or 2 (frictional)
+  double friction = 0.0;   // Coulomb mu (with friction_given); else the file's for a frictional state
+  bool friction_given = false;
   double regularization = 1e-10;
   double rigidity_tolerance = 1e-6;
   int modes = 20;  // lowest Hessian eigenvalues (stiffness/modes.h); 0 = off
@@ -98,6 +103,13 @@ nlohmann::json SummaryJson(const ModuliSummary& s) {
     j["emt"] = {{"bulk", s.bulk_emt}, {"shear_frictionless", s.shear_emt}, {"shear_noslip", s.shear_emt_noslip}};
   } else {
     j["emt"] = nullptr;
+  }
+  j["frictional"] = s.frictional;
+  if (s.frictional) {
+    j["friction"] = s.friction;
+    j["sliding"] = s.sliding;
+    j["rotations"] = s.rotations;
+    j["stable"] = s.positive_definite;
   }
   j["rigid"] = s.rigid;
   j["min_eigenvalue"] = s.min_eigenvalue;
@@ -170,9 +182,18 @@ void PrintText(const std::string& file, const std::string& law, const ModuliSumm
   std::printf("phi              %.9f\n", s.phi);
   std::printf("pressure         %.6g Pa (residual force %.2e, largest removed force %.2e of <F_n>)\n", s.pressure,
               s.residual, s.removed_force);
-  std::printf("solver           %s; %zu dofs, nnz(H) %lld, nnz(L) %.4g; %s\n", s.solver.c_str(), s.dofs,
-              static_cast<long long>(s.hessian_nonzeros), s.factor.factor_nonzeros,
-              s.positive_definite ? "positive definite" : "NOT positive definite");
+  if (s.frictional) {
+    std::printf("friction         mu = %.6g; %zu of %zu kept contacts sliding; %s\n", s.friction, s.sliding,
+                s.contacts_nonrattler, s.rotations ? "rotations included (6 dofs per grain)" : "no rotations (mu = 0)");
+    std::printf("solver           %s; %zu dofs, nnz(K) %lld; %s\n", s.solver.c_str(), s.dofs,
+                static_cast<long long>(s.hessian_nonzeros),
+                s.positive_definite ? "stable (symmetric part of K positive definite)"
+                                    : "NOT certified stable (symmetric part of K not positive definite)");
+  } else {
+    std::printf("solver           %s; %zu dofs, nnz(H) %lld, nnz(L) %.4g; %s\n", s.solver.c_str(), s.dofs,
+                static_cast<long long>(s.hessian_nonzeros), s.factor.factor_nonzeros,
+                s.positive_definite ? "positive definite" : "NOT positive definite");
+  }
   if (s.regularized) std::printf("                 REGULARISED: solved with H + %.3g N/m I\n", s.shift);
   std::printf("\n%-16s %14s %14s %14s\n", "[Pa]", "affine", "relaxed", "EMT");
   const std::string na = "-";
@@ -198,6 +219,55 @@ void PrintText(const std::string& file, const std::string& law, const ModuliSumm
               s.assembly_seconds, s.factor_seconds, s.solve_seconds, s.wall_seconds);
 }
 
+// A frictional state: the 6N stiffness matrix with tangential springs and rotations
+// (stiffness/frictional_stiffness.h), the same summary; no Hessian eigenvalues or DOS.
+void RunFrictionalModuli(const ModuliArgs& a, const State& state, ModuliOptions o, double mu) {
+  if (!a.dos.empty()) throw Error("--dos: the vibrational density of states is computed for frictionless states only");
+  std::string law_text;
+  const ContactLaw law = a.law.ForState(state.meta, &law_text);
+  if (law.kind != ContactLaw::kHertz)
+    throw Error(a.input + ": a frictional state needs the Hertz law (Mindlin springs); got " + law_text);
+  FrictionalOptions fo;
+  fo.material = law.material;
+  fo.material.friction = mu;
+  o.law = law;
+  o.min_contacts = a.min_contacts >= 0 ? a.min_contacts : 2;
+  law_text += ", friction mu = " + Fmt("%.6g", mu);
+  Log("moduli: " + a.input + ", law " + law_text + " (frictional stiffness matrix)");
+  const std::vector<FrictionalContact> contacts = FrictionalContacts(fo, state);
+  const double residual = FrictionalResidual(contacts, state.packing.size());
+  if (residual > a.max_residual) {
+    std::ostringstream m;
+    m << a.input << ": the state is not in force and torque balance: residual max(|F_i|, |T_i|/R_i)/<F_n> = "
+      << Fmt("%.3g", residual) << " exceeds --max-residual " << a.max_residual;
+    if (!a.force) {
+      m << " (equilibrate it first, e.g. jampack compress --friction MU; or pass --force to compute approximate "
+           "moduli anyway)";
+      throw Error(m.str());
+    }
+    Log("WARNING " + m.str() + "; computing anyway (--force)");
+  }
+  const ModuliSummary s = ComputeFrictionalModuliFromContacts(o, mu, contacts, state.packing.size(),
+                                                              state.packing.box.Volume(),
+                                                              state.packing.PackingFraction());
+  Log(s.BriefReport());
+  const JammingVerdict verdict = AssessFrictionalState(state, law, mu);
+  Log(verdict.line);
+  if (a.json) {
+    nlohmann::json j = SummaryJson(s);
+    AddVerdict(j, verdict);
+    j["file"] = a.input;
+    j["law"] = law_text;
+    j["forced"] = residual > a.max_residual;
+    j["modes"] = nullptr;
+    j["dos"] = nullptr;
+    std::cout << j.dump(2) << std::endl;
+  } else {
+    PrintText(a.input, law_text, s);
+    std::printf("jamming verdict  %s\n", verdict.line.c_str());
+  }
+}
+
 void RunModuli(const ModuliArgs& a) {
   ModuliOptions o;
   if (a.solver == "cholmod") o.solver = ModuliOptions::Solver::kCholmod;
@@ -205,7 +275,7 @@ void RunModuli(const ModuliArgs& a) {
   else if (a.solver == "dense") o.solver = ModuliOptions::Solver::kDense;
   else throw Error("--solver '" + a.solver + "': use cholmod, eigen or dense");
   o.max_residual = a.max_residual;
-  o.min_contacts = a.min_contacts;
+  o.min_contacts = a.min_contacts >= 0 ? a.min_contacts : 4;
   o.regularization = a.regularization;
   o.rigidity_tolerance = a.rigidity_tolerance;
   o.require_equilibrium = false;  // checked below, with the command-line wording
@@ -213,10 +283,13 @@ void RunModuli(const ModuliArgs& a) {
     std::string why;
     if (!o.IsValid(&why)) throw Error(why);
   }
+  if (a.min_contacts < -1) throw Error("--min-contacts " + std::to_string(a.min_contacts) + ": must be >= 0");
+  if (a.friction_given && !(a.friction >= 0.0 && std::isfinite(a.friction)))
+    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + Fmt("%g", a.friction) + ")");
   if (a.modes < 0) throw Error("--modes " + std::to_string(a.modes) + ": must be >= 0 (0 = no eigenvalues)");
   LowestModesOptions mo;
   mo.k = a.modes > 0 ? a.modes : 1;
-  mo.min_contacts = a.min_contacts;
+  mo.min_contacts = o.min_contacts;
   {
     std::string why;
     if (!mo.IsValid(&why)) throw Error(why);
@@ -224,17 +297,27 @@ void RunModuli(const ModuliArgs& a) {
   SpectrumOptions sp;
   sp.density = a.density;
   sp.bins = a.dos_bins;
-  sp.min_contacts = a.min_contacts;
+  sp.min_contacts = o.min_contacts;
   if (!a.dos.empty()) {
     std::string why;
     if (!sp.IsValid(&why)) throw Error("--dos: " + why);
     CheckOutputFile("--dos", a.dos, false);
   }
   const State state = ReadAnyState(a.input);
-  if (HasTangentialForces(state))
-    throw Error(a.input + ": a frictional state (its contacts carry tangential forces): the frictional stiffness "
-                "matrix (tangential springs, rotations, sliding contacts) is not built yet; moduli takes frictionless "
-                "packings");
+  // Frictional: --friction MU, or a state whose contacts carry tangential forces (mu from its
+  // provenance, options.friction).
+  if (a.friction_given || HasTangentialForces(state)) {
+    double mu = a.friction;
+    if (!a.friction_given) {
+      if (state.meta.contains("options") && state.meta["options"].is_object() &&
+          state.meta["options"].contains("friction") && state.meta["options"]["friction"].is_number())
+        mu = state.meta["options"]["friction"].get<double>();
+      else
+        throw Error(a.input + ": a frictional state (its contacts carry tangential forces) whose provenance names no "
+                    "friction coefficient: give --friction MU");
+    }
+    return RunFrictionalModuli(a, state, o, mu);
+  }
   std::string law_text;
   o.law = a.law.ForState(state.meta, &law_text);
   Log("moduli: " + a.input + ", law " + law_text);
@@ -304,8 +387,8 @@ void RunModuli(const ModuliArgs& a) {
 void AddModuliCommand(CLI::App& app) {
   auto a = std::make_shared<ModuliArgs>();
   CLI::App* c = app.add_subcommand(
-      "moduli", "Elastic moduli of a frictionless packing from its stiffness matrix: affine and relaxed C_ijkl, K, G, "
-                "shear components, G/K, EMT, rigidity");
+      "moduli", "Elastic moduli of a packing from its stiffness matrix (frictionless, or frictional with tangential "
+                "springs and rotations): affine and relaxed C_ijkl, K, G, shear components, G/K, EMT, rigidity");
   c->add_option("input", a->input, "State in force balance (.jpk, .xyz, .data)")->required();
   c->add_flag("--json", a->json, "Print the summary as JSON on stdout (else a text table)");
   c->add_flag("--force", a->force, "Compute even if the state is not in force balance (approximate moduli)");
@@ -313,7 +396,11 @@ void AddModuliCommand(CLI::App& app) {
                 "Refuse states with max|F_i|/<F_n> above this unless --force (default 1e-6)");
   a->law.AddTo(c);
   c->add_option("--solver", a->solver, "cholmod (default), eigen (SimplicialLDLT) or dense (small N)");
-  c->add_option("--min-contacts", a->min_contacts, "Rattler rule: fewer contacts, removed recursively (default 4)");
+  c->add_option("--min-contacts", a->min_contacts,
+                "Rattler rule: fewer contacts, removed recursively (default 4; 2 for a frictional state)");
+  c->add_option("--friction", a->friction,
+                "Frictional stiffness matrix with Coulomb mu (tangential springs, rotations, sliding contacts); default: "
+                "the file's friction when its contacts carry tangential forces");
   c->add_option("--regularization", a->regularization,
                 "Relative shift for a singular Hessian (times its mean diagonal; default 1e-10)");
   c->add_option("--rigidity-tol", a->rigidity_tolerance,
@@ -326,7 +413,10 @@ void AddModuliCommand(CLI::App& app) {
                 "dense: N' <= 2000) and report omega*");
   c->add_option("--density", a->density, "Grain density for the masses of --dos [kg/m^3] (default 2500, glass)");
   c->add_option("--dos-bins", a->dos_bins, "Histogram bins of --dos, equal widths in [0, omega_max] (default 100)");
-  c->callback([a] { RunModuli(*a); });
+  c->callback([a, c] {
+    a->friction_given = c->count("--friction") > 0;
+    RunModuli(*a);
+  });
 }
 
 }  // namespace jampack::app

@@ -331,8 +331,9 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
           << " N/m (factorisation of K + shift I failed)";
         throw Error(m.str());
       }
-      notes.push_back("stiffness matrix singular or not positive in its symmetric part (zero modes or an unstable "
-                      "direction): regularised solve with K + " + Fmt("%.3g", s.shift) + " N/m I");
+      notes.push_back("symmetric part of K not positive definite (sliding contacts' non-symmetric coupling, zero "
+                      "modes or an unstable direction): solved with K + " + Fmt("%.3g", s.shift) +
+                      " N/m I (relative shift " + Fmt("%.0e", options.regularization) + ")");
     }
     s.factor_seconds = Since(t0);
     t0 = Clock::now();

@@ -231,7 +231,7 @@ JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, 
     std::snprintf(buf, sizeof buf,
                   "JAMMED (frictional equilibrium%s): force and torque balance (residual %.2e, torque %.2e of <F_n>), "
                   "p = %.6g Pa with the tangential forces, Z' = %.4f (Z_iso = 4: excess %ld), rattlers (fewer than 2 "
-                  "contacts) %.2f %%; stability under further load not tested (no frictional stiffness matrix yet)",
+                  "contacts) %.2f %%; stability not tested here (jampack moduli: the frictional stiffness matrix)",
                   mu_text, force, torque, pressure, v.z_nonrattler, v.isostatic_excess, 100.0 * v.rattler_fraction);
   v.line = buf;
   return v;

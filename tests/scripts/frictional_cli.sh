@@ -22,10 +22,13 @@
 #  - `--sigma-zz 3e6`: sigma_zz to 1e-6 with Lx, Ly unchanged, lateral stress below sigma_zz;
 #    `--sigma-zz 2e6,4e6 -o DIR` (the ramp): each target to 1e-6 in ramp.csv, phi growing, a
 #    JAMMED state per target; a list without --friction, a zero target or no -o DIR fail clearly;
+#  - `moduli` of the frictional state: its pressure is the stage's to 1e-10, K, G > 0; `moduli
+#    --friction 0` of the frictionless packing gives its frictionless K, G to 1e-10;
 #  - `convert --to vtk` writes the tangential forces and the 2-contact rattlers; `convert --to
 #    lammps` says on its log line that the history is not transferred;
 #  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
-#    that does not exist or a pair that does not touch, moduli of a frictional state) fails with
+#    that does not exist or a pair that does not touch, moduli --dos of a frictional state or a
+#    negative --friction) fails with
 #    one line, writes nothing, and an existing output is left as it was.
 # Usage: frictional_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
@@ -193,7 +196,26 @@ expect_failure negative_mu out.jpk "friction" compress p.jpk --friction -0.1 --p
 expect_failure nan_mu out.jpk "friction" compress p.jpk --friction nan --pressure 1e6 -o out.jpk
 expect_failure harmonic out.jpk "harmonic" compress p.jpk --friction 0.3 --law harmonic --pressure 1e6 -o out.jpk
 expect_failure phi_c out.jpk "--phi-c" compress p.jpk --friction 0.3 --phi-c -o out.jpk
-expect_failure moduli - "frictional" moduli f.jpk
+# moduli of the frictional state (the 6N stiffness matrix): its pressure is the stage's; the
+# frictionless limit (--friction 0 on the frictionless p.jpk) is the frictionless moduli.
+"$JAMPACK" moduli f.jpk --json > fm.json 2> /dev/null || fail "moduli of a frictional state exited $?"
+"$JAMPACK" moduli p.jpk --json > pm.json 2> /dev/null || fail "moduli p.jpk exited $?"
+"$JAMPACK" moduli p.jpk --friction 0 --json > p0.json 2> /dev/null || fail "moduli p.jpk --friction 0 exited $?"
+$PY - f.json fm.json pm.json p0.json <<'PY' || fail "frictional moduli"
+import json, sys
+f, m, p, z = [json.load(open(x)) for x in sys.argv[1:]]
+assert m["frictional"] and m["friction"] == 0.3 and m["rotations"], (m["frictional"], m.get("friction"))
+rel = abs(m["pressure"] / f["pressure"] - 1)
+assert rel < 1e-10, ("pressure", m["pressure"], f["pressure"])
+assert m["bulk"] > 0 and m["shear"] > 0, (m["bulk"], m["shear"])
+assert z["frictional"] and not z["rotations"], z["frictional"]
+for key in ("bulk", "shear", "bulk_affine", "shear_affine"):
+    assert abs(z[key] / p[key] - 1) < 1e-10, (key, z[key], p[key])
+print("ok   moduli (frictional): K = %.6g Pa, G = %.6g Pa, G/K = %.4f, %d sliding; mu = 0 limit = frictionless to 1e-10" % (
+    m["bulk"], m["shear"], m["g_over_k"], m["sliding"]))
+PY
+expect_failure moduli_dos dos.csv "frictionless states only" moduli f.jpk --dos dos.csv
+expect_failure moduli_mu - "friction" moduli f.jpk --friction -0.5
 $PY - f.jpk <<'PY' || fail "writing the corrupted histories"
 import sys
 lines = open(sys.argv[1]).read().split("\n")
