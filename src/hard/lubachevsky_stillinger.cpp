@@ -595,7 +595,10 @@ class Simulation {
   void BuildGrid(double phi_grid) {
     grid_phi_ = phi_grid;
     // Cells at least one maximum diameter wide at phi_grid; an axis with fewer than 3 such
-    // cells uses one cell and the minimum image instead.
+    // cells uses one cell and the minimum image instead. The minimum image is right while every
+    // pair that can collide before a list rebuild is closer than half the box: both particles
+    // stay inside their bounding spheres, so such a pair is at most
+    // (1 + 2 kShell) (R_i + R_j) <= (1 + 2 kShell) a_max s apart.
     const double s_grid = std::cbrt(phi_grid / phi_coef_);
     const double dmax = a_max_ * s_grid * (1.0 + kShell);  // largest bounding-sphere diameter
     grid_limit_s_ = kInf;
@@ -603,9 +606,11 @@ class Simulation {
       int nc = static_cast<int>(std::floor(L_[k] / dmax));
       if (nc < 3) {
         nc = 1;
-        if (L_[k] <= 4.0 * a_max_ * S(t_) * (1.0 + kShell))
-          throw Error("box too small: the largest sphere is wider than a quarter of the box; use more particles");
-        grid_limit_s_ = std::min(grid_limit_s_, 0.25 * L_[k] / (a_max_ * (1.0 + kShell)));
+        const double limit = 0.5 * L_[k] / (a_max_ * (1.0 + 2.0 * kShell));
+        if (S(t_) >= limit * (1.0 - 1e-12))
+          throw Error("box too small: the largest spheres with their neighbour shells span half the box; "
+                      "use more particles");
+        grid_limit_s_ = std::min(grid_limit_s_, limit);
       } else {
         grid_limit_s_ = std::min(grid_limit_s_, (L_[k] / nc) / (a_max_ * (1.0 + kShell)));
       }

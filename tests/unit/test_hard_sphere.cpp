@@ -11,8 +11,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace jampack {
@@ -299,6 +301,73 @@ TEST(HardSphere, RejectsImpossibleTargetAndTooFewParticles) {
 
   State empty;
   EXPECT_THROW(RunHardSphere(GrowTo(0.3, 0.01), empty), Error);
+}
+
+// Brute force over all pairs (independent of the cell lists): the smallest r_ij / (R_i + R_j) - 1.
+double WorstRelativeGap(const Packing& p) {
+  double worst = 1e300;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t j = i + 1; j < p.size(); ++j) {
+      const double d = p.box.MinimumImage(p.position[j] - p.position[i]).norm();
+      worst = std::min(worst, d / (p.radius[i] + p.radius[j]) - 1.0);
+    }
+  return worst;
+}
+
+// Boxes under 3 cells wide use one cell and the minimum image. That is right while every pair
+// that can collide before a list rebuild is closer than L/2, i.e. (1 + 2 shell) a_max s < L/2;
+// the engine used to require L > 4 bounding diameters instead, so every mono run with N <= 62
+// (generate --n 50 at any seed) threw "box too small" at phi ~ 0.24. Now they jam, with a contact
+// backbone and without overlaps; only boxes truly too small throw (N = 20, at phi 0.48).
+TEST(HardSphere, SmallBoxesWithSingleCellAxesJam) {
+  for (const auto& [n, seed] : std::vector<std::pair<int, int>>{{32, 1}, {50, 1}, {50, 2}}) {
+    SCOPED_TRACE("N = " + std::to_string(n) + " seed " + std::to_string(seed));
+    State st = MonoGas(n, 0.2, seed);
+    HardSphereOptions o;  // what `jampack generate --n N --seed S` runs
+    o.seed = seed;
+    HardSphereSummary s;
+    ASSERT_NO_THROW(s = RunHardSphere(o, st));
+    EXPECT_EQ(s.termination, Termination::kConverged) << s.message;
+    EXPECT_GE(s.reduced_pressure, o.jam_pressure);
+    EXPECT_GT(s.nonrattlers, 0u) << s.verdict;
+    EXPECT_GE(WorstRelativeGap(st.packing), -1e-12);
+    EXPECT_GT(s.phi, 0.60);
+    EXPECT_LT(s.phi, M_PI / std::sqrt(18.0));
+  }
+  State tiny = MonoGas(20, 0.2, 1);
+  HardSphereOptions o;
+  try {
+    RunHardSphere(o, tiny);
+    ADD_FAILURE() << "N = 20 should not fit";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("box too small"), std::string::npos) << e.what();
+  }
+}
+
+// `jampack generate --n 100 --seed 2` (rate 1e-2) crystallises: the spheres fill a 3x3x3-cell
+// FCC lattice (108 sites) with 8 vacancies, whose close-packed rows of 6 spheres wrap the box
+// along a face diagonal. The rows straighten at sqrt(2) L = 6 d, i.e. at exactly
+// phi = (100/108) pi/sqrt(18), where the pressure diverges with each row sphere holding only two
+// collinear contacts: no rigid backbone. The stage must report that as a failure (not as a
+// jammed packing), without an overlap. Pinned to this trajectory: if an engine change makes
+// seed 2 amorphous, pick another seed that crystallises (slower rates at N = 100 do).
+TEST(HardSphere, CrystalliteWithoutBackboneIsAFailureNotAJam) {
+  State st = MonoGas(100, 0.2, 2);
+  HardSphereOptions o;
+  o.seed = 2;
+  const HardSphereSummary s = RunHardSphere(o, st);
+  std::printf("%s\n%s\n", s.BriefReport().c_str(), s.verdict.c_str());
+  const double phi_rows = 100.0 / 108.0 * M_PI / std::sqrt(18.0);
+  EXPECT_LT(RelDiff(s.phi, phi_rows), 1e-7);
+  EXPECT_LT(RelDiff(st.packing.PackingFraction(), phi_rows), 1e-7);
+  EXPECT_GT(s.q6, 0.3);  // crystalline (FCC 0.575; amorphous N = 100 packings 0.08-0.14)
+  EXPECT_GE(s.reduced_pressure, o.jam_pressure);
+  EXPECT_EQ(s.nonrattlers, 0u) << s.verdict;
+  EXPECT_EQ(s.termination, Termination::kFailure);
+  EXPECT_NE(s.message.find("without a rigid contact network"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("crystallite"), std::string::npos) << s.message;
+  EXPECT_GE(WorstRelativeGap(st.packing), -1e-12);
+  EXPECT_GE(s.min_relative_gap, -1e-12);
 }
 
 // (f) The random gas.
