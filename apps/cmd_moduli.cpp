@@ -219,55 +219,6 @@ void PrintText(const std::string& file, const std::string& law, const ModuliSumm
               s.assembly_seconds, s.factor_seconds, s.solve_seconds, s.wall_seconds);
 }
 
-// A frictional state: the 6N stiffness matrix with tangential springs and rotations
-// (stiffness/frictional_stiffness.h), the same summary; no Hessian eigenvalues or DOS.
-void RunFrictionalModuli(const ModuliArgs& a, const State& state, ModuliOptions o, double mu) {
-  if (!a.dos.empty()) throw Error("--dos: the vibrational density of states is computed for frictionless states only");
-  std::string law_text;
-  const ContactLaw law = a.law.ForState(state.meta, &law_text);
-  if (law.kind != ContactLaw::kHertz)
-    throw Error(a.input + ": a frictional state needs the Hertz law (Mindlin springs); got " + law_text);
-  FrictionalOptions fo;
-  fo.material = law.material;
-  fo.material.friction = mu;
-  o.law = law;
-  o.min_contacts = a.min_contacts >= 0 ? a.min_contacts : 2;
-  law_text += ", friction mu = " + Fmt("%.6g", mu);
-  Log("moduli: " + a.input + ", law " + law_text + " (frictional stiffness matrix)");
-  const std::vector<FrictionalContact> contacts = FrictionalContacts(fo, state);
-  const double residual = FrictionalResidual(contacts, state.packing.size());
-  if (residual > a.max_residual) {
-    std::ostringstream m;
-    m << a.input << ": the state is not in force and torque balance: residual max(|F_i|, |T_i|/R_i)/<F_n> = "
-      << Fmt("%.3g", residual) << " exceeds --max-residual " << a.max_residual;
-    if (!a.force) {
-      m << " (equilibrate it first, e.g. jampack compress --friction MU; or pass --force to compute approximate "
-           "moduli anyway)";
-      throw Error(m.str());
-    }
-    Log("WARNING " + m.str() + "; computing anyway (--force)");
-  }
-  const ModuliSummary s = ComputeFrictionalModuliFromContacts(o, mu, contacts, state.packing.size(),
-                                                              state.packing.box.Volume(),
-                                                              state.packing.PackingFraction());
-  Log(s.BriefReport());
-  const JammingVerdict verdict = AssessFrictionalState(state, law, mu);
-  Log(verdict.line);
-  if (a.json) {
-    nlohmann::json j = SummaryJson(s);
-    AddVerdict(j, verdict);
-    j["file"] = a.input;
-    j["law"] = law_text;
-    j["forced"] = residual > a.max_residual;
-    j["modes"] = nullptr;
-    j["dos"] = nullptr;
-    std::cout << j.dump(2) << std::endl;
-  } else {
-    PrintText(a.input, law_text, s);
-    std::printf("jamming verdict  %s\n", verdict.line.c_str());
-  }
-}
-
 void RunModuli(const ModuliArgs& a) {
   ModuliOptions o;
   if (a.solver == "cholmod") o.solver = ModuliOptions::Solver::kCholmod;
@@ -304,41 +255,27 @@ void RunModuli(const ModuliArgs& a) {
     CheckOutputFile("--dos", a.dos, false);
   }
   const State state = ReadAnyState(a.input);
-  // Frictional: --friction MU, or a state whose contacts carry tangential forces (mu from its
-  // provenance, options.friction).
-  if (a.friction_given || HasTangentialForces(state)) {
-    double mu = a.friction;
-    if (!a.friction_given) {
-      if (state.meta.contains("options") && state.meta["options"].is_object() &&
-          state.meta["options"].contains("friction") && state.meta["options"]["friction"].is_number())
-        mu = state.meta["options"]["friction"].get<double>();
-      else
-        throw Error(a.input + ": a frictional state (its contacts carry tangential forces) whose provenance names no "
-                    "friction coefficient: give --friction MU");
-    }
-    return RunFrictionalModuli(a, state, o, mu);
-  }
+  StateModuliRequest request;
+  request.options = o;
+  request.min_contacts = a.min_contacts;
+  request.force = a.force;
+  request.friction_given = a.friction_given;
+  request.friction = a.friction;
   std::string law_text;
-  o.law = a.law.ForState(state.meta, &law_text);
-  Log("moduli: " + a.input + ", law " + law_text);
-
-  const std::vector<PairContact> contacts = ForceContacts(state.packing, o.law);
-  const double residual = ResidualForce(contacts, state.packing.size());
-  if (residual > a.max_residual) {
-    std::ostringstream m;
-    m << a.input << ": the state is not in force balance: residual max|F_i|/<F_n> = " << Fmt("%.3g", residual)
-      << " exceeds --max-residual " << a.max_residual;
-    if (!a.force) {
-      m << " (minimise it first, e.g. jampack compress; or pass --force to compute approximate moduli anyway)";
-      throw Error(m.str());
-    }
-    Log("WARNING " + m.str() + "; computing anyway (--force)");
-  }
-  const ModuliSummary s = ComputeModuliFromContacts(o, contacts, state.packing.size(), state.packing.box.Volume(),
-                                                    state.packing.PackingFraction());
+  const ContactLaw law = a.law.ForState(state.meta, &law_text);
+  const bool frictional = a.friction_given || HasTangentialForces(state);
+  if (frictional && !a.dos.empty())
+    throw Error("--dos: the vibrational density of states is computed for frictionless states only");
+  Log("moduli: " + a.input + ", law " + law_text + (frictional ? " (frictional stiffness matrix)" : ""));
+  const StateModuliResult res = ComputeStateModuli(request, state, law, law_text, a.input);
+  if (res.forced) Log("WARNING " + res.warning + "; computing anyway (--force)");
+  const ModuliSummary& s = res.summary;
+  const std::vector<PairContact>& contacts = res.contacts;
+  law_text = res.law_text;
+  const double residual = res.residual;
   Log(s.BriefReport());
   LowestModesSummary modes;
-  if (a.modes > 0) {
+  if (a.modes > 0 && !frictional) {
     modes = LowestModesFromContacts(mo, contacts, state.packing.size(), "contact law (" + law_text + ")");
     Log(modes.BriefReport());
     if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
@@ -355,7 +292,7 @@ void RunModuli(const ModuliArgs& a) {
     Log("wrote " + a.dos);
   }
   // The one verdict of the state, in the words every command uses (stiffness/jamming_verdict.h).
-  const JammingVerdict verdict = StateVerdict(state.packing, o.law, std::nan(""), CellStrainsOf(state.meta));
+  const JammingVerdict& verdict = res.verdict;
   Log(verdict.line);
   if (a.json) {
     nlohmann::json j = SummaryJson(s);
@@ -363,7 +300,7 @@ void RunModuli(const ModuliArgs& a) {
     j["file"] = a.input;
     j["law"] = law_text;
     j["forced"] = residual > a.max_residual;
-    j["modes"] = a.modes > 0 ? ModesJson(modes) : nlohmann::json(nullptr);
+    j["modes"] = a.modes > 0 && !frictional ? ModesJson(modes) : nlohmann::json(nullptr);
     if (!a.dos.empty())
       j["dos"] = {{"file", a.dos},
                   {"modes", spectrum.omega.size()},
@@ -377,7 +314,7 @@ void RunModuli(const ModuliArgs& a) {
     std::cout << j.dump(2) << std::endl;
   } else {
     PrintText(a.input, law_text, s);
-    if (a.modes > 0) PrintModes(modes);
+    if (a.modes > 0 && !frictional) PrintModes(modes);
     std::printf("jamming verdict  %s\n", verdict.line.c_str());
   }
 }

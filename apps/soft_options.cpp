@@ -2,11 +2,14 @@
 
 #include "common.h"
 
+#include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
+#include "jampack/stiffness/frictional_stiffness.h"
 
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <string>
 
 namespace jampack::app {
@@ -362,6 +365,81 @@ void AddVerdict(nlohmann::json& summary, const JammingVerdict& v) {
   summary["verdict"] = v.line;
   summary["jammed"] = v.jammed;
   summary["final_state"] = VerdictJson(v);
+}
+
+StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const State& state, const ContactLaw& law,
+                                     const std::string& law_text, const std::string& name) {
+  StateModuliResult r;
+  ModuliOptions o = request.options;
+  o.law = law;
+  o.require_equilibrium = false;  // checked here, with the command-line wording
+  if (request.friction_given && !(request.friction >= 0.0 && std::isfinite(request.friction)))
+    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(request.friction) + ")");
+  if (request.min_contacts < -1) throw Error("--min-contacts " + std::to_string(request.min_contacts) + ": must be >= 0");
+  const bool frictional = request.friction_given || HasTangentialForces(state);
+  char buf[64];
+  if (frictional) {
+    double mu = request.friction;
+    if (!request.friction_given) {
+      if (state.meta.contains("options") && state.meta["options"].is_object() &&
+          state.meta["options"].contains("friction") && state.meta["options"]["friction"].is_number())
+        mu = state.meta["options"]["friction"].get<double>();
+      else
+        throw Error(name + ": a frictional state (its contacts carry tangential forces) whose provenance names no "
+                    "friction coefficient: give --friction MU");
+    }
+    if (law.kind != ContactLaw::kHertz)
+      throw Error(name + ": a frictional state needs the Hertz law (Mindlin springs); got " + law_text);
+    FrictionalOptions fo;
+    fo.material = law.material;
+    fo.material.friction = mu;
+    o.min_contacts = request.min_contacts >= 0 ? request.min_contacts : 2;
+    std::snprintf(buf, sizeof buf, "%.6g", mu);
+    r.law_text = law_text + ", friction mu = " + buf;
+    const std::vector<FrictionalContact> contacts = FrictionalContacts(fo, state);
+    r.residual = FrictionalResidual(contacts, state.packing.size());
+    std::snprintf(buf, sizeof buf, "%.3g", r.residual);
+    if (r.residual > o.max_residual) {
+      std::ostringstream m;
+      m << name << ": the state is not in force and torque balance: residual max(|F_i|, |T_i|/R_i)/<F_n> = " << buf
+        << " exceeds --max-residual " << o.max_residual;
+      if (!request.force) {
+        m << " (equilibrate it first, e.g. jampack compress --friction MU; or pass --force to compute approximate "
+             "moduli anyway)";
+        throw Error(m.str());
+      }
+      r.forced = true;
+      r.warning = m.str();
+    }
+    std::string why;
+    if (!o.IsValid(&why)) throw Error(why);
+    r.summary = ComputeFrictionalModuliFromContacts(o, mu, contacts, state.packing.size(), state.packing.box.Volume(),
+                                                    state.packing.PackingFraction());
+    r.verdict = AssessFrictionalState(state, law, mu);
+    return r;
+  }
+  o.min_contacts = request.min_contacts >= 0 ? request.min_contacts : 4;
+  std::string why;
+  if (!o.IsValid(&why)) throw Error(why);
+  r.law_text = law_text;
+  r.contacts = ForceContacts(state.packing, law);
+  r.residual = ResidualForce(r.contacts, state.packing.size());
+  if (r.residual > o.max_residual) {
+    std::snprintf(buf, sizeof buf, "%.3g", r.residual);
+    std::ostringstream m;
+    m << name << ": the state is not in force balance: residual max|F_i|/<F_n> = " << buf << " exceeds --max-residual "
+      << o.max_residual;
+    if (!request.force) {
+      m << " (minimise it first, e.g. jampack compress; or pass --force to compute approximate moduli anyway)";
+      throw Error(m.str());
+    }
+    r.forced = true;
+    r.warning = m.str();
+  }
+  r.summary = ComputeModuliFromContacts(o, r.contacts, state.packing.size(), state.packing.box.Volume(),
+                                        state.packing.PackingFraction());
+  r.verdict = StateVerdict(state.packing, law, std::nan(""), CellStrainsOf(state.meta));
+  return r;
 }
 
 }  // namespace jampack::app

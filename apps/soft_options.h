@@ -6,6 +6,7 @@
 #include "jampack/soft/minimization_cache.h"
 #include "jampack/soft/protocols.h"
 #include "jampack/stiffness/jamming_verdict.h"
+#include "jampack/stiffness/moduli.h"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -129,5 +130,29 @@ nlohmann::json VerdictJson(const JammingVerdict& v);
 // Sets the top-level "verdict" (the line) and "jammed" of a command's JSON summary and
 // "final_state" (VerdictJson).
 void AddVerdict(nlohmann::json& summary, const JammingVerdict& v);
+
+// The moduli of a state as `jampack moduli` and `jampack.moduli` compute them: frictionless
+// (stiffness/moduli.h) or, for a state whose contacts carry tangential forces or with a given
+// friction, frictional (stiffness/frictional_stiffness.h, mu from the state's options.friction
+// unless given). Error (prefixed with `name`) when out of balance beyond
+// options.max_residual unless `force`, or for a frictional state with no known mu.
+struct StateModuliRequest {
+  ModuliOptions options;       // solver, regularisation, rigidity tolerance, max_residual; law ignored
+  int min_contacts = -1;       // rattler rule; -1: 4 frictionless, 2 frictional
+  bool force = false;          // compute even out of balance (then `warning` says so)
+  bool friction_given = false;
+  double friction = 0.0;       // mu, with friction_given
+};
+struct StateModuliResult {
+  ModuliSummary summary;
+  JammingVerdict verdict;
+  double residual = 0.0;                 // force (and torque) balance of the input
+  bool forced = false;                   // residual above max_residual, computed under `force`
+  std::string warning;                   // the out-of-balance line when forced, else ""
+  std::string law_text;                  // the law, with mu when frictional
+  std::vector<PairContact> contacts;     // the frictionless contacts (empty when frictional)
+};
+StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const State& state, const ContactLaw& law,
+                                     const std::string& law_text, const std::string& name);
 
 }  // namespace jampack::app

@@ -1,9 +1,10 @@
 # FindCHOLMOD.cmake — locate SuiteSparse CHOLMOD (Debian ships no CMake config for it).
-# Defines CHOLMOD_FOUND, CHOLMOD_INCLUDE_DIR, CHOLMOD_LIBRARIES and the imported target CHOLMOD::CHOLMOD.
+# Defines CHOLMOD_FOUND, CHOLMOD_INCLUDE_DIR, CHOLMOD_LIBRARIES and the imported target CHOLMOD::CHOLMOD
+# (with UMFPACK, the sparse LU of the frictional stiffness matrix, from the same SuiteSparse).
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
 find_library(CHOLMOD_LIBRARY cholmod)
 find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig)
-foreach(dep amd camd colamd ccolamd)
+foreach(dep umfpack amd camd colamd ccolamd)
   string(TOUPPER ${dep} DEPU)
   find_library(${DEPU}_LIBRARY ${dep})
   if(${DEPU}_LIBRARY)

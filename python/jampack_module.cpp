@@ -744,51 +744,39 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   const double max_residual = kw.Double("max_residual", 1e-6);
   const bool force = kw.Bool("force", false);
   const std::string solver = kw.Str("solver", "cholmod");
-  const long long min_contacts = kw.Int("min_contacts", 4);
+  const long long min_contacts = kw.Int("min_contacts", -1);
   const double regularization = kw.Double("regularization", 1e-10);
   const double rigidity_tol = kw.Double("rigidity_tol", 1e-6);
+  const std::optional<double> friction = kw.OptDouble("friction");
   std::string law_text;
-  ModuliOptions o;
-  o.law = LawForState(kw, state, &law_text);
+  const ContactLaw law = LawForState(kw, state, &law_text);
   kw.CheckAllUsed();
-  // apps/cmd_moduli.cpp RunModuli (without --modes and --dos)
+  // apps/cmd_moduli.cpp RunModuli (without --modes and --dos): app::ComputeStateModuli
+  app::StateModuliRequest request;
+  ModuliOptions& o = request.options;
   if (solver == "cholmod") o.solver = ModuliOptions::Solver::kCholmod;
   else if (solver == "eigen") o.solver = ModuliOptions::Solver::kEigenLdlt;
   else if (solver == "dense") o.solver = ModuliOptions::Solver::kDense;
   else throw Error("--solver '" + solver + "': use cholmod, eigen or dense");
   o.max_residual = max_residual;
-  o.min_contacts = static_cast<int>(min_contacts);
   o.regularization = regularization;
   o.rigidity_tolerance = rigidity_tol;
-  o.require_equilibrium = false;
   std::string why;
   if (!o.IsValid(&why)) throw Error(why);
-  if (HasTangentialForces(state))
-    throw Error("state: a frictional state (its contacts carry tangential forces): the frictional stiffness matrix "
-                "(tangential springs, rotations, sliding contacts) is not built yet; moduli takes frictionless "
-                "packings");
-  ModuliSummary s;
-  double residual = 0.0;
-  JammingVerdict verdict;
+  request.min_contacts = static_cast<int>(min_contacts);
+  request.force = force;
+  request.friction_given = friction.has_value();
+  request.friction = friction.value_or(0.0);
+  app::StateModuliResult res;
   const State state_copy = state;  // (another Python thread may change `state` while the GIL is released)
   {
     py::gil_scoped_release nogil;
-    const State& state = state_copy;
-    const std::vector<PairContact> contacts = ForceContacts(state.packing, o.law);
-    residual = ResidualForce(contacts, state.packing.size());
-    if (residual > max_residual && !force) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%.3g", residual);
-      std::ostringstream m;
-      m << "state: the state is not in force balance: residual max|F_i|/<F_n> = " << buf << " exceeds --max-residual "
-        << max_residual << " (minimise it first, e.g. jampack compress; or pass --force to compute approximate moduli "
-        << "anyway)";
-      throw Error(m.str());
-    }
-    s = ComputeModuliFromContacts(o, contacts, state.packing.size(), state.packing.box.Volume(),
-                                  state.packing.PackingFraction());
-    verdict = app::StateVerdict(state.packing, o.law, std::nan(""), app::CellStrainsOf(state.meta));
+    res = app::ComputeStateModuli(request, state_copy, law, law_text, "state");
   }
+  const ModuliSummary& s = res.summary;
+  const JammingVerdict& verdict = res.verdict;
+  const double residual = res.residual;
+  law_text = res.law_text;
   py::dict d;
   d["K"] = s.bulk;
   d["G"] = s.shear;
@@ -812,6 +800,9 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["z_nonrattler"] = s.z_nonrattler;
   d["residual"] = s.residual;
   d["forced"] = residual > max_residual;
+  d["frictional"] = s.frictional;
+  d["friction"] = s.frictional ? py::object(py::float_(s.friction)) : py::object(py::none());
+  d["sliding"] = s.sliding;
   d["positive_definite"] = s.positive_definite;
   d["regularized"] = s.regularized;
   d["rigid"] = s.rigid;

@@ -84,14 +84,18 @@ def compress(state, **options):
 
 
 def moduli(state, **options):
-    """Elastic moduli of a frictionless packing in force balance: `jampack moduli` (stiffness/moduli.h).
+    """Elastic moduli of a packing in force balance: `jampack moduli` (stiffness/moduli.h; for a
+    frictional state, whose contacts carry tangential forces, or with friction=MU, the 6N
+    frictional stiffness matrix of stiffness/frictional_stiffness.h).
 
     Keywords: law, shear_modulus, poisson, epsilon (each not given comes from the law in the
-    state's provenance, else the defaults), max_residual=1e-6, force=False, solver="cholmod",
-    min_contacts=4, regularization=1e-10, rigidity_tol=1e-6.
+    state's provenance, else the defaults), friction (Coulomb mu; default the state's when it is
+    frictional), max_residual=1e-6, force=False, solver="cholmod", min_contacts (4, or 2 for a
+    frictional state), regularization=1e-10, rigidity_tol=1e-6.
     Returns a dict: K, G [Pa] (relaxed), K_affine, G_affine, G_over_K, C / C_affine / C_born
     (6 x 6 Voigt arrays [Pa]), shear_components, pressure, stress (3 x 3), z_nonrattler,
-    n_rattlers, rigid, positive_definite, K_emt, G_emt, verdict, law, ... (no --modes, --dos).
+    n_rattlers, rigid, positive_definite (frictional: the symmetric part of K, "stable"),
+    frictional, friction, sliding, K_emt, G_emt, verdict, law, ... (no --modes, --dos).
     """
     return _jampack.moduli(state, **options)
 

@@ -8,7 +8,7 @@
 #include "jampack/stiffness/sparse_cholesky.h"
 
 #include <Eigen/Dense>
-#include <Eigen/SparseLU>
+#include <Eigen/UmfPackSupport>
 
 #include <algorithm>
 #include <chrono>
@@ -44,26 +44,26 @@ class LuSolver {
       dlu_.compute(a);
       return dlu_.rank() == a.rows();
     }
-    Eigen::SparseMatrix<double> a = k;
+    a_ = k;
     if (shift != 0.0)
-      for (Eigen::Index i = 0; i < a.rows(); ++i) a.coeffRef(i, i) += shift;
-    a.makeCompressed();
-    slu_.analyzePattern(a);
-    slu_.factorize(a);
+      for (Eigen::Index i = 0; i < a_.rows(); ++i) a_.coeffRef(i, i) += shift;
+    a_.makeCompressed();
+    slu_.compute(a_);
     return slu_.info() == Eigen::Success;
   }
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) {
     if (dense_) return dlu_.solve(b);
     Eigen::MatrixXd x = slu_.solve(b);
-    if (slu_.info() != Eigen::Success) throw Error("moduli: the sparse LU solve failed");
+    if (slu_.info() != Eigen::Success) throw Error("moduli: the UMFPACK solve failed");
     return x;
   }
-  std::string Describe() const { return dense_ ? "dense LU (full pivoting)" : "eigen SparseLU, colamd"; }
+  std::string Describe() const { return dense_ ? "dense LU (full pivoting)" : "umfpack LU"; }
 
  private:
   bool dense_;
   Eigen::FullPivLU<Eigen::MatrixXd> dlu_;
-  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> slu_;
+  Eigen::SparseMatrix<double> a_;  // UMFPACK keeps a reference to the factorised matrix
+  Eigen::UmfPackLU<Eigen::SparseMatrix<double>> slu_;
 };
 
 }  // namespace

@@ -256,6 +256,14 @@ def test_frictional_compress(packed):
     assert s.rotations is not None and s.rotations.shape == (100, 3)
     c = jampack.contact_forces(s)
     assert np.any(c["f_t"] != 0)  # the Mindlin springs carry load
+    # Its moduli from the frictional stiffness matrix: the stage's pressure to 1e-10, and the
+    # mu = 0 limit of the frictionless input equals its frictionless moduli to 1e-10.
+    m = jampack.moduli(s)
+    assert m["frictional"] and m["friction"] == 0.5 and m["K"] > 0 and m["G"] > 0
+    assert abs(m["pressure"] / summary["pressure"] - 1) < 1e-10
+    m0, mf = jampack.moduli(packed[0], friction=0.0), jampack.moduli(packed[0])
+    assert m0["frictional"] and not mf["frictional"]
+    assert abs(m0["K"] / mf["K"] - 1) < 1e-10 and abs(m0["G"] / mf["G"] - 1) < 1e-10
 
 
 def test_freud_box_points(packed):

@@ -77,7 +77,7 @@ double FrictionalResidual(const std::vector<FrictionalContact>& contacts, std::s
 
 // Moduli of a frictional packing from its contacts (ModuliSummary as moduli.h, with `frictional`
 // set). options.min_contacts is the rattler rule when friction > 0; options.solver kDense uses a
-// dense LU (small systems), the others a sparse LU (Eigen SparseLU, COLAMD ordering); the
+// dense LU (small systems), the others UMFPACK's sparse LU (SuiteSparse); the
 // stability test uses CHOLMOD on the symmetric part. Error when out of balance beyond
 // options.max_residual (unless require_equilibrium is false).
 ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, double friction,
