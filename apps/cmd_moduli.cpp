@@ -110,6 +110,7 @@ nlohmann::json SummaryJson(const ModuliSummary& s) {
     j["sliding"] = s.sliding;
     j["rotations"] = s.rotations;
     j["stable"] = s.positive_definite;
+    j["z_iso_generalised"] = s.z_iso_generalised;
   }
   j["rigid"] = s.rigid;
   j["min_eigenvalue"] = s.min_eigenvalue;
@@ -185,6 +186,9 @@ void PrintText(const std::string& file, const std::string& law, const ModuliSumm
   if (s.frictional) {
     std::printf("friction         mu = %.6g; %zu of %zu kept contacts sliding; %s\n", s.friction, s.sliding,
                 s.contacts_nonrattler, s.rotations ? "rotations included (6 dofs per grain)" : "no rotations (mu = 0)");
+    if (s.rotations)
+      std::printf("isostaticity     Z' = %.4f against Z_iso^m = 4 + 2 N_m / (3 N') = %.4f (sliding contacts counted as "
+                  "fully mobilised)\n", s.z_nonrattler, s.z_iso_generalised);
     std::printf("solver           %s; %zu dofs, nnz(K) %lld; %s\n", s.solver.c_str(), s.dofs,
                 static_cast<long long>(s.hessian_nonzeros),
                 s.positive_definite ? "stable (symmetric part of K positive definite)"

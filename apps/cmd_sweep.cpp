@@ -10,6 +10,8 @@
 //   moduli.csv       with --moduli: K, G (affine and relaxed), G/K and rigidity per step
 //                    (stiffness/moduli.h), and in sweep.json the onset of shear rigidity: the
 //                    first step from which every later step has G above round-off
+// --friction MU (RunFrictionalSweep): a pressure ladder from an input state by the frictional
+// stage, with --moduli the frictional stiffness matrix's moduli per rung (moduli.csv).
 // Ensembles (--seeds with more than one seed) add DIR/ensemble.json and DIR/ensemble.csv with
 // the per-seed phi_c, beta and theta and their means and standard errors. --resume reuses every
 // seed whose sweep.json exists with the same options and whose files all read back whole; a
@@ -27,6 +29,7 @@
 #include "jampack/io/state_file.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/sweep.h"
+#include "jampack/stiffness/frictional_stiffness.h"
 #include "jampack/stiffness/moduli.h"
 #include "soft_options.h"
 
@@ -67,6 +70,9 @@ struct SweepArgs {
   bool resume = false;
   bool overwrite = false;
   bool json = false;
+  double friction = 0.0;        // --friction MU (with friction_given): the frictional ladder
+  bool friction_given = false;
+  bool force_tol_given = false;
 };
 
 // "A..B", "A,B,C" or "A" -> seeds (at most 10000).
@@ -198,6 +204,32 @@ nlohmann::json ResumeKey(nlohmann::json options) {
 
 // One packing: start, jamming point, sweep, files. Returns its sweep.json content; the
 // "wall_seconds" field is added after writing (files carry no timings).
+// Onset of shear rigidity along a ladder: the first step from which every later step has G
+// above round-off (G > 1e-8 G_affine; the solve's own error is ~1e-10 G_affine). The stricter
+// verdict (every homogeneous strain costs energy, ModuliSummary::rigid) is counted beside.
+nlohmann::json RigidityOnsetJson(const std::vector<ModuliSummary>& moduli, const std::vector<double>& phi,
+                                 const std::vector<double>& pressure) {
+  std::size_t onset = moduli.size();
+  for (std::size_t k = moduli.size(); k-- > 0;) {
+    if (!(moduli[k].shear > 1e-8 * moduli[k].shear_affine)) break;
+    onset = k;
+  }
+  nlohmann::json mj;
+  mj["steps"] = moduli.size();
+  int rigid = 0;
+  for (const ModuliSummary& m : moduli) rigid += m.rigid ? 1 : 0;
+  mj["rigid_steps"] = rigid;
+  mj["rule"] = "first step from which every later step has G > 1e-8 G_affine";
+  if (onset < moduli.size()) {
+    mj["onset_step"] = onset;
+    mj["onset_phi"] = phi[onset];
+    mj["onset_pressure"] = pressure[onset];
+  } else {
+    mj["onset_step"] = nullptr;
+  }
+  return mj;
+}
+
 nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const State* input,
                       std::uint64_t seed, const fs::path& dir, bool ensemble) {
   const std::string prefix = ensemble ? "seed " + std::to_string(seed) + ": " : "";
@@ -346,26 +378,14 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   }
 
   if (a.moduli && !moduli.empty()) {
-    // Onset of shear rigidity: the first step from which every later step has G above
-    // round-off (G > 1e-8 G_affine; the solve's own error is ~1e-10 G_affine). The stricter
-    // verdict (every homogeneous strain costs energy, ModuliSummary::rigid) is counted beside.
-    std::size_t onset = moduli.size();
-    for (std::size_t k = moduli.size(); k-- > 0;) {
-      if (!(moduli[k].shear > 1e-8 * moduli[k].shear_affine)) break;
-      onset = k;
+    std::vector<double> phis, ps;
+    for (std::size_t k = 0; k < moduli.size(); ++k) {
+      phis.push_back(s.rows[k].phi);
+      ps.push_back(s.rows[k].pressure);
     }
-    nlohmann::json mj;
-    mj["steps"] = moduli.size();
-    mj["rigid_steps"] = 0;
-    for (const ModuliSummary& m : moduli) mj["rigid_steps"] = mj["rigid_steps"].get<int>() + (m.rigid ? 1 : 0);
-    if (onset < moduli.size()) {
-      mj["onset_step"] = onset;
-      mj["onset_phi"] = s.rows[onset].phi;
-      mj["onset_pressure"] = s.rows[onset].pressure;
-      if (out.contains("jamming_point")) mj["onset_phi_minus_phi_c"] = s.rows[onset].phi - out["phi_c"].get<double>();
-    } else {
-      mj["onset_step"] = nullptr;
-    }
+    nlohmann::json mj = RigidityOnsetJson(moduli, phis, ps);
+    if (!mj["onset_step"].is_null() && out.contains("jamming_point"))
+      mj["onset_phi_minus_phi_c"] = mj["onset_phi"].get<double>() - out["phi_c"].get<double>();
     out["rigidity"] = mj;
     WriteFileAtomic((dir / "moduli.csv").string(), [&](std::ostream& os) {
       os.precision(std::numeric_limits<double>::max_digits10);
@@ -479,7 +499,143 @@ nlohmann::json StatsJson(const SampleStatistics& s) {
           {"min", num(s.min)}, {"max", num(s.max)}};
 }
 
+// sweep INPUT --friction MU --pressures FROM:TO:STEPS [--moduli]: the frictional quasi-static
+// stage (soft/frictional.h) up a pressure ladder from the input state, each rung from the
+// previous equilibrium; per rung DIR/step-KK.jpk (unless --no-states), a row of DIR/sweep.csv
+// (stress with the tangential forces, Z, Z', sliding contacts), with --moduli the frictional
+// stiffness matrix's moduli in DIR/moduli.csv (with the generalised isostatic count) and the
+// onset of shear rigidity in DIR/sweep.json. The tables are rewritten atomically after every
+// rung; a rung not reached stops the run (exit 1) with the rungs before it kept.
+void RunFrictionalSweep(const SweepArgs& a) {
+  if (a.input.empty())
+    throw Error("--friction: give an input state (e.g. from jampack generate --friction MU --pressure P); the "
+                "frictional sweep does not generate packings");
+  if (a.pressures.empty()) throw Error("--friction: give the ladder as --pressures FROM:TO:STEPS [Pa]");
+  if (a.resume) throw Error("--friction: --resume is frictionless only");
+  if (a.seeds != "1") throw Error("--friction: --seeds runs generated packings; the frictional sweep takes one input");
+  const double mu = a.friction;
+  const FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
+  const std::vector<double> ladder = ParseLadder("--pressures", a.pressures);
+  if (a.output.empty()) throw Error("give an output directory with -o DIR");
+  CheckOutputDirectory("-o", a.output);
+  State state = ReadAnyState(a.input);
+  const ContactLaw law = a.soft.Law();
+  nlohmann::json options = RunOptions(a);
+  options["friction"] = mu;
+  const fs::path dir(a.output);
+  fs::create_directories(dir);
+  LogReporter reporter(2.0, "");
+  const auto t0 = std::chrono::steady_clock::now();
+  nlohmann::json out;
+  out["provenance"] = Provenance();
+  out["options"] = options;
+  out["input"] = a.input;
+  out["n"] = state.packing.size();
+  out["friction"] = mu;
+  out["ladder"] = "pressure";
+  const nlohmann::json input_meta = state.meta;
+  ModuliOptions mod;
+  mod.law = law;
+  mod.min_contacts = 2;
+  const std::vector<std::string> columns = {
+      "step [1]",          "target_pressure [Pa]", "pressure [Pa]",        "sigma_xx [Pa]",    "sigma_yy [Pa]",
+      "sigma_zz [Pa]",     "phi [1]",              "z_mean [1]",           "z_nonrattler [1]", "rattlers [1]",
+      "contacts [1]",      "sliding [1]",          "max_mobilisation [1]", "residual_force [1]",
+      "residual_torque [1]", "dissipated [J]",     "increments [1]",       "solver_steps [1]"};
+  const std::vector<std::string> comments = {
+      "jampack sweep --friction " + std::to_string(mu) + ": frictional quasi-static pressure ladder from " + a.input +
+          " (each rung from the previous equilibrium); stress with the tangential forces, compressive positive; "
+          "rattlers: fewer than 2 contacts",
+      "options: " + options.dump()};
+  const std::vector<std::string> mcolumns = {
+      "step [1]", "phi [1]", "pressure [Pa]", "K [Pa]", "K_affine [Pa]", "G [Pa]", "G_affine [Pa]", "G_over_K [1]",
+      "rigid [1]", "stable [1]", "z_nonrattler [1]", "z_iso_generalised [1]", "sliding [1]", "min_eigenvalue [Pa]"};
+  const std::vector<std::string> mcomments = {
+      "jampack sweep --friction " + std::to_string(mu) + " --moduli: moduli of every rung from the frictional stiffness "
+      "matrix (stiffness/frictional_stiffness.h, docs/frictional.md): K, G isotropic averages of the relaxed and "
+      "affine stress-strain coefficients; rigid: every homogeneous strain costs work; stable: the symmetric part of "
+      "the stiffness matrix is positive definite; z_iso_generalised = 4 + 2 N_m / (3 N') with the sliding contacts "
+      "as fully mobilised (Shundyak, van Hecke & van Saarloos 2007)",
+      "options: " + options.dump()};
+  std::vector<std::vector<double>> rows, mrows;
+  std::vector<ModuliSummary> moduli;
+  std::vector<double> phis, ps;
+  nlohmann::json steps = nlohmann::json::array();
+  JammingVerdict verdict;
+  auto write_tables = [&]() {
+    WriteCsvTable((dir / "sweep.csv").string(), comments, columns, rows);
+    if (a.moduli) WriteCsvTable((dir / "moduli.csv").string(), mcomments, mcolumns, mrows);
+  };
+  for (std::size_t k = 0; k < ladder.size(); ++k) {
+    nlohmann::json opts = options;
+    const FrictionalSummary fs_ =
+        FrictionalCompressToPressure(fo, ladder[k], a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
+    Log("step " + std::to_string(k) + ": " + fs_.BriefReport());
+    nlohmann::json row = FrictionalSummaryJson(fs_);
+    row["step"] = k;
+    row["target_pressure_pa"] = ladder[k];
+    if (fs_.termination != Termination::kConverged) {
+      steps.push_back(row);
+      out["steps"] = steps;
+      out["termination"] = TerminationName(fs_.termination);
+      write_tables();
+      WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+      throw Error("step " + std::to_string(k) + " (p = " + std::to_string(ladder[k]) + " Pa) not reached (" +
+                  TerminationName(fs_.termination) + "): " + fs_.message + "; the steps before it stay in " + a.output);
+    }
+    verdict = AssessFrictionalState(state, law, mu);
+    AddVerdict(row, verdict);
+    const FrictionalReport& r = fs_.report;
+    if (!a.no_states) {
+      State copy = state;
+      copy.meta = nlohmann::json::object();
+      copy.meta["provenance"] = Provenance();
+      if (input_meta.contains("seed")) copy.meta["seed"] = input_meta["seed"];
+      copy.meta["options"] = opts;  // with "friction": moduli of a step finds mu there
+      copy.meta["input_meta"] = input_meta;
+      copy.meta["sweep"] = WithoutTimings(row);
+      copy.meta["stage"] = "frictional sweep step";
+      copy.meta["step"] = k;
+      WriteState(copy, (dir / StepName(k)).string(), FileFormat::kNative);
+    }
+    rows.push_back({double(k), ladder[k], r.pressure, r.stress(0, 0), r.stress(1, 1), r.stress(2, 2), r.phi, r.z,
+                    r.z_nonrattler, double(r.rattlers), double(r.contacts), double(r.sliding), r.max_mobilisation,
+                    r.residual_force, r.residual_torque, fs_.dissipated, double(fs_.increments),
+                    double(fs_.iterations)});
+    if (a.moduli) {
+      moduli.push_back(ComputeFrictionalModuli(mod, fo, state));
+      const ModuliSummary& m = moduli.back();
+      Log("step " + std::to_string(k) + ": " + m.BriefReport());
+      phis.push_back(r.phi);
+      ps.push_back(r.pressure);
+      mrows.push_back({double(k), r.phi, r.pressure, m.bulk, m.bulk_affine, m.shear, m.shear_affine, m.g_over_k,
+                       double(m.rigid), double(m.positive_definite), m.z_nonrattler, m.z_iso_generalised,
+                       double(m.sliding), m.min_eigenvalue});
+      row["moduli"] = {{"K", m.bulk}, {"G", m.shear}, {"G_over_K", m.g_over_k}, {"rigid", m.rigid},
+                       {"stable", m.positive_definite}, {"z_iso_generalised", m.z_iso_generalised}};
+    }
+    steps.push_back(row);
+    write_tables();
+  }
+  out["steps"] = steps;
+  out["termination"] = "converged";
+  AddVerdict(out, verdict);
+  if (a.moduli) out["rigidity"] = RigidityOnsetJson(moduli, phis, ps);
+  WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+  Log("final state (step " + std::to_string(ladder.size() - 1) + "): " + verdict.line);
+  if (a.moduli) {
+    const nlohmann::json& rj = out["rigidity"];
+    Log(rj["onset_step"].is_null() ? std::string("no onset of shear rigidity along the ladder")
+                                   : "onset of shear rigidity at step " + std::to_string(rj["onset_step"].get<int>()) +
+                                         " (p = " + std::to_string(rj["onset_pressure"].get<double>()) + " Pa)");
+  }
+  Log("wrote " + a.output + " (" +
+      std::to_string(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) + " s)");
+  if (a.json) std::cout << out.dump(2) << std::endl;
+}
+
 void RunSweepCommand(const SweepArgs& a) {
+  if (a.friction_given) return RunFrictionalSweep(a);
   if (a.output.empty()) throw Error("give an output directory with -o DIR");
   CheckOutputDirectory("-o", a.output);
   a.soft.Law();
@@ -663,7 +819,14 @@ void AddSweepCommand(CLI::App& app) {
   c->add_flag("--resume", args->resume, "Reuse the finished packings already in the output directory (same options; every file is checked, and a missing or broken one makes its packing run again)");
   c->add_flag("--overwrite", args->overwrite, "With --resume: recompute packings that were run with other options (otherwise refused)");
   c->add_flag("--json", args->json, "Print the JSON summary (one packing's sweep.json without rows, or ensemble.json) on stdout");
-  c->callback([args] { RunSweepCommand(*args); });
+  c->add_option("--friction", args->friction,
+                "Frictional ladder (Coulomb mu >= 0): the frictional quasi-static stage up --pressures from the input "
+                "state, with --moduli the frictional stiffness matrix per rung (docs/frictional.md)");
+  c->callback([args, c] {
+    args->friction_given = c->get_option("--friction")->count() > 0;
+    args->force_tol_given = c->get_option("--force-tol")->count() > 0;
+    RunSweepCommand(*args);
+  });
 }
 
 }  // namespace jampack::app

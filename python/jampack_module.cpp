@@ -803,6 +803,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["frictional"] = s.frictional;
   d["friction"] = s.frictional ? py::object(py::float_(s.friction)) : py::object(py::none());
   d["sliding"] = s.sliding;
+  d["z_iso_generalised"] = s.frictional ? py::object(py::float_(s.z_iso_generalised)) : py::object(py::none());
   d["positive_definite"] = s.positive_definite;
   d["regularized"] = s.regularized;
   d["rigid"] = s.rigid;

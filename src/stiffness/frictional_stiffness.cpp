@@ -280,6 +280,8 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
   s.n_nonrattlers = n - sys.n_rattlers;
   s.contacts_nonrattler = sys.kept.size();
   s.z_nonrattler = s.n_nonrattlers ? 2.0 * double(sys.kept.size()) / double(s.n_nonrattlers) : 0.0;
+  s.z_iso_generalised =
+      sys.rotations && s.n_nonrattlers ? 4.0 + 2.0 * double(sys.sliding) / (3.0 * double(s.n_nonrattlers)) : 0.0;
   s.pinned = sys.pinned;
   s.dofs = sys.dofs();
   s.hessian_nonzeros = sys.stiffness.nonZeros();

@@ -24,6 +24,9 @@
 #    JAMMED state per target; a list without --friction, a zero target or no -o DIR fail clearly;
 #  - `moduli` of the frictional state: its pressure is the stage's to 1e-10, K, G > 0; `moduli
 #    --friction 0` of the frictionless packing gives its frictionless K, G to 1e-10;
+#  - `sweep --friction 0.3 --pressures 1e6:2e6:2 --moduli`: each rung at its pressure, G > 0
+#    growing, the onset at the first rung, moduli.csv equal to `moduli` of the written step;
+#    without an input or a --pressures ladder it fails in one line;
 #  - `convert --to vtk` writes the tangential forces and the 2-contact rattlers; `convert --to
 #    lammps` says on its log line that the history is not transferred;
 #  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
@@ -214,6 +217,27 @@ for key in ("bulk", "shear", "bulk_affine", "shear_affine"):
 print("ok   moduli (frictional): K = %.6g Pa, G = %.6g Pa, G/K = %.4f, %d sliding; mu = 0 limit = frictionless to 1e-10" % (
     m["bulk"], m["shear"], m["g_over_k"], m["sliding"]))
 PY
+# sweep --friction: a pressure ladder from f.jpk with the frictional moduli per rung; each rung
+# at its pressure, the table's K and G those of `moduli` on the written step to 1e-12.
+"$JAMPACK" -q sweep f.jpk --friction 0.3 --pressures 1e6:2e6:2 --moduli -o fsw > /dev/null 2>&1 ||
+  fail "sweep --friction exited $?"
+"$JAMPACK" moduli fsw/step-01.jpk --json > fsw1.json 2> /dev/null || fail "moduli of a frictional sweep step exited $?"
+$PY - fsw/sweep.json fsw/moduli.csv fsw1.json <<'PY' || fail "sweep --friction"
+import csv, json, sys
+sw, m1 = json.load(open(sys.argv[1])), json.load(open(sys.argv[3]))
+rows = [r for r in csv.DictReader(l for l in open(sys.argv[2]) if not l.startswith("#"))]
+assert len(rows) == 2 and len(sw["steps"]) == 2, (len(rows), len(sw["steps"]))
+for r, t in zip(rows, (1e6, 2e6)):
+    assert abs(float(r["pressure [Pa]"]) / t - 1) < 1e-6, (r["pressure [Pa]"], t)
+for key, col in (("bulk", "K [Pa]"), ("shear", "G [Pa]")):
+    assert abs(float(rows[1][col]) / m1[key] - 1) < 1e-12, (key, rows[1][col], m1[key])
+assert sw["rigidity"]["onset_step"] == 0 and sw["friction"] == 0.3, sw["rigidity"]
+assert float(rows[1]["G [Pa]"]) > float(rows[0]["G [Pa]"]) > 0, [r["G [Pa]"] for r in rows]
+print("ok   sweep --friction: 2 rungs, G = %s, %s Pa, onset at step 0; moduli of step 1 = the table's" % (
+    rows[0]["G [Pa]"], rows[1]["G [Pa]"]))
+PY
+expect_failure sweep_no_input nofsw "input state" sweep --friction 0.3 --pressures 1e6:2e6:2 -o nofsw
+expect_failure sweep_no_ladder nofsw "--pressures" sweep f.jpk --friction 0.3 -o nofsw
 expect_failure moduli_dos dos.csv "frictionless states only" moduli f.jpk --dos dos.csv
 expect_failure moduli_mu - "friction" moduli f.jpk --friction -0.5
 $PY - f.jpk <<'PY' || fail "writing the corrupted histories"

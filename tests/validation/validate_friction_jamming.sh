@@ -9,7 +9,11 @@
 #  - with mu = 0.3 the packing jams below the frictionless one (phi lower by more than 0.01)
 #    with Z' well below 6 (< 5) and at least the frictional isostatic 4;
 #  - phi and Z' fall monotonically with mu (0.01 > 0.1 > 0.3), and mu = 0.01 is within 0.015
-#    of the frictionless phi.
+#    of the frictionless phi;
+#  - moduli from the frictional stiffness matrix (issue 15): with mu = 0.1 and 0.3 every end
+#    state is rigid with K, G > 0 although its Z' is below the frictionless isostatic 6 (a
+#    frictionless network at that Z' has floppy modes), and G/K is above the frictionless
+#    packing's at the same pressure.
 # Measured (session 13, L-BFGS on the frozen problems): frictionless phi 0.63177 (Z 5.94), mu =
 # 0.01: 0.62925 (Z' 5.95), 0.1: 0.62240 (5.39), 0.3: 0.61216 (4.64; 15 rattlers, 89 of 429
 # contacts sliding); 32 s on 2 cores with another job running (session 12, FIRE: 0.63037,
@@ -27,12 +31,14 @@ run() {  # run MU: gas.jpk with friction MU to 1e4 Pa, then analyze
   "$JAMPACK" compress gas.jpk --friction "$1" --pressure 1e4 --max-step 2e-3 -o "mu-$1.jpk" --json \
     > "mu-$1.json" 2> "mu-$1.log" || { echo "FAIL compress --friction $1: $(tail -1 "mu-$1.log")" >&2; return 1; }
   "$JAMPACK" analyze "mu-$1.jpk" --json > "an-$1.json" 2> /dev/null
+  "$JAMPACK" moduli "mu-$1.jpk" --json > "mod-$1.json" 2> /dev/null
 }
 run 0.3 & P1=$!
 { run 0.01 && run 0.1; } & P2=$!
 wait $P1 || fail "mu = 0.3"
 wait $P2 || fail "mu = 0.01 or 0.1"
 "$JAMPACK" analyze mu-0.jpk --json > an-0.json 2> /dev/null || fail "analyze of the frictionless state"
+"$JAMPACK" moduli mu-0.jpk --json > mod-0.json 2> /dev/null || fail "moduli of the frictionless state"
 
 $PY - <<'PY' || fail "frictional jamming against mu"
 import json
@@ -65,6 +71,21 @@ check("mu 0.3: Z' well below 6", zp["0.3"] < 5.0, zp["0.3"])
 check("phi falls with mu", phi["0.01"] > phi["0.1"] > phi["0.3"], phi)
 check("Z' falls with mu", zp["0.01"] > zp["0.1"] > zp["0.3"], zp)
 check("mu 0.01 near the frictionless phi", abs(phi["0.01"] - phi0) < 0.015, (phi["0.01"], phi0))
+mod = {m: json.load(open("mod-%s.json" % m)) for m in ["0"] + mus}
+g0 = mod["0"]["g_over_k"]
+print("     frictionless moduli: K %.5g Pa, G %.5g Pa, G/K %.4f, Z' %.4f, rigid %s" % (
+    mod["0"]["bulk"], mod["0"]["shear"], g0, mod["0"]["z_nonrattler"], mod["0"]["rigid"]))
+for m in mus:
+    d = mod[m]
+    print("     mu = %s moduli: K %.5g Pa, G %.5g Pa, G/K %.4f, Z' %.4f (Z_iso^m %.4f), %d sliding, rigid %s, stable %s" % (
+        m, d["bulk"], d["shear"], d["g_over_k"], d["z_nonrattler"], d["z_iso_generalised"], d["sliding"], d["rigid"],
+        d["stable"]))
+    check("mu %s: moduli of the frictional state" % m, d["frictional"] and d["friction"] == float(m), d["friction"])
+for m in ["0.1", "0.3"]:
+    d = mod[m]
+    check("mu %s: rigid, K and G > 0 at Z' < 6" % m, d["rigid"] and d["bulk"] > 0 and d["shear"] > 0 and
+          d["z_nonrattler"] < 6, (d["rigid"], d["bulk"], d["shear"], d["z_nonrattler"]))
+    check("mu %s: G/K above the frictionless %.4f" % (m, g0), d["g_over_k"] > g0, d["g_over_k"])
 raise SystemExit(0 if ok else 1)
 PY
 finish

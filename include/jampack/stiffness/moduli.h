@@ -138,6 +138,10 @@ struct ModuliSummary {
   double friction = 0.0;           // mu
   std::size_t sliding = 0;         // kept contacts at the Coulomb cap
   bool rotations = false;          // rotational unknowns in the matrix
+  // Generalised isostatic count with fully mobilised (sliding) contacts, Shundyak, van Hecke &
+  // van Saarloos, PRE 75, 010301 (2007): d N_c - N_m = d(d+1)/2 N' gives, in 3D,
+  // Z_iso^m = 4 + 2 N_m / (3 N') (N_m the sliding kept contacts, N' the non-rattlers).
+  double z_iso_generalised = 0.0;
   // Wall times [s]
   double assembly_seconds = 0.0, factor_seconds = 0.0, solve_seconds = 0.0, wall_seconds = 0.0;
 
