@@ -175,6 +175,9 @@ void RunConvertLammpsDeck(const ConvertOptions& o) {
     if (segments.empty()) throw Error(o.replay + ": the run has no schedule (an older or unfinished run?)");
     dem.allow_unstable = true;  // the run's own time step, already checked by it
   }
+  if (dem.affine_tangential)
+    throw Error("--affine-tangential has no LAMMPS equivalent (fix deform remap x does not load the tangential "
+                "springs): the deck would run a different DEM");
   LammpsPairCoeff(dem, mat);  // fails on options LAMMPS cannot express, before reading
   app::CheckOutputDirectory("-o", o.output);
   if (fs::is_directory(o.input)) throw Error(o.input + ": is a directory (--to lammps converts one state)");

@@ -30,6 +30,9 @@ void DemArgs::AddTo(CLI::App* c, bool with_material) {
   c->add_option("--servo-gain", servo_gain,
                 "DEM: servo strain rate per unit relative stress error [1/s] (default 10 x --servo-rate)");
   c->add_option("--lever", lever, "DEM: torque lever arm: lammps (R - delta/2, default) or radius (R)");
+  c->add_flag("--affine-tangential", affine_tangential,
+              "DEM: the box's affine flow (--strain-rate, servo) loads the tangential springs, as in the quasi-static "
+              "stage (default off: LAMMPS's remap x, where it does not)");
   c->add_option("--skin", skin, "DEM: neighbour-list skin [m] (default 0.2 x mean radius)");
   c->add_option("--friction", friction, "DEM: Coulomb friction coefficient mu (default 0)");
   c->add_option("--threads", threads, "DEM: threads of the force loop (default 1; results are bit-identical for any count)");
@@ -59,6 +62,7 @@ DemOptions DemArgs::Options() const {
   else
     throw Error("--lever must be lammps or radius (got '" + lever + "')");
   o.tangential_damping = tangential_damping;
+  o.affine_tangential = affine_tangential;
   o.global_damping = global_damping;
   o.spin_damping_ratio = spin_damping_ratio;
   if (!strain_rate.empty()) {
@@ -112,6 +116,7 @@ DemArgs DemArgs::FromJson(const nlohmann::json& j) {
   get("servo_rate", a.servo_rate);
   get("servo_gain", a.servo_gain);
   get("lever", a.lever);
+  get("affine_tangential", a.affine_tangential);
   get("skin", a.skin);
   get("friction", a.friction);
   get("force", a.force);
@@ -135,6 +140,7 @@ nlohmann::json DemArgs::ToJson() const {
           {"servo_rate", servo_rate},
           {"servo_gain", servo_gain},
           {"lever", lever},
+          {"affine_tangential", affine_tangential},
           {"skin", skin},
           {"friction", friction},
           {"force", force}};

@@ -26,6 +26,7 @@ struct DemArgs {
   double servo_rate = 0.0;          // [1/s] largest |strain rate| of the servo
   double servo_gain = 0.0;          // [1/s] per unit relative error (0 = 10 x servo_rate)
   std::string lever = "lammps";     // lammps | radius
+  bool affine_tangential = false;   // the box's affine flow loads the tangential springs (DemOptions)
   double skin = 0.0;                // [m], 0 = 0.2 x mean radius
   double friction = 0.0;
   bool force = false;

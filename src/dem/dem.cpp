@@ -557,6 +557,7 @@ class Engine {
     const double dt = dt_, mu = mat_.friction, xt = o_.tangential_damping;
     const double kt_pre = 8.0 * g_star_;
     const bool lammps_lever = o_.lever_arm == DemOptions::LeverArm::kLammps;
+    const bool affine_t = o_.affine_tangential && moving_;
     const bool tsuji = o_.damping == DemOptions::Damping::kTsujiLammps;
     const bool servo = !pvir_.empty();
     Geo geo[kBlock];
@@ -677,7 +678,9 @@ class Engine {
       double fn = resume ? hs.fn : g.nforce - g.cn * vn;
       const double fcrit = mu * std::fabs(fn);
       const Vec3 wr = R[i] * w[i] + R[j] * w[j];
-      const Vec3 vt = kernel::TangentialPart(vr, n, wr);
+      // affine_tangential: the box's affine flow, rate (.) d, is part of the relative motion
+      // at the contact (loads the spring, is damped), as in the quasi-static stage.
+      const Vec3 vt = kernel::TangentialPart(affine_t ? Vec3(vr + rate_.cwiseProduct(it.d)) : vr, n, wr);
       Vec3 h = touching ? hs.h : Vec3::Zero();
       Vec3 h_old = h;  // after the frame update, before the increment
       o.what = 8;
@@ -710,7 +713,7 @@ class Engine {
       o.ti = -li * tor;  // torques -l tor: adding them = subtracting l tor
       o.tj = -lj * tor;
       if (strained) {
-        for (int c = 0; c < 3; ++c) o.evd[c] = (g.nforce * n[c]) * it.d[c];
+        for (int c = 0; c < 3; ++c) o.evd[c] = (g.nforce * n[c] + (affine_t ? h[c] : 0.0)) * it.d[c];
         o.what |= 4;
       }
       if (servo) {

@@ -12,11 +12,15 @@
 //    within 1e-4 for the three normal strains and the three simple shears (with the rotation
 //    term W sigma - sigma W of the upper-triangular simple shear), hence K and every shear
 //    modulus;
-//  - physics: with sticking springs G/K is above the frictionless value of the same packing.
+//  - physics: with sticking springs G/K is above the frictionless value of the same packing;
+//  - the DEM: a pure shear of 1e-5 applied by the DEM's box (slow rate, damped relaxation, the
+//    affine flow loading the springs: DemOptions::affine_tangential) changes the shear stress
+//    by the matrix's C e within 3 %.
 #include "jampack/stiffness/frictional_stiffness.h"
 
 #include "jampack/contact/material.h"
 #include "jampack/core/rng.h"
+#include "jampack/dem/dem.h"
 #include "jampack/soft/minimizer.h"
 #include "jampack/soft/protocols.h"
 #include "jampack/stiffness/hessian.h"
@@ -317,6 +321,60 @@ TEST(FrictionalStiffness, BruteForceStrainsGiveTheMatrixModuli) {
               m.bulk, m.shear, m.g_over_k, m0.bulk, m0.shear, m0.g_over_k);
   EXPECT_GT(m.g_over_k, m0.g_over_k);
   EXPECT_GT(m.shear, m0.shear);
+}
+
+TEST(FrictionalStiffness, DemPureShearGivesTheMatrixShearStress) {
+  const State& st0 = Frictionless();
+  const FrictionalOptions law = Law(1.0);
+  ModuliOptions mo;
+  mo.min_contacts = 2;
+  const ModuliSummary m = ComputeFrictionalModuli(mo, law, st0);
+  const double eps = 1e-5;
+  Vector6 e = Vector6::Zero();
+  e << eps, -eps, 0.0, 0.0, 0.0, 0.0;
+  const Vector6 predicted = m.c_relaxed * e;  // tension positive
+  // The DEM: the same law (mu = 1, lever R as the quasi-static stage), restitution 0.5 and a
+  // global damping of 1/(200 dt); first 20 000 steps at rest (the baseline), then the strain
+  // in 20 000 steps, then 20 000 steps of relaxation at fixed cell.
+  const Material mat = law.material;
+  const double dt = 0.1 * RayleighTime(mat, kR);
+  const int steps = 20000;
+  DemOptions o;
+  o.restitution = 0.5;
+  o.time_step = dt;
+  o.global_damping = 1.0 / (200.0 * dt);
+  o.lever_arm = DemOptions::LeverArm::kRadius;
+  o.affine_tangential = true;
+  o.steps = steps;
+  State st = st0;
+  const DemSummary base = RunDem(o, mat, st);
+  ASSERT_EQ(base.termination, Termination::kConverged) << base.message;
+  o.strain_rate = Vec3(eps, -eps, 0.0) / (steps * dt);
+  const DemSummary strained = RunDem(o, mat, st);
+  ASSERT_EQ(strained.termination, Termination::kConverged) << strained.message;
+  o.strain_rate = Vec3::Zero();
+  const DemSummary relaxed = RunDem(o, mat, st);
+  ASSERT_EQ(relaxed.termination, Termination::kConverged) << relaxed.message;
+  EXPECT_EQ(relaxed.sliding_contacts, 0u);
+  const Mat3 ds = -(relaxed.stress - base.stress);  // tension positive
+  const double shear_dem = 0.5 * (ds(0, 0) - ds(1, 1)), shear_matrix = 0.5 * (predicted[0] - predicted[1]);
+  std::printf("  pure shear %.0e: (d sigma_xx - d sigma_yy) / 2 = %.6g Pa (DEM), %.6g Pa (matrix), ratio %.5f; "
+              "kinetic / elastic %.2e\n", eps, shear_dem, shear_matrix, shear_dem / shear_matrix,
+              relaxed.kinetic / (relaxed.elastic_normal + relaxed.elastic_tangential));
+  EXPECT_NEAR(shear_dem / shear_matrix, 1.0, 0.03);
+  // Without the affine loading of the springs (LAMMPS's remap x) the DEM is softer in shear.
+  State st2 = st0;
+  o.affine_tangential = false;
+  o.strain_rate = Vec3::Zero();
+  RunDem(o, mat, st2);
+  o.strain_rate = Vec3(eps, -eps, 0.0) / (steps * dt);
+  RunDem(o, mat, st2);
+  o.strain_rate = Vec3::Zero();
+  const DemSummary remap_x = RunDem(o, mat, st2);
+  const Mat3 ds2 = -(remap_x.stress - base.stress);
+  const double shear_remap = 0.5 * (ds2(0, 0) - ds2(1, 1));
+  std::printf("  without the affine spring loading: %.6g Pa (ratio %.4f)\n", shear_remap, shear_remap / shear_matrix);
+  EXPECT_LT(shear_remap, 0.97 * shear_matrix);
 }
 
 }  // namespace

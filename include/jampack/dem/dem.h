@@ -97,7 +97,9 @@
 //     kinetic + elastic_normal + elastic_tangential + dissipated - stiffness_change
 //       = initial + box_work.
 //   The affine part of the relative velocity at a contact neither loads the tangential spring
-//   nor is damped (as in LAMMPS); for isotropic strain it is purely normal.
+//   nor is damped (as in LAMMPS); for isotropic strain it is purely normal. With
+//   affine_tangential it does both, as in the quasi-static stage, and W then includes the
+//   tangential springs (h (x) d).
 // Stress servo (DemOptions::servo, the box control that holds a stress): every step, after the
 //   forces, the stress diagonal sigma_aa (virial + kinetic, compressive positive: exactly what
 //   DemSummary::stress reports) sets the strain rate of the next step on each held axis a:
@@ -182,6 +184,11 @@ struct DemOptions {
   DemServo servo;                   // stress-controlled box on top of strain_rate (off by default)
   enum class LeverArm { kLammps, kRadius };
   LeverArm lever_arm = LeverArm::kLammps;  // torque lever R - delta/2 (LAMMPS) or R
+  // The affine flow of a strained box, strain_rate (.) d at a contact of branch d, counted in the
+  // relative tangential velocity: it loads the tangential spring (and is damped by c_t), as in
+  // the quasi-static stage, and the spring's virial joins the box work. Off (LAMMPS's remap x):
+  // the affine part neither loads the spring nor is damped (see "Box control").
+  bool affine_tangential = false;
   double skin = 0.0;                // Verlet skin [m]; 0 = 0.2 x mean radius
   int threads = 1;                  // threads of the force loop, in [1, 256] (results do not depend on it)
   std::int64_t output_every = 0;    // frames (on_frame, Reporter) every K steps; 0 = only at the end
