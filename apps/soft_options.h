@@ -155,4 +155,8 @@ struct StateModuliResult {
 StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const State& state, const ContactLaw& law,
                                      const std::string& law_text, const std::string& name);
 
+// The hard-sphere stage's figures (JSON summary and, without timings, the output's header), for
+// `generate` and jampack.generate.
+nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed);
+
 }  // namespace jampack::app
