@@ -534,6 +534,12 @@ void CheckState(const FrictionalOptions& o, const State& st) {
   if (!st.packing.box.IsUpperTriangular()) throw Error("frictional stage: the cell must be in LAMMPS's upper-triangular form");
 }
 
+void CheckDeformation(const Mat3& deformation) {
+  if (!deformation.allFinite() || !(deformation.determinant() > 0.0) || deformation(1, 0) != 0.0 ||
+      deformation(2, 0) != 0.0 || deformation(2, 1) != 0.0)
+    throw Error("frictional stage: the deformation must be finite, upper triangular, with a positive determinant");
+}
+
 }  // namespace
 
 bool FrictionalOptions::IsValid(std::string* why) const {
@@ -600,6 +606,7 @@ std::vector<FrictionalContact> FrictionalContacts(const FrictionalOptions& optio
 GrainForces FrictionalGrainForces(const FrictionalOptions& options, const State& state, const Mat3& deformation,
                                   const FrictionalMotion& motion) {
   CheckState(options, state);
+  CheckDeformation(deformation);
   Increment inc(options, state, deformation);
   const std::size_t n = inc.size(), nd = motion.displacement.size(), nr = motion.rotation.size();
   if ((nd != 0 && nd != n) || (nr != 0 && nr != n))
@@ -614,9 +621,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
                                       Reporter* reporter, const FrictionalMotion* motion) {
   const auto t0 = std::chrono::steady_clock::now();
   CheckState(options, state);
-  if (!deformation.allFinite() || !(deformation.determinant() > 0.0) || deformation(1, 0) != 0.0 ||
-      deformation(2, 0) != 0.0 || deformation(2, 1) != 0.0)
-    throw Error("frictional stage: the deformation must be finite, upper triangular, with a positive determinant");
+  CheckDeformation(deformation);
   Increment inc(options, state, deformation);
   const std::size_t n = inc.size();
   const std::vector<double>& R = state.packing.radius;
