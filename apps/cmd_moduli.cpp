@@ -270,8 +270,8 @@ void RunModuli(const ModuliArgs& a) {
   const bool frictional = a.friction_given || HasTangentialForces(state);
   if (frictional && !a.dos.empty())
     throw Error("--dos: the vibrational density of states is computed for frictionless states only");
-  Log("moduli: " + a.input + ", law " + law_text + (frictional ? " (frictional stiffness matrix)" : ""));
   const StateModuliResult res = ComputeStateModuli(request, state, law, law_text, a.input);
+  Log("moduli: " + a.input + ", law " + res.law_text + (frictional ? " (frictional stiffness matrix)" : ""));
   if (res.forced) Log("WARNING " + res.warning + "; computing anyway (--force)");
   const ModuliSummary& s = res.summary;
   const std::vector<PairContact>& contacts = res.contacts;
