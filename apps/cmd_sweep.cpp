@@ -73,6 +73,7 @@ struct SweepArgs {
   double friction = 0.0;        // --friction MU (with friction_given): the frictional ladder
   bool friction_given = false;
   bool force_tol_given = false;
+  double friction_start_phi = 0.55;  // generated frictional sweeps: hard spheres grow to this phi
 };
 
 // "A..B", "A,B,C" or "A" -> seeds (at most 10000).
@@ -499,26 +500,23 @@ nlohmann::json StatsJson(const SampleStatistics& s) {
           {"min", num(s.min)}, {"max", num(s.max)}};
 }
 
-// sweep INPUT --friction MU --pressures FROM:TO:STEPS [--moduli]: the frictional quasi-static
-// stage (soft/frictional.h) up a pressure ladder from the input state, each rung from the
+// sweep [INPUT] --friction MU --pressures FROM:TO:STEPS [--moduli]: the frictional quasi-static
+// stage (soft/frictional.h) up a pressure ladder from the input state, or from a random gas
+// grown as hard spheres to --friction-start-phi (DIR/start.jpk; one seed), each rung from the
 // previous equilibrium; per rung DIR/step-KK.jpk (unless --no-states), a row of DIR/sweep.csv
 // (stress with the tangential forces, Z, Z', sliding contacts), with --moduli the frictional
 // stiffness matrix's moduli in DIR/moduli.csv (with the generalised isostatic count) and the
 // onset of shear rigidity in DIR/sweep.json. The tables are rewritten atomically after every
 // rung; a rung not reached stops the run (exit 1) with the rungs before it kept.
-void RunFrictionalSweep(const SweepArgs& a) {
-  if (a.input.empty())
-    throw Error("--friction: give an input state (e.g. from jampack generate --friction MU --pressure P); the "
-                "frictional sweep does not generate packings");
+void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vector<std::uint64_t>& seeds) {
   if (a.pressures.empty()) throw Error("--friction: give the ladder as --pressures FROM:TO:STEPS [Pa]");
   if (a.resume) throw Error("--friction: --resume is frictionless only");
-  if (a.seeds != "1") throw Error("--friction: --seeds runs generated packings; the frictional sweep takes one input");
+  if (seeds.size() != 1) throw Error("--friction: one packing per run (give one seed)");
+  if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
+    throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
   const double mu = a.friction;
   const FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
   const std::vector<double> ladder = ParseLadder("--pressures", a.pressures);
-  if (a.output.empty()) throw Error("give an output directory with -o DIR");
-  CheckOutputDirectory("-o", a.output);
-  State state = ReadAnyState(a.input);
   const ContactLaw law = a.soft.Law();
   nlohmann::json options = RunOptions(a);
   options["friction"] = mu;
@@ -529,7 +527,35 @@ void RunFrictionalSweep(const SweepArgs& a) {
   nlohmann::json out;
   out["provenance"] = Provenance();
   out["options"] = options;
-  out["input"] = a.input;
+  State state;
+  if (input) {
+    state = *input;
+    out["input"] = a.input;
+  } else {
+    // A random gas grown as hard spheres to --friction-start-phi (below jamming, as generate
+    // --friction): the frictional stage then takes it through jamming on the first rung.
+    const std::uint64_t seed = seeds[0];
+    options["friction_start_phi"] = a.friction_start_phi;
+    out["options"] = options;
+    out["seed"] = seed;
+    HardSphereOptions ho;
+    ho.growth_rate = a.rate;
+    ho.seed = seed;
+    ho.target_phi = a.friction_start_phi;
+    state = MakeRandomGas(SizeDistribution::Parse(a.size_dist, a.radius), static_cast<std::size_t>(a.n),
+                          a.initial_phi, seed);
+    const HardSphereSummary hs = RunHardSphere(ho, state, &reporter);
+    Log(hs.BriefReport());
+    if (hs.termination != Termination::kConverged)
+      throw Error("the hard-sphere stage did not reach --friction-start-phi: " + hs.message);
+    state.meta = nlohmann::json::object();
+    state.meta["provenance"] = Provenance();
+    state.meta["seed"] = seed;
+    state.meta["options"] = options;
+    state.meta["stage"] = "hard spheres at the frictional start";
+    WriteState(state, (dir / "start.jpk").string(), FileFormat::kNative);
+    out["hard_sphere"] = {{"phi", hs.phi}, {"termination", TerminationName(hs.termination)}, {"events", hs.events}};
+  }
   out["n"] = state.packing.size();
   out["friction"] = mu;
   out["ladder"] = "pressure";
@@ -543,7 +569,8 @@ void RunFrictionalSweep(const SweepArgs& a) {
       "contacts [1]",      "sliding [1]",          "max_mobilisation [1]", "residual_force [1]",
       "residual_torque [1]", "dissipated [J]",     "increments [1]",       "solver_steps [1]"};
   const std::vector<std::string> comments = {
-      "jampack sweep --friction " + std::to_string(mu) + ": frictional quasi-static pressure ladder from " + a.input +
+      "jampack sweep --friction " + std::to_string(mu) + ": frictional quasi-static pressure ladder from " +
+          (input ? a.input : std::string("start.jpk (generated)")) +
           " (each rung from the previous equilibrium); stress with the tangential forces, compressive positive; "
           "rattlers: fewer than 2 contacts",
       "options: " + options.dump()};
@@ -635,7 +662,6 @@ void RunFrictionalSweep(const SweepArgs& a) {
 }
 
 void RunSweepCommand(const SweepArgs& a) {
-  if (a.friction_given) return RunFrictionalSweep(a);
   if (a.output.empty()) throw Error("give an output directory with -o DIR");
   CheckOutputDirectory("-o", a.output);
   a.soft.Law();
@@ -666,6 +692,7 @@ void RunSweepCommand(const SweepArgs& a) {
     }
     SizeDistribution::Parse(a.size_dist, a.radius);
   }
+  if (a.friction_given) return RunFrictionalSweep(a, input.get(), seeds);
   const nlohmann::json options = RunOptions(a);
   const fs::path root(a.output);
   fs::create_directories(root);
@@ -822,6 +849,9 @@ void AddSweepCommand(CLI::App& app) {
   c->add_option("--friction", args->friction,
                 "Frictional ladder (Coulomb mu >= 0): the frictional quasi-static stage up --pressures from the input "
                 "state, with --moduli the frictional stiffness matrix per rung (docs/frictional.md)");
+  c->add_option("--friction-start-phi", args->friction_start_phi,
+                "With --friction and no input: hard spheres grow to this phi, then the frictional stage takes them "
+                "through jamming on the first rung (default 0.55)");
   c->callback([args, c] {
     args->friction_given = c->get_option("--friction")->count() > 0;
     args->force_tol_given = c->get_option("--force-tol")->count() > 0;

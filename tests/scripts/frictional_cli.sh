@@ -26,7 +26,9 @@
 #    --friction 0` of the frictionless packing gives its frictionless K, G to 1e-10;
 #  - `sweep --friction 0.3 --pressures 1e6:2e6:2 --moduli`: each rung at its pressure, G > 0
 #    growing, the onset at the first rung, moduli.csv equal to `moduli` of the written step;
-#    without an input or a --pressures ladder it fails in one line;
+#    from a generated 60-grain gas (hard spheres to phi 0.55, then through jamming with friction):
+#    each rung at its pressure, phi below 0.63 and 4 <= Z' < 6, JAMMED; several seeds or no
+#    --pressures ladder fail in one line;
 #  - `convert --to vtk` writes the tangential forces and the 2-contact rattlers; `convert --to
 #    lammps` says on its log line that the history is not transferred;
 #  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
@@ -236,7 +238,23 @@ assert float(rows[1]["G [Pa]"]) > float(rows[0]["G [Pa]"]) > 0, [r["G [Pa]"] for
 print("ok   sweep --friction: 2 rungs, G = %s, %s Pa, onset at step 0; moduli of step 1 = the table's" % (
     rows[0]["G [Pa]"], rows[1]["G [Pa]"]))
 PY
-expect_failure sweep_no_input nofsw "input state" sweep --friction 0.3 --pressures 1e6:2e6:2 -o nofsw
+# Generated: a 60-grain gas grown to phi 0.55, then through jamming with friction on the first rung.
+"$JAMPACK" -q sweep --n 60 --seeds 1 --friction 0.3 --pressures 1e3:1e4:2 --moduli -o gsw > /dev/null 2>&1 ||
+  fail "sweep --friction from a generated gas exited $?"
+$PY - gsw/sweep.json gsw/moduli.csv <<'PY' || fail "sweep --friction from a generated gas"
+import csv, json, sys
+sw = json.load(open(sys.argv[1]))
+rows = [r for r in csv.DictReader(l for l in open(sys.argv[2]) if not l.startswith("#"))]
+assert abs(sw["hard_sphere"]["phi"] - 0.55) < 1e-9 and sw["seed"] == 1, sw["hard_sphere"]
+assert len(rows) == 2 and sw["jammed"], (len(rows), sw["verdict"])
+for r, t in zip(rows, (1e3, 1e4)):
+    assert abs(float(r["pressure [Pa]"]) / t - 1) < 1e-6, (r["pressure [Pa]"], t)
+    assert float(r["phi [1]"]) < 0.63 and 4 <= float(r["z_nonrattler [1]"]) < 6, (r["phi [1]"], r["z_nonrattler [1]"])
+print("ok   sweep --friction from a gas: phi %s, Z' %s at 1e3 Pa; K %s G %s Pa at 1e4 Pa" % (
+    rows[0]["phi [1]"][:7], rows[0]["z_nonrattler [1]"][:6], rows[1]["K [Pa]"][:8], rows[1]["G [Pa]"][:8]))
+PY
+[ -s gsw/start.jpk ] || fail "sweep --friction from a gas: no start.jpk"
+expect_failure sweep_seeds nofsw "one packing" sweep --n 60 --seeds 1..2 --friction 0.3 --pressures 1e6:2e6:2 -o nofsw
 expect_failure sweep_no_ladder nofsw "--pressures" sweep f.jpk --friction 0.3 -o nofsw
 expect_failure moduli_dos dos.csv "frictionless states only" moduli f.jpk --dos dos.csv
 expect_failure moduli_mu - "friction" moduli f.jpk --friction -0.5
