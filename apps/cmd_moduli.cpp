@@ -233,14 +233,17 @@ void RunModuli(const ModuliArgs& a) {
   o.min_contacts = a.min_contacts >= 0 ? a.min_contacts : 4;
   o.regularization = a.regularization;
   o.rigidity_tolerance = a.rigidity_tolerance;
-  o.require_equilibrium = false;  // checked below, with the command-line wording
+  o.require_equilibrium = false;  // checked by ComputeStateModuli, with the command-line wording
+  StateModuliRequest request;
+  request.options = o;
+  request.min_contacts = a.min_contacts;
+  request.force = a.force;
+  request.friction_given = a.friction_given;
+  request.friction = a.friction;
   {
-    std::string why;
-    if (!o.IsValid(&why)) throw Error(why);
+    std::string why;  // before reading the input
+    if (!request.IsValid(&why)) throw Error(why);
   }
-  if (a.min_contacts < -1) throw Error("--min-contacts " + std::to_string(a.min_contacts) + ": must be >= 0");
-  if (a.friction_given && !(a.friction >= 0.0 && std::isfinite(a.friction)))
-    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + Fmt("%g", a.friction) + ")");
   if (a.modes < 0) throw Error("--modes " + std::to_string(a.modes) + ": must be >= 0 (0 = no eigenvalues)");
   LowestModesOptions mo;
   mo.k = a.modes > 0 ? a.modes : 1;
@@ -259,12 +262,6 @@ void RunModuli(const ModuliArgs& a) {
     CheckOutputFile("--dos", a.dos, false);
   }
   const State state = ReadAnyState(a.input);
-  StateModuliRequest request;
-  request.options = o;
-  request.min_contacts = a.min_contacts;
-  request.force = a.force;
-  request.friction_given = a.friction_given;
-  request.friction = a.friction;
   std::string law_text;
   const ContactLaw law = a.law.ForState(state.meta, &law_text);
   const bool frictional = a.friction_given || HasTangentialForces(state);

@@ -367,15 +367,32 @@ void AddVerdict(nlohmann::json& summary, const JammingVerdict& v) {
   summary["final_state"] = VerdictJson(v);
 }
 
+bool StateModuliRequest::IsValid(std::string* why) const {
+  std::string w;
+  if (!options.IsValid(&w)) {
+  } else if (friction_given && !(friction >= 0.0 && std::isfinite(friction))) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%g", friction);
+    w = std::string("--friction must be a finite Coulomb coefficient >= 0 (got ") + buf + ")";
+  } else if (min_contacts < -1) {
+    w = "--min-contacts " + std::to_string(min_contacts) + ": must be >= 0";
+  } else {
+    return true;
+  }
+  if (why) *why = w;
+  return false;
+}
+
 StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const State& state, const ContactLaw& law,
                                      const std::string& law_text, const std::string& name) {
   StateModuliResult r;
+  {
+    std::string why;
+    if (!request.IsValid(&why)) throw Error(why);
+  }
   ModuliOptions o = request.options;
   o.law = law;
   o.require_equilibrium = false;  // checked here, with the command-line wording
-  if (request.friction_given && !(request.friction >= 0.0 && std::isfinite(request.friction)))
-    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(request.friction) + ")");
-  if (request.min_contacts < -1) throw Error("--min-contacts " + std::to_string(request.min_contacts) + ": must be >= 0");
   const bool frictional = request.friction_given || HasTangentialForces(state);
   char buf[64];
   if (frictional) {
@@ -411,16 +428,12 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
       r.forced = true;
       r.warning = m.str();
     }
-    std::string why;
-    if (!o.IsValid(&why)) throw Error(why);
     r.summary = ComputeFrictionalModuliFromContacts(o, mu, contacts, state.packing.size(), state.packing.box.Volume(),
                                                     state.packing.PackingFraction());
     r.verdict = AssessFrictionalState(state, law, mu);
     return r;
   }
   o.min_contacts = request.min_contacts >= 0 ? request.min_contacts : 4;
-  std::string why;
-  if (!o.IsValid(&why)) throw Error(why);
   r.law_text = law_text;
   r.contacts = ForceContacts(state.packing, law);
   r.residual = ResidualForce(r.contacts, state.packing.size());

@@ -142,6 +142,7 @@ struct StateModuliRequest {
   bool force = false;          // compute even out of balance (then `warning` says so)
   bool friction_given = false;
   double friction = 0.0;       // mu, with friction_given
+  bool IsValid(std::string* why) const;  // the options, --min-contacts and --friction (one line)
 };
 struct StateModuliResult {
   ModuliSummary summary;

@@ -534,6 +534,20 @@ void CheckState(const FrictionalOptions& o, const State& st) {
   if (!st.packing.box.IsUpperTriangular()) throw Error("frictional stage: the cell must be in LAMMPS's upper-triangular form");
 }
 
+// A prescribed motion added to an increment's displacements and rotations (Error for sizes
+// other than 0 or N, or a non-finite result).
+void ApplyMotion(const FrictionalMotion& motion, Increment& inc) {
+  const std::size_t n = inc.size(), nd = motion.displacement.size(), nr = motion.rotation.size();
+  if ((nd != 0 && nd != n) || (nr != 0 && nr != n))
+    throw Error("frictional stage: a prescribed motion needs one displacement and one rotation per grain (or none)");
+  for (std::size_t i = 0; i < nd; ++i) inc.position()[i] += motion.displacement[i];
+  for (std::size_t i = 0; i < nr; ++i) inc.theta()[i] += motion.rotation[i];
+  for (std::size_t i = 0; i < nd; ++i)
+    if (!inc.position()[i].allFinite()) throw Error("frictional stage: a prescribed displacement is not finite");
+  for (std::size_t i = 0; i < nr; ++i)
+    if (!inc.theta()[i].allFinite()) throw Error("frictional stage: a prescribed rotation is not finite");
+}
+
 void CheckDeformation(const Mat3& deformation) {
   if (!deformation.allFinite() || !(deformation.determinant() > 0.0) || deformation(1, 0) != 0.0 ||
       deformation(2, 0) != 0.0 || deformation(2, 1) != 0.0)
@@ -608,11 +622,7 @@ GrainForces FrictionalGrainForces(const FrictionalOptions& options, const State&
   CheckState(options, state);
   CheckDeformation(deformation);
   Increment inc(options, state, deformation);
-  const std::size_t n = inc.size(), nd = motion.displacement.size(), nr = motion.rotation.size();
-  if ((nd != 0 && nd != n) || (nr != 0 && nr != n))
-    throw Error("frictional stage: a prescribed motion needs one displacement and one rotation per grain (or none)");
-  for (std::size_t i = 0; i < nd; ++i) inc.position()[i] += motion.displacement[i];
-  for (std::size_t i = 0; i < nr; ++i) inc.theta()[i] += motion.rotation[i];
+  ApplyMotion(motion, inc);
   inc.Evaluate();
   return GrainForces{inc.force(), inc.torque()};
 }
@@ -629,15 +639,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   const double l = state.packing.MeanRadius();
   FrictionalSummary sum;
   if (motion) {
-    const std::size_t nd = motion->displacement.size(), nr = motion->rotation.size();
-    if ((nd != 0 && nd != n) || (nr != 0 && nr != n))
-      throw Error("frictional stage: a prescribed motion needs one displacement and one rotation per grain (or none)");
-    for (std::size_t i = 0; i < nd; ++i) inc.position()[i] += motion->displacement[i];
-    for (std::size_t i = 0; i < nr; ++i) inc.theta()[i] += motion->rotation[i];
-    for (std::size_t i = 0; i < nd; ++i)
-      if (!inc.position()[i].allFinite()) throw Error("frictional stage: a prescribed displacement is not finite");
-    for (std::size_t i = 0; i < nr; ++i)
-      if (!inc.theta()[i].allFinite()) throw Error("frictional stage: a prescribed rotation is not finite");
+    ApplyMotion(*motion, inc);
     if (!motion->equilibrate) {
       FrictionalSummary kin;
       kin.increments = 1;

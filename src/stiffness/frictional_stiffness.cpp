@@ -1,10 +1,10 @@
 // The frictional stiffness matrix and moduli (include/jampack/stiffness/frictional_stiffness.h).
 #include "jampack/stiffness/frictional_stiffness.h"
 
-#include "moduli_internal.h"
-#include "jampack/analysis/contacts.h"
+#include "stiffness_internal.h"
 #include "jampack/contact/mindlin.h"
 #include "jampack/core/error.h"
+#include "jampack/stiffness/hessian.h"  // SelectStiffnessNetwork
 #include "jampack/stiffness/sparse_cholesky.h"
 
 #include <Eigen/Dense>
@@ -19,15 +19,6 @@
 
 namespace jampack {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 // Voigt vector of the symmetric part of a 3x3 matrix.
 Vector6 SymVoigt(const Mat3& m) { return StressVoigt(0.5 * (m + m.transpose())); }
@@ -127,25 +118,13 @@ FrictionalStiffnessSystem AssembleFrictionalStiffness(const std::vector<Friction
     }
     pairs.emplace_back(fc.i, fc.j);
   }
-  sys.rattler = RecursiveRattlers(n, pairs, sys.rotations ? options.min_contacts : 4);
-  std::vector<int> degree(n, 0);
-  for (std::size_t c = 0; c < contacts.size(); ++c) {
-    const FrictionalContact& fc = contacts[c];
-    if (sys.rattler[fc.i] || sys.rattler[fc.j]) continue;
-    sys.kept.push_back(c);
-    sys.sliding += fc.sliding && sys.rotations ? 1 : 0;
-    ++degree[fc.i];
-    ++degree[fc.j];
-  }
-  for (char r : sys.rattler) sys.n_rattlers += r ? 1 : 0;
-  if (options.pin_one_particle) {
-    int best = -1;
-    for (std::size_t i = 0; i < n; ++i)
-      if (!sys.rattler[i] && degree[i] > best) {
-        best = degree[i];
-        sys.pinned = i;
-      }
-  }
+  StiffnessNetwork net =
+      SelectStiffnessNetwork(n, pairs, sys.rotations ? options.min_contacts : 4, options.pin_one_particle);
+  sys.rattler = std::move(net.rattler);
+  sys.n_rattlers = net.n_rattlers;
+  sys.kept = std::move(net.kept);
+  sys.pinned = net.pinned;
+  for (std::size_t c : sys.kept) sys.sliding += contacts[c].sliding && sys.rotations ? 1 : 0;
   sys.translation_dof.assign(n, -1);
   sys.rotation_dof.assign(n, -1);
   std::int64_t next = 0;

@@ -55,6 +55,30 @@ bool StiffnessOptions::IsValid(std::string* why) const {
   return true;
 }
 
+StiffnessNetwork SelectStiffnessNetwork(std::size_t n, const std::vector<std::pair<std::size_t, std::size_t>>& pairs,
+                                        int min_contacts, bool pin_one_particle) {
+  StiffnessNetwork net;
+  net.rattler = RecursiveRattlers(n, pairs, min_contacts);
+  std::vector<int> degree(n, 0);
+  for (std::size_t c = 0; c < pairs.size(); ++c) {
+    const auto [i, j] = pairs[c];
+    if (net.rattler[i] || net.rattler[j]) continue;
+    net.kept.push_back(c);
+    ++degree[i];
+    ++degree[j];
+  }
+  for (char r : net.rattler) net.n_rattlers += r ? 1 : 0;
+  if (pin_one_particle) {
+    int best = -1;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!net.rattler[i] && degree[i] > best) {
+        best = degree[i];
+        net.pinned = i;
+      }
+  }
+  return net;
+}
+
 StiffnessSystem AssembleStiffness(const std::vector<PairContact>& contacts, std::size_t n,
                                   const StiffnessOptions& options) {
   std::string why;
@@ -79,24 +103,11 @@ StiffnessSystem AssembleStiffness(const std::vector<PairContact>& contacts, std:
     }
     pairs.emplace_back(pc.i, pc.j);
   }
-  sys.rattler = RecursiveRattlers(n, pairs, options.min_contacts);
-  std::vector<int> degree(n, 0);
-  for (std::size_t c = 0; c < contacts.size(); ++c) {
-    const PairContact& pc = contacts[c];
-    if (sys.rattler[pc.i] || sys.rattler[pc.j]) continue;
-    sys.kept.push_back(c);
-    ++degree[pc.i];
-    ++degree[pc.j];
-  }
-  for (char r : sys.rattler) sys.n_rattlers += r ? 1 : 0;
-  if (options.pin_one_particle) {
-    int best = -1;
-    for (std::size_t i = 0; i < n; ++i)
-      if (!sys.rattler[i] && degree[i] > best) {
-        best = degree[i];
-        sys.pinned = i;
-      }
-  }
+  StiffnessNetwork net = SelectStiffnessNetwork(n, pairs, options.min_contacts, options.pin_one_particle);
+  sys.rattler = std::move(net.rattler);
+  sys.n_rattlers = net.n_rattlers;
+  sys.kept = std::move(net.kept);
+  sys.pinned = net.pinned;
   sys.node_block.assign(n, -1);
   std::int64_t next = 0;
   for (std::size_t i = 0; i < n; ++i)

@@ -1,5 +1,7 @@
 #include "jampack/stiffness/modes.h"
 
+#include "stiffness_internal.h"
+
 #include "jampack/core/error.h"
 #include "jampack/stiffness/hessian.h"
 #include "jampack/stiffness/moduli.h"  // ForceContacts
@@ -17,15 +19,6 @@
 
 namespace jampack {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 // P x: removes the three rigid translations (the mean of each Cartesian component over the
 // particles) from a vector of 3 N' displacements.

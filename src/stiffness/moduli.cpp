@@ -1,5 +1,5 @@
 #include "jampack/stiffness/moduli.h"
-#include "moduli_internal.h"
+#include "stiffness_internal.h"
 
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
@@ -16,9 +16,6 @@
 
 namespace jampack {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // One factorisation back end: factorise upper + shift I, then solve.
 class Factorizer {
@@ -109,12 +106,6 @@ std::unique_ptr<Factorizer> MakeFactorizer(ModuliOptions::Solver s) {
 }
 
 double Delta(int a, int b) { return a == b ? 1.0 : 0.0; }
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 }  // namespace
 

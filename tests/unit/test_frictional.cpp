@@ -20,6 +20,8 @@
 
 #include "support/expect_error.h"
 
+#include "support/bidisperse_gas.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -101,18 +103,8 @@ TEST(Frictional, TwoSpheresLoadSlideReverseHysteresis) {
 
 // N random grains (radii R and 1.2 R) at phi = 0.55, relaxed frictionlessly below jamming: a gas.
 State RandomGas(std::uint64_t seed, int n) {
-  State st;
-  Packing& p = st.packing;
-  double vs = 0.0;
-  for (int i = 0; i < n; ++i) {
-    p.radius.push_back(kR * (i % 2 ? 1.0 : 1.2));
-    vs += 4.0 / 3.0 * M_PI * std::pow(p.radius.back(), 3);
-  }
-  const double L = std::cbrt(vs / 0.55);
-  p.box = Box::Cubic(L);
-  Rng rng(seed);
-  for (int i = 0; i < n; ++i) p.position.push_back(Vec3(rng.Uniform(0, L), rng.Uniform(0, L), rng.Uniform(0, L)));
-  const MinimizerSummary m = Minimize(ProtocolMinimizerDefaults(), ContactLaw{}, p);
+  MinimizerSummary m;
+  State st = testing_support::BidisperseGas(seed, n, kR, &m);
   EXPECT_EQ(m.termination, Termination::kConverged) << m.message;
   EXPECT_TRUE(m.unjammed);
   return st;

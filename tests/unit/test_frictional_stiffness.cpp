@@ -25,6 +25,8 @@
 #include "jampack/soft/protocols.h"
 #include "jampack/stiffness/hessian.h"
 
+#include "support/bidisperse_gas.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -43,18 +45,8 @@ FrictionalOptions Law(double mu) {
 }
 
 State RandomGas(std::uint64_t seed, int n) {
-  State st;
-  Packing& p = st.packing;
-  double vs = 0.0;
-  for (int i = 0; i < n; ++i) {
-    p.radius.push_back(kR * (i % 2 ? 1.0 : 1.2));
-    vs += 4.0 / 3.0 * M_PI * std::pow(p.radius.back(), 3);
-  }
-  const double L = std::cbrt(vs / 0.55);
-  p.box = Box::Cubic(L);
-  Rng rng(seed);
-  for (int i = 0; i < n; ++i) p.position.push_back(Vec3(rng.Uniform(0, L), rng.Uniform(0, L), rng.Uniform(0, L)));
-  const MinimizerSummary m = Minimize(ProtocolMinimizerDefaults(), ContactLaw{}, p);
+  MinimizerSummary m;
+  State st = testing_support::BidisperseGas(seed, n, kR, &m);
   EXPECT_EQ(m.termination, Termination::kConverged) << m.message;
   return st;
 }
@@ -344,35 +336,33 @@ TEST(FrictionalStiffness, DemPureShearGivesTheMatrixShearStress) {
   o.time_step = dt;
   o.global_damping = 1.0 / (200.0 * dt);
   o.lever_arm = DemOptions::LeverArm::kRadius;
-  o.affine_tangential = true;
   o.steps = steps;
-  State st = st0;
-  const DemSummary base = RunDem(o, mat, st);
-  ASSERT_EQ(base.termination, Termination::kConverged) << base.message;
-  o.strain_rate = Vec3(eps, -eps, 0.0) / (steps * dt);
-  const DemSummary strained = RunDem(o, mat, st);
-  ASSERT_EQ(strained.termination, Termination::kConverged) << strained.message;
-  o.strain_rate = Vec3::Zero();
-  const DemSummary relaxed = RunDem(o, mat, st);
-  ASSERT_EQ(relaxed.termination, Termination::kConverged) << relaxed.message;
+  // (xx - yy) / 2 of the tension-positive stress change, baseline to relaxed.
+  auto shear_by_dem = [&](bool affine_tangential, DemSummary* relaxed) {
+    DemOptions d = o;
+    d.affine_tangential = affine_tangential;
+    State st = st0;
+    const DemSummary base = RunDem(d, mat, st);
+    EXPECT_EQ(base.termination, Termination::kConverged) << base.message;
+    d.strain_rate = Vec3(eps, -eps, 0.0) / (steps * dt);
+    const DemSummary strained = RunDem(d, mat, st);
+    EXPECT_EQ(strained.termination, Termination::kConverged) << strained.message;
+    d.strain_rate = Vec3::Zero();
+    *relaxed = RunDem(d, mat, st);
+    EXPECT_EQ(relaxed->termination, Termination::kConverged) << relaxed->message;
+    const Mat3 ds = -(relaxed->stress - base.stress);
+    return 0.5 * (ds(0, 0) - ds(1, 1));
+  };
+  DemSummary relaxed;
+  const double shear_dem = shear_by_dem(true, &relaxed), shear_matrix = 0.5 * (predicted[0] - predicted[1]);
   EXPECT_EQ(relaxed.sliding_contacts, 0u);
-  const Mat3 ds = -(relaxed.stress - base.stress);  // tension positive
-  const double shear_dem = 0.5 * (ds(0, 0) - ds(1, 1)), shear_matrix = 0.5 * (predicted[0] - predicted[1]);
   std::printf("  pure shear %.0e: (d sigma_xx - d sigma_yy) / 2 = %.6g Pa (DEM), %.6g Pa (matrix), ratio %.5f; "
               "kinetic / elastic %.2e\n", eps, shear_dem, shear_matrix, shear_dem / shear_matrix,
               relaxed.kinetic / (relaxed.elastic_normal + relaxed.elastic_tangential));
   EXPECT_NEAR(shear_dem / shear_matrix, 1.0, 0.03);
   // Without the affine loading of the springs (LAMMPS's remap x) the DEM is softer in shear.
-  State st2 = st0;
-  o.affine_tangential = false;
-  o.strain_rate = Vec3::Zero();
-  RunDem(o, mat, st2);
-  o.strain_rate = Vec3(eps, -eps, 0.0) / (steps * dt);
-  RunDem(o, mat, st2);
-  o.strain_rate = Vec3::Zero();
-  const DemSummary remap_x = RunDem(o, mat, st2);
-  const Mat3 ds2 = -(remap_x.stress - base.stress);
-  const double shear_remap = 0.5 * (ds2(0, 0) - ds2(1, 1));
+  DemSummary remap_x;
+  const double shear_remap = shear_by_dem(false, &remap_x);
   std::printf("  without the affine spring loading: %.6g Pa (ratio %.4f)\n", shear_remap, shear_remap / shear_matrix);
   EXPECT_LT(shear_remap, 0.97 * shear_matrix);
 }

@@ -41,6 +41,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace jampack {
@@ -74,6 +75,20 @@ struct StiffnessSystem {
   Eigen::MatrixXd xi;                // dofs() x 6, [N]
   std::size_t dofs() const { return static_cast<std::size_t>(xi.rows()); }
 };
+
+// The network a stiffness matrix is built on, from the pairs (i, j) of n particles: rattlers
+// removed recursively (fewer than min_contacts contacts, RecursiveRattlers), the indices of the
+// pairs between kept particles, and with pin_one_particle the kept particle with the most of
+// them (lowest index on ties) as the pinned one. Shared by the frictionless and frictional
+// matrices.
+struct StiffnessNetwork {
+  std::vector<char> rattler;
+  std::size_t n_rattlers = 0;
+  std::vector<std::size_t> kept;
+  std::size_t pinned = std::numeric_limits<std::size_t>::max();
+};
+StiffnessNetwork SelectStiffnessNetwork(std::size_t n, const std::vector<std::pair<std::size_t, std::size_t>>& pairs,
+                                        int min_contacts, bool pin_one_particle);
 
 // Assembles H and Xi from the contact list of n particles (contact indices < n, else Error).
 StiffnessSystem AssembleStiffness(const std::vector<PairContact>& contacts, std::size_t n,
