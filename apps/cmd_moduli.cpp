@@ -84,6 +84,10 @@ nlohmann::json SummaryJson(const ModuliSummary& s) {
   j["factor_flops"] = s.factor.flops;
   j["factor_peak_memory_bytes"] = s.factor.peak_memory_bytes;
   j["solver"] = s.solver;
+  if (s.frictional) {
+    j["solve_iterations"] = s.solve_iterations;
+    j["solve_residual"] = s.solve_residual;
+  }
   j["positive_definite"] = s.positive_definite;
   j["regularized"] = s.regularized;
   j["shift_n_per_m"] = s.shift;
@@ -189,8 +193,8 @@ void PrintText(const std::string& file, const std::string& law, const ModuliSumm
     if (s.rotations)
       std::printf("isostaticity     Z' = %.4f against Z_iso^m = 4 + 2 N_m / (3 N') = %.4f (sliding contacts counted as "
                   "fully mobilised)\n", s.z_nonrattler, s.z_iso_generalised);
-    std::printf("solver           %s; %zu dofs, nnz(K) %lld; %s\n", s.solver.c_str(), s.dofs,
-                static_cast<long long>(s.hessian_nonzeros),
+    std::printf("solver           %s; %zu dofs, nnz(K) %lld, |Xi - K x|/|Xi| %.1e; %s\n", s.solver.c_str(), s.dofs,
+                static_cast<long long>(s.hessian_nonzeros), s.solve_residual,
                 s.positive_definite ? "stable (symmetric part of K positive definite)"
                                     : "NOT certified stable (symmetric part of K not positive definite)");
   } else {
@@ -225,10 +229,7 @@ void PrintText(const std::string& file, const std::string& law, const ModuliSumm
 
 void RunModuli(const ModuliArgs& a) {
   ModuliOptions o;
-  if (a.solver == "cholmod") o.solver = ModuliOptions::Solver::kCholmod;
-  else if (a.solver == "eigen") o.solver = ModuliOptions::Solver::kEigenLdlt;
-  else if (a.solver == "dense") o.solver = ModuliOptions::Solver::kDense;
-  else throw Error("--solver '" + a.solver + "': use cholmod, eigen or dense");
+  o.solver = SolverFromName(a.solver);
   o.max_residual = a.max_residual;
   o.min_contacts = a.min_contacts >= 0 ? a.min_contacts : 4;
   o.regularization = a.regularization;
@@ -333,7 +334,8 @@ void AddModuliCommand(CLI::App& app) {
   c->add_option("--max-residual", a->max_residual,
                 "Refuse states with max|F_i|/<F_n> above this unless --force (default 1e-6)");
   a->law.AddTo(c);
-  c->add_option("--solver", a->solver, "cholmod (default), eigen (SimplicialLDLT) or dense (small N)");
+  c->add_option("--solver", a->solver, "cholmod (default; frictional: GMRES preconditioned by CHOLMOD), eigen (SimplicialLDLT, frictionless), "
+                 "umfpack (sparse LU, frictional) or dense (small N)");
   c->add_option("--min-contacts", a->min_contacts,
                 "Rattler rule: fewer contacts, removed recursively (default 4; 2 for a frictional state)");
   c->add_option("--friction", a->friction,

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Frictional moduli (the 6N stiffness matrix, issue 15) against the frictionless moduli of the
 # same packing, in one run: `jampack moduli P --friction 0.3` (springs zero, every contact
-# sticking: 6 unknowns per grain, Eigen SparseLU) and `jampack moduli P` (3 per grain, CHOLMOD).
+# sticking: 6 unknowns per grain; the default solver, GMRES preconditioned by the CHOLMOD factor
+# of the symmetric part, and `--solver umfpack`, the direct sparse LU that was the only path
+# before) and `jampack moduli P` (3 per grain, CHOLMOD).
 # No peer computes frictional moduli (LAMMPS, Yade, LIGGGHTS: none), so the reference is our own
 # frictionless path on the same input.
 #
@@ -30,9 +32,10 @@ echo "| N | path | dofs | assembly s | factor s | solve s | total s (command, us
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for n in "${SIZES[@]}"; do
   packing "$n" 3
-  for path in frictionless frictional; do
+  for path in frictionless frictional frictional-umfpack; do
     extra=()
     [ "$path" = frictional ] && extra=(--friction 0.3)
+    [ "$path" = frictional-umfpack ] && extra=(--friction 0.3 --solver umfpack)
     /usr/bin/time -f "%U %M" -o "$WORK/t.txt" "$J" -q moduli "$WORK/c$n.jpk" --modes 0 "${extra[@]}" --json \
       > "$WORK/m.json"
     read -r user rss < "$WORK/t.txt"

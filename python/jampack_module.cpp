@@ -730,10 +730,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   // apps/cmd_moduli.cpp RunModuli (without --modes and --dos): app::ComputeStateModuli
   app::StateModuliRequest request;
   ModuliOptions& o = request.options;
-  if (solver == "cholmod") o.solver = ModuliOptions::Solver::kCholmod;
-  else if (solver == "eigen") o.solver = ModuliOptions::Solver::kEigenLdlt;
-  else if (solver == "dense") o.solver = ModuliOptions::Solver::kDense;
-  else throw Error("--solver '" + solver + "': use cholmod, eigen or dense");
+  o.solver = SolverFromName(solver);
   o.max_residual = max_residual;
   o.regularization = regularization;
   o.rigidity_tolerance = rigidity_tol;
@@ -790,6 +787,10 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["G_emt"] = s.emt_available ? py::object(py::float_(s.shear_emt)) : py::object(py::none());
   d["G_emt_noslip"] = s.emt_available ? py::object(py::float_(s.shear_emt_noslip)) : py::object(py::none());
   d["solver"] = s.solver;
+  if (s.frictional) {
+    d["solve_iterations"] = s.solve_iterations;
+    d["solve_residual"] = s.solve_residual;
+  }
   d["message"] = s.message;
   d["law"] = law_text;
   d["verdict"] = verdict.line;

@@ -20,12 +20,19 @@
 namespace jampack {
 namespace {
 
+// GMRES on K X = Xi (PreconditionedGmres below): relative residual, restart length, step budget.
+constexpr double kKrylovTolerance = 1e-12;
+constexpr int kKrylovRestart = 40;
+constexpr int kKrylovSteps = 400;
+
 // Voigt vector of the symmetric part of a 3x3 matrix.
 Vector6 SymVoigt(const Mat3& m) { return StressVoigt(0.5 * (m + m.transpose())); }
 
-// One LU back end: factorise K + shift I, solve.
+// One LU back end: factorise K + shift I, solve. The sparse one is UMFPACK with 64-bit indices
+// (its 32-bit interface runs out of integer workspace at N = 10^4, 6N = 60 000 rows).
 class LuSolver {
  public:
+  using LongMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, SuiteSparse_long>;
   explicit LuSolver(bool dense) : dense_(dense) {}
   bool Factor(const Eigen::SparseMatrix<double>& k, double shift) {
     if (dense_) {
@@ -40,6 +47,9 @@ class LuSolver {
       for (Eigen::Index i = 0; i < a_.rows(); ++i) a_.coeffRef(i, i) += shift;
     a_.makeCompressed();
     slu_.compute(a_);
+    if (slu_.umfpackFactorizeReturncode() == UMFPACK_ERROR_out_of_memory)
+      throw Error("moduli: UMFPACK ran out of memory factorising the frictional stiffness matrix (" +
+                  std::to_string(a_.rows()) + " rows)");
     return slu_.info() == Eigen::Success;
   }
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) {
@@ -53,9 +63,103 @@ class LuSolver {
  private:
   bool dense_;
   Eigen::FullPivLU<Eigen::MatrixXd> dlu_;
-  Eigen::SparseMatrix<double> a_;  // UMFPACK keeps a reference to the factorised matrix
-  Eigen::UmfPackLU<Eigen::SparseMatrix<double>> slu_;
+  LongMatrix a_;  // UMFPACK keeps a reference to the factorised matrix
+  Eigen::UmfPackLU<LongMatrix> slu_;
 };
+
+// GMRES(restart) for K X = B, all columns in lockstep, right-preconditioned by the CHOLMOD factor
+// of the symmetric part Ks = (K + K^T)/2: each step applies Ks^-1 to every active column in one
+// multi-column solve. Ks^-1 K = I + Ks^-1 Ka (Ka the antisymmetric part) has its eigenvalues on
+// the line 1 + i y (Ks positive definite), so a packing whose matrix is symmetric (every contact
+// sticking, springs unloaded) converges at once and sliding contacts add a few steps. The
+// preconditioned directions Z_j = Ks^-1 v_j are kept (flexible GMRES), so the update x += Z y
+// needs no further solve. A column is converged when its true residual |b - K x| <= tolerance
+// |b|. Returns false if some column is not converged within max_steps.
+struct KrylovResult {
+  int steps = 0;             // Arnoldi steps (preconditioner applications after the first)
+  double residual = 0.0;     // max over columns of |b - K x| / |b|
+};
+bool PreconditionedGmres(const Eigen::SparseMatrix<double>& k, const SparseCholesky& ks, const Eigen::MatrixXd& b,
+                         double tolerance, int restart, int max_steps, Eigen::MatrixXd* x, KrylovResult* result) {
+  const Eigen::Index n = b.rows(), m = b.cols();
+  *x = ks.Solve(b);
+  Eigen::VectorXd bnorm = b.colwise().norm().transpose();
+  for (Eigen::Index c = 0; c < m; ++c)
+    if (bnorm(c) == 0.0) bnorm(c) = 1.0;
+  auto residuals = [&](Eigen::MatrixXd* r) {
+    *r = b - k * *x;
+    return (r->colwise().norm().transpose().array() / bnorm.array()).eval();
+  };
+  Eigen::MatrixXd r;
+  Eigen::ArrayXd rel = residuals(&r);
+  int steps = 0;
+  while ((rel > tolerance).any() && steps < max_steps) {
+    std::vector<Eigen::Index> active;
+    for (Eigen::Index c = 0; c < m; ++c)
+      if (rel(c) > tolerance) active.push_back(c);
+    const Eigen::Index a = static_cast<Eigen::Index>(active.size());
+    std::vector<Eigen::MatrixXd> v(a, Eigen::MatrixXd(n, restart + 1)), z(a, Eigen::MatrixXd(n, restart));
+    std::vector<Eigen::MatrixXd> h(a, Eigen::MatrixXd::Zero(restart + 1, restart));
+    std::vector<Eigen::VectorXd> g(a, Eigen::VectorXd::Zero(restart + 1)), cs(a, Eigen::VectorXd(restart)),
+        sn(a, Eigen::VectorXd(restart));
+    std::vector<int> used(a, 0);
+    std::vector<char> done(a, 0);
+    for (Eigen::Index q = 0; q < a; ++q) {
+      const double beta = r.col(active[q]).norm();
+      v[q].col(0) = r.col(active[q]) / beta;
+      g[q](0) = beta;
+    }
+    for (int j = 0; j < restart && steps < max_steps; ++j) {
+      std::vector<Eigen::Index> live;
+      for (Eigen::Index q = 0; q < a; ++q)
+        if (!done[q]) live.push_back(q);
+      if (live.empty()) break;
+      Eigen::MatrixXd vj(n, static_cast<Eigen::Index>(live.size()));
+      for (std::size_t l = 0; l < live.size(); ++l) vj.col(l) = v[live[l]].col(j);
+      const Eigen::MatrixXd zj = ks.Solve(vj);
+      const Eigen::MatrixXd w = k * zj;
+      ++steps;
+      for (std::size_t l = 0; l < live.size(); ++l) {
+        const Eigen::Index q = live[l];
+        z[q].col(j) = zj.col(l);
+        Eigen::VectorXd wq = w.col(l);
+        for (int i = 0; i <= j; ++i) {  // modified Gram-Schmidt
+          h[q](i, j) = v[q].col(i).dot(wq);
+          wq -= h[q](i, j) * v[q].col(i);
+        }
+        h[q](j + 1, j) = wq.norm();
+        const bool breakdown = !(h[q](j + 1, j) > 0.0);  // the Krylov space is invariant: x exact
+        if (!breakdown) v[q].col(j + 1) = wq / h[q](j + 1, j);
+        for (int i = 0; i < j; ++i) {  // earlier Givens rotations
+          const double t = cs[q](i) * h[q](i, j) + sn[q](i) * h[q](i + 1, j);
+          h[q](i + 1, j) = -sn[q](i) * h[q](i, j) + cs[q](i) * h[q](i + 1, j);
+          h[q](i, j) = t;
+        }
+        const double rho = std::hypot(h[q](j, j), h[q](j + 1, j));
+        cs[q](j) = rho > 0.0 ? h[q](j, j) / rho : 1.0;
+        sn[q](j) = rho > 0.0 ? h[q](j + 1, j) / rho : 0.0;
+        h[q](j, j) = rho;
+        h[q](j + 1, j) = 0.0;
+        g[q](j + 1) = -sn[q](j) * g[q](j);
+        g[q](j) *= cs[q](j);
+        used[q] = j + 1;
+        // The estimate drives the stop; the true residual below decides convergence.
+        if (breakdown || std::abs(g[q](j + 1)) <= 0.1 * tolerance * bnorm(active[q])) done[q] = 1;
+      }
+    }
+    for (Eigen::Index q = 0; q < a; ++q) {
+      const int u = used[q];
+      if (u == 0) continue;
+      const Eigen::VectorXd y =
+          h[q].topLeftCorner(u, u).triangularView<Eigen::Upper>().solve(g[q].head(u));
+      x->col(active[q]) += z[q].leftCols(u) * y;
+    }
+    rel = residuals(&r);
+  }
+  result->steps = steps;
+  result->residual = rel.maxCoeff();
+  return (rel <= tolerance).all();
+}
 
 }  // namespace
 
@@ -226,6 +330,9 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
   const auto t_start = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
+  if (options.solver == ModuliOptions::Solver::kEigenLdlt)
+    throw Error("moduli: the eigen solver (SimplicialLDLT) needs a symmetric matrix; the frictional one is not: use "
+                "cholmod, umfpack or dense");
   if (n == 0) throw Error("moduli: the packing has no grains");
   if (!std::isfinite(volume) || !(volume > 0.0)) throw Error("moduli: the cell volume must be finite and > 0 m^3");
   ModuliSummary s;
@@ -291,36 +398,64 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
   if (sys.dofs() > 0) {
     t0 = Clock::now();
     // Stability: the symmetric part of K, positive definite (CHOLMOD).
+    SparseCholesky chol;
     {
       const Eigen::SparseMatrix<double> kt = sys.stiffness.transpose();
       const Eigen::SparseMatrix<double> sym = 0.5 * (sys.stiffness + kt);
       SparseMatrix upper64 = sym.triangularView<Eigen::Upper>();
       upper64.makeCompressed();
-      SparseCholesky chol;
       const bool pd = chol.Factorize(upper64, 0.0);
       s.positive_definite = pd && chol.info().pivot_ratio >= options.singular_pivot_ratio;
       s.factor = chol.info();
     }
-    LuSolver lu(options.solver == ModuliOptions::Solver::kDense);
-    bool ok = s.positive_definite && lu.Factor(sys.stiffness, 0.0);
-    if (!ok) {
-      s.shift = options.regularization * sys.stiffness.diagonal().mean();
-      s.regularized = true;
-      if (!lu.Factor(sys.stiffness, s.shift)) {
-        std::ostringstream m;
-        m << "moduli: the frictional stiffness matrix is singular even with the shift " << s.shift
-          << " N/m (factorisation of K + shift I failed)";
-        throw Error(m.str());
-      }
-      notes.push_back("symmetric part of K not positive definite (sliding contacts' non-symmetric coupling, zero "
-                      "modes or an unstable direction): solved with K + " + Fmt("%.3g", s.shift) +
-                      " N/m I (relative shift " + Fmt("%.0e", options.regularization) + ")");
+    // Solve K X = Xi: GMRES preconditioned by that factor when it is positive definite (the
+    // default); UMFPACK's sparse LU (or the dense LU) when asked, when GMRES does not converge,
+    // and for the regularised K + shift I when the symmetric part is not positive definite.
+    Eigen::MatrixXd x;
+    bool solved = false;
+    if (s.positive_definite && options.solver == ModuliOptions::Solver::kCholmod) {
+      KrylovResult kr;
+      solved = PreconditionedGmres(sys.stiffness, chol, sys.xi, kKrylovTolerance, kKrylovRestart, kKrylovSteps, &x,
+                                   &kr);
+      s.solve_iterations = kr.steps;
+      s.solve_residual = kr.residual;
+      s.factor_seconds = Since(t0);
+      s.solve_seconds = 0.0;  // inside factor_seconds: the iterations interleave solves and products
+      if (solved)
+        s.solver = "cholmod-preconditioned GMRES (" + std::to_string(kr.steps) + " steps)";
+      else
+        notes.push_back("GMRES preconditioned by the symmetric part did not reach the relative residual " +
+                        Fmt("%.0e", kKrylovTolerance) + " in " + std::to_string(kr.steps) + " steps (reached " +
+                        Fmt("%.2e", kr.residual) + "): solved by UMFPACK's LU");
     }
-    s.factor_seconds = Since(t0);
-    t0 = Clock::now();
-    const Eigen::MatrixXd x = lu.Solve(sys.xi);
-    s.solve_seconds = Since(t0);
-    s.solver = lu.Describe();
+    if (!solved) {
+      LuSolver lu(options.solver == ModuliOptions::Solver::kDense);
+      bool ok = s.positive_definite && lu.Factor(sys.stiffness, 0.0);
+      if (!ok) {
+        s.shift = options.regularization * sys.stiffness.diagonal().mean();
+        s.regularized = true;
+        if (!lu.Factor(sys.stiffness, s.shift)) {
+          std::ostringstream m;
+          m << "moduli: the frictional stiffness matrix is singular even with the shift " << s.shift
+            << " N/m (factorisation of K + shift I failed)";
+          throw Error(m.str());
+        }
+        notes.push_back("symmetric part of K not positive definite (sliding contacts' non-symmetric coupling, zero "
+                        "modes or an unstable direction): solved with K + " + Fmt("%.3g", s.shift) +
+                        " N/m I (relative shift " + Fmt("%.0e", options.regularization) + ")");
+      }
+      s.factor_seconds = Since(t0);
+      t0 = Clock::now();
+      x = lu.Solve(sys.xi);
+      s.solve_seconds = Since(t0);
+      s.solver = lu.Describe();
+      const double shift = s.regularized ? s.shift : 0.0;
+      Eigen::MatrixXd res = sys.xi - sys.stiffness * x - shift * x;
+      s.solve_residual = 0.0;
+      for (Eigen::Index c = 0; c < x.cols(); ++c)
+        if (sys.xi.col(c).norm() > 0.0)
+          s.solve_residual = std::max(s.solve_residual, res.col(c).norm() / sys.xi.col(c).norm());
+    }
     correction = (sys.stress_response * x) / volume;
   } else {
     s.positive_definite = false;

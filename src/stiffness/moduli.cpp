@@ -101,6 +101,9 @@ std::unique_ptr<Factorizer> MakeFactorizer(ModuliOptions::Solver s) {
     case ModuliOptions::Solver::kCholmod: return std::make_unique<CholmodFactorizer>();
     case ModuliOptions::Solver::kEigenLdlt: return std::make_unique<EigenLdltFactorizer>();
     case ModuliOptions::Solver::kDense: return std::make_unique<DenseFactorizer>();
+    case ModuliOptions::Solver::kUmfpack:
+      throw Error("moduli: the umfpack solver is for frictional states (the frictionless Hessian is symmetric: "
+                  "use cholmod, eigen or dense)");
   }
   throw Error("moduli: unknown solver");
 }
@@ -114,8 +117,17 @@ const char* SolverName(ModuliOptions::Solver s) {
     case ModuliOptions::Solver::kCholmod: return "cholmod";
     case ModuliOptions::Solver::kEigenLdlt: return "eigen-ldlt";
     case ModuliOptions::Solver::kDense: return "dense";
+    case ModuliOptions::Solver::kUmfpack: return "umfpack";
   }
   return "unknown";
+}
+
+ModuliOptions::Solver SolverFromName(const std::string& name) {
+  if (name == "cholmod") return ModuliOptions::Solver::kCholmod;
+  if (name == "eigen") return ModuliOptions::Solver::kEigenLdlt;
+  if (name == "dense") return ModuliOptions::Solver::kDense;
+  if (name == "umfpack") return ModuliOptions::Solver::kUmfpack;
+  throw Error("--solver '" + name + "': use cholmod, eigen, dense or umfpack (frictional states only)");
 }
 
 bool ModuliOptions::IsValid(std::string* why) const {

@@ -246,7 +246,7 @@ def test_moduli(packed):
     m2 = jampack.moduli(s, poisson=0.3)  # a keyword over the recorded law
     assert m2["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.3), keywords, the rest from the state's provenance"
     assert m2["K"] != m["K"]
-    with pytest.raises(ValueError, match="--solver 'lu': use cholmod, eigen or dense"):
+    with pytest.raises(ValueError, match="--solver 'lu': use cholmod, eigen, dense or umfpack"):
         jampack.moduli(s, solver="lu")
 
 
@@ -256,11 +256,16 @@ def test_frictional_compress(packed):
     assert s.rotations is not None and s.rotations.shape == (100, 3)
     c = jampack.contact_forces(s)
     assert np.any(c["f_t"] != 0)  # the Mindlin springs carry load
-    # Its moduli from the frictional stiffness matrix: the stage's pressure to 1e-10, and the
+    # Its moduli from the frictional stiffness matrix: the stage's pressure to 1e-10, the two
+    # sparse solvers alike, and the
     # mu = 0 limit of the frictionless input equals its frictionless moduli to 1e-10.
     m = jampack.moduli(s)
     assert m["frictional"] and m["friction"] == 0.5 and m["K"] > 0 and m["G"] > 0
     assert abs(m["pressure"] / summary["pressure"] - 1) < 1e-10
+    # The direct sparse LU (UMFPACK) gives the default solver's moduli to 1e-9.
+    mu = jampack.moduli(s, solver="umfpack")
+    assert mu["solver"] == "umfpack LU" and mu["solve_residual"] < 1e-12 and m["solve_residual"] < 1e-12
+    assert abs(mu["K"] / m["K"] - 1) < 1e-9 and abs(mu["G"] / m["G"] - 1) < 1e-9
     m0, mf = jampack.moduli(packed[0], friction=0.0), jampack.moduli(packed[0])
     assert m0["frictional"] and not mf["frictional"]
     assert abs(m0["K"] / mf["K"] - 1) < 1e-10 and abs(m0["G"] / mf["G"] - 1) < 1e-10

@@ -32,7 +32,8 @@
 #  - `convert --to vtk` writes the tangential forces and the 2-contact rattlers; `convert --to
 #    lammps` says on its log line that the history is not transferred;
 #  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
-#    that does not exist or a pair that does not touch, moduli --dos of a frictional state or a
+#    that does not exist or a pair that does not touch, moduli --solver eigen of a frictional
+#    state and --solver umfpack of a frictionless one, moduli --dos of a frictional state or a
 #    negative --friction) fails with
 #    one line, writes nothing, and an existing output is left as it was.
 # Usage: frictional_cli.sh <jampack binary> <scratch dir>
@@ -258,6 +259,8 @@ expect_failure sweep_seeds nofsw "one packing" sweep --n 60 --seeds 1..2 --frict
 expect_failure sweep_no_ladder nofsw "--pressures" sweep f.jpk --friction 0.3 -o nofsw
 expect_failure moduli_dos dos.csv "frictionless states only" moduli f.jpk --dos dos.csv
 expect_failure moduli_mu - "friction" moduli f.jpk --friction -0.5
+expect_failure moduli_eigen - "needs a symmetric matrix" moduli f.jpk --solver eigen
+expect_failure moduli_umfpack - "umfpack solver is for frictional states" moduli p.jpk --solver umfpack
 $PY - f.jpk <<'PY' || fail "writing the corrupted histories"
 import sys
 lines = open(sys.argv[1]).read().split("\n")

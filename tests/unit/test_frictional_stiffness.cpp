@@ -12,6 +12,9 @@
 //    within 1e-4 for the three normal strains and the three simple shears (with the rotation
 //    term W sigma - sigma W of the upper-triangular simple shear), hence K and every shear
 //    modulus;
+//  - solvers: on a packing with sliding contacts (K not symmetric) the default GMRES,
+//    preconditioned by the CHOLMOD factor of the symmetric part, gives the moduli of UMFPACK's
+//    and of a dense LU to 1e-9;
 //  - physics: with sticking springs G/K is above the frictionless value of the same packing;
 //  - the DEM: a pure shear of 1e-5 applied by the DEM's box (slow rate, damped relaxation, the
 //    affine flow loading the springs: DemOptions::affine_tangential) changes the shear stress
@@ -19,6 +22,7 @@
 #include "jampack/stiffness/frictional_stiffness.h"
 
 #include "jampack/contact/material.h"
+#include "jampack/core/error.h"
 #include "jampack/core/rng.h"
 #include "jampack/dem/dem.h"
 #include "jampack/soft/minimizer.h"
@@ -263,6 +267,47 @@ TEST(FrictionalStiffness, FrictionlessLimitIsTheHessianAndTheModuli) {
 Mat3 Tension(const FrictionalOptions& law, const State& st) {
   const FrictionalReport r = FrictionalForces(law, st);
   return -0.5 * (r.stress + r.stress.transpose());
+}
+
+TEST(FrictionalStiffness, PreconditionedGmresMatchesTheDirectSolvers) {
+  // Loaded springs and sliding contacts: K is not symmetric, so the default solver iterates
+  // (GMRES preconditioned by the CHOLMOD factor of the symmetric part). Its moduli equal those of
+  // UMFPACK's sparse LU and of the dense LU (full pivoting) of the same matrix.
+  const State& st = Frictional();
+  const FrictionalOptions law = Law(0.3);
+  const std::vector<FrictionalContact> contacts = FrictionalContacts(law, st);
+  const FrictionalStiffnessSystem sys = AssembleFrictionalStiffness(contacts, st.packing.size(), [] {
+    FrictionalStiffnessOptions o;
+    o.friction = 0.3;
+    return o;
+  }());
+  const Eigen::SparseMatrix<double> kt = sys.stiffness.transpose();
+  const double asym = (sys.stiffness - kt).norm() / (sys.stiffness + kt).norm();
+  std::printf("  |K - K^T| / |K + K^T| = %.3e, %zu sliding\n", asym, sys.sliding);
+  EXPECT_GT(asym, 1e-6);
+  ModuliSummary m[3];
+  const ModuliOptions::Solver solvers[3] = {ModuliOptions::Solver::kCholmod, ModuliOptions::Solver::kUmfpack,
+                                            ModuliOptions::Solver::kDense};
+  for (int k = 0; k < 3; ++k) {
+    ModuliOptions mo;
+    mo.min_contacts = 2;
+    mo.solver = solvers[k];
+    m[k] = ComputeFrictionalModuli(mo, law, st);
+    std::printf("  %-44s K = %.12g Pa, G = %.12g Pa, residual %.2e\n", m[k].solver.c_str(), m[k].bulk, m[k].shear,
+                m[k].solve_residual);
+    ASSERT_TRUE(m[k].positive_definite) << m[k].message;
+    EXPECT_LT(m[k].solve_residual, 1e-12);
+  }
+  EXPECT_NE(m[0].solver.find("GMRES"), std::string::npos) << m[0].message;
+  EXPECT_GT(m[0].solve_iterations, 0);
+  EXPECT_EQ(m[1].solver, "umfpack LU");
+  for (int k = 1; k < 3; ++k)
+    EXPECT_LT((m[k].c_relaxed - m[0].c_relaxed).norm(), 1e-9 * m[0].c_relaxed.norm()) << m[k].solver;
+  // The frictionless solver by name is refused: the matrix is not symmetric.
+  ModuliOptions eo;
+  eo.min_contacts = 2;
+  eo.solver = ModuliOptions::Solver::kEigenLdlt;
+  EXPECT_THROW(ComputeFrictionalModuli(eo, law, st), Error);
 }
 
 TEST(FrictionalStiffness, BruteForceStrainsGiveTheMatrixModuli) {

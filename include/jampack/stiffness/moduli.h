@@ -77,7 +77,11 @@ struct ModuliOptions {
     kCholmod,     // SuiteSparse CHOLMOD (supernodal or simplicial, its choice)
     kEigenLdlt,   // Eigen::SimplicialLDLT (AMD ordering), for comparison
     kDense,       // dense Eigen LDLT; small systems only (tests)
+    kUmfpack,     // frictional matrices only: UMFPACK's sparse LU, the direct path (comparison)
   };
+  // Frictional (non-symmetric) matrices: kCholmod is GMRES preconditioned by the CHOLMOD factor
+  // of the symmetric part, falling back to UMFPACK; kUmfpack the LU alone; kDense a dense LU;
+  // kEigenLdlt is refused. Frictionless: kUmfpack is refused.
   Solver solver = Solver::kCholmod;
   double regularization = 1e-10;   // relative shift for a singular Hessian (see above), > 0
   double rigidity_tolerance = 1e-6;  // relative smallest Mandel eigenvalue for "rigid", > 0
@@ -88,6 +92,8 @@ struct ModuliOptions {
   bool IsValid(std::string* why) const;
 };
 const char* SolverName(ModuliOptions::Solver s);
+// "cholmod", "eigen", "dense" or "umfpack" -> the solver; Error naming the choices otherwise.
+ModuliOptions::Solver SolverFromName(const std::string& name);
 
 // Shear moduli of the six shear modes [Pa].
 struct ShearComponents {
@@ -114,6 +120,8 @@ struct ModuliSummary {
   std::size_t dofs = 0;            // 3 (N' - 1)
   std::int64_t hessian_nonzeros = 0;  // stored entries, upper triangle
   std::string solver;
+  int solve_iterations = 0;        // frictional: GMRES steps (0 for a direct solve)
+  double solve_residual = 0.0;     // frictional: max over strains of |Xi - K x| / |Xi|
   CholeskyInfo factor;             // CHOLMOD figures (factor_nonzeros, ordering, ...)
   bool positive_definite = false;  // H (pinned) positive definite: no zero mode beyond translations
   bool regularized = false;        // solved with H + shift I
