@@ -86,6 +86,7 @@ nlohmann::json SummaryJson(const ModuliSummary& s) {
   j["solver"] = s.solver;
   if (s.frictional) {
     j["solve_iterations"] = s.solve_iterations;
+    j["free_spins"] = s.free_spins;
     j["solve_residual"] = s.solve_residual;
   }
   j["positive_definite"] = s.positive_definite;
@@ -141,6 +142,7 @@ nlohmann::json ModesJson(const LowestModesSummary& m) {
   j["zero_modes"] = m.zero_modes;
   j["zero_modes_lower_bound"] = m.zero_modes_lower_bound;
   j["negative_modes"] = m.negative_modes;
+  j["free_spins"] = m.free_spins;
   j["jammed"] = m.jammed;
   j["iterations"] = m.iterations;
   j["solves"] = m.operations;
@@ -151,8 +153,9 @@ nlohmann::json ModesJson(const LowestModesSummary& m) {
 }
 
 void PrintModes(const LowestModesSummary& m) {
-  std::printf("\nlowest modes     %zu eigenvalues of H beyond the 3 translations (%zu dofs, rattlers %s)\n",
-              m.eigenvalues.size(), m.dofs, m.rattlers.c_str());
+  std::printf("\nlowest modes     %zu eigenvalues of %s beyond the 3 translations (%zu dofs, rattlers %s)\n",
+              m.eigenvalues.size(), m.network.rfind("frictional", 0) == 0 ? m.network.c_str() : "H", m.dofs,
+              m.rattlers.c_str());
   for (std::size_t i = 0; i < m.eigenvalues.size(); ++i) {
     if (i % 5 == 0) std::printf("  [N/m]  ");
     std::printf(" %13.6e", m.eigenvalues[i]);
@@ -188,8 +191,9 @@ void PrintText(const std::string& file, const std::string& law, const ModuliSumm
   std::printf("pressure         %.6g Pa (residual force %.2e, largest removed force %.2e of <F_n>)\n", s.pressure,
               s.residual, s.removed_force);
   if (s.frictional) {
-    std::printf("friction         mu = %.6g; %zu of %zu kept contacts sliding; %s\n", s.friction, s.sliding,
-                s.contacts_nonrattler, s.rotations ? "rotations included (6 dofs per grain)" : "no rotations (mu = 0)");
+    std::printf("friction         mu = %.6g; %zu of %zu kept contacts sliding; %s; %zu free spin(s) pinned\n",
+                s.friction, s.sliding, s.contacts_nonrattler,
+                s.rotations ? "rotations included (6 dofs per grain)" : "no rotations (mu = 0)", s.free_spins);
     if (s.rotations)
       std::printf("isostaticity     Z' = %.4f against Z_iso^m = 4 + 2 N_m / (3 N') = %.4f (sliding contacts counted as "
                   "fully mobilised)\n", s.z_nonrattler, s.z_iso_generalised);
@@ -277,7 +281,12 @@ void RunModuli(const ModuliArgs& a) {
   const double residual = res.residual;
   Log(s.BriefReport());
   LowestModesSummary modes;
-  if (a.modes > 0 && !frictional) {
+  if (a.modes > 0 && frictional) {
+    mo.min_contacts = res.min_contacts;
+    modes = LowestFrictionalModes(mo, res.friction, res.frictional_contacts, state.packing.size());
+    Log(modes.BriefReport());
+    if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
+  } else if (a.modes > 0) {
     modes = LowestModesFromContacts(mo, contacts, state.packing.size(), "contact law (" + law_text + ")");
     Log(modes.BriefReport());
     if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
@@ -302,7 +311,7 @@ void RunModuli(const ModuliArgs& a) {
     j["file"] = a.input;
     j["law"] = law_text;
     j["forced"] = residual > a.max_residual;
-    j["modes"] = a.modes > 0 && !frictional ? ModesJson(modes) : nlohmann::json(nullptr);
+    j["modes"] = a.modes > 0 ? ModesJson(modes) : nlohmann::json(nullptr);
     if (!a.dos.empty())
       j["dos"] = {{"file", a.dos},
                   {"modes", spectrum.omega.size()},
@@ -316,7 +325,7 @@ void RunModuli(const ModuliArgs& a) {
     std::cout << j.dump(2) << std::endl;
   } else {
     PrintText(a.input, law_text, s);
-    if (a.modes > 0 && !frictional) PrintModes(modes);
+    if (a.modes > 0) PrintModes(modes);
     std::printf("jamming verdict  %s\n", verdict.line.c_str());
   }
 }
@@ -346,8 +355,9 @@ void AddModuliCommand(CLI::App& app) {
   c->add_option("--rigidity-tol", a->rigidity_tolerance,
                 "Rigid when the smallest eigenvalue of C exceeds this times the largest (default 1e-6)");
   c->add_option("--modes", a->modes,
-                "Lowest K eigenvalues of the Hessian beyond the translations and the zero-mode count "
-                "(jamming certificate, stiffness/modes.h; default 20, 0 = off)");
+                "Lowest K eigenvalues of the Hessian (frictional: of the symmetric part of the stiffness matrix) beyond "
+                "the translations, the zero- and negative-mode counts (jamming certificate, stiffness/modes.h; "
+                "default 20, 0 = off)");
   c->add_option("--dos", a->dos,
                 "Write the vibrational density of states D(omega) to this CSV (all modes of the mass-weighted Hessian, "
                 "dense: N' <= 2000) and report omega*");

@@ -508,6 +508,9 @@ nlohmann::json StatsJson(const SampleStatistics& s) {
 // stiffness matrix's moduli in DIR/moduli.csv (with the generalised isostatic count) and the
 // onset of shear rigidity in DIR/sweep.json. The tables are rewritten atomically after every
 // rung; a rung not reached stops the run (exit 1) with the rungs before it kept.
+// Lowest eigenvalues of the frictional stiffness matrix's symmetric part per rung (--moduli).
+constexpr int kSweepModes = 6;
+
 void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vector<std::uint64_t>& seeds) {
   if (a.pressures.empty()) throw Error("--friction: give the ladder as --pressures FROM:TO:STEPS [Pa]");
   if (a.resume) throw Error("--friction: --resume is frictionless only");
@@ -576,13 +579,17 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
       "options: " + options.dump()};
   const std::vector<std::string> mcolumns = {
       "step [1]", "phi [1]", "pressure [Pa]", "K [Pa]", "K_affine [Pa]", "G [Pa]", "G_affine [Pa]", "G_over_K [1]",
-      "rigid [1]", "stable [1]", "z_nonrattler [1]", "z_iso_generalised [1]", "sliding [1]", "min_eigenvalue [Pa]"};
+      "rigid [1]", "stable [1]", "z_nonrattler [1]", "z_iso_generalised [1]", "sliding [1]", "min_eigenvalue [Pa]",
+      "lambda_1 [N/m]", "lambda_1_over_mean_diagonal [1]", "negative_modes [1]", "zero_modes [1]", "free_spins [1]"};
   const std::vector<std::string> mcomments = {
       "jampack sweep --friction " + std::to_string(mu) + " --moduli: moduli of every rung from the frictional stiffness "
       "matrix (stiffness/frictional_stiffness.h, docs/frictional.md): K, G isotropic averages of the relaxed and "
       "affine stress-strain coefficients; rigid: every homogeneous strain costs work; stable: the symmetric part of "
       "the stiffness matrix is positive definite; z_iso_generalised = 4 + 2 N_m / (3 N') with the sliding contacts "
-      "as fully mobilised (Shundyak, van Hecke & van Saarloos 2007)",
+      "as fully mobilised (Shundyak, van Hecke & van Saarloos 2007); min_eigenvalue: smallest eigenvalue of the "
+      "relaxed C (Mandel form); lambda_1, negative_modes: the lowest eigenvalue of the symmetric part of the "
+      "stiffness matrix beyond the translations and the numbers of negative and zero ones among its " +
+          std::to_string(kSweepModes) + " lowest (LowestFrictionalModes), free spins pinned beforehand",
       "options: " + options.dump()};
   std::vector<std::vector<double>> rows, mrows;
   std::vector<ModuliSummary> moduli;
@@ -610,9 +617,31 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
       throw Error("step " + std::to_string(k) + " (p = " + std::to_string(ladder[k]) + " Pa) not reached (" +
                   TerminationName(fs_.termination) + "): " + fs_.message + "; the steps before it stay in " + a.output);
     }
-    verdict = AssessFrictionalState(state, law, mu);
-    AddVerdict(row, verdict);
     const FrictionalReport& r = fs_.report;
+    if (a.moduli) {
+      moduli.push_back(ComputeFrictionalModuli(mod, fo, state));
+      const ModuliSummary& m = moduli.back();
+      Log("step " + std::to_string(k) + ": " + m.BriefReport());
+      LowestModesOptions lo;
+      lo.k = kSweepModes;
+      lo.min_contacts = mod.min_contacts;
+      const LowestModesSummary lm =
+          LowestFrictionalModes(lo, mu, FrictionalContacts(fo, state), state.packing.size());
+      if (lm.termination != Termination::kConverged) Log("WARNING step " + std::to_string(k) + " lowest modes: " + lm.message);
+      const double l1 = lm.eigenvalues.empty() ? std::nan("") : lm.eigenvalues.front();
+      phis.push_back(r.phi);
+      ps.push_back(r.pressure);
+      mrows.push_back({double(k), r.phi, r.pressure, m.bulk, m.bulk_affine, m.shear, m.shear_affine, m.g_over_k,
+                       double(m.rigid), double(m.positive_definite), m.z_nonrattler, m.z_iso_generalised,
+                       double(m.sliding), m.min_eigenvalue, l1, lm.mean_diagonal > 0.0 ? l1 / lm.mean_diagonal : l1,
+                       double(lm.negative_modes), double(lm.zero_modes), double(lm.free_spins)});
+      row["moduli"] = {{"K", m.bulk}, {"G", m.shear}, {"G_over_K", m.g_over_k}, {"rigid", m.rigid},
+                       {"stable", m.positive_definite}, {"z_iso_generalised", m.z_iso_generalised},
+                       {"lowest_eigenvalues_n_per_m", lm.eigenvalues}, {"negative_modes", lm.negative_modes},
+                       {"zero_modes", lm.zero_modes}};
+    }
+    verdict = AssessFrictionalState(state, law, mu, {}, a.moduli ? &moduli.back() : nullptr);
+    AddVerdict(row, verdict);
     if (!a.no_states) {
       State copy = state;
       copy.meta = nlohmann::json::object();
@@ -629,18 +658,6 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
                     r.z_nonrattler, double(r.rattlers), double(r.contacts), double(r.sliding), r.max_mobilisation,
                     r.residual_force, r.residual_torque, fs_.dissipated, double(fs_.increments),
                     double(fs_.iterations)});
-    if (a.moduli) {
-      moduli.push_back(ComputeFrictionalModuli(mod, fo, state));
-      const ModuliSummary& m = moduli.back();
-      Log("step " + std::to_string(k) + ": " + m.BriefReport());
-      phis.push_back(r.phi);
-      ps.push_back(r.pressure);
-      mrows.push_back({double(k), r.phi, r.pressure, m.bulk, m.bulk_affine, m.shear, m.shear_affine, m.g_over_k,
-                       double(m.rigid), double(m.positive_definite), m.z_nonrattler, m.z_iso_generalised,
-                       double(m.sliding), m.min_eigenvalue});
-      row["moduli"] = {{"K", m.bulk}, {"G", m.shear}, {"G_over_K", m.g_over_k}, {"rigid", m.rigid},
-                       {"stable", m.positive_definite}, {"z_iso_generalised", m.z_iso_generalised}};
-    }
     steps.push_back(row);
     write_tables();
   }

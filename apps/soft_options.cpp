@@ -413,7 +413,10 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
     o.min_contacts = request.min_contacts >= 0 ? request.min_contacts : 2;
     std::snprintf(buf, sizeof buf, "%.6g", mu);
     r.law_text = law_text + ", friction mu = " + buf;
-    const std::vector<FrictionalContact> contacts = FrictionalContacts(fo, state);
+    r.frictional_contacts = FrictionalContacts(fo, state);
+    r.friction = mu;
+    r.min_contacts = o.min_contacts;
+    const std::vector<FrictionalContact>& contacts = r.frictional_contacts;
     r.residual = FrictionalResidual(contacts, state.packing.size());
     std::snprintf(buf, sizeof buf, "%.3g", r.residual);
     if (r.residual > o.max_residual) {
@@ -430,7 +433,7 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
     }
     r.summary = ComputeFrictionalModuliFromContacts(o, mu, contacts, state.packing.size(), state.packing.box.Volume(),
                                                     state.packing.PackingFraction());
-    r.verdict = AssessFrictionalState(state, law, mu);
+    r.verdict = AssessFrictionalState(state, law, mu, {}, &r.summary);
     return r;
   }
   o.min_contacts = request.min_contacts >= 0 ? request.min_contacts : 4;

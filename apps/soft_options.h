@@ -152,6 +152,10 @@ struct StateModuliResult {
   std::string warning;                   // the out-of-balance line when forced, else ""
   std::string law_text;                  // the law, with mu when frictional
   std::vector<PairContact> contacts;     // the frictionless contacts (empty when frictional)
+  // Frictional states: their contacts with history, mu and the rattler rule used (0 otherwise).
+  std::vector<FrictionalContact> frictional_contacts;
+  double friction = 0.0;
+  int min_contacts = 0;
 };
 StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const State& state, const ContactLaw& law,
                                      const std::string& law_text, const std::string& name);

@@ -789,6 +789,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["solver"] = s.solver;
   if (s.frictional) {
     d["solve_iterations"] = s.solve_iterations;
+    d["free_spins"] = s.free_spins;
     d["solve_residual"] = s.solve_residual;
   }
   d["message"] = s.message;

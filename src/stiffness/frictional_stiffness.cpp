@@ -169,6 +169,8 @@ bool FrictionalStiffnessOptions::IsValid(std::string* why) const {
     s << "frictional stiffness: friction must be finite and >= 0 (got " << friction << ")";
   else if (min_contacts < 0)
     s << "frictional stiffness: rattler threshold (minimum contacts) must be >= 0 (got " << min_contacts << ")";
+  else if (!std::isfinite(spin_tolerance) || !(spin_tolerance > 0.0) || spin_tolerance >= 1.0)
+    s << "frictional stiffness: the free-spin tolerance must be in (0, 1) (got " << spin_tolerance << ")";
   else
     return true;
   if (why) *why = s.str();
@@ -321,7 +323,43 @@ FrictionalStiffnessSystem AssembleFrictionalStiffness(const std::vector<Friction
   sys.stiffness.resize(dofs, dofs);
   sys.stiffness.setFromTriplets(trip.begin(), trip.end());
   sys.stiffness.makeCompressed();
+  if (sys.rotations && dofs > 0) {
+    const double limit = options.spin_tolerance * sys.stiffness.diagonal().mean();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (sys.rotation_dof[i] < 0) continue;
+      // The grain's unknowns: its translation (unless pinned) and R theta.
+      std::vector<std::int64_t> idx;
+      for (std::int64_t q : {sys.translation_dof[i], sys.rotation_dof[i]})
+        if (q >= 0)
+          for (int a = 0; a < 3; ++a) idx.push_back(q + a);
+      const int m = static_cast<int>(idx.size());
+      Eigen::MatrixXd d(m, m);
+      for (int a = 0; a < m; ++a)
+        for (int b = 0; b < m; ++b) d(a, b) = sys.stiffness.coeff(idx[a], idx[b]);
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (d + d.transpose()));
+      for (int a = 0; a < m; ++a) {
+        if (!(es.eigenvalues()(a) <= limit)) continue;
+        FrictionalStiffnessSystem::FreeSpin f{i, Eigen::Matrix<double, 6, 1>::Zero()};
+        f.motion.tail(m) = es.eigenvectors().col(a).normalized();
+        sys.free_spins.push_back(f);
+      }
+    }
+  }
   return sys;
+}
+
+void PinFreeSpins(const FrictionalStiffnessSystem& sys, double k, Eigen::SparseMatrix<double>* m) {
+  for (const FrictionalStiffnessSystem::FreeSpin& f : sys.free_spins) {
+    std::vector<std::int64_t> idx;
+    for (std::int64_t q : {sys.translation_dof[f.grain], sys.rotation_dof[f.grain]})
+      if (q >= 0)
+        for (int a = 0; a < 3; ++a) idx.push_back(q + a);
+    const int m6 = static_cast<int>(idx.size());
+    const Eigen::VectorXd v = f.motion.tail(m6);
+    for (int a = 0; a < m6; ++a)
+      for (int b = 0; b < m6; ++b) m->coeffRef(idx[a], idx[b]) += k * v(a) * v(b);
+  }
+  m->makeCompressed();
 }
 
 ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, double friction,
@@ -397,11 +435,19 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
   Matrix6 correction = Matrix6::Zero();
   if (sys.dofs() > 0) {
     t0 = Clock::now();
+    // Free spins: zero modes, not instabilities (PinFreeSpins; they carry no force or stress).
+    Eigen::SparseMatrix<double> kmat = sys.stiffness;
+    s.free_spins = sys.free_spins.size();
+    if (!sys.free_spins.empty()) {
+      PinFreeSpins(sys, sys.stiffness.diagonal().mean(), &kmat);
+      notes.push_back(std::to_string(s.free_spins) +
+                      " free spin(s) (rotation axes the contacts leave free: zero modes, not instabilities) pinned");
+    }
     // Stability: the symmetric part of K, positive definite (CHOLMOD).
     SparseCholesky chol;
     {
-      const Eigen::SparseMatrix<double> kt = sys.stiffness.transpose();
-      const Eigen::SparseMatrix<double> sym = 0.5 * (sys.stiffness + kt);
+      const Eigen::SparseMatrix<double> kt = kmat.transpose();
+      const Eigen::SparseMatrix<double> sym = 0.5 * (kmat + kt);
       SparseMatrix upper64 = sym.triangularView<Eigen::Upper>();
       upper64.makeCompressed();
       const bool pd = chol.Factorize(upper64, 0.0);
@@ -415,7 +461,7 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
     bool solved = false;
     if (s.positive_definite && options.solver == ModuliOptions::Solver::kCholmod) {
       KrylovResult kr;
-      solved = PreconditionedGmres(sys.stiffness, chol, sys.xi, kKrylovTolerance, kKrylovRestart, kKrylovSteps, &x,
+      solved = PreconditionedGmres(kmat, chol, sys.xi, kKrylovTolerance, kKrylovRestart, kKrylovSteps, &x,
                                    &kr);
       s.solve_iterations = kr.steps;
       s.solve_residual = kr.residual;
@@ -430,11 +476,11 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
     }
     if (!solved) {
       LuSolver lu(options.solver == ModuliOptions::Solver::kDense);
-      bool ok = s.positive_definite && lu.Factor(sys.stiffness, 0.0);
+      bool ok = s.positive_definite && lu.Factor(kmat, 0.0);
       if (!ok) {
-        s.shift = options.regularization * sys.stiffness.diagonal().mean();
+        s.shift = options.regularization * kmat.diagonal().mean();
         s.regularized = true;
-        if (!lu.Factor(sys.stiffness, s.shift)) {
+        if (!lu.Factor(kmat, s.shift)) {
           std::ostringstream m;
           m << "moduli: the frictional stiffness matrix is singular even with the shift " << s.shift
             << " N/m (factorisation of K + shift I failed)";
@@ -450,7 +496,7 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
       s.solve_seconds = Since(t0);
       s.solver = lu.Describe();
       const double shift = s.regularized ? s.shift : 0.0;
-      Eigen::MatrixXd res = sys.xi - sys.stiffness * x - shift * x;
+      Eigen::MatrixXd res = sys.xi - kmat * x - shift * x;
       s.solve_residual = 0.0;
       for (Eigen::Index c = 0; c < x.cols(); ++c)
         if (sys.xi.col(c).norm() > 0.0)
@@ -474,6 +520,64 @@ ModuliSummary ComputeFrictionalModuli(const ModuliOptions& options, const Fricti
   const std::vector<FrictionalContact> contacts = FrictionalContacts(law, state);
   return ComputeFrictionalModuliFromContacts(options, law.material.friction, contacts, state.packing.size(),
                                              state.packing.box.Volume(), state.packing.PackingFraction());
+}
+
+LowestModesSummary LowestFrictionalModes(const LowestModesOptions& options, double friction,
+                                         const std::vector<FrictionalContact>& contacts, std::size_t n) {
+  const auto t_start = Clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(why);
+  if (n == 0) throw Error("modes: the packing has no grains");
+  LowestModesSummary s;
+  s.n = n;
+  s.contacts = contacts.size();
+  auto t0 = Clock::now();
+  FrictionalStiffnessOptions fo;
+  fo.friction = friction;
+  fo.min_contacts = options.min_contacts;
+  fo.pin_one_particle = false;  // translations projected out, not pinned
+  fo.spin_tolerance = options.zero_tolerance;
+  const FrictionalStiffnessSystem sys = AssembleFrictionalStiffness(contacts, n, fo);
+  const Eigen::SparseMatrix<double> kt = sys.stiffness.transpose();
+  Eigen::SparseMatrix<double> sym = 0.5 * (sys.stiffness + kt);
+  s.free_spins = sys.free_spins.size();
+  if (!sys.free_spins.empty()) PinFreeSpins(sys, sys.stiffness.diagonal().mean(), &sym);
+  SparseMatrix upper = sym.triangularView<Eigen::Upper>();
+  upper.makeCompressed();
+  s.assembly_seconds = Since(t0);
+  s.network = sys.rotations ? "frictional stiffness matrix, symmetric part (mu = " + Fmt("%.6g", friction) + ")"
+                            : "frictional stiffness matrix at mu = 0 (the frictionless Hessian)";
+  s.n_rattlers = sys.n_rattlers;
+  s.n_nonrattlers = n - sys.n_rattlers;
+  s.contacts_nonrattler = sys.kept.size();
+  s.dofs = sys.dofs();
+  const int mc = sys.rotations ? options.min_contacts : 4;
+  s.rattlers = "removed recursively (fewer than " + std::to_string(mc) + " contacts): " + std::to_string(s.n_rattlers) +
+               " rattlers, their trivial zero modes not counted";
+  // The spectrum of a packing with sliding contacts has clusters of near-degenerate negative and
+  // zero eigenvalues (N = 1000, 1e6 Pa, mu = 0.3: k = 20 with modes.h's 41 Lanczos vectors did not
+  // converge in 1000 restarts; 60 converged in 0.5 s): a larger default basis.
+  LowestModesOptions lo = options;
+  if (lo.krylov_dimension == 0 && sys.rotations) lo.krylov_dimension = std::max(3 * lo.k, lo.k + 40);
+  LowestModesOfMatrix(lo, upper, sys.rotations ? 6 : 3, s);
+  if (s.termination == Termination::kConverged && !s.eigenvalues.empty()) {
+    std::ostringstream m;
+    if (s.jammed)
+      m << "stable: the symmetric part of K has no zero or negative eigenvalue beyond the 3 translations";
+    else if (s.negative_modes > 0)
+      m << "NOT certified stable: " << s.negative_modes
+        << " negative eigenvalue(s) of the symmetric part of K (motions along which the contacts release work)";
+    else
+      m << "NOT certified stable: " << (s.zero_modes_lower_bound ? "at least " : "") << s.zero_modes
+        << " zero mode(s) of the symmetric part of K beyond the 3 translations (free spins or floppy motions)";
+    m << " (lowest " << s.eigenvalues.size() << ", lambda_1 = " << Fmt("%.4g", s.eigenvalues.front())
+      << " N/m = " << Fmt("%.3g", s.eigenvalues.front() / s.mean_diagonal) << " of the mean diagonal)";
+    if (s.free_spins > 0)
+      m << "; " << s.free_spins << " free spin(s) pinned beforehand (zero modes, not instabilities)";
+    s.message = m.str();
+  }
+  s.wall_seconds = Since(t_start);
+  return s;
 }
 
 }  // namespace jampack

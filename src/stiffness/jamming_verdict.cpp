@@ -196,7 +196,7 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
 }
 
 JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, double mu,
-                                     const JammingVerdictOptions& options) {
+                                     const JammingVerdictOptions& options, const ModuliSummary* moduli) {
   std::string why;
   if (!options.IsValid(&why)) throw Error("frictional verdict: " + why);
   const Packing& p = state.packing;
@@ -219,7 +219,7 @@ JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, 
   v.jammed = balanced && pressure > 0.0 && v.n_nonrattlers > 0;
   char mu_text[48] = "";
   if (std::isfinite(mu)) std::snprintf(mu_text, sizeof mu_text, ", mu = %g", mu);
-  char buf[512];
+  char buf[768];
   if (!v.soft)
     std::snprintf(buf, sizeof buf, "NOT JAMMED (frictional%s): no overlapping contacts", mu_text);
   else if (!v.jammed)
@@ -227,12 +227,27 @@ JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, 
                   "NOT JAMMED (frictional%s): not in force and torque balance (residual force %.2e, torque %.2e of "
                   "<F_n>; tolerance %.0e), Z' = %.4f, rattlers (fewer than 2 contacts) %.2f %%",
                   mu_text, force, torque, options.force_balance_tolerance, v.z_nonrattler, 100.0 * v.rattler_fraction);
-  else
+  else {
+    std::string stability = "stability not tested here (jampack moduli: the frictional stiffness matrix)";
+    if (moduli) {
+      v.stability_tested = true;
+      v.hessian_positive_definite = moduli->positive_definite;
+      v.shear_stable = moduli->rigid;
+      v.c_min_eigenvalue = moduli->min_eigenvalue;
+      v.c_max_eigenvalue = moduli->max_eigenvalue;
+      stability = std::string(moduli->rigid ? "rigid" : "NOT rigid (relaxed C not positive definite)") +
+                  (moduli->positive_definite
+                       ? ", stable (symmetric part of the frictional stiffness matrix positive definite)"
+                       : ", NOT certified stable (symmetric part of the frictional stiffness matrix not positive "
+                         "definite)");
+    }
     std::snprintf(buf, sizeof buf,
                   "JAMMED (frictional equilibrium%s): force and torque balance (residual %.2e, torque %.2e of <F_n>), "
                   "p = %.6g Pa with the tangential forces, Z' = %.4f (Z_iso = 4: excess %ld), rattlers (fewer than 2 "
-                  "contacts) %.2f %%; stability not tested here (jampack moduli: the frictional stiffness matrix)",
-                  mu_text, force, torque, pressure, v.z_nonrattler, v.isostatic_excess, 100.0 * v.rattler_fraction);
+                  "contacts) %.2f %%; %s",
+                  mu_text, force, torque, pressure, v.z_nonrattler, v.isostatic_excess, 100.0 * v.rattler_fraction,
+                  stability.c_str());
+  }
   v.line = buf;
   return v;
 }

@@ -21,15 +21,16 @@ namespace jampack {
 namespace {
 
 // P x: removes the three rigid translations (the mean of each Cartesian component over the
-// particles) from a vector of 3 N' displacements.
-void ProjectOutTranslations(double* x, Eigen::Index dofs) {
-  const Eigen::Index np = dofs / 3;
+// particles) from a vector of dofs = stride N' unknowns, particle i's translation at
+// stride i + (0, 1, 2) (stride 3: translations only; 6: translations and rotations).
+void ProjectOutTranslations(double* x, Eigen::Index dofs, int stride) {
+  const Eigen::Index np = dofs / stride;
   if (np == 0) return;
   for (int a = 0; a < 3; ++a) {
     double mean = 0.0;
-    for (Eigen::Index i = 0; i < np; ++i) mean += x[3 * i + a];
+    for (Eigen::Index i = 0; i < np; ++i) mean += x[stride * i + a];
     mean /= static_cast<double>(np);
-    for (Eigen::Index i = 0; i < np; ++i) x[3 * i + a] -= mean;
+    for (Eigen::Index i = 0; i < np; ++i) x[stride * i + a] -= mean;
   }
 }
 
@@ -39,7 +40,8 @@ void ProjectOutTranslations(double* x, Eigen::Index dofs) {
 class ProjectedShiftInvert {
  public:
   using Scalar = double;
-  ProjectedShiftInvert(const SparseCholesky& chol, Eigen::Index n, double sigma) : chol_(chol), n_(n), sigma_(sigma) {}
+  ProjectedShiftInvert(const SparseCholesky& chol, Eigen::Index n, int stride, double sigma)
+      : chol_(chol), n_(n), stride_(stride), sigma_(sigma) {}
   Eigen::Index rows() const { return n_; }
   Eigen::Index cols() const { return n_; }
   void set_shift(const Scalar& sigma) {
@@ -47,15 +49,16 @@ class ProjectedShiftInvert {
   }
   void perform_op(const Scalar* x_in, Scalar* y_out) const {
     Eigen::MatrixXd b = Eigen::Map<const Eigen::VectorXd>(x_in, n_);
-    ProjectOutTranslations(b.data(), n_);
+    ProjectOutTranslations(b.data(), n_, stride_);
     const Eigen::MatrixXd y = chol_.Solve(b);
     std::copy(y.data(), y.data() + n_, y_out);
-    ProjectOutTranslations(y_out, n_);
+    ProjectOutTranslations(y_out, n_, stride_);
   }
 
  private:
   const SparseCholesky& chol_;
   Eigen::Index n_;
+  int stride_;
   double sigma_;
 };
 
@@ -116,18 +119,25 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
       r << "kept (min_contacts 0): a rattler's free motions count as zero modes";
     s.rattlers = r.str();
   }
+  LowestModesOfMatrix(options, sys.hessian, 3, s);
+  s.wall_seconds = Since(t_start);
+  return s;
+}
+
+void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& upper, int stride,
+                         LowestModesSummary& s) {
+  auto t0 = Clock::now();
   const Eigen::Index dofs = static_cast<Eigen::Index>(s.dofs);
   const Eigen::Index modes_available = dofs - 3;  // beyond the translations
   if (modes_available <= 0) {
     s.termination = Termination::kConverged;
     s.message = "no rigid network: every particle is a rattler (nothing to certify)";
-    s.wall_seconds = Since(t_start);
-    return s;
+    return;
   }
-  s.mean_diagonal = sys.hessian.diagonal().mean();
+  s.mean_diagonal = upper.diagonal().mean();
   if (!(s.mean_diagonal > 0.0) || !std::isfinite(s.mean_diagonal)) {
     std::ostringstream m;
-    m << "modes: the Hessian's mean diagonal is " << s.mean_diagonal
+    m << "modes: the matrix's mean diagonal is " << s.mean_diagonal
       << " N/m (no stiff contact among the non-rattlers): nothing to certify";
     throw Error(m.str());
   }
@@ -140,12 +150,12 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
     // Too small for Lanczos (the Krylov basis would fill the complement of the translations):
     // dense, with the translations moved above the spectrum by + c T T^T (H T = 0, so exact).
     t0 = Clock::now();
-    Eigen::MatrixXd h = FullFromUpper(sys.hessian).toDense();
+    Eigen::MatrixXd h = FullFromUpper(upper).toDense();
     const double c = 2.0 * h.cwiseAbs().rowwise().sum().maxCoeff() + 1.0;  // > Gershgorin bound
-    const Eigen::Index np = dofs / 3;
+    const Eigen::Index np = dofs / stride;
     for (Eigen::Index i = 0; i < np; ++i)
       for (Eigen::Index j = 0; j < np; ++j)
-        for (int a = 0; a < 3; ++a) h(3 * i + a, 3 * j + a) += c / static_cast<double>(np);
+        for (int a = 0; a < 3; ++a) h(stride * i + a, stride * j + a) += c / static_cast<double>(np);
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(h, Eigen::EigenvaluesOnly);
     if (es.info() != Eigen::Success) throw Error("modes: dense eigenvalue solver failed");
     for (int i = 0; i < nev; ++i) lambda.push_back(es.eigenvalues()[i]);
@@ -164,7 +174,7 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
     double sigma = -s.zero_threshold;
     bool ok = false;
     for (;;) {
-      ok = chol.Factorize(sys.hessian, -sigma);
+      ok = chol.Factorize(upper, -sigma);
       if (ok || -sigma >= s.mean_diagonal) break;
       sigma = std::max(100.0 * sigma, -s.mean_diagonal);
     }
@@ -178,14 +188,14 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
       throw Error(m.str());
     }
     t0 = Clock::now();
-    ProjectedShiftInvert op(chol, dofs, sigma);
+    ProjectedShiftInvert op(chol, dofs, stride, sigma);
     const Eigen::Index ncv = std::min<Eigen::Index>(ncv_auto, modes_available);
     try {
       Spectra::SymEigsShiftSolver<ProjectedShiftInvert> eigs(op, nev, ncv, sigma);
       // A deterministic start vector (Spectra's own fixed-seed generator), projected.
       Spectra::SimpleRandom<double> rng(0);
       Eigen::VectorXd v0 = rng.random_vec(dofs);
-      ProjectOutTranslations(v0.data(), dofs);
+      ProjectOutTranslations(v0.data(), dofs, stride);
       eigs.init(v0.data());
       const Eigen::Index nconv =
           eigs.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,
@@ -216,7 +226,6 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
   }
   s.zero_modes_lower_bound = !lambda.empty() && lambda.back() <= s.zero_threshold &&
                              static_cast<Eigen::Index>(lambda.size()) < modes_available;
-  s.wall_seconds = Since(t_start);
   if (s.message.empty()) {
     s.termination = Termination::kConverged;
     s.jammed = s.zero_modes == 0 && s.negative_modes == 0 && !lambda.empty();
@@ -232,7 +241,6 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
       << Fmt("%.3g", lambda.front() / s.mean_diagonal) << " of the mean diagonal)";
     s.message = m.str();
   }
-  return s;
 }
 
 LowestModesSummary LowestModes(const LowestModesOptions& options, const Packing& packing, const ContactLaw& law) {

@@ -1,5 +1,6 @@
 #pragma once
 // Shared by the stiffness module's sources (moduli.cpp, frictional_stiffness.cpp, modes.cpp).
+#include "jampack/stiffness/modes.h"
 #include "jampack/stiffness/moduli.h"
 
 #include <chrono>
@@ -24,5 +25,14 @@ inline std::string Fmt(const char* f, double v) {
 // `notes` appended. s.frictional chooses the wording of the stability clause.
 void FinishModuliSummary(const ModuliOptions& options, double phi, const std::vector<std::string>& notes,
                          ModuliSummary& s);
+
+// The spectral core of modes.h: the min(k, s.dofs - 3) lowest eigenvalues of the symmetric
+// matrix `upper` (upper triangle stored, s.dofs rows) beyond the three rigid translations, which
+// are its null vectors and sit at stride i + (0, 1, 2) of every particle i (stride 3:
+// translations only; 6: translations and R theta). Fills s's spectrum (mean_diagonal, sigma,
+// zero_threshold, eigenvalues, zero/negative counts, jammed), solver figures, factor and eigen
+// times, termination and message (the frictionless wording: callers may reword it).
+void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& upper, int stride,
+                         LowestModesSummary& s);
 
 }  // namespace jampack

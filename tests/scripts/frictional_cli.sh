@@ -224,7 +224,8 @@ PY
 # at its pressure, the table's K and G those of `moduli` on the written step to 1e-12.
 "$JAMPACK" -q sweep f.jpk --friction 0.3 --pressures 1e6:2e6:2 --moduli -o fsw > /dev/null 2>&1 ||
   fail "sweep --friction exited $?"
-"$JAMPACK" moduli fsw/step-01.jpk --json > fsw1.json 2> /dev/null || fail "moduli of a frictional sweep step exited $?"
+"$JAMPACK" moduli fsw/step-01.jpk --modes 6 --json > fsw1.json 2> /dev/null ||
+  fail "moduli of a frictional sweep step exited $?"
 $PY - fsw/sweep.json fsw/moduli.csv fsw1.json <<'PY' || fail "sweep --friction"
 import csv, json, sys
 sw, m1 = json.load(open(sys.argv[1])), json.load(open(sys.argv[3]))
@@ -236,8 +237,22 @@ for key, col in (("bulk", "K [Pa]"), ("shear", "G [Pa]")):
     assert abs(float(rows[1][col]) / m1[key] - 1) < 1e-12, (key, rows[1][col], m1[key])
 assert sw["rigidity"]["onset_step"] == 0 and sw["friction"] == 0.3, sw["rigidity"]
 assert float(rows[1]["G [Pa]"]) > float(rows[0]["G [Pa]"]) > 0, [r["G [Pa]"] for r in rows]
-print("ok   sweep --friction: 2 rungs, G = %s, %s Pa, onset at step 0; moduli of step 1 = the table's" % (
-    rows[0]["G [Pa]"], rows[1]["G [Pa]"]))
+# The lowest eigenvalue of the symmetric part per rung: `moduli --modes 6` of the step's, and the
+# negative count consistent with the stability test (none iff stable, no zero modes here).
+md = m1["modes"]
+assert md["termination"] == "converged" and len(md["eigenvalues_n_per_m"]) == 6, md["message"]
+l1 = float(rows[1]["lambda_1 [N/m]"])
+assert abs(l1 / md["eigenvalues_n_per_m"][0] - 1) < 1e-9, (l1, md["eigenvalues_n_per_m"][0])
+assert int(float(rows[1]["negative_modes [1]"])) == md["negative_modes"], (rows[1]["negative_modes [1]"], md)
+for r in rows:
+    none = float(r["negative_modes [1]"]) == 0 and float(r["zero_modes [1]"]) == 0
+    assert none == (float(r["stable [1]"]) == 1), r
+assert md["jammed"] == m1["stable"], (md["jammed"], m1["stable"])
+# This packing has a grain with two contacts: its turn about the line through them is a free
+# spin, pinned (not a zero mode) in both the stability test and the spectrum.
+assert m1["free_spins"] == md["free_spins"] == int(float(rows[1]["free_spins [1]"])) >= 1, (m1["free_spins"], md)
+print("ok   sweep --friction: 2 rungs, G = %s, %s Pa, onset at step 0; moduli of step 1 = the table's; "
+      "lambda_1 = %s N/m, %d negative, as moduli --modes" % (rows[0]["G [Pa]"], rows[1]["G [Pa]"], l1, md["negative_modes"]))
 PY
 # Generated: a 60-grain gas grown to phi 0.55, then through jamming with friction on the first rung.
 "$JAMPACK" -q sweep --n 60 --seeds 1 --friction 0.3 --pressures 1e3:1e4:2 --moduli -o gsw > /dev/null 2>&1 ||

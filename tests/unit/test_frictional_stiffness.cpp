@@ -12,6 +12,12 @@
 //    within 1e-4 for the three normal strains and the three simple shears (with the rotation
 //    term W sigma - sigma W of the upper-triangular simple shear), hence K and every shear
 //    modulus;
+//  - the stability spectrum (LowestFrictionalModes): at mu = 0 the frictionless Hessian's lowest
+//    modes to 1e-10; with sliding contacts the Lanczos eigenvalues of the symmetric part equal
+//    its dense spectrum to 1e-9 of the mean diagonal, and the verdict is moduli's stability test;
+//  - free spins: a grain with two contacts (a two-force member) turns about the line through its
+//    contact points (to 1e-10) at zero work, with force, stress and strain force below the
+//    pre-stress scale F_n / (k_n r): the motion the assembler pins;
 //  - solvers: on a packing with sliding contacts (K not symmetric) the default GMRES,
 //    preconditioned by the CHOLMOD factor of the symmetric part, gives the moduli of UMFPACK's
 //    and of a dense LU to 1e-9;
@@ -28,11 +34,13 @@
 #include "jampack/soft/minimizer.h"
 #include "jampack/soft/protocols.h"
 #include "jampack/stiffness/hessian.h"
+#include "jampack/stiffness/modes.h"
 
 #include "support/bidisperse_gas.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -261,6 +269,129 @@ TEST(FrictionalStiffness, FrictionlessLimitIsTheHessianAndTheModuli) {
   EXPECT_LT(crel, 1e-10);
   EXPECT_EQ(m1.n_rattlers, m0.n_rattlers);
   EXPECT_EQ(m1.positive_definite, m0.positive_definite);
+}
+
+TEST(FrictionalStiffness, StabilitySpectrumIsTheSymmetricPartsLowestEigenvalues) {
+  // mu = 0: the frictionless Hessian's lowest modes (modes.h), eigenvalue for eigenvalue.
+  const State& st0 = Frictionless();
+  LowestModesOptions o;
+  o.k = 10;
+  const LowestModesSummary h = LowestModes(o, st0.packing, ContactLaw{});
+  const LowestModesSummary f0 = LowestFrictionalModes(o, 0.0, FrictionalContacts(Law(0.0), st0), st0.packing.size());
+  ASSERT_EQ(h.termination, Termination::kConverged) << h.message;
+  ASSERT_EQ(f0.termination, Termination::kConverged) << f0.message;
+  ASSERT_EQ(f0.eigenvalues.size(), h.eigenvalues.size());
+  double d0 = 0.0;
+  for (std::size_t i = 0; i < h.eigenvalues.size(); ++i)
+    d0 = std::max(d0, std::abs(f0.eigenvalues[i] - h.eigenvalues[i]) / h.mean_diagonal);
+  EXPECT_LT(d0, 1e-10);
+  EXPECT_EQ(f0.jammed, h.jammed);
+  // mu = 0.3, springs loaded, some sliding: Lanczos on 6N' unknowns against the dense spectrum
+  // of the same symmetric part (its three translation zeros removed), and the verdict against
+  // moduli's positive_definite (CHOLMOD on the pinned matrix).
+  const State& st = Frictional();
+  const FrictionalOptions law = Law(0.3);
+  const std::vector<FrictionalContact> contacts = FrictionalContacts(law, st);
+  o.min_contacts = 2;
+  const LowestModesSummary f = LowestFrictionalModes(o, 0.3, contacts, st.packing.size());
+  ASSERT_EQ(f.termination, Termination::kConverged) << f.message;
+  FrictionalStiffnessOptions so;
+  so.friction = 0.3;
+  so.pin_one_particle = false;
+  const FrictionalStiffnessSystem sys = AssembleFrictionalStiffness(contacts, st.packing.size(), so);
+  ASSERT_EQ(sys.dofs(), f.dofs);
+  const Eigen::MatrixXd k = Eigen::MatrixXd(sys.stiffness);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (k + k.transpose()), Eigen::EigenvaluesOnly);
+  std::vector<double> dense(es.eigenvalues().data(), es.eigenvalues().data() + es.eigenvalues().size());
+  for (int t = 0; t < 3; ++t)  // the translations: the eigenvalues nearest zero
+    dense.erase(std::min_element(dense.begin(), dense.end(),
+                                 [](double a, double b) { return std::abs(a) < std::abs(b); }));
+  double d = 0.0;
+  for (std::size_t i = 0; i < f.eigenvalues.size(); ++i)
+    d = std::max(d, std::abs(f.eigenvalues[i] - dense[i]) / f.mean_diagonal);
+  std::printf("  mu = 0.3: %zu dofs, lambda_1 = %.4g of the mean diagonal, %zu negative; Lanczos vs dense %.2e\n",
+              f.dofs, f.eigenvalues.front() / f.mean_diagonal, f.negative_modes, d);
+  EXPECT_LT(d, 1e-9);
+  ModuliOptions mo;
+  mo.min_contacts = 2;
+  const ModuliSummary m = ComputeFrictionalModuli(mo, law, st);
+  EXPECT_EQ(f.jammed, m.positive_definite) << f.message;
+  // All sticking (mu = 1 on the frictionless packing, springs at zero): stable, and the lowest
+  // eigenvalue is positive.
+  const LowestModesSummary f1 = LowestFrictionalModes(o, 1.0, FrictionalContacts(Law(1.0), st0), st0.packing.size());
+  const ModuliSummary m1 = ComputeFrictionalModuli(mo, Law(1.0), st0);
+  EXPECT_TRUE(f1.jammed) << f1.message;
+  EXPECT_TRUE(m1.positive_definite) << m1.message;
+  EXPECT_GT(f1.eigenvalues.front(), 0.0);
+}
+
+TEST(FrictionalStiffness, FreeSpinsAreTurnsAboutTheLineThroughTheContactPoints) {
+  // A grain with two contacts in balance is a two-force member: its contact forces lie on the
+  // line through its two contact points (lever arm R along the normals), and turning about that
+  // line deforms neither contact: a zero mode that is not an instability. Grain 0 below, touched
+  // by grains 1 and 2 with normals 160 degrees apart and sticking forces along that line: the
+  // assembler finds exactly this turn as grain 0's one free spin; it costs no work (v^T K v = 0)
+  // and, to first order in the pre-stress F_n / (k_n r), carries no force, stress or strain force
+  // (K v, S v, Xi^T v), so pinning it leaves the moduli unchanged to that order.
+  const double r0 = kR, r1 = 1.2 * kR, r2 = kR, overlap = 1e-3 * kR;
+  const Vec3 n1 = Vec3(1.0, 0.2, 0.1).normalized();  // from grain 1 to grain 0
+  const Vec3 n2 = (-std::cos(160.0 * M_PI / 180.0) * -n1 +
+                   std::sin(160.0 * M_PI / 180.0) * n1.cross(Vec3::UnitZ()).normalized()) .normalized();
+  const Vec3 p1 = -r0 * n1, p2 = -r0 * n2;  // contact points relative to grain 0's centre
+  const Vec3 u = (p2 - p1).normalized();
+  const double alpha = 0.01;  // [N]
+  std::vector<FrictionalContact> contacts(2);
+  const Vec3 n[2] = {n1, n2};
+  const double rj[2] = {r1, r2};
+  const Vec3 f[2] = {alpha * u, -alpha * u};  // on grain 0, along the line p1 p2, compressive
+  for (int c = 0; c < 2; ++c) {
+    FrictionalContact& fc = contacts[c];
+    fc.i = 0;
+    fc.j = std::size_t(c + 1);
+    fc.branch = (r0 + rj[c] - overlap) * n[c];
+    fc.normal_force = f[c].dot(n[c]);
+    fc.tangential = f[c] - fc.normal_force * n[c];
+    fc.normal_stiffness = 2e6;
+    fc.tangential_stiffness = 1.5e6;
+    ASSERT_GT(fc.normal_force, 0.0);
+    ASSERT_LT(fc.tangential.norm(), 0.3 * fc.normal_force);  // sticking at mu = 0.3
+  }
+  FrictionalStiffnessOptions so;
+  so.friction = 0.3;
+  so.min_contacts = 0;
+  so.pin_one_particle = false;
+  const FrictionalStiffnessSystem sys = AssembleFrictionalStiffness(contacts, 3, so);
+  std::vector<const FrictionalStiffnessSystem::FreeSpin*> spins;
+  for (const auto& fs : sys.free_spins)
+    if (fs.grain == 0) spins.push_back(&fs);
+  ASSERT_EQ(spins.size(), 1u);
+  const Eigen::Matrix<double, 6, 1>& v6 = spins[0]->motion;
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = p1.cross(u);  // the centre moves with u x (0 - p1)
+  e.tail<3>() = r0 * u;       // R theta
+  e.normalize();
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(sys.dofs());
+  v.segment<3>(sys.translation_dof[0]) = v6.head<3>();
+  v.segment<3>(sys.rotation_dof[0]) = v6.tail<3>();
+  const double kmax = Eigen::MatrixXd(sys.stiffness).cwiseAbs().maxCoeff();
+  const double dir = 1.0 - std::abs(e.dot(v6));
+  const double kv = (sys.stiffness * v).cwiseAbs().maxCoeff() / kmax;
+  const double sv = (sys.stress_response * v).norm() / sys.stress_response.norm();
+  const double xv = (sys.xi.transpose() * v).norm() / sys.xi.norm();
+  // The turn moves the centre, so the normals turn and the forces with them: what the neighbours
+  // feel is the pre-stress term, of relative size F_n / (k_n r) (the geometric scale, ~ delta / r).
+  const double geometric = contacts[0].normal_force / (contacts[0].normal_stiffness * contacts[0].branch.norm());
+  std::printf("  1 - |cos| to the turn %.2e; |K v| %.2e of max|K|; |S v| %.2e, |Xi^T v| %.2e; F_n/(k_n r) %.2e\n", dir,
+              kv, sv, xv, geometric);
+  EXPECT_LT(dir, 1e-10);
+  EXPECT_LT(kv, geometric);
+  EXPECT_LT(sv, geometric);
+  EXPECT_LT(xv, geometric);
+  // The second-order work of the turn vanishes (a two-force member's forces lie on the axis):
+  // below the square of the pre-stress scale.
+  const double work = v.dot(sys.stiffness * v) / kmax;
+  std::printf("  v^T K v %.2e of max|K|\n", work);
+  EXPECT_LT(std::abs(work), geometric * geometric);
 }
 
 // sigma_t (tension positive, symmetric) of a frictional state.

@@ -25,12 +25,14 @@
 //     relative tangential motion with k_t = 8 G* a; a sliding one (|F_t| = mu F_n) takes the
 //     loading branch of the Coulomb return mapping: no stiffness along its slip direction.
 //   * Translations: one grain pinned (three rigid translations). A spin left free by its
-//     contacts (a grain whose contact normals are all parallel) is a zero mode, reported with
-//     the others by the stability test below, and regularised as moduli.h does.
+//     contacts (a grain whose contact normals are all parallel: FrictionalStiffnessOptions::
+//     spin_tolerance) is a zero mode, not an instability: it is pinned (PinFreeSpins) for the
+//     stability test and the solve, and counted (ModuliSummary::free_spins).
 //   * Stability: the packing is reported stable (ModuliSummary::positive_definite) when the
 //     symmetric part of K is positive definite after pinning: then every small motion of the
 //     grains costs positive work against the contact forces.
 #include "jampack/soft/frictional.h"
+#include "jampack/stiffness/modes.h"
 #include "jampack/stiffness/moduli.h"
 
 #include <Eigen/Sparse>
@@ -46,6 +48,14 @@ struct FrictionalStiffnessOptions {
   double friction = 0.0;        // Coulomb mu of the contacts (>= 0; 0: the frictionless limit)
   int min_contacts = 2;         // rattler rule when mu > 0 (mu = 0 always uses 4)
   bool pin_one_particle = true; // remove the three translations by pinning the best-connected grain
+  // Free spins: a motion v of one grain (its translation and R theta, the others held) is free
+  // when it is an eigenvector of the symmetric part of the grain's own 6x6 diagonal block of K
+  // with an eigenvalue at most spin_tolerance times the mean diagonal of K: its contacts leave it
+  // (nearly) without stiffness. That is a rotation about an axis through all of its contact
+  // points: a grain with two contacts turning about the line through them (a pure spin when they
+  // are diametrically opposite), or any spin without tangential stiffness. In (0, 1); 1e-8 as
+  // modes.h's zero-mode tolerance.
+  double spin_tolerance = 1e-8;
   bool IsValid(std::string* why) const;
 };
 
@@ -59,6 +69,11 @@ struct FrictionalStiffnessSystem {
   std::vector<std::int64_t> rotation_dof;     // first of its 3 rotation unknowns (R theta), or -1
   std::vector<std::size_t> kept;              // contacts between kept grains (indices into the input)
   std::size_t sliding = 0;                    // of them sliding
+  struct FreeSpin {
+    std::size_t grain;
+    Eigen::Matrix<double, 6, 1> motion;  // unit: (translation, R theta); translation 0 for the pinned grain
+  };
+  std::vector<FreeSpin> free_spins;           // (spin_tolerance above)
   Eigen::SparseMatrix<double> stiffness;      // K, full, dofs x dofs [N/m]
   Eigen::MatrixXd xi;                         // dofs x 6 [N]
   Eigen::MatrixXd stress_response;            // S, 6 x dofs [N]
@@ -71,6 +86,12 @@ struct FrictionalStiffnessSystem {
 // options or contacts.
 FrictionalStiffnessSystem AssembleFrictionalStiffness(const std::vector<FrictionalContact>& contacts, std::size_t n,
                                                       const FrictionalStiffnessOptions& options);
+
+// Adds k v v^T to the diagonal block of the grain of every free spin v of `sys` in `m` (K or its
+// symmetric part, full storage, the layout of sys): the spins become stiff, a zero mode that is
+// not an instability lifted away. A free spin moves no contact point, so it carries no force and
+// no stress (S v = 0 and v^T Xi = 0 to first order): the moduli are unchanged.
+void PinFreeSpins(const FrictionalStiffnessSystem& sys, double k, Eigen::SparseMatrix<double>* m);
 
 // Force and generalised-torque balance of a contact list: max_i max(|F_i|, |T_i| / R_i) / <F_n>.
 double FrictionalResidual(const std::vector<FrictionalContact>& contacts, std::size_t n);
@@ -87,5 +108,20 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
 // The same for a state with its stored history, under the frictional law `law` (its material
 // with friction mu).
 ModuliSummary ComputeFrictionalModuli(const ModuliOptions& options, const FrictionalOptions& law, const State& state);
+
+// The stability spectrum of a frictional packing: the k lowest eigenvalues of the symmetric part
+// Ks = (K + K^T)/2 of the frictional stiffness matrix beyond the three rigid translations, by
+// modes.h's method (shift-invert Lanczos on a CHOLMOD factor, translations projected out, no
+// grain pinned; dense below the Lanczos size). q^T K q = q^T Ks q is the second-order work of a
+// small motion q of the grains along the loading tangent (Hill's criterion): a negative
+// eigenvalue is a motion that releases work (with sliding contacts usually their non-symmetric
+// coupling mu k_n s n^T), a zero one a motion that costs none (a free spin: a grain whose
+// contact normals are all parallel; a floppy motion). `jammed` is true when there is neither:
+// the same test as ComputeFrictionalModuli's positive_definite, with the eigenvalues that say
+// how far from it. options.min_contacts is the rattler rule (2 for mu > 0; mu = 0 gives the
+// frictionless Hessian and its rule, 4, as moduli). krylov_dimension 0 means max(3k, k + 40) here
+// (sliding contacts cluster the low spectrum). Units: N/m, as modes.h.
+LowestModesSummary LowestFrictionalModes(const LowestModesOptions& options, double friction,
+                                         const std::vector<FrictionalContact>& contacts, std::size_t n);
 
 }  // namespace jampack

@@ -108,10 +108,14 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law,
 // (R_i <F_n>); isostatic_excess = N_c - (2 N' - 1) (3 constraints per contact against the 6 N'
 // - 3 degrees of freedom of the non-rattlers, Z_iso = 4). Jammed = in force and torque balance
 // (residual <= options.force_balance_tolerance) with a positive pressure (normal + tangential)
-// and a non-rattler backbone; stability against further load is not tested (no frictional
-// stiffness matrix yet): stability_tested = false and the line says so. `mu` (the Coulomb
-// coefficient, NaN if unknown) is only quoted. Error as AssessJamming.
+// and a non-rattler backbone. Stability needs the frictional stiffness matrix
+// (stiffness/frictional_stiffness.h): without `moduli` it is not tested (stability_tested =
+// false and the line says so); with the moduli of the same state (ComputeFrictionalModuli), the
+// verdict takes their stability test (hessian_positive_definite: the symmetric part of K
+// positive definite), rigidity (shear_stable: relaxed C positive definite) and C's eigenvalues.
+// `mu` (the Coulomb coefficient, NaN if unknown) is only quoted. Error as AssessJamming.
+struct ModuliSummary;
 JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, double mu,
-                                     const JammingVerdictOptions& options = {});
+                                     const JammingVerdictOptions& options = {}, const ModuliSummary* moduli = nullptr);
 
 }  // namespace jampack

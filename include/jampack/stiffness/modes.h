@@ -94,6 +94,7 @@ struct LowestModesSummary {
   bool zero_modes_lower_bound = false;  // every computed eigenvalue was zero: there may be more
   std::size_t negative_modes = 0;    // lambda < -zero_threshold among those computed (not a minimum)
   bool jammed = false;               // converged, no zero and no negative mode, N' > 0
+  std::size_t free_spins = 0;        // frictional: free spins pinned beforehand, not among the zero modes
   // Solver
   CholeskyInfo factor;               // CHOLMOD figures of H - sigma I
   long iterations = 0;               // Spectra restarts

@@ -145,6 +145,7 @@ struct ModuliSummary {
   bool frictional = false;
   double friction = 0.0;           // mu
   std::size_t sliding = 0;         // kept contacts at the Coulomb cap
+  std::size_t free_spins = 0;      // rotation axes the contacts leave free (pinned: zero modes, not instabilities)
   bool rotations = false;          // rotational unknowns in the matrix
   // Generalised isostatic count with fully mobilised (sliding) contacts, Shundyak, van Hecke &
   // van Saarloos, PRE 75, 010301 (2007): d N_c - N_m = d(d+1)/2 N' gives, in 3D,
