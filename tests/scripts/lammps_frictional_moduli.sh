@@ -10,7 +10,8 @@
 #    residual), and `moduli --force` computes K, G > 0 and reports that residual;
 #  - `compress --friction 0.3 --phi PHI` (its own phi: a re-equilibration at fixed cell that
 #    continues the imported springs) brings it to force and torque balance with the pressure
-#    within 1e-4 of LAMMPS's, and `moduli` of that state gives K and G within 1e-3 of the forced
+#    within 1e-4 of LAMMPS's, its stability spectrum (the certificate) converges with the same
+#    verdict as the moduli's stability test, and `moduli` of that state gives K and G within 1e-3 of the forced
 #    ones (the damped DEM state was close to equilibrium: residual 3.7e-4 <F_n>; measured
 #    differences 1e-6 in p, 3e-9 in K, 4e-7 in G).
 # Skips (exit 0, loudly) without `lmp`. Usage: lammps_frictional_moduli.sh <jampack binary> <scratch dir>
@@ -84,6 +85,10 @@ check("re-equilibrated: pressure within 1e-4 of LAMMPS's", abs(eqm["pressure"] /
 for key in ("bulk", "shear"):
     check("re-equilibrated %s within 1e-3 of the forced" % key, abs(eqm[key] / forced[key] - 1) < 1e-3,
           (eqm[key], forced[key]))
+md = eqm["modes"]
+check("re-equilibrated: the stability spectrum converged, its verdict = moduli's stable",
+      md["termination"] == "converged" and md["jammed"] == eqm["stable"],
+      (md["eigenvalues_n_per_m"][:3], md["negative_modes"], md["zero_modes"], md["free_spins"], eqm["stable"]))
 print("     LAMMPS state: p = %.6g Pa, residual %.3g; moduli (forced) K %.6g G %.6g; re-equilibrated K %.6g G %.6g, %d sliding" % (
     pvir, forced["residual_force"], forced["bulk"], forced["shear"], eqm["bulk"], eqm["shear"], eqm["sliding"]))
 raise SystemExit(0 if ok else 1)
