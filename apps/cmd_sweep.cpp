@@ -511,9 +511,77 @@ nlohmann::json StatsJson(const SampleStatistics& s) {
 // Lowest eigenvalues of the frictional stiffness matrix's symmetric part per rung (--moduli).
 constexpr int kSweepModes = 6;
 
+// The data rows of a table written by WriteCsvTable (comments and the header skipped), as
+// numbers: the run's own %.17g text, so each value reads back bit for bit. Empty if unreadable.
+std::vector<std::vector<double>> ReadCsvRows(const fs::path& file) {
+  std::vector<std::vector<double>> rows;
+  std::ifstream in(file);
+  std::string line;
+  bool header = false;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) {
+      header = true;
+      continue;
+    }
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string field;
+    try {
+      while (std::getline(ss, field, ',')) row.push_back(std::stod(field));
+    } catch (const std::exception&) {
+      return {};
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// --friction --resume: how many rungs of `dir`'s earlier run (same options, the same ladder so
+// far) can be kept: those whose sweep.json step converged, whose step state reads and records
+// the same options, and whose table rows are there. Error when the directory holds a run with
+// other options. Fills the kept table rows.
+std::size_t ReusableRungs(const SweepArgs& a, const nlohmann::json& options, const std::vector<double>& ladder,
+                          const fs::path& dir, nlohmann::json* prev, std::vector<std::vector<double>>* rows,
+                          std::vector<std::vector<double>>* mrows) {
+  const fs::path file = dir / "sweep.json";
+  if (!fs::exists(file)) return 0;
+  {
+    std::ifstream in(file);
+    *prev = nlohmann::json::parse(in, nullptr, false);
+  }
+  if (prev->is_discarded() || !prev->is_object()) {
+    Log("resume: " + file.string() + " is not valid JSON: starting again");
+    return 0;
+  }
+  if (!prev->contains("options") || ResumeKey((*prev)["options"]) != ResumeKey(options))
+    throw Error("--resume: " + file.string() +
+                " records a run with other options (run without --resume, or into another directory)");
+  const nlohmann::json steps = prev->value("steps", nlohmann::json::array());
+  *rows = ReadCsvRows(dir / "sweep.csv");
+  if (a.moduli) *mrows = ReadCsvRows(dir / "moduli.csv");
+  std::size_t done = 0;
+  for (; done < ladder.size() && done < steps.size(); ++done) {
+    const nlohmann::json& s = steps[done];
+    if (!s.is_object() || s.value("termination", "") != "converged" || !s.contains("target_pressure_pa") ||
+        s["target_pressure_pa"].get<double>() != ladder[done] || done >= rows->size() ||
+        (a.moduli && (done >= mrows->size() || !s.contains("moduli"))))
+      break;
+    try {
+      const State st = ReadStateFile((dir / StepName(done)).string());
+      if (!st.meta.contains("options") || ResumeKey(st.meta["options"]) != ResumeKey(options)) break;
+    } catch (const std::exception&) {
+      break;
+    }
+  }
+  rows->resize(std::min(rows->size(), done));
+  if (a.moduli) mrows->resize(std::min(mrows->size(), done));
+  return done;
+}
+
 void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vector<std::uint64_t>& seeds) {
   if (a.pressures.empty()) throw Error("--friction: give the ladder as --pressures FROM:TO:STEPS [Pa]");
-  if (a.resume) throw Error("--friction: --resume is frictionless only");
+  if (a.resume && a.no_states) throw Error("--friction --resume continues from the step states: leave out --no-states");
   if (seeds.size() != 1) throw Error("--friction: one packing per run (give one seed)");
   if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
     throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
@@ -530,15 +598,28 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
   nlohmann::json out;
   out["provenance"] = Provenance();
   out["options"] = options;
+  if (!input) options["friction_start_phi"] = a.friction_start_phi;
+  // --resume: keep the rungs an earlier run of the same options finished (each is continued from
+  // its step state, which holds everything the stage carries: positions, rotations, springs).
+  std::vector<std::vector<double>> rows, mrows;
+  nlohmann::json prev;
+  const std::size_t done = a.resume ? ReusableRungs(a, options, ladder, dir, &prev, &rows, &mrows) : 0;
   State state;
-  if (input) {
+  if (done > 0) {
+    state = ReadStateFile((dir / StepName(done - 1)).string());
+    state.meta = state.meta.value("input_meta", nlohmann::json::object());
+    for (const char* key : {"input", "seed", "hard_sphere"})
+      if (prev.contains(key)) out[key] = prev[key];
+    out["options"] = options;
+    Log("resume: rungs 0.." + std::to_string(done - 1) + " kept from " + a.output + ", continuing from " +
+        StepName(done - 1));
+  } else if (input) {
     state = *input;
     out["input"] = a.input;
   } else {
     // A random gas grown as hard spheres to --friction-start-phi (below jamming, as generate
     // --friction): the frictional stage then takes it through jamming on the first rung.
     const std::uint64_t seed = seeds[0];
-    options["friction_start_phi"] = a.friction_start_phi;
     out["options"] = options;
     out["seed"] = seed;
     HardSphereOptions ho;
@@ -591,16 +672,25 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
       "stiffness matrix beyond the translations and the numbers of negative and zero ones among its " +
           std::to_string(kSweepModes) + " lowest (LowestFrictionalModes), free spins pinned beforehand",
       "options: " + options.dump()};
-  std::vector<std::vector<double>> rows, mrows;
   std::vector<ModuliSummary> moduli;
   std::vector<double> phis, ps;
   nlohmann::json steps = nlohmann::json::array();
   JammingVerdict verdict;
+  for (std::size_t k = 0; k < done; ++k) {
+    steps.push_back(prev["steps"][k]);
+    if (a.moduli) {  // the onset rule needs the summaries: recomputed from the kept states
+      moduli.push_back(ComputeFrictionalModuli(mod, fo, ReadStateFile((dir / StepName(k)).string())));
+      phis.push_back(mrows[k][1]);
+      ps.push_back(mrows[k][2]);
+    }
+  }
+  if (done > 0) out["resumed_rungs"] = done;
+  if (done == ladder.size()) verdict = AssessFrictionalState(state, law, mu, {}, a.moduli ? &moduli.back() : nullptr);
   auto write_tables = [&]() {
     WriteCsvTable((dir / "sweep.csv").string(), comments, columns, rows);
     if (a.moduli) WriteCsvTable((dir / "moduli.csv").string(), mcomments, mcolumns, mrows);
   };
-  for (std::size_t k = 0; k < ladder.size(); ++k) {
+  for (std::size_t k = done; k < ladder.size(); ++k) {
     nlohmann::json opts = options;
     const FrictionalSummary fs_ =
         FrictionalCompressToPressure(fo, ladder[k], a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
@@ -660,6 +750,10 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
                     double(fs_.iterations)});
     steps.push_back(row);
     write_tables();
+    // The checkpoint --resume continues from: the rungs so far (the tables and states are written).
+    out["steps"] = steps;
+    out["termination"] = "incomplete";
+    WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
   }
   out["steps"] = steps;
   out["termination"] = "converged";
@@ -860,7 +954,7 @@ void AddSweepCommand(CLI::App& app) {
   c->add_option("-o,--output", args->output, "Output directory (created)")->required();
   c->add_flag("--no-states", args->no_states, "Do not write the state of every step");
   c->add_flag("--moduli", args->moduli, "Elastic moduli (stiffness matrix, CHOLMOD) at every step: moduli.csv, and the rigidity onset in sweep.json");
-  c->add_flag("--resume", args->resume, "Reuse the finished packings already in the output directory (same options; every file is checked, and a missing or broken one makes its packing run again)");
+  c->add_flag("--resume", args->resume, "Reuse the finished packings already in the output directory (same options; every file is checked, and a missing or broken one makes its packing run again); with --friction, keep the finished rungs and continue from the last step state");
   c->add_flag("--overwrite", args->overwrite, "With --resume: recompute packings that were run with other options (otherwise refused)");
   c->add_flag("--json", args->json, "Print the JSON summary (one packing's sweep.json without rows, or ensemble.json) on stdout");
   c->add_option("--friction", args->friction,

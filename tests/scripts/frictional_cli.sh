@@ -24,6 +24,8 @@
 #    JAMMED state per target; a list without --friction, a zero target or no -o DIR fail clearly;
 #  - `moduli` of the frictional state: its pressure is the stage's to 1e-10, K, G > 0; `moduli
 #    --friction 0` of the frictionless packing gives its frictionless K, G to 1e-10;
+#  - `sweep --friction --resume` after a stop at the first rung gives the uninterrupted run's
+#    rungs, tables and verdict bit for bit; other options or --no-states are refused;
 #  - `sweep --friction 0.3 --pressures 1e6:2e6:2 --moduli`: each rung at its pressure, G > 0
 #    growing, the onset at the first rung, moduli.csv equal to `moduli` of the written step;
 #    from a generated 60-grain gas (hard spheres to phi 0.55, then through jamming with friction):
@@ -254,6 +256,54 @@ assert m1["free_spins"] == md["free_spins"] == int(float(rows[1]["free_spins [1]
 print("ok   sweep --friction: 2 rungs, G = %s, %s Pa, onset at step 0; moduli of step 1 = the table's; "
       "lambda_1 = %s N/m, %d negative, as moduli --modes" % (rows[0]["G [Pa]"], rows[1]["G [Pa]"], l1, md["negative_modes"]))
 PY
+# --resume: a run stopped after its first rung (the checkpoint as the run leaves it: step-00,
+# one table row, sweep.json "incomplete" with one step) continues from step-00.jpk, and every
+# later rung, table row and verdict equals the uninterrupted run's bit for bit (the states' data
+# and metadata but the command line in their provenance).
+"$JAMPACK" -q sweep f.jpk --friction 0.3 --pressures 1e6:4e6:3 --moduli -o rsa > /dev/null 2>&1 ||
+  fail "sweep --friction (3 rungs) exited $?"
+$PY - rsa rsb <<'PY' || fail "making the interrupted run"
+import json, os, shutil, sys
+a, b = sys.argv[1:]
+shutil.copytree(a, b)
+for k in (1, 2):
+    os.remove(os.path.join(b, "step-%02d.jpk" % k))
+sw = json.load(open(os.path.join(b, "sweep.json")))
+sw["steps"] = sw["steps"][:1]
+sw["termination"] = "incomplete"
+for key in ("rigidity", "verdict", "jammed", "final_state"):
+    sw.pop(key, None)
+json.dump(sw, open(os.path.join(b, "sweep.json"), "w"), indent=2)
+for t in ("sweep.csv", "moduli.csv"):
+    lines = open(os.path.join(b, t)).read().splitlines()
+    head = [l for l in lines if l.startswith("#")]
+    data = [l for l in lines if not l.startswith("#")]
+    open(os.path.join(b, t), "w").write("\n".join(head + data[:2]) + "\n")
+PY
+"$JAMPACK" sweep f.jpk --friction 0.3 --pressures 1e6:4e6:3 --moduli -o rsb --resume > /dev/null 2> rsb.log ||
+  fail "sweep --friction --resume exited $?"
+grep -q "resume: rungs 0..0 kept" rsb.log || fail "sweep --friction --resume did not keep rung 0: $(cat rsb.log)"
+$PY - rsa rsb <<'PY' || fail "sweep --friction --resume"
+import json, os, sys
+a, b = sys.argv[1:]
+def state(f):
+    lines = open(f).read().split("\n")
+    m = next(i for i, l in enumerate(lines) if l.startswith("meta "))
+    meta = json.loads(lines[m][5:])
+    meta.pop("provenance")
+    return lines[:m] + lines[m + 1:], meta
+for k in range(3):
+    f = "step-%02d.jpk" % k
+    assert state(os.path.join(a, f)) == state(os.path.join(b, f)), f
+for t in ("sweep.csv", "moduli.csv"):
+    assert open(os.path.join(a, t)).read() == open(os.path.join(b, t)).read(), t
+ja, jb = [json.load(open(os.path.join(d, "sweep.json"))) for d in (a, b)]
+assert jb["resumed_rungs"] == 1 and jb["termination"] == "converged", (jb.get("resumed_rungs"), jb["termination"])
+assert ja["rigidity"] == jb["rigidity"] and ja["verdict"] == jb["verdict"], (ja["rigidity"], jb["rigidity"])
+print("ok   sweep --friction --resume: rungs 1, 2 from step-00.jpk equal the uninterrupted run's bit for bit")
+PY
+expect_failure resume_other - "other options" sweep f.jpk --friction 0.5 --pressures 1e6:4e6:3 --moduli -o rsb --resume
+expect_failure resume_no_states - "--no-states" sweep f.jpk --friction 0.3 --pressures 1e6:4e6:3 -o rsc --resume --no-states
 # Generated: a 60-grain gas grown to phi 0.55, then through jamming with friction on the first rung.
 "$JAMPACK" -q sweep --n 60 --seeds 1 --friction 0.3 --pressures 1e3:1e4:2 --moduli -o gsw > /dev/null 2>&1 ||
   fail "sweep --friction from a generated gas exited $?"
