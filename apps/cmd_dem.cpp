@@ -27,18 +27,6 @@
 namespace jampack::app {
 namespace {
 
-// The one verdict of a DEM state under the run's material (Hertz): frictionless, the isostatic
-// count and normal-force balance; with friction and a tangential history, force and torque
-// balance with the stored tangential forces and the frictional rattler rule
-// (AssessFrictionalState).
-JammingVerdict DemVerdict(const State& state, const Material& mat, double friction) {
-  ContactLaw law;
-  law.kind = ContactLaw::kHertz;
-  law.material = mat;
-  if (friction > 0.0 && HasTangentialForces(state)) return AssessFrictionalState(state, law, friction);
-  return StateVerdict(state.packing, law);
-}
-
 struct DemCmdArgs {
   std::string input, output, dump;
   std::int64_t dump_every = 0;
@@ -335,11 +323,7 @@ void RunDemCommand(const DemCmdArgs& a) {
   if (!a.dump.empty()) CheckOutputFile("--dump", a.dump, /*state_format=*/false);
   // The options recorded in the output; with the dump settings, what shapes the result (not
   // --threads, which does not change it): a resume must match.
-  nlohmann::json opts = a.dem.ToJson();
-  opts["law"] = "hertz";  // read back by analyze, moduli, convert --to vtk (StateLawArgs)
-  opts["shear_modulus_pa"] = mat.shear_modulus;
-  opts["poisson"] = mat.poisson;
-  opts["density_kg_m3"] = mat.density;
+  const nlohmann::json opts = a.dem.OutputOptions(mat);
   nlohmann::json key = opts;
   key["dump"] = !a.dump.empty();
   key["dump_every"] = a.dump_every;
@@ -388,32 +372,7 @@ void RunDemCommand(const DemCmdArgs& a) {
   if (!a.checkpoint.empty()) o.checkpoint_seconds = a.checkpoint_every;
   const DemSummary s = RunDem(o, mat, state, Flags().quiet && a.checkpoint.empty() ? nullptr : &reporter);
   Log(s.BriefReport());
-  nlohmann::json js;
-  js["termination"] = TerminationName(s.termination);
-  js["message"] = s.message;
-  js["steps"] = s.steps;
-  js["time_step"] = s.time_step;
-  js["rayleigh_time"] = s.rayleigh_time;
-  js["time"] = s.time;
-  js["initial_energy"] = s.initial_energy;
-  js["kinetic"] = s.kinetic;
-  js["elastic_normal"] = s.elastic_normal;
-  js["elastic_tangential"] = s.elastic_tangential;
-  js["dissipated"] = s.dissipated;
-  js["stiffness_change"] = s.stiffness_change;
-  js["box_work"] = s.box_work;
-  js["strain_rate"] = {s.strain_rate[0], s.strain_rate[1], s.strain_rate[2]};
-  js["stress_diagonal"] = {s.stress(0, 0), s.stress(1, 1), s.stress(2, 2)};
-  js["phi"] = state.packing.PackingFraction();
-  js["box_m"] = {state.packing.box.Lengths()[0], state.packing.box.Lengths()[1], state.packing.box.Lengths()[2]};
-  js["energy_error"] = s.energy_error;
-  js["max_overlap"] = s.max_overlap;
-  js["contacts"] = s.contacts;
-  js["sliding_contacts"] = s.sliding_contacts;
-  js["pressure"] = s.pressure;
-  js["neighbor_builds"] = s.neighbor_builds;
-  js["wall_seconds"] = s.wall_seconds;
-  js["atom_steps_per_second"] = s.wall_seconds > 0 ? double(state.packing.size()) * double(s.steps) / s.wall_seconds : 0.0;
+  nlohmann::json js = DemSummaryJson(s, state);
   state.meta["provenance"] = provenance;
   state.meta["options"] = opts;
   state.meta["dem"]["summary"] = WithoutTimings(js);

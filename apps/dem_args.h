@@ -1,7 +1,9 @@
 #pragma once
 // Command-line options of the DEM engine, shared by `jampack dem` and `convert --to lammps`.
 #include "jampack/contact/material.h"
+#include "jampack/core/packing.h"
 #include "jampack/dem/dem.h"
+#include "jampack/stiffness/jamming_verdict.h"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -43,6 +45,18 @@ struct DemArgs {
   nlohmann::json ToJson() const;
   // The DEM options of ToJson() (e.g. a run's dem.json "options"); missing keys keep defaults.
   static DemArgs FromJson(const nlohmann::json& j);
+  // The options an output state records: ToJson() with the law ("hertz") and `mat`, which
+  // analyze, moduli and convert --to vtk read back.
+  nlohmann::json OutputOptions(const Material& mat) const;
 };
+
+// A plain run's summary (`jampack dem --json`, jampack.dem): energies, stress, counts, time.
+nlohmann::json DemSummaryJson(const DemSummary& s, const State& state);
+
+// The one verdict of a DEM state under the run's material (Hertz): frictionless, the isostatic
+// count and normal-force balance; with friction and a tangential history, force and torque
+// balance with the stored tangential forces and the frictional rattler rule
+// (AssessFrictionalState).
+JammingVerdict DemVerdict(const State& state, const Material& mat, double friction);
 
 }  // namespace jampack::app

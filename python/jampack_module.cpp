@@ -10,6 +10,7 @@
 // are the command-line flags with '_' for '-'; SI units; error messages are the CLI's (they
 // name the flag, e.g. "--pressure must be ...").
 #include "common.h"
+#include "dem_args.h"
 #include "soft_options.h"
 
 #include "jampack/analysis/contact_forces.h"
@@ -164,6 +165,20 @@ class Kw {
     if (o.is_none()) return def;
     if (!py::isinstance<py::bool_>(o)) throw py::type_error(std::string(function_) + "(): " + name + " must be a bool");
     return o.cast<bool>();
+  }
+  // A sequence of numbers (None: empty).
+  std::vector<double> Doubles(const char* name) {
+    py::object o = Get(name);
+    if (o.is_none()) return {};
+    if (py::isinstance<py::str>(o) || !py::isinstance<py::sequence>(o))
+      throw py::type_error(std::string(function_) + "(): " + name + " must be a sequence of numbers");
+    std::vector<double> v;
+    for (py::handle x : o.cast<py::sequence>()) {
+      if (py::isinstance<py::bool_>(x) || !(py::isinstance<py::float_>(x) || py::isinstance<py::int_>(x)))
+        throw py::type_error(std::string(function_) + "(): " + name + " must be a sequence of numbers");
+      v.push_back(x.cast<double>());
+    }
+    return v;
   }
   std::string Str(const char* name, const std::string& def) {
     py::object o = Get(name);
@@ -802,6 +817,54 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
 }
 
 // ---------------------------------------------------------------- contact forces
+// ---------------------------------------------------------------- dem
+// apps/cmd_dem.cpp RunDemCommand without files (no --dump, --checkpoint, --resume, --protocol):
+// the DEM options under the flags' names, the same summary, verdict and output header.
+py::tuple Dem(const State& input, const py::kwargs& kwargs) {
+  Kw kw("dem", kwargs);
+  app::DemArgs a;
+  a.steps = kw.Int("steps", a.steps);
+  a.dt = kw.Double("dt", a.dt);
+  a.restitution = kw.Double("restitution", a.restitution);
+  a.damping = kw.Str("damping_model", a.damping);
+  a.tangential_damping = kw.Double("tangential_damping", a.tangential_damping);
+  a.global_damping = kw.Double("global_damping", a.global_damping);
+  a.spin_damping_ratio = kw.Double("spin_damping_ratio", a.spin_damping_ratio);
+  a.strain_rate = kw.Doubles("strain_rate");
+  const std::optional<double> servo_p = kw.OptDouble("servo_pressure");
+  a.servo_stress = kw.Doubles("servo_stress");
+  a.servo_rate = kw.Double("servo_rate", a.servo_rate);
+  a.servo_gain = kw.Double("servo_gain", a.servo_gain);
+  a.lever = kw.Str("lever", a.lever);
+  a.affine_tangential = kw.Bool("affine_tangential", a.affine_tangential);
+  a.skin = kw.Double("skin", a.skin);
+  a.friction = kw.Double("friction", a.friction);
+  a.threads = static_cast<int>(kw.Int("threads", a.threads));
+  a.force = kw.Bool("force", a.force);
+  a.shear_modulus = kw.Double("shear_modulus", a.shear_modulus);
+  a.poisson = kw.Double("poisson", a.poisson);
+  a.density = kw.Double("density", a.density);
+  py::object callback = kw.Get("callback");
+  kw.CheckAllUsed();
+  if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("dem(): callback must be callable");
+  a.servo_pressure = PositiveIfGiven(servo_p, "--servo-pressure", "Pa");
+  const DemOptions o = a.Options();  // validated, the CLI's messages
+  const Material mat = a.OwnMaterial();
+  const nlohmann::json provenance = PythonProvenance(kw);
+  PyReporter reporter(callback);
+  State state = input;
+  const DemSummary s = Released(reporter, [&] { return RunDem(o, mat, state, &reporter); });
+  nlohmann::json js = app::DemSummaryJson(s, state);
+  state.meta["provenance"] = provenance;
+  state.meta["options"] = a.OutputOptions(mat);
+  state.meta["dem"]["summary"] = app::WithoutTimings(js);
+  const bool failed = s.termination == Termination::kFailure;
+  js["failed"] = failed;
+  if (failed) throw Error("dem failed: " + s.message);
+  if (!reporter.stopped()) app::AddVerdict(js, Released(reporter, [&] { return app::DemVerdict(state, mat, a.friction); }));
+  return Result(std::move(state), js, reporter);
+}
+
 py::dict ContactForces(const State& state, const py::kwargs& kwargs) {
   Kw kw("contact_forces", kwargs);
   std::string law_text;
@@ -1012,4 +1075,5 @@ PYBIND11_MODULE(_jampack, m) {
   m.def("compress", &Compress, py::arg("state"), "See jampack.compress.");
   m.def("moduli", &Moduli, py::arg("state"), "See jampack.moduli.");
   m.def("contact_forces", &ContactForces, py::arg("state"), "See jampack.contact_forces.");
+  m.def("dem", &Dem, py::arg("state"), "See jampack.dem.");
 }

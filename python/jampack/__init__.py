@@ -100,6 +100,24 @@ def moduli(state, **options):
     return _jampack.moduli(state, **options)
 
 
+def dem(state, **options):
+    """Discrete-element dynamics of a copy of `state`: `jampack dem STATE` (dem/dem.h), Hertz
+    normal + Mindlin tangential forces, rotations, the same contact law as the quasi-static stage.
+
+    Keywords (the flags' names, SI): steps=1000, dt=0 [s] (0: 0.1 Rayleigh time),
+    restitution=1.0, damping_model="logarithmic" | "lammps-tsuji", tangential_damping=0,
+    global_damping=0 [1/s], spin_damping_ratio=1, strain_rate=None (x, y, z) [1/s],
+    servo_pressure=None [Pa], servo_stress=None (sigma_xx, yy, zz) [Pa], servo_rate=0 [1/s],
+    servo_gain=0 [1/s], lever="lammps" | "radius", affine_tangential=False, skin=0 [m]
+    (0: 0.2 mean radius), friction=0 (Coulomb mu), threads=1 (bit-identical for any count),
+    force=False (accept dt above the stability bound), shear_modulus=29e9 [Pa], poisson=0.2,
+    density=2500 [kg/m^3], callback=None (progress; False stops the run).
+    Returns (State, summary): the summary of `jampack dem --json` (energies, stress, contacts,
+    verdict). Not available: --protocol paper, --dump, --checkpoint/--resume.
+    """
+    return _jampack.dem(state, **options)
+
+
 def contact_forces(state, **options):
     """The per-contact table of `jampack analyze` (analysis/contact_forces.h StateContactForces).
 

@@ -2,6 +2,7 @@
 module and JAMPACK_BINARY to the command line; run by hand with
 PYTHONPATH=build/python JAMPACK_BINARY=build/jampack python3 -m pytest tests/python)."""
 
+import json
 import math
 import os
 import subprocess
@@ -298,3 +299,39 @@ def test_ase_roundtrip(packed):
     assert np.array_equal(r.radii, s.radii)
     assert np.array_equal(r.box, s.box)
     assert r.meta == s.meta
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_dem_equals_cli_bit_for_bit(packed, tmp_path):
+    # jampack.dem and `jampack dem` on the same state and options: the same trajectory (the state
+    # bit for bit once written), header, summary and verdict; frictional, so the springs and
+    # rotations are in it too.
+    src, cli = tmp_path / "in.jpk", tmp_path / "cli.jpk"
+    packed[0].write(str(src))
+    out = subprocess.run([JAMPACK, "-q", "dem", str(src), "--steps", "300", "--friction", "0.3", "--restitution",
+                          "0.7", "--strain-rate", "-100,-100,-100", "-o", str(cli), "--json"],
+                         check=True, capture_output=True, text=True)
+    ref_summary = json.loads(out.stdout)
+    s, summary = jampack.dem(packed[0], steps=300, friction=0.3, restitution=0.7, strain_rate=(-100, -100, -100))
+    py = tmp_path / "py.jpk"
+    s.write(str(py))
+    assert body(py) == body(cli)
+    ref = jampack.read(str(cli))
+    assert s.meta["options"] == ref.meta["options"] and s.meta["dem"] == ref.meta["dem"]
+    for key in ("steps", "pressure", "contacts", "sliding_contacts", "dissipated", "verdict", "jammed"):
+        assert summary[key] == ref_summary[key], key
+    assert summary["sliding_contacts"] > 0 and np.any(jampack.contact_forces(s)["f_t"] != 0)
+    assert packed[0].meta == jampack.read(str(src)).meta  # the input is not changed
+
+
+def test_dem_bad_option_is_the_cli_message(packed, tmp_path):
+    src = tmp_path / "in.jpk"
+    packed[0].write(str(src))
+    r = subprocess.run([JAMPACK, "dem", str(src), "--restitution", "2", "-o", str(tmp_path / "x.jpk")],
+                       capture_output=True, text=True) if os.path.exists(JAMPACK) else None
+    with pytest.raises(ValueError) as e:
+        jampack.dem(packed[0], restitution=2.0)
+    if r is not None:
+        assert r.returncode != 0 and str(e.value) in r.stderr
+    with pytest.raises(TypeError):
+        jampack.dem(packed[0], strain_rate="fast")
