@@ -128,30 +128,6 @@ nlohmann::json SummaryJson(const ModuliSummary& s) {
   return j;
 }
 
-nlohmann::json ModesJson(const LowestModesSummary& m) {
-  nlohmann::json j;
-  j["termination"] = TerminationName(m.termination);
-  j["message"] = m.message;
-  j["network"] = m.network;
-  j["rattlers"] = m.rattlers;
-  j["dofs"] = m.dofs;
-  j["eigenvalues_n_per_m"] = m.eigenvalues;
-  j["mean_diagonal_n_per_m"] = m.mean_diagonal;
-  j["zero_threshold_n_per_m"] = m.zero_threshold;
-  j["sigma_n_per_m"] = m.sigma;
-  j["zero_modes"] = m.zero_modes;
-  j["zero_modes_lower_bound"] = m.zero_modes_lower_bound;
-  j["negative_modes"] = m.negative_modes;
-  j["free_spins"] = m.free_spins;
-  j["jammed"] = m.jammed;
-  j["iterations"] = m.iterations;
-  j["solves"] = m.operations;
-  j["factor_seconds"] = m.factor_seconds;
-  j["eigen_seconds"] = m.eigen_seconds;
-  j["wall_seconds"] = m.wall_seconds;
-  return j;
-}
-
 void PrintModes(const LowestModesSummary& m) {
   std::printf("\nlowest modes     %zu eigenvalues of %s beyond the 3 translations (%zu dofs, rattlers %s)\n",
               m.eigenvalues.size(), m.network.rfind("frictional", 0) == 0 ? m.network.c_str() : "H", m.dofs,
@@ -281,13 +257,8 @@ void RunModuli(const ModuliArgs& a) {
   const double residual = res.residual;
   Log(s.BriefReport());
   LowestModesSummary modes;
-  if (a.modes > 0 && frictional) {
-    mo.min_contacts = res.min_contacts;
-    modes = LowestFrictionalModes(mo, res.friction, res.frictional_contacts, state.packing.size());
-    Log(modes.BriefReport());
-    if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
-  } else if (a.modes > 0) {
-    modes = LowestModesFromContacts(mo, contacts, state.packing.size(), "contact law (" + law_text + ")");
+  if (a.modes > 0) {
+    modes = StateLowestModes(res, mo, state.packing.size());
     Log(modes.BriefReport());
     if (modes.termination != Termination::kConverged) Log("WARNING lowest modes: " + modes.message);
   }

@@ -484,4 +484,36 @@ nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, st
   return js;
 }
 
+LowestModesSummary StateLowestModes(const StateModuliResult& res, LowestModesOptions options, std::size_t n) {
+  if (res.summary.frictional) {
+    options.min_contacts = res.min_contacts;
+    return LowestFrictionalModes(options, res.friction, res.frictional_contacts, n);
+  }
+  return LowestModesFromContacts(options, res.contacts, n, "contact law (" + res.law_text + ")");
+}
+
+nlohmann::json ModesJson(const LowestModesSummary& m) {
+  nlohmann::json j;
+  j["termination"] = TerminationName(m.termination);
+  j["message"] = m.message;
+  j["network"] = m.network;
+  j["rattlers"] = m.rattlers;
+  j["dofs"] = m.dofs;
+  j["eigenvalues_n_per_m"] = m.eigenvalues;
+  j["mean_diagonal_n_per_m"] = m.mean_diagonal;
+  j["zero_threshold_n_per_m"] = m.zero_threshold;
+  j["sigma_n_per_m"] = m.sigma;
+  j["zero_modes"] = m.zero_modes;
+  j["zero_modes_lower_bound"] = m.zero_modes_lower_bound;
+  j["negative_modes"] = m.negative_modes;
+  j["free_spins"] = m.free_spins;
+  j["jammed"] = m.jammed;
+  j["iterations"] = m.iterations;
+  j["solves"] = m.operations;
+  j["factor_seconds"] = m.factor_seconds;
+  j["eigen_seconds"] = m.eigen_seconds;
+  j["wall_seconds"] = m.wall_seconds;
+  return j;
+}
+
 }  // namespace jampack::app

@@ -6,6 +6,7 @@
 #include "jampack/soft/minimization_cache.h"
 #include "jampack/soft/protocols.h"
 #include "jampack/stiffness/jamming_verdict.h"
+#include "jampack/stiffness/modes.h"
 #include "jampack/stiffness/moduli.h"
 
 #include <CLI/CLI.hpp>
@@ -159,6 +160,11 @@ struct StateModuliResult {
 };
 StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const State& state, const ContactLaw& law,
                                      const std::string& law_text, const std::string& name);
+// `moduli --modes K` of the same state (jampack.moduli(modes=K)): the lowest eigenvalues of the
+// Hessian (frictionless; `options.min_contacts` its rattler rule) or of the symmetric part of the
+// frictional stiffness matrix (res's contacts, mu and rattler rule), and their JSON form.
+LowestModesSummary StateLowestModes(const StateModuliResult& res, LowestModesOptions options, std::size_t n);
+nlohmann::json ModesJson(const LowestModesSummary& m);
 
 // The hard-sphere stage's figures (JSON summary and, without timings, the output's header), for
 // `generate` and jampack.generate.

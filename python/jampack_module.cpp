@@ -739,10 +739,19 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   const double regularization = kw.Double("regularization", 1e-10);
   const double rigidity_tol = kw.Double("rigidity_tol", 1e-6);
   const std::optional<double> friction = kw.OptDouble("friction");
+  const long long modes = kw.Int("modes", 20);
   std::string law_text;
   const ContactLaw law = LawForState(kw, state, &law_text);
   kw.CheckAllUsed();
-  // apps/cmd_moduli.cpp RunModuli (without --modes and --dos): app::ComputeStateModuli
+  if (modes < 0) throw Error("--modes " + std::to_string(modes) + ": must be >= 0 (0 = no eigenvalues)");
+  LowestModesOptions mo;
+  mo.k = modes > 0 ? static_cast<int>(modes) : 1;
+  mo.min_contacts = min_contacts >= 0 ? static_cast<int>(min_contacts) : 4;
+  {
+    std::string why;
+    if (!mo.IsValid(&why)) throw Error(why);
+  }
+  // apps/cmd_moduli.cpp RunModuli (without --dos): app::ComputeStateModuli, app::StateLowestModes
   app::StateModuliRequest request;
   ModuliOptions& o = request.options;
   o.solver = SolverFromName(solver);
@@ -760,6 +769,11 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   {
     py::gil_scoped_release nogil;
     res = app::ComputeStateModuli(request, state_copy, law, law_text, "state");
+  }
+  LowestModesSummary lm;
+  if (modes > 0) {
+    py::gil_scoped_release nogil;
+    lm = app::StateLowestModes(res, mo, state_copy.packing.size());
   }
   const ModuliSummary& s = res.summary;
   const JammingVerdict& verdict = res.verdict;
@@ -802,6 +816,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["G_emt"] = s.emt_available ? py::object(py::float_(s.shear_emt)) : py::object(py::none());
   d["G_emt_noslip"] = s.emt_available ? py::object(py::float_(s.shear_emt_noslip)) : py::object(py::none());
   d["solver"] = s.solver;
+  d["modes"] = modes > 0 ? JsonToPy(app::ModesJson(lm)) : py::object(py::none());
   if (s.frictional) {
     d["solve_iterations"] = s.solve_iterations;
     d["free_spins"] = s.free_spins;

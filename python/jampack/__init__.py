@@ -90,12 +90,16 @@ def moduli(state, **options):
 
     Keywords: law, shear_modulus, poisson, epsilon (each not given comes from the law in the
     state's provenance, else the defaults), friction (Coulomb mu; default the state's when it is
-    frictional), max_residual=1e-6, force=False, solver="cholmod", min_contacts (4, or 2 for a
-    frictional state), regularization=1e-10, rigidity_tol=1e-6.
+    frictional), max_residual=1e-6, force=False, solver="cholmod" (frictional: also "umfpack"),
+    min_contacts (4, or 2 for a frictional state), regularization=1e-10, rigidity_tol=1e-6,
+    modes=20 (the lowest eigenvalues of the Hessian, or of the frictional matrix's symmetric
+    part, beyond the translations: the certificate; 0 = off).
     Returns a dict: K, G [Pa] (relaxed), K_affine, G_affine, G_over_K, C / C_affine / C_born
     (6 x 6 Voigt arrays [Pa]), shear_components, pressure, stress (3 x 3), z_nonrattler,
     n_rattlers, rigid, positive_definite (frictional: the symmetric part of K, "stable"),
-    frictional, friction, sliding, K_emt, G_emt, verdict, law, ... (no --modes, --dos).
+    frictional, friction, sliding, free_spins, K_emt, G_emt, verdict, law, modes (the dict of
+    `moduli --modes --json`: eigenvalues_n_per_m, zero_modes, negative_modes, jammed, ...), ...
+    (no --dos).
     """
     return _jampack.moduli(state, **options)
 

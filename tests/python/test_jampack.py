@@ -244,6 +244,10 @@ def test_moduli(packed):
     K = C[:3, :3].sum() / 9  # stiffness/moduli.h: the isotropic average (C is not exactly symmetric)
     assert abs(K / m["K"] - 1) < 1e-12
     assert m["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.2), from the state's provenance"
+    # the certificate (moduli --modes 20): the Hessian's positive definiteness, eigenvalue by eigenvalue
+    md = m["modes"]
+    assert md["termination"] == "converged" and len(md["eigenvalues_n_per_m"]) == 20
+    assert md["jammed"] == m["positive_definite"] == (md["eigenvalues_n_per_m"][0] > md["zero_threshold_n_per_m"])
     m2 = jampack.moduli(s, poisson=0.3)  # a keyword over the recorded law
     assert m2["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.3), keywords, the rest from the state's provenance"
     assert m2["K"] != m["K"]
@@ -264,7 +268,13 @@ def test_frictional_compress(packed):
     assert m["frictional"] and m["friction"] == 0.5 and m["K"] > 0 and m["G"] > 0
     assert abs(m["pressure"] / summary["pressure"] - 1) < 1e-10
     # The direct sparse LU (UMFPACK) gives the default solver's moduli to 1e-9.
-    mu = jampack.moduli(s, solver="umfpack")
+    # The stability spectrum (moduli --modes): its verdict is the moduli's stability test.
+    md = m["modes"]
+    assert md["termination"] == "converged" and len(md["eigenvalues_n_per_m"]) == 20
+    assert md["jammed"] == m["positive_definite"]
+    assert (md["negative_modes"] == 0 and md["zero_modes"] == 0) == m["positive_definite"]
+    mu = jampack.moduli(s, solver="umfpack", modes=0)
+    assert mu["modes"] is None
     assert mu["solver"] == "umfpack LU" and mu["solve_residual"] < 1e-12 and m["solve_residual"] < 1e-12
     assert abs(mu["K"] / m["K"] - 1) < 1e-9 and abs(mu["G"] / m["G"] - 1) < 1e-9
     m0, mf = jampack.moduli(packed[0], friction=0.0), jampack.moduli(packed[0])
