@@ -579,12 +579,9 @@ std::size_t ReusableRungs(const SweepArgs& a, const nlohmann::json& options, con
   return done;
 }
 
-void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vector<std::uint64_t>& seeds) {
-  if (a.pressures.empty()) throw Error("--friction: give the ladder as --pressures FROM:TO:STEPS [Pa]");
-  if (a.resume && a.no_states) throw Error("--friction --resume continues from the step states: leave out --no-states");
-  if (seeds.size() != 1) throw Error("--friction: one packing per run (give one seed)");
-  if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
-    throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
+// One packing's frictional ladder, its files in a.output (from `input`, or a gas of `seed`).
+// Returns its sweep.json.
+nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std::uint64_t seed) {
   const double mu = a.friction;
   const FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
   const std::vector<double> ladder = ParseLadder("--pressures", a.pressures);
@@ -619,7 +616,6 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
   } else {
     // A random gas grown as hard spheres to --friction-start-phi (below jamming, as generate
     // --friction): the frictional stage then takes it through jamming on the first rung.
-    const std::uint64_t seed = seeds[0];
     out["options"] = options;
     out["seed"] = seed;
     HardSphereOptions ho;
@@ -769,7 +765,119 @@ void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vecto
   }
   Log("wrote " + a.output + " (" +
       std::to_string(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) + " s)");
-  if (a.json) std::cout << out.dump(2) << std::endl;
+  return out;
+}
+
+// sweep --friction: one packing (files in DIR), or an ensemble of generated packings, one per
+// seed in DIR/seed-NNNN (each as one packing, --resume per packing), with DIR/ensemble.csv (per
+// rung: mean and standard error over the seeds of p, phi, Z', and with --moduli K, G, G/K and the
+// fractions rigid and stable) and DIR/ensemble.json (each seed's onset of shear rigidity and
+// their statistics). A packing that fails stops the run; the ones before it stay.
+void RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vector<std::uint64_t>& seeds) {
+  if (a.pressures.empty()) throw Error("--friction: give the ladder as --pressures FROM:TO:STEPS [Pa]");
+  if (a.resume && a.no_states) throw Error("--friction --resume continues from the step states: leave out --no-states");
+  if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
+    throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
+  if (seeds.size() == 1) {
+    const nlohmann::json out = RunFrictionalPacking(a, input, seeds[0]);
+    if (a.json) std::cout << out.dump(2) << std::endl;
+    return;
+  }
+  const fs::path root(a.output);
+  fs::create_directories(root);
+  std::vector<nlohmann::json> outs;
+  std::vector<std::vector<std::vector<double>>> tables, mtables;  // [seed][rung][column]
+  for (std::uint64_t seed : seeds) {
+    char name[32];
+    std::snprintf(name, sizeof name, "seed-%04llu", static_cast<unsigned long long>(seed));
+    SweepArgs b = a;
+    b.output = (root / name).string();
+    Log("packing " + std::string(name) + " (" + std::to_string(outs.size() + 1) + " of " +
+        std::to_string(seeds.size()) + ")");
+    outs.push_back(RunFrictionalPacking(b, nullptr, seed));
+    tables.push_back(ReadCsvRows(fs::path(b.output) / "sweep.csv"));
+    if (a.moduli) mtables.push_back(ReadCsvRows(fs::path(b.output) / "moduli.csv"));
+  }
+  const std::vector<double> ladder = ParseLadder("--pressures", a.pressures);
+  // Column (index into the packing's tables) -> ensemble columns "<name> mean", "<name> std_error".
+  struct Quantity {
+    const char* name;
+    bool moduli;  // from moduli.csv (else sweep.csv)
+    int column;
+    bool fraction;  // a 0/1 flag: its mean is the fraction of the seeds
+  };
+  std::vector<Quantity> qs = {{"pressure [Pa]", false, 2, false}, {"phi [1]", false, 6, false},
+                              {"z_nonrattler [1]", false, 8, false}, {"sliding [1]", false, 11, false}};
+  if (a.moduli) {
+    qs.push_back({"K [Pa]", true, 3, false});
+    qs.push_back({"G [Pa]", true, 5, false});
+    qs.push_back({"G_over_K [1]", true, 7, false});
+    qs.push_back({"rigid", true, 8, true});
+    qs.push_back({"stable", true, 9, true});
+  }
+  std::vector<std::string> columns = {"step [1]", "target_pressure [Pa]", "seeds [1]"};
+  for (const Quantity& q : qs) {
+    if (q.fraction) {
+      columns.push_back(std::string(q.name) + " fraction [1]");
+    } else {
+      columns.push_back(std::string(q.name).insert(std::string(q.name).find(' '), " mean"));
+      columns.push_back(std::string(q.name).insert(std::string(q.name).find(' '), " std_error"));
+    }
+  }
+  std::vector<std::vector<double>> rows;
+  for (std::size_t k = 0; k < ladder.size(); ++k) {
+    std::vector<double> row = {double(k), ladder[k], double(seeds.size())};
+    for (const Quantity& q : qs) {
+      std::vector<double> v;
+      for (std::size_t s = 0; s < seeds.size(); ++s) {
+        const auto& t = q.moduli ? mtables[s] : tables[s];
+        v.push_back(k < t.size() && q.column < int(t[k].size()) ? t[k][q.column] : std::nan(""));
+      }
+      const SampleStatistics st = Summarize(v);
+      row.push_back(st.mean);
+      if (!q.fraction) row.push_back(st.std_error);
+    }
+    rows.push_back(row);
+  }
+  nlohmann::json options = RunOptions(a);
+  options["friction"] = a.friction;
+  options["seeds"] = a.seeds;
+  WriteCsvTable((root / "ensemble.csv").string(),
+                {"jampack sweep --friction " + std::to_string(a.friction) + " over " + std::to_string(seeds.size()) +
+                     " seeds: per rung, the mean and standard error of the mean over the packings (seed-NNNN/); "
+                     "rigid, stable: the fraction of the packings",
+                 "options: " + options.dump()},
+                columns, rows);
+  nlohmann::json ens;
+  ens["provenance"] = Provenance();
+  ens["options"] = options;
+  ens["seeds"] = seeds;
+  ens["packings"] = nlohmann::json::array();
+  std::vector<double> onset_p, onset_phi;
+  for (std::size_t s = 0; s < seeds.size(); ++s) {
+    nlohmann::json p = {{"seed", seeds[s]}, {"verdict", outs[s].value("verdict", "")}};
+    if (a.moduli) {
+      p["rigidity"] = outs[s]["rigidity"];
+      if (!outs[s]["rigidity"]["onset_step"].is_null()) {
+        onset_p.push_back(outs[s]["rigidity"]["onset_pressure"].get<double>());
+        onset_phi.push_back(outs[s]["rigidity"]["onset_phi"].get<double>());
+      }
+    }
+    ens["packings"].push_back(p);
+  }
+  if (a.moduli) {
+    auto stats = [](const std::vector<double>& v) {
+      const SampleStatistics st = Summarize(v);
+      return nlohmann::json{{"n", st.n}, {"mean", st.mean}, {"std_error", st.std_error}, {"median", st.median},
+                            {"min", st.min}, {"max", st.max}};
+    };
+    ens["onset_pressure_pa"] = stats(onset_p);
+    ens["onset_phi"] = stats(onset_phi);
+    ens["packings_with_onset"] = onset_p.size();
+  }
+  WriteFileAtomic((root / "ensemble.json").string(), [&](std::ostream& os) { os << ens.dump(2) << "\n"; });
+  Log("wrote " + a.output + "/ensemble.csv, ensemble.json (" + std::to_string(seeds.size()) + " packings)");
+  if (a.json) std::cout << ens.dump(2) << std::endl;
 }
 
 void RunSweepCommand(const SweepArgs& a) {

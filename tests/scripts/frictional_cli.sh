@@ -29,8 +29,9 @@
 #  - `sweep --friction 0.3 --pressures 1e6:2e6:2 --moduli`: each rung at its pressure, G > 0
 #    growing, the onset at the first rung, moduli.csv equal to `moduli` of the written step;
 #    from a generated 60-grain gas (hard spheres to phi 0.55, then through jamming with friction):
-#    each rung at its pressure, phi below 0.63 and 4 <= Z' < 6, JAMMED; several seeds or no
-#    --pressures ladder fail in one line;
+#    each rung at its pressure, phi below 0.63 and 4 <= Z' < 6, JAMMED; with --seeds 1..2 one
+#    packing per seed (seed 1's the single run's byte for byte) and ensemble.csv the mean and
+#    standard error of their K and G per rung; no --pressures ladder fails in one line;
 #  - `convert --to vtk` writes the tangential forces and the 2-contact rattlers; `convert --to
 #    lammps` says on its log line that the history is not transferred;
 #  - bad input (negative or non-finite mu, the harmonic law, --phi-c, a history naming a grain
@@ -320,7 +321,47 @@ print("ok   sweep --friction from a gas: phi %s, Z' %s at 1e3 Pa; K %s G %s Pa a
     rows[0]["phi [1]"][:7], rows[0]["z_nonrattler [1]"][:6], rows[1]["K [Pa]"][:8], rows[1]["G [Pa]"][:8]))
 PY
 [ -s gsw/start.jpk ] || fail "sweep --friction from a gas: no start.jpk"
-expect_failure sweep_seeds nofsw "one packing" sweep --n 60 --seeds 1..2 --friction 0.3 --pressures 1e6:2e6:2 -o nofsw
+# An ensemble: seeds 1 and 2, one packing each in ens/seed-NNNN. Seed 1's packing is the
+# single-seed run's (gsw) byte for byte (tables; states but the command lines), and ensemble.csv
+# holds, per rung, the mean and the standard error of the mean (|a - b| / 2 for two) of the
+# packings' values, ensemble.json their onsets.
+"$JAMPACK" -q sweep --n 60 --seeds 1..2 --friction 0.3 --pressures 1e3:1e4:2 --moduli -o ens > /dev/null 2>&1 ||
+  fail "sweep --friction over two seeds exited $?"
+$PY - gsw ens <<'PY' || fail "sweep --friction over two seeds"
+import csv, json, os, sys
+g, e = sys.argv[1:]
+def rows(f):
+    return [r for r in csv.DictReader(l for l in open(f) if not l.startswith("#"))]
+for t in ("sweep.csv", "moduli.csv"):
+    assert open(os.path.join(g, t)).read() == open(os.path.join(e, "seed-0001", t)).read(), t
+def body(f):
+    lines = open(f).read().split("\n")
+    m = next(i for i, l in enumerate(lines) if l.startswith("meta "))
+    meta = json.loads(lines[m][5:])
+    meta.pop("provenance")
+    meta.get("input_meta", {}).pop("provenance", None)  # (the command lines differ)
+    return lines[:m] + lines[m + 1:], meta
+for f in ("start.jpk", "step-00.jpk", "step-01.jpk"):
+    assert body(os.path.join(g, f)) == body(os.path.join(e, "seed-0001", f)), f
+m = [rows(os.path.join(e, "seed-%04d" % s, "moduli.csv")) for s in (1, 2)]
+ens = rows(os.path.join(e, "ensemble.csv"))
+assert len(ens) == 2, len(ens)
+for k, r in enumerate(ens):
+    assert int(float(r["seeds [1]"])) == 2
+    for q in ("K", "G"):
+        a, b = float(m[0][k][q + " [Pa]"]), float(m[1][k][q + " [Pa]"])
+        assert abs(float(r[q + " mean [Pa]"]) - (a + b) / 2) <= 1e-12 * abs(a + b), (q, k)
+        assert abs(float(r[q + " std_error [Pa]"]) - abs(a - b) / 2) <= 1e-9 * abs(a - b) + 1e-300, (q, k)
+    rigid = (float(m[0][k]["rigid [1]"]) + float(m[1][k]["rigid [1]"])) / 2
+    assert float(r["rigid fraction [1]"]) == rigid, (k, r["rigid fraction [1]"], rigid)
+ej = json.load(open(os.path.join(e, "ensemble.json")))
+onsets = [p["rigidity"]["onset_pressure"] for p in ej["packings"] if p["rigidity"]["onset_step"] is not None]
+assert [p["seed"] for p in ej["packings"]] == [1, 2] and ej["packings_with_onset"] == len(onsets)
+if onsets:
+    assert abs(ej["onset_pressure_pa"]["mean"] - sum(onsets) / len(onsets)) <= 1e-12 * max(onsets)
+print("ok   sweep --friction --seeds 1..2: seed 1 = the single run byte for byte; ensemble K, G means and "
+      "standard errors of the two packings; onsets %s" % onsets)
+PY
 expect_failure sweep_no_ladder nofsw "--pressures" sweep f.jpk --friction 0.3 -o nofsw
 expect_failure moduli_dos dos.csv "frictionless states only" moduli f.jpk --dos dos.csv
 expect_failure moduli_mu - "friction" moduli f.jpk --friction -0.5
