@@ -225,14 +225,7 @@ void RunModuli(const ModuliArgs& a) {
     std::string why;  // before reading the input
     if (!request.IsValid(&why)) throw Error(why);
   }
-  if (a.modes < 0) throw Error("--modes " + std::to_string(a.modes) + ": must be >= 0 (0 = no eigenvalues)");
-  LowestModesOptions mo;
-  mo.k = a.modes > 0 ? a.modes : 1;
-  mo.min_contacts = o.min_contacts;
-  {
-    std::string why;
-    if (!mo.IsValid(&why)) throw Error(why);
-  }
+  const LowestModesOptions mo = ModesOptions(a.modes, a.min_contacts);
   SpectrumOptions sp;
   sp.density = a.density;
   sp.bins = a.dos_bins;

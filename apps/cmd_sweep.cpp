@@ -705,14 +705,15 @@ nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std:
     }
     const FrictionalReport& r = fs_.report;
     if (a.moduli) {
-      moduli.push_back(ComputeFrictionalModuli(mod, fo, state));
+      const std::vector<FrictionalContact> contacts = FrictionalContacts(fo, state);  // once for both
+      moduli.push_back(ComputeFrictionalModuliFromContacts(mod, mu, contacts, state.packing.size(),
+                                                           state.packing.box.Volume(), state.packing.PackingFraction()));
       const ModuliSummary& m = moduli.back();
       Log("step " + std::to_string(k) + ": " + m.BriefReport());
       LowestModesOptions lo;
       lo.k = kSweepModes;
       lo.min_contacts = mod.min_contacts;
-      const LowestModesSummary lm =
-          LowestFrictionalModes(lo, mu, FrictionalContacts(fo, state), state.packing.size());
+      const LowestModesSummary lm = LowestFrictionalModes(lo, mu, contacts, state.packing.size());
       if (lm.termination != Termination::kConverged) Log("WARNING step " + std::to_string(k) + " lowest modes: " + lm.message);
       const double l1 = lm.eigenvalues.empty() ? std::nan("") : lm.eigenvalues.front();
       phis.push_back(r.phi);

@@ -484,6 +484,16 @@ nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, st
   return js;
 }
 
+LowestModesOptions ModesOptions(long long k, int min_contacts) {
+  if (k < 0) throw Error("--modes " + std::to_string(k) + ": must be >= 0 (0 = no eigenvalues)");
+  LowestModesOptions mo;
+  mo.k = k > 0 ? static_cast<int>(k) : 1;
+  mo.min_contacts = min_contacts >= 0 ? min_contacts : 4;
+  std::string why;
+  if (!mo.IsValid(&why)) throw Error(why);
+  return mo;
+}
+
 LowestModesSummary StateLowestModes(const StateModuliResult& res, LowestModesOptions options, std::size_t n) {
   if (res.summary.frictional) {
     options.min_contacts = res.min_contacts;

@@ -164,6 +164,9 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
 // Hessian (frictionless; `options.min_contacts` its rattler rule) or of the symmetric part of the
 // frictional stiffness matrix (res's contacts, mu and rattler rule), and their JSON form.
 LowestModesSummary StateLowestModes(const StateModuliResult& res, LowestModesOptions options, std::size_t n);
+// The validated options of `--modes K` (K >= 0; 0 = none, then k = 1 unused) with the
+// `--min-contacts` flag (< 0: the default 4; a frictional state's rule is its own).
+LowestModesOptions ModesOptions(long long k, int min_contacts);
 nlohmann::json ModesJson(const LowestModesSummary& m);
 
 // The hard-sphere stage's figures (JSON summary and, without timings, the output's header), for

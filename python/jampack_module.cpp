@@ -743,14 +743,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   std::string law_text;
   const ContactLaw law = LawForState(kw, state, &law_text);
   kw.CheckAllUsed();
-  if (modes < 0) throw Error("--modes " + std::to_string(modes) + ": must be >= 0 (0 = no eigenvalues)");
-  LowestModesOptions mo;
-  mo.k = modes > 0 ? static_cast<int>(modes) : 1;
-  mo.min_contacts = min_contacts >= 0 ? static_cast<int>(min_contacts) : 4;
-  {
-    std::string why;
-    if (!mo.IsValid(&why)) throw Error(why);
-  }
+  const LowestModesOptions mo = app::ModesOptions(modes, static_cast<int>(min_contacts));
   // apps/cmd_moduli.cpp RunModuli (without --dos): app::ComputeStateModuli, app::StateLowestModes
   app::StateModuliRequest request;
   ModuliOptions& o = request.options;

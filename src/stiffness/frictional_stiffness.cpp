@@ -25,6 +25,24 @@ constexpr double kKrylovTolerance = 1e-12;
 constexpr int kKrylovRestart = 40;
 constexpr int kKrylovSteps = 400;
 
+// The unknowns of grain i: its translation (unless pinned or a rattler) and R theta.
+std::vector<std::int64_t> GrainDofs(const FrictionalStiffnessSystem& sys, std::size_t i) {
+  std::vector<std::int64_t> idx;
+  for (std::int64_t q : {sys.translation_dof[i], sys.rotation_dof[i]})
+    if (q >= 0)
+      for (int a = 0; a < 3; ++a) idx.push_back(q + a);
+  return idx;
+}
+
+// The upper triangle of (k + k^T) / 2, for CHOLMOD.
+SparseMatrix SymmetricPartUpper(const Eigen::SparseMatrix<double>& k) {
+  const Eigen::SparseMatrix<double> kt = k.transpose();
+  const Eigen::SparseMatrix<double> sym = 0.5 * (k + kt);
+  SparseMatrix upper = sym.triangularView<Eigen::Upper>();
+  upper.makeCompressed();
+  return upper;
+}
+
 // Voigt vector of the symmetric part of a 3x3 matrix.
 Vector6 SymVoigt(const Mat3& m) { return StressVoigt(0.5 * (m + m.transpose())); }
 
@@ -327,11 +345,7 @@ FrictionalStiffnessSystem AssembleFrictionalStiffness(const std::vector<Friction
     const double limit = options.spin_tolerance * sys.stiffness.diagonal().mean();
     for (std::size_t i = 0; i < n; ++i) {
       if (sys.rotation_dof[i] < 0) continue;
-      // The grain's unknowns: its translation (unless pinned) and R theta.
-      std::vector<std::int64_t> idx;
-      for (std::int64_t q : {sys.translation_dof[i], sys.rotation_dof[i]})
-        if (q >= 0)
-          for (int a = 0; a < 3; ++a) idx.push_back(q + a);
+      const std::vector<std::int64_t> idx = GrainDofs(sys, i);
       const int m = static_cast<int>(idx.size());
       Eigen::MatrixXd d(m, m);
       for (int a = 0; a < m; ++a)
@@ -350,10 +364,7 @@ FrictionalStiffnessSystem AssembleFrictionalStiffness(const std::vector<Friction
 
 void PinFreeSpins(const FrictionalStiffnessSystem& sys, double k, Eigen::SparseMatrix<double>* m) {
   for (const FrictionalStiffnessSystem::FreeSpin& f : sys.free_spins) {
-    std::vector<std::int64_t> idx;
-    for (std::int64_t q : {sys.translation_dof[f.grain], sys.rotation_dof[f.grain]})
-      if (q >= 0)
-        for (int a = 0; a < 3; ++a) idx.push_back(q + a);
+    const std::vector<std::int64_t> idx = GrainDofs(sys, f.grain);
     const int m6 = static_cast<int>(idx.size());
     const Eigen::VectorXd v = f.motion.tail(m6);
     for (int a = 0; a < m6; ++a)
@@ -445,15 +456,9 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
     }
     // Stability: the symmetric part of K, positive definite (CHOLMOD).
     SparseCholesky chol;
-    {
-      const Eigen::SparseMatrix<double> kt = kmat.transpose();
-      const Eigen::SparseMatrix<double> sym = 0.5 * (kmat + kt);
-      SparseMatrix upper64 = sym.triangularView<Eigen::Upper>();
-      upper64.makeCompressed();
-      const bool pd = chol.Factorize(upper64, 0.0);
-      s.positive_definite = pd && chol.info().pivot_ratio >= options.singular_pivot_ratio;
-      s.factor = chol.info();
-    }
+    const bool pd = chol.Factorize(SymmetricPartUpper(kmat), 0.0);
+    s.positive_definite = pd && chol.info().pivot_ratio >= options.singular_pivot_ratio;
+    s.factor = chol.info();
     // Solve K X = Xi: GMRES preconditioned by that factor when it is positive definite (the
     // default); UMFPACK's sparse LU (or the dense LU) when asked, when GMRES does not converge,
     // and for the regularised K + shift I when the symmetric part is not positive definite.
@@ -538,12 +543,10 @@ LowestModesSummary LowestFrictionalModes(const LowestModesOptions& options, doub
   fo.pin_one_particle = false;  // translations projected out, not pinned
   fo.spin_tolerance = options.zero_tolerance;
   const FrictionalStiffnessSystem sys = AssembleFrictionalStiffness(contacts, n, fo);
-  const Eigen::SparseMatrix<double> kt = sys.stiffness.transpose();
-  Eigen::SparseMatrix<double> sym = 0.5 * (sys.stiffness + kt);
+  Eigen::SparseMatrix<double> kmat = sys.stiffness;  // free spins pinned, as in the moduli
   s.free_spins = sys.free_spins.size();
-  if (!sys.free_spins.empty()) PinFreeSpins(sys, sys.stiffness.diagonal().mean(), &sym);
-  SparseMatrix upper = sym.triangularView<Eigen::Upper>();
-  upper.makeCompressed();
+  if (!sys.free_spins.empty()) PinFreeSpins(sys, sys.stiffness.diagonal().mean(), &kmat);
+  const SparseMatrix upper = SymmetricPartUpper(kmat);
   s.assembly_seconds = Since(t0);
   s.network = sys.rotations ? "frictional stiffness matrix, symmetric part (mu = " + Fmt("%.6g", friction) + ")"
                             : "frictional stiffness matrix at mu = 0 (the frictionless Hessian)";
