@@ -1,5 +1,6 @@
 #pragma once
-// The analysis of one state, shared by `jampack analyze` and `jampack report`: computes what
+// The analysis of one state, shared by `jampack analyze`, `jampack report` and the Python
+// module's analyze() (apps/analyze.cpp): computes what
 // the options ask for, writes the tables (CSV with a units header) into a directory and returns
 // the JSON summary (also written there as analysis.json).
 #include "soft_options.h"
@@ -12,6 +13,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
 
 namespace jampack::app {
@@ -27,6 +29,11 @@ struct AnalyzeArgs {
   StructureFactorOptions sk_options;     // k_max 10 (2 pi/L), grid 128, CIC
   std::string sk_window = "cic";
   double bond_cutoff = 1.2;      // Q4/Q6 bonds: r < cutoff (R_i + R_j)
+  // Not flags (the Python module): a contact law that replaces `law` (with its description for
+  // analysis.json), and the provenance to record (null: the command line's).
+  std::optional<ContactLaw> law_override;
+  std::string law_description;
+  nlohmann::json provenance;
 
   void AddTo(CLI::App* c);       // the analysis options (not the input/output)
   void SelectAllIfNoneGiven();

@@ -9,6 +9,7 @@
 // file writing, checkpoints, --resume and lists of coefficients or targets left out). Keywords
 // are the command-line flags with '_' for '-'; SI units; error messages are the CLI's (they
 // name the flag, e.g. "--pressure must be ...").
+#include "analyze.h"
 #include "common.h"
 #include "dem_args.h"
 #include "soft_options.h"
@@ -917,6 +918,46 @@ py::dict ContactForces(const State& state, const py::kwargs& kwargs) {
   return d;
 }
 
+// ---------------------------------------------------------------- analyze
+// apps/analyze.cpp AnalyzeState, the function behind `jampack analyze STATE -o DIR`: the same
+// options under the flags' names, the same tables in `dir` and the same analysis.json (returned
+// as a dict). The Python wrapper reads the tables back as arrays.
+py::object Analyze(const State& state, const std::string& dir, const py::kwargs& kwargs) {
+  Kw kw("analyze", kwargs);
+  app::AnalyzeArgs a;
+  a.forces = kw.Bool("forces", a.forces);
+  a.chains = kw.Bool("chains", a.chains);
+  a.gr = kw.Bool("gr", a.gr);
+  a.sk = kw.Bool("sk", a.sk);
+  a.order = kw.Bool("order", a.order);
+  a.axis = kw.Str("axis", a.axis);
+  a.chain_options.layer = kw.Double("layer", a.chain_options.layer);
+  a.force_stats.linear_bins = static_cast<int>(kw.Int("bins", a.force_stats.linear_bins));
+  a.force_stats.linear_max = kw.Double("fmax", a.force_stats.linear_max);
+  a.force_stats.log_bins = static_cast<int>(kw.Int("log_bins", a.force_stats.log_bins));
+  a.force_stats.tail_from = kw.Double("tail_from", a.force_stats.tail_from);
+  a.gr_options.bin_width = kw.Double("gr_bin", a.gr_options.bin_width);
+  a.gr_rmax_given = kw.Has("gr_rmax");
+  a.gr_options.r_max = kw.Double("gr_rmax", a.gr_options.r_max);
+  a.sk_options.grid = static_cast<int>(kw.Int("sk_grid", a.sk_options.grid));
+  a.sk_options.k_max = kw.Double("sk_kmax", a.sk_options.k_max);
+  a.sk_window = kw.Str("sk_window", a.sk_window);
+  a.bond_cutoff = kw.Double("bond_cutoff", a.bond_cutoff);
+  std::string law_text;
+  a.law_override = LawForState(kw, state, &law_text);
+  a.law_description = law_text;
+  kw.CheckAllUsed();
+  a.provenance = PythonProvenance(kw);
+  app::CheckOutputDirectory("out", dir);
+  const State state_copy = state;
+  nlohmann::json j;
+  {
+    py::gil_scoped_release nogil;
+    j = app::AnalyzeState(state_copy, "python State", a, dir);
+  }
+  return JsonToPy(j);
+}
+
 py::dict ContactsDict(const State& s) {
   const std::size_t m = s.contacts.size();
   py::array_t<std::int64_t> i(m), j(m);
@@ -1084,4 +1125,5 @@ PYBIND11_MODULE(_jampack, m) {
   m.def("moduli", &Moduli, py::arg("state"), "See jampack.moduli.");
   m.def("contact_forces", &ContactForces, py::arg("state"), "See jampack.contact_forces.");
   m.def("dem", &Dem, py::arg("state"), "See jampack.dem.");
+  m.def("analyze", &Analyze, py::arg("state"), py::arg("out"), "See jampack.analyze.");
 }

@@ -1,7 +1,7 @@
 """jampack: jammed packings of compressible spheres, from Python.
 
 The stages are the command line's (`jampack generate`, `jampack compress`, `jampack moduli`,
-the per-contact table of `jampack analyze`), run by the same library functions with the same
+`jampack dem`, `jampack analyze`), run by the same library functions with the same
 options: keyword arguments are the command-line flags with '_' for '-', in SI units
 (m, Pa, J, N). See docs/python.md.
 
@@ -35,7 +35,7 @@ from . import _jampack
 import numpy as _np
 
 __all__ = [
-    "Error", "State", "read", "generate", "compress", "moduli", "contact_forces",
+    "Error", "State", "read", "generate", "compress", "moduli", "dem", "contact_forces", "analyze", "read_table",
     "to_ase", "from_ase", "freud_box_points", "set_log", "__version__",
 ]
 
@@ -131,6 +131,52 @@ def contact_forces(state, **options):
     (0 frictionless), stiffness (M,) [N/m]; and "law" (which law, from where).
     """
     return _jampack.contact_forces(state, **options)
+
+
+def read_table(path):
+    """A CSV table as jampack writes it (`analyze`, `sweep`, `ramp.csv`, ...): '#' comment lines,
+    then a header of "name [unit]" columns, then numbers. Returns a dict name -> float64 array
+    (the unit dropped from the key; the units are in the header, SI)."""
+    with open(path) as f:
+        lines = [ln for ln in f if not ln.startswith("#") and ln.strip()]
+    if not lines:
+        raise ValueError(f"read_table: {path}: no header line")
+    names = [c.strip().split(" [")[0] for c in lines[0].rstrip("\n").split(",")]
+    data = _np.loadtxt(lines[1:], delimiter=",", ndmin=2) if len(lines) > 1 else _np.zeros((0, len(names)))
+    return {name: data[:, k].copy() for k, name in enumerate(names)}
+
+
+def analyze(state, out=None, **options):
+    """The analysis of `jampack analyze STATE -o OUT` (apps/analyze.cpp AnalyzeState, the same
+    function): force statistics and the participation number, percolating force chains, g(r),
+    S(k), Q4/Q6 and the contact-number distribution.
+
+    Keywords (the flags' names; none of forces/chains/gr/sk/order given: all): forces, chains,
+    gr, sk, order (bool); axis="z", layer=1 [mean diameters], bins=25, fmax=5, log_bins=20,
+    tail_from=1, gr_bin=0.002 and gr_rmax=3 [mean diameters], sk_grid=128, sk_kmax=10
+    [2 pi / L], sk_window="cic", bond_cutoff=1.2; law, shear_modulus, poisson, epsilon (as
+    moduli: each not given from the state's provenance, else the defaults).
+
+    out: the directory for the tables and analysis.json (created; the command line's files, byte
+    for byte but for the provenance); None: a temporary directory, removed afterwards.
+    Returns the dict of analysis.json, plus "tables": {stem: {column: array}} (e.g.
+    tables["gr"]["r"], tables["gr"]["g"], tables["contacts"]["f_n"]; read_table for the units).
+    """
+    import os
+    import tempfile
+
+    def run(directory):
+        summary = _jampack.analyze(state, directory, **options)
+        summary["tables"] = {
+            name[:-4]: read_table(os.path.join(directory, name))
+            for name in sorted(os.listdir(directory)) if name.endswith(".csv")
+        }
+        return summary
+
+    if out is not None:
+        return run(os.fspath(out))
+    with tempfile.TemporaryDirectory(prefix="jampack-analyze-") as tmp:
+        return run(os.path.join(tmp, "analysis"))
 
 
 def freud_box_points(state):

@@ -345,3 +345,49 @@ def test_dem_bad_option_is_the_cli_message(packed, tmp_path):
         assert r.returncode != 0 and str(e.value) in r.stderr
     with pytest.raises(TypeError):
         jampack.dem(packed[0], strain_rate="fast")
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_analyze_equals_cli_and_its_tables_are_the_physics(packed, tmp_path):
+    # jampack.analyze(state, out) and `jampack analyze STATE -o DIR` run the same function: the
+    # same tables byte for byte (but for the provenance line naming the input), the same summary.
+    s, _ = packed
+    src = tmp_path / "in.jpk"
+    s.write(str(src))
+    out = subprocess.run([JAMPACK, "-q", "analyze", str(src), "-o", str(tmp_path / "cli"), "--gr-bin", "0.01",
+                          "--json"], check=True, capture_output=True, text=True)
+    ref = json.loads(out.stdout)
+    r = jampack.analyze(s, out=tmp_path / "py", gr_bin=0.01)
+    names = sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "py").iterdir()) and "gr.csv" in names
+    for name in names:
+        if name.endswith(".csv"):
+            a = [ln for ln in open(tmp_path / "cli" / name) if not ln.startswith("# input")]
+            b = [ln for ln in open(tmp_path / "py" / name) if not ln.startswith("# input")]
+            assert a == b, name
+    for key in ("n", "contacts", "pressure_pa", "z_mean", "forces", "chains", "gr", "sk", "order"):
+        assert r[key] == ref[key], key
+    assert r["law"].split(",")[0] == ref["law"].split(",")[0]  # the same law (the text says from where)
+    assert r["provenance"]["interface"] == "python" and r["options"]["gr_bin_diameters"] == 0.01
+    # the tables as arrays: the pressure from the contact table's virial is the summary's and
+    # the compression's; g(r) integrates to the neighbour counts it states
+    t = r["tables"]
+    c = t["contacts"]
+    branch = np.stack([c["branch_x"], c["branch_y"], c["branch_z"]], axis=1)
+    p = np.sum(c["f_n"] * np.linalg.norm(branch, axis=1)) / (3 * np.linalg.det(s.box))
+    assert abs(p / r["pressure_pa"] - 1) < 1e-12 and abs(p / 1e5 - 1) < 1.0001e-6
+    assert len(c["i"]) == r["contacts"] and t["particles"]["radius"].shape == (s.n,)
+    g = t["gr"]
+    rho = s.n / np.linalg.det(s.box)
+    dr = g["r"][1] - g["r"][0]
+    shells = 4 * np.pi * g["r"] ** 2 * dr * rho * g["g"]
+    assert abs(np.sum(shells) - g["neighbours_within"][-1]) < 0.02 * g["neighbours_within"][-1]
+    # without out: a temporary directory, the same numbers
+    r2 = jampack.analyze(s, gr=True, gr_bin=0.01)
+    assert sorted(r2["tables"]) == ["contacts", "gr", "particles"]
+    assert np.array_equal(r2["tables"]["gr"]["g"], g["g"])
+    with pytest.raises(ValueError) as e:
+        jampack.analyze(s, axis="w")
+    assert str(e.value) == "--axis 'w': use x, y or z"
+    with pytest.raises(TypeError):
+        jampack.analyze(s, gr_bins=0.01)
