@@ -13,6 +13,7 @@
 #include "common.h"
 #include "dem_args.h"
 #include "soft_options.h"
+#include "sweep.h"
 
 #include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
@@ -958,6 +959,87 @@ py::object Analyze(const State& state, const std::string& dir, const py::kwargs&
   return JsonToPy(j);
 }
 
+// ---------------------------------------------------------------- sweep
+// A ladder FROM:TO:STEPS given as that string or as a (from, to, steps) sequence.
+std::string LadderKw(Kw& kw, const char* name) {
+  py::object o = kw.Get(name);
+  if (o.is_none()) return "";
+  if (py::isinstance<py::str>(o)) return o.cast<std::string>();
+  if (!py::isinstance<py::sequence>(o) || py::len(o) != 3)
+    throw py::type_error(std::string("sweep(): ") + name + " must be 'FROM:TO:STEPS' or (from, to, steps)");
+  py::sequence s = o.cast<py::sequence>();
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "%.17g:%.17g:%lld", s[0].cast<double>(), s[1].cast<double>(), s[2].cast<long long>());
+  return buf;
+}
+
+// apps/sweep.cpp RunSweep, the function behind `jampack sweep [STATE] -o OUT`: the flags under
+// their names, the same directory (states, sweep.csv, sweep.json, moduli.csv, ensembles,
+// --resume) and the same summary (returned).
+py::object Sweep(const std::string& out, py::object state, const py::kwargs& kwargs) {
+  Kw kw("sweep", kwargs);
+  app::SweepArgs a;
+  a.n = kw.Int("n", a.n);
+  {
+    py::object s = kw.Get("seeds");
+    if (py::isinstance<py::int_>(s) && !py::isinstance<py::bool_>(s)) {
+      a.seeds = std::to_string(s.cast<long long>());
+    } else if (py::isinstance<py::str>(s)) {
+      a.seeds = s.cast<std::string>();
+    } else if (!s.is_none()) {
+      if (!py::isinstance<py::sequence>(s)) throw py::type_error("sweep(): seeds must be an int, 'A..B' or a list of ints");
+      a.seeds.clear();
+      for (py::handle x : s.cast<py::sequence>()) {
+        if (py::isinstance<py::bool_>(x) || !py::isinstance<py::int_>(x))
+          throw py::type_error("sweep(): seeds must be an int, 'A..B' or a list of ints");
+        a.seeds += (a.seeds.empty() ? "" : ",") + std::to_string(x.cast<long long>());
+      }
+    }
+  }
+  a.threads = static_cast<int>(kw.Int("threads", a.threads));
+  a.rate = kw.Double("rate", a.rate);
+  a.size_dist = kw.Str("size_dist", a.size_dist);
+  a.radius = kw.Double("radius", a.radius);
+  a.initial_phi = kw.Double("initial_phi", a.initial_phi);
+  const bool max_step_given = kw.Has("max_step");
+  bool force_tol_given = false;
+  a.soft = SoftFromKw(kw, &force_tol_given);
+  if (!max_step_given) a.soft.max_step = 0.05;  // (the command's default: one affine step per rung)
+  a.force_tol_given = force_tol_given;
+  if (kw.Has("dphi") && kw.Has("pressures")) throw Error("sweep(): give dphi or pressures, not both");
+  const std::string dphi = LadderKw(kw, "dphi");
+  if (!dphi.empty()) a.dphi = dphi;
+  a.pressures = LadderKw(kw, "pressures");
+  a.no_locate = kw.Bool("no_locate", a.no_locate);
+  a.no_fire_retry = kw.Bool("no_fire_retry", a.no_fire_retry);
+  a.phi_tol = kw.Double("phi_tol", a.phi_tol);
+  a.bootstrap = static_cast<int>(kw.Int("bootstrap", a.bootstrap));
+  a.no_states = kw.Bool("no_states", a.no_states);
+  a.moduli = kw.Bool("moduli", a.moduli);
+  a.resume = kw.Bool("resume", a.resume);
+  a.overwrite = kw.Bool("overwrite", a.overwrite);
+  const std::optional<double> mu = kw.OptDouble("friction");
+  a.friction_given = mu.has_value();
+  a.friction = mu.value_or(0.0);
+  a.friction_start_phi = kw.Double("friction_start_phi", a.friction_start_phi);
+  py::object callback = kw.Get("callback");
+  kw.CheckAllUsed();
+  if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("sweep(): callback must be callable");
+  a.output = out;
+  a.provenance = PythonProvenance(kw);
+  std::optional<State> input;
+  if (!state.is_none()) {
+    input = state.cast<State>();  // (a copy: another thread may change the object meanwhile)
+    a.input = "python State";
+    a.input_state = &*input;
+  }
+  PyReporter reporter(callback);
+  a.reporter = &reporter;
+  nlohmann::json summary = Released(reporter, [&] { return app::RunSweep(a); });
+  summary["stopped"] = reporter.stopped();
+  return JsonToPy(summary);
+}
+
 py::dict ContactsDict(const State& s) {
   const std::size_t m = s.contacts.size();
   py::array_t<std::int64_t> i(m), j(m);
@@ -1126,4 +1208,5 @@ PYBIND11_MODULE(_jampack, m) {
   m.def("contact_forces", &ContactForces, py::arg("state"), "See jampack.contact_forces.");
   m.def("dem", &Dem, py::arg("state"), "See jampack.dem.");
   m.def("analyze", &Analyze, py::arg("state"), py::arg("out"), "See jampack.analyze.");
+  m.def("sweep", &Sweep, py::arg("out"), py::arg("state") = py::none(), "See jampack.sweep.");
 }

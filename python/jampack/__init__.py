@@ -1,7 +1,7 @@
 """jampack: jammed packings of compressible spheres, from Python.
 
 The stages are the command line's (`jampack generate`, `jampack compress`, `jampack moduli`,
-`jampack dem`, `jampack analyze`), run by the same library functions with the same
+`jampack dem`, `jampack analyze`, `jampack sweep`), run by the same library functions with the same
 options: keyword arguments are the command-line flags with '_' for '-', in SI units
 (m, Pa, J, N). See docs/python.md.
 
@@ -35,7 +35,7 @@ from . import _jampack
 import numpy as _np
 
 __all__ = [
-    "Error", "State", "read", "generate", "compress", "moduli", "dem", "contact_forces", "analyze", "read_table",
+    "Error", "State", "read", "generate", "compress", "moduli", "dem", "contact_forces", "analyze", "sweep", "read_table",
     "to_ase", "from_ase", "freud_box_points", "set_log", "__version__",
 ]
 
@@ -177,6 +177,36 @@ def analyze(state, out=None, **options):
         return run(os.fspath(out))
     with tempfile.TemporaryDirectory(prefix="jampack-analyze-") as tmp:
         return run(os.path.join(tmp, "analysis"))
+
+
+def sweep(out, state=None, **options):
+    """`jampack sweep [STATE] -o OUT` (apps/sweep.cpp RunSweep, the same function): the jamming
+    point phi_c by bisection and a compression ladder above it, with the power-law fits of
+    p ~ (phi - phi_c)^beta and Z' - Z_iso ~ (phi - phi_c)^theta; for one packing (`state`, or one
+    generated seed) or an ensemble of generated seeds; or, with friction=MU, a frictional pressure
+    ladder (docs/frictional.md).
+
+    out: the output directory (created), with the command line's files (jammed.jpk, step-KK.jpk,
+    sweep.csv, sweep.json, moduli.csv; seed-NNNN/ and ensemble.* for ensembles).
+    Keywords (the flags' names, SI): n=1000, seeds=1 (int, "A..B", "A,B" or a list), threads=0
+    (packings at once; results do not depend on it), rate=1e-2, size_dist="mono", radius=1e-4 [m],
+    initial_phi=0.2; dphi="1e-5:1e-1:20" or (from, to, steps), or pressures= (the same form, [Pa]);
+    no_locate, no_fire_retry, phi_tol=1e-6, bootstrap=200, no_states, moduli, resume, overwrite;
+    friction=None (mu), friction_start_phi=0.55; the soft-stage keywords of generate (max_step
+    defaults to 0.05 here, as in the command); callback= as in generate (False stops the run:
+    the stage that was running fails, and the sweep raises jampack.Error).
+    Returns the summary the command prints with --json (one packing's sweep.json without rows,
+    or ensemble.json) plus "tables": {stem: {column: array}} of the CSV files in `out`.
+    """
+    import os
+
+    out = os.fspath(out)
+    summary = _jampack.sweep(out, state, **options)
+    summary["tables"] = {
+        name[:-4]: read_table(os.path.join(out, name))
+        for name in sorted(os.listdir(out)) if name.endswith(".csv")
+    }
+    return summary
 
 
 def freud_box_points(state):

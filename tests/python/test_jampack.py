@@ -391,3 +391,53 @@ def test_analyze_equals_cli_and_its_tables_are_the_physics(packed, tmp_path):
     assert str(e.value) == "--axis 'w': use x, y or z"
     with pytest.raises(TypeError):
         jampack.analyze(s, gr_bins=0.01)
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_sweep_equals_cli_and_its_table_is_the_physics(tmp_path):
+    # jampack.sweep(out, state) and `jampack sweep STATE -o OUT` run the same function: the same
+    # states bit for bit, the same table rows and fits.
+    s0, _ = jampack.generate(n=100, seed=1, hard_sphere_only=True)
+    src = tmp_path / "hs.jpk"
+    s0.write(str(src))
+    subprocess.run([JAMPACK, "-q", "sweep", str(src), "--dphi", "1e-4:1e-2:4", "--moduli", "-o", str(tmp_path / "cli")],
+                   check=True)
+    r = jampack.sweep(tmp_path / "py", s0, dphi=(1e-4, 1e-2, 4), moduli=True)
+    names = sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "py").iterdir()) and "step-03.jpk" in names
+    for name in names:
+        if name.endswith(".jpk"):
+            assert body(tmp_path / "py" / name) == body(tmp_path / "cli" / name), name
+        elif name.endswith(".csv"):
+            rows = [[ln for ln in open(tmp_path / d / name) if not ln.startswith("#")] for d in ("cli", "py")]
+            assert rows[0] == rows[1], name
+    ref = json.load(open(tmp_path / "cli" / "sweep.json"))
+    for key in ("phi_c", "beta", "theta", "verdict", "ladder"):
+        assert r[key] == ref[key], key
+    assert r["provenance"]["interface"] == "python" and r["stopped"] is False
+    # the table: phi - phi_c on the log ladder, and each row's p the virial of its state
+    t = r["tables"]["sweep"]
+    assert np.allclose(t["phi"] - r["phi_c"], np.logspace(-4, -2, 4), rtol=1e-9, atol=0)
+    for k in range(4):
+        s = jampack.read(str(tmp_path / "py" / f"step-{k:02d}.jpk"))
+        c = jampack.contact_forces(s)
+        p = np.sum(c["f_n"] * np.linalg.norm(c["branch"], axis=1)) / (3 * np.linalg.det(s.box))
+        assert abs(p / t["p"][k] - 1) < 1e-10
+    assert len(r["tables"]["moduli"]["K"]) == 4 and np.all(r["tables"]["moduli"]["K"] > 0)
+    # a callback returning False stops it (the running stage fails: an exception, as the CLI's Ctrl-C)
+    with pytest.raises(jampack.Error) as e:
+        jampack.sweep(tmp_path / "stopped", s0, dphi=(1e-4, 1e-2, 4), callback=lambda p: False)
+    assert "stopped by the reporter" in str(e.value)
+    with pytest.raises(ValueError) as e:
+        jampack.sweep(tmp_path / "bad", s0, dphi="1e-4:1e-2")
+    assert str(e.value).startswith("--dphi '1e-4:1e-2': expected three fields")
+
+
+def test_sweep_ensemble_statistics(tmp_path):
+    # ensemble.json's mean and standard error of beta are those of its per-seed fits
+    r = jampack.sweep(tmp_path / "ens", n=100, seeds=[1, 3], dphi=(1e-4, 1e-2, 4), no_states=True)
+    beta = np.array([p["beta"] for p in r["per_seed"]])
+    assert len(beta) == 2 and r["failed"] == 0
+    assert abs(r["beta"]["mean"] - beta.mean()) < 1e-14 and abs(r["beta"]["std_error"] - beta.std(ddof=1) / np.sqrt(2)) < 1e-14
+    assert np.array_equal(r["tables"]["ensemble"]["beta"], beta)
+    assert sorted(p.name for p in (tmp_path / "ens").iterdir()) == ["ensemble.csv", "ensemble.json", "seed-0001", "seed-0003"]

@@ -1,0 +1,1029 @@
+// jampack sweep (apps/sweep.h), without its command line (cmd_sweep.cpp): the jamming point and a compression ladder above it, for one packing or an
+// ensemble of seeds, with the power-law fits of p(phi) and Z(phi).
+//
+// Per packing (directory DIR for an input state, DIR/seed-NNNN for generated ones):
+//   start.jpk        the hard-sphere jammed packing (generated runs only)
+//   jammed.jpk       the packing just above phi_c (LocateJammingPoint), unless --no-locate
+//   step-KK.jpk      the minimised state of every ladder step (unless --no-states)
+//   sweep.csv        one row per step (units header; see soft/sweep.h)
+//   sweep.json       options, provenance, seed, jamming point, fits and rows (no timings)
+//   moduli.csv       with --moduli: K, G (affine and relaxed), G/K and rigidity per step
+//                    (stiffness/moduli.h), and in sweep.json the onset of shear rigidity: the
+//                    first step from which every later step has G above round-off
+// --friction MU (RunFrictionalSweep): a pressure ladder from an input state by the frictional
+// stage, with --moduli the frictional stiffness matrix's moduli per rung (moduli.csv).
+// Ensembles (--seeds with more than one seed) add DIR/ensemble.json and DIR/ensemble.csv with
+// the per-seed phi_c, beta and theta and their means and standard errors. --resume reuses every
+// seed whose sweep.json exists with the same options and whose files all read back whole; a
+// seed run with other options is refused unless --overwrite.
+#include "sweep.h"
+#include "common.h"
+#include "jampack/analysis/statistics.h"
+#include "jampack/core/error.h"
+#include "jampack/core/limits.h"
+#include "jampack/core/parallel.h"
+#include "jampack/core/size_distribution.h"
+#include "jampack/hard/lubachevsky_stillinger.h"
+#include "jampack/io/atomic_file.h"
+#include "jampack/io/formats.h"
+#include "jampack/io/state_file.h"
+#include "jampack/soft/jamming_point.h"
+#include "jampack/soft/sweep.h"
+#include "jampack/stiffness/frictional_stiffness.h"
+#include "jampack/stiffness/moduli.h"
+#include "soft_options.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <sstream>
+
+namespace jampack::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The provenance every file of the sweep records: the command line's, or the Python call's.
+nlohmann::json SweepProvenance(const SweepArgs& a) { return a.provenance.is_null() ? Provenance() : a.provenance; }
+
+// Progress to the log and to the caller's reporter (if any), which can stop the run.
+class TeeReporter : public Reporter {
+ public:
+  TeeReporter(Reporter* log, Reporter* extra) : log_(log), extra_(extra) {}
+  bool OnProgress(const Progress& p) override {
+    const bool go = log_->OnProgress(p);
+    return (extra_ ? extra_->OnProgress(p) : true) && go;
+  }
+
+ private:
+  Reporter *log_, *extra_;
+};
+
+// "A..B", "A,B,C" or "A" -> seeds (at most 10000).
+std::vector<std::uint64_t> ParseSeeds(const std::string& spec) {
+  std::vector<std::uint64_t> out;
+  auto number = [&](const std::string& t) {
+    std::size_t used = 0;
+    unsigned long long v = 0;
+    try {
+      v = std::stoull(t, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (t.empty() || used != t.size() || t[0] == '-')
+      throw Error("--seeds '" + spec + "': '" + t + "' is not a non-negative integer (use A..B or A,B,C)");
+    return static_cast<std::uint64_t>(v);
+  };
+  const auto dots = spec.find("..");
+  if (dots != std::string::npos) {
+    const std::uint64_t a = number(spec.substr(0, dots)), b = number(spec.substr(dots + 2));
+    if (b < a) throw Error("--seeds '" + spec + "': the range is empty (B < A)");
+    if (b - a >= 10000) throw Error("--seeds '" + spec + "': at most 10000 seeds");
+    for (std::uint64_t s = a; s <= b; ++s) out.push_back(s);
+  } else {
+    std::stringstream ss(spec);
+    std::string t;
+    while (std::getline(ss, t, ',')) out.push_back(number(t));
+  }
+  if (out.empty()) throw Error("--seeds '" + spec + "': no seed given");
+  return out;
+}
+
+// "A:B:N" -> N log-spaced values from A to B.
+std::vector<double> ParseLadder(const std::string& option, const std::string& spec) {
+  std::stringstream ss(spec);
+  std::string t;
+  std::vector<std::string> parts;
+  while (std::getline(ss, t, ':')) parts.push_back(t);
+  auto bad = [&](const std::string& why) {
+    return Error(option + " '" + spec + "': " + why + " (use FROM:TO:STEPS, e.g. 1e-5:1e-1:20)");
+  };
+  if (parts.size() != 3) throw bad("expected three fields");
+  double a = 0, b = 0;
+  long k = 0;
+  try {
+    std::size_t u1 = 0, u2 = 0, u3 = 0;
+    a = std::stod(parts[0], &u1);
+    b = std::stod(parts[1], &u2);
+    k = std::stol(parts[2], &u3);
+    if (u1 != parts[0].size() || u2 != parts[1].size() || u3 != parts[2].size()) throw bad("not a number");
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception&) {
+    throw bad("not a number");
+  }
+  if (!std::isfinite(a) || !std::isfinite(b) || !(a > 0.0) || !(b > a)) throw bad("need 0 < FROM < TO");
+  if (k < 2 || k > 1000) throw bad("STEPS must be in 2..1000");
+  return LogSpaced(a, b, static_cast<int>(k));
+}
+
+nlohmann::json FitJson(bool ok, const PowerLawFit& f, const std::string& message) {
+  nlohmann::json j;
+  j["ok"] = ok;
+  j["message"] = message;
+  if (!ok) return j;
+  j["exponent"] = f.b;
+  j["exponent_error"] = f.b_error;
+  j["prefactor"] = f.A;
+  j["prefactor_error"] = f.A_error;
+  j["phi_c"] = f.x_c;
+  j["phi_c_error"] = f.x_c_error;
+  j["phi_c_fixed"] = f.x_c_fixed;
+  j["at_bound"] = f.at_bound;
+  j["rms_log_residual"] = f.rms_log_residual;
+  j["points"] = f.points;
+  j["bootstrap_samples"] = f.bootstrap_samples;
+  return j;
+}
+
+nlohmann::json RowJson(const SweepRow& r) {
+  return {{"step", r.step},
+          {"target", r.target},
+          {"phi", r.phi},
+          {"pressure", r.pressure},
+          {"sigma", {r.sigma_xx, r.sigma_yy, r.sigma_zz}},
+          {"z_mean", r.z_mean},
+          {"z_nonrattler", r.z_nonrattler},
+          {"rattler_fraction", r.rattler_fraction},
+          {"energy", r.energy},
+          {"residual_force", r.residual},
+          {"isostatic_excess", r.isostatic_excess},
+          {"nonrattlers", r.nonrattlers},
+          {"iterations", r.iterations},
+          {"fire_retry", r.fire_retry}};
+}
+
+std::string StepName(std::size_t k) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "step-%02zu.jpk", k);
+  return buf;
+}
+
+// The options of a run (provenance; and without force_threads, which does not change a result,
+// the key --resume compares: ResumeKey).
+nlohmann::json RunOptions(const SweepArgs& a) {
+  nlohmann::json o = a.soft.ToJson();
+  if (!a.input.empty()) o["input"] = a.input;
+  else {
+    o["n"] = a.n;
+    o["rate"] = a.rate;
+    o["size_dist"] = a.size_dist;
+    o["radius_m"] = a.radius;
+    o["initial_phi"] = a.initial_phi;
+  }
+  if (a.pressures.empty()) o["delta_phi"] = a.dphi;
+  else o["pressures_pa"] = a.pressures;
+  o["locate_phi_c"] = !a.no_locate;
+  o["fire_retry"] = !a.no_fire_retry;
+  o["phi_tolerance"] = a.phi_tol;
+  o["bootstrap"] = a.bootstrap;
+  if (a.moduli) o["moduli"] = true;
+  return o;
+}
+
+nlohmann::json ResumeKey(nlohmann::json options) {
+  if (options.is_object()) options.erase("force_threads");
+  return options;
+}
+
+// One packing: start, jamming point, sweep, files. Returns its sweep.json content; the
+// "wall_seconds" field is added after writing (files carry no timings).
+// Onset of shear rigidity along a ladder: the first step from which every later step has G
+// above round-off (G > 1e-8 G_affine; the solve's own error is ~1e-10 G_affine). The stricter
+// verdict (every homogeneous strain costs energy, ModuliSummary::rigid) is counted beside.
+nlohmann::json RigidityOnsetJson(const std::vector<ModuliSummary>& moduli, const std::vector<double>& phi,
+                                 const std::vector<double>& pressure) {
+  std::size_t onset = moduli.size();
+  for (std::size_t k = moduli.size(); k-- > 0;) {
+    if (!(moduli[k].shear > 1e-8 * moduli[k].shear_affine)) break;
+    onset = k;
+  }
+  nlohmann::json mj;
+  mj["steps"] = moduli.size();
+  int rigid = 0;
+  for (const ModuliSummary& m : moduli) rigid += m.rigid ? 1 : 0;
+  mj["rigid_steps"] = rigid;
+  mj["rule"] = "first step from which every later step has G > 1e-8 G_affine";
+  if (onset < moduli.size()) {
+    mj["onset_step"] = onset;
+    mj["onset_phi"] = phi[onset];
+    mj["onset_pressure"] = pressure[onset];
+  } else {
+    mj["onset_step"] = nullptr;
+  }
+  return mj;
+}
+
+nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const State* input,
+                      std::uint64_t seed, const fs::path& dir, bool ensemble) {
+  const std::string prefix = ensemble ? "seed " + std::to_string(seed) + ": " : "";
+  LogReporter log_reporter(2.0, prefix);
+  TeeReporter reporter(&log_reporter, a.reporter);
+  const auto t0 = std::chrono::steady_clock::now();
+  fs::create_directories(dir);
+  nlohmann::json out;
+  out["provenance"] = SweepProvenance(a);
+  out["options"] = options;
+  out["seed"] = seed;
+
+  auto meta_for = [&](const char* stage) {
+    nlohmann::json m;
+    m["provenance"] = SweepProvenance(a);
+    m["seed"] = seed;
+    m["options"] = options;
+    m["stage"] = stage;
+    return m;
+  };
+
+  State state;
+  if (input) {
+    state = *input;
+  } else {
+    HardSphereOptions ho;
+    ho.growth_rate = a.rate;
+    ho.seed = seed;
+    state = MakeRandomGas(SizeDistribution::Parse(a.size_dist, a.radius), static_cast<std::size_t>(a.n),
+                          a.initial_phi, seed);
+    const HardSphereSummary hs = RunHardSphere(ho, state, &reporter);
+    Log(prefix + hs.BriefReport());
+    out["hard_sphere"] = {{"phi", hs.phi}, {"termination", TerminationName(hs.termination)},
+                          {"verdict", hs.verdict}, {"events", hs.events}};
+    state.meta = meta_for("hard-sphere jammed");
+    WriteState(state, (dir / "start.jpk").string(), FileFormat::kNative);
+    if (hs.termination != Termination::kConverged)
+      throw Error(prefix + "hard-sphere stage did not jam: " + hs.message);
+  }
+  out["n"] = state.packing.size();
+  out["phi_start"] = state.packing.PackingFraction();
+
+  const ContactLaw law = a.soft.Law();
+  const MinimizerOptions mo = a.soft.Minimizer();
+  SweepOptions so;
+  so.law = law;
+  so.minimizer = mo;
+  so.max_step = a.soft.max_step;
+  so.retry_drops_with_fire = !a.no_fire_retry;
+  so.relative_tolerance = a.soft.pressure_tolerance;
+  so.fit.bootstrap = a.bootstrap;
+  so.fit.seed = seed;
+  if (a.pressures.empty()) so.delta_phi = ParseLadder("--dphi", a.dphi);
+  else so.target_pressures = ParseLadder("--pressures", a.pressures);
+
+  if (!a.no_locate) {
+    JammingPointOptions jo;
+    jo.phi_tolerance = a.phi_tol;
+    jo.law = law;
+    jo.minimizer = mo;
+    const JammingPointSummary js = LocateJammingPoint(jo, state, &reporter);
+    Log(prefix + js.BriefReport());
+    out["jamming_point"] = JammingPointJson(js);
+    if (js.termination != Termination::kConverged)
+      throw Error(prefix + "the jamming point was not located: " + js.message);
+    out["phi_c"] = js.phi_c;
+    so.phi_c = js.phi_c;
+    state.meta = meta_for("just above the jamming point");
+    state.meta["jamming_point"] = out["jamming_point"];
+    WriteState(state, (dir / "jammed.jpk").string(), FileFormat::kNative);
+    const JammingVerdict v = StateVerdict(state.packing, law, std::nan(""), a.soft.CellStrains());
+    out["jamming_point"]["verdict"] = v.line;
+    out["jamming_point"]["jammed"] = v.jammed;
+    Log(prefix + "jammed.jpk: " + v.line);
+  }
+
+  std::size_t step = 0;
+  JammingVerdict last_verdict;  // of the last rung (the final state)
+  std::vector<ModuliSummary> moduli;
+  ModuliOptions mod;
+  mod.law = law;
+  const SweepSummary s = RunSweep(
+      so, state,
+      [&](const State& st, const CompressionSummary& c) {
+        Log(prefix + "step " + std::to_string(step) + ": " + c.BriefReport());
+        if (!a.no_states) {
+          State copy = st;
+          copy.meta = meta_for("sweep step");
+          copy.meta["step"] = step;
+          copy.meta["compress"] = WithoutTimings(CompressionJson(c));
+          WriteState(copy, (dir / StepName(step)).string(), FileFormat::kNative);
+        }
+        last_verdict = StateVerdict(st.packing, law, std::nan(""), a.soft.CellStrains());
+        if (a.moduli && c.termination == Termination::kConverged) {
+          moduli.push_back(ComputeModuli(mod, st.packing));
+          Log(prefix + "step " + std::to_string(step) + ": " + moduli.back().BriefReport());
+        }
+        ++step;
+      },
+      &reporter);
+  Log(prefix + s.message);
+  Log(prefix + s.fit_message);
+  if (s.fit_fixed_ok || !s.fit_fixed_message.empty()) Log(prefix + s.fit_fixed_message);
+  Log(prefix + s.z_fit_message);
+  if (step > 0) {
+    Log(prefix + "final state (step " + std::to_string(step - 1) + "): " + last_verdict.line);
+    AddVerdict(out, last_verdict);
+  }
+
+  out["termination"] = TerminationName(s.termination);
+  out["message"] = s.message;
+  out["ladder"] = s.pressure_ladder ? "pressure" : "delta_phi";
+  out["branch_rows"] = s.branch_rows;    // rows used by the fits (continuous branch)
+  out["stress_drops"] = s.stress_drops;  // rearrangements that released stress
+  out["fire_retries"] = s.fire_retries;  // steps redone with FIRE that stayed on the branch
+  if (s.fire_retries > 0)
+    Log(prefix + std::to_string(s.fire_retries) +
+        " step(s) left the branch with L-BFGS and were redone with FIRE, which stayed on it");
+  if (s.stress_drops > 0)
+    Log(prefix + std::to_string(s.stress_drops) + " stress drop(s) along the ladder; the fits use the first " +
+        std::to_string(s.branch_rows) + " rows (the continuous branch)");
+  out["fit_p_free"] = FitJson(s.fit_ok, s.fit, s.fit_message);
+  out["fit_p_fixed"] = FitJson(s.fit_fixed_ok, s.fit_fixed, s.fit_fixed_message);
+  out["fit_z"] = FitJson(s.z_fit_ok, s.z_fit, s.z_fit_message);
+  // The exponents users quote: beta with phi_c fixed at the bisection value when located.
+  const bool fixed = s.fit_fixed_ok;
+  out["beta"] = fixed ? s.fit_fixed.b : (s.fit_ok ? s.fit.b : std::nan(""));
+  out["beta_error"] = fixed ? s.fit_fixed.b_error : (s.fit_ok ? s.fit.b_error : std::nan(""));
+  out["theta"] = s.z_fit_ok ? s.z_fit.b : std::nan("");
+  out["theta_error"] = s.z_fit_ok ? s.z_fit.b_error : std::nan("");
+  if (!out.contains("phi_c")) out["phi_c"] = s.fit_ok ? s.fit.x_c : std::nan("");
+  nlohmann::json rows = nlohmann::json::array();
+  for (const SweepRow& r : s.rows) rows.push_back(RowJson(r));
+  out["rows"] = rows;
+  std::int64_t iterations = 0;
+  for (const SweepRow& r : s.rows) iterations += r.iterations;
+  out["iterations"] = iterations;  // minimiser iterations over the ladder (not the bisection)
+  if (!s.rows.empty()) {
+    const SweepRow& last = s.rows.back();
+    out["final"] = {{"phi", last.phi},
+                    {"pressure", last.pressure},
+                    {"sigma", {last.sigma_xx, last.sigma_yy, last.sigma_zz}},
+                    {"z_mean", last.z_mean},
+                    {"z_nonrattler", last.z_nonrattler},
+                    {"rattler_fraction", last.rattler_fraction},
+                    {"residual_force", last.residual}};
+  }
+
+  if (a.moduli && !moduli.empty()) {
+    std::vector<double> phis, ps;
+    for (std::size_t k = 0; k < moduli.size(); ++k) {
+      phis.push_back(s.rows[k].phi);
+      ps.push_back(s.rows[k].pressure);
+    }
+    nlohmann::json mj = RigidityOnsetJson(moduli, phis, ps);
+    if (!mj["onset_step"].is_null() && out.contains("jamming_point"))
+      mj["onset_phi_minus_phi_c"] = mj["onset_phi"].get<double>() - out["phi_c"].get<double>();
+    out["rigidity"] = mj;
+    WriteFileAtomic((dir / "moduli.csv").string(), [&](std::ostream& os) {
+      os.precision(std::numeric_limits<double>::max_digits10);
+      os << "# jampack sweep moduli, seed " << seed << "; options: " << options.dump() << "\n"
+         << "# units: step [-], phi [-], p [Pa], K, K_affine, G, G_affine [Pa] (isotropic averages of the "
+            "stress-strain coefficients, stiffness/moduli.h), G_over_K [-], rigid [0/1], positive_definite [0/1], "
+            "z_nonrattler [-]\n"
+         << "step,phi,p,K,K_affine,G,G_affine,G_over_K,rigid,positive_definite,z_nonrattler\n";
+      for (std::size_t k = 0; k < moduli.size(); ++k) {
+        const ModuliSummary& m = moduli[k];
+        os << k << "," << s.rows[k].phi << "," << s.rows[k].pressure << "," << m.bulk << "," << m.bulk_affine << ","
+           << m.shear << "," << m.shear_affine << "," << m.g_over_k << "," << m.rigid << "," << m.positive_definite
+           << "," << m.z_nonrattler << "\n";
+      }
+    });
+  }
+
+  std::ostringstream header;
+  header << "jampack sweep " << Provenance()["version"].get<std::string>() << " ("
+         << Provenance()["git"].get<std::string>() << "), seed " << seed << "\n"
+         << "command: " << SweepProvenance(a).value("command", CommandLine()) << "\n"
+         << "options: " << options.dump() << "\n";
+  if (out.contains("jamming_point")) header << "phi_c = " << std::setprecision(12) << out["phi_c"].get<double>() << " (bisection)\n";
+  header << "fits over rows 0.." << (s.branch_rows ? s.branch_rows - 1 : 0) << " (continuous branch; "
+         << s.stress_drops << " stress drops)\n";
+  header << s.fit_message << "\n" << (s.fit_fixed_message.empty() ? "" : s.fit_fixed_message + "\n")
+         << s.z_fit_message;
+  WriteSweepCsv(s.rows, (dir / "sweep.csv").string(), header.str());
+  WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+  out["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (s.termination != Termination::kConverged)
+    throw Error(prefix + "sweep did not finish: " + s.message);
+  return out;
+}
+
+// --resume: whether the finished packing in `dir` (its sweep.json already parsed into `prev`,
+// with the same options) can be reused as it is. Every file the run wrote must be there and
+// whole: each state parses and records the same options, sweep.csv has one line per row, and
+// moduli.csv is there when asked for. *why says what is missing or broken otherwise.
+bool ReusableSeed(const SweepArgs& a, const nlohmann::json& options, const nlohmann::json& prev,
+                  const fs::path& dir, std::string* why) {
+  if (prev.value("termination", "") != "converged") {
+    *why = "its sweep did not finish";
+    return false;
+  }
+  if (!prev.contains("rows") || !prev["rows"].is_array()) {
+    *why = "sweep.json has no rows";
+    return false;
+  }
+  const std::size_t rows = prev["rows"].size();
+  std::vector<std::string> states;
+  if (a.input.empty()) states.push_back("start.jpk");
+  if (!a.no_locate) states.push_back("jammed.jpk");
+  if (!a.no_states)
+    for (std::size_t k = 0; k < rows; ++k) states.push_back(StepName(k));
+  for (const std::string& f : states) {
+    try {
+      const State st = ReadStateFile((dir / f).string());
+      if (!st.meta.contains("options") || ResumeKey(st.meta["options"]) != ResumeKey(options)) {
+        *why = f + " records other options";
+        return false;
+      }
+    } catch (const std::exception& e) {
+      *why = e.what();
+      return false;
+    }
+  }
+  std::vector<std::string> tables = {"sweep.csv"};
+  if (a.moduli) tables.push_back("moduli.csv");
+  for (const std::string& f : tables) {
+    std::ifstream in(dir / f);
+    if (!in) {
+      *why = (dir / f).string() + " is missing";
+      return false;
+    }
+    std::size_t data = 0;
+    bool header = false;
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      if (!header) header = true;
+      else ++data;
+    }
+    const bool complete = f == "sweep.csv" ? data == rows : data > 0;
+    if (!complete) {
+      *why = (dir / f).string() + " is incomplete (" + std::to_string(data) + " data lines for " +
+             std::to_string(rows) + " rows)";
+      return false;
+    }
+  }
+  return true;
+}
+
+// The first top-level option whose value differs between two option sets, as "key: A -> B".
+std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now) {
+  for (auto it = now.begin(); it != now.end(); ++it)
+    if (!was.contains(it.key()) || was[it.key()] != it.value())
+      return it.key() + ": " + (was.contains(it.key()) ? was[it.key()].dump() : "(unset)") + " -> " + it.value().dump();
+  for (auto it = was.begin(); it != was.end(); ++it)
+    if (!now.contains(it.key())) return it.key() + ": " + it.value().dump() + " -> (unset)";
+  return "(none)";
+}
+
+double Number(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
+}
+
+nlohmann::json StatsJson(const SampleStatistics& s) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  return {{"n", s.n}, {"mean", num(s.mean)}, {"std", num(s.std)}, {"std_error", num(s.std_error)}, {"median", num(s.median)},
+          {"min", num(s.min)}, {"max", num(s.max)}};
+}
+
+// sweep [INPUT] --friction MU --pressures FROM:TO:STEPS [--moduli]: the frictional quasi-static
+// stage (soft/frictional.h) up a pressure ladder from the input state, or from a random gas
+// grown as hard spheres to --friction-start-phi (DIR/start.jpk; one seed), each rung from the
+// previous equilibrium; per rung DIR/step-KK.jpk (unless --no-states), a row of DIR/sweep.csv
+// (stress with the tangential forces, Z, Z', sliding contacts), with --moduli the frictional
+// stiffness matrix's moduli in DIR/moduli.csv (with the generalised isostatic count) and the
+// onset of shear rigidity in DIR/sweep.json. The tables are rewritten atomically after every
+// rung; a rung not reached stops the run (exit 1) with the rungs before it kept.
+// Lowest eigenvalues of the frictional stiffness matrix's symmetric part per rung (--moduli).
+constexpr int kSweepModes = 6;
+
+// The data rows of a table written by WriteCsvTable (comments and the header skipped), as
+// numbers: the run's own %.17g text, so each value reads back bit for bit. Empty if unreadable.
+std::vector<std::vector<double>> ReadCsvRows(const fs::path& file) {
+  std::vector<std::vector<double>> rows;
+  std::ifstream in(file);
+  std::string line;
+  bool header = false;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) {
+      header = true;
+      continue;
+    }
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string field;
+    try {
+      while (std::getline(ss, field, ',')) row.push_back(std::stod(field));
+    } catch (const std::exception&) {
+      return {};
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// --friction --resume: how many rungs of `dir`'s earlier run (same options, the same ladder so
+// far) can be kept: those whose sweep.json step converged, whose step state reads and records
+// the same options, and whose table rows are there. Error when the directory holds a run with
+// other options. Fills the kept table rows.
+std::size_t ReusableRungs(const SweepArgs& a, const nlohmann::json& options, const std::vector<double>& ladder,
+                          const fs::path& dir, nlohmann::json* prev, std::vector<std::vector<double>>* rows,
+                          std::vector<std::vector<double>>* mrows) {
+  const fs::path file = dir / "sweep.json";
+  if (!fs::exists(file)) return 0;
+  {
+    std::ifstream in(file);
+    *prev = nlohmann::json::parse(in, nullptr, false);
+  }
+  if (prev->is_discarded() || !prev->is_object()) {
+    Log("resume: " + file.string() + " is not valid JSON: starting again");
+    return 0;
+  }
+  if (!prev->contains("options") || ResumeKey((*prev)["options"]) != ResumeKey(options))
+    throw Error("--resume: " + file.string() +
+                " records a run with other options (run without --resume, or into another directory)");
+  const nlohmann::json steps = prev->value("steps", nlohmann::json::array());
+  *rows = ReadCsvRows(dir / "sweep.csv");
+  if (a.moduli) *mrows = ReadCsvRows(dir / "moduli.csv");
+  std::size_t done = 0;
+  for (; done < ladder.size() && done < steps.size(); ++done) {
+    const nlohmann::json& s = steps[done];
+    if (!s.is_object() || s.value("termination", "") != "converged" || !s.contains("target_pressure_pa") ||
+        s["target_pressure_pa"].get<double>() != ladder[done] || done >= rows->size() ||
+        (a.moduli && (done >= mrows->size() || !s.contains("moduli"))))
+      break;
+    try {
+      const State st = ReadStateFile((dir / StepName(done)).string());
+      if (!st.meta.contains("options") || ResumeKey(st.meta["options"]) != ResumeKey(options)) break;
+    } catch (const std::exception&) {
+      break;
+    }
+  }
+  rows->resize(std::min(rows->size(), done));
+  if (a.moduli) mrows->resize(std::min(mrows->size(), done));
+  return done;
+}
+
+// One packing's frictional ladder, its files in a.output (from `input`, or a gas of `seed`).
+// Returns its sweep.json.
+nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std::uint64_t seed) {
+  const double mu = a.friction;
+  const FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
+  const std::vector<double> ladder = ParseLadder("--pressures", a.pressures);
+  const ContactLaw law = a.soft.Law();
+  nlohmann::json options = RunOptions(a);
+  options["friction"] = mu;
+  const fs::path dir(a.output);
+  fs::create_directories(dir);
+  LogReporter log_reporter(2.0, "");
+  TeeReporter reporter(&log_reporter, a.reporter);
+  const auto t0 = std::chrono::steady_clock::now();
+  nlohmann::json out;
+  out["provenance"] = SweepProvenance(a);
+  out["options"] = options;
+  if (!input) options["friction_start_phi"] = a.friction_start_phi;
+  // --resume: keep the rungs an earlier run of the same options finished (each is continued from
+  // its step state, which holds everything the stage carries: positions, rotations, springs).
+  std::vector<std::vector<double>> rows, mrows;
+  nlohmann::json prev;
+  const std::size_t done = a.resume ? ReusableRungs(a, options, ladder, dir, &prev, &rows, &mrows) : 0;
+  State state;
+  if (done > 0) {
+    state = ReadStateFile((dir / StepName(done - 1)).string());
+    state.meta = state.meta.value("input_meta", nlohmann::json::object());
+    for (const char* key : {"input", "seed", "hard_sphere"})
+      if (prev.contains(key)) out[key] = prev[key];
+    out["options"] = options;
+    Log("resume: rungs 0.." + std::to_string(done - 1) + " kept from " + a.output + ", continuing from " +
+        StepName(done - 1));
+  } else if (input) {
+    state = *input;
+    out["input"] = a.input;
+  } else {
+    // A random gas grown as hard spheres to --friction-start-phi (below jamming, as generate
+    // --friction): the frictional stage then takes it through jamming on the first rung.
+    out["options"] = options;
+    out["seed"] = seed;
+    HardSphereOptions ho;
+    ho.growth_rate = a.rate;
+    ho.seed = seed;
+    ho.target_phi = a.friction_start_phi;
+    state = MakeRandomGas(SizeDistribution::Parse(a.size_dist, a.radius), static_cast<std::size_t>(a.n),
+                          a.initial_phi, seed);
+    const HardSphereSummary hs = RunHardSphere(ho, state, &reporter);
+    Log(hs.BriefReport());
+    if (hs.termination != Termination::kConverged)
+      throw Error("the hard-sphere stage did not reach --friction-start-phi: " + hs.message);
+    state.meta = nlohmann::json::object();
+    state.meta["provenance"] = SweepProvenance(a);
+    state.meta["seed"] = seed;
+    state.meta["options"] = options;
+    state.meta["stage"] = "hard spheres at the frictional start";
+    WriteState(state, (dir / "start.jpk").string(), FileFormat::kNative);
+    out["hard_sphere"] = {{"phi", hs.phi}, {"termination", TerminationName(hs.termination)}, {"events", hs.events}};
+  }
+  out["n"] = state.packing.size();
+  out["friction"] = mu;
+  out["ladder"] = "pressure";
+  const nlohmann::json input_meta = state.meta;
+  ModuliOptions mod;
+  mod.law = law;
+  mod.min_contacts = 2;
+  const std::vector<std::string> columns = {
+      "step [1]",          "target_pressure [Pa]", "pressure [Pa]",        "sigma_xx [Pa]",    "sigma_yy [Pa]",
+      "sigma_zz [Pa]",     "phi [1]",              "z_mean [1]",           "z_nonrattler [1]", "rattlers [1]",
+      "contacts [1]",      "sliding [1]",          "max_mobilisation [1]", "residual_force [1]",
+      "residual_torque [1]", "dissipated [J]",     "increments [1]",       "solver_steps [1]"};
+  const std::vector<std::string> comments = {
+      "jampack sweep --friction " + std::to_string(mu) + ": frictional quasi-static pressure ladder from " +
+          (input ? a.input : std::string("start.jpk (generated)")) +
+          " (each rung from the previous equilibrium); stress with the tangential forces, compressive positive; "
+          "rattlers: fewer than 2 contacts",
+      "options: " + options.dump()};
+  const std::vector<std::string> mcolumns = {
+      "step [1]", "phi [1]", "pressure [Pa]", "K [Pa]", "K_affine [Pa]", "G [Pa]", "G_affine [Pa]", "G_over_K [1]",
+      "rigid [1]", "stable [1]", "z_nonrattler [1]", "z_iso_generalised [1]", "sliding [1]", "min_eigenvalue [Pa]",
+      "lambda_1 [N/m]", "lambda_1_over_mean_diagonal [1]", "negative_modes [1]", "zero_modes [1]", "free_spins [1]"};
+  const std::vector<std::string> mcomments = {
+      "jampack sweep --friction " + std::to_string(mu) + " --moduli: moduli of every rung from the frictional stiffness "
+      "matrix (stiffness/frictional_stiffness.h, docs/frictional.md): K, G isotropic averages of the relaxed and "
+      "affine stress-strain coefficients; rigid: every homogeneous strain costs work; stable: the symmetric part of "
+      "the stiffness matrix is positive definite; z_iso_generalised = 4 + 2 N_m / (3 N') with the sliding contacts "
+      "as fully mobilised (Shundyak, van Hecke & van Saarloos 2007); min_eigenvalue: smallest eigenvalue of the "
+      "relaxed C (Mandel form); lambda_1, negative_modes: the lowest eigenvalue of the symmetric part of the "
+      "stiffness matrix beyond the translations and the numbers of negative and zero ones among its " +
+          std::to_string(kSweepModes) + " lowest (LowestFrictionalModes), free spins pinned beforehand",
+      "options: " + options.dump()};
+  std::vector<ModuliSummary> moduli;
+  std::vector<double> phis, ps;
+  nlohmann::json steps = nlohmann::json::array();
+  JammingVerdict verdict;
+  for (std::size_t k = 0; k < done; ++k) {
+    steps.push_back(prev["steps"][k]);
+    if (a.moduli) {  // the onset rule needs the summaries: recomputed from the kept states
+      moduli.push_back(ComputeFrictionalModuli(mod, fo, ReadStateFile((dir / StepName(k)).string())));
+      phis.push_back(mrows[k][1]);
+      ps.push_back(mrows[k][2]);
+    }
+  }
+  if (done > 0) out["resumed_rungs"] = done;
+  if (done == ladder.size()) verdict = AssessFrictionalState(state, law, mu, {}, a.moduli ? &moduli.back() : nullptr);
+  auto write_tables = [&]() {
+    WriteCsvTable((dir / "sweep.csv").string(), comments, columns, rows);
+    if (a.moduli) WriteCsvTable((dir / "moduli.csv").string(), mcomments, mcolumns, mrows);
+  };
+  for (std::size_t k = done; k < ladder.size(); ++k) {
+    nlohmann::json opts = options;
+    const FrictionalSummary fs_ =
+        FrictionalCompressToPressure(fo, ladder[k], a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
+    Log("step " + std::to_string(k) + ": " + fs_.BriefReport());
+    nlohmann::json row = FrictionalSummaryJson(fs_);
+    row["step"] = k;
+    row["target_pressure_pa"] = ladder[k];
+    if (fs_.termination != Termination::kConverged) {
+      steps.push_back(row);
+      out["steps"] = steps;
+      out["termination"] = TerminationName(fs_.termination);
+      write_tables();
+      WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+      throw Error("step " + std::to_string(k) + " (p = " + std::to_string(ladder[k]) + " Pa) not reached (" +
+                  TerminationName(fs_.termination) + "): " + fs_.message + "; the steps before it stay in " + a.output);
+    }
+    const FrictionalReport& r = fs_.report;
+    if (a.moduli) {
+      const std::vector<FrictionalContact> contacts = FrictionalContacts(fo, state);  // once for both
+      moduli.push_back(ComputeFrictionalModuliFromContacts(mod, mu, contacts, state.packing.size(),
+                                                           state.packing.box.Volume(), state.packing.PackingFraction()));
+      const ModuliSummary& m = moduli.back();
+      Log("step " + std::to_string(k) + ": " + m.BriefReport());
+      LowestModesOptions lo;
+      lo.k = kSweepModes;
+      lo.min_contacts = mod.min_contacts;
+      const LowestModesSummary lm = LowestFrictionalModes(lo, mu, contacts, state.packing.size());
+      if (lm.termination != Termination::kConverged) Log("WARNING step " + std::to_string(k) + " lowest modes: " + lm.message);
+      const double l1 = lm.eigenvalues.empty() ? std::nan("") : lm.eigenvalues.front();
+      phis.push_back(r.phi);
+      ps.push_back(r.pressure);
+      mrows.push_back({double(k), r.phi, r.pressure, m.bulk, m.bulk_affine, m.shear, m.shear_affine, m.g_over_k,
+                       double(m.rigid), double(m.positive_definite), m.z_nonrattler, m.z_iso_generalised,
+                       double(m.sliding), m.min_eigenvalue, l1, lm.mean_diagonal > 0.0 ? l1 / lm.mean_diagonal : l1,
+                       double(lm.negative_modes), double(lm.zero_modes), double(lm.free_spins)});
+      row["moduli"] = {{"K", m.bulk}, {"G", m.shear}, {"G_over_K", m.g_over_k}, {"rigid", m.rigid},
+                       {"stable", m.positive_definite}, {"z_iso_generalised", m.z_iso_generalised},
+                       {"lowest_eigenvalues_n_per_m", lm.eigenvalues}, {"negative_modes", lm.negative_modes},
+                       {"zero_modes", lm.zero_modes}};
+    }
+    verdict = AssessFrictionalState(state, law, mu, {}, a.moduli ? &moduli.back() : nullptr);
+    AddVerdict(row, verdict);
+    if (!a.no_states) {
+      State copy = state;
+      copy.meta = nlohmann::json::object();
+      copy.meta["provenance"] = SweepProvenance(a);
+      if (input_meta.contains("seed")) copy.meta["seed"] = input_meta["seed"];
+      copy.meta["options"] = opts;  // with "friction": moduli of a step finds mu there
+      copy.meta["input_meta"] = input_meta;
+      copy.meta["sweep"] = WithoutTimings(row);
+      copy.meta["stage"] = "frictional sweep step";
+      copy.meta["step"] = k;
+      WriteState(copy, (dir / StepName(k)).string(), FileFormat::kNative);
+    }
+    rows.push_back({double(k), ladder[k], r.pressure, r.stress(0, 0), r.stress(1, 1), r.stress(2, 2), r.phi, r.z,
+                    r.z_nonrattler, double(r.rattlers), double(r.contacts), double(r.sliding), r.max_mobilisation,
+                    r.residual_force, r.residual_torque, fs_.dissipated, double(fs_.increments),
+                    double(fs_.iterations)});
+    steps.push_back(row);
+    write_tables();
+    // The checkpoint --resume continues from: the rungs so far (the tables and states are written).
+    out["steps"] = steps;
+    out["termination"] = "incomplete";
+    WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+  }
+  out["steps"] = steps;
+  out["termination"] = "converged";
+  AddVerdict(out, verdict);
+  if (a.moduli) out["rigidity"] = RigidityOnsetJson(moduli, phis, ps);
+  WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+  Log("final state (step " + std::to_string(ladder.size() - 1) + "): " + verdict.line);
+  if (a.moduli) {
+    const nlohmann::json& rj = out["rigidity"];
+    Log(rj["onset_step"].is_null() ? std::string("no onset of shear rigidity along the ladder")
+                                   : "onset of shear rigidity at step " + std::to_string(rj["onset_step"].get<int>()) +
+                                         " (p = " + std::to_string(rj["onset_pressure"].get<double>()) + " Pa)");
+  }
+  Log("wrote " + a.output + " (" +
+      std::to_string(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) + " s)");
+  return out;
+}
+
+// sweep --friction: one packing (files in DIR), or an ensemble of generated packings, one per
+// seed in DIR/seed-NNNN (each as one packing, --resume per packing), with DIR/ensemble.csv (per
+// rung: mean and standard error over the seeds of p, phi, Z', and with --moduli K, G, G/K and the
+// fractions rigid and stable) and DIR/ensemble.json (each seed's onset of shear rigidity and
+// their statistics). A packing that fails stops the run; the ones before it stay.
+nlohmann::json RunFrictionalSweep(const SweepArgs& a, const State* input, const std::vector<std::uint64_t>& seeds) {
+  if (a.pressures.empty()) throw Error("--friction: give the ladder as --pressures FROM:TO:STEPS [Pa]");
+  if (a.resume && a.no_states) throw Error("--friction --resume continues from the step states: leave out --no-states");
+  if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
+    throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
+  if (seeds.size() == 1) {
+    return RunFrictionalPacking(a, input, seeds[0]);
+  }
+  const fs::path root(a.output);
+  fs::create_directories(root);
+  std::vector<nlohmann::json> outs;
+  std::vector<std::vector<std::vector<double>>> tables, mtables;  // [seed][rung][column]
+  for (std::uint64_t seed : seeds) {
+    char name[32];
+    std::snprintf(name, sizeof name, "seed-%04llu", static_cast<unsigned long long>(seed));
+    SweepArgs b = a;
+    b.output = (root / name).string();
+    Log("packing " + std::string(name) + " (" + std::to_string(outs.size() + 1) + " of " +
+        std::to_string(seeds.size()) + ")");
+    outs.push_back(RunFrictionalPacking(b, nullptr, seed));
+    tables.push_back(ReadCsvRows(fs::path(b.output) / "sweep.csv"));
+    if (a.moduli) mtables.push_back(ReadCsvRows(fs::path(b.output) / "moduli.csv"));
+  }
+  const std::vector<double> ladder = ParseLadder("--pressures", a.pressures);
+  // Column (index into the packing's tables) -> ensemble columns "<name> mean", "<name> std_error".
+  struct Quantity {
+    const char* name;
+    bool moduli;  // from moduli.csv (else sweep.csv)
+    int column;
+    bool fraction;  // a 0/1 flag: its mean is the fraction of the seeds
+  };
+  std::vector<Quantity> qs = {{"pressure [Pa]", false, 2, false}, {"phi [1]", false, 6, false},
+                              {"z_nonrattler [1]", false, 8, false}, {"sliding [1]", false, 11, false}};
+  if (a.moduli) {
+    qs.push_back({"K [Pa]", true, 3, false});
+    qs.push_back({"G [Pa]", true, 5, false});
+    qs.push_back({"G_over_K [1]", true, 7, false});
+    qs.push_back({"rigid", true, 8, true});
+    qs.push_back({"stable", true, 9, true});
+  }
+  std::vector<std::string> columns = {"step [1]", "target_pressure [Pa]", "seeds [1]"};
+  for (const Quantity& q : qs) {
+    if (q.fraction) {
+      columns.push_back(std::string(q.name) + " fraction [1]");
+    } else {
+      columns.push_back(std::string(q.name).insert(std::string(q.name).find(' '), " mean"));
+      columns.push_back(std::string(q.name).insert(std::string(q.name).find(' '), " std_error"));
+    }
+  }
+  std::vector<std::vector<double>> rows;
+  for (std::size_t k = 0; k < ladder.size(); ++k) {
+    std::vector<double> row = {double(k), ladder[k], double(seeds.size())};
+    for (const Quantity& q : qs) {
+      std::vector<double> v;
+      for (std::size_t s = 0; s < seeds.size(); ++s) {
+        const auto& t = q.moduli ? mtables[s] : tables[s];
+        v.push_back(k < t.size() && q.column < int(t[k].size()) ? t[k][q.column] : std::nan(""));
+      }
+      const SampleStatistics st = Summarize(v);
+      row.push_back(st.mean);
+      if (!q.fraction) row.push_back(st.std_error);
+    }
+    rows.push_back(row);
+  }
+  nlohmann::json options = RunOptions(a);
+  options["friction"] = a.friction;
+  options["seeds"] = a.seeds;
+  WriteCsvTable((root / "ensemble.csv").string(),
+                {"jampack sweep --friction " + std::to_string(a.friction) + " over " + std::to_string(seeds.size()) +
+                     " seeds: per rung, the mean and standard error of the mean over the packings (seed-NNNN/); "
+                     "rigid, stable: the fraction of the packings",
+                 "options: " + options.dump()},
+                columns, rows);
+  nlohmann::json ens;
+  ens["provenance"] = SweepProvenance(a);
+  ens["options"] = options;
+  ens["seeds"] = seeds;
+  ens["packings"] = nlohmann::json::array();
+  std::vector<double> onset_p, onset_phi;
+  for (std::size_t s = 0; s < seeds.size(); ++s) {
+    nlohmann::json p = {{"seed", seeds[s]}, {"verdict", outs[s].value("verdict", "")}};
+    if (a.moduli) {
+      p["rigidity"] = outs[s]["rigidity"];
+      if (!outs[s]["rigidity"]["onset_step"].is_null()) {
+        onset_p.push_back(outs[s]["rigidity"]["onset_pressure"].get<double>());
+        onset_phi.push_back(outs[s]["rigidity"]["onset_phi"].get<double>());
+      }
+    }
+    ens["packings"].push_back(p);
+  }
+  if (a.moduli) {
+    auto stats = [](const std::vector<double>& v) {
+      const SampleStatistics st = Summarize(v);
+      return nlohmann::json{{"n", st.n}, {"mean", st.mean}, {"std_error", st.std_error}, {"median", st.median},
+                            {"min", st.min}, {"max", st.max}};
+    };
+    ens["onset_pressure_pa"] = stats(onset_p);
+    ens["onset_phi"] = stats(onset_phi);
+    ens["packings_with_onset"] = onset_p.size();
+  }
+  WriteFileAtomic((root / "ensemble.json").string(), [&](std::ostream& os) { os << ens.dump(2) << "\n"; });
+  Log("wrote " + a.output + "/ensemble.csv, ensemble.json (" + std::to_string(seeds.size()) + " packings)");
+  return ens;
+}
+
+}  // namespace
+
+nlohmann::json RunSweep(const SweepArgs& a) {
+  if (a.output.empty()) throw Error("give an output directory with -o DIR");
+  CheckOutputDirectory("-o", a.output);
+  a.soft.Law();
+  a.soft.Minimizer();
+  a.soft.CheckRelaxCell(false, false);  // (the sweep locates phi_c at fixed volume first)
+  if (a.pressures.empty()) ParseLadder("--dphi", a.dphi);
+  else ParseLadder("--pressures", a.pressures);
+  if (!(a.phi_tol > 0.0) || !(a.phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
+  if (a.bootstrap < 0) throw Error("--bootstrap must be >= 0");
+  if (a.threads < 0) throw Error("--threads must be >= 0 (0 = one per core)");
+  std::vector<std::uint64_t> seeds = ParseSeeds(a.seeds);
+  std::unique_ptr<State> input;
+  if (!a.input.empty()) {
+    if (seeds.size() > 1) throw Error("--seeds runs several generated packings; it cannot be used with an input state");
+    input = std::make_unique<State>(a.input_state ? *a.input_state : ReadAnyState(a.input));
+  } else {
+    char buf[256];
+    CheckParticleCount("--n", a.n);
+    if (!(a.radius >= limits::kMinRadius && a.radius <= limits::kMaxRadius)) {
+      std::snprintf(buf, sizeof buf, "--radius must be in [%g, %g] m (got %g)", limits::kMinRadius, limits::kMaxRadius, a.radius);
+      throw Error(buf);
+    }
+    if (!(a.initial_phi > 0.0 && a.initial_phi <= 0.3)) throw Error("--initial-phi must be in (0, 0.3]");
+    if (!(a.rate > 0.0 && a.rate <= limits::kMaxGrowthRate)) {
+      std::snprintf(buf, sizeof buf, "--rate must be in (0, %g] (got %g): faster growth is outside what the "
+                    "Lubachevsky-Stillinger method is valid for", limits::kMaxGrowthRate, a.rate);
+      throw Error(buf);
+    }
+    SizeDistribution::Parse(a.size_dist, a.radius);
+  }
+  if (a.friction_given) return RunFrictionalSweep(a, input.get(), seeds);
+  const nlohmann::json options = RunOptions(a);
+  const fs::path root(a.output);
+  fs::create_directories(root);
+
+  // --resume: a finished packing's directory with other options is refused (before any work)
+  // unless --overwrite; then it is recomputed.
+  auto seed_dir = [&](std::uint64_t seed) {
+    char name[32];
+    std::snprintf(name, sizeof name, "seed-%04llu", static_cast<unsigned long long>(seed));
+    return a.input.empty() ? root / name : root;
+  };
+  std::vector<nlohmann::json> previous(seeds.size());
+  if (a.resume)
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      const fs::path f = seed_dir(seeds[k]) / "sweep.json";
+      if (!fs::exists(f)) continue;
+      std::ifstream in(f);
+      previous[k] = nlohmann::json::parse(in, nullptr, false);
+      if (previous[k].is_discarded() || !previous[k].is_object()) {
+        Log(f.string() + ": unreadable, its packing is redone");
+        previous[k] = nlohmann::json();
+        continue;
+      }
+      const nlohmann::json was = ResumeKey(previous[k].value("options", nlohmann::json::object()));
+      if (was != ResumeKey(options)) {
+        if (!a.overwrite)
+          throw Error(f.string() + " was run with other options (" + FirstDifference(was, ResumeKey(options)) +
+                      "); use another -o directory, the same options, or --overwrite to recompute it");
+        Log(f.string() + ": other options (" + FirstDifference(was, ResumeKey(options)) + "), recomputed (--overwrite)");
+        previous[k] = nlohmann::json();
+      }
+    }
+
+  std::vector<nlohmann::json> results(seeds.size());
+  std::vector<std::string> errors(seeds.size());
+  const int threads = ThreadsFor(seeds.size(), a.threads);
+  if (seeds.size() > 1) Log("ensemble of " + std::to_string(seeds.size()) + " packings on " + std::to_string(threads) + " threads");
+  ParallelFor(seeds.size(), threads, [&](std::size_t k) {
+    const fs::path dir = seed_dir(seeds[k]);
+    if (!previous[k].is_null()) {
+      std::string why;
+      if (ReusableSeed(a, options, previous[k], dir, &why)) {
+        Log("seed " + std::to_string(seeds[k]) + ": reusing " + (dir / "sweep.json").string() +
+            " (every file checked)");
+        results[k] = previous[k];
+        return;
+      }
+      Log("seed " + std::to_string(seeds[k]) + ": redoing it: " + why);
+    }
+    try {
+      results[k] = RunOne(a, options, input.get(), seeds[k], dir, seeds.size() > 1);
+    } catch (const std::exception& e) {
+      errors[k] = e.what();
+      Log("seed " + std::to_string(seeds[k]) + ": failed: " + e.what());
+    }
+  });
+
+  nlohmann::json summary;
+  std::size_t failed = 0;
+  for (const std::string& e : errors) failed += !e.empty();
+  if (seeds.size() == 1) {
+    if (failed) throw Error(errors[0]);
+    summary = results[0];
+    summary.erase("rows");
+  } else {
+    std::vector<double> phi_c, beta, theta, beta_free, phi_c_free;
+    nlohmann::json per_seed = nlohmann::json::array();
+    std::ostringstream csv;
+    csv.precision(std::numeric_limits<double>::max_digits10);
+    csv << "# jampack sweep ensemble " << Provenance()["version"].get<std::string>() << "; options: " << options.dump() << "\n"
+        << "# units: seed [-], phi_c [-], beta [-], beta_error [-], theta [-], theta_error [-], "
+           "phi_c_free [-], beta_free [-] (p = A (phi - phi_c)^beta, Z' - Z_iso = A_z (phi - phi_c)^theta)\n"
+        << "seed,phi_c,beta,beta_error,theta,theta_error,phi_c_free,beta_free\n";
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      if (!errors[k].empty()) {
+        per_seed.push_back({{"seed", seeds[k]}, {"error", errors[k]}});
+        continue;
+      }
+      const nlohmann::json& r = results[k];
+      const nlohmann::json& ff = r["fit_p_free"];
+      const double pcf = ff.value("ok", false) ? Number(ff, "phi_c") : std::nan("");
+      const double bf = ff.value("ok", false) ? Number(ff, "exponent") : std::nan("");
+      phi_c.push_back(Number(r, "phi_c"));
+      beta.push_back(Number(r, "beta"));
+      theta.push_back(Number(r, "theta"));
+      phi_c_free.push_back(pcf);
+      beta_free.push_back(bf);
+      per_seed.push_back({{"seed", seeds[k]}, {"phi_c", phi_c.back()}, {"beta", beta.back()},
+                          {"beta_error", Number(r, "beta_error")}, {"theta", theta.back()},
+                          {"theta_error", Number(r, "theta_error")}, {"phi_c_free", pcf}, {"beta_free", bf}});
+      csv << seeds[k] << "," << phi_c.back() << "," << beta.back() << "," << Number(r, "beta_error") << ","
+          << theta.back() << "," << Number(r, "theta_error") << "," << pcf << "," << bf << "\n";
+    }
+    summary["provenance"] = SweepProvenance(a);
+    summary["options"] = options;
+    summary["seeds"] = seeds;
+    summary["failed"] = failed;
+    summary["per_seed"] = per_seed;
+    summary["phi_c"] = StatsJson(Summarize(phi_c));
+    summary["beta"] = StatsJson(Summarize(beta));
+    summary["theta"] = StatsJson(Summarize(theta));
+    summary["phi_c_free"] = StatsJson(Summarize(phi_c_free));
+    summary["beta_free"] = StatsJson(Summarize(beta_free));
+    WriteFileAtomic((root / "ensemble.json").string(), [&](std::ostream& os) { os << summary.dump(2) << "\n"; });
+    WriteFileAtomic((root / "ensemble.csv").string(), [&](std::ostream& os) { os << csv.str(); });
+    auto line = [&](const char* name, const nlohmann::json& st) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s = %.6g +- %.2g (std error, %zu packings)", name,
+                    st["mean"].is_number() ? st["mean"].get<double>() : std::nan(""),
+                    st["std_error"].is_number() ? st["std_error"].get<double>() : std::nan(""),
+                    st["n"].get<std::size_t>());
+      Log(buf);
+    };
+    line("phi_c", summary["phi_c"]);
+    line("beta", summary["beta"]);
+    line("theta", summary["theta"]);
+    Log("wrote " + (root / "ensemble.json").string());
+  }
+  if (failed) throw Error(std::to_string(failed) + " of " + std::to_string(seeds.size()) + " packings failed (see the log; the others are in " + a.output + ")");
+  return summary;
+}
+
+
+}  // namespace jampack::app
