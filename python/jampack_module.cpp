@@ -12,6 +12,7 @@
 #include "analyze.h"
 #include "common.h"
 #include "dem_args.h"
+#include "report.h"
 #include "soft_options.h"
 #include "sweep.h"
 
@@ -920,17 +921,15 @@ py::dict ContactForces(const State& state, const py::kwargs& kwargs) {
 }
 
 // ---------------------------------------------------------------- analyze
-// apps/analyze.cpp AnalyzeState, the function behind `jampack analyze STATE -o DIR`: the same
-// options under the flags' names, the same tables in `dir` and the same analysis.json (returned
-// as a dict). The Python wrapper reads the tables back as arrays.
-py::object Analyze(const State& state, const std::string& dir, const py::kwargs& kwargs) {
-  Kw kw("analyze", kwargs);
-  app::AnalyzeArgs a;
-  a.forces = kw.Bool("forces", a.forces);
-  a.chains = kw.Bool("chains", a.chains);
-  a.gr = kw.Bool("gr", a.gr);
-  a.sk = kw.Bool("sk", a.sk);
-  a.order = kw.Bool("order", a.order);
+// The analysis flags of analyze and report (apps/analyze.h AnalyzeArgs::AddTo) but the law.
+void AnalysisFromKw(Kw& kw, app::AnalyzeArgs& a, bool selection) {
+  if (selection) {
+    a.forces = kw.Bool("forces", a.forces);
+    a.chains = kw.Bool("chains", a.chains);
+    a.gr = kw.Bool("gr", a.gr);
+    a.sk = kw.Bool("sk", a.sk);
+    a.order = kw.Bool("order", a.order);
+  }
   a.axis = kw.Str("axis", a.axis);
   a.chain_options.layer = kw.Double("layer", a.chain_options.layer);
   a.force_stats.linear_bins = static_cast<int>(kw.Int("bins", a.force_stats.linear_bins));
@@ -944,6 +943,15 @@ py::object Analyze(const State& state, const std::string& dir, const py::kwargs&
   a.sk_options.k_max = kw.Double("sk_kmax", a.sk_options.k_max);
   a.sk_window = kw.Str("sk_window", a.sk_window);
   a.bond_cutoff = kw.Double("bond_cutoff", a.bond_cutoff);
+}
+
+// apps/analyze.cpp AnalyzeState, the function behind `jampack analyze STATE -o DIR`: the same
+// options under the flags' names, the same tables in `dir` and the same analysis.json (returned
+// as a dict). The Python wrapper reads the tables back as arrays.
+py::object Analyze(const State& state, const std::string& dir, const py::kwargs& kwargs) {
+  Kw kw("analyze", kwargs);
+  app::AnalyzeArgs a;
+  AnalysisFromKw(kw, a, true);
   std::string law_text;
   a.law_override = LawForState(kw, state, &law_text);
   a.law_description = law_text;
@@ -1038,6 +1046,29 @@ py::object Sweep(const std::string& out, py::object state, const py::kwargs& kwa
   nlohmann::json summary = Released(reporter, [&] { return app::RunSweep(a); });
   summary["stopped"] = reporter.stopped();
   return JsonToPy(summary);
+}
+
+// ---------------------------------------------------------------- report
+// apps/report.cpp RunReport, the function behind `jampack report DIR -o OUT`: the analysis of
+// every state of a sweep directory, index.json (returned) and the figures by scripts/report.py.
+py::object Report(const std::string& input, const std::string& out, const py::kwargs& kwargs) {
+  Kw kw("report", kwargs);
+  app::ReportArgs a;
+  a.input = input;
+  a.output = out;
+  AnalysisFromKw(kw, a.analysis, false);
+  a.python = kw.Str("python", a.python);
+  a.script = kw.Str("script", a.script);
+  a.dos = kw.Bool("dos", a.dos);
+  a.density = kw.Double("density", a.density);
+  kw.CheckAllUsed();  // (no law keywords: each state's law comes from its provenance)
+  a.provenance = PythonProvenance(kw);
+  nlohmann::json index;
+  {
+    py::gil_scoped_release nogil;
+    index = app::RunReport(a);
+  }
+  return JsonToPy(index);
 }
 
 py::dict ContactsDict(const State& s) {
@@ -1209,4 +1240,5 @@ PYBIND11_MODULE(_jampack, m) {
   m.def("dem", &Dem, py::arg("state"), "See jampack.dem.");
   m.def("analyze", &Analyze, py::arg("state"), py::arg("out"), "See jampack.analyze.");
   m.def("sweep", &Sweep, py::arg("out"), py::arg("state") = py::none(), "See jampack.sweep.");
+  m.def("report", &Report, py::arg("input"), py::arg("out"), "See jampack.report.");
 }

@@ -1,7 +1,7 @@
 """jampack: jammed packings of compressible spheres, from Python.
 
 The stages are the command line's (`jampack generate`, `jampack compress`, `jampack moduli`,
-`jampack dem`, `jampack analyze`, `jampack sweep`), run by the same library functions with the same
+`jampack dem`, `jampack analyze`, `jampack sweep`, `jampack report`), run by the same library functions with the same
 options: keyword arguments are the command-line flags with '_' for '-', in SI units
 (m, Pa, J, N). See docs/python.md.
 
@@ -35,7 +35,7 @@ from . import _jampack
 import numpy as _np
 
 __all__ = [
-    "Error", "State", "read", "generate", "compress", "moduli", "dem", "contact_forces", "analyze", "sweep", "read_table",
+    "Error", "State", "read", "generate", "compress", "moduli", "dem", "contact_forces", "analyze", "sweep", "report", "read_table",
     "to_ase", "from_ase", "freud_box_points", "set_log", "__version__",
 ]
 
@@ -207,6 +207,24 @@ def sweep(out, state=None, **options):
         for name in sorted(os.listdir(out)) if name.endswith(".csv")
     }
     return summary
+
+
+def report(sweep_dir, out="report", **options):
+    """`jampack report SWEEP_DIR -o OUT` (apps/report.cpp RunReport, the same function): the force
+    analysis of every state of a sweep (or `dem --protocol paper`) directory into OUT/data/,
+    OUT/data/index.json, then the seed paper's figures and report.md by scripts/report.py.
+
+    Keywords: the analysis keywords of analyze except the selection (forces and chains are
+    always on) and the law (each state's own, from its provenance); dos=False (the vibrational
+    density of states of every state, N' <= 2000), density=2500 [kg/m^3], python=sys.executable
+    (the interpreter with matplotlib that draws the figures), script=None (report.py: as the CLI
+    finds it). Returns the dict of index.json.
+    """
+    import os
+    import sys
+
+    options.setdefault("python", sys.executable)
+    return _jampack.report(os.fspath(sweep_dir), os.fspath(out), **options)
 
 
 def freud_box_points(state):

@@ -441,3 +441,26 @@ def test_sweep_ensemble_statistics(tmp_path):
     assert abs(r["beta"]["mean"] - beta.mean()) < 1e-14 and abs(r["beta"]["std_error"] - beta.std(ddof=1) / np.sqrt(2)) < 1e-14
     assert np.array_equal(r["tables"]["ensemble"]["beta"], beta)
     assert sorted(p.name for p in (tmp_path / "ens").iterdir()) == ["ensemble.csv", "ensemble.json", "seed-0001", "seed-0003"]
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_report_equals_cli(tmp_path):
+    # jampack.report and `jampack report` run the same function: the same report.md and per-state
+    # figures of index.json; each state's participation number is analyze's of that state.
+    s0, _ = jampack.generate(n=100, seed=1, hard_sphere_only=True)
+    jampack.sweep(tmp_path / "sw", s0, dphi=(1e-4, 1e-2, 3))
+    subprocess.run([JAMPACK, "-q", "report", str(tmp_path / "sw"), "-o", str(tmp_path / "cli")], check=True)
+    index = jampack.report(tmp_path / "sw", tmp_path / "py")
+    assert open(tmp_path / "py" / "report.md").read() == open(tmp_path / "cli" / "report.md").read()
+    assert (tmp_path / "py" / "fig1_stress_coordination.png").stat().st_size > 0
+    ref = json.load(open(tmp_path / "cli" / "data" / "index.json"))
+    states = index["packings"][0]["states"]
+    assert len(states) == 4 and index["provenance"]["interface"] == "python"
+    for a, b in zip(states, ref["packings"][0]["states"]):
+        for key in ("phi", "pressure_pa", "z_mean", "participation", "chains"):
+            assert a[key] == b[key], key
+    last = jampack.analyze(jampack.read(states[-1]["state"]), forces=True)
+    assert states[-1]["participation"] == last["forces"]["normal"]["participation"]
+    with pytest.raises(ValueError) as e:
+        jampack.report(tmp_path / "nothing", tmp_path / "x")
+    assert "not a directory" in str(e.value)
