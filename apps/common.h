@@ -85,6 +85,21 @@ class LogReporter : public Reporter {
   double last_ = -1e30;
 };
 
+// Progress to two reporters (the log and a caller's, e.g. the Python module's callback; either
+// may be null); the run goes on only while both say so.
+class TeeReporter : public Reporter {
+ public:
+  TeeReporter(Reporter* first, Reporter* second) : first_(first), second_(second) {}
+  bool OnProgress(const Progress& p) override {
+    const bool a = first_ ? first_->OnProgress(p) : true;
+    const bool b = second_ ? second_->OnProgress(p) : true;
+    return a && b;
+  }
+
+ private:
+  Reporter *first_, *second_;
+};
+
 // Removes PATH.tmp.* (the temporaries of atomic writes of PATH that a killed run left behind;
 // PATH itself is always whole). Used when a run that owns PATH completes or resumes.
 void RemoveStaleTemporaries(const std::string& path);

@@ -51,18 +51,6 @@ namespace fs = std::filesystem;
 // The provenance every file of the sweep records: the command line's, or the Python call's.
 nlohmann::json SweepProvenance(const SweepArgs& a) { return a.provenance.is_null() ? Provenance() : a.provenance; }
 
-// Progress to the log and to the caller's reporter (if any), which can stop the run.
-class TeeReporter : public Reporter {
- public:
-  TeeReporter(Reporter* log, Reporter* extra) : log_(log), extra_(extra) {}
-  bool OnProgress(const Progress& p) override {
-    const bool go = log_->OnProgress(p);
-    return (extra_ ? extra_->OnProgress(p) : true) && go;
-  }
-
- private:
-  Reporter *log_, *extra_;
-};
 
 // "A..B", "A,B,C" or "A" -> seeds (at most 10000).
 std::vector<std::uint64_t> ParseSeeds(const std::string& spec) {

@@ -12,6 +12,7 @@
 #include "analyze.h"
 #include "common.h"
 #include "dem_args.h"
+#include "dem_protocol.h"
 #include "report.h"
 #include "soft_options.h"
 #include "sweep.h"
@@ -829,11 +830,9 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
 
 // ---------------------------------------------------------------- contact forces
 // ---------------------------------------------------------------- dem
-// apps/cmd_dem.cpp RunDemCommand without files (no --dump, --checkpoint, --resume, --protocol):
-// the DEM options under the flags' names, the same summary, verdict and output header.
-py::tuple Dem(const State& input, const py::kwargs& kwargs) {
-  Kw kw("dem", kwargs);
-  app::DemArgs a;
+// The DEM flags of dem and dem_protocol (apps/dem_args.h DemArgs::AddTo) under their names;
+// --servo-pressure checked as the CLI does.
+void DemFromKw(Kw& kw, app::DemArgs& a) {
   a.steps = kw.Int("steps", a.steps);
   a.dt = kw.Double("dt", a.dt);
   a.restitution = kw.Double("restitution", a.restitution);
@@ -842,7 +841,6 @@ py::tuple Dem(const State& input, const py::kwargs& kwargs) {
   a.global_damping = kw.Double("global_damping", a.global_damping);
   a.spin_damping_ratio = kw.Double("spin_damping_ratio", a.spin_damping_ratio);
   a.strain_rate = kw.Doubles("strain_rate");
-  const std::optional<double> servo_p = kw.OptDouble("servo_pressure");
   a.servo_stress = kw.Doubles("servo_stress");
   a.servo_rate = kw.Double("servo_rate", a.servo_rate);
   a.servo_gain = kw.Double("servo_gain", a.servo_gain);
@@ -855,10 +853,18 @@ py::tuple Dem(const State& input, const py::kwargs& kwargs) {
   a.shear_modulus = kw.Double("shear_modulus", a.shear_modulus);
   a.poisson = kw.Double("poisson", a.poisson);
   a.density = kw.Double("density", a.density);
+  a.servo_pressure = PositiveIfGiven(kw.OptDouble("servo_pressure"), "--servo-pressure", "Pa");
+}
+
+// apps/cmd_dem.cpp RunDemCommand without files (no --dump, --checkpoint, --resume, --protocol):
+// the DEM options under the flags' names, the same summary, verdict and output header.
+py::tuple Dem(const State& input, const py::kwargs& kwargs) {
+  Kw kw("dem", kwargs);
+  app::DemArgs a;
+  DemFromKw(kw, a);
   py::object callback = kw.Get("callback");
   kw.CheckAllUsed();
   if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("dem(): callback must be callable");
-  a.servo_pressure = PositiveIfGiven(servo_p, "--servo-pressure", "Pa");
   const DemOptions o = a.Options();  // validated, the CLI's messages
   const Material mat = a.OwnMaterial();
   const nlohmann::json provenance = PythonProvenance(kw);
@@ -1071,6 +1077,50 @@ py::object Report(const std::string& input, const std::string& out, const py::kw
   return JsonToPy(index);
 }
 
+// ---------------------------------------------------------------- dem protocol
+// apps/dem_protocol.cpp RunPaperProtocol, the function behind `jampack dem [STATE] --protocol
+// paper -o OUT`: the same options, directory (states, dem.csv, dem.json, checkpoint, dump/)
+// and summary (returned), --resume included.
+py::object DemProtocol(const std::string& out, py::object state, const py::kwargs& kwargs) {
+  Kw kw("dem_protocol", kwargs);
+  app::DemCmdArgs a;
+  a.protocol = "paper";
+  a.output = out;
+  DemFromKw(kw, a.dem);
+  a.n = kw.Int("n", a.n);
+  a.seed = static_cast<std::uint64_t>(kw.Int("seed", static_cast<long long>(a.seed)));
+  a.radius = kw.Double("radius", a.radius);
+  a.size_dist = kw.Str("size_dist", a.size_dist);
+  a.start_phi = kw.Double("start_phi", a.start_phi);
+  const std::vector<double> stress = kw.Doubles("stress");
+  if (!stress.empty()) a.stress = stress;
+  a.strain_per_step = kw.Double("strain_per_step", a.strain_per_step);
+  a.jam_pressure = kw.Double("jam_pressure", a.jam_pressure);
+  a.stress_tolerance = kw.Double("stress_tol", a.stress_tolerance);
+  a.max_steps = kw.Int("max_steps", a.max_steps);
+  a.chunk = kw.Int("chunk", a.chunk);
+  a.load = kw.Str("load", a.load);
+  a.checkpoint_every = kw.Double("checkpoint_every", a.checkpoint_every);
+  a.resume = kw.Bool("resume", a.resume);
+  a.dump_every = kw.Int("dump_every", a.dump_every);
+  py::object callback = kw.Get("callback");
+  kw.CheckAllUsed();
+  if (!callback.is_none() && !PyCallable_Check(callback.ptr()))
+    throw py::type_error("dem_protocol(): callback must be callable");
+  a.provenance = PythonProvenance(kw);
+  std::optional<State> input;
+  if (!state.is_none()) {
+    input = state.cast<State>();
+    a.input = "python State";
+    a.input_state = &*input;
+  }
+  PyReporter reporter(callback);
+  a.reporter = &reporter;
+  nlohmann::json js = Released(reporter, [&] { return app::RunPaperProtocol(a); });
+  js["stopped"] = reporter.stopped();
+  return JsonToPy(js);
+}
+
 py::dict ContactsDict(const State& s) {
   const std::size_t m = s.contacts.size();
   py::array_t<std::int64_t> i(m), j(m);
@@ -1241,4 +1291,5 @@ PYBIND11_MODULE(_jampack, m) {
   m.def("analyze", &Analyze, py::arg("state"), py::arg("out"), "See jampack.analyze.");
   m.def("sweep", &Sweep, py::arg("out"), py::arg("state") = py::none(), "See jampack.sweep.");
   m.def("report", &Report, py::arg("input"), py::arg("out"), "See jampack.report.");
+  m.def("dem_protocol", &DemProtocol, py::arg("out"), py::arg("state") = py::none(), "See jampack.dem_protocol.");
 }

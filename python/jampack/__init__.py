@@ -35,7 +35,7 @@ from . import _jampack
 import numpy as _np
 
 __all__ = [
-    "Error", "State", "read", "generate", "compress", "moduli", "dem", "contact_forces", "analyze", "sweep", "report", "read_table",
+    "Error", "State", "read", "generate", "compress", "moduli", "dem", "contact_forces", "analyze", "sweep", "report", "dem_protocol", "read_table",
     "to_ase", "from_ase", "freud_box_points", "set_log", "__version__",
 ]
 
@@ -117,9 +117,39 @@ def dem(state, **options):
     force=False (accept dt above the stability bound), shear_modulus=29e9 [Pa], poisson=0.2,
     density=2500 [kg/m^3], callback=None (progress; False stops the run).
     Returns (State, summary): the summary of `jampack dem --json` (energies, stress, contacts,
-    verdict). Not available: --protocol paper, --dump, --checkpoint/--resume.
+    verdict). Not available: --dump, --checkpoint/--resume (--protocol paper: dem_protocol).
     """
     return _jampack.dem(state, **options)
+
+
+def dem_protocol(out, state=None, **options):
+    """The seed paper's DEM protocol: `jampack dem [STATE] --protocol paper -o OUT`
+    (apps/dem_protocol.cpp RunPaperProtocol, the same function; dem/protocol.h): isotropic
+    compression to jamming, expansion, then uniaxial loading to each target sigma_zz, from a
+    generated hard-sphere start (n, seed, radius, size_dist, start_phi=0.55) or `state`.
+
+    out: the output directory (start.jpk, jammed.jpk, unjammed.jpk, target-KK.jpk, dem.csv,
+    dem.json; checkpoint.jpk while it runs, dump/ with dump_every). Keywords: the DEM keywords of
+    dem (friction, restitution, damping_model, ..., material), stress=[sigma_zz targets] [Pa]
+    (increasing), strain_per_step=2e-6, jam_pressure=0 [Pa] (0: a tenth of the first target),
+    stress_tol=0.01, max_steps=5e7, chunk=200, load="servo" | "increments",
+    checkpoint_every=60 [s], resume=False (continue from out/checkpoint.jpk, bit for bit),
+    dump_every=0, callback= (False stops the run: it raises jampack.Error, the checkpoint kept).
+    Returns dem.json as a dict, plus "tables": {"dem": {column: array}} (stage names dropped).
+    """
+    import os
+
+    out = os.fspath(out)
+    summary = _jampack.dem_protocol(out, state, **options)
+    with open(os.path.join(out, "dem.csv")) as f:
+        lines = [ln for ln in f if not ln.startswith("#")]
+    names = [c.strip().split(" [")[0] for c in lines[0].rstrip("\n").split(",")]
+    rows = [ln.rstrip("\n").split(",") for ln in lines[1:]]
+    table = {"stage": [r[0] for r in rows]}
+    for k, name in enumerate(names[1:], start=1):
+        table[name] = _np.array([float(r[k]) for r in rows])
+    summary["tables"] = {"dem": table}
+    return summary
 
 
 def contact_forces(state, **options):

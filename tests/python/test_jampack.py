@@ -464,3 +464,27 @@ def test_report_equals_cli(tmp_path):
     with pytest.raises(ValueError) as e:
         jampack.report(tmp_path / "nothing", tmp_path / "x")
     assert "not a directory" in str(e.value)
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_dem_protocol_equals_cli(tmp_path):
+    # jampack.dem_protocol and `jampack dem --protocol paper` run the same function: every state
+    # bit for bit, the same dem.csv, dem.json but for the provenance; the targets are reached.
+    args = dict(n=60, seed=2, friction=0.3, restitution=0.7, stress=[1e5])
+    subprocess.run([JAMPACK, "-q", "dem", "--protocol", "paper", "--n", "60", "--seed", "2", "--friction", "0.3",
+                    "--restitution", "0.7", "--stress", "1e5", "-o", str(tmp_path / "cli")], check=True)
+    r = jampack.dem_protocol(tmp_path / "py", **args)
+    names = sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "py").iterdir()) and "target-00.jpk" in names
+    for name in names:
+        if name.endswith(".jpk"):
+            assert body(tmp_path / "py" / name) == body(tmp_path / "cli" / name), name
+    assert open(tmp_path / "py" / "dem.csv").read() == open(tmp_path / "cli" / "dem.csv").read()
+    ref = json.load(open(tmp_path / "cli" / "dem.json"))
+    assert [k for k in ref if ref[k] != r.get(k)] == ["provenance"]
+    t = r["tables"]["dem"]
+    assert t["stage"] == ["jammed", "unjammed", "target"]
+    assert abs(t["sigma_zz"][-1] / 1e5 - 1) <= 0.01 and t["sigma_zz"][-1] > max(t["sigma_xx"][-1], t["sigma_yy"][-1])
+    with pytest.raises(ValueError) as e:
+        jampack.dem_protocol(tmp_path / "bad", n=50, stress=[1e6, 1e5])
+    assert "must increase" in str(e.value)
