@@ -212,19 +212,7 @@ void RunCompress(const CompressArgs& a) {
                 "compress per target)");
   SimpleShearOptions so;
   if (!a.shear.empty()) {
-    const std::size_t colon = a.shear.find(':');
-    char* end = nullptr;
-    so.plane = a.shear.substr(0, colon);
-    so.strain = colon == std::string::npos ? std::nan("") : std::strtod(a.shear.c_str() + colon + 1, &end);
-    if (colon == std::string::npos || end == a.shear.c_str() + colon + 1 || *end != '\0')
-      throw Error("--shear '" + a.shear + "': use PLANE:GAMMA, e.g. xz:1e-3 (plane yz, xz or xy)");
-    so.steps = a.shear_steps;
-    so.law = a.soft.Law();
-    so.minimizer = a.soft.Minimizer();
-    if (a.soft.relax_cell != "none")
-      throw Error("--shear prescribes the cell: it does not combine with --relax-cell " + a.soft.relax_cell);
-    std::string why;
-    if (!so.IsValid(&why)) throw Error("--shear: " + why);
+    so = ShearFromArgs(a.shear, a.shear_steps, a.soft);
   } else if (a.shear_steps != 1) {
     throw Error("--shear-steps goes with --shear");
   }
@@ -266,17 +254,7 @@ void RunCompress(const CompressArgs& a) {
     js["jamming_point"] = jp;
   }
   js["n"] = state.packing.size();
-  if (!a.shear.empty()) {
-    // The stress tensor after every step (virial, compressive positive; tau = -sigma_ab).
-    nlohmann::json steps = nlohmann::json::array();
-    for (const CompressionPoint& pt : s.history) {
-      nlohmann::json sig = nlohmann::json::array();
-      for (int r = 0; r < 3; ++r) sig.push_back({pt.stress(r, 0), pt.stress(r, 1), pt.stress(r, 2)});
-      steps.push_back({{"gamma", pt.strain}, {"sigma", sig}, {"pressure", pt.pressure}, {"residual_force", pt.residual},
-                       {"termination", TerminationName(pt.termination)}});
-    }
-    js["shear"] = {{"plane", so.plane}, {"strain", s.shear_strain}, {"steps", steps}};
-  }
+  if (!a.shear.empty()) js["shear"] = ShearJson(s, so);
   const JammingVerdict verdict = StateVerdict(state.packing, a.soft.Law(), std::nan(""), a.soft.CellStrains());
   AddVerdict(js, verdict);
   SetOutputMeta(state, nlohmann::json(state.meta), provenance, opts, js);

@@ -526,4 +526,33 @@ nlohmann::json ModesJson(const LowestModesSummary& m) {
   return j;
 }
 
+SimpleShearOptions ShearFromArgs(const std::string& spec, int steps, const SoftArgs& soft) {
+  SimpleShearOptions so;
+  const std::size_t colon = spec.find(':');
+  char* end = nullptr;
+  so.plane = spec.substr(0, colon);
+  so.strain = colon == std::string::npos ? std::nan("") : std::strtod(spec.c_str() + colon + 1, &end);
+  if (colon == std::string::npos || end == spec.c_str() + colon + 1 || *end != '\0')
+    throw Error("--shear '" + spec + "': use PLANE:GAMMA, e.g. xz:1e-3 (plane yz, xz or xy)");
+  so.steps = steps;
+  so.law = soft.Law();
+  so.minimizer = soft.Minimizer();
+  if (soft.relax_cell != "none")
+    throw Error("--shear prescribes the cell: it does not combine with --relax-cell " + soft.relax_cell);
+  std::string why;
+  if (!so.IsValid(&why)) throw Error("--shear: " + why);
+  return so;
+}
+
+nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& so) {
+  nlohmann::json steps = nlohmann::json::array();
+  for (const CompressionPoint& pt : s.history) {
+    nlohmann::json sig = nlohmann::json::array();
+    for (int r = 0; r < 3; ++r) sig.push_back({pt.stress(r, 0), pt.stress(r, 1), pt.stress(r, 2)});
+    steps.push_back({{"gamma", pt.strain}, {"sigma", sig}, {"pressure", pt.pressure}, {"residual_force", pt.residual},
+                     {"termination", TerminationName(pt.termination)}});
+  }
+  return {{"plane", so.plane}, {"strain", s.shear_strain}, {"steps", steps}};
+}
+
 }  // namespace jampack::app

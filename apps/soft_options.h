@@ -104,6 +104,12 @@ nlohmann::json JammingPointJson(const JammingPointSummary& s);
 // The summary fields every soft-stage command prints with --json.
 nlohmann::json CompressionJson(const CompressionSummary& s);
 
+// compress --shear PLANE:GAMMA [--shear-steps K]: the validated options (the CLI's messages;
+// no --relax-cell: the shear prescribes the cell), and the "shear" block of the JSON summary
+// (the stress tensor after every step, compressive positive).
+SimpleShearOptions ShearFromArgs(const std::string& spec, int steps, const SoftArgs& soft);
+nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& so);
+
 // The jamming point from any input (a dilute gas, a hard-sphere packing, an overcompressed
 // packing): LocateJammingPoint with the soft options and bracket width phi_tol, then the
 // figures of the returned packing (just above phi_c) as a CompressionSummary; *jamming_point

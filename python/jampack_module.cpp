@@ -640,6 +640,8 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
   const bool locate = kw.Bool("phi_c", false);
   const double phi_tol = kw.Double("phi_tol", 1e-6);
   const double mu = kw.Double("friction", 0.0);
+  const std::string shear = kw.Str("shear", "");
+  const int shear_steps = static_cast<int>(kw.Int("shear_steps", 1));
   bool force_tol_given = false;
   const SoftArgs soft = SoftFromKw(kw, &force_tol_given);
   py::object callback = kw.Get("callback");
@@ -648,7 +650,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
   const double phi = PositiveIfGiven(phi_kw, "--phi", "");
   const double pressure = PositiveIfGiven(p_kw, "--pressure", "Pa");
   const double sigma_zz = PositiveIfGiven(szz_kw, "--sigma-zz", "Pa");
-  if ((phi > 0.0) + (pressure > 0.0) + (sigma_zz > 0.0) + locate != 1)
+  if ((phi > 0.0) + (pressure > 0.0) + (sigma_zz > 0.0) + locate + !shear.empty() != 1)
     throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
   if (!(mu >= 0.0) || !std::isfinite(mu))
     throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
@@ -658,7 +660,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
   const nlohmann::json input_meta = state.meta;
 
   if (mu > 0.0) {  // RunFrictional
-    if (locate)
+    if (locate || !shear.empty())
       throw Error("--friction: the frictional stage takes --phi, --pressure or --sigma-zz (--phi-c and --shear are "
                   "frictionless only)");
     const FrictionalOptions fo = app::FrictionalFromArgs(soft, mu, force_tol_given);
@@ -693,17 +695,27 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     return Result(std::move(state), js, reporter);
   }
 
+  SimpleShearOptions so;
+  if (!shear.empty()) so = app::ShearFromArgs(shear, shear_steps, soft);
+  else if (shear_steps != 1) throw Error("--shear-steps goes with --shear");
   if (!(phi_tol > 0.0 && phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
   soft.Law();
   soft.Minimizer();
   nlohmann::json opts = soft.ToJson();
   opts["input"] = "state";
+  if (!shear.empty()) {
+    opts["shear_plane"] = so.plane;
+    opts["shear_strain"] = so.strain;
+    opts["shear_steps"] = so.steps;
+  }
   nlohmann::json jp;
   const CompressionSummary s = Released(reporter, [&] {
+    if (!shear.empty()) return ShearSimple(so, state, &reporter);
     return locate ? app::RunJammingPoint(soft, phi_tol, state, &reporter, opts, &jp)
                   : app::RunSoftTarget(soft, phi, pressure, sigma_zz, state, &reporter, opts);
   });
   nlohmann::json js = app::CompressionJson(s);
+  if (!shear.empty()) js["shear"] = app::ShearJson(s, so);
   if (!jp.is_null()) {
     js["phi_c"] = jp["phi_c"];
     js["jamming_point"] = jp;

@@ -73,11 +73,13 @@ def generate(**options):
 def compress(state, **options):
     """Quasi-static compression of a copy of `state`: `jampack compress` (the input is not changed).
 
-    Exactly one target: phi=, pressure= [Pa], sigma_zz= [Pa] (one value) or phi_c=True (locate
-    the jamming point, phi_tol=1e-6). friction=0.0: frictionless (the soft-stage keywords of
+    Exactly one target: phi=, pressure= [Pa], sigma_zz= [Pa] (one value), phi_c=True (locate
+    the jamming point, phi_tol=1e-6) or shear="PLANE:GAMMA" (a simple shear of the cell at fixed
+    volume, plane yz, xz or xy, in shear_steps=1 equal steps; summary["shear"] has the stress
+    tensor after every step). friction=0.0: frictionless (the soft-stage keywords of
     generate); friction=mu > 0: the frictional stage (Hertz + Mindlin, soft/frictional.h) to
     phi, pressure or sigma_zz, continuing a stored tangential history. callback= as in generate.
-    Not available: --shear, a sigma_zz ramp, --checkpoint/--resume.
+    Not available: a sigma_zz ramp, --checkpoint/--resume.
     Returns (State, summary).
     """
     return _jampack.compress(state, **options)

@@ -488,3 +488,31 @@ def test_dem_protocol_equals_cli(tmp_path):
     with pytest.raises(ValueError) as e:
         jampack.dem_protocol(tmp_path / "bad", n=50, stress=[1e6, 1e5])
     assert "must increase" in str(e.value)
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_compress_shear_equals_cli(packed, tmp_path):
+    # compress(shear="xz:GAMMA") = `compress --shear xz:GAMMA`: the same state bit for bit; the cell
+    # gets the tilt gamma L_z at its volume, and the last step's stress is the virial of the state
+    s0, _ = packed
+    src, cli = tmp_path / "in.jpk", tmp_path / "cli.jpk"
+    s0.write(str(src))
+    out = subprocess.run([JAMPACK, "-q", "compress", str(src), "--shear", "xz:1e-3", "--shear-steps", "2", "-o", str(cli),
+                          "--json"], check=True, capture_output=True, text=True)
+    ref = json.loads(out.stdout)
+    s, js = jampack.compress(s0, shear="xz:1e-3", shear_steps=2)
+    py = tmp_path / "py.jpk"
+    s.write(str(py))
+    assert body(py) == body(cli) and js["shear"] == ref["shear"] and js["verdict"] == ref["verdict"]
+    L = s0.box[2, 2]
+    assert s.box[0, 2] == pytest.approx(1e-3 * L, rel=1e-12) and np.linalg.det(s.box) == pytest.approx(np.linalg.det(s0.box), rel=1e-12)
+    c = jampack.contact_forces(s)
+    d = np.linalg.norm(c["branch"], axis=1)
+    W = np.einsum("m,ma,mb->ab", c["f_n"] / d, c["branch"], c["branch"]) / np.linalg.det(s.box)
+    sig = np.array(js["shear"]["steps"][-1]["sigma"])
+    assert np.allclose(W, sig, rtol=0, atol=1e-9 * np.trace(sig) / 3)
+    with pytest.raises(ValueError) as e:
+        jampack.compress(s0, shear="xq:1e-3")
+    assert str(e.value) == "--shear: simple shear: plane must be yz, xz or xy (got 'xq')"
+    with pytest.raises(ValueError):
+        jampack.compress(s0, shear="xz:1e-3", pressure=1e5)
