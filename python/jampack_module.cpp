@@ -756,6 +756,10 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   const double rigidity_tol = kw.Double("rigidity_tol", 1e-6);
   const std::optional<double> friction = kw.OptDouble("friction");
   const long long modes = kw.Int("modes", 20);
+  const bool dos = kw.Bool("dos", false);
+  SpectrumOptions sp;
+  sp.density = kw.Double("density", sp.density);
+  sp.bins = static_cast<int>(kw.Int("dos_bins", sp.bins));
   std::string law_text;
   const ContactLaw law = LawForState(kw, state, &law_text);
   kw.CheckAllUsed();
@@ -773,6 +777,11 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   request.force = force;
   request.friction_given = friction.has_value();
   request.friction = friction.value_or(0.0);
+  sp.min_contacts = o.min_contacts;
+  if (dos && !sp.IsValid(&why)) throw Error("--dos: " + why);
+  const bool frictional_input = friction.has_value() || HasTangentialForces(state);
+  if (dos && frictional_input)
+    throw Error("--dos: the vibrational density of states is computed for frictionless states only");
   app::StateModuliResult res;
   const State state_copy = state;  // (another Python thread may change `state` while the GIL is released)
   {
@@ -783,6 +792,11 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   if (modes > 0) {
     py::gil_scoped_release nogil;
     lm = app::StateLowestModes(res, mo, state_copy.packing.size());
+  }
+  VibrationalSpectrum spectrum;
+  if (dos) {
+    py::gil_scoped_release nogil;
+    spectrum = ComputeVibrationalSpectrum(sp, res.contacts, state_copy.packing.radius);
   }
   const ModuliSummary& s = res.summary;
   const JammingVerdict& verdict = res.verdict;
@@ -826,6 +840,32 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["G_emt_noslip"] = s.emt_available ? py::object(py::float_(s.shear_emt_noslip)) : py::object(py::none());
   d["solver"] = s.solver;
   d["modes"] = modes > 0 ? JsonToPy(app::ModesJson(lm)) : py::object(py::none());
+  if (dos) {  // moduli --dos: the table as arrays, and the figures of its JSON
+    const std::size_t b = spectrum.dos.size();
+    py::array_t<double> lo(b), hi(b), dd(b), om(spectrum.omega.size());
+    auto wl = lo.mutable_unchecked<1>(), wh = hi.mutable_unchecked<1>(), wd = dd.mutable_unchecked<1>(),
+         wo = om.mutable_unchecked<1>();
+    for (std::size_t k = 0; k < b; ++k) {
+      wl(k) = spectrum.bin_edges[k];
+      wh(k) = spectrum.bin_edges[k + 1];
+      wd(k) = spectrum.dos[k];
+    }
+    for (std::size_t k = 0; k < spectrum.omega.size(); ++k) wo(k) = spectrum.omega[k];
+    py::dict v;
+    v["omega_lo"] = lo;
+    v["omega_hi"] = hi;
+    v["D"] = dd;
+    v["omega"] = om;
+    v["modes"] = spectrum.omega.size();
+    v["omega_star_rad_s"] = spectrum.omega_star;
+    v["omega_max_rad_s"] = spectrum.omega_max;
+    v["negative_modes"] = spectrum.negative_modes;
+    v["sum_rule_error"] = spectrum.trace_check;
+    v["density_kg_m3"] = sp.density;
+    d["dos"] = v;
+  } else {
+    d["dos"] = py::none();
+  }
   if (s.frictional) {
     d["solve_iterations"] = s.solve_iterations;
     d["free_spins"] = s.free_spins;

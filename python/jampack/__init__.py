@@ -95,13 +95,15 @@ def moduli(state, **options):
     frictional), max_residual=1e-6, force=False, solver="cholmod" (frictional: also "umfpack"),
     min_contacts (4, or 2 for a frictional state), regularization=1e-10, rigidity_tol=1e-6,
     modes=20 (the lowest eigenvalues of the Hessian, or of the frictional matrix's symmetric
-    part, beyond the translations: the certificate; 0 = off).
+    part, beyond the translations: the certificate; 0 = off), dos=False (moduli --dos: the
+    vibrational density of states of a frictionless state, dense, N' <= 2000; dos_bins=100,
+    density=2500 [kg/m^3]; result["dos"] = {omega_lo, omega_hi [rad/s], D [s/rad], omega (every
+    frequency), omega_star_rad_s, ...}).
     Returns a dict: K, G [Pa] (relaxed), K_affine, G_affine, G_over_K, C / C_affine / C_born
     (6 x 6 Voigt arrays [Pa]), shear_components, pressure, stress (3 x 3), z_nonrattler,
     n_rattlers, rigid, positive_definite (frictional: the symmetric part of K, "stable"),
     frictional, friction, sliding, free_spins, K_emt, G_emt, verdict, law, modes (the dict of
-    `moduli --modes --json`: eigenvalues_n_per_m, zero_modes, negative_modes, jammed, ...), ...
-    (no --dos).
+    `moduli --modes --json`: eigenvalues_n_per_m, zero_modes, negative_modes, jammed, ...), dos, ...
     """
     return _jampack.moduli(state, **options)
 

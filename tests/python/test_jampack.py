@@ -516,3 +516,27 @@ def test_compress_shear_equals_cli(packed, tmp_path):
     assert str(e.value) == "--shear: simple shear: plane must be yz, xz or xy (got 'xq')"
     with pytest.raises(ValueError):
         jampack.compress(s0, shear="xz:1e-3", pressure=1e5)
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_moduli_dos_equals_cli(packed, tmp_path):
+    # moduli(dos=True) = `moduli --dos FILE`: the same table and figures; 3 N' - 3 modes, D
+    # normalised to one, the frequencies' sum rule
+    s, _ = packed
+    src = tmp_path / "in.jpk"
+    s.write(str(src))
+    out = subprocess.run([JAMPACK, "-q", "moduli", str(src), "--dos", str(tmp_path / "dos.csv"), "--dos-bins", "40",
+                          "--json"], check=True, capture_output=True, text=True)
+    ref = json.loads(out.stdout)["dos"]
+    m = jampack.moduli(s, dos=True, dos_bins=40)
+    v = m["dos"]
+    for key in ("modes", "omega_star_rad_s", "omega_max_rad_s", "negative_modes", "sum_rule_error"):
+        assert v[key] == ref[key], key
+    t = jampack.read_table(str(tmp_path / "dos.csv"))
+    assert np.allclose(t["dos_s_per_rad"], v["D"], rtol=1e-8, atol=0) and np.allclose(t["omega_hi_rad_s"], v["omega_hi"], rtol=1e-8)
+    assert v["modes"] == len(v["omega"]) == 3 * (m["n"] - m["n_rattlers"]) - 3 and np.all(np.diff(v["omega"]) >= 0)
+    assert abs(np.sum(v["D"] * (v["omega_hi"] - v["omega_lo"])) - 1) < 1e-12
+    assert jampack.moduli(s)["dos"] is None
+    with pytest.raises(ValueError) as e:
+        jampack.moduli(s, dos=True, dos_bins=2)
+    assert str(e.value).startswith("--dos: ")
