@@ -22,3 +22,13 @@ add_custom_command(TARGET jampack_python POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/jampack/__init__.py
           ${JAMPACK_PYTHON_DIR}/jampack/__init__.py
   COMMENT "python/jampack/__init__.py -> ${JAMPACK_PYTHON_DIR}/jampack")
+
+# cmake --install: the package into PREFIX/${JAMPACK_PYTHON_INSTALL_DIR}/jampack (Debian's
+# python3 has PREFIX/lib/python3.X/dist-packages on sys.path for PREFIX = /usr/local), with
+# _install.py naming the installed report.py (written at install time, so --prefix counts).
+set(JAMPACK_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
+    CACHE STRING "where cmake --install puts the Python package, relative to the prefix")
+install(TARGETS jampack_python LIBRARY DESTINATION ${JAMPACK_PYTHON_INSTALL_DIR}/jampack)
+install(FILES jampack/__init__.py DESTINATION ${JAMPACK_PYTHON_INSTALL_DIR}/jampack)
+install(CODE "file(WRITE \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${JAMPACK_PYTHON_INSTALL_DIR}/jampack/_install.py\"
+  \"# written by cmake --install\\nREPORT_SCRIPT = \\\"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/jampack/report.py\\\"\\n\")")

@@ -251,13 +251,21 @@ def report(sweep_dir, out="report", **options):
     Keywords: the analysis keywords of analyze except the selection (forces and chains are
     always on) and the law (each state's own, from its provenance); dos=False (the vibrational
     density of states of every state, N' <= 2000), density=2500 [kg/m^3], python=sys.executable
-    (the interpreter with matplotlib that draws the figures), script=None (report.py: as the CLI
-    finds it). Returns the dict of index.json.
+    (the interpreter with matplotlib that draws the figures), script=None (report.py:
+    $JAMPACK_SCRIPTS/report.py, else an installed package's PREFIX/share/jampack/report.py, else
+    the source tree's). Returns the dict of index.json.
     """
     import os
     import sys
 
     options.setdefault("python", sys.executable)
+    if options.get("script") is None and "JAMPACK_SCRIPTS" not in os.environ:
+        try:  # an installed package (cmake --install): PREFIX/share/jampack/report.py
+            from ._install import REPORT_SCRIPT
+            if os.path.exists(REPORT_SCRIPT):
+                options["script"] = REPORT_SCRIPT
+        except ImportError:  # the build tree: the source tree's scripts/report.py
+            pass
     return _jampack.report(os.fspath(sweep_dir), os.fspath(out), **options)
 
 

@@ -32,4 +32,25 @@ env -u JAMPACK_SCRIPTS prefix/bin/jampack report sw -o rep > report.log 2>&1 || 
 grep -q "prefix/share/jampack/report.py" report.log && echo "ok   installed report uses PREFIX/share/jampack/report.py" ||
   fail "installed report did not use the installed script: $(grep 'drawing figures' report.log)"
 [ -s rep/report.md ] && ls rep/fig1_stress_coordination.png > /dev/null 2>&1 || fail "installed report wrote no figures"
+
+# the Python package, when the build has it: PREFIX/lib/python3.X/dist-packages/jampack imports
+# from there alone, and its report uses the installed report.py, with the figures of the CLI's
+PKG=$(find prefix -name "_jampack*.so" -path "*dist-packages/jampack/*" 2> /dev/null | head -1)
+if [ -n "$PKG" ]; then
+  PYDIR=$(dirname "$(dirname "$PKG")")
+  env -u JAMPACK_SCRIPTS PYTHONPATH="$DIR/$PYDIR" /usr/bin/python3 - "$DIR/prefix" > py.log 2>&1 <<'PY' || { cat py.log >&2; fail "the installed Python package"; }
+import os, sys
+import jampack
+prefix = sys.argv[1]
+assert os.path.realpath(jampack.__file__).startswith(os.path.realpath(prefix)), jampack.__file__
+jampack.set_log(True)
+index = jampack.report("sw", "pyrep")
+assert len(index["packings"][0]["states"]) == 4, index
+assert open("pyrep/report.md").read() == open("rep/report.md").read()
+PY
+  grep -q "prefix/share/jampack/report.py" py.log && echo "ok   installed Python package: import jampack from PREFIX, report with PREFIX/share/jampack/report.py" ||
+    fail "the installed Python package's report did not use the installed script: $(grep 'drawing figures' py.log)"
+else
+  echo "ok   (no Python package in this build: skipped)"
+fi
 finish
