@@ -276,15 +276,10 @@ void RunModuli(const ModuliArgs& a) {
     j["law"] = law_text;
     j["forced"] = residual > a.max_residual;
     j["modes"] = a.modes > 0 ? ModesJson(modes) : nlohmann::json(nullptr);
-    if (!a.dos.empty())
-      j["dos"] = {{"file", a.dos},
-                  {"modes", spectrum.omega.size()},
-                  {"omega_star_rad_s", spectrum.omega_star},
-                  {"omega_max_rad_s", spectrum.omega_max},
-                  {"negative_modes", spectrum.negative_modes},
-                  {"sum_rule_error", spectrum.trace_check},
-                  {"density_kg_m3", a.density}};
-    else
+    if (!a.dos.empty()) {
+      j["dos"] = SpectrumJson(spectrum, a.density);
+      j["dos"]["file"] = a.dos;
+    } else
       j["dos"] = nullptr;
     std::cout << j.dump(2) << std::endl;
   } else {

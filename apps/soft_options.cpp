@@ -526,6 +526,12 @@ nlohmann::json ModesJson(const LowestModesSummary& m) {
   return j;
 }
 
+nlohmann::json SpectrumJson(const VibrationalSpectrum& v, double density) {
+  return {{"modes", v.omega.size()},          {"omega_star_rad_s", v.omega_star},
+          {"omega_max_rad_s", v.omega_max},     {"negative_modes", v.negative_modes},
+          {"sum_rule_error", v.trace_check},    {"density_kg_m3", density}};
+}
+
 SimpleShearOptions ShearFromArgs(const std::string& spec, int steps, const SoftArgs& soft) {
   SimpleShearOptions so;
   const std::size_t colon = spec.find(':');

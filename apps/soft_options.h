@@ -104,6 +104,10 @@ nlohmann::json JammingPointJson(const JammingPointSummary& s);
 // The summary fields every soft-stage command prints with --json.
 nlohmann::json CompressionJson(const CompressionSummary& s);
 
+// The figures of a vibrational density of states (moduli --dos) in the JSON summary: modes,
+// omega_star_rad_s, omega_max_rad_s, negative_modes, sum_rule_error, density_kg_m3.
+nlohmann::json SpectrumJson(const VibrationalSpectrum& v, double density);
+
 // compress --shear PLANE:GAMMA [--shear-steps K]: the validated options (the CLI's messages;
 // no --relax-cell: the shear prescribes the cell), and the "shear" block of the JSON summary
 // (the stress tensor after every step, compressive positive).

@@ -851,17 +851,11 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
       wd(k) = spectrum.dos[k];
     }
     for (std::size_t k = 0; k < spectrum.omega.size(); ++k) wo(k) = spectrum.omega[k];
-    py::dict v;
+    py::dict v = JsonToPy(app::SpectrumJson(spectrum, sp.density));
     v["omega_lo"] = lo;
     v["omega_hi"] = hi;
     v["D"] = dd;
     v["omega"] = om;
-    v["modes"] = spectrum.omega.size();
-    v["omega_star_rad_s"] = spectrum.omega_star;
-    v["omega_max_rad_s"] = spectrum.omega_max;
-    v["negative_modes"] = spectrum.negative_modes;
-    v["sum_rule_error"] = spectrum.trace_check;
-    v["density_kg_m3"] = sp.density;
     d["dos"] = v;
   } else {
     d["dos"] = py::none();
