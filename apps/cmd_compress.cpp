@@ -42,18 +42,6 @@ struct CompressArgs {
   bool force_tol_given = false;
 };
 
-// The written state's provenance: the run's, the input's seed, the options, the input's own meta
-// and the summary (timings removed, so that reruns write the same bytes).
-void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohmann::json& provenance,
-                   const nlohmann::json& opts, const nlohmann::json& summary) {
-  state.meta = nlohmann::json::object();
-  state.meta["provenance"] = provenance;
-  if (input_meta.contains("seed")) state.meta["seed"] = input_meta["seed"];
-  state.meta["options"] = opts;
-  state.meta["input_meta"] = input_meta;
-  state.meta["compress"] = WithoutTimings(summary);
-}
-
 // A failed run never replaces the requested output: its last state goes to OUT.failed.EXT, the
 // summary (with "failed") to stdout under --json, and the run ends with an Error.
 void FailUnlessConverged(const State& state, Termination termination, const std::string& message,
@@ -65,77 +53,6 @@ void FailUnlessConverged(const State& state, Termination termination, const std:
   if (where.find(" was written to ") != std::string::npos) js["output"] = FailedPath(a.output);
   if (a.json) std::cout << js.dump(2) << std::endl;
   throw Error("target not reached (" + std::string(TerminationName(termination)) + "): " + message + where);
-}
-
-// --friction MU --sigma-zz S1,S2,...: the paper's uniaxial protocol quasi-statically, one
-// equilibrium per target in the order given, each written as DIR/target-KK.jpk (atomically, as it
-// is reached) with a row of DIR/ramp.csv (rewritten atomically after each target) and
-// DIR/ramp.json at the end. A target not reached stops the run: its last state goes to
-// DIR/target-KK.failed.jpk, the targets before it stay, exit 1.
-void RunFrictionalRamp(const CompressArgs& a, const FrictionalOptions& fo, State& state, nlohmann::json opts,
-                       LogReporter* reporter) {
-  namespace fs = std::filesystem;
-  const fs::path dir(a.output);
-  fs::create_directories(dir);
-  opts["target_sigma_zz_pa"] = a.sigma_zz_list;
-  const nlohmann::json input_meta = state.meta;
-  const ContactLaw law = a.soft.Law();
-  const std::vector<std::string> columns = {
-      "target [1]",         "target_sigma_zz [Pa]", "sigma_zz [Pa]",     "sigma_xx [Pa]",  "sigma_yy [Pa]",
-      "pressure [Pa]",      "phi [1]",              "z_mean [1]",        "z_nonrattler [1]", "rattlers [1]",
-      "contacts [1]",       "sliding [1]",          "max_mobilisation [1]", "residual_force [1]", "residual_torque [1]",
-      "dissipated [J]",     "increments [1]",       "fire_steps [1]",    "seconds [s]"};
-  const std::vector<std::string> comments = {
-      "jampack compress --friction " + std::to_string(a.friction) + " --sigma-zz ramp (quasi-static, uniaxial: Lz and z "
-      "strained only); one row per target, stress with the tangential forces, compressive positive; rattlers: fewer "
-      "than 2 contacts",
-      "options: " + opts.dump()};
-  std::vector<std::vector<double>> rows;
-  nlohmann::json targets = nlohmann::json::array();
-  double dissipated = 0.0;
-  for (std::size_t k = 0; k < a.sigma_zz_list.size(); ++k) {
-    char name[32];
-    std::snprintf(name, sizeof name, "target-%02zu", k);
-    const double target = a.sigma_zz_list[k];
-    FrictionalSummary s =
-        FrictionalCompressToSigmaZz(fo, target, a.soft.pressure_tolerance, a.soft.max_step, state, reporter);
-    Log(std::string(name) + ": " + s.BriefReport());
-    dissipated += s.dissipated;
-    const JammingVerdict verdict = AssessFrictionalState(state, law, a.friction);
-    nlohmann::json row = FrictionalSummaryJson(s);
-    row["target"] = k;
-    row["target_sigma_zz_pa"] = target;
-    AddVerdict(row, verdict);
-    State out = state;
-    SetOutputMeta(out, input_meta, Provenance(), opts, row);
-    if (s.termination != Termination::kConverged) {
-      const std::string failed = (dir / (std::string(name) + ".failed.jpk")).string();
-      WriteState(out, failed, FileFormat::kNative);
-      targets.push_back(row);
-      if (a.json) std::cout << nlohmann::json{{"targets", targets}, {"failed", true}}.dump(2) << std::endl;
-      throw Error("target " + std::to_string(k) + " (sigma_zz = " + std::to_string(target) + " Pa) not reached (" +
-                  TerminationName(s.termination) + "): " + s.message + "; its last state was written to " + failed +
-                  ", the targets before it stay in " + a.output);
-    }
-    const std::string path = (dir / (std::string(name) + ".jpk")).string();
-    WriteState(out, path, FileFormat::kNative);
-    Log(std::string(name) + ": " + verdict.line);
-    Log("wrote " + path);
-    const FrictionalReport& r = s.report;
-    rows.push_back({double(k), target, r.stress(2, 2), r.stress(0, 0), r.stress(1, 1), r.pressure, r.phi, r.z,
-                    r.z_nonrattler, double(r.rattlers), double(r.contacts), double(r.sliding), r.max_mobilisation,
-                    r.residual_force, r.residual_torque, s.dissipated, double(s.increments), double(s.iterations),
-                    s.seconds});
-    WriteCsvTable((dir / "ramp.csv").string(), comments, columns, rows);
-    row["state"] = path;
-    targets.push_back(row);
-  }
-  nlohmann::json js = {{"provenance", Provenance()}, {"options", opts},       {"friction", a.friction},
-                       {"n", state.packing.size()}, {"targets", targets},     {"dissipated_j", dissipated},
-                       {"failed", false},           {"table", (dir / "ramp.csv").string()}};
-  WriteFileAtomic((dir / "ramp.json").string(), [&](std::ostream& o) { o << js.dump(2) << "\n"; });
-  Log("wrote " + (dir / "ramp.csv").string() + ", " + (dir / "ramp.json").string());
-  if (a.json) std::cout << js.dump(2) << std::endl;
 }
 
 // --friction MU > 0: the frictional quasi-static stage to --phi, --pressure or --sigma-zz.
@@ -171,7 +88,18 @@ void RunFrictional(const CompressArgs& a) {
   opts["friction"] = a.friction;
   opts["friction_force_tolerance"] = fo.force_tolerance;
   LogReporter reporter(2.0);
-  if (ramp) return RunFrictionalRamp(a, fo, state, opts, &reporter);
+  if (ramp) {
+    nlohmann::json failed;
+    try {
+      const nlohmann::json js = RunFrictionalRamp(a.soft, fo, a.friction, a.sigma_zz_list, a.output, state, opts,
+                                                  Provenance(), &reporter, &failed);
+      if (a.json) std::cout << js.dump(2) << std::endl;
+    } catch (const Error&) {
+      if (a.json && !failed.is_null()) std::cout << failed.dump(2) << std::endl;
+      throw;
+    }
+    return;
+  }
   const FrictionalSummary s =
       RunFrictionalTarget(a.soft, fo, a.phi, a.pressure, a.sigma_zz, state, &reporter, opts);
   Log(s.BriefReport());

@@ -4,11 +4,15 @@
 
 #include "jampack/analysis/contact_forces.h"
 #include "jampack/core/error.h"
+#include "jampack/io/atomic_file.h"
+#include "jampack/io/formats.h"
+#include "jampack/io/state_file.h"
 #include "jampack/stiffness/frictional_stiffness.h"
 
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 #include <string>
 
@@ -559,6 +563,89 @@ nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& 
                      {"termination", TerminationName(pt.termination)}});
   }
   return {{"plane", so.plane}, {"strain", s.shear_strain}, {"steps", steps}};
+}
+
+void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohmann::json& provenance,
+                   const nlohmann::json& opts, const nlohmann::json& summary) {
+  state.meta = nlohmann::json::object();
+  state.meta["provenance"] = provenance;
+  if (input_meta.contains("seed")) state.meta["seed"] = input_meta["seed"];
+  state.meta["options"] = opts;
+  state.meta["input_meta"] = input_meta;
+  state.meta["compress"] = WithoutTimings(summary);
+}
+
+// --friction MU --sigma-zz S1,S2,...: the paper's uniaxial protocol quasi-statically, one
+// equilibrium per target in the order given, each written as DIR/target-KK.jpk (atomically, as it
+// is reached) with a row of DIR/ramp.csv (rewritten atomically after each target) and
+// DIR/ramp.json at the end. A target not reached stops the run: its last state goes to
+// DIR/target-KK.failed.jpk, the targets before it stay, exit 1.
+nlohmann::json RunFrictionalRamp(const SoftArgs& soft, const FrictionalOptions& fo, double mu,
+                                 const std::vector<double>& sigma_zz, const std::string& output, State& state,
+                                 nlohmann::json opts, const nlohmann::json& provenance, Reporter* reporter,
+                                 nlohmann::json* failed_json) {
+  namespace fs = std::filesystem;
+  const fs::path dir(output);
+  fs::create_directories(dir);
+  opts["target_sigma_zz_pa"] = sigma_zz;
+  const nlohmann::json input_meta = state.meta;
+  const ContactLaw law = soft.Law();
+  const std::vector<std::string> columns = {
+      "target [1]",         "target_sigma_zz [Pa]", "sigma_zz [Pa]",     "sigma_xx [Pa]",  "sigma_yy [Pa]",
+      "pressure [Pa]",      "phi [1]",              "z_mean [1]",        "z_nonrattler [1]", "rattlers [1]",
+      "contacts [1]",       "sliding [1]",          "max_mobilisation [1]", "residual_force [1]", "residual_torque [1]",
+      "dissipated [J]",     "increments [1]",       "fire_steps [1]",    "seconds [s]"};
+  const std::vector<std::string> comments = {
+      "jampack compress --friction " + std::to_string(mu) + " --sigma-zz ramp (quasi-static, uniaxial: Lz and z "
+      "strained only); one row per target, stress with the tangential forces, compressive positive; rattlers: fewer "
+      "than 2 contacts",
+      "options: " + opts.dump()};
+  std::vector<std::vector<double>> rows;
+  nlohmann::json targets = nlohmann::json::array();
+  double dissipated = 0.0;
+  for (std::size_t k = 0; k < sigma_zz.size(); ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "target-%02zu", k);
+    const double target = sigma_zz[k];
+    FrictionalSummary s =
+        FrictionalCompressToSigmaZz(fo, target, soft.pressure_tolerance, soft.max_step, state, reporter);
+    Log(std::string(name) + ": " + s.BriefReport());
+    dissipated += s.dissipated;
+    const JammingVerdict verdict = AssessFrictionalState(state, law, mu);
+    nlohmann::json row = FrictionalSummaryJson(s);
+    row["target"] = k;
+    row["target_sigma_zz_pa"] = target;
+    AddVerdict(row, verdict);
+    State out = state;
+    SetOutputMeta(out, input_meta, provenance, opts, row);
+    if (s.termination != Termination::kConverged) {
+      const std::string failed = (dir / (std::string(name) + ".failed.jpk")).string();
+      WriteState(out, failed, FileFormat::kNative);
+      targets.push_back(row);
+      if (failed_json) *failed_json = nlohmann::json{{"targets", targets}, {"failed", true}};
+      throw Error("target " + std::to_string(k) + " (sigma_zz = " + std::to_string(target) + " Pa) not reached (" +
+                  TerminationName(s.termination) + "): " + s.message + "; its last state was written to " + failed +
+                  ", the targets before it stay in " + output);
+    }
+    const std::string path = (dir / (std::string(name) + ".jpk")).string();
+    WriteState(out, path, FileFormat::kNative);
+    Log(std::string(name) + ": " + verdict.line);
+    Log("wrote " + path);
+    const FrictionalReport& r = s.report;
+    rows.push_back({double(k), target, r.stress(2, 2), r.stress(0, 0), r.stress(1, 1), r.pressure, r.phi, r.z,
+                    r.z_nonrattler, double(r.rattlers), double(r.contacts), double(r.sliding), r.max_mobilisation,
+                    r.residual_force, r.residual_torque, s.dissipated, double(s.increments), double(s.iterations),
+                    s.seconds});
+    WriteCsvTable((dir / "ramp.csv").string(), comments, columns, rows);
+    row["state"] = path;
+    targets.push_back(row);
+  }
+  nlohmann::json js = {{"provenance", provenance}, {"options", opts},       {"friction", mu},
+                       {"n", state.packing.size()}, {"targets", targets},     {"dissipated_j", dissipated},
+                       {"failed", false},           {"table", (dir / "ramp.csv").string()}};
+  WriteFileAtomic((dir / "ramp.json").string(), [&](std::ostream& o) { o << js.dump(2) << "\n"; });
+  Log("wrote " + (dir / "ramp.csv").string() + ", " + (dir / "ramp.json").string());
+  return js;
 }
 
 }  // namespace jampack::app

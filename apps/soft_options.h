@@ -104,6 +104,23 @@ nlohmann::json JammingPointJson(const JammingPointSummary& s);
 // The summary fields every soft-stage command prints with --json.
 nlohmann::json CompressionJson(const CompressionSummary& s);
 
+// The header of a state compress writes (and the frictional ramp's states): provenance, the
+// input's seed, options, the input's header under input_meta, the summary without timings
+// under "compress".
+void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohmann::json& provenance,
+                   const nlohmann::json& opts, const nlohmann::json& summary);
+
+// compress --friction MU --sigma-zz S1,S2,...: the paper's uniaxial protocol quasi-statically,
+// one equilibrium per target in the order given, each written as OUTPUT/target-KK.jpk
+// (atomically, as it is reached) with a row of OUTPUT/ramp.csv (rewritten after each target),
+// and OUTPUT/ramp.json at the end (also returned). A target not reached stops the run: its
+// last state goes to OUTPUT/target-KK.failed.jpk, the targets before it stay, *failed_json
+// gets the targets so far, and it throws Error.
+nlohmann::json RunFrictionalRamp(const SoftArgs& soft, const FrictionalOptions& fo, double mu,
+                                 const std::vector<double>& sigma_zz, const std::string& output, State& state,
+                                 nlohmann::json opts, const nlohmann::json& provenance, Reporter* reporter,
+                                 nlohmann::json* failed_json = nullptr);
+
 // The figures of a vibrational density of states (moduli --dos) in the JSON summary: modes,
 // omega_star_rad_s, omega_max_rad_s, negative_modes, sum_rule_error, density_kg_m3.
 nlohmann::json SpectrumJson(const VibrationalSpectrum& v, double density);

@@ -18,10 +18,14 @@ target_include_directories(jampack_python PRIVATE ${PROJECT_SOURCE_DIR}/apps)
 target_compile_definitions(jampack_python PRIVATE JAMPACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # (report.py of the tree)
 target_link_libraries(jampack_python PRIVATE jampack_lib CLI11::CLI11)
 target_compile_options(jampack_python PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
-add_custom_command(TARGET jampack_python POST_BUILD
+# __init__.py copied whenever it changes (not only when the module relinks)
+add_custom_command(OUTPUT ${JAMPACK_PYTHON_DIR}/jampack/__init__.py
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/jampack/__init__.py
           ${JAMPACK_PYTHON_DIR}/jampack/__init__.py
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/jampack/__init__.py
   COMMENT "python/jampack/__init__.py -> ${JAMPACK_PYTHON_DIR}/jampack")
+add_custom_target(jampack_python_package ALL DEPENDS ${JAMPACK_PYTHON_DIR}/jampack/__init__.py)
+add_dependencies(jampack_python jampack_python_package)
 
 # cmake --install: the package into PREFIX/${JAMPACK_PYTHON_INSTALL_DIR}/jampack (Debian's
 # python3 has PREFIX/lib/python3.X/dist-packages on sys.path for PREFIX = /usr/local), with

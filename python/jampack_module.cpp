@@ -623,20 +623,19 @@ py::tuple Generate(const py::kwargs& kwargs) {
 }
 
 // ---------------------------------------------------------------- compress
-void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohmann::json& provenance,
-                   const nlohmann::json& opts, const nlohmann::json& summary) {
-  state.meta = nlohmann::json::object();  // apps/cmd_compress.cpp SetOutputMeta
-  state.meta["provenance"] = provenance;
-  if (input_meta.contains("seed")) state.meta["seed"] = input_meta["seed"];
-  state.meta["options"] = opts;
-  state.meta["input_meta"] = input_meta;
-  state.meta["compress"] = app::WithoutTimings(summary);
-}
 
 py::tuple Compress(const State& input, const py::kwargs& kwargs) {
   Kw kw("compress", kwargs);
+  // sigma_zz: one target, or a list (with friction: the ramp of compress --friction MU
+  // --sigma-zz S1,S2,... into the directory `out`)
+  std::vector<double> szz_list;
+  {
+    py::object o = kw.Get("sigma_zz");
+    if (!o.is_none() && !py::isinstance<py::str>(o) && py::isinstance<py::sequence>(o)) szz_list = kw.Doubles("sigma_zz");
+  }
   const std::optional<double> phi_kw = kw.OptDouble("phi"), p_kw = kw.OptDouble("pressure"),
-                              szz_kw = kw.OptDouble("sigma_zz");
+                              szz_kw = szz_list.empty() ? kw.OptDouble("sigma_zz") : std::optional<double>(szz_list.front());
+  const std::string out_dir = kw.Str("out", "");
   const bool locate = kw.Bool("phi_c", false);
   const double phi_tol = kw.Double("phi_tol", 1e-6);
   const double mu = kw.Double("friction", 0.0);
@@ -654,6 +653,14 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
   if (!(mu >= 0.0) || !std::isfinite(mu))
     throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
+  const bool ramp = szz_list.size() > 1;
+  for (double s : szz_list) PositiveIfGiven(s, "--sigma-zz", "Pa");
+  if (ramp && !(mu > 0.0))
+    throw Error("--sigma-zz with several targets (a ramp) needs --friction MU > 0 (frictionless: jampack sweep, or one "
+                "compress per target)");
+  if (ramp && out_dir.empty()) throw Error("--sigma-zz with several targets writes a directory: give out=DIR");
+  if (!ramp && !out_dir.empty()) throw Error("compress(): out= is the directory of a sigma_zz ramp (a list of targets)");
+  if (ramp) app::CheckOutputDirectory("out", out_dir);
   const nlohmann::json provenance = PythonProvenance(kw);
   PyReporter reporter(callback);
   State state = input;
@@ -676,6 +683,14 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     opts["input"] = "state";
     opts["friction"] = mu;
     opts["friction_force_tolerance"] = fo.force_tolerance;
+    if (ramp) {
+      nlohmann::json js = Released(reporter, [&] {
+        return app::RunFrictionalRamp(soft, fo, mu, szz_list, out_dir, state, opts, provenance, &reporter);
+      });
+      js["tangential_history"] = history;
+      app::SetOutputMeta(state, input_meta, provenance, opts, js["targets"].back());
+      return Result(std::move(state), js, reporter);
+    }
     const FrictionalSummary s = Released(
         reporter, [&] { return app::RunFrictionalTarget(soft, fo, phi, pressure, sigma_zz, state, &reporter, opts); });
     nlohmann::json js = app::FrictionalSummaryJson(s);
@@ -690,7 +705,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
         throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message);
       app::AddVerdict(js, AssessFrictionalState(state, soft.Law(), mu));
     }
-    SetOutputMeta(state, input_meta, provenance, opts, js);
+    app::SetOutputMeta(state, input_meta, provenance, opts, js);
     js["failed"] = false;
     return Result(std::move(state), js, reporter);
   }
@@ -729,7 +744,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     });
     app::AddVerdict(js, verdict);
   }
-  SetOutputMeta(state, input_meta, provenance, opts, js);
+  app::SetOutputMeta(state, input_meta, provenance, opts, js);
   js["failed"] = false;
   return Result(std::move(state), js, reporter);
 }

@@ -78,11 +78,20 @@ def compress(state, **options):
     volume, plane yz, xz or xy, in shear_steps=1 equal steps; summary["shear"] has the stress
     tensor after every step). friction=0.0: frictionless (the soft-stage keywords of
     generate); friction=mu > 0: the frictional stage (Hertz + Mindlin, soft/frictional.h) to
-    phi, pressure or sigma_zz, continuing a stored tangential history. callback= as in generate.
-    Not available: a sigma_zz ramp, --checkpoint/--resume.
+    phi, pressure or sigma_zz, continuing a stored tangential history; with friction and
+    sigma_zz=[S1, S2, ...] [Pa] and out=DIR, the paper's uniaxial ramp of `compress --friction MU
+    --sigma-zz S1,S2,... -o DIR` (DIR/target-KK.jpk, ramp.csv, ramp.json; the summary is ramp.json
+    plus tables["ramp"], the state the last target's). callback= as in generate.
+    Not available: --checkpoint/--resume.
     Returns (State, summary).
     """
-    return _jampack.compress(state, **options)
+    if options.get("out") is not None:
+        import os
+        options["out"] = os.fspath(options["out"])
+    state, summary = _jampack.compress(state, **options)
+    if "table" in summary:  # a sigma_zz ramp: its ramp.csv as arrays
+        summary["tables"] = {"ramp": read_table(summary["table"])}
+    return state, summary
 
 
 def moduli(state, **options):

@@ -540,3 +540,35 @@ def test_moduli_dos_equals_cli(packed, tmp_path):
     with pytest.raises(ValueError) as e:
         jampack.moduli(s, dos=True, dos_bins=2)
     assert str(e.value).startswith("--dos: ")
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_frictional_sigma_zz_ramp_equals_cli(tmp_path):
+    # compress(friction=MU, sigma_zz=[...], out=DIR) = `compress --friction MU --sigma-zz S1,S2 -o DIR`:
+    # the target states bit for bit, the table's rows but the timing column; every target's
+    # sigma_zz is reached, and is the virial of its state with the tangential forces
+    s0, _ = jampack.generate(n=100, pressure=1e4, seed=1)
+    src = tmp_path / "in.jpk"
+    s0.write(str(src))
+    subprocess.run([JAMPACK, "-q", "compress", str(src), "--friction", "0.3", "--sigma-zz", "2e4,5e4", "-o",
+                    str(tmp_path / "cli")], check=True)
+    s, js = jampack.compress(s0, friction=0.3, sigma_zz=[2e4, 5e4], out=tmp_path / "py")
+    for k in range(2):
+        assert body(tmp_path / "py" / f"target-{k:02d}.jpk") == body(tmp_path / "cli" / f"target-{k:02d}.jpk")
+    a, b = (jampack.read_table(str(tmp_path / d / "ramp.csv")) for d in ("cli", "py"))
+    assert sorted(a) == sorted(b) and all(np.array_equal(a[c], b[c]) for c in a if c != "seconds")
+    t = js["tables"]["ramp"]
+    assert np.all(np.abs(t["sigma_zz"] / np.array([2e4, 5e4]) - 1) < 1e-6) and t["phi"][1] > t["phi"][0]
+    assert body(tmp_path / "py" / "target-01.jpk")[:5] and s.meta["compress"]["target"] == 1
+    for k in range(2):
+        st = jampack.read(str(tmp_path / "py" / f"target-{k:02d}.jpk"))
+        c = jampack.contact_forces(st)
+        n = c["branch"] / np.linalg.norm(c["branch"], axis=1)[:, None]
+        on_j = c["f_n"][:, None] * n - c["f_t"]
+        W = np.einsum("ma,mb->ab", on_j, c["branch"]) / np.linalg.det(st.box)
+        assert abs(W[2, 2] / t["sigma_zz"][k] - 1) < 1e-9 and np.any(c["f_t"] != 0)
+    with pytest.raises(ValueError) as e:
+        jampack.compress(s0, sigma_zz=[2e4, 5e4], out=tmp_path / "x")
+    assert "needs --friction MU > 0" in str(e.value)
+    with pytest.raises(ValueError):
+        jampack.compress(s0, friction=0.3, sigma_zz=[2e4, 5e4])
