@@ -572,3 +572,27 @@ def test_frictional_sigma_zz_ramp_equals_cli(tmp_path):
     assert "needs --friction MU > 0" in str(e.value)
     with pytest.raises(ValueError):
         jampack.compress(s0, friction=0.3, sigma_zz=[2e4, 5e4])
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_generate_frictional_equals_cli(tmp_path):
+    # generate(friction=MU, pressure=P) = `generate --friction MU --pressure P`: the same state bit
+    # for bit, the same summary but its timings; p with the tangential forces is the target
+    cli = tmp_path / "cli.jpk"
+    out = subprocess.run([JAMPACK, "-q", "generate", "--n", "100", "--seed", "2", "--friction", "0.3", "--pressure",
+                          "1e4", "-o", str(cli), "--json"], check=True, capture_output=True, text=True)
+    ref = json.loads(out.stdout)
+    s, js = jampack.generate(n=100, seed=2, friction=0.3, pressure=1e4)
+    py = tmp_path / "py.jpk"
+    s.write(str(py))
+    assert body(py) == body(cli)
+    for key in ("verdict", "jammed", "phi", "pressure", "friction", "n"):
+        assert js[key] == ref[key], key
+    for stage, timings in (("frictional", {"seconds"}), ("hard_sphere", {"events_per_second", "wall_seconds"})):
+        assert {k: v for k, v in js[stage].items() if k not in timings} == \
+               {k: v for k, v in ref[stage].items() if k not in timings}, stage
+    c = jampack.contact_forces(s)
+    n = c["branch"] / np.linalg.norm(c["branch"], axis=1)[:, None]
+    W = np.einsum("ma,mb->ab", c["f_n"][:, None] * n - c["f_t"], c["branch"]) / np.linalg.det(s.box)
+    assert abs(np.trace(W) / 3 / 1e4 - 1) < 1.0001e-6 and np.any(c["f_t"] != 0)
+    assert s.rotations.shape == (100, 3) and js["jammed"] is True
