@@ -189,6 +189,14 @@ def read_table(path):
     return {name: data[:, k].copy() for k, name in enumerate(names)}
 
 
+def _csv_tables(directory):
+    """Every *.csv of `directory` (not its subdirectories) by read_table, keyed by file stem."""
+    import os
+
+    return {name[:-4]: read_table(os.path.join(directory, name))
+            for name in sorted(os.listdir(directory)) if name.endswith(".csv")}
+
+
 def analyze(state, out=None, **options):
     """The analysis of `jampack analyze STATE -o OUT` (apps/analyze.cpp AnalyzeState, the same
     function): force statistics and the participation number, percolating force chains, g(r),
@@ -210,10 +218,7 @@ def analyze(state, out=None, **options):
 
     def run(directory):
         summary = _jampack.analyze(state, directory, **options)
-        summary["tables"] = {
-            name[:-4]: read_table(os.path.join(directory, name))
-            for name in sorted(os.listdir(directory)) if name.endswith(".csv")
-        }
+        summary["tables"] = _csv_tables(directory)
         return summary
 
     if out is not None:
@@ -245,10 +250,7 @@ def sweep(out, state=None, **options):
 
     out = os.fspath(out)
     summary = _jampack.sweep(out, state, **options)
-    summary["tables"] = {
-        name[:-4]: read_table(os.path.join(out, name))
-        for name in sorted(os.listdir(out)) if name.endswith(".csv")
-    }
+    summary["tables"] = _csv_tables(out)
     return summary
 
 
