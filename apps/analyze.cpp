@@ -150,7 +150,7 @@ nlohmann::json AnalyzeState(const State& state, const std::string& source, Analy
                                  Provenance()["version"].get<std::string>() + " (" +
                                  Provenance()["git"].get<std::string>() + ")";
   std::string law_text = args.law_description;
-  const ContactLaw law = args.law_override ? *args.law_override : args.law.ForState(state.meta, &law_text);
+  const ContactLaw law = args.law_override ? *args.law_override : args.law.ForState(state, &law_text);
   j["law"] = law_text;
 
   // The contact network and its forces by the one rule of StateContactForces: the law's forces

@@ -50,7 +50,7 @@ struct ConvertOptions {
 std::size_t WriteVtkPair(const State& state, const StateLawArgs& law_args, const std::string& file,
                          const fs::path& out) {
   std::string law_text;
-  const ContactLaw law = law_args.ForState(state.meta, &law_text);
+  const ContactLaw law = law_args.ForState(state, &law_text);
   Log("convert: " + file + ": law " + law_text);
   fs::create_directories(out);
   const std::vector<PairContact> contacts = StateContactForces(state, law);

@@ -101,7 +101,7 @@ void RunInfo(const InfoOptions& o) {
   }
   // The one verdict (stiffness/jamming_verdict.h), under the file's contact law.
   std::string law_text;
-  const ContactLaw law = o.law.ForState(state.meta, &law_text);
+  const ContactLaw law = o.law.ForState(state, &law_text);
   double reduced_pressure = std::nan("");
   if (state.meta.contains("hard_sphere") && state.meta["hard_sphere"].is_object() &&
       state.meta["hard_sphere"].contains("reduced_pressure") && state.meta["hard_sphere"]["reduced_pressure"].is_number())

@@ -237,7 +237,7 @@ void RunModuli(const ModuliArgs& a) {
   }
   const State state = ReadAnyState(a.input);
   std::string law_text;
-  const ContactLaw law = a.law.ForState(state.meta, &law_text);
+  const ContactLaw law = a.law.ForState(state, &law_text);
   const bool frictional = a.friction_given || HasTangentialForces(state);
   if (frictional && !a.dos.empty())
     throw Error("--dos: the vibrational density of states is computed for frictionless states only");

@@ -130,7 +130,7 @@ nlohmann::json RunReport(const ReportArgs& a) {
       if (a.dos && !IsDemRun(pk)) {
         // D(omega) of the frictionless state under its law (stiffness/modes.h), as moduli --dos.
         std::string law_text;
-        const ContactLaw law = analysis.law.ForState(state.meta, &law_text);
+        const ContactLaw law = analysis.law.ForState(state, &law_text);
         SpectrumOptions so;
         so.density = a.density;
         const VibrationalSpectrum v = ComputeVibrationalSpectrum(so, ForceContacts(state.packing, law), state.packing.radius);

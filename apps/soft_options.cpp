@@ -42,14 +42,23 @@ void StateLawArgs::AddTo(CLI::App* c, const std::string& prefix) {
   epsilon_opt_ = c->add_option("--epsilon", epsilon, help("Harmonic energy scale [J] (default: the file's, else 1e-9)"));
 }
 
-ContactLaw StateLawArgs::ForState(const nlohmann::json& meta, std::string* description) const {
+ContactLaw StateLawArgs::ForState(const State& state, std::string* description) const {
   std::string l = law;
   double g = shear_modulus, nu = poisson, eps = epsilon;
-  const nlohmann::json* rec = RecordedLaw(meta);
-  bool used = false;
-  if (rec) {
-    auto take = [&](const char* key, const CLI::Option* given, auto& dst) {
-      if (!(given && given->count() > 0) && rec->contains(key)) {
+  ContactLaw base;  // density, friction and alpha: the state's law, else the defaults
+  const char* source = "defaults / command line";
+  auto given = [](const CLI::Option* o) { return o && o->count() > 0; };
+  if (state.law) {  // the typed law of the state file's law line
+    base = *state.law;
+    if (!given(law_opt_)) l = base.KindName();
+    if (!given(shear_opt_)) g = base.material.shear_modulus;
+    if (!given(poisson_opt_)) nu = base.material.poisson;
+    if (!given(epsilon_opt_)) eps = base.epsilon;
+    source = "from the file's law line";
+  } else if (const nlohmann::json* rec = RecordedLaw(state.meta)) {  // files of format version 1
+    bool used = false;
+    auto take = [&](const char* key, const CLI::Option* opt, auto& dst) {
+      if (!given(opt) && rec->contains(key)) {
         dst = (*rec)[key].get<std::decay_t<decltype(dst)>>();
         used = true;
       }
@@ -58,17 +67,13 @@ ContactLaw StateLawArgs::ForState(const nlohmann::json& meta, std::string* descr
     take("shear_modulus_pa", shear_opt_, g);
     take("poisson", poisson_opt_, nu);
     take("epsilon_j", epsilon_opt_, eps);
+    source = used ? "from the file's provenance" : "from the command line";
   }
-  const ContactLaw out = LawFromOptions(l, g, nu, eps);
-  if (description) {
-    char buf[128];
-    if (out.kind == ContactLaw::kHertz)
-      std::snprintf(buf, sizeof buf, "hertz (G = %.6g Pa, nu = %.6g)", g, nu);
-    else
-      std::snprintf(buf, sizeof buf, "harmonic (epsilon = %.6g J, alpha = 2)", eps);
-    *description = std::string(buf) + ", " +
-                   (used ? "from the file's provenance" : (rec ? "from the command line" : "defaults / command line"));
-  }
+  ContactLaw out = LawFromOptions(l, g, nu, eps);
+  out.material.density = base.material.density;
+  out.material.friction = base.material.friction;
+  if (out.kind == base.kind) out.alpha = base.alpha;
+  if (description) *description = out.Describe() + ", " + source;
   return out;
 }
 
@@ -402,11 +407,13 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
   if (frictional) {
     double mu = request.friction;
     if (!request.friction_given) {
-      if (state.meta.contains("options") && state.meta["options"].is_object() &&
+      if (state.law && state.law->material.friction > 0.0)
+        mu = state.law->material.friction;  // the state file's law line
+      else if (state.meta.contains("options") && state.meta["options"].is_object() &&
           state.meta["options"].contains("friction") && state.meta["options"]["friction"].is_number())
         mu = state.meta["options"]["friction"].get<double>();
       else
-        throw Error(name + ": a frictional state (its contacts carry tangential forces) whose provenance names no "
+        throw Error(name + ": a frictional state (its contacts carry tangential forces) whose file names no "
                     "friction coefficient: give --friction MU");
     }
     if (law.kind != ContactLaw::kHertz)

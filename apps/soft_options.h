@@ -90,9 +90,12 @@ struct StateLawArgs {
   void AddTo(CLI::App* c, const std::string& prefix = "");
   // The command-line values alone, validated (to fail before reading any input).
   ContactLaw CommandLineLaw() const { return LawFromOptions(law, shear_modulus, poisson, epsilon); }
-  // The law for a state with provenance `meta` (validated); *description says which law and
-  // where it came from, e.g. "hertz (G = 2.9e+10 Pa, nu = 0.2), from the file's provenance".
-  ContactLaw ForState(const nlohmann::json& meta, std::string* description) const;
+  // The law for a state (validated): each option given on the command line wins; the others
+  // come from the state's typed law (State::law, the file's law line), else from the law its
+  // provenance records (files of format version 1), else the defaults. Density, friction and
+  // alpha come from the state's law. *description says which law and where it came from, e.g.
+  // "hertz (G = 2.9e+10 Pa, nu = 0.2), from the file's law line".
+  ContactLaw ForState(const State& state, std::string* description) const;
 
  private:
   CLI::Option *law_opt_ = nullptr, *shear_opt_ = nullptr, *poisson_opt_ = nullptr, *epsilon_opt_ = nullptr;

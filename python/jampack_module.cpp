@@ -320,29 +320,29 @@ nlohmann::json PythonProvenance(const Kw& kw) {
 }
 
 // The contact law for a given state (moduli, contact_forces): each of law, shear_modulus,
-// poisson, epsilon given as a keyword wins; the others come from the law recorded in the state's
-// provenance, else the defaults (what the CLI's StateLawArgs::ForState does per flag).
+// poisson, epsilon given as a keyword wins; the others come from the state's typed law (or, for
+// files of format version 1, the law its provenance records), else the defaults (what the CLI's
+// StateLawArgs::ForState does per flag).
 ContactLaw LawForState(Kw& kw, const State& state, std::string* description) {
   const std::optional<std::string> law = kw.Has("law") ? std::optional<std::string>(kw.Str("law", "")) : std::nullopt;
   const std::optional<double> g = kw.OptDouble("shear_modulus"), nu = kw.OptDouble("poisson"),
                               eps = kw.OptDouble("epsilon");
   std::string recorded;
-  const ContactLaw base = app::StateLawArgs().ForState(state.meta, &recorded);
-  const ContactLaw out =
-      app::LawFromOptions(law.value_or(base.kind == ContactLaw::kHertz ? "hertz" : "harmonic"),
-                          g.value_or(base.material.shear_modulus), nu.value_or(base.material.poisson),
-                          eps.value_or(base.epsilon));
+  const ContactLaw base = app::StateLawArgs().ForState(state, &recorded);
+  ContactLaw out = app::LawFromOptions(law.value_or(base.KindName()), g.value_or(base.material.shear_modulus),
+                                       nu.value_or(base.material.poisson), eps.value_or(base.epsilon));
+  out.material.density = base.material.density;
+  out.material.friction = base.material.friction;
+  if (out.kind == base.kind) out.alpha = base.alpha;
   if (description) {
-    char buf[160];
-    if (out.kind == ContactLaw::kHertz)
-      std::snprintf(buf, sizeof buf, "hertz (G = %.6g Pa, nu = %.6g)", out.material.shear_modulus, out.material.poisson);
-    else
-      std::snprintf(buf, sizeof buf, "harmonic (epsilon = %.6g J, alpha = 2)", out.epsilon);
-    // ForState's description ends in ", from the file's provenance" or ", defaults / command line".
-    const std::string source =
-        recorded.find("from the file's provenance") != std::string::npos ? "the state's provenance" : "the defaults";
+    // ForState's description ends in ", from the file's law line", ", from the file's
+    // provenance" or ", defaults / command line".
+    const std::string source = recorded.find("from the file's law line") != std::string::npos ? "the state's law"
+                               : recorded.find("from the file's provenance") != std::string::npos
+                                   ? "the state's provenance"
+                                   : "the defaults";
     const bool given = law || g || nu || eps;
-    *description = std::string(buf) + ", " + (given ? "keywords, the rest from " + source : "from " + source);
+    *description = out.Describe() + ", " + (given ? "keywords, the rest from " + source : "from " + source);
   }
   return out;
 }
@@ -1210,9 +1210,11 @@ py::dict ContactsDict(const State& s) {
 
 const char* kStateDoc = R"doc(A packing and its state, as the library and the .jpk file hold it (SI units).
 
-State(positions, radii, box, *, velocities=None, angular_velocities=None, rotations=None, meta=None)
+State(positions, radii, box, *, velocities=None, angular_velocities=None, rotations=None, meta=None,
+      law=None)
   positions (N, 3) [m], radii (N,) [m], box: (3, 3) cell matrix [m] whose COLUMNS are the cell
-  vectors (or 3 lengths of an orthorhombic box); meta a JSON-able dict.
+  vectors (or 3 lengths of an orthorhombic box); meta a JSON-able dict; law a contact-law dict
+  (see `law`).
 
 Arrays:
   positions, radii, velocities, angular_velocities, rotations: VIEWS (no copy) into the C++
@@ -1223,6 +1225,9 @@ Arrays:
   contacts: a COPY, dict of arrays i, j (int64), shift (M, 3) periodic image of j, normal_force
     (M,) [N], tangential (M, 3) [N] (force on i; the stored contact history).
   meta: a COPY of the header (dict, via JSON); assign a dict to replace it.
+  law: the contact law of the stored forces, a dict {kind, shear_modulus_pa, poisson,
+    density_kg_m3, friction, epsilon_j, alpha} (SI) or None; set by every soft, frictional and
+    DEM stage, written to and read from the .jpk law line.
   phi: sum(4/3 pi r^3) / det(box);  n: number of spheres.
 )doc";
 
@@ -1252,7 +1257,7 @@ PYBIND11_MODULE(_jampack, m) {
 
   py::class_<State>(m, "State", kStateDoc)
       .def(py::init([](py::handle positions, py::handle radii, py::handle box, py::handle velocities,
-                       py::handle angular_velocities, py::handle rotations, py::handle meta) {
+                       py::handle angular_velocities, py::handle rotations, py::handle meta, py::handle law) {
              State s;
              s.packing.position = ToVec3s(positions, "positions");
              s.packing.radius = ToDoubles(radii, "radii", s.packing.position.size());
@@ -1263,13 +1268,14 @@ PYBIND11_MODULE(_jampack, m) {
              SetOptionalVec3(s.rotation, rotations, n, "rotations");
              if (!meta.is_none()) s.meta = PyToJson(meta);
              if (!s.meta.is_object()) throw Error("meta must be a dict");
+             if (!law.is_none()) s.law = ContactLawFromJson(PyToJson(law));
              std::string why;
              if (!s.IsValid(&why)) throw Error(why);
              return s;
            }),
            py::arg("positions"), py::arg("radii"), py::arg("box"), py::kw_only(), py::arg("velocities") = py::none(),
            py::arg("angular_velocities") = py::none(), py::arg("rotations") = py::none(),
-           py::arg("meta") = py::none())
+           py::arg("meta") = py::none(), py::arg("law") = py::none())
       .def_property_readonly("n", [](const State& s) { return s.packing.size(); })
       .def_property_readonly("phi", [](const State& s) { return s.packing.PackingFraction(); },
                              "Packing fraction sum(4/3 pi r^3) / det(box)")
@@ -1328,6 +1334,17 @@ PYBIND11_MODULE(_jampack, m) {
             s.meta = std::move(j);
           },
           "The header (provenance, options, stage summaries): a dict copy")
+      .def_property(
+          "law", [](const State& s) -> py::object { return s.law ? JsonToPy(ToJson(*s.law)) : py::object(py::none()); },
+          [](State& s, py::handle d) {
+            if (d.is_none())
+              s.law.reset();
+            else
+              s.law = ContactLawFromJson(PyToJson(d));
+          },
+          "The contact law of the stored forces (the .jpk law line), a dict {kind: 'hertz' or 'harmonic', "
+          "shear_modulus_pa, poisson, density_kg_m3, friction, epsilon_j, alpha} or None (hard spheres, "
+          "or a file that does not record it); set it with such a dict or None")
       .def("write", [](const State& s, const std::string& path) { WriteState(s, path, FormatFromPath(path)); },
            py::arg("path"),
            "Write the state: format from the extension as `jampack ... -o PATH` (.jpk native bit-exact, .xyz, "

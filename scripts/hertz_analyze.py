@@ -14,9 +14,11 @@ def hexf(s):
 def read(path):
     lines = open(path).read().splitlines()
     if lines[0].startswith('jampack-state'):
-        L = [hexf(v) for v in lines[2].split()[1:]]
-        n = int(lines[3].split()[1])
-        a = np.array([[hexf(v) for v in l.split()[:4]] for l in lines[4:4 + n]])
+        # version 1 has no law line: find the box and particles lines by their keyword
+        L = [hexf(v) for v in next(l for l in lines if l.startswith('box ')).split()[1:]]
+        k = next(i for i, l in enumerate(lines) if l.startswith('particles '))
+        n = int(lines[k].split()[1])
+        a = np.array([[hexf(v) for v in l.split()[:4]] for l in lines[k + 1:k + 1 + n]])
         return np.array(L).reshape(3, 3), a[:, 0], a[:, 1:4], 2500.0
     box = np.zeros(3); lo = np.zeros(3); rows = []; sec = None; rho = 2500.0
     for l in lines[1:]:

@@ -86,6 +86,11 @@ bool State::IsValid(std::string* why) const {
       return false;
     }
   }
+  std::string law_why;
+  if (law && !law->IsValid(&law_why)) {
+    if (why) *why = "law: " + law_why;
+    return false;
+  }
   return true;
 }
 

@@ -1266,6 +1266,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   if (!work.meta.is_object()) work.meta = nlohmann::json::object();
   j["order"] = order;  // the engine's grain order (a resumed run reuses it: see SpatialOrder)
   work.meta["dem"] = j;
+  work.law = ContactLaw{ContactLaw::kHertz, material};
   state = std::move(work);
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;

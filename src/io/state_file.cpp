@@ -19,6 +19,7 @@ using io_detail::Quote;
 using io_detail::Tokens;
 
 const char* const kMagic = "jampack-state";
+const char* const kLawColumns[] = {"shear_modulus", "poisson", "density", "friction", "epsilon", "alpha"};
 const char* const kContactColumns[] = {"i", "j", "sx", "sy", "sz", "fn", "tx", "ty", "tz"};
 
 // Optional per-particle column groups, in the order they are written.
@@ -75,7 +76,18 @@ void WriteStateFile(const State& state, const std::string& path) {
     out << kMagic << ' ' << kStateFormatVersion << '\n';
     // dump() escapes control characters, so the JSON stays on one line.
     out << "meta " << state.meta.dump() << '\n';
-    std::string line = "box";
+    std::string line = "law";
+    if (state.law) {
+      const ContactLaw& l = *state.law;
+      line += std::string(" ") + l.KindName();
+      for (double v : {l.material.shear_modulus, l.material.poisson, l.material.density, l.material.friction,
+                       l.epsilon, l.alpha})
+        AppendHex(line, v);
+    } else {
+      line += " none";
+    }
+    out << line << '\n';
+    line = "box";
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) AppendHex(line, p.box.h()(r, c));
     out << line << '\n';
@@ -120,8 +132,8 @@ State ReadStateFile(const std::string& path) {
     in.Fail("not a jampack state file (first line should be '" + magic_line + "', found " + Quote(line) + ")");
   if (t.size() != 2) in.Fail("malformed header, expected '" + magic_line + "'");
   const std::int64_t version = ParseInt(in, t[1], "format version");
-  if (version != kStateFormatVersion)
-    in.Fail("unsupported state file version " + std::to_string(version) + " (this build reads version " +
+  if (version != kStateFormatVersion && version != 1)
+    in.Fail("unsupported state file version " + std::to_string(version) + " (this build reads versions 1 and " +
             std::to_string(kStateFormatVersion) + ")");
 
   // Meta: the rest of the line is JSON.
@@ -134,6 +146,39 @@ State ReadStateFile(const std::string& path) {
     in.Fail(std::string("malformed meta JSON: ") + e.what());
   }
   if (!state.meta.is_object()) in.Fail("meta must be a JSON object");
+
+  // Law (version 2): "law none" or "law KIND G NU RHO MU EPSILON ALPHA".
+  if (version >= 2) {
+    line = NextLine(in, "the 'law' line");
+    t = Tokens(line);
+    if (t.empty() || t[0] != "law") in.Fail("expected the 'law' line, found " + Quote(line));
+    if (t.size() == 2 && t[1] == "none") {
+      // no law recorded
+    } else {
+      if (t.size() != 2 + std::size(kLawColumns))
+        in.Fail("'law' needs 'none' or a kind (hertz or harmonic) and 6 numbers (G nu density mu epsilon alpha), found " +
+                std::to_string(t.size() - 1) + " fields");
+      ContactLaw l;
+      if (t[1] == "hertz")
+        l.kind = ContactLaw::kHertz;
+      else if (t[1] == "harmonic")
+        l.kind = ContactLaw::kHarmonic;
+      else
+        in.Fail("unknown law " + Quote(t[1]) + " (hertz, harmonic or none)");
+      double v[std::size(kLawColumns)];
+      for (std::size_t c = 0; c < std::size(kLawColumns); ++c)
+        v[c] = ParseFinite(in, t[2 + c], std::string("law ") + kLawColumns[c]);
+      l.material.shear_modulus = v[0];
+      l.material.poisson = v[1];
+      l.material.density = v[2];
+      l.material.friction = v[3];
+      l.epsilon = v[4];
+      l.alpha = v[5];
+      std::string law_why;
+      if (!l.IsValid(&law_why)) in.Fail(law_why);
+      state.law = l;
+    }
+  }
 
   // Box: 9 numbers, row-major.
   line = NextLine(in, "the 'box' line");

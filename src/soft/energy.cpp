@@ -8,32 +8,6 @@
 
 namespace jampack {
 
-bool ContactLaw::IsValid(std::string* why) const {
-  std::ostringstream s;
-  switch (kind) {
-    case kHertz:
-      return material.IsValid(why);
-    case kHarmonic:
-      if (!std::isfinite(epsilon) || !(epsilon > 0.0))
-        s << "contact law: harmonic epsilon must be finite and > 0 J (got " << epsilon << ")";
-      else if (!std::isfinite(alpha) || !(alpha > 1.0))
-        s << "contact law: exponent alpha must be finite and > 1 (got " << alpha << ")";
-      else
-        return true;
-      break;
-    default:
-      s << "contact law: unknown kind " << static_cast<int>(kind);
-  }
-  if (why) *why = s.str();
-  return false;
-}
-
-bool ContactLaw::Evaluate(double ri, double rj, double delta, NormalResponse* out) const {
-  if (kind == kHertz)
-    return HertzEvaluator(EffectiveYoungModulus(material), EffectiveRadius(ri, rj)).Evaluate(delta, out);
-  return HarmonicEvaluator(epsilon, ri + rj, alpha).Evaluate(delta, out);
-}
-
 EnergyResult ComputeEnergy(const Packing& packing, const ContactLaw& law, const VerletList& list,
                            bool with_contacts) {
   std::string why;

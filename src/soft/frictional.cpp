@@ -52,7 +52,7 @@ std::unordered_map<std::uint64_t, Vec3> ReadHistory(const State& st) {
 class Increment {
  public:
   Increment(const FrictionalOptions& o, const State& st, const Mat3& F)
-      : n_(st.packing.size()), mu_(o.material.friction) {
+      : n_(st.packing.size()), mu_(o.material.friction), material_(o.material) {
     const Packing& pk = st.packing;
     h0_ = pk.box.h();
     h1_ = F * h0_;
@@ -289,6 +289,7 @@ class Increment {
     std::sort(contacts.begin(), contacts.end(),
               [](const Contact& a, const Contact& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
     st.contacts = std::move(contacts);
+    st.law = ContactLaw{ContactLaw::kHertz, material_};
     return dissipated;
   }
 
@@ -360,6 +361,7 @@ class Increment {
 
   std::size_t n_;
   double mu_;
+  Material material_;  // the law every committed state records (State::law)
   Mat3 h0_, h1_, dh_;
   Packing current_;
   std::vector<Vec3> base0_,  // committed positions X: du = (x_i - X_i) - (x_j - X_j) + (h1 - h0) s

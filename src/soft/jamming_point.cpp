@@ -122,6 +122,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
       list.Build(state.packing);
       const EnergyResult r = ComputeEnergy(state.packing, options.law, list, true);
       state.contacts = ToContacts(r);
+      state.law = options.law;
       out.phi_hi = hi.phi;
       out.pressure = r.pressure;
       out.energy_per_particle = r.energy / static_cast<double>(state.packing.size());

@@ -69,6 +69,7 @@ void Finish(const ContactLaw& law, const MinimizerOptions& mo, State& state, Com
   s->contacts_nonrattler = net.contacts_nonrattler;
   s->isostatic_excess = net.isostatic_excess;
   state.contacts = ToContacts(r);
+  state.law = law;
 }
 
 // Minimises `packing` in place and records the point.

@@ -26,7 +26,7 @@ def packed():
 def body(path):
     """A .jpk file without its meta line (which holds the command that made it)."""
     lines = open(path).read().splitlines()
-    assert lines[0] == "jampack-state 1" and lines[1].startswith("meta ")
+    assert lines[0] == "jampack-state 2" and lines[1].startswith("meta ") and lines[2].startswith("law ")
     return lines[2:]
 
 
@@ -97,7 +97,7 @@ def test_read_write_roundtrip(packed, tmp_path):
     s.write(str(p))
     r = jampack.read(str(p))
     assert np.array_equal(r.positions, s.positions) and np.array_equal(r.radii, s.radii)
-    assert np.array_equal(r.box, s.box) and r.meta == s.meta
+    assert np.array_equal(r.box, s.box) and r.meta == s.meta and r.law == s.law
     for k in ("i", "j", "shift", "normal_force", "tangential"):
         assert np.array_equal(r.contacts[k], s.contacts[k])
 
@@ -111,6 +111,40 @@ def test_state_constructor():
     assert s.meta == {"note": "two spheres"}
     with pytest.raises(ValueError):
         jampack.State(np.zeros((2, 3)), np.array([1e-4, -1.0]), [L, L, L])
+
+
+def test_law_is_typed_part_of_the_state(packed, tmp_path):
+    """The contact law of a state (the .jpk law line): set by the stage that computed the forces,
+    written and read bit for bit, and what moduli and contact_forces use without the provenance."""
+    s, _ = packed
+    assert s.law == {"kind": "hertz", "shear_modulus_pa": 29e9, "poisson": 0.2, "density_kg_m3": 2500.0,
+                     "friction": 0.0, "epsilon_j": 1e-9, "alpha": 2.0}
+    # A harmonic packing, its provenance removed: the law line alone gives its forces and moduli,
+    # the same numbers as the law given as keywords.
+    h, _ = jampack.compress(s, phi=s.phi + 0.01, law="harmonic", epsilon=3e-9)
+    assert h.law["kind"] == "harmonic" and h.law["epsilon_j"] == 3e-9
+    h.meta = {}
+    p = tmp_path / "h.jpk"
+    h.write(str(p))
+    r = jampack.read(str(p))
+    assert r.law == h.law and r.meta == {}
+    m, mk = jampack.moduli(r, modes=0), jampack.moduli(r, modes=0, law="harmonic", epsilon=3e-9)
+    assert m["law"] == "harmonic (epsilon = 3e-09 J, alpha = 2), from the state's law"
+    assert m["K"] == mk["K"] and m["G"] == mk["G"]
+    f = jampack.contact_forces(r)
+    # harmonic: F_n = (epsilon / sigma) (delta / sigma), sigma = R_i + R_j
+    sigma = r.radii[f["i"]] + r.radii[f["j"]]
+    assert np.allclose(f["f_n"], 3e-9 / sigma * f["overlap"] / sigma, rtol=1e-12, atol=0)
+    # Frictional states record mu; a law set from Python is validated by the library.
+    fs, _ = jampack.compress(s, pressure=1.1e5, friction=0.5)
+    assert fs.law["friction"] == 0.5 and fs.law["kind"] == "hertz"
+    c = s.copy()
+    c.law = None
+    assert c.law is None
+    with pytest.raises(ValueError, match="Poisson ratio must be in"):
+        c.law = dict(s.law, poisson=0.7)
+    t = jampack.State(s.positions, s.radii, s.box, law=fs.law)
+    assert t.law == fs.law
 
 
 def test_callback_false_stops_the_run():
@@ -243,13 +277,13 @@ def test_moduli(packed):
     C = m["C"]
     K = C[:3, :3].sum() / 9  # stiffness/moduli.h: the isotropic average (C is not exactly symmetric)
     assert abs(K / m["K"] - 1) < 1e-12
-    assert m["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.2), from the state's provenance"
+    assert m["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.2), from the state's law"
     # the certificate (moduli --modes 20): the Hessian's positive definiteness, eigenvalue by eigenvalue
     md = m["modes"]
     assert md["termination"] == "converged" and len(md["eigenvalues_n_per_m"]) == 20
     assert md["jammed"] == m["positive_definite"] == (md["eigenvalues_n_per_m"][0] > md["zero_threshold_n_per_m"])
     m2 = jampack.moduli(s, poisson=0.3)  # a keyword over the recorded law
-    assert m2["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.3), keywords, the rest from the state's provenance"
+    assert m2["law"] == "hertz (G = 2.9e+10 Pa, nu = 0.3), keywords, the rest from the state's law"
     assert m2["K"] != m["K"]
     with pytest.raises(ValueError, match="--solver 'lu': use cholmod, eigen, dense or umfpack"):
         jampack.moduli(s, solver="lu")

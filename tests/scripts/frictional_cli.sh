@@ -55,7 +55,7 @@ import numpy as np
 path, js, ja, ji = sys.argv[1], *[json.load(open(f)) for f in sys.argv[2:]]
 hx = float.fromhex
 lines = open(path).read().split("\n")
-box = np.array([hx(v) for v in lines[2].split()[1:10]]).reshape(3, 3)
+box = np.array([hx(v) for v in next(l for l in lines if l.startswith("box ")).split()[1:10]]).reshape(3, 3)
 k = next(i for i, l in enumerate(lines) if l.startswith("particles "))
 n = int(lines[k].split()[1])
 P = np.array([[hx(v) for v in l.split()[:4]] for l in lines[k + 1:k + 1 + n]])

@@ -85,7 +85,9 @@ a = json.load(open("fa/analysis.json"))
 c = np.loadtxt("fa/contacts.csv", delimiter=",", comments="#", skiprows=3)
 i, j = c[:, 0].astype(int), c[:, 1].astype(int)
 b, fn, ft = c[:, 2:5], c[:, 6], c[:, 7:10]
-r = np.array([[float.fromhex(w) for w in l.split()[:1]] for l in open("f.jpk").read().split("\n")[4:104]])[:, 0]
+lines = open("f.jpk").read().split("\n")
+k = next(i for i, l in enumerate(lines) if l.startswith("particles "))
+r = np.array([float.fromhex(l.split()[0]) for l in lines[k + 1:k + 101]])
 bl = np.linalg.norm(b, axis=1)
 u = b / bl[:, None]                                  # from i to j
 fi = -fn[:, None] * u + ft                           # force on i; on j the opposite

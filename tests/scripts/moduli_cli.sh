@@ -17,7 +17,7 @@ d = json.load(open(sys.argv[1]))
 assert d["n"] == 300
 assert abs(d["pressure"] / 1e5 - 1) < 1e-5, d["pressure"]
 assert d["residual_force"] < 1e-9, d["residual_force"]
-assert "from the file's provenance" in d["law"], d["law"]
+assert "from the file's law line" in d["law"], d["law"]
 assert d["bulk"] <= d["bulk_affine"] * (1 + 1e-9) and d["shear"] <= d["shear_affine"] * (1 + 1e-9)
 assert 0.5 < d["bulk"] / d["bulk_affine"] <= 1.0, d["bulk"] / d["bulk_affine"]
 assert d["shear"] / d["shear_affine"] < 0.2, d["shear"] / d["shear_affine"]

@@ -229,6 +229,66 @@ TEST_F(io, NativeValidSampleReads) {
   EXPECT_EQ(s.meta["seed"], 7);
 }
 
+// Format version 2 adds the law line (State::law): every field of the law round-trips bit for
+// bit, "law none" stays empty, a version-1 file (kValid) reads with no law, and a bad law line
+// names its line.
+TEST_F(io, NativeLawLineRoundTripsBitExact) {
+  State s = ReadStateFile([&] {
+    const std::string p = Path("v1.jpk");
+    WriteText(p, kValid);
+    return p;
+  }());
+  EXPECT_FALSE(s.law.has_value());  // version 1: no law line
+  const std::string p = Path("law.jpk");
+  WriteStateFile(s, p);
+  {
+    std::ifstream in(p);
+    std::string l1, l2, l3;
+    std::getline(in, l1), std::getline(in, l2), std::getline(in, l3);
+    EXPECT_EQ(l1, "jampack-state 2");
+    EXPECT_EQ(l3, "law none");
+  }
+  EXPECT_FALSE(ReadStateFile(p).law.has_value());
+  for (const ContactLaw::Kind kind : {ContactLaw::kHertz, ContactLaw::kHarmonic}) {
+    ContactLaw law;
+    law.kind = kind;
+    law.material.shear_modulus = 29e9 / 3.0;  // not representable in decimal: a hexfloat test
+    law.material.poisson = 0.1 + 0.2;
+    law.material.density = 2500.0 * (1.0 + 1e-15);
+    law.material.friction = 1.0 / 3.0;
+    law.epsilon = 1e-9 / 7.0;
+    law.alpha = 2.5;
+    s.law = law;
+    WriteStateFile(s, p);
+    const State back = ReadStateFile(p);
+    ASSERT_TRUE(back.law.has_value());
+    EXPECT_TRUE(*back.law == law);
+    EXPECT_EQ(back.law->material.shear_modulus, law.material.shear_modulus);
+    EXPECT_EQ(back.law->alpha, 2.5);
+    // The JSON form reads back to the same law, bit for bit.
+    EXPECT_TRUE(ContactLawFromJson(nlohmann::json::parse(ToJson(law).dump())) == law);
+  }
+  const std::string v2 = ReplaceLine(ReplaceLine(kValid, 1, "jampack-state 2"), 2, "meta {}\nlaw none");
+  const std::string bad = Path("badlaw.jpk");
+  struct Case {
+    std::string with, what;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"law hertz 1 2", "'law' needs 'none' or a kind"},
+           {"law coulomb 1 0.2 2500 0 1 2", "unknown law 'coulomb'"},
+           {"law hertz -1 0.2 2500 0 1 2", "shear modulus must be finite and > 0"},
+           {"law hertz 1e9 0.2 2500 -0.5 1 2", "friction coefficient must be finite and >= 0"},
+           {"law harmonic 1e9 0.2 2500 0 1 0.5", "exponent alpha must be finite and > 1"},
+           {"law hertz 1e9 0.2 2500 nan 1 2", "non-finite value 'nan' for law friction"},
+           {"box 0x1p+0 0 0 0 0x1p+0 0 0 0 0x1p+0", "expected the 'law' line"},
+       }) {
+    SCOPED_TRACE(c.with);
+    WriteText(bad, ReplaceLine(v2, 3, c.with));
+    ExpectErrorAt([&] { ReadStateFile(bad); }, bad, 3, c.what);
+  }
+  EXPECT_THROW(ContactLawFromJson(nlohmann::json{{"kind", "hertz"}}), Error);
+}
+
 TEST_F(io, NativeBadInputsNamePathAndLine) {
   struct Case {
     int line;              // line to replace (0: use `text` as the whole file)
@@ -239,7 +299,7 @@ TEST_F(io, NativeBadInputsNamePathAndLine) {
   const std::vector<Case> cases = {
       {1, "jampack-stat 1", 1, "not a jampack state file"},
       {1, "xyz", 1, "not a jampack state file"},
-      {1, "jampack-state 2", 1, "unsupported state file version 2"},
+      {1, "jampack-state 3", 1, "unsupported state file version 3"},
       {1, "jampack-state one", 1, "malformed integer"},
       {2, "meta {\"seed\":", 2, "malformed meta JSON"},
       {2, "meta [1,2]", 2, "meta must be a JSON object"},

@@ -97,21 +97,21 @@ TEST(Limits, StateReaderRefusesPhysicallyImpossibleStates) {
   std::ifstream in(good);
   std::vector<std::string> lines;
   for (std::string l; std::getline(in, l);) lines.push_back(l);
-  // Line 10 is particle 5 (magic, meta, box, particles header, then particles 0, 1, ...).
+  // Line 11 is particle 5 (magic, meta, law, box, particles header, then particles 0, 1, ...).
   auto corrupt = [&](const std::string& name, const std::string& from, const std::string& to) {
     std::vector<std::string> c = lines;
-    const std::size_t at = c[9].find(from);
-    EXPECT_NE(at, std::string::npos) << c[9];
-    c[9].replace(at, from.size(), to);
+    const std::size_t at = c[10].find(from);
+    EXPECT_NE(at, std::string::npos) << c[10];
+    c[10].replace(at, from.size(), to);
     const std::string path = ::testing::TempDir() + name;
     std::ofstream out(path);
     for (const auto& l : c) out << l << "\n";
     return path;
   };
   const std::string phi = corrupt("limits_phi.jpk", "p-14 ", "p-4 ");
-  ExpectThrowWith([&] { ReadStateFile(phi); }, phi + ":10: physically impossible state");
+  ExpectThrowWith([&] { ReadStateFile(phi); }, phi + ":11: physically impossible state");
   const std::string big = corrupt("limits_big.jpk", "p-14 ", "p+60 ");
-  ExpectThrowWith([&] { ReadStateFile(big); }, big + ":10: particle 5: radius");
+  ExpectThrowWith([&] { ReadStateFile(big); }, big + ":11: particle 5: radius");
   EXPECT_NO_THROW(ReadStateFile(good));
 }
 

@@ -1,11 +1,13 @@
 #pragma once
 // The description (box, radii) and state (positions, velocities, rotations, contact history)
 // of a sphere packing as handed across the library interface. Units: SI (metres, m/s, rad).
+#include "jampack/contact/law.h"
 #include "jampack/core/box.h"
 #include "jampack/core/types.h"
 
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,6 +47,11 @@ struct State {
   std::vector<Vec3> angular_velocity;  // [rad/s]
   std::vector<Vec3> rotation;          // accumulated rotation vector [rad]
   std::vector<Contact> contacts;
+  // The contact law (normal law, grain material, Coulomb mu) of the forces in `contacts`: set by
+  // the stage that computed them (soft protocols, jamming point, frictional stage, DEM), empty
+  // for hard-sphere states and for files written before the state file recorded it. Commands
+  // that evaluate forces of a state use it unless told otherwise.
+  std::optional<ContactLaw> law;
   // Provenance: program version, command, options, seed, stage summaries. Written as the file
   // header; free-form but always an object.
   nlohmann::json meta = nlohmann::json::object();

@@ -14,6 +14,7 @@
 //   stress is POSITIVE: a compressed (repulsive) packing has p = tr(sigma)/3 > 0, and
 //   p = -dU/dV under isotropic affine strain. No kinetic term.
 #include "jampack/contact/hertz.h"
+#include "jampack/contact/law.h"
 #include "jampack/contact/material.h"
 #include "jampack/core/packing.h"
 #include "jampack/core/types.h"
@@ -24,21 +25,6 @@
 #include <vector>
 
 namespace jampack {
-
-struct ContactLaw {
-  enum Kind { kHertz, kHarmonic };
-  Kind kind = kHertz;
-  // kHertz: one material for every grain; E* and R* = R_i R_j/(R_i+R_j) per pair.
-  Material material;
-  // kHarmonic: V = (epsilon/alpha)(1 - r/sigma)^alpha, sigma = R_i + R_j.
-  double epsilon = 1.0;  // energy scale [J]
-  double alpha = 2.0;    // exponent (> 1): 2 harmonic, 2.5 Hertz-like
-
-  bool IsValid(std::string* why) const;
-  // The pair's normal response at total overlap delta [m] for radii ri, rj [m];
-  // false (and zeros) when delta <= 0.
-  bool Evaluate(double ri, double rj, double delta, NormalResponse* out) const;
-};
 
 // One contact (delta > 0) found by ComputeEnergy.
 struct PairContact {
