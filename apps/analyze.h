@@ -1,13 +1,12 @@
 #pragma once
-// The analysis of one state, shared by `jampack analyze`, `jampack report` and the Python
-// module's analyze() (apps/analyze.cpp): computes what
-// the options ask for, writes the tables (CSV with a units header) into a directory and returns
-// the JSON summary (also written there as analysis.json).
+// `jampack analyze` around the library's AnalyzeState (analysis/analyze.h), shared by `jampack
+// analyze`, `jampack report` and the Python module's analyze() (apps/analyze.cpp): the flags,
+// the contact law of the state, and the files: the tables (CSV with a units header) and
+// analysis.json (the library's summary with the provenance, the input and the law) in a
+// directory.
 #include "soft_options.h"
 
-#include "jampack/analysis/force_chains.h"
-#include "jampack/analysis/force_statistics.h"
-#include "jampack/analysis/structure.h"
+#include "jampack/analysis/analyze.h"
 #include "jampack/core/packing.h"
 
 #include <CLI/CLI.hpp>
@@ -36,13 +35,12 @@ struct AnalyzeArgs {
   nlohmann::json provenance;
 
   void AddTo(CLI::App* c);       // the analysis options (not the input/output)
-  void SelectAllIfNoneGiven();
-  nlohmann::json ToJson() const;
+  AnalysisOptions ToOptions() const;  // the library's options; throws Error for a bad --axis or --sk-window
 };
 
 // Runs the analysis of `state` (read from `source`, for messages and provenance) and writes
 // the tables and analysis.json into `dir` (created if missing). Throws Error on bad input.
-nlohmann::json AnalyzeState(const State& state, const std::string& source, AnalyzeArgs args,
+nlohmann::json AnalyzeState(const State& state, const std::string& source, const AnalyzeArgs& args,
                             const std::string& dir);
 
 }  // namespace jampack::app
