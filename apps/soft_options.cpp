@@ -110,21 +110,6 @@ ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double p
 
 ContactLaw SoftArgs::Law() const { return LawFromOptions(law, shear_modulus, poisson, epsilon); }
 
-nlohmann::json JammingPointJson(const JammingPointSummary& s) {
-  return {{"termination", TerminationName(s.termination)},
-          {"message", s.message},
-          {"phi_c", s.phi_c},
-          {"phi_lo", s.phi_lo},
-          {"phi_hi", s.phi_hi},
-          {"pressure", s.pressure},
-          {"z_nonrattler", s.z_nonrattler},
-          {"rattler_fraction", s.rattler_fraction},
-          {"isostatic_excess", s.isostatic_excess},
-          {"minimizations", s.minimizations},
-          {"hypostatic_stalls", s.hypostatic_stalls},
-          {"other_stalls", s.other_stalls},
-          {"restarts", s.restarts}};
-}
 
 MinimizerOptions SoftArgs::Minimizer() const {
   MinimizerOptions m = ProtocolMinimizerDefaults();
@@ -177,39 +162,7 @@ void SoftArgs::CheckRelaxCell(bool pressure_target, bool sigma_zz_target) const 
                 "prescribes the lateral cell)");
 }
 
-nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
-  nlohmann::json sig = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) sig.push_back({r.stress(i, 0), r.stress(i, 1), r.stress(i, 2)});
-  return {{"phi", r.phi},
-          {"pressure_pa", r.pressure},
-          {"stress_pa", sig},
-          {"contacts", r.contacts},
-          {"sliding", r.sliding},
-          {"rattlers", r.rattlers},
-          {"rattler_rule", "fewer than 2 contacts, recursively"},
-          {"z", r.z},
-          {"z_nonrattler", r.z_nonrattler},
-          {"mean_normal_force_n", r.mean_normal_force},
-          {"residual_force", r.residual_force},
-          {"residual_torque", r.residual_torque},
-          {"max_mobilisation", r.max_mobilisation},
-          {"mobilisation_histogram", r.mobilisation_histogram},
-          {"elastic_normal_j", r.elastic_normal},
-          {"elastic_tangential_j", r.elastic_tangential}};
-}
 
-// One frictional protocol's summary: termination, counts, dissipated work, time, the report.
-nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s) {
-  return {{"termination", TerminationName(s.termination)},
-          {"message", s.message},
-          {"increments", s.increments},
-          {"fire_steps", s.iterations},
-          {"refreezes", s.refreezes},
-          {"retries", s.retries},
-          {"dissipated_j", s.dissipated},
-          {"seconds", s.seconds},
-          {"equilibrium", FrictionalReportJson(s.report)}};
-}
 
 FrictionalOptions FrictionalFromArgs(const SoftArgs& soft, double mu, bool force_tol_given) {
   if (!(mu >= 0.0) || !std::isfinite(mu))
@@ -279,31 +232,6 @@ CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressu
   return CompressToPhi(o, state, reporter);
 }
 
-nlohmann::json CompressionJson(const CompressionSummary& s) {
-  nlohmann::json j;
-  j["phi"] = s.phi;
-  j["pressure"] = s.pressure;
-  nlohmann::json sig = nlohmann::json::array();
-  for (int r = 0; r < 3; ++r) sig.push_back({s.stress(r, 0), s.stress(r, 1), s.stress(r, 2)});
-  j["sigma"] = sig;
-  j["energy"] = s.energy;
-  j["contacts"] = s.contacts;
-  j["z_mean"] = s.z_mean;
-  j["z_nonrattler"] = s.z_nonrattler;
-  j["rattler_fraction"] = s.rattler_fraction;
-  j["isostatic_excess"] = s.isostatic_excess;
-  j["residual_force"] = s.residual;
-  j["unjammed"] = s.unjammed;
-  j["max_overlap"] = s.max_overlap;
-  j["iterations"] = s.iterations;
-  j["minimizations"] = s.minimizations;
-  j["wall_seconds"] = s.wall_seconds;
-  j["termination"] = TerminationName(s.termination);
-  j["message"] = s.message;
-  if (s.uniaxial) j["strain_zz"] = s.strain_zz;  // 1 - Lz/Lz0, compressive positive
-  j["phi_c"] = nullptr;  // not located by these protocols
-  return j;
-}
 
 CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& state, Reporter* reporter,
                                    nlohmann::json& opts, nlohmann::json* jamming_point) {
@@ -325,18 +253,6 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
   return s;
 }
 
-constexpr std::size_t kStabilityTestMaxN = 20000;
-
-JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law, double hard_sphere_reduced_pressure,
-                            int cell_strains) {
-  JammingVerdictOptions o;
-  o.hard_sphere_reduced_pressure = hard_sphere_reduced_pressure;
-  o.cell_strains = cell_strains;
-  // The stiffness-matrix test (zero modes, shear stability) costs ~2 s at N = 10^4 and minutes
-  // and GB at 10^5: every command runs it up to kStabilityTestMaxN grains; `moduli` beyond.
-  o.test_stability = packing.size() <= kStabilityTestMaxN;
-  return AssessJamming(packing, law, o);
-}
 
 std::string ShearHint(const JammingVerdict& v, const SoftArgs& soft) {
   if (!v.jammed || !v.stability_tested || v.shear_stable || soft.relax_cell != "none") return "";
@@ -353,28 +269,7 @@ int CellStrainsOf(const nlohmann::json& meta) {
   return 0;
 }
 
-nlohmann::json VerdictJson(const JammingVerdict& v) {
-  return {{"line", v.line},
-          {"jammed", v.jammed},
-          {"soft", v.soft},
-          {"contacts", v.contacts},
-          {"isostatic_excess", v.isostatic_excess},
-          {"z_nonrattler", v.z_nonrattler},
-          {"rattler_fraction", v.rattler_fraction},
-          {"residual_force", std::isfinite(v.residual) ? nlohmann::json(v.residual) : nlohmann::json()},
-          {"roundoff_floor", std::isfinite(v.roundoff_floor) ? nlohmann::json(v.roundoff_floor) : nlohmann::json()},
-          {"stability_tested", v.stability_tested},
-          {"hessian_positive_definite", v.stability_tested ? nlohmann::json(v.hessian_positive_definite) : nlohmann::json()},
-          {"shear_stable", v.stability_tested ? nlohmann::json(v.shear_stable) : nlohmann::json()},
-          {"c_min_eigenvalue_pa", v.stability_tested ? nlohmann::json(v.c_min_eigenvalue) : nlohmann::json()},
-          {"unstable_strain", v.unstable_strain}};
-}
 
-void AddVerdict(nlohmann::json& summary, const JammingVerdict& v) {
-  summary["verdict"] = v.line;
-  summary["jammed"] = v.jammed;
-  summary["final_state"] = VerdictJson(v);
-}
 
 bool StateModuliRequest::IsValid(std::string* why) const {
   std::string w;

@@ -54,10 +54,6 @@ struct SoftArgs {
 CompressionSummary RunSoftTarget(const SoftArgs& soft, double phi, double pressure, double sigma_zz,
                                  State& state, Reporter* reporter, nlohmann::json& opts);
 
-// The frictional stage's JSON: its equilibrium report, and a protocol's summary (termination,
-// counts, dissipated work, time, the report under "equilibrium").
-nlohmann::json FrictionalReportJson(const FrictionalReport& r);
-nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s);
 
 // The frictional stage's options for --friction MU with the soft options: the material of
 // --shear-modulus and --poisson with friction mu, --force-tol when given on the command line
@@ -101,11 +97,7 @@ struct StateLawArgs {
   CLI::Option *law_opt_ = nullptr, *shear_opt_ = nullptr, *poisson_opt_ = nullptr, *epsilon_opt_ = nullptr;
 };
 
-// The jamming-point figures every command prints and records (sweep.json, compress --phi-c).
-nlohmann::json JammingPointJson(const JammingPointSummary& s);
 
-// The summary fields every soft-stage command prints with --json.
-nlohmann::json CompressionJson(const CompressionSummary& s);
 
 // The header of a state compress writes (and the frictional ramp's states): provenance, the
 // input's seed, options, the input's header under input_meta, the summary without timings
@@ -142,25 +134,12 @@ nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& 
 CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& state, Reporter* reporter,
                                    nlohmann::json& opts, nlohmann::json* jamming_point);
 
-// The one verdict of a state a command wrote or read (stiffness/jamming_verdict.h); a box
-// the verdict does not handle gives a line that says so (jammed false) instead of an error.
-// cell_strains: JammingVerdictOptions::cell_strains (SoftArgs::CellStrains, or CellStrainsOf a
-// state's provenance).
-JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law,
-                            double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN(),
-                            int cell_strains = 0);
 // The cell strains recorded in a state's provenance (meta.options.relax_cell or
 // meta.options.soft.relax_cell; 0 when absent or "none").
 int CellStrainsOf(const nlohmann::json& meta);
 // A log line for a soft state that is unstable to shear in a cell that was not relaxed: how to
 // make a shear-stable one ("" otherwise).
 std::string ShearHint(const JammingVerdict& v, const SoftArgs& soft);
-// Its figures for --json and state headers: {"line", "jammed", "soft", "contacts",
-// "isostatic_excess", "z_nonrattler", "rattler_fraction", "residual_force", "roundoff_floor"}.
-nlohmann::json VerdictJson(const JammingVerdict& v);
-// Sets the top-level "verdict" (the line) and "jammed" of a command's JSON summary and
-// "final_state" (VerdictJson).
-void AddVerdict(nlohmann::json& summary, const JammingVerdict& v);
 
 // The moduli of a state as `jampack moduli` and `jampack.moduli` compute them: frictionless
 // (stiffness/moduli.h) or, for a state whose contacts carry tangential forces or with a given

@@ -110,41 +110,7 @@ std::vector<double> ParseLadder(const std::string& option, const std::string& sp
   return LogSpaced(a, b, static_cast<int>(k));
 }
 
-nlohmann::json FitJson(bool ok, const PowerLawFit& f, const std::string& message) {
-  nlohmann::json j;
-  j["ok"] = ok;
-  j["message"] = message;
-  if (!ok) return j;
-  j["exponent"] = f.b;
-  j["exponent_error"] = f.b_error;
-  j["prefactor"] = f.A;
-  j["prefactor_error"] = f.A_error;
-  j["phi_c"] = f.x_c;
-  j["phi_c_error"] = f.x_c_error;
-  j["phi_c_fixed"] = f.x_c_fixed;
-  j["at_bound"] = f.at_bound;
-  j["rms_log_residual"] = f.rms_log_residual;
-  j["points"] = f.points;
-  j["bootstrap_samples"] = f.bootstrap_samples;
-  return j;
-}
 
-nlohmann::json RowJson(const SweepRow& r) {
-  return {{"step", r.step},
-          {"target", r.target},
-          {"phi", r.phi},
-          {"pressure", r.pressure},
-          {"sigma", {r.sigma_xx, r.sigma_yy, r.sigma_zz}},
-          {"z_mean", r.z_mean},
-          {"z_nonrattler", r.z_nonrattler},
-          {"rattler_fraction", r.rattler_fraction},
-          {"energy", r.energy},
-          {"residual_force", r.residual},
-          {"isostatic_excess", r.isostatic_excess},
-          {"nonrattlers", r.nonrattlers},
-          {"iterations", r.iterations},
-          {"fire_retry", r.fire_retry}};
-}
 
 std::string StepName(std::size_t k) {
   char buf[32];
@@ -181,32 +147,6 @@ nlohmann::json ResumeKey(nlohmann::json options) {
 
 // One packing: start, jamming point, sweep, files. Returns its sweep.json content; the
 // "wall_seconds" field is added after writing (files carry no timings).
-// Onset of shear rigidity along a ladder: the first step from which every later step has G
-// above round-off (G > 1e-8 G_affine; the solve's own error is ~1e-10 G_affine). The stricter
-// verdict (every homogeneous strain costs energy, ModuliSummary::rigid) is counted beside.
-nlohmann::json RigidityOnsetJson(const std::vector<ModuliSummary>& moduli, const std::vector<double>& phi,
-                                 const std::vector<double>& pressure) {
-  std::size_t onset = moduli.size();
-  for (std::size_t k = moduli.size(); k-- > 0;) {
-    if (!(moduli[k].shear > 1e-8 * moduli[k].shear_affine)) break;
-    onset = k;
-  }
-  nlohmann::json mj;
-  mj["steps"] = moduli.size();
-  int rigid = 0;
-  for (const ModuliSummary& m : moduli) rigid += m.rigid ? 1 : 0;
-  mj["rigid_steps"] = rigid;
-  mj["rule"] = "first step from which every later step has G > 1e-8 G_affine";
-  if (onset < moduli.size()) {
-    mj["onset_step"] = onset;
-    mj["onset_phi"] = phi[onset];
-    mj["onset_pressure"] = pressure[onset];
-  } else {
-    mj["onset_step"] = nullptr;
-  }
-  return mj;
-}
-
 nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const State* input,
                       std::uint64_t seed, const fs::path& dir, bool ensemble) {
   const std::string prefix = ensemble ? "seed " + std::to_string(seed) + ": " : "";
@@ -328,9 +268,9 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   if (s.stress_drops > 0)
     Log(prefix + std::to_string(s.stress_drops) + " stress drop(s) along the ladder; the fits use the first " +
         std::to_string(s.branch_rows) + " rows (the continuous branch)");
-  out["fit_p_free"] = FitJson(s.fit_ok, s.fit, s.fit_message);
-  out["fit_p_fixed"] = FitJson(s.fit_fixed_ok, s.fit_fixed, s.fit_fixed_message);
-  out["fit_z"] = FitJson(s.z_fit_ok, s.z_fit, s.z_fit_message);
+  out["fit_p_free"] = PowerLawFitJson(s.fit_ok, s.fit, s.fit_message);
+  out["fit_p_fixed"] = PowerLawFitJson(s.fit_fixed_ok, s.fit_fixed, s.fit_fixed_message);
+  out["fit_z"] = PowerLawFitJson(s.z_fit_ok, s.z_fit, s.z_fit_message);
   // The exponents users quote: beta with phi_c fixed at the bisection value when located.
   const bool fixed = s.fit_fixed_ok;
   out["beta"] = fixed ? s.fit_fixed.b : (s.fit_ok ? s.fit.b : std::nan(""));
@@ -339,7 +279,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   out["theta_error"] = s.z_fit_ok ? s.z_fit.b_error : std::nan("");
   if (!out.contains("phi_c")) out["phi_c"] = s.fit_ok ? s.fit.x_c : std::nan("");
   nlohmann::json rows = nlohmann::json::array();
-  for (const SweepRow& r : s.rows) rows.push_back(RowJson(r));
+  for (const SweepRow& r : s.rows) rows.push_back(SweepRowJson(r));
   out["rows"] = rows;
   std::int64_t iterations = 0;
   for (const SweepRow& r : s.rows) iterations += r.iterations;
@@ -471,11 +411,6 @@ double Number(const nlohmann::json& j, const char* key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
 }
 
-nlohmann::json StatsJson(const SampleStatistics& s) {
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  return {{"n", s.n}, {"mean", num(s.mean)}, {"std", num(s.std)}, {"std_error", num(s.std_error)}, {"median", num(s.median)},
-          {"min", num(s.min)}, {"max", num(s.max)}};
-}
 
 // sweep [INPUT] --friction MU --pressures FROM:TO:STEPS [--moduli]: the frictional quasi-static
 // stage (soft/frictional.h) up a pressure ladder from the input state, or from a random gas
@@ -989,11 +924,11 @@ nlohmann::json RunSweep(const SweepArgs& a) {
     summary["seeds"] = seeds;
     summary["failed"] = failed;
     summary["per_seed"] = per_seed;
-    summary["phi_c"] = StatsJson(Summarize(phi_c));
-    summary["beta"] = StatsJson(Summarize(beta));
-    summary["theta"] = StatsJson(Summarize(theta));
-    summary["phi_c_free"] = StatsJson(Summarize(phi_c_free));
-    summary["beta_free"] = StatsJson(Summarize(beta_free));
+    summary["phi_c"] = SampleStatisticsJson(Summarize(phi_c));
+    summary["beta"] = SampleStatisticsJson(Summarize(beta));
+    summary["theta"] = SampleStatisticsJson(Summarize(theta));
+    summary["phi_c_free"] = SampleStatisticsJson(Summarize(phi_c_free));
+    summary["beta_free"] = SampleStatisticsJson(Summarize(beta_free));
     WriteFileAtomic((root / "ensemble.json").string(), [&](std::ostream& os) { os << summary.dump(2) << "\n"; });
     WriteFileAtomic((root / "ensemble.csv").string(), [&](std::ostream& os) { os << csv.str(); });
     auto line = [&](const char* name, const nlohmann::json& st) {

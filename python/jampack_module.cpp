@@ -552,7 +552,7 @@ py::tuple Generate(const py::kwargs& kwargs) {
     opts["friction_force_tolerance"] = fo.force_tolerance;
     const FrictionalSummary fs = Released(
         reporter, [&] { return app::RunFrictionalTarget(soft, fo, phi, pressure, sigma_zz, state, &reporter, opts); });
-    nlohmann::json fj = app::FrictionalSummaryJson(fs);
+    nlohmann::json fj = FrictionalSummaryJson(fs);
     fj["friction"] = mu;
     state.meta = nlohmann::json::object();
     state.meta["provenance"] = provenance;
@@ -570,7 +570,7 @@ py::tuple Generate(const py::kwargs& kwargs) {
     if (fs.termination != Termination::kConverged)
       throw Error("frictional stage (mu = " + std::to_string(mu) + ") did not reach its target (" +
                   TerminationName(fs.termination) + "): " + fs.message);
-    app::AddVerdict(out, AssessFrictionalState(state, soft.Law(), mu));
+    AddVerdict(out, AssessFrictionalState(state, soft.Law(), mu));
     out["failed"] = false;
     return Result(std::move(state), out, reporter);
   }
@@ -595,7 +595,7 @@ py::tuple Generate(const py::kwargs& kwargs) {
   state.meta["hard_sphere"] = app::WithoutTimings(js);
   out["termination"] = TerminationName(s.termination);
   if (soft_stage) {
-    nlohmann::json cj = app::CompressionJson(cs);
+    nlohmann::json cj = CompressionJson(cs);
     if (!jp.is_null()) {
       cj["phi_c"] = jp["phi_c"];
       out["phi_c"] = jp["phi_c"];
@@ -614,10 +614,10 @@ py::tuple Generate(const py::kwargs& kwargs) {
     throw Error("soft stage did not reach its target (" + std::string(TerminationName(cs.termination)) + "): " +
                 cs.message);
   const JammingVerdict verdict = Released(reporter, [&] {
-    return app::StateVerdict(state.packing, soft.Law(), soft_stage ? std::nan("") : s.reduced_pressure,
+    return StateVerdict(state.packing, soft.Law(), soft_stage ? std::nan("") : s.reduced_pressure,
                              soft_stage ? soft.CellStrains() : 0);
   });
-  app::AddVerdict(out, verdict);
+  AddVerdict(out, verdict);
   out["failed"] = false;
   return Result(std::move(state), out, reporter);
 }
@@ -693,7 +693,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     }
     const FrictionalSummary s = Released(
         reporter, [&] { return app::RunFrictionalTarget(soft, fo, phi, pressure, sigma_zz, state, &reporter, opts); });
-    nlohmann::json js = app::FrictionalSummaryJson(s);
+    nlohmann::json js = FrictionalSummaryJson(s);
     js["friction"] = mu;
     js["phi"] = s.report.phi;
     js["pressure"] = s.report.pressure;
@@ -703,7 +703,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     if (!reporter.stopped()) {
       if (s.termination != Termination::kConverged)
         throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message);
-      app::AddVerdict(js, AssessFrictionalState(state, soft.Law(), mu));
+      AddVerdict(js, AssessFrictionalState(state, soft.Law(), mu));
     }
     app::SetOutputMeta(state, input_meta, provenance, opts, js);
     js["failed"] = false;
@@ -729,7 +729,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     return locate ? app::RunJammingPoint(soft, phi_tol, state, &reporter, opts, &jp)
                   : app::RunSoftTarget(soft, phi, pressure, sigma_zz, state, &reporter, opts);
   });
-  nlohmann::json js = app::CompressionJson(s);
+  nlohmann::json js = CompressionJson(s);
   if (!shear.empty()) js["shear"] = app::ShearJson(s, so);
   if (!jp.is_null()) {
     js["phi_c"] = jp["phi_c"];
@@ -740,9 +740,9 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
     if (s.termination != Termination::kConverged)
       throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message);
     const JammingVerdict verdict = Released(reporter, [&] {
-      return app::StateVerdict(state.packing, soft.Law(), std::nan(""), soft.CellStrains());
+      return StateVerdict(state.packing, soft.Law(), std::nan(""), soft.CellStrains());
     });
-    app::AddVerdict(js, verdict);
+    AddVerdict(js, verdict);
   }
   app::SetOutputMeta(state, input_meta, provenance, opts, js);
   js["failed"] = false;
@@ -884,7 +884,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["law"] = law_text;
   d["verdict"] = verdict.line;
   d["jammed"] = verdict.jammed;
-  d["final_state"] = JsonToPy(app::VerdictJson(verdict));
+  d["final_state"] = JsonToPy(VerdictJson(verdict));
   d["wall_seconds"] = s.wall_seconds;
   return d;
 }
@@ -939,7 +939,7 @@ py::tuple Dem(const State& input, const py::kwargs& kwargs) {
   const bool failed = s.termination == Termination::kFailure;
   js["failed"] = failed;
   if (failed) throw Error("dem failed: " + s.message);
-  if (!reporter.stopped()) app::AddVerdict(js, Released(reporter, [&] { return app::DemVerdict(state, mat, a.friction); }));
+  if (!reporter.stopped()) AddVerdict(js, Released(reporter, [&] { return app::DemVerdict(state, mat, a.friction); }));
   return Result(std::move(state), js, reporter);
 }
 

@@ -239,4 +239,23 @@ PowerLawFit FitPowerLawFixedXc(const std::vector<double>& x, const std::vector<d
   return f;
 }
 
+nlohmann::json PowerLawFitJson(bool ok, const PowerLawFit& f, const std::string& message) {
+  nlohmann::json j;
+  j["ok"] = ok;
+  j["message"] = message;
+  if (!ok) return j;
+  j["exponent"] = f.b;
+  j["exponent_error"] = f.b_error;
+  j["prefactor"] = f.A;
+  j["prefactor_error"] = f.A_error;
+  j["phi_c"] = f.x_c;
+  j["phi_c_error"] = f.x_c_error;
+  j["phi_c_fixed"] = f.x_c_fixed;
+  j["at_bound"] = f.at_bound;
+  j["rms_log_residual"] = f.rms_log_residual;
+  j["points"] = f.points;
+  j["bootstrap_samples"] = f.bootstrap_samples;
+  return j;
+}
+
 }  // namespace jampack

@@ -46,4 +46,10 @@ SampleStatistics Summarize(const std::vector<double>& values) {
   return s;
 }
 
+nlohmann::json SampleStatisticsJson(const SampleStatistics& s) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  return {{"n", s.n}, {"mean", num(s.mean)}, {"std", num(s.std)}, {"std_error", num(s.std_error)}, {"median", num(s.median)},
+          {"min", num(s.min)}, {"max", num(s.max)}};
+}
+
 }  // namespace jampack

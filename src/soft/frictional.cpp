@@ -953,4 +953,37 @@ FrictionalSummary FrictionalCompressToSigmaZz(const FrictionalOptions& options, 
   return CompressToStress(options, target_sigma_zz, pressure_tolerance, max_step, state, reporter, true);
 }
 
+nlohmann::json FrictionalReportJson(const FrictionalReport& r) {
+  nlohmann::json sig = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) sig.push_back({r.stress(i, 0), r.stress(i, 1), r.stress(i, 2)});
+  return {{"phi", r.phi},
+          {"pressure_pa", r.pressure},
+          {"stress_pa", sig},
+          {"contacts", r.contacts},
+          {"sliding", r.sliding},
+          {"rattlers", r.rattlers},
+          {"rattler_rule", "fewer than 2 contacts, recursively"},
+          {"z", r.z},
+          {"z_nonrattler", r.z_nonrattler},
+          {"mean_normal_force_n", r.mean_normal_force},
+          {"residual_force", r.residual_force},
+          {"residual_torque", r.residual_torque},
+          {"max_mobilisation", r.max_mobilisation},
+          {"mobilisation_histogram", r.mobilisation_histogram},
+          {"elastic_normal_j", r.elastic_normal},
+          {"elastic_tangential_j", r.elastic_tangential}};
+}
+
+nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s) {
+  return {{"termination", TerminationName(s.termination)},
+          {"message", s.message},
+          {"increments", s.increments},
+          {"fire_steps", s.iterations},
+          {"refreezes", s.refreezes},
+          {"retries", s.retries},
+          {"dissipated_j", s.dissipated},
+          {"seconds", s.seconds},
+          {"equilibrium", FrictionalReportJson(s.report)}};
+}
+
 }  // namespace jampack

@@ -280,4 +280,20 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   return Finish(Termination::kConverged);
 }
 
+nlohmann::json JammingPointJson(const JammingPointSummary& s) {
+  return {{"termination", TerminationName(s.termination)},
+          {"message", s.message},
+          {"phi_c", s.phi_c},
+          {"phi_lo", s.phi_lo},
+          {"phi_hi", s.phi_hi},
+          {"pressure", s.pressure},
+          {"z_nonrattler", s.z_nonrattler},
+          {"rattler_fraction", s.rattler_fraction},
+          {"isostatic_excess", s.isostatic_excess},
+          {"minimizations", s.minimizations},
+          {"hypostatic_stalls", s.hypostatic_stalls},
+          {"other_stalls", s.other_stalls},
+          {"restarts", s.restarts}};
+}
+
 }  // namespace jampack

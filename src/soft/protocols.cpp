@@ -729,4 +729,30 @@ CompressionSummary CompressUniaxial(const CompressUniaxialOptions& options, Stat
   return sum;
 }
 
+nlohmann::json CompressionJson(const CompressionSummary& s) {
+  nlohmann::json j;
+  j["phi"] = s.phi;
+  j["pressure"] = s.pressure;
+  nlohmann::json sig = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r) sig.push_back({s.stress(r, 0), s.stress(r, 1), s.stress(r, 2)});
+  j["sigma"] = sig;
+  j["energy"] = s.energy;
+  j["contacts"] = s.contacts;
+  j["z_mean"] = s.z_mean;
+  j["z_nonrattler"] = s.z_nonrattler;
+  j["rattler_fraction"] = s.rattler_fraction;
+  j["isostatic_excess"] = s.isostatic_excess;
+  j["residual_force"] = s.residual;
+  j["unjammed"] = s.unjammed;
+  j["max_overlap"] = s.max_overlap;
+  j["iterations"] = s.iterations;
+  j["minimizations"] = s.minimizations;
+  j["wall_seconds"] = s.wall_seconds;
+  j["termination"] = TerminationName(s.termination);
+  j["message"] = s.message;
+  if (s.uniaxial) j["strain_zz"] = s.strain_zz;  // 1 - Lz/Lz0, compressive positive
+  j["phi_c"] = nullptr;  // not located by these protocols
+  return j;
+}
+
 }  // namespace jampack

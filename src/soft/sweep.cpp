@@ -274,4 +274,21 @@ void WriteSweepCsv(const std::vector<SweepRow>& rows, const std::string& path,
   });
 }
 
+nlohmann::json SweepRowJson(const SweepRow& r) {
+  return {{"step", r.step},
+          {"target", r.target},
+          {"phi", r.phi},
+          {"pressure", r.pressure},
+          {"sigma", {r.sigma_xx, r.sigma_yy, r.sigma_zz}},
+          {"z_mean", r.z_mean},
+          {"z_nonrattler", r.z_nonrattler},
+          {"rattler_fraction", r.rattler_fraction},
+          {"energy", r.energy},
+          {"residual_force", r.residual},
+          {"isostatic_excess", r.isostatic_excess},
+          {"nonrattlers", r.nonrattlers},
+          {"iterations", r.iterations},
+          {"fire_retry", r.fire_retry}};
+}
+
 }  // namespace jampack

@@ -252,4 +252,38 @@ JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, 
   return v;
 }
 
+JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law, double hard_sphere_reduced_pressure,
+                            int cell_strains) {
+  JammingVerdictOptions o;
+  o.hard_sphere_reduced_pressure = hard_sphere_reduced_pressure;
+  o.cell_strains = cell_strains;
+  // The stiffness-matrix test (zero modes, shear stability) costs ~2 s at N = 10^4 and minutes
+  // and GB at 10^5: every command runs it up to kStabilityTestMaxN grains; `moduli` beyond.
+  o.test_stability = packing.size() <= kStabilityTestMaxN;
+  return AssessJamming(packing, law, o);
+}
+
+nlohmann::json VerdictJson(const JammingVerdict& v) {
+  return {{"line", v.line},
+          {"jammed", v.jammed},
+          {"soft", v.soft},
+          {"contacts", v.contacts},
+          {"isostatic_excess", v.isostatic_excess},
+          {"z_nonrattler", v.z_nonrattler},
+          {"rattler_fraction", v.rattler_fraction},
+          {"residual_force", std::isfinite(v.residual) ? nlohmann::json(v.residual) : nlohmann::json()},
+          {"roundoff_floor", std::isfinite(v.roundoff_floor) ? nlohmann::json(v.roundoff_floor) : nlohmann::json()},
+          {"stability_tested", v.stability_tested},
+          {"hessian_positive_definite", v.stability_tested ? nlohmann::json(v.hessian_positive_definite) : nlohmann::json()},
+          {"shear_stable", v.stability_tested ? nlohmann::json(v.shear_stable) : nlohmann::json()},
+          {"c_min_eigenvalue_pa", v.stability_tested ? nlohmann::json(v.c_min_eigenvalue) : nlohmann::json()},
+          {"unstable_strain", v.unstable_strain}};
+}
+
+void AddVerdict(nlohmann::json& summary, const JammingVerdict& v) {
+  summary["verdict"] = v.line;
+  summary["jammed"] = v.jammed;
+  summary["final_state"] = VerdictJson(v);
+}
+
 }  // namespace jampack

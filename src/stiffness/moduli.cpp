@@ -398,4 +398,39 @@ std::string ModuliSummary::BriefReport() const {
   return s.str();
 }
 
+RigidityOnset FindRigidityOnset(const std::vector<ModuliSummary>& moduli) {
+  RigidityOnset r;
+  r.steps = moduli.size();
+  std::size_t onset = moduli.size();
+  for (std::size_t k = moduli.size(); k-- > 0;) {
+    if (!(moduli[k].shear > 1e-8 * moduli[k].shear_affine)) break;
+    onset = k;
+  }
+  for (const ModuliSummary& m : moduli) r.rigid_steps += m.rigid ? 1 : 0;
+  r.found = onset < moduli.size();
+  r.onset_step = onset;
+  return r;
+}
+
+nlohmann::json RigidityOnsetJson(const RigidityOnset& r, const std::vector<double>& phi,
+                                 const std::vector<double>& pressure) {
+  nlohmann::json mj;
+  mj["steps"] = r.steps;
+  mj["rigid_steps"] = r.rigid_steps;
+  mj["rule"] = "first step from which every later step has G > 1e-8 G_affine";
+  if (r.found) {
+    mj["onset_step"] = r.onset_step;
+    mj["onset_phi"] = phi.at(r.onset_step);
+    mj["onset_pressure"] = pressure.at(r.onset_step);
+  } else {
+    mj["onset_step"] = nullptr;
+  }
+  return mj;
+}
+
+nlohmann::json RigidityOnsetJson(const std::vector<ModuliSummary>& moduli, const std::vector<double>& phi,
+                                 const std::vector<double>& pressure) {
+  return RigidityOnsetJson(FindRigidityOnset(moduli), phi, pressure);
+}
+
 }  // namespace jampack

@@ -17,6 +17,8 @@
 // redrawn); the reported errors are the standard deviations over the resamples.
 // Inputs are rejected (Error) when: sizes differ, fewer than 3 points, a value is not finite,
 // some y <= 0, fewer than 3 distinct x (2 for fixed x_c), fixed x_c >= min x, bootstrap < 0.
+#include <nlohmann/json.hpp>
+
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -42,5 +44,10 @@ PowerLawFit FitPowerLaw(const std::vector<double>& x, const std::vector<double>&
                         const PowerLawOptions& options = PowerLawOptions());
 PowerLawFit FitPowerLawFixedXc(const std::vector<double>& x, const std::vector<double>& y,
                                double x_c, const PowerLawOptions& options = PowerLawOptions());
+
+// The JSON form of a fit as sweep.json records it: ok, message and, when ok, exponent,
+// prefactor, phi_c (x_c) with their errors, phi_c_fixed, at_bound, rms_log_residual, points,
+// bootstrap_samples.
+nlohmann::json PowerLawFitJson(bool ok, const PowerLawFit& f, const std::string& message);
 
 }  // namespace jampack

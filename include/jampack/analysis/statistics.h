@@ -3,6 +3,8 @@
 // seeds): mean, sample standard deviation (n - 1), standard error of the mean std / sqrt(n),
 // and the median (robust against one outlying packing).
 // Non-finite values are left out and counted. n < 2 gives std = stderr = NaN.
+#include <nlohmann/json.hpp>
+
 #include <cstddef>
 #include <vector>
 
@@ -19,5 +21,8 @@ struct SampleStatistics {
 };
 
 SampleStatistics Summarize(const std::vector<double>& values);
+
+// The JSON form: n, mean, std, std_error, median, min, max (null where not finite).
+nlohmann::json SampleStatisticsJson(const SampleStatistics& s);
 
 }  // namespace jampack

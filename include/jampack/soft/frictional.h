@@ -180,4 +180,10 @@ FrictionalSummary FrictionalCompressToSigmaZz(const FrictionalOptions& options, 
                                               double pressure_tolerance, double max_step, State& state,
                                               Reporter* reporter = nullptr);
 
+// The JSON forms of the frictional stage's equilibrium report (SI, keys with units) and of a
+// protocol's summary (termination, counts, dissipated work, time, the report under
+// "equilibrium").
+nlohmann::json FrictionalReportJson(const FrictionalReport& r);
+nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s);
+
 }  // namespace jampack

@@ -90,4 +90,9 @@ struct JammingPointSummary {
 JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State& state,
                                        Reporter* reporter = nullptr);
 
+// The JSON form of the summary, as every command prints and records it (sweep.json, compress
+// --phi-c): termination, message, phi_c, phi_lo, phi_hi, pressure [Pa], z_nonrattler,
+// rattler_fraction, isostatic_excess and the bisection's counts (no timings).
+nlohmann::json JammingPointJson(const JammingPointSummary& s);
+
 }  // namespace jampack

@@ -123,4 +123,9 @@ SweepSummary RunSweep(const SweepOptions& options, State& start,
 void WriteSweepCsv(const std::vector<SweepRow>& rows, const std::string& path,
                    const std::string& header_comment = std::string());
 
+// The JSON form of a row (sweep.json "rows"): step, target, phi, pressure [Pa], sigma (xx, yy,
+// zz) [Pa], z_mean, z_nonrattler, rattler_fraction, energy [J], residual_force,
+// isostatic_excess, nonrattlers, iterations, fire_retry.
+nlohmann::json SweepRowJson(const SweepRow& r);
+
 }  // namespace jampack

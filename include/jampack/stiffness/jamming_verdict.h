@@ -118,4 +118,21 @@ struct ModuliSummary;
 JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, double mu,
                                      const JammingVerdictOptions& options = {}, const ModuliSummary* moduli = nullptr);
 
+// The one verdict of a state a command wrote or read, as every command gives it: AssessJamming
+// with the stiffness-matrix test (zero modes, shear stability) up to kStabilityTestMaxN grains
+// (it costs ~2 s at N = 10^4 and minutes and GB at 10^5; `moduli` runs it beyond).
+// cell_strains: JammingVerdictOptions::cell_strains.
+inline constexpr std::size_t kStabilityTestMaxN = 20000;
+JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law,
+                            double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN(),
+                            int cell_strains = 0);
+// The JSON form of a verdict, for --json and state headers: {"line", "jammed", "soft",
+// "contacts", "isostatic_excess", "z_nonrattler", "rattler_fraction", "residual_force",
+// "roundoff_floor", "stability_tested", "hessian_positive_definite", "shear_stable",
+// "c_min_eigenvalue_pa", "unstable_strain"}.
+nlohmann::json VerdictJson(const JammingVerdict& v);
+// Sets the top-level "verdict" (the line) and "jammed" of a JSON summary and "final_state"
+// (VerdictJson).
+void AddVerdict(nlohmann::json& summary, const JammingVerdict& v);
+
 }  // namespace jampack

@@ -180,4 +180,22 @@ double IsotropicShear(const Matrix6& c);
 ShearComponents ShearModes(const Matrix6& c);
 Matrix6 MandelSymmetric(const Matrix6& c);
 
+// The onset of shear rigidity along a ladder of states (sweep --moduli): the first step from
+// which every later step has G above round-off (G > 1e-8 G_affine; the solve's own error is
+// ~1e-10 G_affine). The stricter verdict (every homogeneous strain costs energy,
+// ModuliSummary::rigid) is counted beside.
+struct RigidityOnset {
+  std::size_t steps = 0;        // states along the ladder
+  std::size_t rigid_steps = 0;  // of them, ModuliSummary::rigid
+  bool found = false;           // false: G is at round-off at the last step
+  std::size_t onset_step = 0;   // when found
+};
+RigidityOnset FindRigidityOnset(const std::vector<ModuliSummary>& moduli);
+// Its JSON form (sweep.json "rigidity"): steps, rigid_steps, rule, onset_step (null if none) and
+// onset_phi, onset_pressure [Pa] (phi[onset_step], pressure[onset_step]).
+nlohmann::json RigidityOnsetJson(const RigidityOnset& onset, const std::vector<double>& phi,
+                                 const std::vector<double>& pressure);
+nlohmann::json RigidityOnsetJson(const std::vector<ModuliSummary>& moduli, const std::vector<double>& phi,
+                                 const std::vector<double>& pressure);  // FindRigidityOnset, then the above
+
 }  // namespace jampack
