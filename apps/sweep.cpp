@@ -27,6 +27,7 @@
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
 #include "jampack/io/state_file.h"
+#include "jampack/pipeline/packing_sweep.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/sweep.h"
 #include "jampack/stiffness/frictional_stiffness.h"
@@ -154,10 +155,6 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
   TeeReporter reporter(&log_reporter, a.reporter);
   const auto t0 = std::chrono::steady_clock::now();
   fs::create_directories(dir);
-  nlohmann::json out;
-  out["provenance"] = SweepProvenance(a);
-  out["options"] = options;
-  out["seed"] = seed;
 
   auto meta_for = [&](const char* stage) {
     nlohmann::json m;
@@ -168,143 +165,82 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
     return m;
   };
 
-  State state;
-  if (input) {
-    state = *input;
-  } else {
-    HardSphereOptions ho;
-    ho.growth_rate = a.rate;
-    ho.seed = seed;
-    state = MakeRandomGas(SizeDistribution::Parse(a.size_dist, a.radius), static_cast<std::size_t>(a.n),
-                          a.initial_phi, seed);
-    const HardSphereSummary hs = RunHardSphere(ho, state, &reporter);
-    Log(prefix + hs.BriefReport());
-    out["hard_sphere"] = {{"phi", hs.phi}, {"termination", TerminationName(hs.termination)},
-                          {"verdict", hs.verdict}, {"events", hs.events}};
-    state.meta = meta_for("hard-sphere jammed");
-    WriteState(state, (dir / "start.jpk").string(), FileFormat::kNative);
-    if (hs.termination != Termination::kConverged)
-      throw Error(prefix + "hard-sphere stage did not jam: " + hs.message);
+  // The library's per-seed pipeline (pipeline/packing_sweep.h); this function names the files
+  // and writes the log lines.
+  PackingSweepOptions po;
+  if (!input) {
+    po.n = static_cast<std::size_t>(a.n);
+    po.sizes = SizeDistribution::Parse(a.size_dist, a.radius);
+    po.initial_phi = a.initial_phi;
+    po.hard_sphere.growth_rate = a.rate;
   }
-  out["n"] = state.packing.size();
-  out["phi_start"] = state.packing.PackingFraction();
-
-  const ContactLaw law = a.soft.Law();
-  const MinimizerOptions mo = a.soft.Minimizer();
-  SweepOptions so;
-  so.law = law;
-  so.minimizer = mo;
+  po.locate_jamming_point = !a.no_locate;
+  po.phi_tolerance = a.phi_tol;
+  SweepOptions& so = po.sweep;
+  so.law = a.soft.Law();
+  so.minimizer = a.soft.Minimizer();
   so.max_step = a.soft.max_step;
   so.retry_drops_with_fire = !a.no_fire_retry;
   so.relative_tolerance = a.soft.pressure_tolerance;
   so.fit.bootstrap = a.bootstrap;
-  so.fit.seed = seed;
   if (a.pressures.empty()) so.delta_phi = ParseLadder("--dphi", a.dphi);
   else so.target_pressures = ParseLadder("--pressures", a.pressures);
+  po.moduli = a.moduli;
+  po.cell_strains = a.soft.CellStrains();
 
-  if (!a.no_locate) {
-    JammingPointOptions jo;
-    jo.phi_tolerance = a.phi_tol;
-    jo.law = law;
-    jo.minimizer = mo;
-    const JammingPointSummary js = LocateJammingPoint(jo, state, &reporter);
+  PackingSweepObserver obs;
+  obs.on_hard_sphere = [&](const State& st, const HardSphereSummary& hs) {
+    Log(prefix + hs.BriefReport());
+    State copy = st;
+    copy.meta = meta_for("hard-sphere jammed");
+    WriteState(copy, (dir / "start.jpk").string(), FileFormat::kNative);
+  };
+  obs.on_jamming_point = [&](const State& st, const JammingPointSummary& js, const JammingVerdict* v) {
     Log(prefix + js.BriefReport());
-    out["jamming_point"] = JammingPointJson(js);
-    if (js.termination != Termination::kConverged)
-      throw Error(prefix + "the jamming point was not located: " + js.message);
-    out["phi_c"] = js.phi_c;
-    so.phi_c = js.phi_c;
-    state.meta = meta_for("just above the jamming point");
-    state.meta["jamming_point"] = out["jamming_point"];
-    WriteState(state, (dir / "jammed.jpk").string(), FileFormat::kNative);
-    const JammingVerdict v = StateVerdict(state.packing, law, std::nan(""), a.soft.CellStrains());
-    out["jamming_point"]["verdict"] = v.line;
-    out["jamming_point"]["jammed"] = v.jammed;
-    Log(prefix + "jammed.jpk: " + v.line);
+    if (!v) return;
+    State copy = st;
+    copy.meta = meta_for("just above the jamming point");
+    copy.meta["jamming_point"] = JammingPointJson(js);
+    WriteState(copy, (dir / "jammed.jpk").string(), FileFormat::kNative);
+    Log(prefix + "jammed.jpk: " + v->line);
+  };
+  obs.on_step = [&](std::size_t step, const State& st, const CompressionSummary& c, const JammingVerdict&,
+                    const ModuliSummary* m) {
+    Log(prefix + "step " + std::to_string(step) + ": " + c.BriefReport());
+    if (!a.no_states) {
+      State copy = st;
+      copy.meta = meta_for("sweep step");
+      copy.meta["step"] = step;
+      copy.meta["compress"] = WithoutTimings(CompressionJson(c));
+      WriteState(copy, (dir / StepName(step)).string(), FileFormat::kNative);
+    }
+    if (m) Log(prefix + "step " + std::to_string(step) + ": " + m->BriefReport());
+  };
+  PackingSweepSummary ps;
+  try {
+    ps = RunPackingSweep(po, seed, input, obs, &reporter);
+  } catch (const Error& e) {
+    throw Error(prefix + e.what());
   }
-
-  std::size_t step = 0;
-  JammingVerdict last_verdict;  // of the last rung (the final state)
-  std::vector<ModuliSummary> moduli;
-  ModuliOptions mod;
-  mod.law = law;
-  const SweepSummary s = RunSweep(
-      so, state,
-      [&](const State& st, const CompressionSummary& c) {
-        Log(prefix + "step " + std::to_string(step) + ": " + c.BriefReport());
-        if (!a.no_states) {
-          State copy = st;
-          copy.meta = meta_for("sweep step");
-          copy.meta["step"] = step;
-          copy.meta["compress"] = WithoutTimings(CompressionJson(c));
-          WriteState(copy, (dir / StepName(step)).string(), FileFormat::kNative);
-        }
-        last_verdict = StateVerdict(st.packing, law, std::nan(""), a.soft.CellStrains());
-        if (a.moduli && c.termination == Termination::kConverged) {
-          moduli.push_back(ComputeModuli(mod, st.packing));
-          Log(prefix + "step " + std::to_string(step) + ": " + moduli.back().BriefReport());
-        }
-        ++step;
-      },
-      &reporter);
+  const SweepSummary& s = ps.sweep;
   Log(prefix + s.message);
   Log(prefix + s.fit_message);
   if (s.fit_fixed_ok || !s.fit_fixed_message.empty()) Log(prefix + s.fit_fixed_message);
   Log(prefix + s.z_fit_message);
-  if (step > 0) {
-    Log(prefix + "final state (step " + std::to_string(step - 1) + "): " + last_verdict.line);
-    AddVerdict(out, last_verdict);
-  }
-
-  out["termination"] = TerminationName(s.termination);
-  out["message"] = s.message;
-  out["ladder"] = s.pressure_ladder ? "pressure" : "delta_phi";
-  out["branch_rows"] = s.branch_rows;    // rows used by the fits (continuous branch)
-  out["stress_drops"] = s.stress_drops;  // rearrangements that released stress
-  out["fire_retries"] = s.fire_retries;  // steps redone with FIRE that stayed on the branch
+  if (ps.steps > 0) Log(prefix + "final state (step " + std::to_string(ps.steps - 1) + "): " + ps.final_verdict.line);
   if (s.fire_retries > 0)
     Log(prefix + std::to_string(s.fire_retries) +
         " step(s) left the branch with L-BFGS and were redone with FIRE, which stayed on it");
   if (s.stress_drops > 0)
     Log(prefix + std::to_string(s.stress_drops) + " stress drop(s) along the ladder; the fits use the first " +
         std::to_string(s.branch_rows) + " rows (the continuous branch)");
-  out["fit_p_free"] = PowerLawFitJson(s.fit_ok, s.fit, s.fit_message);
-  out["fit_p_fixed"] = PowerLawFitJson(s.fit_fixed_ok, s.fit_fixed, s.fit_fixed_message);
-  out["fit_z"] = PowerLawFitJson(s.z_fit_ok, s.z_fit, s.z_fit_message);
-  // The exponents users quote: beta with phi_c fixed at the bisection value when located.
-  const bool fixed = s.fit_fixed_ok;
-  out["beta"] = fixed ? s.fit_fixed.b : (s.fit_ok ? s.fit.b : std::nan(""));
-  out["beta_error"] = fixed ? s.fit_fixed.b_error : (s.fit_ok ? s.fit.b_error : std::nan(""));
-  out["theta"] = s.z_fit_ok ? s.z_fit.b : std::nan("");
-  out["theta_error"] = s.z_fit_ok ? s.z_fit.b_error : std::nan("");
-  if (!out.contains("phi_c")) out["phi_c"] = s.fit_ok ? s.fit.x_c : std::nan("");
-  nlohmann::json rows = nlohmann::json::array();
-  for (const SweepRow& r : s.rows) rows.push_back(SweepRowJson(r));
-  out["rows"] = rows;
-  std::int64_t iterations = 0;
-  for (const SweepRow& r : s.rows) iterations += r.iterations;
-  out["iterations"] = iterations;  // minimiser iterations over the ladder (not the bisection)
-  if (!s.rows.empty()) {
-    const SweepRow& last = s.rows.back();
-    out["final"] = {{"phi", last.phi},
-                    {"pressure", last.pressure},
-                    {"sigma", {last.sigma_xx, last.sigma_yy, last.sigma_zz}},
-                    {"z_mean", last.z_mean},
-                    {"z_nonrattler", last.z_nonrattler},
-                    {"rattler_fraction", last.rattler_fraction},
-                    {"residual_force", last.residual}};
-  }
 
-  if (a.moduli && !moduli.empty()) {
-    std::vector<double> phis, ps;
-    for (std::size_t k = 0; k < moduli.size(); ++k) {
-      phis.push_back(s.rows[k].phi);
-      ps.push_back(s.rows[k].pressure);
-    }
-    nlohmann::json mj = RigidityOnsetJson(moduli, phis, ps);
-    if (!mj["onset_step"].is_null() && out.contains("jamming_point"))
-      mj["onset_phi_minus_phi_c"] = mj["onset_phi"].get<double>() - out["phi_c"].get<double>();
-    out["rigidity"] = mj;
+  nlohmann::json out = PackingSweepJson(ps);
+  out["provenance"] = SweepProvenance(a);
+  out["options"] = options;
+  out["seed"] = seed;
+  const std::vector<ModuliSummary>& moduli = ps.moduli;
+  if (!moduli.empty()) {
     WriteFileAtomic((dir / "moduli.csv").string(), [&](std::ostream& os) {
       os.precision(std::numeric_limits<double>::max_digits10);
       os << "# jampack sweep moduli, seed " << seed << "; options: " << options.dump() << "\n"

@@ -1,0 +1,113 @@
+// The library's per-seed pipeline (pipeline/packing_sweep.h) against its parts run by hand on
+// the same seed: the hard-sphere start, LocateJammingPoint and RunSweep give the same phi_c and
+// the same rows bit for bit (a cross-check of two paths); every step the observer sees is the
+// row's state (its pressure from ComputeEnergy equals the row's); the delta-phi ladder sits at
+// phi_c + delta_phi exactly; the moduli of a compressed Hertz packing are positive and the
+// rigidity onset is found; the JSON form holds the same numbers.
+#include "jampack/pipeline/packing_sweep.h"
+
+#include "jampack/core/error.h"
+#include "jampack/neighbor/verlet_list.h"
+#include "jampack/soft/energy.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace jampack {
+namespace {
+
+PackingSweepOptions SmallOptions() {
+  PackingSweepOptions o;
+  o.n = 64;
+  o.sizes = SizeDistribution::Parse("mono", 1e-4);
+  o.sweep.delta_phi = {1e-3, 1e-2, 5e-2};
+  o.moduli = true;
+  return o;
+}
+
+TEST(PackingSweep, EqualsItsPartsRunByHand) {
+  const PackingSweepOptions o = SmallOptions();
+  const std::uint64_t seed = 5;
+  std::vector<double> seen_pressure;
+  std::size_t hard_sphere_calls = 0, jammed_calls = 0;
+  PackingSweepObserver obs;
+  obs.on_hard_sphere = [&](const State&, const HardSphereSummary& hs) {
+    ++hard_sphere_calls;
+    EXPECT_EQ(hs.termination, Termination::kConverged);
+  };
+  obs.on_jamming_point = [&](const State& st, const JammingPointSummary& js, const JammingVerdict* v) {
+    ++jammed_calls;
+    ASSERT_NE(v, nullptr);
+    EXPECT_TRUE(v->jammed) << v->line;
+    EXPECT_EQ(st.packing.PackingFraction(), js.phi_hi);
+  };
+  obs.on_step = [&](std::size_t step, const State& st, const CompressionSummary& c, const JammingVerdict&,
+                    const ModuliSummary* m) {
+    EXPECT_EQ(step, seen_pressure.size());
+    VerletList list(0.0);
+    list.Build(st.packing);
+    const EnergyResult r = ComputeEnergy(st.packing, o.sweep.law, list, false);
+    EXPECT_NEAR(r.pressure / c.pressure, 1.0, 1e-12);
+    ASSERT_NE(m, nullptr);
+    seen_pressure.push_back(c.pressure);
+  };
+  const PackingSweepSummary s = RunPackingSweep(o, seed, nullptr, obs);
+  EXPECT_EQ(hard_sphere_calls, 1u);
+  EXPECT_EQ(jammed_calls, 1u);
+  ASSERT_EQ(s.sweep.termination, Termination::kConverged) << s.sweep.message;
+  ASSERT_EQ(s.sweep.rows.size(), 3u);
+  ASSERT_EQ(seen_pressure.size(), 3u);
+
+  // The same pipeline by hand.
+  State st = MakeRandomGas(o.sizes, o.n, o.initial_phi, seed);
+  HardSphereOptions ho = o.hard_sphere;
+  ho.seed = seed;
+  RunHardSphere(ho, st);
+  JammingPointOptions jo;
+  jo.phi_tolerance = o.phi_tolerance;
+  jo.law = o.sweep.law;
+  jo.minimizer = o.sweep.minimizer;
+  const JammingPointSummary js = LocateJammingPoint(jo, st);
+  EXPECT_EQ(js.phi_c, s.PhiC());
+  SweepOptions so = o.sweep;
+  so.phi_c = js.phi_c;
+  so.fit.seed = seed;
+  const SweepSummary by_hand = RunSweep(so, st);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(by_hand.rows[k].pressure, s.sweep.rows[k].pressure);
+    EXPECT_EQ(by_hand.rows[k].phi, s.sweep.rows[k].phi);
+    EXPECT_EQ(s.sweep.rows[k].pressure, seen_pressure[k]);
+    EXPECT_NEAR(s.sweep.rows[k].phi, js.phi_c + o.sweep.delta_phi[k], 1e-12);
+  }
+  EXPECT_EQ(by_hand.fit_fixed.b, s.Beta());
+
+  // Moduli: positive bulk modulus at every step; G above round-off at the top of the ladder.
+  ASSERT_EQ(s.moduli.size(), 3u);
+  for (const ModuliSummary& m : s.moduli) EXPECT_GT(m.bulk, 0.0);
+  EXPECT_TRUE(s.rigidity.found);
+  EXPECT_GT(s.moduli.back().shear, 1e-8 * s.moduli.back().shear_affine);
+
+  const nlohmann::json j = PackingSweepJson(s);
+  EXPECT_EQ(j["rows"].size(), 3u);
+  EXPECT_EQ(j["phi_c"].get<double>(), js.phi_c);
+  EXPECT_EQ(j["rows"][2]["pressure"].get<double>(), s.sweep.rows[2].pressure);
+  EXPECT_EQ(j["rigidity"]["onset_step"].get<std::size_t>(), s.rigidity.onset_step);
+  EXPECT_EQ(j["jamming_point"]["jammed"], true);
+  EXPECT_EQ(j["n"], 64);
+}
+
+TEST(PackingSweep, BadOptionsThrowBeforeAnyWork) {
+  PackingSweepOptions o = SmallOptions();
+  o.phi_tolerance = 0.5;
+  EXPECT_THROW(RunPackingSweep(o, 1, nullptr), Error);
+  o = SmallOptions();
+  o.sweep.delta_phi = {1e-2, 1e-3};  // not increasing
+  EXPECT_THROW(RunPackingSweep(o, 1, nullptr), Error);
+  o = SmallOptions();
+  o.n = 1;
+  EXPECT_THROW(RunPackingSweep(o, 1, nullptr), Error);
+}
+
+}  // namespace
+}  // namespace jampack
