@@ -27,6 +27,7 @@
 #include "jampack/io/atomic_file.h"
 #include "jampack/io/formats.h"
 #include "jampack/io/state_file.h"
+#include "jampack/pipeline/ensemble.h"
 #include "jampack/pipeline/packing_sweep.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/sweep.h"
@@ -34,6 +35,7 @@
 #include "jampack/stiffness/moduli.h"
 #include "soft_options.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -80,6 +82,11 @@ std::vector<std::uint64_t> ParseSeeds(const std::string& spec) {
     while (std::getline(ss, t, ',')) out.push_back(number(t));
   }
   if (out.empty()) throw Error("--seeds '" + spec + "': no seed given");
+  std::vector<std::uint64_t> sorted = out;
+  std::sort(sorted.begin(), sorted.end());
+  for (std::size_t k = 1; k < sorted.size(); ++k)
+    if (sorted[k] == sorted[k - 1])  // two runs of one seed would write the same directory
+      throw Error("--seeds '" + spec + "': seed " + std::to_string(sorted[k]) + " is given twice");
   return out;
 }
 
@@ -341,10 +348,6 @@ std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now
   for (auto it = was.begin(); it != was.end(); ++it)
     if (!now.contains(it.key())) return it.key() + ": " + it.value().dump() + " -> (unset)";
   return "(none)";
-}
-
-double Number(const nlohmann::json& j, const char* key) {
-  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
 }
 
 
@@ -795,76 +798,61 @@ nlohmann::json RunSweep(const SweepArgs& a) {
       }
     }
 
-  std::vector<nlohmann::json> results(seeds.size());
-  std::vector<std::string> errors(seeds.size());
   const int threads = ThreadsFor(seeds.size(), a.threads);
   if (seeds.size() > 1) Log("ensemble of " + std::to_string(seeds.size()) + " packings on " + std::to_string(threads) + " threads");
-  ParallelFor(seeds.size(), threads, [&](std::size_t k) {
-    const fs::path dir = seed_dir(seeds[k]);
-    if (!previous[k].is_null()) {
-      std::string why;
-      if (ReusableSeed(a, options, previous[k], dir, &why)) {
-        Log("seed " + std::to_string(seeds[k]) + ": reusing " + (dir / "sweep.json").string() +
-            " (every file checked)");
-        results[k] = previous[k];
-        return;
-      }
-      Log("seed " + std::to_string(seeds[k]) + ": redoing it: " + why);
-    }
-    try {
-      results[k] = RunOne(a, options, input.get(), seeds[k], dir, seeds.size() > 1);
-    } catch (const std::exception& e) {
-      errors[k] = e.what();
-      Log("seed " + std::to_string(seeds[k]) + ": failed: " + e.what());
-    }
-  });
+  auto position = [&](std::uint64_t seed) {
+    for (std::size_t k = 0; k < seeds.size(); ++k)
+      if (seeds[k] == seed) return k;
+    return seeds.size();
+  };
+  // The library's ensemble runner (pipeline/ensemble.h): reuse checks a seed's files, run is
+  // one packing (RunOne).
+  const std::vector<SeedResult> results = RunSeeds(
+      seeds, a.threads,
+      [&](std::uint64_t seed, nlohmann::json* result) {
+        const std::size_t k = position(seed);
+        if (previous[k].is_null()) return false;
+        const fs::path dir = seed_dir(seed);
+        std::string why;
+        if (ReusableSeed(a, options, previous[k], dir, &why)) {
+          Log("seed " + std::to_string(seed) + ": reusing " + (dir / "sweep.json").string() + " (every file checked)");
+          *result = previous[k];
+          return true;
+        }
+        Log("seed " + std::to_string(seed) + ": redoing it: " + why);
+        return false;
+      },
+      [&](std::uint64_t seed) {
+        try {
+          return RunOne(a, options, input.get(), seed, seed_dir(seed), seeds.size() > 1);
+        } catch (const std::exception& e) {
+          Log("seed " + std::to_string(seed) + ": failed: " + e.what());
+          throw;
+        }
+      });
 
   nlohmann::json summary;
   std::size_t failed = 0;
-  for (const std::string& e : errors) failed += !e.empty();
+  for (const SeedResult& r : results) failed += !r.error.empty();
   if (seeds.size() == 1) {
-    if (failed) throw Error(errors[0]);
-    summary = results[0];
+    if (failed) throw Error(results[0].error);
+    summary = results[0].result;
     summary.erase("rows");
   } else {
-    std::vector<double> phi_c, beta, theta, beta_free, phi_c_free;
-    nlohmann::json per_seed = nlohmann::json::array();
+    const SweepEnsembleSummary es = SummarizeSweepEnsemble(results);
     std::ostringstream csv;
     csv.precision(std::numeric_limits<double>::max_digits10);
     csv << "# jampack sweep ensemble " << Provenance()["version"].get<std::string>() << "; options: " << options.dump() << "\n"
         << "# units: seed [-], phi_c [-], beta [-], beta_error [-], theta [-], theta_error [-], "
            "phi_c_free [-], beta_free [-] (p = A (phi - phi_c)^beta, Z' - Z_iso = A_z (phi - phi_c)^theta)\n"
         << "seed,phi_c,beta,beta_error,theta,theta_error,phi_c_free,beta_free\n";
-    for (std::size_t k = 0; k < seeds.size(); ++k) {
-      if (!errors[k].empty()) {
-        per_seed.push_back({{"seed", seeds[k]}, {"error", errors[k]}});
-        continue;
-      }
-      const nlohmann::json& r = results[k];
-      const nlohmann::json& ff = r["fit_p_free"];
-      const double pcf = ff.value("ok", false) ? Number(ff, "phi_c") : std::nan("");
-      const double bf = ff.value("ok", false) ? Number(ff, "exponent") : std::nan("");
-      phi_c.push_back(Number(r, "phi_c"));
-      beta.push_back(Number(r, "beta"));
-      theta.push_back(Number(r, "theta"));
-      phi_c_free.push_back(pcf);
-      beta_free.push_back(bf);
-      per_seed.push_back({{"seed", seeds[k]}, {"phi_c", phi_c.back()}, {"beta", beta.back()},
-                          {"beta_error", Number(r, "beta_error")}, {"theta", theta.back()},
-                          {"theta_error", Number(r, "theta_error")}, {"phi_c_free", pcf}, {"beta_free", bf}});
-      csv << seeds[k] << "," << phi_c.back() << "," << beta.back() << "," << Number(r, "beta_error") << ","
-          << theta.back() << "," << Number(r, "theta_error") << "," << pcf << "," << bf << "\n";
-    }
+    for (const SweepEnsembleRow& r : es.rows)
+      if (r.error.empty())
+        csv << r.seed << "," << r.phi_c << "," << r.beta << "," << r.beta_error << "," << r.theta << ","
+            << r.theta_error << "," << r.phi_c_free << "," << r.beta_free << "\n";
+    summary = SweepEnsembleJson(es);
     summary["provenance"] = SweepProvenance(a);
     summary["options"] = options;
-    summary["seeds"] = seeds;
-    summary["failed"] = failed;
-    summary["per_seed"] = per_seed;
-    summary["phi_c"] = SampleStatisticsJson(Summarize(phi_c));
-    summary["beta"] = SampleStatisticsJson(Summarize(beta));
-    summary["theta"] = SampleStatisticsJson(Summarize(theta));
-    summary["phi_c_free"] = SampleStatisticsJson(Summarize(phi_c_free));
-    summary["beta_free"] = SampleStatisticsJson(Summarize(beta_free));
     WriteFileAtomic((root / "ensemble.json").string(), [&](std::ostream& os) { os << summary.dump(2) << "\n"; });
     WriteFileAtomic((root / "ensemble.csv").string(), [&](std::ostream& os) { os << csv.str(); });
     auto line = [&](const char* name, const nlohmann::json& st) {

@@ -3,7 +3,11 @@
 // the same rows bit for bit (a cross-check of two paths); every step the observer sees is the
 // row's state (its pressure from ComputeEnergy equals the row's); the delta-phi ladder sits at
 // phi_c + delta_phi exactly; the moduli of a compressed Hertz packing are positive and the
-// rigidity onset is found; the JSON form holds the same numbers.
+// rigidity onset is found; the JSON form holds the same numbers. The ensemble runner: the same
+// results for 1 and 4 threads, reused seeds kept, a failing seed recorded without stopping the
+// others; the ensemble statistics of hand-made per-seed results are their mean and standard
+// error.
+#include "jampack/pipeline/ensemble.h"
 #include "jampack/pipeline/packing_sweep.h"
 
 #include "jampack/core/error.h"
@@ -107,6 +111,57 @@ TEST(PackingSweep, BadOptionsThrowBeforeAnyWork) {
   o = SmallOptions();
   o.n = 1;
   EXPECT_THROW(RunPackingSweep(o, 1, nullptr), Error);
+}
+
+TEST(Ensemble, RunSeedsIsThreadIndependentReusesAndRecordsFailures) {
+  const std::vector<std::uint64_t> seeds = {3, 1, 4, 15, 9, 2, 6};
+  auto reuse = [](std::uint64_t seed, nlohmann::json* r) {
+    if (seed % 3 != 0) return false;
+    *r = {{"kept", seed}};
+    return true;
+  };
+  auto run = [](std::uint64_t seed) -> nlohmann::json {
+    if (seed == 4) throw Error("seed 4 broke");
+    return {{"square", seed * seed}};
+  };
+  const std::vector<SeedResult> one = RunSeeds(seeds, 1, reuse, run), four = RunSeeds(seeds, 4, reuse, run);
+  ASSERT_EQ(one.size(), seeds.size());
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    EXPECT_EQ(one[k].seed, seeds[k]);
+    EXPECT_EQ(one[k].result, four[k].result);
+    EXPECT_EQ(one[k].reused, seeds[k] % 3 == 0);
+    EXPECT_EQ(one[k].error, seeds[k] == 4 ? "seed 4 broke" : "");
+    if (!one[k].reused && seeds[k] != 4) EXPECT_EQ(one[k].result["square"], seeds[k] * seeds[k]);
+  }
+}
+
+TEST(Ensemble, SweepStatisticsAreTheMeanAndStandardError) {
+  auto result = [](double phi_c, double beta, bool free_ok) {
+    nlohmann::json j = {{"phi_c", phi_c}, {"beta", beta}, {"beta_error", 0.01}, {"theta", 0.5}, {"theta_error", 0.1}};
+    j["fit_p_free"] = free_ok ? nlohmann::json{{"ok", true}, {"phi_c", phi_c - 1e-5}, {"exponent", beta + 0.02}}
+                              : nlohmann::json{{"ok", false}, {"message", "too few points"}};
+    return j;
+  };
+  std::vector<SeedResult> r(4);
+  r[0] = {1, result(0.640, 1.50, true), false, ""};
+  r[1] = {2, result(0.642, 1.54, true), true, ""};
+  r[2] = {3, result(0.644, 1.46, false), false, ""};
+  r[3] = {4, nullptr, false, "the jamming point was not located"};
+  const SweepEnsembleSummary s = SummarizeSweepEnsemble(r);
+  EXPECT_EQ(s.failed, 1u);
+  EXPECT_EQ(s.phi_c.n, 3u);
+  EXPECT_NEAR(s.phi_c.mean, 0.642, 1e-15);
+  EXPECT_NEAR(s.phi_c.std, 0.002, 1e-15);                   // sample std of 0.640, 0.642, 0.644
+  EXPECT_NEAR(s.phi_c.std_error, 0.002 / std::sqrt(3.0), 1e-15);
+  EXPECT_NEAR(s.beta.mean, 1.50, 1e-15);
+  EXPECT_EQ(s.beta_free.n, 2u);  // seed 3's free fit failed: left out
+  EXPECT_NEAR(s.beta_free.mean, 1.54, 1e-14);
+  const nlohmann::json j = SweepEnsembleJson(s);
+  EXPECT_EQ(j["failed"], 1);
+  EXPECT_EQ(j["per_seed"][3]["error"], "the jamming point was not located");
+  EXPECT_EQ(j["per_seed"][2]["phi_c_free"].dump(), "null");  // NaN, written as null
+  EXPECT_EQ(j["seeds"], nlohmann::json({1, 2, 3, 4}));
+  EXPECT_NEAR(j["phi_c"]["mean"].get<double>(), 0.642, 1e-15);
 }
 
 }  // namespace
