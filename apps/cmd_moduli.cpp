@@ -47,86 +47,8 @@ std::string Fmt(const char* f, double v) {
   return buf;
 }
 
-nlohmann::json MatrixJson(const Matrix6& m) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int r = 0; r < 6; ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int c = 0; c < 6; ++c) row.push_back(m(r, c));
-    a.push_back(row);
-  }
-  return a;
-}
 
-nlohmann::json ShearJson(const ShearComponents& g) {
-  return {{"yz", g.yz}, {"xz", g.xz}, {"xy", g.xy}, {"xx_yy", g.xx_yy}, {"yy_zz", g.yy_zz}, {"xx_zz", g.xx_zz}};
-}
 
-nlohmann::json SummaryJson(const ModuliSummary& s) {
-  nlohmann::json j;
-  j["n"] = s.n;
-  j["n_rattlers"] = s.n_rattlers;
-  j["n_nonrattlers"] = s.n_nonrattlers;
-  j["contacts"] = s.contacts;
-  j["contacts_nonrattler"] = s.contacts_nonrattler;
-  j["z_nonrattler"] = s.z_nonrattler;
-  j["pinned"] = s.pinned;
-  j["volume_m3"] = s.volume;
-  j["phi"] = s.phi;
-  j["pressure"] = s.pressure;
-  nlohmann::json sig = nlohmann::json::array();
-  for (int r = 0; r < 3; ++r) sig.push_back({s.stress(r, 0), s.stress(r, 1), s.stress(r, 2)});
-  j["sigma"] = sig;
-  j["residual_force"] = s.residual;
-  j["removed_force"] = s.removed_force;
-  j["dofs"] = s.dofs;
-  j["hessian_nonzeros"] = s.hessian_nonzeros;
-  j["factor_nonzeros"] = s.factor.factor_nonzeros;
-  j["factor_flops"] = s.factor.flops;
-  j["factor_peak_memory_bytes"] = s.factor.peak_memory_bytes;
-  j["solver"] = s.solver;
-  if (s.frictional) {
-    j["solve_iterations"] = s.solve_iterations;
-    j["free_spins"] = s.free_spins;
-    j["solve_residual"] = s.solve_residual;
-  }
-  j["positive_definite"] = s.positive_definite;
-  j["regularized"] = s.regularized;
-  j["shift_n_per_m"] = s.shift;
-  j["voigt_order"] = {"xx", "yy", "zz", "yz", "xz", "xy"};
-  j["c_affine"] = MatrixJson(s.c_affine);
-  j["c_relaxed"] = MatrixJson(s.c_relaxed);
-  j["c_born"] = MatrixJson(s.c_born);
-  j["bulk_affine"] = s.bulk_affine;
-  j["bulk"] = s.bulk;
-  j["shear_affine"] = s.shear_affine;
-  j["shear"] = s.shear;
-  j["shear_components"] = ShearJson(s.shear_components);
-  j["shear_components_affine"] = ShearJson(s.shear_components_affine);
-  j["g_over_k"] = s.g_over_k;
-  j["g_over_k_affine"] = s.g_over_k_affine;
-  if (s.emt_available) {
-    j["emt"] = {{"bulk", s.bulk_emt}, {"shear_frictionless", s.shear_emt}, {"shear_noslip", s.shear_emt_noslip}};
-  } else {
-    j["emt"] = nullptr;
-  }
-  j["frictional"] = s.frictional;
-  if (s.frictional) {
-    j["friction"] = s.friction;
-    j["sliding"] = s.sliding;
-    j["rotations"] = s.rotations;
-    j["stable"] = s.positive_definite;
-    j["z_iso_generalised"] = s.z_iso_generalised;
-  }
-  j["rigid"] = s.rigid;
-  j["min_eigenvalue"] = s.min_eigenvalue;
-  j["max_eigenvalue"] = s.max_eigenvalue;
-  j["assembly_seconds"] = s.assembly_seconds;
-  j["factor_seconds"] = s.factor_seconds;
-  j["solve_seconds"] = s.solve_seconds;
-  j["wall_seconds"] = s.wall_seconds;
-  j["message"] = s.message;
-  return j;
-}
 
 void PrintModes(const LowestModesSummary& m) {
   std::printf("\nlowest modes     %zu eigenvalues of %s beyond the 3 translations (%zu dofs, rattlers %s)\n",
@@ -270,7 +192,7 @@ void RunModuli(const ModuliArgs& a) {
   const JammingVerdict& verdict = res.verdict;
   Log(verdict.line);
   if (a.json) {
-    nlohmann::json j = SummaryJson(s);
+    nlohmann::json j = ModuliSummaryJson(s);
     AddVerdict(j, verdict);
     j["file"] = a.input;
     j["law"] = law_text;

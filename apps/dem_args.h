@@ -50,8 +50,6 @@ struct DemArgs {
   nlohmann::json OutputOptions(const Material& mat) const;
 };
 
-// A plain run's summary (`jampack dem --json`, jampack.dem): energies, stress, counts, time.
-nlohmann::json DemSummaryJson(const DemSummary& s, const State& state);
 
 // The one verdict of a DEM state under the run's material (Hertz): frictionless, the isostatic
 // count and normal-force balance; with friction and a tangential history, force and torque

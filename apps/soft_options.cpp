@@ -365,30 +365,6 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
 }
 
 // The hard-sphere stage's figures (JSON summary and, without timings, the output's header).
-nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed) {
-  nlohmann::json js;
-  js["n"] = state.packing.size();
-  js["phi"] = s.phi;
-  js["reduced_pressure"] = s.reduced_pressure;
-  js["phi_j_estimate"] = std::isfinite(s.phi_j_estimate) ? nlohmann::json(s.phi_j_estimate) : nlohmann::json();
-  js["events"] = s.events;
-  js["collisions"] = s.collisions;
-  js["list_rebuilds"] = s.list_rebuilds;
-  js["rescales"] = s.rescales;
-  js["stale_predictions"] = s.stale_predictions;
-  js["events_per_second"] = s.events_per_second;
-  js["wall_seconds"] = s.wall_seconds;
-  js["contacts_per_nonrattler"] = s.contacts_per_nonrattler;
-  js["rattler_fraction"] = s.rattler_fraction;
-  js["isostatic_excess"] = s.isostatic_excess;
-  js["min_relative_gap"] = s.min_relative_gap;
-  js["q6"] = s.q6;
-  js["seed"] = seed;
-  js["termination"] = TerminationName(s.termination);
-  js["verdict"] = s.verdict;
-  js["box_m"] = state.packing.box.Lengths()[0];
-  return js;
-}
 
 LowestModesOptions ModesOptions(long long k, int min_contacts) {
   if (k < 0) throw Error("--modes " + std::to_string(k) + ": must be >= 0 (0 = no eigenvalues)");
@@ -408,35 +384,7 @@ LowestModesSummary StateLowestModes(const StateModuliResult& res, LowestModesOpt
   return LowestModesFromContacts(options, res.contacts, n, "contact law (" + res.law_text + ")");
 }
 
-nlohmann::json ModesJson(const LowestModesSummary& m) {
-  nlohmann::json j;
-  j["termination"] = TerminationName(m.termination);
-  j["message"] = m.message;
-  j["network"] = m.network;
-  j["rattlers"] = m.rattlers;
-  j["dofs"] = m.dofs;
-  j["eigenvalues_n_per_m"] = m.eigenvalues;
-  j["mean_diagonal_n_per_m"] = m.mean_diagonal;
-  j["zero_threshold_n_per_m"] = m.zero_threshold;
-  j["sigma_n_per_m"] = m.sigma;
-  j["zero_modes"] = m.zero_modes;
-  j["zero_modes_lower_bound"] = m.zero_modes_lower_bound;
-  j["negative_modes"] = m.negative_modes;
-  j["free_spins"] = m.free_spins;
-  j["jammed"] = m.jammed;
-  j["iterations"] = m.iterations;
-  j["solves"] = m.operations;
-  j["factor_seconds"] = m.factor_seconds;
-  j["eigen_seconds"] = m.eigen_seconds;
-  j["wall_seconds"] = m.wall_seconds;
-  return j;
-}
 
-nlohmann::json SpectrumJson(const VibrationalSpectrum& v, double density) {
-  return {{"modes", v.omega.size()},          {"omega_star_rad_s", v.omega_star},
-          {"omega_max_rad_s", v.omega_max},     {"negative_modes", v.negative_modes},
-          {"sum_rule_error", v.trace_check},    {"density_kg_m3", density}};
-}
 
 SimpleShearOptions ShearFromArgs(const std::string& spec, int steps, const SoftArgs& soft) {
   SimpleShearOptions so;
@@ -456,16 +404,6 @@ SimpleShearOptions ShearFromArgs(const std::string& spec, int steps, const SoftA
   return so;
 }
 
-nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& so) {
-  nlohmann::json steps = nlohmann::json::array();
-  for (const CompressionPoint& pt : s.history) {
-    nlohmann::json sig = nlohmann::json::array();
-    for (int r = 0; r < 3; ++r) sig.push_back({pt.stress(r, 0), pt.stress(r, 1), pt.stress(r, 2)});
-    steps.push_back({{"gamma", pt.strain}, {"sigma", sig}, {"pressure", pt.pressure}, {"residual_force", pt.residual},
-                     {"termination", TerminationName(pt.termination)}});
-  }
-  return {{"plane", so.plane}, {"strain", s.shear_strain}, {"steps", steps}};
-}
 
 void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohmann::json& provenance,
                    const nlohmann::json& opts, const nlohmann::json& summary) {

@@ -116,15 +116,11 @@ nlohmann::json RunFrictionalRamp(const SoftArgs& soft, const FrictionalOptions& 
                                  nlohmann::json opts, const nlohmann::json& provenance, Reporter* reporter,
                                  nlohmann::json* failed_json = nullptr);
 
-// The figures of a vibrational density of states (moduli --dos) in the JSON summary: modes,
-// omega_star_rad_s, omega_max_rad_s, negative_modes, sum_rule_error, density_kg_m3.
-nlohmann::json SpectrumJson(const VibrationalSpectrum& v, double density);
 
 // compress --shear PLANE:GAMMA [--shear-steps K]: the validated options (the CLI's messages;
 // no --relax-cell: the shear prescribes the cell), and the "shear" block of the JSON summary
 // (the stress tensor after every step, compressive positive).
 SimpleShearOptions ShearFromArgs(const std::string& spec, int steps, const SoftArgs& soft);
-nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& so);
 
 // The jamming point from any input (a dilute gas, a hard-sphere packing, an overcompressed
 // packing): LocateJammingPoint with the soft options and bracket width phi_tol, then the
@@ -176,10 +172,6 @@ LowestModesSummary StateLowestModes(const StateModuliResult& res, LowestModesOpt
 // The validated options of `--modes K` (K >= 0; 0 = none, then k = 1 unused) with the
 // `--min-contacts` flag (< 0: the default 4; a frictional state's rule is its own).
 LowestModesOptions ModesOptions(long long k, int min_contacts);
-nlohmann::json ModesJson(const LowestModesSummary& m);
 
-// The hard-sphere stage's figures (JSON summary and, without timings, the output's header), for
-// `generate` and jampack.generate.
-nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed);
 
 }  // namespace jampack::app

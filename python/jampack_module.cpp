@@ -528,7 +528,7 @@ py::tuple Generate(const py::kwargs& kwargs) {
   PyReporter reporter(callback);
   const HardSphereSummary s = Released(reporter, [&] { return RunHardSphere(o, state, &reporter); });
   state.meta.erase("hard_sphere_engine");
-  nlohmann::json js = app::HardSphereJson(s, state, seed);
+  nlohmann::json js = HardSphereJson(s, state, seed);
   nlohmann::json out;
   out["n"] = state.packing.size();
   out["seed"] = seed;
@@ -730,7 +730,7 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
                   : app::RunSoftTarget(soft, phi, pressure, sigma_zz, state, &reporter, opts);
   });
   nlohmann::json js = CompressionJson(s);
-  if (!shear.empty()) js["shear"] = app::ShearJson(s, so);
+  if (!shear.empty()) js["shear"] = ShearJson(s, so);
   if (!jp.is_null()) {
     js["phi_c"] = jp["phi_c"];
     js["jamming_point"] = jp;
@@ -854,7 +854,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   d["G_emt"] = s.emt_available ? py::object(py::float_(s.shear_emt)) : py::object(py::none());
   d["G_emt_noslip"] = s.emt_available ? py::object(py::float_(s.shear_emt_noslip)) : py::object(py::none());
   d["solver"] = s.solver;
-  d["modes"] = modes > 0 ? JsonToPy(app::ModesJson(lm)) : py::object(py::none());
+  d["modes"] = modes > 0 ? JsonToPy(ModesJson(lm)) : py::object(py::none());
   if (dos) {  // moduli --dos: the table as arrays, and the figures of its JSON
     const std::size_t b = spectrum.dos.size();
     py::array_t<double> lo(b), hi(b), dd(b), om(spectrum.omega.size());
@@ -866,7 +866,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
       wd(k) = spectrum.dos[k];
     }
     for (std::size_t k = 0; k < spectrum.omega.size(); ++k) wo(k) = spectrum.omega[k];
-    py::dict v = JsonToPy(app::SpectrumJson(spectrum, sp.density));
+    py::dict v = JsonToPy(SpectrumJson(spectrum, sp.density));
     v["omega_lo"] = lo;
     v["omega_hi"] = hi;
     v["D"] = dd;
@@ -932,7 +932,7 @@ py::tuple Dem(const State& input, const py::kwargs& kwargs) {
   PyReporter reporter(callback);
   State state = input;
   const DemSummary s = Released(reporter, [&] { return RunDem(o, mat, state, &reporter); });
-  nlohmann::json js = app::DemSummaryJson(s, state);
+  nlohmann::json js = DemSummaryJson(s, state);
   state.meta["provenance"] = provenance;
   state.meta["options"] = a.OutputOptions(mat);
   state.meta["dem"]["summary"] = app::WithoutTimings(js);

@@ -1272,4 +1272,35 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   return sum;
 }
 
+nlohmann::json DemSummaryJson(const DemSummary& s, const State& state) {
+  nlohmann::json js;
+  js["termination"] = TerminationName(s.termination);
+  js["message"] = s.message;
+  js["steps"] = s.steps;
+  js["time_step"] = s.time_step;
+  js["rayleigh_time"] = s.rayleigh_time;
+  js["time"] = s.time;
+  js["initial_energy"] = s.initial_energy;
+  js["kinetic"] = s.kinetic;
+  js["elastic_normal"] = s.elastic_normal;
+  js["elastic_tangential"] = s.elastic_tangential;
+  js["dissipated"] = s.dissipated;
+  js["stiffness_change"] = s.stiffness_change;
+  js["box_work"] = s.box_work;
+  js["strain_rate"] = {s.strain_rate[0], s.strain_rate[1], s.strain_rate[2]};
+  js["stress_diagonal"] = {s.stress(0, 0), s.stress(1, 1), s.stress(2, 2)};
+  js["phi"] = state.packing.PackingFraction();
+  js["box_m"] = {state.packing.box.Lengths()[0], state.packing.box.Lengths()[1], state.packing.box.Lengths()[2]};
+  js["energy_error"] = s.energy_error;
+  js["max_overlap"] = s.max_overlap;
+  js["contacts"] = s.contacts;
+  js["sliding_contacts"] = s.sliding_contacts;
+  js["pressure"] = s.pressure;
+  js["neighbor_builds"] = s.neighbor_builds;
+  js["wall_seconds"] = s.wall_seconds;
+  js["atom_steps_per_second"] =
+      s.wall_seconds > 0 ? double(state.packing.size()) * double(s.steps) / s.wall_seconds : 0.0;
+  return js;
+}
+
 }  // namespace jampack

@@ -1156,4 +1156,29 @@ State MakeRandomGas(const std::vector<double>& radii, double phi, std::uint64_t 
   return st;
 }
 
+nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed) {
+  nlohmann::json js;
+  js["n"] = state.packing.size();
+  js["phi"] = s.phi;
+  js["reduced_pressure"] = s.reduced_pressure;
+  js["phi_j_estimate"] = std::isfinite(s.phi_j_estimate) ? nlohmann::json(s.phi_j_estimate) : nlohmann::json();
+  js["events"] = s.events;
+  js["collisions"] = s.collisions;
+  js["list_rebuilds"] = s.list_rebuilds;
+  js["rescales"] = s.rescales;
+  js["stale_predictions"] = s.stale_predictions;
+  js["events_per_second"] = s.events_per_second;
+  js["wall_seconds"] = s.wall_seconds;
+  js["contacts_per_nonrattler"] = s.contacts_per_nonrattler;
+  js["rattler_fraction"] = s.rattler_fraction;
+  js["isostatic_excess"] = s.isostatic_excess;
+  js["min_relative_gap"] = s.min_relative_gap;
+  js["q6"] = s.q6;
+  js["seed"] = seed;
+  js["termination"] = TerminationName(s.termination);
+  js["verdict"] = s.verdict;
+  js["box_m"] = state.packing.box.Lengths()[0];
+  return js;
+}
+
 }  // namespace jampack

@@ -755,4 +755,15 @@ nlohmann::json CompressionJson(const CompressionSummary& s) {
   return j;
 }
 
+nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& so) {
+  nlohmann::json steps = nlohmann::json::array();
+  for (const CompressionPoint& pt : s.history) {
+    nlohmann::json sig = nlohmann::json::array();
+    for (int r = 0; r < 3; ++r) sig.push_back({pt.stress(r, 0), pt.stress(r, 1), pt.stress(r, 2)});
+    steps.push_back({{"gamma", pt.strain}, {"sigma", sig}, {"pressure", pt.pressure}, {"residual_force", pt.residual},
+                     {"termination", TerminationName(pt.termination)}});
+  }
+  return {{"plane", so.plane}, {"strain", s.shear_strain}, {"steps", steps}};
+}
+
 }  // namespace jampack

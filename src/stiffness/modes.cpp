@@ -395,4 +395,34 @@ std::string VibrationalSpectrum::BriefReport() const {
   return s.str();
 }
 
+nlohmann::json ModesJson(const LowestModesSummary& m) {
+  nlohmann::json j;
+  j["termination"] = TerminationName(m.termination);
+  j["message"] = m.message;
+  j["network"] = m.network;
+  j["rattlers"] = m.rattlers;
+  j["dofs"] = m.dofs;
+  j["eigenvalues_n_per_m"] = m.eigenvalues;
+  j["mean_diagonal_n_per_m"] = m.mean_diagonal;
+  j["zero_threshold_n_per_m"] = m.zero_threshold;
+  j["sigma_n_per_m"] = m.sigma;
+  j["zero_modes"] = m.zero_modes;
+  j["zero_modes_lower_bound"] = m.zero_modes_lower_bound;
+  j["negative_modes"] = m.negative_modes;
+  j["free_spins"] = m.free_spins;
+  j["jammed"] = m.jammed;
+  j["iterations"] = m.iterations;
+  j["solves"] = m.operations;
+  j["factor_seconds"] = m.factor_seconds;
+  j["eigen_seconds"] = m.eigen_seconds;
+  j["wall_seconds"] = m.wall_seconds;
+  return j;
+}
+
+nlohmann::json SpectrumJson(const VibrationalSpectrum& v, double density) {
+  return {{"modes", v.omega.size()},          {"omega_star_rad_s", v.omega_star},
+          {"omega_max_rad_s", v.omega_max},     {"negative_modes", v.negative_modes},
+          {"sum_rule_error", v.trace_check},    {"density_kg_m3", density}};
+}
+
 }  // namespace jampack

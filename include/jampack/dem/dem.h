@@ -246,4 +246,9 @@ struct DemSummary {
 DemSummary RunDem(const DemOptions& options, const Material& material, State& state,
                   Reporter* reporter = nullptr);
 
+// The JSON form of a run's summary (`jampack dem --json`, jampack.dem): termination, steps,
+// time step and time [s], energies [J], strain rate [1/s], stress diagonal and pressure [Pa],
+// phi and box [m] of `state` (the run's end), counts, wall time and atom-steps per second.
+nlohmann::json DemSummaryJson(const DemSummary& s, const State& state);
+
 }  // namespace jampack

@@ -125,4 +125,9 @@ State MakeRandomGas(const std::vector<double>& radii, double phi, std::uint64_t 
 // does: one seed fixes sizes, positions and velocities).
 State MakeRandomGas(const SizeDistribution& dist, std::size_t n, double phi, std::uint64_t seed);
 
+// The JSON form of the stage's summary (generate --json and, without timings, the output's
+// header): n, phi, reduced_pressure, phi_j_estimate, event counts and rate, wall_seconds, the
+// contact network's figures, q6, seed, termination, verdict, box_m (the first box length [m]).
+nlohmann::json HardSphereJson(const HardSphereSummary& s, const State& state, std::uint64_t seed);
+
 }  // namespace jampack

@@ -203,4 +203,8 @@ void ScaleZTo(Packing& packing, double lz);
 // counts, wall_seconds, termination, message; strain_zz for the uniaxial protocol).
 nlohmann::json CompressionJson(const CompressionSummary& s);
 
+// The "shear" block of a simple-shear run's JSON: plane, strain, and per step gamma, sigma (the
+// stress tensor [Pa], compressive positive), pressure, residual_force, termination.
+nlohmann::json ShearJson(const CompressionSummary& s, const SimpleShearOptions& so);
+
 }  // namespace jampack

@@ -159,4 +159,12 @@ struct VibrationalSpectrum {
 VibrationalSpectrum ComputeVibrationalSpectrum(const SpectrumOptions& options, const std::vector<PairContact>& contacts,
                                                const std::vector<double>& radius);
 
+// The JSON forms (moduli --json, sweep.json): of the lowest modes (termination, message,
+// network, rattlers, dofs, eigenvalues_n_per_m, mean_diagonal_n_per_m, zero_threshold_n_per_m,
+// sigma_n_per_m, zero and negative modes, free_spins, jammed, iterations, solves, timings) and
+// of a vibrational density of states (modes, omega_star_rad_s, omega_max_rad_s,
+// negative_modes, sum_rule_error, density_kg_m3: the grain density [kg/m^3] it was computed for).
+nlohmann::json ModesJson(const LowestModesSummary& m);
+nlohmann::json SpectrumJson(const VibrationalSpectrum& v, double density);
+
 }  // namespace jampack

@@ -198,4 +198,10 @@ nlohmann::json RigidityOnsetJson(const RigidityOnset& onset, const std::vector<d
 nlohmann::json RigidityOnsetJson(const std::vector<ModuliSummary>& moduli, const std::vector<double>& phi,
                                  const std::vector<double>& pressure);  // FindRigidityOnset, then the above
 
+// The JSON form of the summary (`jampack moduli --json`): counts, volume_m3, phi, pressure and
+// sigma [Pa], residuals, the factorisation's figures, the solver, C affine/relaxed/Born [Pa]
+// (Voigt order xx yy zz yz xz xy), K and G affine and relaxed [Pa], the shear components, G/K,
+// EMT, the frictional figures, the rigidity verdict and the smallest eigenvalue of C.
+nlohmann::json ModuliSummaryJson(const ModuliSummary& s);
+
 }  // namespace jampack
