@@ -13,6 +13,7 @@
 #include "common.h"
 #include "dem_args.h"
 #include "dem_protocol.h"
+#include "generate.h"
 #include "report.h"
 #include "soft_options.h"
 #include "sweep.h"
@@ -356,270 +357,67 @@ py::tuple Result(State state, nlohmann::json summary, const PyReporter& reporter
 
 // ---------------------------------------------------------------- generate
 py::tuple Generate(const py::kwargs& kwargs) {
+  // apps/generate.cpp RunGenerate, the function behind `jampack generate`: the keywords fill its
+  // GenerateArgs as the flags do; checkpoints and --resume are the command line's only.
   Kw kw("generate", kwargs);
   if (!kw.Has("n") && !kw.Has("from_state")) throw Error("generate(): give n (the number of spheres) or from_state");
+  app::GenerateArgs a;
   const bool from = kw.Has("from_state");
-  const long long n = kw.Int("n", 0);
+  a.n_given = kw.Has("n");
+  a.n = kw.Int("n", 0);
   const std::optional<double> phi_kw = kw.OptDouble("phi"), p_kw = kw.OptDouble("pressure"),
                               szz_kw = kw.OptDouble("sigma_zz");
-  bool jam = kw.Bool("jam", false);
-  const bool hard_only = kw.Bool("hard_sphere_only", false);
-  const double phi_tol = kw.Double("phi_tol", 1e-6);
-  const double rate = kw.Double("rate", 1e-2);
+  a.jam = kw.Bool("jam", false);
+  a.hard_only = kw.Bool("hard_sphere_only", false);
+  a.phi_tol = kw.Double("phi_tol", 1e-6);
+  a.rate = kw.Double("rate", 1e-2);
   const long long seed_ll = kw.Int("seed", 1);
   if (seed_ll < 0) throw Error("--seed must be >= 0 (got " + std::to_string(seed_ll) + ")");
-  const std::uint64_t seed = static_cast<std::uint64_t>(seed_ll);
-  const std::string size_dist = kw.Str("size_dist", "mono");
-  const double radius = kw.Double("radius", 1e-4);
-  const std::string radii_file = kw.Str("radii_file", "");
-  const double initial_phi = kw.Double("initial_phi", 0.2);
-  const double jam_pressure = kw.Double("jam_pressure", 1e12);
-  const long long max_events = kw.Int("max_events", 0);
-  const double max_seconds = kw.Double("max_seconds", 0.0);
-  const double max_time = kw.Double("max_time", 0.0);
-  const double gap_tol = kw.Double("gap_tol", 1e-9);
-  const double slowdown_pressure = kw.Double("slowdown_pressure", 0.0);
-  const double slowdown_exponent = kw.Double("slowdown_exponent", 0.5);
-  const double slowdown_floor = kw.Double("slowdown_floor", 0.01);
-  const double slowdown_end = kw.Double("slowdown_end", 0.0);
-  const std::optional<double> mu_kw = kw.OptDouble("friction");
-  const bool fsp_given = kw.Has("friction_start_phi");
-  const double friction_start_phi = kw.Double("friction_start_phi", 0.55);
-  bool force_tol_given = false;
-  const SoftArgs soft = SoftFromKw(kw, &force_tol_given);
+  a.seed = static_cast<std::uint64_t>(seed_ll);
+  a.size_dist = kw.Str("size_dist", "mono");
+  a.radius = kw.Double("radius", 1e-4);
+  a.radii_file = kw.Str("radii_file", "");
+  a.initial_phi = kw.Double("initial_phi", 0.2);
+  a.jam_pressure = kw.Double("jam_pressure", 1e12);
+  a.max_events = kw.Int("max_events", 0);
+  a.max_seconds = kw.Double("max_seconds", 0.0);
+  a.max_time = kw.Double("max_time", 0.0);
+  a.gap_tol = kw.Double("gap_tol", 1e-9);
+  a.slowdown_pressure = kw.Double("slowdown_pressure", 0.0);
+  a.slowdown_exponent = kw.Double("slowdown_exponent", 0.5);
+  a.slowdown_floor = kw.Double("slowdown_floor", 0.01);
+  a.slowdown_end = kw.Double("slowdown_end", 0.0);
+  // friction: one coefficient, or a sequence (each from the same hard-sphere packing; give out=DIR)
+  a.friction_given = kw.Has("friction");
+  if (a.friction_given) {
+    const py::object f = kw.Get("friction");
+    a.friction = py::isinstance<py::sequence>(f) && !py::isinstance<py::str>(f)
+                     ? kw.Doubles("friction")
+                     : std::vector<double>{*kw.OptDouble("friction")};
+    if (a.friction.empty()) throw Error("--friction: give a coefficient or a non-empty list");
+  }
+  a.friction_start_phi_given = kw.Has("friction_start_phi");
+  a.friction_start_phi = kw.Double("friction_start_phi", 0.55);
+  a.soft = SoftFromKw(kw, &a.force_tol_given);
+  a.output = kw.Str("out", "");
   py::object callback = kw.Get("callback");
-  const State* from_state = from ? &kw.Get("from_state").cast<const State&>() : nullptr;
+  if (from) {
+    a.from_state = &kw.Get("from_state").cast<const State&>();
+    a.from = "from_state";
+  }
   kw.CheckAllUsed();
   if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("generate(): callback must be callable");
-
-  // The checks of the command's callback and ValidateGenerateArgs, in the same order.
-  const double phi = PositiveIfGiven(phi_kw, "--phi", "");
-  const double pressure = PositiveIfGiven(p_kw, "--pressure", "Pa");
-  const double sigma_zz = PositiveIfGiven(szz_kw, "--sigma-zz", "Pa");
-  if (phi == 0.0) jam = true;
-  if ((phi > 0.0) + (pressure > 0.0) + (sigma_zz > 0.0) > 1) throw Error("give at most one of --phi, --pressure and --sigma-zz");
-  if (hard_only && (pressure > 0.0 || sigma_zz > 0.0 || phi > 0.0))
-    throw Error("--hard-sphere-only ends after the hard-sphere stage: it cannot be used with --phi, --pressure or "
-                "--sigma-zz");
-  if (!(phi_tol > 0.0 && phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
-  if (fsp_given && !mu_kw) throw Error("--friction-start-phi goes with --friction");
-  const double mu = mu_kw.value_or(0.0);
-  const bool frictional = mu_kw && mu > 0.0;
-  if (mu_kw) {  // ValidateFriction (one coefficient)
-    if (!(mu >= 0.0) || !std::isfinite(mu))
-      throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
-    if (frictional) {
-      app::FrictionalFromArgs(soft, mu, force_tol_given);
-      if (hard_only) throw Error("--friction cannot be used with --hard-sphere-only");
-      if (pressure <= 0.0 && sigma_zz <= 0.0 && phi <= 0.0)
-        throw Error("--friction needs a target: --pressure, --sigma-zz or --phi (a low --pressure, e.g. 1e3 Pa, gives "
-                    "phi and Z just above the frictional jamming point)");
-      if (!(friction_start_phi > 0.0 && friction_start_phi <= 0.6))
-        throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(friction_start_phi) + ")");
-      if (phi > 0.0 && phi <= friction_start_phi)
-        throw Error("--phi " + std::to_string(phi) + " must be above --friction-start-phi " +
-                    std::to_string(friction_start_phi));
-    }
-  }
-  soft.Law();
-  soft.Minimizer();
-  if (!hard_only) soft.CheckRelaxCell(pressure > 0.0, sigma_zz > 0.0);
-  char buf[320];
-  if (!from) {
-    app::CheckParticleCount("--n", n);
-    if (!std::isfinite(radius) || !(radius >= limits::kMinRadius && radius <= limits::kMaxRadius)) {
-      std::snprintf(buf, sizeof buf, "--radius must be in [%g, %g] m (got %g)", limits::kMinRadius, limits::kMaxRadius,
-                    radius);
-      throw Error(buf);
-    }
-    if (!(initial_phi > 0.0 && initial_phi <= 0.3))
-      throw Error("--initial-phi must be in (0, 0.3] (got " + std::to_string(initial_phi) + ")");
-  } else if (kw.Has("n")) {
-    throw Error("--n cannot be used with --from or --resume (the input fixes N)");
-  }
-  if (!std::isfinite(rate) || !(rate >= 0.0 && rate <= limits::kMaxGrowthRate)) {
-    std::snprintf(buf, sizeof buf,
-                  "--rate must be in [0, %g] (got %g): faster growth is outside what the Lubachevsky-Stillinger "
-                  "method is valid for",
-                  limits::kMaxGrowthRate, rate);
-    throw Error(buf);
-  }
-  if (!std::isfinite(jam_pressure) || !(jam_pressure > 0.0 && jam_pressure <= limits::kMaxJamPressure)) {
-    std::snprintf(buf, sizeof buf,
-                  "--jam-pressure must be in (0, %g] (got %g): higher reduced pressures are below the round-off of "
-                  "the gaps and are never reached",
-                  limits::kMaxJamPressure, jam_pressure);
-    throw Error(buf);
-  }
-
-  // RunGenerate: the hard-sphere options.
-  HardSphereOptions o;
-  o.growth_rate = rate;
-  o.target_phi = frictional ? friction_start_phi : jam ? 0.0 : phi;
-  o.jam_pressure = jam_pressure;
-  o.max_events = max_events;
-  o.max_wall_seconds = max_seconds;
-  o.max_time = max_time;
-  o.contact_gap_tolerance = gap_tol;
-  o.slowdown_pressure = slowdown_pressure;
-  o.slowdown_exponent = slowdown_exponent;
-  o.slowdown_floor = slowdown_floor;
-  o.slowdown_end_pressure = slowdown_end;
-  o.seed = seed;
-  o.checkpoint_seconds = 0.0;
-  std::string why;
-  if (!o.IsValid(&why)) throw Error(why);
-
-  State state;
-  nlohmann::json opts;
-  if (from) {
-    state = *from_state;
-    const double ratio = state.packing.MaxRadius() / state.packing.MinRadius();
-    if (!(ratio <= limits::kMaxSizeRatio)) {
-      std::snprintf(buf, sizeof buf,
-                    "from_state: size ratio max/min radius %.4g (radii %.4g to %.4g m) is above %g, the largest the "
-                    "hard-sphere engine handles",
-                    ratio, state.packing.MinRadius(), state.packing.MaxRadius(), limits::kMaxSizeRatio);
-      throw Error(buf);
-    }
-    if (frictional && o.target_phi <= state.packing.PackingFraction())
-      throw Error("from_state: its phi " + std::to_string(state.packing.PackingFraction()) +
-                  " is not below --friction-start-phi " + std::to_string(friction_start_phi));
-    if (o.target_phi > 0.0 && o.target_phi <= state.packing.PackingFraction())
-      throw Error("--phi " + std::to_string(phi) + " is not above the input's phi " +
-                  std::to_string(state.packing.PackingFraction()));
-    opts["from"] = "from_state";
-    opts["from_n"] = state.packing.size();
-  } else {
-    SizeDistribution dist;
-    if (!radii_file.empty()) {
-      dist.kind = SizeDistribution::Kind::kList;
-      dist.radii = ReadRadiiFile(radii_file);
-      std::string w;
-      if (!dist.IsValid(&w)) throw Error("--radii-file " + radii_file + ": " + w);
-    } else {
-      dist = SizeDistribution::Parse(size_dist, radius);
-    }
-    if (dist.kind == SizeDistribution::Kind::kMonodisperse && phi >= M_PI / std::sqrt(18.0))
-      throw Error("--phi " + std::to_string(phi) +
-                  " is impossible for equal hard spheres (densest packing 0.7405); compress soft spheres further with "
-                  "`jampack compress`");
-    if (phi >= 1.0) throw Error("--phi must be below 1");
-    const double phi0 = o.target_phi > 0.0 ? std::min(initial_phi, o.target_phi) : initial_phi;
-    state = MakeRandomGas(dist, static_cast<std::size_t>(n), phi0, seed);
-    opts["n"] = n;
-    opts["size_dist"] = dist.Describe();
-    opts["radius_m"] = radius;
-    opts["initial_phi"] = phi0;
-  }
-  opts["rate"] = rate;
-  opts["seed"] = seed;
-  opts["target_phi"] = o.target_phi;
-  opts["jam_pressure"] = o.jam_pressure;
-  opts["max_events"] = max_events;
-  opts["max_seconds"] = max_seconds;
-  opts["gap_tolerance"] = gap_tol;
-  const nlohmann::json provenance = PythonProvenance(kw);
-  state.meta = nlohmann::json::object();
-  state.meta["provenance"] = provenance;
-  state.meta["seed"] = seed;
-  state.meta["options"] = opts;
-
+  // The flags' own checks (RequirePositiveIfGiven), then the command's (ValidateGenerate).
+  a.phi = PositiveIfGiven(phi_kw, "--phi", "");
+  a.pressure = PositiveIfGiven(p_kw, "--pressure", "Pa");
+  a.sigma_zz = PositiveIfGiven(szz_kw, "--sigma-zz", "Pa");
+  app::ValidateGenerate(a);
+  a.provenance = PythonProvenance(kw);
   PyReporter reporter(callback);
-  const HardSphereSummary s = Released(reporter, [&] { return RunHardSphere(o, state, &reporter); });
-  state.meta.erase("hard_sphere_engine");
-  nlohmann::json js = HardSphereJson(s, state, seed);
-  nlohmann::json out;
-  out["n"] = state.packing.size();
-  out["seed"] = seed;
-  out["hard_sphere"] = js;
-  out["phi"] = state.packing.PackingFraction();
-  const bool hard_failed = s.termination == Termination::kFailure;
-  if (reporter.stopped()) {  // stopped by the callback: the hard-sphere state as it is, no further stage
-    state.meta["hard_sphere"] = app::WithoutTimings(js);
-    out["termination"] = TerminationName(s.termination);
-    return Result(std::move(state), out, reporter);
-  }
-
-  if (frictional) {  // RunFrictionalStage, one coefficient
-    if (hard_failed) throw Error("hard-sphere stage failed: " + s.message);
-    opts["soft"] = soft.ToJson();
-    opts.erase("target_phi");
-    opts["friction_start_phi"] = friction_start_phi;
-    state.contacts.clear();  // hard-sphere contacts carry no spring
-    const FrictionalOptions fo = app::FrictionalFromArgs(soft, mu, force_tol_given);
-    opts["friction"] = mu;
-    opts["friction_force_tolerance"] = fo.force_tolerance;
-    const FrictionalSummary fs = Released(
-        reporter, [&] { return app::RunFrictionalTarget(soft, fo, phi, pressure, sigma_zz, state, &reporter, opts); });
-    nlohmann::json fj = FrictionalSummaryJson(fs);
-    fj["friction"] = mu;
-    state.meta = nlohmann::json::object();
-    state.meta["provenance"] = provenance;
-    state.meta["seed"] = seed;
-    state.meta["options"] = opts;
-    state.meta["hard_sphere"] = app::WithoutTimings(js);
-    state.meta["frictional"] = app::WithoutTimings(fj);
-    out["friction"] = mu;
-    out["frictional"] = fj;
-    out["phi"] = fs.report.phi;
-    out["pressure"] = fs.report.pressure;
-    out["sigma_zz"] = fs.report.stress(2, 2);
-    out["termination"] = TerminationName(fs.termination);
-    if (reporter.stopped()) return Result(std::move(state), out, reporter);
-    if (fs.termination != Termination::kConverged)
-      throw Error("frictional stage (mu = " + std::to_string(mu) + ") did not reach its target (" +
-                  TerminationName(fs.termination) + "): " + fs.message);
-    AddVerdict(out, AssessFrictionalState(state, soft.Law(), mu));
-    out["failed"] = false;
-    return Result(std::move(state), out, reporter);
-  }
-
-  const bool stress_target = pressure > 0.0 || sigma_zz > 0.0;
-  const bool locate = jam && !stress_target && !hard_only && s.termination == Termination::kConverged;
-  const bool soft_stage =
-      !hard_failed && (stress_target || locate || (o.target_phi > 0.0 && s.phi < o.target_phi * (1.0 - 1e-12)));
-  CompressionSummary cs;
-  nlohmann::json jp;
-  if (soft_stage) {
-    cs = Released(reporter, [&] {
-      return locate ? app::RunJammingPoint(soft, phi_tol, state, &reporter, opts, &jp)
-                    : app::RunSoftTarget(soft, stress_target ? 0.0 : phi, pressure, sigma_zz, state, &reporter, opts);
-    });
-    opts["soft"] = soft.ToJson();
-  }
-  state.meta = nlohmann::json::object();
-  state.meta["provenance"] = provenance;
-  state.meta["seed"] = seed;
-  state.meta["options"] = opts;
-  state.meta["hard_sphere"] = app::WithoutTimings(js);
-  out["termination"] = TerminationName(s.termination);
-  if (soft_stage) {
-    nlohmann::json cj = CompressionJson(cs);
-    if (!jp.is_null()) {
-      cj["phi_c"] = jp["phi_c"];
-      out["phi_c"] = jp["phi_c"];
-      out["jamming_point"] = jp;
-      state.meta["jamming_point"] = jp;
-    }
-    state.meta["compress"] = app::WithoutTimings(cj);
-    out["soft"] = cj;
-    out["phi"] = cs.phi;
-    out["pressure"] = cs.pressure;
-    out["termination"] = TerminationName(cs.termination);
-  }
-  if (reporter.stopped()) return Result(std::move(state), out, reporter);
-  if (hard_failed) throw Error("hard-sphere stage failed: " + s.message);
-  if (soft_stage && cs.termination != Termination::kConverged)
-    throw Error("soft stage did not reach its target (" + std::string(TerminationName(cs.termination)) + "): " +
-                cs.message);
-  const JammingVerdict verdict = Released(reporter, [&] {
-    return StateVerdict(state.packing, soft.Law(), soft_stage ? std::nan("") : s.reduced_pressure,
-                             soft_stage ? soft.CellStrains() : 0);
-  });
-  AddVerdict(out, verdict);
-  out["failed"] = false;
-  return Result(std::move(state), out, reporter);
+  a.reporter = &reporter;
+  a.stopped = [&reporter] { return reporter.stopped(); };
+  app::GenerateResult r = Released(reporter, [&] { return app::RunGenerate(a); });
+  return Result(std::move(r.state), std::move(r.summary), reporter);
 }
 
 // ---------------------------------------------------------------- compress

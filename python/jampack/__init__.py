@@ -55,17 +55,22 @@ def generate(**options):
       rate=1e-2, size_dist="mono", radius=1e-4 [m], radii_file=None, initial_phi=0.2,
       jam_pressure=1e12, max_events=0, max_seconds=0, max_time=0, gap_tol=1e-9,
       slowdown_pressure=0, slowdown_exponent=0.5, slowdown_floor=0.01, slowdown_end=0
-      friction=None     one Coulomb coefficient mu: hard spheres to friction_start_phi (0.55),
-                        then the frictional stage to the target (a list of mu is CLI only)
+      friction=None     a Coulomb coefficient mu: hard spheres to friction_start_phi (0.55),
+                        then the frictional stage to the target; or a list of mu, each from
+                        the same hard-sphere packing, written to out=DIR (mu-KK.jpk,
+                        friction.csv, friction.json; the State returned is the last mu's and
+                        the summary friction.json's)
       friction_start_phi=0.55
+      out=None          the CLI's -o: a file (written as the CLI writes it) or, for a friction
+                        list, a directory
       soft stage: law="hertz", shear_modulus=29e9 [Pa], poisson=0.2, epsilon=1e-9 [J],
         minimizer="lbfgs", force_tol=1e-12 (frictional: 1e-9), max_step=1e-3,
         max_strain_step=1e-3, pressure_tol=1e-6, relax_cell="none", force_threads=1
       from_state=None   a State to grow from instead of a random gas (CLI --from)
       callback=None     progress callable (see the module docstring)
 
-    Returns (State, summary). Not available: --checkpoint/--resume, output files (use
-    State.write), --json (the summary is returned).
+    Returns (State, summary): apps/generate.cpp RunGenerate, the function behind the command.
+    Not available: --checkpoint/--resume, --json (the summary is returned).
     """
     return _jampack.generate(**options)
 

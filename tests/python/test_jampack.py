@@ -630,3 +630,26 @@ def test_generate_frictional_equals_cli(tmp_path):
     W = np.einsum("ma,mb->ab", c["f_n"][:, None] * n - c["f_t"], c["branch"]) / np.linalg.det(s.box)
     assert abs(np.trace(W) / 3 / 1e4 - 1) < 1.0001e-6 and np.any(c["f_t"] != 0)
     assert s.rotations.shape == (100, 3) and js["jammed"] is True
+
+
+def test_generate_friction_list_equals_cli(tmp_path):
+    # generate(friction=[0, 0.5], pressure=P, out=DIR) = `generate --friction 0,0.5 --pressure P -o DIR`
+    # (the same function, apps/generate.cpp RunGenerate): the same per-coefficient states bit for
+    # bit and the same friction.csv rows; physics: the frictionless packing is denser, with more
+    # contacts, than the frictional one at the same pressure, and mu = 0 stores no spring
+    cli, py = tmp_path / "cli", tmp_path / "py"
+    subprocess.run([JAMPACK, "-q", "generate", "--n", "64", "--seed", "3", "--friction", "0,0.5", "--pressure", "1e4",
+                    "-o", str(cli)], check=True, capture_output=True, text=True)
+    s, js = jampack.generate(n=64, seed=3, friction=[0, 0.5], pressure=1e4, out=str(py))
+    assert [r["friction"] for r in js["runs"]] == [0.0, 0.5] and js["failed"] is False
+    for f in ("mu-00.jpk", "mu-01.jpk"):
+        assert body(py / f) == body(cli / f), f
+    assert s.law["friction"] == 0.5  # the last coefficient's state
+    rows = lambda d: [l for l in open(d / "friction.csv") if not l.startswith("#")]
+    strip_time = lambda r: [l.rsplit(",", 1)[0] for l in r]  # the last column is the run time
+    assert strip_time(rows(py)) == strip_time(rows(cli))
+    t = jampack.read_table(str(py / "friction.csv"))
+    assert t["phi"][0] > t["phi"][1] and t["contacts"][0] > t["contacts"][1]
+    assert np.all(jampack.read(str(py / "mu-00.jpk")).contacts["tangential"] == 0)
+    with pytest.raises(ValueError, match="--friction with several coefficients writes a directory: give -o DIR"):
+        jampack.generate(n=64, seed=3, friction=[0, 0.5], pressure=1e4)
