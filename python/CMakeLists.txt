@@ -1,6 +1,6 @@
 # The Python module: build/python/jampack/ (the package __init__.py beside _jampack*.so), so
 # that PYTHONPATH=build/python makes `import jampack` work. The module also compiles the apps'
-# option glue and shared pieces (apps/soft_options.cpp, apps/dem_args.cpp, apps/dem_protocol.cpp, apps/generate.cpp, apps/analyze.cpp, apps/sweep.cpp, apps/report.cpp, apps/common.cpp) so that its keywords become the same
+# option glue and shared pieces (apps/soft_options.cpp, apps/dem_args.cpp, apps/dem_protocol.cpp, apps/generate.cpp, apps/compress.cpp, apps/analyze.cpp, apps/sweep.cpp, apps/report.cpp, apps/common.cpp) so that its keywords become the same
 # library options as the command line's flags.
 pybind11_add_module(jampack_python MODULE NO_EXTRAS  # (no LTO: the module is glue)
   jampack_module.cpp
@@ -10,6 +10,7 @@ pybind11_add_module(jampack_python MODULE NO_EXTRAS  # (no LTO: the module is gl
   ${PROJECT_SOURCE_DIR}/apps/dem_args.cpp
   ${PROJECT_SOURCE_DIR}/apps/dem_protocol.cpp
   ${PROJECT_SOURCE_DIR}/apps/generate.cpp
+  ${PROJECT_SOURCE_DIR}/apps/compress.cpp
   ${PROJECT_SOURCE_DIR}/apps/report.cpp
   ${PROJECT_SOURCE_DIR}/apps/sweep.cpp)
 set(JAMPACK_PYTHON_DIR ${PROJECT_BINARY_DIR}/python CACHE INTERNAL "directory to put on PYTHONPATH")

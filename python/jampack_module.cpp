@@ -1,16 +1,14 @@
 // The Python module `jampack._jampack` (pybind11), imported by python/jampack/__init__.py.
 //
-// A binding only: every stage calls the library functions the command line calls, with the
-// options the command line builds from the same flags (apps/soft_options.cpp, compiled into
-// this module, turns the soft-stage keywords into library options exactly as for the CLI:
-// SoftArgs::Law/Minimizer, RunSoftTarget, RunJammingPoint, RunFrictionalTarget,
-// FrictionalFromArgs, StateVerdict). The control flow of `generate` and `compress` follows
-// apps/cmd_generate.cpp RunGenerate and apps/cmd_compress.cpp RunCompress/RunFrictional (the
-// file writing, checkpoints, --resume and lists of coefficients or targets left out). Keywords
-// are the command-line flags with '_' for '-'; SI units; error messages are the CLI's (they
-// name the flag, e.g. "--pressure must be ...").
+// A binding only: every stage calls the functions the command line calls, with the options
+// the command line builds from the same flags: apps/generate.cpp RunGenerate, apps/compress.cpp
+// RunCompress, apps/sweep.cpp RunSweep, apps/analyze.cpp AnalyzeState, apps/report.cpp
+// RunReport, apps/dem_protocol.cpp RunPaperProtocol (compiled into this module), which call the
+// library. Keywords are the command-line flags with '_' for '-'; SI units; error messages are
+// the CLI's (they name the flag, e.g. "--pressure must be ...").
 #include "analyze.h"
 #include "common.h"
+#include "compress.h"
 #include "dem_args.h"
 #include "dem_protocol.h"
 #include "generate.h"
@@ -423,7 +421,10 @@ py::tuple Generate(const py::kwargs& kwargs) {
 // ---------------------------------------------------------------- compress
 
 py::tuple Compress(const State& input, const py::kwargs& kwargs) {
+  // apps/compress.cpp RunCompress, the function behind `jampack compress`: the keywords fill its
+  // CompressArgs as the flags do (out is -o: a file, or the directory of a sigma_zz ramp).
   Kw kw("compress", kwargs);
+  app::CompressArgs a;
   // sigma_zz: one target, or a list (with friction: the ramp of compress --friction MU
   // --sigma-zz S1,S2,... into the directory `out`)
   std::vector<double> szz_list;
@@ -433,118 +434,30 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
   }
   const std::optional<double> phi_kw = kw.OptDouble("phi"), p_kw = kw.OptDouble("pressure"),
                               szz_kw = szz_list.empty() ? kw.OptDouble("sigma_zz") : std::optional<double>(szz_list.front());
-  const std::string out_dir = kw.Str("out", "");
-  const bool locate = kw.Bool("phi_c", false);
-  const double phi_tol = kw.Double("phi_tol", 1e-6);
-  const double mu = kw.Double("friction", 0.0);
-  const std::string shear = kw.Str("shear", "");
-  const int shear_steps = static_cast<int>(kw.Int("shear_steps", 1));
-  bool force_tol_given = false;
-  const SoftArgs soft = SoftFromKw(kw, &force_tol_given);
+  a.output = kw.Str("out", "");
+  a.locate = kw.Bool("phi_c", false);
+  a.phi_tol = kw.Double("phi_tol", 1e-6);
+  a.friction = kw.Double("friction", 0.0);
+  a.shear = kw.Str("shear", "");
+  a.shear_steps = static_cast<int>(kw.Int("shear_steps", 1));
+  a.soft = SoftFromKw(kw, &a.force_tol_given);
   py::object callback = kw.Get("callback");
   kw.CheckAllUsed();
   if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("compress(): callback must be callable");
-  const double phi = PositiveIfGiven(phi_kw, "--phi", "");
-  const double pressure = PositiveIfGiven(p_kw, "--pressure", "Pa");
-  const double sigma_zz = PositiveIfGiven(szz_kw, "--sigma-zz", "Pa");
-  if ((phi > 0.0) + (pressure > 0.0) + (sigma_zz > 0.0) + locate + !shear.empty() != 1)
-    throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
-  if (!(mu >= 0.0) || !std::isfinite(mu))
-    throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(mu) + ")");
-  const bool ramp = szz_list.size() > 1;
-  for (double s : szz_list) PositiveIfGiven(s, "--sigma-zz", "Pa");
-  if (ramp && !(mu > 0.0))
-    throw Error("--sigma-zz with several targets (a ramp) needs --friction MU > 0 (frictionless: jampack sweep, or one "
-                "compress per target)");
-  if (ramp && out_dir.empty()) throw Error("--sigma-zz with several targets writes a directory: give out=DIR");
-  if (!ramp && !out_dir.empty()) throw Error("compress(): out= is the directory of a sigma_zz ramp (a list of targets)");
-  if (ramp) app::CheckOutputDirectory("out", out_dir);
-  const nlohmann::json provenance = PythonProvenance(kw);
+  // The flags' own checks (RequirePositiveIfGiven), then RunCompress's.
+  a.phi = PositiveIfGiven(phi_kw, "--phi", "");
+  a.pressure = PositiveIfGiven(p_kw, "--pressure", "Pa");
+  for (double v : szz_list) PositiveIfGiven(v, "--sigma-zz", "Pa");
+  a.sigma_zz = PositiveIfGiven(szz_kw, "--sigma-zz", "Pa");
+  a.sigma_zz_list = szz_list.empty() && a.sigma_zz > 0.0 ? std::vector<double>{a.sigma_zz} : szz_list;
+  a.input = "state";
+  a.input_state = &input;
+  a.provenance = PythonProvenance(kw);
   PyReporter reporter(callback);
-  State state = input;
-  const nlohmann::json input_meta = state.meta;
-
-  if (mu > 0.0) {  // RunFrictional
-    if (locate || !shear.empty())
-      throw Error("--friction: the frictional stage takes --phi, --pressure or --sigma-zz (--phi-c and --shear are "
-                  "frictionless only)");
-    const FrictionalOptions fo = app::FrictionalFromArgs(soft, mu, force_tol_given);
-    const bool history = std::any_of(state.contacts.begin(), state.contacts.end(),
-                                     [](const Contact& c) { return c.tangential != Vec3::Zero(); });
-    if (!history) state.contacts.clear();
-    try {
-      FrictionalForces(fo, state);
-    } catch (const Error& e) {
-      throw Error(std::string("state: ") + e.what());
-    }
-    nlohmann::json opts = soft.ToJson();
-    opts["input"] = "state";
-    opts["friction"] = mu;
-    opts["friction_force_tolerance"] = fo.force_tolerance;
-    if (ramp) {
-      nlohmann::json js = Released(reporter, [&] {
-        return app::RunFrictionalRamp(soft, fo, mu, szz_list, out_dir, state, opts, provenance, &reporter);
-      });
-      js["tangential_history"] = history;
-      app::SetOutputMeta(state, input_meta, provenance, opts, js["targets"].back());
-      return Result(std::move(state), js, reporter);
-    }
-    const FrictionalSummary s = Released(
-        reporter, [&] { return app::RunFrictionalTarget(soft, fo, phi, pressure, sigma_zz, state, &reporter, opts); });
-    nlohmann::json js = FrictionalSummaryJson(s);
-    js["friction"] = mu;
-    js["phi"] = s.report.phi;
-    js["pressure"] = s.report.pressure;
-    js["sigma_zz"] = s.report.stress(2, 2);
-    js["n"] = state.packing.size();
-    js["tangential_history"] = history;
-    if (!reporter.stopped()) {
-      if (s.termination != Termination::kConverged)
-        throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message);
-      AddVerdict(js, AssessFrictionalState(state, soft.Law(), mu));
-    }
-    app::SetOutputMeta(state, input_meta, provenance, opts, js);
-    js["failed"] = false;
-    return Result(std::move(state), js, reporter);
-  }
-
-  SimpleShearOptions so;
-  if (!shear.empty()) so = app::ShearFromArgs(shear, shear_steps, soft);
-  else if (shear_steps != 1) throw Error("--shear-steps goes with --shear");
-  if (!(phi_tol > 0.0 && phi_tol <= 1e-2)) throw Error("--phi-tol must be in (0, 1e-2]");
-  soft.Law();
-  soft.Minimizer();
-  nlohmann::json opts = soft.ToJson();
-  opts["input"] = "state";
-  if (!shear.empty()) {
-    opts["shear_plane"] = so.plane;
-    opts["shear_strain"] = so.strain;
-    opts["shear_steps"] = so.steps;
-  }
-  nlohmann::json jp;
-  const CompressionSummary s = Released(reporter, [&] {
-    if (!shear.empty()) return ShearSimple(so, state, &reporter);
-    return locate ? app::RunJammingPoint(soft, phi_tol, state, &reporter, opts, &jp)
-                  : app::RunSoftTarget(soft, phi, pressure, sigma_zz, state, &reporter, opts);
-  });
-  nlohmann::json js = CompressionJson(s);
-  if (!shear.empty()) js["shear"] = ShearJson(s, so);
-  if (!jp.is_null()) {
-    js["phi_c"] = jp["phi_c"];
-    js["jamming_point"] = jp;
-  }
-  js["n"] = state.packing.size();
-  if (!reporter.stopped()) {
-    if (s.termination != Termination::kConverged)
-      throw Error("target not reached (" + std::string(TerminationName(s.termination)) + "): " + s.message);
-    const JammingVerdict verdict = Released(reporter, [&] {
-      return StateVerdict(state.packing, soft.Law(), std::nan(""), soft.CellStrains());
-    });
-    AddVerdict(js, verdict);
-  }
-  app::SetOutputMeta(state, input_meta, provenance, opts, js);
-  js["failed"] = false;
-  return Result(std::move(state), js, reporter);
+  a.reporter = &reporter;
+  a.stopped = [&reporter] { return reporter.stopped(); };
+  app::CompressResult r = Released(reporter, [&] { return app::RunCompress(a); });
+  return Result(std::move(r.state), std::move(r.summary), reporter);
 }
 
 // ---------------------------------------------------------------- moduli

@@ -86,9 +86,10 @@ def compress(state, **options):
     phi, pressure or sigma_zz, continuing a stored tangential history; with friction and
     sigma_zz=[S1, S2, ...] [Pa] and out=DIR, the paper's uniaxial ramp of `compress --friction MU
     --sigma-zz S1,S2,... -o DIR` (DIR/target-KK.jpk, ramp.csv, ramp.json; the summary is ramp.json
-    plus tables["ramp"], the state the last target's). callback= as in generate.
+    plus tables["ramp"], the state the last target's). out=FILE for one target writes the state
+    as `-o FILE` does. callback= as in generate.
     Not available: --checkpoint/--resume.
-    Returns (State, summary).
+    Returns (State, summary): apps/compress.cpp RunCompress, the function behind the command.
     """
     if options.get("out") is not None:
         import os
