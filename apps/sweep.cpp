@@ -28,6 +28,7 @@
 #include "jampack/io/formats.h"
 #include "jampack/io/state_file.h"
 #include "jampack/pipeline/ensemble.h"
+#include "jampack/pipeline/frictional_ladder.h"
 #include "jampack/pipeline/packing_sweep.h"
 #include "jampack/soft/jamming_point.h"
 #include "jampack/soft/sweep.h"
@@ -492,24 +493,26 @@ nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std:
   out["friction"] = mu;
   out["ladder"] = "pressure";
   const nlohmann::json input_meta = state.meta;
+  // The library's ladder (pipeline/frictional_ladder.h); this function keeps the rungs of
+  // --resume, names the files and writes the log lines.
+  FrictionalLadderOptions lo;
+  lo.stage = fo;
+  lo.target_pressures = ladder;
+  lo.pressure_tolerance = a.soft.pressure_tolerance;
+  lo.max_step = a.soft.max_step;
+  lo.moduli = a.moduli;
+  lo.modes = kSweepModes;
   ModuliOptions mod;
   mod.law = law;
   mod.min_contacts = 2;
-  const std::vector<std::string> columns = {
-      "step [1]",          "target_pressure [Pa]", "pressure [Pa]",        "sigma_xx [Pa]",    "sigma_yy [Pa]",
-      "sigma_zz [Pa]",     "phi [1]",              "z_mean [1]",           "z_nonrattler [1]", "rattlers [1]",
-      "contacts [1]",      "sliding [1]",          "max_mobilisation [1]", "residual_force [1]",
-      "residual_torque [1]", "dissipated [J]",     "increments [1]",       "solver_steps [1]"};
+  const std::vector<std::string>& columns = kFrictionalRungColumns;
   const std::vector<std::string> comments = {
       "jampack sweep --friction " + std::to_string(mu) + ": frictional quasi-static pressure ladder from " +
           (input ? a.input : std::string("start.jpk (generated)")) +
           " (each rung from the previous equilibrium); stress with the tangential forces, compressive positive; "
           "rattlers: fewer than 2 contacts",
       "options: " + options.dump()};
-  const std::vector<std::string> mcolumns = {
-      "step [1]", "phi [1]", "pressure [Pa]", "K [Pa]", "K_affine [Pa]", "G [Pa]", "G_affine [Pa]", "G_over_K [1]",
-      "rigid [1]", "stable [1]", "z_nonrattler [1]", "z_iso_generalised [1]", "sliding [1]", "min_eigenvalue [Pa]",
-      "lambda_1 [N/m]", "lambda_1_over_mean_diagonal [1]", "negative_modes [1]", "zero_modes [1]", "free_spins [1]"};
+  const std::vector<std::string>& mcolumns = kFrictionalModuliColumns;
   const std::vector<std::string> mcomments = {
       "jampack sweep --friction " + std::to_string(mu) + " --moduli: moduli of every rung from the frictional stiffness "
       "matrix (stiffness/frictional_stiffness.h, docs/frictional.md): K, G isotropic averages of the relaxed and "
@@ -538,72 +541,51 @@ nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std:
     WriteCsvTable((dir / "sweep.csv").string(), comments, columns, rows);
     if (a.moduli) WriteCsvTable((dir / "moduli.csv").string(), mcomments, mcolumns, mrows);
   };
-  for (std::size_t k = done; k < ladder.size(); ++k) {
-    nlohmann::json opts = options;
-    const FrictionalSummary fs_ =
-        FrictionalCompressToPressure(fo, ladder[k], a.soft.pressure_tolerance, a.soft.max_step, state, &reporter);
-    Log("step " + std::to_string(k) + ": " + fs_.BriefReport());
-    nlohmann::json row = FrictionalSummaryJson(fs_);
-    row["step"] = k;
-    row["target_pressure_pa"] = ladder[k];
-    if (fs_.termination != Termination::kConverged) {
+  auto on_rung = [&](const FrictionalRung& rung, const State& st) {
+    const std::size_t k = rung.step;
+    Log("step " + std::to_string(k) + ": " + rung.stage.BriefReport());
+    nlohmann::json row = FrictionalRungJson(rung);
+    if (!rung.Reached()) {
       steps.push_back(row);
       out["steps"] = steps;
-      out["termination"] = TerminationName(fs_.termination);
+      out["termination"] = TerminationName(rung.stage.termination);
       write_tables();
       WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
       throw Error("step " + std::to_string(k) + " (p = " + std::to_string(ladder[k]) + " Pa) not reached (" +
-                  TerminationName(fs_.termination) + "): " + fs_.message + "; the steps before it stay in " + a.output);
+                  TerminationName(rung.stage.termination) + "): " + rung.stage.message + "; the steps before it stay in " +
+                  a.output);
     }
-    const FrictionalReport& r = fs_.report;
-    if (a.moduli) {
-      const std::vector<FrictionalContact> contacts = FrictionalContacts(fo, state);  // once for both
-      moduli.push_back(ComputeFrictionalModuliFromContacts(mod, mu, contacts, state.packing.size(),
-                                                           state.packing.box.Volume(), state.packing.PackingFraction()));
-      const ModuliSummary& m = moduli.back();
-      Log("step " + std::to_string(k) + ": " + m.BriefReport());
-      LowestModesOptions lo;
-      lo.k = kSweepModes;
-      lo.min_contacts = mod.min_contacts;
-      const LowestModesSummary lm = LowestFrictionalModes(lo, mu, contacts, state.packing.size());
-      if (lm.termination != Termination::kConverged) Log("WARNING step " + std::to_string(k) + " lowest modes: " + lm.message);
-      const double l1 = lm.eigenvalues.empty() ? std::nan("") : lm.eigenvalues.front();
-      phis.push_back(r.phi);
-      ps.push_back(r.pressure);
-      mrows.push_back({double(k), r.phi, r.pressure, m.bulk, m.bulk_affine, m.shear, m.shear_affine, m.g_over_k,
-                       double(m.rigid), double(m.positive_definite), m.z_nonrattler, m.z_iso_generalised,
-                       double(m.sliding), m.min_eigenvalue, l1, lm.mean_diagonal > 0.0 ? l1 / lm.mean_diagonal : l1,
-                       double(lm.negative_modes), double(lm.zero_modes), double(lm.free_spins)});
-      row["moduli"] = {{"K", m.bulk}, {"G", m.shear}, {"G_over_K", m.g_over_k}, {"rigid", m.rigid},
-                       {"stable", m.positive_definite}, {"z_iso_generalised", m.z_iso_generalised},
-                       {"lowest_eigenvalues_n_per_m", lm.eigenvalues}, {"negative_modes", lm.negative_modes},
-                       {"zero_modes", lm.zero_modes}};
+    if (rung.has_moduli) {
+      Log("step " + std::to_string(k) + ": " + rung.moduli.BriefReport());
+      if (rung.modes.termination != Termination::kConverged)
+        Log("WARNING step " + std::to_string(k) + " lowest modes: " + rung.modes.message);
+      moduli.push_back(rung.moduli);
+      phis.push_back(rung.stage.report.phi);
+      ps.push_back(rung.stage.report.pressure);
+      mrows.push_back(FrictionalModuliRow(rung));
     }
-    verdict = AssessFrictionalState(state, law, mu, {}, a.moduli ? &moduli.back() : nullptr);
-    AddVerdict(row, verdict);
+    verdict = rung.verdict;
     if (!a.no_states) {
-      State copy = state;
+      State copy = st;
       copy.meta = nlohmann::json::object();
       copy.meta["provenance"] = SweepProvenance(a);
       if (input_meta.contains("seed")) copy.meta["seed"] = input_meta["seed"];
-      copy.meta["options"] = opts;  // with "friction": moduli of a step finds mu there
+      copy.meta["options"] = options;  // with "friction": moduli of a step finds mu there
       copy.meta["input_meta"] = input_meta;
       copy.meta["sweep"] = WithoutTimings(row);
       copy.meta["stage"] = "frictional sweep step";
       copy.meta["step"] = k;
       WriteState(copy, (dir / StepName(k)).string(), FileFormat::kNative);
     }
-    rows.push_back({double(k), ladder[k], r.pressure, r.stress(0, 0), r.stress(1, 1), r.stress(2, 2), r.phi, r.z,
-                    r.z_nonrattler, double(r.rattlers), double(r.contacts), double(r.sliding), r.max_mobilisation,
-                    r.residual_force, r.residual_torque, fs_.dissipated, double(fs_.increments),
-                    double(fs_.iterations)});
+    rows.push_back(FrictionalRungRow(rung));
     steps.push_back(row);
     write_tables();
     // The checkpoint --resume continues from: the rungs so far (the tables and states are written).
     out["steps"] = steps;
     out["termination"] = "incomplete";
     WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
-  }
+  };
+  if (done < ladder.size()) RunFrictionalLadder(lo, state, done, on_rung, &reporter);
   out["steps"] = steps;
   out["termination"] = "converged";
   AddVerdict(out, verdict);

@@ -6,13 +6,18 @@
 // rigidity onset is found; the JSON form holds the same numbers. The ensemble runner: the same
 // results for 1 and 4 threads, reused seeds kept, a failing seed recorded without stopping the
 // others; the ensemble statistics of hand-made per-seed results are their mean and standard
-// error.
+// error. The frictional ladder: every rung at its target pressure in force and torque balance,
+// the moduli positive, and a ladder resumed from a kept rung's state gives the same later rungs
+// bit for bit (what sweep --friction --resume relies on).
 #include "jampack/pipeline/ensemble.h"
+#include "jampack/pipeline/frictional_ladder.h"
 #include "jampack/pipeline/packing_sweep.h"
 
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
 #include "jampack/soft/energy.h"
+
+#include "support/bidisperse_gas.h"
 
 #include <gtest/gtest.h>
 
@@ -162,6 +167,49 @@ TEST(Ensemble, SweepStatisticsAreTheMeanAndStandardError) {
   EXPECT_EQ(j["per_seed"][2]["phi_c_free"].dump(), "null");  // NaN, written as null
   EXPECT_EQ(j["seeds"], nlohmann::json({1, 2, 3, 4}));
   EXPECT_NEAR(j["phi_c"]["mean"].get<double>(), 0.642, 1e-15);
+}
+
+TEST(FrictionalLadder, RungsReachTheirTargetsAndResumeBitForBit) {
+  MinimizerSummary relax;
+  State gas = testing_support::BidisperseGas(7, 80, 1e-4, &relax);
+  FrictionalLadderOptions o;
+  o.stage.material.friction = 0.3;
+  o.stage.force_tolerance = 1e-10;
+  o.target_pressures = {1e4, 3e4, 1e5};
+  o.max_step = 0.01;
+  o.moduli = true;
+  State full = gas;
+  std::vector<State> states;
+  const std::vector<FrictionalRung> rungs =
+      RunFrictionalLadder(o, full, 0, [&](const FrictionalRung&, const State& st) { states.push_back(st); });
+  ASSERT_EQ(rungs.size(), 3u);
+  for (const FrictionalRung& r : rungs) {
+    ASSERT_TRUE(r.Reached()) << r.stage.message;
+    EXPECT_NEAR(r.stage.report.pressure / r.target_pressure, 1.0, 1e-6);
+    EXPECT_LT(r.stage.report.residual_force, 1e-9);
+    EXPECT_LT(r.stage.report.residual_torque, 1e-9);
+    EXPECT_LE(r.stage.report.max_mobilisation, 1.0 + 1e-12);  // Coulomb
+    ASSERT_TRUE(r.has_moduli);
+    EXPECT_GT(r.moduli.bulk, 0.0);
+    EXPECT_EQ(FrictionalRungRow(r).size(), kFrictionalRungColumns.size());
+    EXPECT_EQ(FrictionalModuliRow(r).size(), kFrictionalModuliColumns.size());
+    const nlohmann::json j = FrictionalRungJson(r);
+    EXPECT_EQ(j["target_pressure_pa"].get<double>(), r.target_pressure);
+    EXPECT_TRUE(j.contains("verdict") && j.contains("moduli"));
+  }
+  // Resume from rung 0's state: rungs 1 and 2 again, the same bits.
+  State resumed = states[0];
+  const std::vector<FrictionalRung> again = RunFrictionalLadder(o, resumed, 1);
+  ASSERT_EQ(again.size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_EQ(again[k].step, k + 1);
+    EXPECT_EQ(again[k].stage.report.pressure, rungs[k + 1].stage.report.pressure);
+    EXPECT_EQ(again[k].moduli.shear, rungs[k + 1].moduli.shear);
+  }
+  ASSERT_EQ(resumed.packing.position.size(), full.packing.position.size());
+  for (std::size_t i = 0; i < full.packing.size(); ++i) EXPECT_EQ(resumed.packing.position[i], full.packing.position[i]);
+  o.target_pressures = {1e5, 1e4};  // not increasing
+  EXPECT_THROW(RunFrictionalLadder(o, resumed), Error);
 }
 
 }  // namespace
