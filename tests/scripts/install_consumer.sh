@@ -3,7 +3,9 @@
 # into a temporary prefix, then
 #  - tests/consumer (another CMake project: find_package(jampack CONFIG), target
 #    jampack::jampack) configures against the prefix alone, builds and runs: two Hertz spheres
-#    give F_n = (4/3) E* sqrt(R*) delta^(3/2) to 1e-14 through the installed library;
+#    give F_n = (4/3) E* sqrt(R*) delta^(3/2) to 1e-14 through the installed library, and the
+#    library's AnalyzeState of the pair read back from a state file with its typed law gives the
+#    virial pressure F_n d / (3 V) to 1e-14;
 #  - the installed binary runs `report` with the installed PREFIX/share/jampack/report.py (not
 #    the source tree's), and its figures are written;
 #  - the prefix holds the headers, the library, the package files and nothing of the build tree.
