@@ -1,6 +1,6 @@
 // jampack convert: read any supported packing file, write it in another format (atomically).
 // --to vtk writes a directory instead: OUT/particles.vtp and OUT/contacts.vtp for one state
-// (io/vtk.h; forces by StateContactForces with the contact law of each file's provenance unless
+// (io/vtk.h; forces by StateContactForces with the contact law of each state (its law line) unless
 // given on the command line; soft_options.h StateLawArgs), or for a sweep
 // directory (cmd_sweep.cpp's layout) OUT/<name>/particles.vtp, OUT/<name>/contacts.vtp for
 // jammed.jpk and every step-KK.jpk (of a dem --protocol directory: jammed.jpk and every
