@@ -44,6 +44,14 @@ std::string Fmt(const char* format, double v) {
   return buf;
 }
 
+// The file's typed law (its law line), or why there is none.
+std::string LawLine(const State& state) {
+  if (!state.law) return "none recorded (hard spheres, an import, or a file of format 1)";
+  const ContactLaw& l = *state.law;
+  return l.Describe() + ", mu " + Fmt("%.6g", l.material.friction) + ", density " + Fmt("%.6g", l.material.density) +
+         " kg/m^3";
+}
+
 void RunInfo(const InfoOptions& o) {
   std::optional<Vec3> box;
   if (!o.box.empty()) box = Vec3(o.box[0], o.box[1], o.box[2]);
@@ -110,9 +118,11 @@ void RunInfo(const InfoOptions& o) {
   // frictional rattler rule (fewer than 2 contacts) and its Z' (AssessFrictionalState).
   const bool frictional = HasTangentialForces(state);
   double mu = std::nan("");
-  if (state.meta.contains("options") && state.meta["options"].is_object() &&
-      state.meta["options"].contains("friction") && state.meta["options"]["friction"].is_number())
-    mu = state.meta["options"]["friction"].get<double>();
+  if (state.law && state.law->material.friction > 0.0)
+    mu = state.law->material.friction;  // the file's law line
+  else if (state.meta.contains("options") && state.meta["options"].is_object() &&
+           state.meta["options"].contains("friction") && state.meta["options"]["friction"].is_number())
+    mu = state.meta["options"]["friction"].get<double>();  // a version-1 file's provenance
   const JammingVerdict verdict = frictional ? AssessFrictionalState(state, law, mu)
                                             : StateVerdict(p, law, reduced_pressure, CellStrainsOf(state.meta));
   AddVerdict(j, verdict);
@@ -129,6 +139,7 @@ void RunInfo(const InfoOptions& o) {
     j["contacts"]["rattler_rule"] = "fewer than 2 contacts, recursively (frictional)";
   }
   j["verdict_law"] = law_text;
+  j["law"] = state.law ? ToJson(*state.law) : nlohmann::json();  // the file's law line (State::law)
   j["meta"] = state.meta;
 
   if (o.json) {
@@ -150,6 +161,7 @@ void RunInfo(const InfoOptions& o) {
             << "polydispersity  " << Fmt("%.6f", polydispersity) << " (std/mean)\n"
             << "velocities      " << (state.velocity.empty() ? "no" : "yes") << '\n'
             << "stored contacts " << state.contacts.size() << '\n'
+            << "law             " << LawLine(state) << '\n'
             << "seed            " << Text(j["seed"]) << '\n'
             << "version         " << Text(j["version"]) << '\n'
             << "min gap         ";

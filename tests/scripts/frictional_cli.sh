@@ -94,6 +94,8 @@ checks = [
     ("verdict", ji["verdict"].startswith("JAMMED (frictional equilibrium, mu = 0.3)") and js["verdict"] == ji["verdict"],
      ji["verdict"]),
     ("frictional rattlers", ji["contacts"]["n_rattlers"] == eq["rattlers"], (ji["contacts"]["n_rattlers"], eq["rattlers"])),
+    ("the file's law line: Hertz glass, mu = 0.3", ji["law"] is not None and ji["law"]["kind"] == "hertz" and
+     ji["law"]["friction"] == 0.3 and ji["law"]["shear_modulus_pa"] == 29e9 and ji["friction"] == 0.3, ji["law"]),
 ]
 bad = [c for c in checks if not c[1]]
 for name, ok, val in checks:
