@@ -85,8 +85,8 @@ class LogReporter : public Reporter {
   double last_ = -1e30;
 };
 
-// Progress to two reporters (the log and a caller's, e.g. the Python module's callback; either
-// may be null); the run goes on only while both say so.
+// Progress and checkpoints to two reporters (the log and a caller's, e.g. the Python module's
+// callback; either may be null); the run goes on only while both say so.
 class TeeReporter : public Reporter {
  public:
   TeeReporter(Reporter* first, Reporter* second) : first_(first), second_(second) {}
@@ -94,6 +94,10 @@ class TeeReporter : public Reporter {
     const bool a = first_ ? first_->OnProgress(p) : true;
     const bool b = second_ ? second_->OnProgress(p) : true;
     return a && b;
+  }
+  void OnCheckpoint(const State& snapshot) override {
+    if (first_) first_->OnCheckpoint(snapshot);
+    if (second_) second_->OnCheckpoint(snapshot);
   }
 
  private:

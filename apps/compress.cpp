@@ -56,7 +56,7 @@ CompressResult RunFrictional(const CompressArgs& a) {
   const nlohmann::json provenance = a.provenance.is_null() ? Provenance() : a.provenance;
   LogReporter log_reporter(2.0);
   TeeReporter tee(&log_reporter, a.reporter);
-  Reporter* reporter = a.reporter ? static_cast<Reporter*>(&tee) : &log_reporter;
+  Reporter* reporter = &tee;
   auto stopped = [&] { return a.stopped && a.stopped(); };
   // A history of normal forces only (a frictionless or hard-sphere state) carries no spring:
   // the springs start from zero at first touch either way, so it is dropped; a tangential
@@ -152,7 +152,7 @@ CompressResult RunCompress(const CompressArgs& a) {
   const nlohmann::json input_meta = state.meta;
   LogReporter log_reporter(2.0);
   TeeReporter tee(&log_reporter, a.reporter);
-  Reporter* reporter = a.reporter ? static_cast<Reporter*>(&tee) : &log_reporter;
+  Reporter* reporter = &tee;
   nlohmann::json opts = a.soft.ToJson();
   // --checkpoint: every finished minimisation is kept; --resume replays them (same bits).
   std::unique_ptr<DirectoryMinimizationCache> cache;

@@ -405,7 +405,7 @@ GenerateResult RunGenerate(GenerateArgs a) {
   state.meta["generate_args"] = ArgsJson(a);
   GenerateReporter log_reporter(a.checkpoint);
   TeeReporter tee(&log_reporter, a.reporter);
-  Reporter* reporter = a.reporter ? static_cast<Reporter*>(&tee) : &log_reporter;
+  Reporter* reporter = &tee;
   auto stopped = [&] { return a.stopped && a.stopped(); };
   nlohmann::json js;
   HardSphereSummary s;

@@ -212,8 +212,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
     WriteState(copy, (dir / "jammed.jpk").string(), FileFormat::kNative);
     Log(prefix + "jammed.jpk: " + v->line);
   };
-  obs.on_step = [&](std::size_t step, const State& st, const CompressionSummary& c, const JammingVerdict&,
-                    const ModuliSummary* m) {
+  obs.on_step = [&](std::size_t step, const State& st, const CompressionSummary& c, const ModuliSummary* m) {
     Log(prefix + "step " + std::to_string(step) + ": " + c.BriefReport());
     if (!a.no_states) {
       State copy = st;

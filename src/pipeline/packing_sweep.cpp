@@ -82,6 +82,7 @@ PackingSweepSummary RunPackingSweep(const PackingSweepOptions& options, std::uin
 
   ModuliOptions mod;
   mod.law = so.law;
+  Packing last;  // the last step's packing: its verdict (the stiffness test) is computed once, at the end
   out.sweep = RunSweep(
       so, state,
       [&](const State& st, const CompressionSummary& c) {
@@ -90,11 +91,12 @@ PackingSweepSummary RunPackingSweep(const PackingSweepOptions& options, std::uin
           out.moduli.push_back(ComputeModuli(mod, st.packing));
           m = &out.moduli.back();
         }
-        out.final_verdict = StateVerdict(st.packing, so.law, kNaN, options.cell_strains);
-        if (observer.on_step) observer.on_step(out.steps, st, c, out.final_verdict, m);
+        last = st.packing;
+        if (observer.on_step) observer.on_step(out.steps, st, c, m);
         ++out.steps;
       },
       reporter);
+  if (out.steps > 0) out.final_verdict = StateVerdict(last, so.law, kNaN, options.cell_strains);
   out.rigidity = FindRigidityOnset(out.moduli);
   return out;
 }

@@ -51,8 +51,7 @@ TEST(PackingSweep, EqualsItsPartsRunByHand) {
     EXPECT_TRUE(v->jammed) << v->line;
     EXPECT_EQ(st.packing.PackingFraction(), js.phi_hi);
   };
-  obs.on_step = [&](std::size_t step, const State& st, const CompressionSummary& c, const JammingVerdict&,
-                    const ModuliSummary* m) {
+  obs.on_step = [&](std::size_t step, const State& st, const CompressionSummary& c, const ModuliSummary* m) {
     EXPECT_EQ(step, seen_pressure.size());
     VerletList list(0.0);
     list.Build(st.packing);

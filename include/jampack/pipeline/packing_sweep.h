@@ -59,10 +59,9 @@ struct PackingSweepObserver {
   // After the bisection; `verdict` is null when the jamming point was not located (the run then
   // throws), else the verdict of the packing just above phi_c.
   std::function<void(const State&, const JammingPointSummary&, const JammingVerdict* verdict)> on_jamming_point;
-  // After each ladder step: its index, state, summary, verdict and (with moduli, for a converged
-  // step) its moduli.
-  std::function<void(std::size_t step, const State&, const CompressionSummary&, const JammingVerdict&,
-                     const ModuliSummary* moduli)>
+  // After each ladder step: its index, state, summary and (with moduli, for a converged step) its
+  // moduli. The verdict of the last step is in the summary (final_verdict).
+  std::function<void(std::size_t step, const State&, const CompressionSummary&, const ModuliSummary* moduli)>
       on_step;
 };
 
