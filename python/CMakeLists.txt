@@ -1,24 +1,13 @@
 # The Python module: build/python/jampack/ (the package __init__.py beside _jampack*.so), so
-# that PYTHONPATH=build/python makes `import jampack` work. The module also compiles the apps'
-# option glue and shared pieces (apps/soft_options.cpp, apps/dem_args.cpp, apps/dem_protocol.cpp, apps/generate.cpp, apps/compress.cpp, apps/analyze.cpp, apps/sweep.cpp, apps/report.cpp, apps/common.cpp) so that its keywords become the same
-# library options as the command line's flags.
-pybind11_add_module(jampack_python MODULE NO_EXTRAS  # (no LTO: the module is glue)
-  jampack_module.cpp
-  ${PROJECT_SOURCE_DIR}/apps/analyze.cpp
-  ${PROJECT_SOURCE_DIR}/apps/common.cpp
-  ${PROJECT_SOURCE_DIR}/apps/soft_options.cpp
-  ${PROJECT_SOURCE_DIR}/apps/dem_args.cpp
-  ${PROJECT_SOURCE_DIR}/apps/dem_protocol.cpp
-  ${PROJECT_SOURCE_DIR}/apps/generate.cpp
-  ${PROJECT_SOURCE_DIR}/apps/compress.cpp
-  ${PROJECT_SOURCE_DIR}/apps/report.cpp
-  ${PROJECT_SOURCE_DIR}/apps/sweep.cpp)
+# that PYTHONPATH=build/python makes `import jampack` work. The module links the apps' option
+# glue and shared pieces (the object library jampack_apps: apps/generate.cpp, compress.cpp,
+# sweep.cpp, ...), so that its keywords become the same library options as the command line's
+# flags. (jampack_module.cpp includes pybind11 first, as Python.h asks: no precompiled headers.)
+pybind11_add_module(jampack_python MODULE NO_EXTRAS jampack_module.cpp)  # (no LTO: the module is glue)
 set(JAMPACK_PYTHON_DIR ${PROJECT_BINARY_DIR}/python CACHE INTERNAL "directory to put on PYTHONPATH")
 set_target_properties(jampack_python PROPERTIES OUTPUT_NAME _jampack
   LIBRARY_OUTPUT_DIRECTORY ${JAMPACK_PYTHON_DIR}/jampack)
-target_include_directories(jampack_python PRIVATE ${PROJECT_SOURCE_DIR}/apps)
-target_compile_definitions(jampack_python PRIVATE JAMPACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # (report.py of the tree)
-target_link_libraries(jampack_python PRIVATE jampack_lib CLI11::CLI11)
+target_link_libraries(jampack_python PRIVATE jampack_apps)  # (JAMPACK_SOURCE_DIR: report.py of the tree)
 target_compile_options(jampack_python PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 # __init__.py copied whenever it changes (not only when the module relinks)
 add_custom_command(OUTPUT ${JAMPACK_PYTHON_DIR}/jampack/__init__.py

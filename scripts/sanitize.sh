@@ -4,7 +4,7 @@
 # own code) in build-asan of the library and a subset of the unit tests that touches every module
 # (core, io, contact, analysis, hard, soft (frictional included), stiffness, dem), then those tests. Slow tests are
 # filtered out to keep CI within its budget (measured: ~6 min on the 2-core machine with the
-# build and the fuzz runs); bench/sanitize_full.sh runs the whole unit label the same way.
+# build and the fuzz runs; the executables run two at a time); bench/sanitize_full.sh runs the whole unit label the same way.
 # Usage: scripts/sanitize.sh [build dir, default build-asan]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,13 +27,31 @@ CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=
   -DJAMPACK_BUILD_BENCH=OFF > /dev/null
 cmake --build "$B" -j "$JOBS" --target "${!TESTS[@]}" >&2
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# Two (JOBS) executables at a time, the slowest first; the results are printed in name order.
+run_one() {
+  local t=$1 start=$SECONDS rc=0
+  "$B/tests/$t" --gtest_filter="${TESTS[$t]}" > "$B/$t.log" 2>&1 || rc=$?
+  echo "$rc $((SECONDS - start))" > "$B/$t.rc"
+}
+order=(test_frictional test_modes test_dem test_triclinic)
+for t in $(printf '%s\n' "${!TESTS[@]}" | sort); do
+  [[ " ${order[*]} " == *" $t "* ]] || order+=("$t")
+done
+running=0
+for t in "${order[@]}"; do
+  rm -f "$B/$t.rc"
+  if [ $running -ge "$JOBS" ]; then wait -n || true; running=$((running - 1)); fi
+  run_one "$t" &
+  running=$((running + 1))
+done
+wait
 failed=0
 for t in $(printf '%s\n' "${!TESTS[@]}" | sort); do
-  start=$SECONDS
-  if "$B/tests/$t" --gtest_filter="${TESTS[$t]}" > "$B/$t.log" 2>&1; then
-    echo "sanitize: $t passed ($(grep -o '[0-9]* tests\? from [0-9]* test suites\? ran' "$B/$t.log" | head -1), $((SECONDS - start)) s)"
+  read -r rc secs < "$B/$t.rc" || { rc=1; secs=?; }
+  if [ "$rc" -eq 0 ]; then
+    echo "sanitize: $t passed ($(grep -o '[0-9]* tests\? from [0-9]* test suites\? ran' "$B/$t.log" | head -1), $secs s)"
   else
-    echo "sanitize: $t FAILED (log: $B/$t.log)"
+    echo "sanitize: $t FAILED (exit $rc; log: $B/$t.log)"
     tail -n 30 "$B/$t.log"
     failed=$((failed + 1))
   fi

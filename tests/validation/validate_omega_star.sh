@@ -12,25 +12,32 @@
 #   the fitted exponent a of omega* = A Delta z^a is 1.0 +- 0.15 for each seed and for both
 #   seeds pooled (measured: 1.055 and 1.009; 50 bins give 0.97 and 0.96, 25 bins 0.89 and 0.85:
 #   the bin width omega_max/bins must resolve the lowest omega*, ~0.02 omega_max here).
-# ~80 s on the 2-core development machine.
+# ~40 s on the 2-core development machine.
 # Usage: validate_omega_star.sh <jampack binary> <scratch dir>
 set -uo pipefail
 JAMPACK=$(realpath "$1")
 DIR=$2
 rm -rf "$DIR"
 mkdir -p "$DIR"
-if ! "$JAMPACK" -q sweep --n 1000 --law harmonic --seeds 2..3 --dphi 1e-3:1e-1:6 -o "$DIR/sweep" 2> "$DIR/sweep.err"; then
+# (the test holds 2 processors: one seed per thread, and one seed's spectra on each core)
+if ! "$JAMPACK" -q sweep --n 1000 --law harmonic --seeds 2..3 --threads 2 --dphi 1e-3:1e-1:6 -o "$DIR/sweep" 2> "$DIR/sweep.err"; then
   echo "FAIL sweep exited non-zero: $(tail -1 "$DIR/sweep.err")"
   exit 1
 fi
-bad=0
-for seed in 2 3; do
+spectra() {  # seed: moduli --dos of its 6 states
+  local seed=$1 k st ok=0
   for k in 0 1 2 3 4 5; do
     st="$DIR/sweep/seed-000$seed/step-0$k.jpk"
     "$JAMPACK" -q moduli "$st" --dos "$DIR/s$seed-$k.csv" --json > "$DIR/s$seed-$k.json" 2> "$DIR/s$seed-$k.err" ||
-      { echo "FAIL moduli --dos $st: $(tail -1 "$DIR/s$seed-$k.err")"; bad=1; }
+      { echo "FAIL moduli --dos $st: $(tail -1 "$DIR/s$seed-$k.err")"; ok=1; }
   done
-done
+  return $ok
+}
+spectra 2 & p2=$!
+spectra 3 & p3=$!
+bad=0
+wait $p2 || bad=1
+wait $p3 || bad=1
 [ "$bad" -eq 0 ] || { echo "validate_omega_star: FAILED"; exit 1; }
 
 /usr/bin/python3 - "$DIR" <<'PY' || bad=1

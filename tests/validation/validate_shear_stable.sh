@@ -31,14 +31,14 @@ for seed in 1 2 3 4 5 6 7 8; do
   for P in 1e3 1e5; do jobs_list+=("s${seed}_$P generate --n 1000 --seed $seed --pressure $P --relax-cell all --pressure-tol 1e-9"); done
   jobs_list+=("f${seed} generate --n 1000 --seed $seed --pressure 1e3")
 done
-for ((k = 0; k < ${#jobs_list[@]}; k += 2)); do
-  run ${jobs_list[$k]} &
-  p1=$!
-  p2=
-  if [ $((k + 1)) -lt ${#jobs_list[@]} ]; then run ${jobs_list[$((k + 1))]} & p2=$!; fi
-  wait $p1 || bad=1
-  [ -z "$p2" ] || wait $p2 || bad=1
+# Two runs at a time: a new one starts as soon as either finishes.
+running=0
+for job in "${jobs_list[@]}"; do
+  if [ $running -ge 2 ]; then wait -n || bad=1; running=$((running - 1)); fi
+  run $job &
+  running=$((running + 1))
 done
+while [ $running -gt 0 ]; do wait -n || bad=1; running=$((running - 1)); done
 
 /usr/bin/python3 - "$DIR" "$ROOT/scripts" "$JAMPACK" <<'PY' || bad=1
 import json, os, subprocess, sys
