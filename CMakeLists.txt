@@ -22,6 +22,12 @@ option(JAMPACK_SANITIZE "Build with -fsanitize=address,undefined and -Werror" OF
 # per file. CLI11 alone costs ~7 s per file at -O2; with them a clean build on 2 cores takes about
 # half as long. They change no generated code.
 option(JAMPACK_PCH "Precompile the third-party headers" ON)
+# Unity builds of the library and the apps: their sources compiled in batches of 8, so that the
+# templates they share (Eigen, nlohmann/json, CLI11) are instantiated once per batch; a clean
+# build on 2 cores spends ~3x less time on them. Every file-local name is unique in its target
+# (shared helpers live in headers). No result changes: no -ffast-math, no FP contraction
+# (-std=c++17), so inlining across files gives the same bits.
+option(JAMPACK_UNITY "Unity builds of the library and the apps" ON)
 set(JAMPACK_PCH_HEADERS <algorithm> <cmath> <functional> <memory> <sstream> <string> <vector>
     <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp>)
 if(JAMPACK_SANITIZE)
@@ -85,6 +91,7 @@ add_library(jampack::jampack ALIAS jampack_lib)
 target_link_libraries(jampack_lib PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE NLopt::nlopt CHOLMOD::CHOLMOD PkgConfig::FFTW3 Threads::Threads)
 target_compile_options(jampack_lib PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
+set_target_properties(jampack_lib PROPERTIES UNITY_BUILD ${JAMPACK_UNITY})
 if(JAMPACK_PCH)
   target_precompile_headers(jampack_lib PRIVATE ${JAMPACK_PCH_HEADERS})
   # (the -O3 force loops keep their own flags, so no header precompiled at -O2 goes into them)
@@ -112,6 +119,7 @@ list(REMOVE_ITEM JAMPACK_APP_SOURCES ${JAMPACK_APP_SHARED})
 add_executable(jampack ${JAMPACK_APP_SOURCES})
 target_link_libraries(jampack PRIVATE jampack_apps tomlplusplus::tomlplusplus)
 target_compile_options(jampack PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
+set_target_properties(jampack_apps jampack PROPERTIES UNITY_BUILD ${JAMPACK_UNITY})
 if(JAMPACK_PCH)
   # (two headers, not one reused: the objects are position-independent code, the binary's are not)
   target_precompile_headers(jampack_apps PRIVATE ${JAMPACK_PCH_HEADERS} <CLI/CLI.hpp>)

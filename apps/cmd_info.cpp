@@ -38,11 +38,6 @@ std::string Text(const nlohmann::json& v) {
   return v.is_string() ? v.get<std::string>() : v.dump();
 }
 
-std::string Fmt(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, v);
-  return buf;
-}
 
 // The file's typed law (its law line), or why there is none.
 std::string LawLine(const State& state) {

@@ -41,11 +41,6 @@ struct ModuliArgs {
   int dos_bins = 100;
 };
 
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 
 

@@ -10,11 +10,19 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <cstdio>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace jampack::app {
+
+// One number in printf format `format` (e.g. "%.6g").
+inline std::string Fmt(const char* format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
 
 // Human log line on stderr, prefixed with the elapsed wall time (thread-safe: whole lines).
 void Log(const std::string& line);

@@ -42,38 +42,56 @@ void StateLawArgs::AddTo(CLI::App* c, const std::string& prefix) {
   epsilon_opt_ = c->add_option("--epsilon", epsilon, help("Harmonic energy scale [J] (default: the file's, else 1e-9)"));
 }
 
-ContactLaw StateLawArgs::ForState(const State& state, std::string* description) const {
-  std::string l = law;
-  double g = shear_modulus, nu = poisson, eps = epsilon;
+ContactLaw LawForState(const State& state, const LawOverrides& given, LawSource* source) {
+  const StateLawArgs defaults;
+  std::string l = given.law.value_or(defaults.law);
+  double g = given.shear_modulus.value_or(defaults.shear_modulus), nu = given.poisson.value_or(defaults.poisson),
+         eps = given.epsilon.value_or(defaults.epsilon);
   ContactLaw base;  // density, friction and alpha: the state's law, else the defaults
-  const char* source = "defaults / command line";
-  auto given = [](const CLI::Option* o) { return o && o->count() > 0; };
+  LawSource from = LawSource::kDefaults;
   if (state.law) {  // the typed law of the state file's law line
     base = *state.law;
-    if (!given(law_opt_)) l = base.KindName();
-    if (!given(shear_opt_)) g = base.material.shear_modulus;
-    if (!given(poisson_opt_)) nu = base.material.poisson;
-    if (!given(epsilon_opt_)) eps = base.epsilon;
-    source = "from the file's law line";
+    if (!given.law) l = base.KindName();
+    if (!given.shear_modulus) g = base.material.shear_modulus;
+    if (!given.poisson) nu = base.material.poisson;
+    if (!given.epsilon) eps = base.epsilon;
+    from = LawSource::kLawLine;
   } else if (const nlohmann::json* rec = RecordedLaw(state.meta)) {  // files of format version 1
-    bool used = false;
-    auto take = [&](const char* key, const CLI::Option* opt, auto& dst) {
-      if (!given(opt) && rec->contains(key)) {
+    auto take = [&](const char* key, bool is_given, auto& dst) {
+      if (!is_given && rec->contains(key)) {
         dst = (*rec)[key].get<std::decay_t<decltype(dst)>>();
-        used = true;
+        from = LawSource::kProvenance;
       }
     };
-    take("law", law_opt_, l);
-    take("shear_modulus_pa", shear_opt_, g);
-    take("poisson", poisson_opt_, nu);
-    take("epsilon_j", epsilon_opt_, eps);
-    source = used ? "from the file's provenance" : "from the command line";
+    take("law", given.law.has_value(), l);
+    take("shear_modulus_pa", given.shear_modulus.has_value(), g);
+    take("poisson", given.poisson.has_value(), nu);
+    take("epsilon_j", given.epsilon.has_value(), eps);
   }
   ContactLaw out = LawFromOptions(l, g, nu, eps);
   out.material.density = base.material.density;
   out.material.friction = base.material.friction;
   if (out.kind == base.kind) out.alpha = base.alpha;
-  if (description) *description = out.Describe() + ", " + source;
+  if (source) *source = from;
+  return out;
+}
+
+ContactLaw StateLawArgs::ForState(const State& state, std::string* description) const {
+  auto given = [](const CLI::Option* o) { return o && o->count() > 0; };
+  LawOverrides o;
+  if (given(law_opt_)) o.law = law;
+  if (given(shear_opt_)) o.shear_modulus = shear_modulus;
+  if (given(poisson_opt_)) o.poisson = poisson;
+  if (given(epsilon_opt_)) o.epsilon = epsilon;
+  LawSource from;
+  const ContactLaw out = LawForState(state, o, &from);
+  if (description) {
+    const char* source = from == LawSource::kLawLine     ? "from the file's law line"
+                         : from == LawSource::kProvenance ? "from the file's provenance"
+                         : state.law || RecordedLaw(state.meta) ? "from the command line"
+                                                                 : "defaults / command line";
+    *description = out.Describe() + ", " + source;
+  }
   return out;
 }
 

@@ -14,6 +14,7 @@
 
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace jampack::app {
@@ -71,6 +72,23 @@ FrictionalSummary RunFrictionalTarget(const SoftArgs& soft, const FrictionalOpti
 // The contact law from its command-line names: law "hertz" | "harmonic", grain shear modulus
 // [Pa], Poisson ratio, harmonic energy scale [J]; validated (Error with the option's name).
 ContactLaw LawFromOptions(const std::string& law, double shear_modulus, double poisson, double epsilon);
+
+// Where the law of a state comes from (LawForState): the file's law line (State::law), the law
+// its provenance records (files of format version 1), or neither (the defaults).
+enum class LawSource { kLawLine, kProvenance, kDefaults };
+// Values given by the user (a flag or a Python keyword) that override the state's law.
+struct LawOverrides {
+  std::optional<std::string> law;             // "hertz" or "harmonic"
+  std::optional<double> shear_modulus;        // [Pa]
+  std::optional<double> poisson;
+  std::optional<double> epsilon;              // harmonic energy scale [J]
+  bool Any() const { return law || shear_modulus || poisson || epsilon; }
+};
+// The law for a state (validated): each value of `given` wins; the others come from the state's
+// typed law (State::law), else from the law its provenance records (format version 1), else the
+// defaults (hertz, G = 29e9 Pa, nu = 0.2, epsilon = 1e-9 J). Density, friction and alpha come
+// from the state's law. *source (optional) says where the values not given came from.
+ContactLaw LawForState(const State& state, const LawOverrides& given, LawSource* source = nullptr);
 
 // Contact-law options of the commands that evaluate the forces of a given state (moduli,
 // convert --to vtk). A value not given on the command line comes from the law recorded in the

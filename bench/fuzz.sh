@@ -16,7 +16,9 @@ SECS=${1:-60}
 B=${2:-build-asan}
 READERS=(${READERS:-jpk xyz data dump pairlocal xyzr radii})
 if [ ! -f "$B/CMakeCache.txt" ]; then
-  CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
+  GEN=()
+  command -v ninja > /dev/null && GEN=(-G Ninja)  # (parallel across the --target goals, unlike make)
+  CXX=clang++ cmake -S . -B "$B" "${GEN[@]}" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
     -DJAMPACK_BUILD_BENCH=OFF > /dev/null
 fi
 cmake --build "$B" -j "${JOBS:-$(nproc)}" --target "${READERS[@]/#/fuzz_}" >&2

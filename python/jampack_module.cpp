@@ -323,25 +323,18 @@ nlohmann::json PythonProvenance(const Kw& kw) {
 // files of format version 1, the law its provenance records), else the defaults (what the CLI's
 // StateLawArgs::ForState does per flag).
 ContactLaw LawForState(Kw& kw, const State& state, std::string* description) {
-  const std::optional<std::string> law = kw.Has("law") ? std::optional<std::string>(kw.Str("law", "")) : std::nullopt;
-  const std::optional<double> g = kw.OptDouble("shear_modulus"), nu = kw.OptDouble("poisson"),
-                              eps = kw.OptDouble("epsilon");
-  std::string recorded;
-  const ContactLaw base = app::StateLawArgs().ForState(state, &recorded);
-  ContactLaw out = app::LawFromOptions(law.value_or(base.KindName()), g.value_or(base.material.shear_modulus),
-                                       nu.value_or(base.material.poisson), eps.value_or(base.epsilon));
-  out.material.density = base.material.density;
-  out.material.friction = base.material.friction;
-  if (out.kind == base.kind) out.alpha = base.alpha;
+  app::LawOverrides given;
+  if (kw.Has("law")) given.law = kw.Str("law", "");
+  given.shear_modulus = kw.OptDouble("shear_modulus");
+  given.poisson = kw.OptDouble("poisson");
+  given.epsilon = kw.OptDouble("epsilon");
+  app::LawSource from;
+  const ContactLaw out = app::LawForState(state, given, &from);
   if (description) {
-    // ForState's description ends in ", from the file's law line", ", from the file's
-    // provenance" or ", defaults / command line".
-    const std::string source = recorded.find("from the file's law line") != std::string::npos ? "the state's law"
-                               : recorded.find("from the file's provenance") != std::string::npos
-                                   ? "the state's provenance"
-                                   : "the defaults";
-    const bool given = law || g || nu || eps;
-    *description = out.Describe() + ", " + (given ? "keywords, the rest from " + source : "from " + source);
+    const char* source = from == app::LawSource::kLawLine     ? "the state's law"
+                         : from == app::LawSource::kProvenance ? "the state's provenance"
+                                                                : "the defaults";
+    *description = out.Describe() + ", " + (given.Any() ? "keywords, the rest from " : "from ") + source;
   }
   return out;
 }

@@ -23,7 +23,12 @@ declare -A TESTS=(
   [test_triclinic]="TriclinicForceField.Rejects*:CellRelax.Shape*"
   [test_frictional]="Frictional.TwoSpheresLoadSlideReverseHysteresis:Frictional.FrictionlessLimitEqualsTheSoftStage:Frictional.BadInputThrowsClearly"
 )
-CXX=clang++ cmake -S . -B "$B" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
+# Ninja when there is one (scripts/setup.sh installs it) and the build directory is new: the make
+# generator builds several --target goals one after another, so single-file test executables
+# would compile on one core.
+GEN=()
+[ ! -f "$B/CMakeCache.txt" ] && command -v ninja > /dev/null && GEN=(-G Ninja)
+CXX=clang++ cmake -S . -B "$B" "${GEN[@]}" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O0 -g1" -DJAMPACK_SANITIZE=ON \
   -DJAMPACK_BUILD_BENCH=OFF > /dev/null
 cmake --build "$B" -j "$JOBS" --target "${!TESTS[@]}" >&2
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1

@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PACKAGES=(
-  build-essential cmake pkg-config git clang libclang-rt-14-dev   # clang: sanitizer + fuzz build
+  build-essential cmake ninja-build pkg-config git clang libclang-rt-14-dev   # clang: sanitizer + fuzz build
   libeigen3-dev libnlopt-cxx-dev libnlopt-dev libsuitesparse-dev libfftw3-dev
   libgtest-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev
   libtomlplusplus-dev                             # run files (jampack run RUN.toml)

@@ -19,15 +19,11 @@ constexpr double kMinShellWidth = 0.01;     // units of 2 pi / L_min
 constexpr int kMaxGrid = 1024;              // 8 GiB of grid
 constexpr double kMaxDirectVectors = 2e8;   // half-space vectors of the direct sum
 
-bool Fail(std::string* why, const std::string& text) {
-  if (why) *why = text;
-  return false;
-}
 
 bool FinitePositive(double v) { return std::isfinite(v) && v > 0.0; }
 
 // Validity and orthorhombic box, shared by both analyses; `what` prefixes the message.
-void CheckPacking(const Packing& packing, const char* what) {
+void CheckOrthorhombicPacking(const Packing& packing, const char* what) {
   std::string why;
   if (!packing.IsValid(&why)) throw Error(std::string(what) + ": " + why);
   if (!packing.box.IsOrthorhombic())
@@ -273,7 +269,7 @@ RadialDistribution ComputeRadialDistribution(const Packing& packing,
                                              const RadialDistributionOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
-  CheckPacking(packing, "g(r)");
+  CheckOrthorhombicPacking(packing, "g(r)");
 
   RadialDistribution out;
   const std::size_t n = packing.size();
@@ -350,7 +346,7 @@ bool StructureFactorOptions::IsValid(std::string* why) const {
 StructureFactor ComputeStructureFactor(const Packing& packing, const StructureFactorOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
-  CheckPacking(packing, "S(k)");
+  CheckOrthorhombicPacking(packing, "S(k)");
 
   const Vec3 L = packing.box.Lengths();
   const double l_min = L.minCoeff(), l_max = L.maxCoeff();

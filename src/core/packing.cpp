@@ -6,7 +6,6 @@
 
 namespace jampack {
 namespace {
-bool Finite(const Vec3& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
 }  // namespace
 
 double Packing::SolidVolume() const {
@@ -46,7 +45,7 @@ bool Packing::IsValid(std::string* why) const {
       if (why) *why = s.str();
       return false;
     }
-    if (!Finite(position[i])) {
+    if (!AllFinite(position[i])) {
       s << "particle " << i << " has a non-finite position";
       if (why) *why = s.str();
       return false;
@@ -67,7 +66,7 @@ bool State::IsValid(std::string* why) const {
       return false;
     }
     for (std::size_t i = 0; i < n; ++i)
-      if (!Finite(v[i])) {
+      if (!AllFinite(v[i])) {
         s << name << " of particle " << i << " is not finite";
         if (why) *why = s.str();
         return false;

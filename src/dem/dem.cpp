@@ -22,7 +22,6 @@ namespace jampack {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kFrameEpsilon = 1e-10;  // LAMMPS pair granular EPSILON (frame update threshold)
 }  // namespace
 
 double RayleighTime(const Material& m, double radius) {
@@ -685,7 +684,7 @@ class Engine {
       Vec3 h_old = h;  // after the frame update, before the increment
       o.what = 8;
       if (update) {
-        kernel::RotateIntoTangentPlane(h, n, kFrameEpsilon * fcrit);
+        kernel::RotateIntoTangentPlane(h, n, kernel::kFrameEpsilon * fcrit);
         h_old = h;
         if (touching && hs.ikt > 0.0) {
           o.stf = 0.5 * h.squaredNorm() * (ikt - hs.ikt);

@@ -37,7 +37,7 @@ std::string Lower(std::string_view s) {
   return out;
 }
 
-void CheckWritable(const State& state, const std::string& path) {
+void CheckExportable(const State& state, const std::string& path) {
   std::string why;
   if (!state.IsValid(&why)) throw Error("cannot write " + path + ": " + why);
   if (!io_detail::PlausibilityCheck::Plausible(state.packing, &why)) throw Error("cannot write " + path + ": " + why);
@@ -129,7 +129,7 @@ std::map<std::string, std::string> ParseXyzComment(const LineReader& in, std::st
 }  // namespace
 
 void WriteExtendedXyz(const State& state, const std::string& path) {
-  CheckWritable(state, path);
+  CheckExportable(state, path);
   WriteFileAtomic(path, [&](std::ostream& out) {
     const Packing& p = state.packing;
     const Mat3& h = p.box.h();
@@ -241,7 +241,7 @@ State ReadExtendedXyz(const std::string& path) {
 // ---------------------------------------------------------------- LAMMPS data
 
 void WriteLammpsData(const State& state, const std::string& path, double density_kg_m3) {
-  CheckWritable(state, path);
+  CheckExportable(state, path);
   if (!std::isfinite(density_kg_m3) || !(density_kg_m3 > 0.0))
     throw Error("cannot write " + path + ": density must be finite and > 0 (got " + Dec17(density_kg_m3) + ")");
   const Mat3& h = state.packing.box.h();
@@ -466,7 +466,7 @@ State ReadLammpsData(const std::string& path) {
 
 namespace {
 void WriteXyzrTable(const State& state, const std::string& path) {
-  CheckWritable(state, path);
+  CheckExportable(state, path);
   const Box& box = state.packing.box;
   if (!box.IsOrthorhombic()) throw Error("cannot write " + path + ": x y z r tables need an orthorhombic box");
   WriteFileAtomic(path, [&](std::ostream& out) {
@@ -583,7 +583,7 @@ void CheckNamedArrays(const NamedArrays& arrays, std::size_t count, const char* 
 
 void WriteLammpsDump(const State& state, const std::string& path, const std::vector<PairContact>& contacts,
                      const NamedArrays& extra, std::int64_t timestep) {
-  CheckWritable(state, path);
+  CheckExportable(state, path);
   const Packing& p = state.packing;
   if (!p.box.IsUpperTriangular())
     throw Error("cannot write " + path + ": LAMMPS dumps need an upper-triangular (LAMMPS-form) cell");

@@ -39,7 +39,6 @@ void AppendHex(std::string& s, const Vec3& v) {
   for (int k = 0; k < 3; ++k) AppendHex(s, v[k]);
 }
 
-bool Finite(const Vec3& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
 
 // Refuse to write what the reader would reject, so every file we write can be read back.
 void CheckWritable(const State& state, const std::string& path) {
@@ -49,7 +48,7 @@ void CheckWritable(const State& state, const std::string& path) {
   if (!state.meta.is_object()) throw Error("cannot write " + path + ": meta must be a JSON object");
   for (std::size_t c = 0; c < state.contacts.size(); ++c) {
     const Contact& k = state.contacts[c];
-    if (!Finite(k.shift) || !Finite(k.tangential) || !std::isfinite(k.normal_force))
+    if (!AllFinite(k.shift) || !AllFinite(k.tangential) || !std::isfinite(k.normal_force))
       throw Error("cannot write " + path + ": contact " + std::to_string(c) + " has a non-finite value");
   }
 }

@@ -18,7 +18,6 @@
 namespace jampack {
 namespace {
 
-constexpr double kFrameEpsilon = 1e-10;  // as the DEM (LAMMPS pair granular EPSILON)
 constexpr double kSlidingFraction = 1.0 - 1e-9;
 
 std::uint64_t Key(std::size_t i, std::size_t j, std::size_t n) { return std::uint64_t(i) * n + j; }
@@ -133,7 +132,7 @@ class Increment {
       if (use_frozen)
         h = frozen_[p].h;
       else
-        kernel::RotateIntoTangentPlane(h, n, kFrameEpsilon * fcrit);
+        kernel::RotateIntoTangentPlane(h, n, kernel::kFrameEpsilon * fcrit);
       h -= kt * dut;
       Vec3 ft = h;
       const Vec3 trial = h;
@@ -262,7 +261,7 @@ class Increment {
       f.kt = kernel::MindlinStiffness(kt_pre_, g.a);
       f.fcrit = mu_ * g.fn;
       f.h = hc_[p];
-      kernel::RotateIntoTangentPlane(f.h, g.n, kFrameEpsilon * f.fcrit);
+      kernel::RotateIntoTangentPlane(f.h, g.n, kernel::kFrameEpsilon * f.fcrit);
       const std::size_t i = pairs[p].i, j = pairs[p].j;
       frozen_map_[Key(i, j, n_)] = f;
     }

@@ -18,10 +18,6 @@ namespace {
 
 constexpr double kMaxBracketStep = 0.032;  // largest bracketing step in phi [-]
 
-bool Fail(std::string* why, const std::string& m) {
-  if (why) *why = m;
-  return false;
-}
 
 struct Trial {
   Packing packing;

@@ -132,12 +132,8 @@ std::string MinimizerSummary::BriefReport() const {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-double Seconds(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // The law in units of length l and force f0 (energy f0 l).
 ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
@@ -529,7 +525,7 @@ bool CheckStop(const Eval& e, std::int64_t it, const MinimizerOptions& o, StallC
   if (stall.Stalled(it)) return *out = Outcome::kStalled, true;
   if (it >= o.max_iterations) return *out = Outcome::kBudget, true;
   if (it % o.report_every == 0) {
-    if (o.max_wall_seconds > 0.0 && Seconds(t0) > o.max_wall_seconds) return *out = Outcome::kWall, true;
+    if (o.max_wall_seconds > 0.0 && Since(t0) > o.max_wall_seconds) return *out = Outcome::kWall, true;
     if (!Report(reporter, method, it, e)) return *out = Outcome::kUser, true;
   }
   return false;
@@ -911,7 +907,7 @@ double LbfgsObjective(unsigned n, const double* y, double* grad, void* data) {
     } else if (c.stall.Stalled(it)) {
       request_stop(Outcome::kStalled);
     } else if (it % c.opt->report_every == 0) {
-      if (c.opt->max_wall_seconds > 0.0 && Seconds(c.t0) > c.opt->max_wall_seconds)
+      if (c.opt->max_wall_seconds > 0.0 && Since(c.t0) > c.opt->max_wall_seconds)
         request_stop(Outcome::kWall);
       else if (!Report(c.reporter, "NLopt L-BFGS", it, e))
         request_stop(Outcome::kUser);
@@ -976,7 +972,7 @@ std::string RunNlopt(LbfgsContext& c) {
     const std::int64_t left = c.opt->max_iterations - c.sum->evaluations;
     nl.set_maxeval(static_cast<int>(std::clamp<std::int64_t>(left + 10, 1, 2000000000)));
     if (c.opt->max_wall_seconds > 0.0)
-      nl.set_maxtime(std::max(1e-3, c.opt->max_wall_seconds - Seconds(c.t0)));
+      nl.set_maxtime(std::max(1e-3, c.opt->max_wall_seconds - Since(c.t0)));
     double fmin = 0.0;
     what = NloptResultName(nl.optimize(y, fmin));
   } catch (const nlopt::roundoff_limited&) {
@@ -1168,7 +1164,7 @@ MinimizerSummary MinimizeNow(const MinimizerOptions& options, const ContactLaw& 
   }
   if (!sum.nlopt_result.empty()) msg << "; last NLopt run: " << sum.nlopt_result;
   sum.message = msg.str();
-  sum.wall_seconds = Seconds(t0);
+  sum.wall_seconds = Since(t0);
   return sum;
 }
 }  // namespace

@@ -20,16 +20,8 @@ namespace jampack {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
-bool Fail(std::string* why, const std::string& m) {
-  if (why) *why = m;
-  return false;
-}
 
 bool CheckCommon(const ContactLaw& law, const MinimizerOptions& minimizer, const char* who,
                  std::string* why) {
@@ -271,7 +263,7 @@ CompressionSummary ShearSimple(const SimpleShearOptions& options, State& state, 
         << -sum.stress(a, b) << " Pa, p = " << sum.pressure << " Pa" << (sum.unjammed ? " (unjammed)" : "");
   msg << OverlapNote(sum.max_overlap, options.law);
   sum.message = msg.str();
-  sum.wall_seconds = Seconds(t0);
+  sum.wall_seconds = Since(t0);
   return sum;
 }
 
@@ -315,7 +307,7 @@ CompressionSummary CompressToPhi(const CompressToPhiOptions& options, State& sta
         << (sum.unjammed ? " (unjammed)" : "");
   msg << OverlapNote(sum.max_overlap, options.law);
   sum.message = msg.str();
-  sum.wall_seconds = Seconds(t0);
+  sum.wall_seconds = Since(t0);
   return sum;
 }
 
@@ -378,7 +370,7 @@ CompressionSummary SolveForTarget(const Control& c, double target, double tolera
     Finish(law, minimizer, state, &sum);
     msg << OverlapNote(sum.max_overlap, law);
     sum.message = msg.str();
-    sum.wall_seconds = Seconds(t0);
+    sum.wall_seconds = Since(t0);
     return sum;
   };
 
@@ -627,7 +619,7 @@ CompressionSummary CompressToPressure(const CompressToPressureOptions& options, 
         sum.termination = t;
         Finish(law, options.minimizer, state, &sum);
         sum.message = overlap_note ? message + OverlapNote(sum.max_overlap, law) : message;
-        sum.wall_seconds = Seconds(t0);
+        sum.wall_seconds = Since(t0);
         return sum;
       };
       const bool hit = m.termination == Termination::kConverged && std::abs(m.pressure - pt) <= options.relative_tolerance * pt;

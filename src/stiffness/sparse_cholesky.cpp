@@ -13,8 +13,6 @@ namespace {
 
 static_assert(sizeof(SuiteSparse_long) == sizeof(std::int64_t), "CHOLMOD long must be 64-bit");
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // CHOLMOD's error handler has no user pointer: the last message of this thread is kept here and
 // read back by Check() right after the call.

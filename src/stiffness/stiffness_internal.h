@@ -10,9 +10,6 @@
 
 namespace jampack {
 
-using Clock = std::chrono::steady_clock;
-// Wall seconds since t0.
-inline double Since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 // printf-formatted number.
 inline std::string Fmt(const char* f, double v) {
   char buf[64];

@@ -13,6 +13,10 @@
 
 namespace jampack::kernel {
 
+// The frame-update threshold of RotateIntoTangentPlane, relative to the Coulomb cap mu F_n
+// (LAMMPS pair granular's EPSILON), used by the DEM and the quasi-static frictional stage alike.
+constexpr double kFrameEpsilon = 1e-10;
+
 // The stored force h rotated into the tangent plane of the current normal n: its normal
 // component removed and its magnitude kept (LAMMPS's frame update). Skipped (h unchanged) when
 // |h.n| <= skip_below, e.g. kFrameEpsilon * mu F_n, so a spring already in the plane keeps its bits.

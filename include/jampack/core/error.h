@@ -9,4 +9,10 @@ class Error : public std::runtime_error {
  public:
   explicit Error(const std::string& what) : std::runtime_error(what) {}
 };
+
+// For the options' IsValid(std::string* why): keeps the message (when why is given), returns false.
+inline bool Fail(std::string* why, const std::string& message) {
+  if (why) *why = message;
+  return false;
+}
 }  // namespace jampack
