@@ -3,8 +3,8 @@
 # Debug build (-O0 -g1, every target instrumented, any finding fatal, -Werror for the project's
 # own code) in build-asan of the library and a subset of the unit tests that touches every module
 # (core, io, contact, analysis, hard, soft (frictional included), stiffness, dem), then those tests. Slow tests are
-# filtered out to keep CI within its budget (measured: ~6 min on the 2-core machine with the
-# build and the fuzz runs; the executables run two at a time); bench/sanitize_full.sh runs the whole unit label the same way.
+# filtered out to keep CI within its budget (measured: ~4.5 min on the 2-core machine with the
+# Ninja build and the fuzz runs; the executables run two at a time); bench/sanitize_full.sh runs the whole unit label the same way.
 # Usage: scripts/sanitize.sh [build dir, default build-asan]
 set -euo pipefail
 cd "$(dirname "$0")/.."
