@@ -19,8 +19,8 @@ option(JAMPACK_BUILD_PYTHON "Build the Python module (needs Python 3 with its he
 option(JAMPACK_SANITIZE "Build with -fsanitize=address,undefined and -Werror" OFF)
 # Precompiled headers: the third-party headers nearly every translation unit includes (Eigen,
 # nlohmann/json, CLI11 in apps/, GoogleTest in tests/) are parsed once per target instead of once
-# per file. CLI11 alone costs ~7 s per file at -O2; with them a clean build on 2 cores takes about
-# half as long. They change no generated code.
+# per file. That saves ~1 s per file (template instantiation, not parsing, dominates: see the unity
+# builds below). They change no generated code.
 option(JAMPACK_PCH "Precompile the third-party headers" ON)
 # Unity builds of the library and the apps: their sources compiled in batches of 8, so that the
 # templates they share (Eigen, nlohmann/json, CLI11) are instantiated once per batch; a clean

@@ -38,7 +38,6 @@ std::string Text(const nlohmann::json& v) {
   return v.is_string() ? v.get<std::string>() : v.dump();
 }
 
-
 // The file's typed law (its law line), or why there is none.
 std::string LawLine(const State& state) {
   if (!state.law) return "none recorded (hard spheres, an import, or a file of format 1)";

@@ -41,10 +41,6 @@ struct ModuliArgs {
   int dos_bins = 100;
 };
 
-
-
-
-
 void PrintModes(const LowestModesSummary& m) {
   std::printf("\nlowest modes     %zu eigenvalues of %s beyond the 3 translations (%zu dofs, rattlers %s)\n",
               m.eigenvalues.size(), m.network.rfind("frictional", 0) == 0 ? m.network.c_str() : "H", m.dofs,

@@ -23,7 +23,7 @@ const auto kStart = std::chrono::steady_clock::now();
 std::string g_cmdline;
 nlohmann::json g_run;  // `jampack run`: the run file and stage of the command being run
 double Elapsed() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - kStart).count();
+  return Since(kStart);
 }
 }  // namespace
 

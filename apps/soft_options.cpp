@@ -88,8 +88,8 @@ ContactLaw StateLawArgs::ForState(const State& state, std::string* description) 
   if (description) {
     const char* source = from == LawSource::kLawLine     ? "from the file's law line"
                          : from == LawSource::kProvenance ? "from the file's provenance"
-                         : state.law || RecordedLaw(state.meta) ? "from the command line"
-                                                                 : "defaults / command line";
+                         : RecordedLaw(state.meta)                ? "from the command line"
+                                                                  : "defaults / command line";
     *description = out.Describe() + ", " + source;
   }
   return out;

@@ -276,7 +276,7 @@ nlohmann::json RunOne(const SweepArgs& a, const nlohmann::json& options, const S
          << s.z_fit_message;
   WriteSweepCsv(s.rows, (dir / "sweep.csv").string(), header.str());
   WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
-  out["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out["wall_seconds"] = Since(t0);
   if (s.termination != Termination::kConverged)
     throw Error(prefix + "sweep did not finish: " + s.message);
   return out;
@@ -598,7 +598,7 @@ nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std:
                                          " (p = " + std::to_string(rj["onset_pressure"].get<double>()) + " Pa)");
   }
   Log("wrote " + a.output + " (" +
-      std::to_string(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) + " s)");
+      std::to_string(Since(t0)) + " s)");
   return out;
 }
 

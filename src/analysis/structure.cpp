@@ -19,7 +19,6 @@ constexpr double kMinShellWidth = 0.01;     // units of 2 pi / L_min
 constexpr int kMaxGrid = 1024;              // 8 GiB of grid
 constexpr double kMaxDirectVectors = 2e8;   // half-space vectors of the direct sum
 
-
 bool FinitePositive(double v) { return std::isfinite(v) && v > 0.0; }
 
 // Validity and orthorhombic box, shared by both analyses; `what` prefixes the message.
@@ -402,7 +401,7 @@ StructureFactor ComputeStructureFactor(const Packing& packing, const StructureFa
   if (options.fft) {
     const auto start = std::chrono::steady_clock::now();
     out.fft = FftStructureFactor(frac, L, options, out.bin_width);
-    out.fft_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    out.fft_seconds = Since(start);
   }
   return out;
 }

@@ -5,8 +5,6 @@
 #include <sstream>
 
 namespace jampack {
-namespace {
-}  // namespace
 
 double Packing::SolidVolume() const {
   double v = 0.0;

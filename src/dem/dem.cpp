@@ -1267,7 +1267,7 @@ DemSummary RunDem(const DemOptions& options, const Material& material, State& st
   work.meta["dem"] = j;
   work.law = ContactLaw{ContactLaw::kHertz, material};
   state = std::move(work);
-  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sum.wall_seconds = Since(t0);
   return sum;
 }
 

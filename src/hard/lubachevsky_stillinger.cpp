@@ -229,7 +229,7 @@ class Simulation {
   HardSphereSummary Run(Reporter* reporter) {
     HardSphereSummary sum;
     const auto wall0 = std::chrono::steady_clock::now();
-    auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
+    auto wall = [&] { return Since(wall0); };
     sum.phi_initial = PhiNow();
     const double window = o_.window_collisions_per_particle * n_;
     const bool has_target = o_.target_phi > 0.0;

@@ -39,7 +39,6 @@ void AppendHex(std::string& s, const Vec3& v) {
   for (int k = 0; k < 3; ++k) AppendHex(s, v[k]);
 }
 
-
 // Refuse to write what the reader would reject, so every file we write can be read back.
 void CheckWritable(const State& state, const std::string& path) {
   std::string why;

@@ -82,7 +82,6 @@ PackingSweepSummary RunPackingSweep(const PackingSweepOptions& options, std::uin
 
   ModuliOptions mod;
   mod.law = so.law;
-  Packing last;  // the last step's packing: its verdict (the stiffness test) is computed once, at the end
   out.sweep = RunSweep(
       so, state,
       [&](const State& st, const CompressionSummary& c) {
@@ -91,12 +90,12 @@ PackingSweepSummary RunPackingSweep(const PackingSweepOptions& options, std::uin
           out.moduli.push_back(ComputeModuli(mod, st.packing));
           m = &out.moduli.back();
         }
-        last = st.packing;
         if (observer.on_step) observer.on_step(out.steps, st, c, m);
         ++out.steps;
       },
       reporter);
-  if (out.steps > 0) out.final_verdict = StateVerdict(last, so.law, kNaN, options.cell_strains);
+  // RunSweep leaves `state` at the last step: its verdict (the stiffness test) once, at the end.
+  if (out.steps > 0) out.final_verdict = StateVerdict(state.packing, so.law, kNaN, options.cell_strains);
   out.rigidity = FindRigidityOnset(out.moduli);
   return out;
 }

@@ -645,7 +645,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
       FrictionalSummary kin;
       kin.increments = 1;
       kin.dissipated = inc.Commit(state, &kin.report);
-      kin.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      kin.seconds = Since(t0);
       return kin;
     }
   }
@@ -779,7 +779,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   } else {
     inc.Evaluate(nullptr, &sum.report);
   }
-  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sum.seconds = Since(t0);
   return sum;
 }
 
@@ -825,7 +825,7 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
     }
   }
   state = std::move(work);  // the last committed increment (a failed one is not committed)
-  total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  total.seconds = Since(t0);
   return total;
 }
 
@@ -862,7 +862,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
       total.termination = s.termination;
       total.message = "equilibrating the input: " + s.message;
       total.report = s.report;
-      total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      total.seconds = Since(t0);
       return total;
     }
     cur = s.report;
@@ -934,7 +934,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
   }
   total.report = cur;
   state = std::move(work);
-  total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  total.seconds = Since(t0);
   return total;
 }
 

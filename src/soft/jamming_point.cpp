@@ -18,7 +18,6 @@ namespace {
 
 constexpr double kMaxBracketStep = 0.032;  // largest bracketing step in phi [-]
 
-
 struct Trial {
   Packing packing;
   double phi = 0.0;
@@ -131,7 +130,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     if (have_lo && have_hi) out.phi_c = 0.5 * (out.phi_lo + out.phi_hi);
     out.message = msg.str();
     out.wall_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        Since(t0);
     return out;
   };
   auto Budget = [&]() { return out.minimizations >= options.max_minimizations; };

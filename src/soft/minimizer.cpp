@@ -134,7 +134,6 @@ namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-
 // The law in units of length l and force f0 (energy f0 l).
 ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
   ContactLaw r = law;

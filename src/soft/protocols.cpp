@@ -20,9 +20,6 @@ namespace jampack {
 
 namespace {
 
-
-
-
 bool CheckCommon(const ContactLaw& law, const MinimizerOptions& minimizer, const char* who,
                  std::string* why) {
   std::string w;
@@ -38,7 +35,6 @@ EnergyResult Evaluate(const Packing& p, const ContactLaw& law) {
   list.Build(p);
   return ComputeEnergy(p, law, list, true);
 }
-
 
 // Fills the summary figures from the final packing and writes the contact network to the state.
 // With the cell shape relaxed the isostatic count has its strains too (RelaxedCellStrains).

@@ -246,7 +246,7 @@ SweepSummary RunSweep(const SweepOptions& options, State& start, const SweepCall
     out.z_fit_message = "Z fit skipped: no phi_c (neither given nor fitted)";
   }
   out.wall_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      Since(t0);
   return out;
 }
 
