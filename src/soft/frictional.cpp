@@ -270,6 +270,36 @@ class Increment {
   }
   void Unfreeze() { frozen_on_ = false; }
 
+  // Re-reference: the current configuration becomes the reference of the rest of the increment,
+  // as if it were committed there without balance (no further strain). Every touching pair's
+  // spring becomes its present tangential force (after the cap), the slip so far is dissipated,
+  // and the displacements and rotation increments start again from zero. The forces at the
+  // current configuration do not change. Used when the slip-set fixed point cycles in a
+  // rearrangement: the history then follows the path in pieces, as the DEM's does step by step,
+  // instead of the chord from the committed state.
+  void Rereference() {
+    const bool frozen = frozen_on_;
+    frozen_on_ = false;
+    std::vector<Contact> contacts;
+    double diss = 0.0;
+    Evaluate(&contacts, nullptr, &diss);
+    dissipated_ += diss;
+    hist_.clear();
+    for (const Contact& c : contacts) hist_[Key(std::size_t(c.i), std::size_t(c.j), n_)] = c.tangential;
+    base0_ = current_.position;
+    h0_ = h1_;
+    dh_.setZero();
+    if (theta_acc_.size() != n_) theta_acc_.assign(n_, Vec3::Zero());
+    for (std::size_t i = 0; i < n_; ++i) {
+      theta_acc_[i] += theta_[i];
+      theta_[i].setZero();
+    }
+    Rebuild();
+    frozen_on_ = frozen;
+    ++rereferences_;
+  }
+  std::int64_t rereferences() const { return rereferences_; }
+
   // The increment's result into `st`: positions (wrapped), rotations, cell, history.
   double Commit(State& st, FrictionalReport* rep) {
     std::vector<Contact> contacts;
@@ -278,7 +308,10 @@ class Increment {
     st.packing.box = current_.box;
     for (std::size_t i = 0; i < n_; ++i) st.packing.position[i] = current_.box.Wrap(current_.position[i]);
     if (st.rotation.size() != n_) st.rotation.assign(n_, Vec3::Zero());
-    for (std::size_t i = 0; i < n_; ++i) st.rotation[i] += theta_[i];
+    if (theta_acc_.empty())
+      for (std::size_t i = 0; i < n_; ++i) st.rotation[i] += theta_[i];
+    else
+      for (std::size_t i = 0; i < n_; ++i) st.rotation[i] += theta_acc_[i] + theta_[i];
     // Contacts sorted by (i, j); shifts re-expressed for the wrapped positions.
     for (Contact& c : contacts) {
       const Vec3 d = st.packing.box.MinimumImage(st.packing.position[c.i] - st.packing.position[c.j]);
@@ -289,7 +322,7 @@ class Increment {
               [](const Contact& a, const Contact& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
     st.contacts = std::move(contacts);
     st.law = ContactLaw{ContactLaw::kHertz, material_};
-    return dissipated;
+    return dissipated_ + dissipated;
   }
 
  private:
@@ -365,6 +398,9 @@ class Increment {
   Packing current_;
   std::vector<Vec3> base0_,  // committed positions X: du = (x_i - X_i) - (x_j - X_j) + (h1 - h0) s
        theta_, force_, torque_;
+  std::vector<Vec3> theta_acc_;  // rotation increments before the last Rereference (empty: none)
+  double dissipated_ = 0.0;      // slip dissipated at Rereference calls [J]
+  std::int64_t rereferences_ = 0;
   double e_star_ = 0.0, kt_pre_ = 0.0, l_ = 0.0;
   std::unordered_map<std::uint64_t, Vec3> hist_;
   VerletList list_;
@@ -383,6 +419,27 @@ double Residual(const Increment& inc, const std::vector<double>& R, double unjam
     m = std::max({m, inc.force()[i].norm(), inc.torque()[i].norm() / R[i]});
   return m / inc.mean_normal_force();
 }
+
+// The cycle watch of the outer fixed point (FrictionalOptions::rereference_after): Refrozen,
+// called with the live residual at each refreeze, is true when the increment should be
+// re-referenced: `after` refreezes in a row without the live residual falling below half the
+// lowest seen since the start or the last re-reference.
+struct CycleWatch {
+  int after = 0;  // 0: never
+  double best = std::numeric_limits<double>::infinity();
+  int stuck = 0;
+  bool Refrozen(double live) {
+    if (live < 0.5 * best) {
+      best = live;
+      stuck = 0;
+      return false;
+    }
+    if (after <= 0 || ++stuck < after) return false;
+    best = live;  // the forces, hence the live residual, are the same after the re-reference
+    stuck = 0;
+    return true;
+  }
+};
 
 // The frozen problems by L-BFGS (FrictionalOptions::Method::kLbfgs), with the outer fixed point
 // of the slip set as in the FIRE loop: each time the frozen residual is below `target` the live
@@ -415,6 +472,7 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
   gen(g);
   std::int64_t next_report = 10000;
   const double c1 = 1e-4;
+  CycleWatch watch{options.rereference_after};
   for (;;) {
     if (residual < target) {
       inc.Unfreeze();
@@ -422,6 +480,10 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
       residual = Residual(inc, R, options.unjammed_overlap);
       if (residual < tol) return;
       ++sum.refreezes;
+      if (watch.Refrozen(residual)) {
+        inc.Rereference();
+        ++sum.rereferences;
+      }
       target = std::max(tol, 0.5 * residual);
       inc.Freeze();
       inc.Evaluate();
@@ -578,6 +640,8 @@ bool FrictionalOptions::IsValid(std::string* why) const {
     s << "frictional stage: L-BFGS max step must be finite and > 0 (got " << lbfgs_max_step << ")";
   else if (!std::isfinite(verlet_skin) || !(verlet_skin > 0.0))
     s << "frictional stage: Verlet skin must be finite and > 0 mean radii (got " << verlet_skin << ")";
+  else if (rereference_after < 0)
+    s << "frictional stage: re-reference after must be >= 0 refreezes (got " << rereference_after << ")";
   else if (!(fire.dt_start > 0.0) || !(fire.dt_max >= fire.dt_start) || !(fire.dt_min > 0.0) ||
            !(fire.dt_min <= fire.dt_start) || !(fire.max_displacement > 0.0))
     s << "frictional stage: FIRE time steps must satisfy 0 < dt_min <= dt_start <= dt_max, max displacement > 0";
@@ -687,6 +751,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   // 13.6k, 0.3 12.4k, 0.5 5.3k).
   double target = std::max(tol, 0.5 * residual);
   std::int64_t it = 0;
+  CycleWatch watch{options.rereference_after};
   if (options.method == FrictionalOptions::Method::kLbfgs)
     LbfgsLoop(options, inc, R, f0, l, tol, reporter, target, residual, it, sum);
   else
@@ -697,6 +762,10 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
       residual = Residual(inc, R, options.unjammed_overlap);
       if (residual < tol) break;
       ++sum.refreezes;
+      if (watch.Refrozen(residual)) {
+        inc.Rereference();
+        ++sum.rereferences;
+      }
       target = std::max(tol, 0.5 * residual);
       inc.Freeze();
       inc.Evaluate();
@@ -802,6 +871,7 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
     FrictionalSummary s = FrictionalIncrement(options, F, work, reporter);
     total.iterations += s.iterations;
     total.refreezes += s.refreezes;
+    total.rereferences += s.rereferences;
     total.increments += 1;
     total.dissipated += s.dissipated;
     total.report = s.report;
@@ -857,6 +927,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     FrictionalSummary s = FrictionalIncrement(o, Mat3::Identity(), work, reporter);
     total.iterations += s.iterations;
     total.refreezes += s.refreezes;
+    total.rereferences += s.rereferences;
     total.dissipated += s.dissipated;
     if (s.termination != Termination::kConverged) {
       total.termination = s.termination;
@@ -892,6 +963,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     FrictionalSummary s = FrictionalIncrement(o, F, trial, reporter);
     total.iterations += s.iterations;
     total.refreezes += s.refreezes;
+    total.rereferences += s.rereferences;
     // An increment that does not reach equilibrium within its budget (near jamming a large
     // strain step rearranges the whole fragile network) is undone and retaken 4 times smaller.
     if (s.termination == Termination::kEventBudget && std::fabs(dphi) > 1e-9) {
@@ -979,6 +1051,7 @@ nlohmann::json FrictionalSummaryJson(const FrictionalSummary& s) {
           {"increments", s.increments},
           {"fire_steps", s.iterations},
           {"refreezes", s.refreezes},
+          {"rereferences", s.rereferences},
           {"retries", s.retries},
           {"dissipated_j", s.dissipated},
           {"seconds", s.seconds},

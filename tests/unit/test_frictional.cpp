@@ -10,7 +10,9 @@
 //  - objectivity: a translation or a 90-degree rotation of the whole state (positions, history,
 //    cell images) leaves the forces unchanged / rotated to 1e-12, and a further increment too;
 //  - mu = 0: the same compression step as the frictionless protocol gives its pressure to 1e-10;
-//  - bad input (negative mu, history of absent or non-touching pairs) throws a clear Error.
+//  - a barely jammed packing loaded uniaxially: the re-references of cycling increments bring
+//    every increment to balance at the first try (no retries), balance and the cap as above;
+//  - bad input (negative mu, a negative re-reference count, history of absent or non-touching pairs) throws a clear Error.
 #include "jampack/soft/frictional.h"
 
 #include "jampack/contact/material.h"
@@ -342,11 +344,42 @@ TEST(Frictional, ClosedStrainLoopDissipates) {
   EXPECT_GT(b.dissipated, b.work - b.du);
 }
 
+// Loading a barely jammed packing: a gas (100 grains) compressed with mu = 0.3 through jamming to
+// 1e4 Pa, then uniaxially to sigma_zz = 1e5 Pa. The first increments rearrange the fragile
+// network, where the slip-set fixed point cycles (measured on the CLI's N = 100 seed-1 packing
+// without re-references: 124 s, the budget exhausted and increments retaken; with them 0.16 s).
+// With the re-references (the default) every increment converges at the first try, and the end
+// state is a force- and torque-balanced equilibrium within the cap at the target.
+TEST(Frictional, MarginalLoadingConvergesByReReferencing) {
+  State st = RandomGas(1, 100);
+  const FrictionalOptions o = Options(0.3);
+  const FrictionalSummary jam = FrictionalCompressToPressure(o, 1e4, 1e-6, 0.005, st);
+  std::printf("  %s\n", jam.BriefReport().c_str());
+  ASSERT_EQ(jam.termination, Termination::kConverged) << jam.message;
+  const FrictionalSummary r = FrictionalCompressToSigmaZz(o, 1e5, 1e-6, 0.005, st);
+  std::printf("  %s; %lld refreezes, %lld re-references, %lld retries\n", r.BriefReport().c_str(),
+              static_cast<long long>(r.refreezes), static_cast<long long>(r.rereferences),
+              static_cast<long long>(r.retries));
+  ASSERT_EQ(r.termination, Termination::kConverged) << r.message;
+  EXPECT_GT(r.rereferences, 0);
+  EXPECT_EQ(r.retries, 0);
+  EXPECT_NEAR(FrictionalForces(o, st).stress(2, 2) / 1e5, 1.0, 1e-6);
+  const Balance b = FromContacts(st, 0.3);
+  EXPECT_LT(b.force, 1e-9);
+  EXPECT_LT(b.torque, 1e-9);
+  EXPECT_LE(b.max_ratio, 1.0 + 1e-12);
+  EXPECT_GT(r.dissipated, 0.0);
+}
+
 TEST(Frictional, BadInputThrowsClearly) {
   FrictionalOptions o = Options(-0.1);
   std::string why;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("friction"), std::string::npos) << why;
+  o = Options(0.3);
+  o.rereference_after = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("re-reference"), std::string::npos) << why;
   o = Options(0.3);
   State st = TwoSpheres();
   Contact c;

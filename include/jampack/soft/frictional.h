@@ -65,6 +65,13 @@ struct FrictionalOptions {
   std::int64_t max_iterations = 200000;
   // Verlet skin [mean radii].
   double verlet_skin = 0.3;
+  // Re-reference a cycling increment: after this many refreezes in a row in which the live
+  // residual did not fall below half its lowest value so far, the current configuration becomes
+  // the reference of the rest of the increment (every spring set to its present, capped
+  // tangential force; displacements and rotation increments from zero; no further strain), so
+  // the history follows the rearrangement in pieces instead of the chord from the committed
+  // state. 0: never (the whole increment one chord). docs/frictional.md, "Re-reference".
+  int rereference_after = 3;
   // The minimiser of each frozen problem. kLbfgs (default): L-BFGS on the 6N generalised
   // coordinates with the force-based line search of the frictionless stage's own L-BFGS
   // (minimizer.h: a trial step alpha d is accepted when the trapezoid of the generalised force
@@ -107,6 +114,7 @@ struct FrictionalSummary {
   std::int64_t iterations = 0;        // evaluations (L-BFGS) or FIRE steps of the last increment (of all, in protocols)
   std::int64_t increments = 0;        // strain increments taken (protocols)
   std::int64_t refreezes = 0;         // outer fixed-point iterations beyond the first (see below)
+  std::int64_t rereferences = 0;      // re-references of cycling increments (FrictionalOptions::rereference_after)
   std::int64_t retries = 0;           // stress targets: increments over budget, undone and retaken 4x smaller
   double dissipated = 0.0;            // work dissipated by sliding in these increments [J]
   FrictionalReport report;            // of the final state
