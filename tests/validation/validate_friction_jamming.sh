@@ -14,13 +14,12 @@
 #    state is rigid with K, G > 0 although its Z' is below the frictionless isostatic 6 (a
 #    frictionless network at that Z' has floppy modes), and G/K is above the frictionless
 #    packing's at the same pressure.
-# Measured (session 13, L-BFGS on the frozen problems): frictionless phi 0.63177 (Z 5.94), mu =
-# 0.01: 0.62925 (Z' 5.95), 0.1: 0.62240 (5.39), 0.3: 0.61216 (4.64; 15 rattlers, 89 of 429
-# contacts sliding); 32 s on 2 cores with another job running (session 12, FIRE: 0.63037,
-# 0.62240, 0.61270, ~80 s). mu = 1 and 10 crawl through the marginal states near jamming (mu = 1:
-# 7.3e6 evaluations, 215 s at N = 200 beside one other job; mu = 10 did not finish in 30 min), so
-# they are not in CI: see bench/friction_sweep_qs.sh
-# and docs/frictional.md.
+# Measured (session 19, L-BFGS, cycling increments re-referenced): frictionless phi 0.63177 (Z
+# 5.94), mu = 0.01: 0.62925 (Z' 5.95), 0.1: 0.62240 (5.39), 0.3: 0.61236 (4.64; 12 rattlers, 52
+# of 436 contacts sliding); 36 s on 2 cores with another job running (session 13 without the
+# re-reference: 0.61216 for mu = 0.3; session 12, FIRE: 0.63037, 0.62240, 0.61270, ~80 s). mu = 1
+# takes about a minute at N = 200 (1.9e6 evaluations) through the marginal states near jamming,
+# so it is not in CI: see bench/friction_sweep_qs.sh and docs/frictional.md.
 # Usage: validate_friction_jamming.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, finish

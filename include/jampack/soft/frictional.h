@@ -21,6 +21,8 @@
 //              the field is not conservative and FIRE orbits at residuals ~1e-4); at convergence the
 //              live law is checked and, where it differs, frozen again (the outer fixed point of
 //              the slip set, `refreezes`) until the live residual is below the tolerance too;
+//              when that fixed point cycles (a rearrangement), the current configuration becomes
+//              the increment's reference, springs set to their present forces (`rereferences`);
 //   committed  h_c <- h (sticking and sliding contacts alike), new contacts (not in the history)
 //              start from h_c = 0 with du measured from the committed positions, opened contacts
 //              lose their spring; the rotation increments are added to State::rotation; the work
