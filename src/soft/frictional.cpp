@@ -296,9 +296,7 @@ class Increment {
     }
     Rebuild();
     frozen_on_ = frozen;
-    ++rereferences_;
   }
-  std::int64_t rereferences() const { return rereferences_; }
 
   // The increment's result into `st`: positions (wrapped), rotations, cell, history.
   double Commit(State& st, FrictionalReport* rep) {
@@ -400,7 +398,6 @@ class Increment {
        theta_, force_, torque_;
   std::vector<Vec3> theta_acc_;  // rotation increments before the last Rereference (empty: none)
   double dissipated_ = 0.0;      // slip dissipated at Rereference calls [J]
-  std::int64_t rereferences_ = 0;
   double e_star_ = 0.0, kt_pre_ = 0.0, l_ = 0.0;
   std::unordered_map<std::uint64_t, Vec3> hist_;
   VerletList list_;
@@ -449,7 +446,7 @@ struct CycleWatch {
 // when below tol).
 void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vector<double>& R, double f0, double l,
                double tol, Reporter* reporter, double& target, double& residual, std::int64_t& it,
-               FrictionalSummary& sum) {
+               CycleWatch& watch, FrictionalSummary& sum) {
   const std::size_t n = inc.size(), m = 2 * n;
   const int mem = std::max(1, options.lbfgs_memory);
   std::vector<Vec3>& x = inc.position();
@@ -472,7 +469,6 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
   gen(g);
   std::int64_t next_report = 10000;
   const double c1 = 1e-4;
-  CycleWatch watch{options.rereference_after};
   for (;;) {
     if (residual < target) {
       inc.Unfreeze();
@@ -753,7 +749,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   std::int64_t it = 0;
   CycleWatch watch{options.rereference_after};
   if (options.method == FrictionalOptions::Method::kLbfgs)
-    LbfgsLoop(options, inc, R, f0, l, tol, reporter, target, residual, it, sum);
+    LbfgsLoop(options, inc, R, f0, l, tol, reporter, target, residual, it, watch, sum);
   else
     for (;; ++it) {
     if (residual < target) {
