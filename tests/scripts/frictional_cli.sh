@@ -9,7 +9,7 @@
 #    the verdict "JAMMED (frictional equilibrium"; the mobilisation histogram counts every contact;
 #  - the written history continues: the same command on the output takes 0 increments;
 #  - the DEM (same Hertz-Mindlin law, lever arm R) started from that state stays there: pressure
-#    to 1e-8, the same contacts;
+#    to 1e-8, the same contacts among those carrying more than the balance tolerance (1e-9 <F_n>);
 #  - quasi-static against DEM: a further isotropic compression by 0.2 % in phi, by the
 #    frictional stage and by the DEM (strain rate 50 000 steps, then 20 000 steps of damped
 #    relaxation at fixed cell), gives pressure and sigma_zz within 1 % and Z within 2 %
@@ -129,9 +129,18 @@ $PY - <<'PY' || fail "quasi-static against DEM"
 import json
 a, d0, q, d = [json.load(open(f)) for f in ("fa.json", "d0.json", "q1.json", "d2.json")]
 rel = lambda x, y: abs(x / y - 1)
+def loaded(path):  # the stored contacts with F_n above the balance tolerance, 1e-9 <F_n>
+    lines = open(path).read().split("\n")
+    k = next(i for i, l in enumerate(lines) if l.startswith("contacts "))
+    fn = [float.fromhex(l.split()[5]) for l in lines[k + 1:k + 1 + int(lines[k].split()[1])]]
+    return sum(f >= 1e-9 * sum(fn) / len(fn) for f in fn)
 checks = [
     ("DEM holds the QS equilibrium: p 1e-8", rel(d0["pressure_pa"], a["pressure_pa"]) < 1e-8, d0["pressure_pa"]),
-    ("DEM holds the QS equilibrium: contacts", d0["contacts"] == a["contacts"], (d0["contacts"], a["contacts"])),
+    # A contact whose force is below the balance tolerance may open or close under the DEM's
+    # round-off; every loaded one is kept.
+    ("DEM holds the QS equilibrium: loaded contacts", loaded("d0.jpk") == loaded("f.jpk") and
+     abs(d0["contacts"] - a["contacts"]) <= a["contacts"] - loaded("f.jpk"),
+     (d0["contacts"], a["contacts"], loaded("d0.jpk"), loaded("f.jpk"))),
     ("same phi 1e-9", rel(q["phi"], d["phi"]) < 1e-9, (q["phi"], d["phi"])),
     ("QS vs DEM pressure 1 %", rel(q["pressure_pa"], d["pressure_pa"]) < 0.01, (q["pressure_pa"], d["pressure_pa"])),
     ("QS vs DEM sigma_zz 1 %", rel(q["sigma_pa"][2][2], d["sigma_pa"][2][2]) < 0.01, (q["sigma_pa"][2][2], d["sigma_pa"][2][2])),
