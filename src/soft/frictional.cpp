@@ -134,10 +134,6 @@ class Increment {
       else
         kernel::RotateIntoTangentPlane(h, n, kernel::kFrameEpsilon * fcrit);
       h -= kt * dut;
-      // A pair that first touches while the law is frozen carries no tangential force until the
-      // next refreeze: with the live law its cap mu F_n(delta) would make the frozen field
-      // non-conservative again (docs/frictional.md, "Frozen law, then refreeze").
-      if (frozen_on_ && !frozen_[p].valid) h.setZero();
       Vec3 ft = h;
       const Vec3 trial = h;
       const bool sliding = kernel::CoulombCap(ft, h, 0.0, Vec3::Zero(), fcrit);
