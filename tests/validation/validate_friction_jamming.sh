@@ -7,7 +7,9 @@
 #    (recomputed by `analyze` from the stored contacts), |F_t| <= mu F_n (1 + 1e-12), the
 #    verdict JAMMED (frictional equilibrium);
 #  - with mu = 0.3 the packing jams below the frictionless one (phi lower by more than 0.01)
-#    with Z' well below 6 (< 5) and at least the frictional isostatic 4;
+#    with Z' well below 6 (< 5) and at least the frictional isostatic 4; the same at N = 1000
+#    (seed 3, 1e5 Pa, against the frictionless packing of that seed at 1e5 Pa), with its balance,
+#    Coulomb bound and verdict;
 #  - phi and Z' fall monotonically with mu (0.01 > 0.1 > 0.3), and mu = 0.01 is within 0.015
 #    of the frictionless phi;
 #  - moduli from the frictional stiffness matrix (issue 15): with mu = 0.1 and 0.3 every end
@@ -32,10 +34,21 @@ run() {  # run MU: gas.jpk with friction MU to 1e4 Pa, then analyze
   "$JAMPACK" analyze "mu-$1.jpk" --json > "an-$1.json" 2> /dev/null
   "$JAMPACK" moduli "mu-$1.jpk" --json > "mod-$1.json" 2> /dev/null
 }
+# N = 1000, as the issue asks for mu = 0.3: the hard-sphere gas of seed 3 through jamming to 1e5
+# Pa with friction (about 2 minutes on one core), against the frictionless packing of the same
+# seed at the same pressure.
+big() {
+  "$JAMPACK" -q generate --n 1000 --seed 3 --friction 0.3 --pressure 1e5 -o big-0.3.jpk --json > big-0.3.json \
+    2> big-0.3.log || { echo "FAIL generate --n 1000 --friction 0.3: $(tail -1 big-0.3.log)" >&2; return 1; }
+  "$JAMPACK" analyze big-0.3.jpk --json > an-big-0.3.json 2> /dev/null
+}
+big & P3=$!
 run 0.3 & P1=$!
-{ run 0.01 && run 0.1; } & P2=$!
+{ run 0.01 && run 0.1 && "$JAMPACK" -q generate --n 1000 --seed 3 --pressure 1e5 -o big-0.jpk &&
+  "$JAMPACK" analyze big-0.jpk --json > an-big-0.json 2> /dev/null; } & P2=$!
 wait $P1 || fail "mu = 0.3"
-wait $P2 || fail "mu = 0.01 or 0.1"
+wait $P2 || fail "mu = 0.01 or 0.1, or the frictionless N = 1000 packing"
+wait $P3 || fail "N = 1000, mu = 0.3"
 "$JAMPACK" analyze mu-0.jpk --json > an-0.json 2> /dev/null || fail "analyze of the frictionless state"
 "$JAMPACK" moduli mu-0.jpk --json > mod-0.json 2> /dev/null || fail "moduli of the frictionless state"
 
@@ -70,6 +83,22 @@ check("mu 0.3: Z' well below 6", zp["0.3"] < 5.0, zp["0.3"])
 check("phi falls with mu", phi["0.01"] > phi["0.1"] > phi["0.3"], phi)
 check("Z' falls with mu", zp["0.01"] > zp["0.1"] > zp["0.3"], zp)
 check("mu 0.01 near the frictionless phi", abs(phi["0.01"] - phi0) < 0.015, (phi["0.01"], phi0))
+bj = json.load(open("big-0.3.json"))
+be, ba, b0 = bj["frictional"]["equilibrium"], json.load(open("an-big-0.3.json")), json.load(open("an-big-0.json"))
+print("     N = 1000 at 1e5 Pa: frictionless phi %.5f; mu = 0.3: phi %.5f, Z' %.4f, %d rattlers, %d of %d sliding, "
+      "%d increments, %.0f s" % (b0["phi"], be["phi"], be["z_nonrattler"], be["rattlers"], be["sliding"],
+                                 be["contacts"], bj["frictional"]["increments"], bj["frictional"]["seconds"]))
+check("N = 1000 mu 0.3: p = 1e5 Pa to 1e-6", abs(ba["pressure_pa"] / 1e5 - 1) < 1e-6, ba["pressure_pa"])
+# The stage stops below 1e-9; analyze recomputes the residual from the written state (wrapped
+# positions, stored springs), which moved it by 0.3 % here (9.97e-10 -> 1.0027e-9).
+check("N = 1000 mu 0.3: balance (analyze)", ba["residual_force"] < 1.01e-9 and ba["residual_torque"] < 1.01e-9,
+      (ba["residual_force"], ba["residual_torque"]))
+check("N = 1000 mu 0.3: Coulomb bound", be["max_mobilisation"] <= 1 + 1e-12, be["max_mobilisation"])
+check("N = 1000 mu 0.3: verdict", bj["final_state"]["line"].startswith("JAMMED (frictional equilibrium"),
+      bj["final_state"]["line"][:60])
+check("N = 1000: mu 0.3 jams below the frictionless phi by > 0.01", be["phi"] < b0["phi"] - 0.01,
+      (be["phi"], b0["phi"]))
+check("N = 1000 mu 0.3: 4 <= Z' < 5 (well below 6)", 4.0 <= be["z_nonrattler"] < 5.0, be["z_nonrattler"])
 mod = {m: json.load(open("mod-%s.json" % m)) for m in ["0"] + mus}
 g0 = mod["0"]["g_over_k"]
 print("     frictionless moduli: K %.5g Pa, G %.5g Pa, G/K %.4f, Z' %.4f, rigid %s" % (
