@@ -438,6 +438,29 @@ struct CycleWatch {
   }
 };
 
+// The outer fixed point's step, once a frozen problem is solved to `target`: the live law at the
+// current configuration. True when it balances (residual < tol). Otherwise the law is frozen
+// again there (after a re-reference when `watch` sees the fixed point cycle), `target` becomes
+// half the live residual (never below tol) and `residual` is the refrozen law's. Both minimisers
+// call it.
+bool CheckLiveAndRefreeze(Increment& inc, const std::vector<double>& R, const FrictionalOptions& options,
+                          double tol, CycleWatch& watch, FrictionalSummary& sum, double& target, double& residual) {
+  inc.Unfreeze();
+  inc.Evaluate();
+  residual = Residual(inc, R, options.unjammed_overlap);
+  if (residual < tol) return true;
+  ++sum.refreezes;
+  if (watch.Refrozen(residual)) {
+    inc.Rereference();
+    ++sum.rereferences;
+  }
+  target = std::max(tol, 0.5 * residual);
+  inc.Freeze();
+  inc.Evaluate();
+  residual = Residual(inc, R, options.unjammed_overlap);
+  return false;
+}
+
 // The frozen problems by L-BFGS (FrictionalOptions::Method::kLbfgs), with the outer fixed point
 // of the slip set as in the FIRE loop: each time the frozen residual is below `target` the live
 // law is checked, and the law frozen again (memory kept) until the live residual is below tol.
@@ -471,20 +494,8 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
   const double c1 = 1e-4;
   for (;;) {
     if (residual < target) {
-      inc.Unfreeze();
-      inc.Evaluate();
-      residual = Residual(inc, R, options.unjammed_overlap);
-      if (residual < tol) return;
-      ++sum.refreezes;
-      if (watch.Refrozen(residual)) {
-        inc.Rereference();
-        ++sum.rereferences;
-      }
-      target = std::max(tol, 0.5 * residual);
-      inc.Freeze();
-      inc.Evaluate();
+      if (CheckLiveAndRefreeze(inc, R, options, tol, watch, sum, target, residual)) return;
       ++it;
-      residual = Residual(inc, R, options.unjammed_overlap);
       gen(g);
       if (residual < target) continue;
     }
@@ -753,19 +764,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   else
     for (;; ++it) {
     if (residual < target) {
-      inc.Unfreeze();
-      inc.Evaluate();
-      residual = Residual(inc, R, options.unjammed_overlap);
-      if (residual < tol) break;
-      ++sum.refreezes;
-      if (watch.Refrozen(residual)) {
-        inc.Rereference();
-        ++sum.rereferences;
-      }
-      target = std::max(tol, 0.5 * residual);
-      inc.Freeze();
-      inc.Evaluate();
-      residual = Residual(inc, R, options.unjammed_overlap);
+      if (CheckLiveAndRefreeze(inc, R, options, tol, watch, sum, target, residual)) break;
       if (residual < target) continue;
     }
     if (it >= options.max_iterations) {
