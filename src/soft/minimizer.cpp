@@ -27,6 +27,10 @@
 
 #include <nlopt.hpp>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -149,25 +153,129 @@ ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
 double Dot(const double* a, const double* b, std::size_t m) {
   double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
   std::size_t k = 0;
+#if defined(__SSE2__)
+  // The same four sums in two packed registers (lanes s0 s1 and s2 s3): the same bits.
+  __m128d s01 = _mm_setzero_pd(), s23 = _mm_setzero_pd();
+  for (; k + 4 <= m; k += 4) {
+    s01 = _mm_add_pd(s01, _mm_mul_pd(_mm_loadu_pd(a + k), _mm_loadu_pd(b + k)));
+    s23 = _mm_add_pd(s23, _mm_mul_pd(_mm_loadu_pd(a + k + 2), _mm_loadu_pd(b + k + 2)));
+  }
+  s0 = _mm_cvtsd_f64(s01), s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(s01, s01));
+  s2 = _mm_cvtsd_f64(s23), s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(s23, s23));
+#else
   for (; k + 4 <= m; k += 4) {
     s0 += a[k] * b[k];
     s1 += a[k + 1] * b[k + 1];
     s2 += a[k + 2] * b[k + 2];
     s3 += a[k + 3] * b[k + 3];
   }
+#endif
   for (; k < m; ++k) s0 += a[k] * b[k];
   return (s0 + s1) + (s2 + s3);
 }
 
+// The element-wise loops of the minimisers, packed two doubles at a time. Each element gets
+// the same operations as in a scalar loop, and a maximum does not depend on the order, so the
+// results are the same bits as the plain loops (which the compiler at -O2 leaves scalar).
+// y = x + a d (y may be x).
+void AddScaled(double* y, const double* x, double a, const double* d, std::size_t m) {
+  std::size_t k = 0;
+#if defined(__SSE2__)
+  const __m128d aa = _mm_set1_pd(a);
+  for (; k + 2 <= m; k += 2)
+    _mm_storeu_pd(y + k, _mm_add_pd(_mm_loadu_pd(x + k), _mm_mul_pd(aa, _mm_loadu_pd(d + k))));
+#endif
+  for (; k < m; ++k) y[k] = x[k] + a * d[k];
+}
+
+// y = a x (y may be x).
+void ScaleTo(double* y, double a, const double* x, std::size_t m) {
+  std::size_t k = 0;
+#if defined(__SSE2__)
+  const __m128d aa = _mm_set1_pd(a);
+  for (; k + 2 <= m; k += 2) _mm_storeu_pd(y + k, _mm_mul_pd(aa, _mm_loadu_pd(x + k)));
+#endif
+  for (; k < m; ++k) y[k] = a * x[k];
+}
+
+// max(start, max_k |x_k|), with std::max's rule (a NaN element is passed over).
+double MaxAbs(const double* x, std::size_t m, double start) {
+  std::size_t k = 0;
+  double r = start;
+#if defined(__SSE2__)
+  const __m128d sign = _mm_set1_pd(-0.0);
+  __m128d acc = _mm_set1_pd(start);
+  for (; k + 2 <= m; k += 2) acc = _mm_max_pd(_mm_andnot_pd(sign, _mm_loadu_pd(x + k)), acc);
+  r = std::max(_mm_cvtsd_f64(acc), _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc)));
+#endif
+  for (; k < m; ++k) r = std::max(r, std::fabs(x[k]));
+  return r;
+}
+
+// max over k of x_k^2 + y_k^2 + z_k^2 (0 for n = 0; a NaN passed over as by std::max).
+double MaxNorm2(const double* x, const double* y, const double* z, std::size_t n) {
+  std::size_t k = 0;
+  double r = 0.0;
+#if defined(__SSE2__)
+  __m128d acc = _mm_setzero_pd();
+  for (; k + 2 <= n; k += 2) {
+    const __m128d a = _mm_loadu_pd(x + k), b = _mm_loadu_pd(y + k), c = _mm_loadu_pd(z + k);
+    const __m128d v = _mm_add_pd(_mm_add_pd(_mm_mul_pd(a, a), _mm_mul_pd(b, b)), _mm_mul_pd(c, c));
+    acc = _mm_max_pd(v, acc);
+  }
+  r = std::max(_mm_cvtsd_f64(acc), _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc)));
+#endif
+  for (; k < n; ++k) r = std::max(r, x[k] * x[k] + y[k] * y[k] + z[k] * z[k]);
+  return r;
+}
+
+// FIRE's mixing: v = b v + c F, dx = dt v.
+void FireMix(double* v, double* dx, const double* F, double b, double c, double dt, std::size_t m) {
+  std::size_t k = 0;
+#if defined(__SSE2__)
+  const __m128d bb = _mm_set1_pd(b), cc = _mm_set1_pd(c), tt = _mm_set1_pd(dt);
+  for (; k + 2 <= m; k += 2) {
+    const __m128d vv = _mm_add_pd(_mm_mul_pd(bb, _mm_loadu_pd(v + k)), _mm_mul_pd(cc, _mm_loadu_pd(F + k)));
+    _mm_storeu_pd(v + k, vv);
+    _mm_storeu_pd(dx + k, _mm_mul_pd(tt, vv));
+  }
+#endif
+  for (; k < m; ++k) {
+    v[k] = b * v[k] + c * F[k];
+    dx[k] = dt * v[k];
+  }
+}
+
 // d += c x, and returns w.d of the updated d (four partial sums, as Dot; w may be null: 0).
-// One pass instead of two in the L-BFGS recursion.
+// One pass instead of two in the L-BFGS recursion. This and Dot are half of an L-BFGS
+// evaluation at N = 10^4 (the memory is 2 x 10 vectors of 3N doubles), hence the packed code.
 double AxpyDot(double* d, const double* x, double c, const double* w, std::size_t m) {
+  std::size_t k = 0;
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+#if defined(__SSE2__)
+  const __m128d cc = _mm_set1_pd(c);
   if (!w) {
-    for (std::size_t k = 0; k < m; ++k) d[k] += c * x[k];
+    for (; k + 2 <= m; k += 2)
+      _mm_storeu_pd(d + k, _mm_add_pd(_mm_loadu_pd(d + k), _mm_mul_pd(cc, _mm_loadu_pd(x + k))));
+    for (; k < m; ++k) d[k] += c * x[k];
     return 0.0;
   }
-  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-  std::size_t k = 0;
+  __m128d s01 = _mm_setzero_pd(), s23 = _mm_setzero_pd();
+  for (; k + 4 <= m; k += 4) {
+    const __m128d d01 = _mm_add_pd(_mm_loadu_pd(d + k), _mm_mul_pd(cc, _mm_loadu_pd(x + k)));
+    const __m128d d23 = _mm_add_pd(_mm_loadu_pd(d + k + 2), _mm_mul_pd(cc, _mm_loadu_pd(x + k + 2)));
+    _mm_storeu_pd(d + k, d01);
+    _mm_storeu_pd(d + k + 2, d23);
+    s01 = _mm_add_pd(s01, _mm_mul_pd(_mm_loadu_pd(w + k), d01));
+    s23 = _mm_add_pd(s23, _mm_mul_pd(_mm_loadu_pd(w + k + 2), d23));
+  }
+  s0 = _mm_cvtsd_f64(s01), s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(s01, s01));
+  s2 = _mm_cvtsd_f64(s23), s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(s23, s23));
+#else
+  if (!w) {
+    for (; k < m; ++k) d[k] += c * x[k];
+    return 0.0;
+  }
   for (; k + 4 <= m; k += 4) {
     d[k] += c * x[k];
     d[k + 1] += c * x[k + 1];
@@ -178,6 +286,7 @@ double AxpyDot(double* d, const double* x, double c, const double* w, std::size_
     s2 += w[k + 2] * d[k + 2];
     s3 += w[k + 3] * d[k + 3];
   }
+#endif
   for (; k < m; ++k) {
     d[k] += c * x[k];
     s0 += w[k] * d[k];
@@ -289,9 +398,7 @@ class System {
   // the change of a contact distance it causes (2 radii times the strain).
   double MaxStep(const double* d) const {
     const std::size_t n = size();
-    double m2 = 0.0;
-    for (std::size_t k = 0; k < n; ++k) m2 = std::max(m2, d[k] * d[k] + d[n + k] * d[n + k] + d[2 * n + k] * d[2 * n + k]);
-    double m = std::sqrt(m2);
+    double m = std::sqrt(MaxNorm2(d, d + n, d + 2 * n, n));
     if (cell_) {
       for (int a = 0; a < 6; ++a) m = std::max(m, 2.0 * std::fabs(d[3 * n + a]) / u_scale_);
     } else if (baro_) {
@@ -355,7 +462,7 @@ class System {
         e->converged = false;
         return;
       }
-      for (std::size_t k = 0; k < 3 * n; ++k) x_[k] = lambda * qv[k];
+      ScaleTo(x_.data(), lambda, qv, 3 * n);
       if (ortho0_) field_->SetBoxLengths(L0_ * lambda);
       else field_->SetBox(h0_ * lambda);
       q = x_.data();
@@ -366,15 +473,10 @@ class System {
     e->energy = r.energy;
     e->elastic = r.energy;
     e->contacts = r.contacts;
-    double fmax2 = 0.0, xmax = box_scale_;
     bool finite = std::isfinite(r.energy);
-    const double *fx = f, *fy = f + n, *fz = f + 2 * n;
-    for (std::size_t k = 0; k < n; ++k) {
-      const double f2 = fx[k] * fx[k] + fy[k] * fy[k] + fz[k] * fz[k];
-      fmax2 = std::max(fmax2, f2);
-    }
+    const double fmax2 = MaxNorm2(f, f + n, f + 2 * n, n);
     if (!std::isfinite(fmax2)) finite = false;
-    for (std::size_t k = 0; k < 3 * n; ++k) xmax = std::max(xmax, std::fabs(q[k]));
+    const double xmax = MaxAbs(q, 3 * n, box_scale_);
     e->finite = finite;
     e->max_f = std::sqrt(fmax2);
     e->k_max = r.max_stiffness;
@@ -437,7 +539,7 @@ class System {
       const double trw = r.virial[0] + r.virial[1] + r.virial[2];
       e->pressure_error = std::fabs(trw / (3.0 * V * p_target_) - 1.0);
       e->energy = r.energy + p_target_ * V;
-      for (std::size_t k = 0; k < 3 * n; ++k) f[k] *= lambda;
+      ScaleTo(f, lambda, f, 3 * n);
       f[3 * n] = (trw - 3.0 * p_target_ * V) / u_scale_;
       e->finite = finite && std::isfinite(f[3 * n]);
       e->unjammed = false;
@@ -592,19 +694,16 @@ Outcome RunFire(System& sys, const MinimizerOptions& o, Reporter* reporter, Cloc
       std::fill(v.begin(), v.end(), 0.0);
     }
     // Semi-implicit Euler with FIRE mixing (unit masses): v += dt F; v = (1-a) v + a |v| F/|F|.
-    for (std::size_t k = 0; k < m; ++k) v[k] += dt * F[k];
+    AddScaled(v.data(), v.data(), dt, F.data(), m);
     const double v2 = Dot(v.data(), v.data(), m), f2 = Dot(F.data(), F.data(), m);
     const double mix = f2 > 0.0 ? alpha * std::sqrt(v2 / f2) : 0.0;
-    for (std::size_t k = 0; k < m; ++k) {
-      v[k] = (1.0 - alpha) * v[k] + mix * F[k];
-      dx[k] = dt * v[k];
-    }
+    FireMix(v.data(), dx.data(), F.data(), 1.0 - alpha, mix, dt, m);
     const double dmax = sys.MaxStep(dx.data());
     if (dmax > fp.max_displacement) {
       const double s = fp.max_displacement / dmax;
-      for (double& d : dx) d *= s;
+      ScaleTo(dx.data(), s, dx.data(), m);
     }
-    for (std::size_t k = 0; k < m; ++k) x[k] += dx[k];
+    AddScaled(x, x, 1.0, dx.data(), m);  // 1.0 * dx is dx: x += dx
 
     sys.Evaluate(x, F.data(), &e);
     ++sum->evaluations;
@@ -657,12 +756,18 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     for (double v : diag)
       if (v > 0.0) s += v, ++c;
     const double mean = c > 0 ? s / static_cast<double>(c) : 1.0;
-    for (std::size_t k = 0; k < n; ++k)
-      invp[k] = o.lbfgs_precondition ? 1.0 / std::max(diag[k], 1e-3 * mean) : 1.0 / mean;
+    if (o.lbfgs_precondition)
+      for (std::size_t k = 0; k < n; ++k) invp[k] = 1.0 / std::max(diag[k], 1e-3 * mean);
+    else
+      std::fill(invp.begin(), invp.end() - 1, 1.0 / mean);
     invp[n] = 1.0 / mean;
   };
   set_preconditioner();
   auto apply_invp = [&](double* v, double scale) {
+    if (!o.lbfgs_precondition) {  // P = mean I
+      ScaleTo(v, scale * invp[n], v, m);
+      return;
+    }
     for (int c = 0; c < 3; ++c)
       for (std::size_t k = 0; k < n; ++k) v[c * n + k] *= scale * invp[k];
     for (std::size_t k = 3 * n; k < m; ++k) v[k] *= scale * invp[n];
@@ -737,7 +842,7 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
     double alpha = std::min(1.0, cap / dmax);
     bool accepted = false;
     for (int trial = 0; trial < 30; ++trial) {
-      for (std::size_t k = 0; k < m; ++k) xn[k] = x[k] + alpha * d[k];
+      AddScaled(xn.data(), x, alpha, d.data(), m);
       sys.Evaluate(xn.data(), Fn.data(), &en, diag.data());
       ++sum->evaluations;
       ++it;
