@@ -29,7 +29,7 @@ void AddGenerateCommand(CLI::App& app) {
   c->add_option("--radii-file", args->radii_file, "Read radii [m] from a file, one a line (cycled to N)");
   c->add_option("--from", args->from, "Continue from an existing state file instead of a random gas");
   c->add_option("--initial-phi", args->initial_phi, "Packing fraction of the initial random gas (default 0.2)");
-  c->add_option("--jam-pressure", args->jam_pressure, "Reduced pressure PV/NkT that counts as jammed (default 1e12)");
+  c->add_option("--jam-pressure", args->jam_pressure, "Reduced pressure PV/NkT at which the hard spheres count as jammed (default 1e12 with --hard-sphere-only; 1e6 when the soft stage takes the packing further, as it locates its own jamming point)");
   c->add_option("--max-events", args->max_events, "Event budget (0 = unlimited)");
   c->add_option("--max-seconds", args->max_seconds, "Wall-clock budget [s] (0 = unlimited)");
   c->add_option("--max-time", args->max_time, "Reduced simulation-time budget (0 = unlimited)");
@@ -37,7 +37,7 @@ void AddGenerateCommand(CLI::App& app) {
   c->add_option("--slowdown-exponent", args->slowdown_exponent, "rate * (P_s/Z)^exponent above the slow-down pressure (default 0.5)");
   c->add_option("--slowdown-floor", args->slowdown_floor, "Smallest fraction of the rate the slow-down goes to (default 0.01)");
   c->add_option("--slowdown-end", args->slowdown_end, "Reduced pressure above which the full rate resumes (default 0 = never)");
-  c->add_option("--gap-tol", args->gap_tol, "Relative gap below which spheres touch, for the contact network (default 1e-9)");
+  c->add_option("--gap-tol", args->gap_tol, "Relative gap below which hard spheres touch, for the contact network (default 1e-9; 1e-4 at the default jamming pressure 1e6 of a soft stage that follows)");
   c->add_option("-o,--output", args->output, "Output file (.jpk native, .xyz, .data LAMMPS)");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");
   auto* p_opt = c->add_option("--pressure", args->pressure, "After the hard-sphere stage, compress the soft (Hertz) packing to this isotropic pressure [Pa]");

@@ -279,6 +279,21 @@ void ValidateGenerate(GenerateArgs& a) {
   a.soft.Law();  // validate before the (long) hard-sphere stage
   a.soft.Minimizer();
   if (!a.hard_only) a.soft.CheckRelaxCell(a.pressure > 0.0, a.sigma_zz > 0.0);
+  // Where the hard spheres stop when they jam (--jam-pressure and --gap-tol not given). A
+  // hard-sphere packing that is the output ends at reduced pressure 1e12, contacts within 1e-9
+  // of the diameter. One that a soft stage takes further (it finds its own jamming point, or
+  // the stress or phi target) ends at 1e6, with contacts within 1e-4: the other half of the
+  // events, from 1e6 to 1e12 (N = 1000: 2.6e6 of 5.2e6, 2 of the 4 s), only narrow gaps the soft
+  // stage closes anyway. (At 1e6, a gap tolerance of 1e-4 gives about the contact network of
+  // 1e-9 at 1e12: seed 1, N = 1000, excess -59 against -119; 1e-3 counts hyperstatic.)
+  if (a.jam_pressure == 0.0) {
+    const bool soft_follows = !a.hard_only;
+    a.jam_pressure = soft_follows ? 1e6 : 1e12;
+    if (a.gap_tol == 0.0) a.gap_tol = soft_follows ? 1e-4 : 1e-9;
+  }
+  if (a.gap_tol == 0.0) a.gap_tol = 1e-9;
+  if (!std::isfinite(a.gap_tol) || !(a.gap_tol > 0.0 && a.gap_tol < 0.1))
+    throw Error("--gap-tol must be in (0, 0.1) (got " + std::to_string(a.gap_tol) + ")");
   ValidateGenerateArgs(a);
 }
 

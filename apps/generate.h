@@ -32,11 +32,11 @@ struct GenerateArgs {
   std::string radii_file;
   std::string from;
   double initial_phi = 0.2;
-  double jam_pressure = 1e12;
+  double jam_pressure = 0.0;  // 0: automatic (1e12 with --hard-sphere-only, else 1e6); ValidateGenerate sets it
   long long max_events = 0;
   double max_seconds = 0.0;
   double max_time = 0.0;
-  double gap_tol = 1e-9;
+  double gap_tol = 0.0;       // 0: automatic (1e-4 at the automatic 1e6, else 1e-9); ValidateGenerate sets it
   double slowdown_pressure = 0.0;
   double slowdown_exponent = 0.5;
   double slowdown_floor = 0.01;

@@ -369,11 +369,11 @@ py::tuple Generate(const py::kwargs& kwargs) {
   a.radius = kw.Double("radius", 1e-4);
   a.radii_file = kw.Str("radii_file", "");
   a.initial_phi = kw.Double("initial_phi", 0.2);
-  a.jam_pressure = kw.Double("jam_pressure", 1e12);
+  a.jam_pressure = kw.Double("jam_pressure", 0.0);  // 0: automatic, as the CLI
   a.max_events = kw.Int("max_events", 0);
   a.max_seconds = kw.Double("max_seconds", 0.0);
   a.max_time = kw.Double("max_time", 0.0);
-  a.gap_tol = kw.Double("gap_tol", 1e-9);
+  a.gap_tol = kw.Double("gap_tol", 0.0);
   a.slowdown_pressure = kw.Double("slowdown_pressure", 0.0);
   a.slowdown_exponent = kw.Double("slowdown_exponent", 0.5);
   a.slowdown_floor = kw.Double("slowdown_floor", 0.01);

@@ -53,7 +53,8 @@ def generate(**options):
                         sigma_zz is given, as in the CLI)
       hard_sphere_only=False, phi_tol=1e-6
       rate=1e-2, size_dist="mono", radius=1e-4 [m], radii_file=None, initial_phi=0.2,
-      jam_pressure=1e12, max_events=0, max_seconds=0, max_time=0, gap_tol=1e-9,
+      jam_pressure=0 (automatic: 1e12 with hard_sphere_only, else 1e6), max_events=0,
+      max_seconds=0, max_time=0, gap_tol=0 (automatic: 1e-4 at the automatic 1e6, else 1e-9),
       slowdown_pressure=0, slowdown_exponent=0.5, slowdown_floor=0.01, slowdown_end=0
       friction=None     a Coulomb coefficient mu: hard spheres to friction_start_phi (0.55),
                         then the frictional stage to the target; or a list of mu, each from

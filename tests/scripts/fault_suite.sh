@@ -91,7 +91,9 @@ echo "== 2: silent nonsense"
 expect_fault rate_1 "--rate" 10 generate --n 50 --rate 1 -o keep.jpk
 expect_fault rate_3 "--rate" 10 generate --n 50 --rate 3 -o keep.jpk
 expect_fault rate_1e6 "--rate" 10 generate --n 50 --rate 1e6 -o keep.jpk
-expect_fault local_jam "rigid contact network" 20 generate --n 100 --jam --rate 0.1 --seed 1 -o keep.jpk
+# A local jam (too fast growth) is refused where the hard-sphere packing is the output; where the
+# soft stage follows (--jam), that stage locates the jamming point and gives the verdict itself.
+expect_fault local_jam "rigid contact network" 20 generate --n 100 --jam --hard-sphere-only --rate 0.1 --seed 1 -o keep.jpk
 expect_file local_jam keep.failed.jpk
 expect_fault dem_blow_up "blew up" 20 dem "$GLASS" --steps 300 --dt 1e-6 --force -o keep.jpk
 expect_file dem_blow_up keep.failed.jpk
