@@ -7,8 +7,9 @@
 #    crystallise at this size as equal spheres can);
 #  - `info` on the written file prints the same verdict line as `generate` (same words and
 #    figures from two commands), and `info --json` the same "jammed" and excess;
-#  - `--hard-sphere-only` keeps the Lubachevsky-Stillinger end: NOT JAMMED for a hypostatic
-#    network, with the hard-sphere stage's own isostatic excess;
+#  - the hard spheres hand over at reduced pressure 1e6 (1e12 asked: the same phi_c);
+#  - `--hard-sphere-only` keeps the Lubachevsky-Stillinger end at 1e12: NOT JAMMED for a
+#    hypostatic network, with the hard-sphere stage's own isostatic excess;
 #  - `compress --phi-c` from a dilute gas (phi 0.3) ends JAMMED with phi_c of random close packing;
 #  - bad combinations fail with one error line and no output.
 # Usage: jam_cli.sh <jampack binary> <scratch dir>
@@ -44,6 +45,24 @@ assert i["final_state"]["isostatic_excess"] == f["isostatic_excess"]
 print("ok   generate --jam: %s (phi_c %.9f)" % (g["verdict"], g["phi_c"]))
 PY
 
+# Where the hard spheres hand over: at reduced pressure 1e6 by default when the soft stage follows,
+# 1e12 when asked. The jamming point of the soft packing must not depend on it: the same basin,
+# phi_c within the brackets (each <= --phi-tol 1e-6; measured 1.3e-9 apart).
+"$JAMPACK" -q generate --n 200 --seed 2 --size-dist bi:0.5:1.4 --jam-pressure 1e12 --gap-tol 1e-9 -o j12.jpk --json > j12.json ||
+  fail "generate --jam --jam-pressure 1e12 exited $?"
+$PY - j.json j12.json <<'PY' || fail "generate --jam: the hand-over pressure"
+import json, sys
+a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+pa, pb = a["hard_sphere"]["reduced_pressure"], b["hard_sphere"]["reduced_pressure"]
+assert 1e6 <= pa < 1e7, pa
+assert 1e12 <= pb < 1e13, pb
+wa = a["jamming_point"]["phi_hi"] - a["jamming_point"]["phi_lo"]
+wb = b["jamming_point"]["phi_hi"] - b["jamming_point"]["phi_lo"]
+assert abs(a["phi_c"] - b["phi_c"]) <= max(wa, wb), (a["phi_c"], b["phi_c"], wa, wb)
+assert a["final_state"]["isostatic_excess"] == b["final_state"]["isostatic_excess"]
+print("ok   hand-over at p %.3g and %.3g: phi_c %.10f and %.10f" % (pa, pb, a["phi_c"], b["phi_c"]))
+PY
+
 "$JAMPACK" -q generate --n 200 --seed 2 --hard-sphere-only -o h.jpk --json > h.json || fail "--hard-sphere-only exited $?"
 $PY - h.json <<'PY' || fail "generate --hard-sphere-only: verdict"
 import json, sys
@@ -56,6 +75,7 @@ assert g["jammed"] == (e >= 0), (g["jammed"], e)
 head = "JAMMED (hard spheres at reduced pressure" if e >= 0 else "NOT JAMMED: hard spheres at reduced pressure"
 assert g["verdict"].startswith(head), g["verdict"]
 assert g["final_state"]["soft"] is False
+assert hs["reduced_pressure"] >= 1e12, hs["reduced_pressure"]  # the hard-sphere packing is the output
 print("ok   generate --hard-sphere-only: %s" % g["verdict"])
 PY
 
