@@ -9,7 +9,8 @@
 # Packings (cached in workdir, default bench-out/): hard spheres to phi 0.60 (generate), then one
 # affine step to phi 0.66 and one minimisation (compress --max-step 0.1).
 # One core: OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 are set. CHOLMOD's supernodal factorisation
-# runs on the system BLAS (Debian default: the reference BLAS). BLAS_DIR=<directory holding a
+# runs on the system BLAS (OpenBLAS serial after scripts/setup.sh; Debian's default is the
+# reference BLAS). BLAS_DIR=<directory holding a
 # libblas.so.3 / liblapack.so.3> runs it on that BLAS instead (LD_LIBRARY_PATH), e.g. OpenBLAS
 # unpacked without installing it:
 #   apt-get download libopenblas0-pthread && dpkg -x libopenblas0-pthread_*.deb ob
@@ -26,7 +27,9 @@ source bench/lib.sh  # replicate
 mkdir -p "$WORK"
 CORES=$(nproc)
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-BLAS_NAME=reference
+# The system BLAS as the alternatives system resolves it (scripts/setup.sh installs OpenBLAS
+# serial, which becomes libblas.so.3; "blas" is Debian's reference BLAS).
+BLAS_NAME=$(basename "$(dirname "$(readlink -f /usr/lib/x86_64-linux-gnu/libblas.so.3 2>/dev/null || echo /unknown/x)")")
 if [ -n "${BLAS_DIR:-}" ]; then BLAS_NAME="$(basename "$BLAS_DIR")"; fi
 
 packing() {  # n seed -> $WORK/c<n>.jpk (jammed, phi 0.66)
