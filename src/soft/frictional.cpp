@@ -6,6 +6,7 @@
 #include "jampack/contact/mindlin.h"
 #include "jampack/core/error.h"
 #include "jampack/neighbor/verlet_list.h"
+#include "vector_ops.h"
 
 #include <algorithm>
 #include <chrono>
@@ -484,10 +485,13 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
       out[n + i] = inc.torque()[i] * (1.0 / (R[i] * f0));
     }
   };
-  auto dot = [m](const std::vector<Vec3>& u, const std::vector<Vec3>& v) {
-    double s = 0.0;
-    for (std::size_t k = 0; k < m; ++k) s += u[k].dot(v[k]);
-    return s;
+  // The vectors as 3m contiguous doubles (Vec3 is three doubles), for the packed loops.
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles");
+  const std::size_t md = 3 * m;
+  auto raw = [](std::vector<Vec3>& u) { return u.data()->data(); };
+  auto craw = [](const std::vector<Vec3>& u) { return u.data()->data(); };
+  auto dot = [md, craw](const std::vector<Vec3>& u, const std::vector<Vec3>& v) {
+    return vec::Dot(craw(u), craw(v), md);
   };
   gen(g);
   std::int64_t next_report = 10000;
@@ -518,21 +522,29 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
     // Direction d = H g (two-loop recursion; y = g_old - g_new, the change of the gradient).
     d = g;
     auto slot = [&](int t) { return (newest - t + mem) % mem; };
-    for (int t = 0; t < stored; ++t) {
-      const int i = slot(t);
-      a[i] = rho[i] * dot(S[i], d);
-      for (std::size_t k = 0; k < m; ++k) d[k] -= a[i] * Y[i][k];
+    if (stored > 0) {
+      double sd = dot(S[slot(0)], d);
+      for (int t = 0; t < stored; ++t) {
+        const int i = slot(t);
+        a[i] = rho[i] * sd;
+        const double* next = t + 1 < stored ? craw(S[slot(t + 1)]) : nullptr;
+        sd = vec::AxpyDot(raw(d), craw(Y[i]), -a[i], next, md);
+      }
     }
     double gamma = 1.0;
     if (stored > 0) {
       const double yy = dot(Y[newest], Y[newest]);
       if (yy > 0.0) gamma = 1.0 / (rho[newest] * yy);
     }
-    for (Vec3& v : d) v *= gamma;
-    for (int t = stored - 1; t >= 0; --t) {
-      const int i = slot(t);
-      const double b = rho[i] * dot(Y[i], d);
-      for (std::size_t k = 0; k < m; ++k) d[k] += (a[i] - b) * S[i][k];
+    vec::ScaleTo(raw(d), gamma, raw(d), md);
+    if (stored > 0) {
+      double yd = dot(Y[slot(stored - 1)], d);
+      for (int t = stored - 1; t >= 0; --t) {
+        const int i = slot(t);
+        const double b = rho[i] * yd;
+        const double* next = t > 0 ? craw(Y[slot(t - 1)]) : nullptr;
+        yd = vec::AxpyDot(raw(d), craw(S[i]), a[i] - b, next, md);
+      }
     }
     double g0 = -dot(g, d);
     if (!(g0 < 0.0)) {  // not downhill: forget the memory, steepest descent
@@ -580,12 +592,11 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
     // The pair (s, y) = (alpha d, g - gn) when s.y > 0.
     {
       const int sl = (newest + 1) % mem;
-      double sy = 0.0;
       for (std::size_t k = 0; k < m; ++k) {
         S[sl][k] = alpha * d[k];
         Y[sl][k] = g[k] - gn[k];
-        sy += S[sl][k].dot(Y[sl][k]);
       }
+      const double sy = dot(S[sl], Y[sl]);
       if (sy > 0.0 && std::isfinite(sy)) {
         rho[sl] = 1.0 / sy;
         newest = sl;

@@ -24,6 +24,7 @@
 #include "jampack/neighbor/verlet_list.h"
 #include "jampack/soft/force_field.h"
 #include "jampack/soft/minimization_cache.h"
+#include "vector_ops.h"
 
 #include <nlopt.hpp>
 
@@ -136,6 +137,10 @@ std::string MinimizerSummary::BriefReport() const {
 
 namespace {
 
+using vec::AxpyDot;
+using vec::Dot;
+using vec::ScaleTo;
+
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
 // The law in units of length l and force f0 (energy f0 l).
@@ -148,31 +153,6 @@ ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
   return r;
 }
 
-// a.b with four independent partial sums (a fixed order: the same bits on every run; the
-// chains of one accumulator would make the dot products latency-bound).
-double Dot(const double* a, const double* b, std::size_t m) {
-  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-  std::size_t k = 0;
-#if defined(__SSE2__)
-  // The same four sums in two packed registers (lanes s0 s1 and s2 s3): the same bits.
-  __m128d s01 = _mm_setzero_pd(), s23 = _mm_setzero_pd();
-  for (; k + 4 <= m; k += 4) {
-    s01 = _mm_add_pd(s01, _mm_mul_pd(_mm_loadu_pd(a + k), _mm_loadu_pd(b + k)));
-    s23 = _mm_add_pd(s23, _mm_mul_pd(_mm_loadu_pd(a + k + 2), _mm_loadu_pd(b + k + 2)));
-  }
-  s0 = _mm_cvtsd_f64(s01), s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(s01, s01));
-  s2 = _mm_cvtsd_f64(s23), s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(s23, s23));
-#else
-  for (; k + 4 <= m; k += 4) {
-    s0 += a[k] * b[k];
-    s1 += a[k + 1] * b[k + 1];
-    s2 += a[k + 2] * b[k + 2];
-    s3 += a[k + 3] * b[k + 3];
-  }
-#endif
-  for (; k < m; ++k) s0 += a[k] * b[k];
-  return (s0 + s1) + (s2 + s3);
-}
 
 // The element-wise loops of the minimisers, packed two doubles at a time. Each element gets
 // the same operations as in a scalar loop, and a maximum does not depend on the order, so the
@@ -188,15 +168,6 @@ void AddScaled(double* y, const double* x, double a, const double* d, std::size_
   for (; k < m; ++k) y[k] = x[k] + a * d[k];
 }
 
-// y = a x (y may be x).
-void ScaleTo(double* y, double a, const double* x, std::size_t m) {
-  std::size_t k = 0;
-#if defined(__SSE2__)
-  const __m128d aa = _mm_set1_pd(a);
-  for (; k + 2 <= m; k += 2) _mm_storeu_pd(y + k, _mm_mul_pd(aa, _mm_loadu_pd(x + k)));
-#endif
-  for (; k < m; ++k) y[k] = a * x[k];
-}
 
 // max(start, max_k |x_k|), with std::max's rule (a NaN element is passed over).
 double MaxAbs(const double* x, std::size_t m, double start) {
@@ -246,53 +217,6 @@ void FireMix(double* v, double* dx, const double* F, double b, double c, double 
   }
 }
 
-// d += c x, and returns w.d of the updated d (four partial sums, as Dot; w may be null: 0).
-// One pass instead of two in the L-BFGS recursion. This and Dot are half of an L-BFGS
-// evaluation at N = 10^4 (the memory is 2 x 10 vectors of 3N doubles), hence the packed code.
-double AxpyDot(double* d, const double* x, double c, const double* w, std::size_t m) {
-  std::size_t k = 0;
-  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-#if defined(__SSE2__)
-  const __m128d cc = _mm_set1_pd(c);
-  if (!w) {
-    for (; k + 2 <= m; k += 2)
-      _mm_storeu_pd(d + k, _mm_add_pd(_mm_loadu_pd(d + k), _mm_mul_pd(cc, _mm_loadu_pd(x + k))));
-    for (; k < m; ++k) d[k] += c * x[k];
-    return 0.0;
-  }
-  __m128d s01 = _mm_setzero_pd(), s23 = _mm_setzero_pd();
-  for (; k + 4 <= m; k += 4) {
-    const __m128d d01 = _mm_add_pd(_mm_loadu_pd(d + k), _mm_mul_pd(cc, _mm_loadu_pd(x + k)));
-    const __m128d d23 = _mm_add_pd(_mm_loadu_pd(d + k + 2), _mm_mul_pd(cc, _mm_loadu_pd(x + k + 2)));
-    _mm_storeu_pd(d + k, d01);
-    _mm_storeu_pd(d + k + 2, d23);
-    s01 = _mm_add_pd(s01, _mm_mul_pd(_mm_loadu_pd(w + k), d01));
-    s23 = _mm_add_pd(s23, _mm_mul_pd(_mm_loadu_pd(w + k + 2), d23));
-  }
-  s0 = _mm_cvtsd_f64(s01), s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(s01, s01));
-  s2 = _mm_cvtsd_f64(s23), s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(s23, s23));
-#else
-  if (!w) {
-    for (; k < m; ++k) d[k] += c * x[k];
-    return 0.0;
-  }
-  for (; k + 4 <= m; k += 4) {
-    d[k] += c * x[k];
-    d[k + 1] += c * x[k + 1];
-    d[k + 2] += c * x[k + 2];
-    d[k + 3] += c * x[k + 3];
-    s0 += w[k] * d[k];
-    s1 += w[k + 1] * d[k + 1];
-    s2 += w[k + 2] * d[k + 2];
-    s3 += w[k + 3] * d[k + 3];
-  }
-#endif
-  for (; k < m; ++k) {
-    d[k] += c * x[k];
-    s0 += w[k] * d[k];
-  }
-  return (s0 + s1) + (s2 + s3);
-}
 
 // One energy/force evaluation with the convergence figures (reduced units). The forces are in
 // the caller's buffer.
