@@ -488,11 +488,8 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
   // The vectors as 3m contiguous doubles (Vec3 is three doubles), for the packed loops.
   static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles");
   const std::size_t md = 3 * m;
-  auto raw = [](std::vector<Vec3>& u) { return u.data()->data(); };
-  auto craw = [](const std::vector<Vec3>& u) { return u.data()->data(); };
-  auto dot = [md, craw](const std::vector<Vec3>& u, const std::vector<Vec3>& v) {
-    return vec::Dot(craw(u), craw(v), md);
-  };
+  auto raw = [](auto& u) { return u.data()->data(); };  // double* or const double*
+  auto dot = [md, raw](const std::vector<Vec3>& u, const std::vector<Vec3>& v) { return vec::Dot(raw(u), raw(v), md); };
   gen(g);
   std::int64_t next_report = 10000;
   const double c1 = 1e-4;
@@ -521,31 +518,17 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
     }
     // Direction d = H g (two-loop recursion; y = g_old - g_new, the change of the gradient).
     d = g;
-    auto slot = [&](int t) { return (newest - t + mem) % mem; };
-    if (stored > 0) {
-      double sd = dot(S[slot(0)], d);
-      for (int t = 0; t < stored; ++t) {
-        const int i = slot(t);
-        a[i] = rho[i] * sd;
-        const double* next = t + 1 < stored ? craw(S[slot(t + 1)]) : nullptr;
-        sd = vec::AxpyDot(raw(d), craw(Y[i]), -a[i], next, md);
-      }
-    }
-    double gamma = 1.0;
-    if (stored > 0) {
-      const double yy = dot(Y[newest], Y[newest]);
-      if (yy > 0.0) gamma = 1.0 / (rho[newest] * yy);
-    }
-    vec::ScaleTo(raw(d), gamma, raw(d), md);
-    if (stored > 0) {
-      double yd = dot(Y[slot(stored - 1)], d);
-      for (int t = stored - 1; t >= 0; --t) {
-        const int i = slot(t);
-        const double b = rho[i] * yd;
-        const double* next = t > 0 ? craw(Y[slot(t - 1)]) : nullptr;
-        yd = vec::AxpyDot(raw(d), craw(S[i]), a[i] - b, next, md);
-      }
-    }
+    vec::TwoLoop(
+        raw(d), md, stored, newest, mem, rho.data(), a.data(), [&](int i) { return raw(S[i]); },
+        [&](int i) { return raw(Y[i]); },
+        [&](double* dd) {
+          double gamma = 1.0;
+          if (stored > 0) {
+            const double yy = dot(Y[newest], Y[newest]);
+            if (yy > 0.0) gamma = 1.0 / (rho[newest] * yy);
+          }
+          vec::ScaleTo(dd, gamma, dd, md);
+        });
     double g0 = -dot(g, d);
     if (!(g0 < 0.0)) {  // not downhill: forget the memory, steepest descent
       stored = 0;
@@ -975,6 +958,17 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     if (s.termination == Termination::kEventBudget && std::fabs(dphi) > 1e-9) {
       cap = 0.25 * std::fabs(dphi);
       ++total.retries;
+      if (reporter) {
+        Progress pr;
+        pr.stage = "frictional";
+        pr.line = "increment of " + std::to_string(dphi) + " in phi from " + std::to_string(phi) + " over budget (" +
+                  s.message + "): undone, retaken 4x smaller";
+        if (!reporter->OnProgress(pr)) {
+          total.termination = Termination::kUserStopped;
+          total.message = "stopped by the caller";
+          break;
+        }
+      }
       continue;
     }
     if (s.termination != Termination::kConverged) {

@@ -137,7 +137,6 @@ std::string MinimizerSummary::BriefReport() const {
 
 namespace {
 
-using vec::AxpyDot;
 using vec::Dot;
 using vec::ScaleTo;
 
@@ -707,35 +706,21 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   while (!stop) {
     // Direction d = H F (two-loop recursion; y = g_new - g_old = F_old - F_new).
     std::copy(F.begin(), F.end(), d.begin());
-    auto slot = [&](int t) { return (newest - t + mem) % mem; };  // t-th newest pair
-    if (stored > 0) {
-      double sd = Dot(&S[std::size_t(slot(0)) * m], d.data(), m);
-      for (int t = 0; t < stored; ++t) {
-        const int i = slot(t);
-        a[i] = rho[i] * sd;
-        const double* next = t + 1 < stored ? &S[std::size_t(slot(t + 1)) * m] : nullptr;
-        sd = AxpyDot(d.data(), &Y[std::size_t(i) * m], -a[i], next, m);
-      }
-    }
-    double gamma = 1.0;
-    if (stored > 0) {
-      const double* yi = &Y[std::size_t(newest) * m];
-      double yhy = 0.0;
-      for (int c = 0; c < 3; ++c)
-        for (std::size_t k = 0; k < n; ++k) yhy += yi[c * n + k] * yi[c * n + k] * invp[k];
-      for (std::size_t k = 3 * n; k < m; ++k) yhy += yi[k] * yi[k] * invp[n];
-      if (yhy > 0.0) gamma = 1.0 / (rho[newest] * yhy);  // s.y / y.P^-1.y
-    }
-    apply_invp(d.data(), gamma);
-    if (stored > 0) {
-      double yd = Dot(&Y[std::size_t(slot(stored - 1)) * m], d.data(), m);
-      for (int t = stored - 1; t >= 0; --t) {
-        const int i = slot(t);
-        const double b = rho[i] * yd;
-        const double* next = t > 0 ? &Y[std::size_t(slot(t - 1)) * m] : nullptr;
-        yd = AxpyDot(d.data(), &S[std::size_t(i) * m], a[i] - b, next, m);
-      }
-    }
+    vec::TwoLoop(
+        d.data(), m, stored, newest, mem, rho.data(), a.data(), [&](int i) { return &S[std::size_t(i) * m]; },
+        [&](int i) { return &Y[std::size_t(i) * m]; },
+        [&](double* dd) {
+          double gamma = 1.0;
+          if (stored > 0) {
+            const double* yi = &Y[std::size_t(newest) * m];
+            double yhy = 0.0;
+            for (int c = 0; c < 3; ++c)
+              for (std::size_t k = 0; k < n; ++k) yhy += yi[c * n + k] * yi[c * n + k] * invp[k];
+            for (std::size_t k = 3 * n; k < m; ++k) yhy += yi[k] * yi[k] * invp[n];
+            if (yhy > 0.0) gamma = 1.0 / (rho[newest] * yhy);  // s.y / y.P^-1.y
+          }
+          apply_invp(dd, gamma);
+        });
     double g0 = -Dot(F.data(), d.data(), m);
     if (!(g0 < 0.0)) {  // not a descent direction: forget the memory, preconditioned steepest descent
       stored = 0;

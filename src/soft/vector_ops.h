@@ -96,4 +96,32 @@ inline double AxpyDot(double* d, const double* x, double c, const double* w, std
   return (s0 + s1) + (s2 + s3);
 }
 
+// The L-BFGS two-loop recursion: d <- H d, H the inverse-Hessian estimate from the `stored`
+// newest pairs (s, y) of a ring of `mem` slots whose newest slot is `newest`. s(i) and y(i)
+// give slot i's vectors (m doubles each), rho[i] = 1 / (s_i . y_i), a is scratch of mem
+// doubles, and middle(d) applies the initial estimate H0 between the two loops (e.g. the
+// scaling s.y / y.y). Each pass fuses the update of d with the next dot product (AxpyDot).
+template <class SAt, class YAt, class Middle>
+inline void TwoLoop(double* d, std::size_t m, int stored, int newest, int mem, const double* rho, double* a, SAt s,
+                    YAt y, Middle middle) {
+  auto slot = [&](int t) { return (newest - t + mem) % mem; };  // the t-th newest pair
+  if (stored > 0) {
+    double sd = Dot(s(slot(0)), d, m);
+    for (int t = 0; t < stored; ++t) {
+      const int i = slot(t);
+      a[i] = rho[i] * sd;
+      sd = AxpyDot(d, y(i), -a[i], t + 1 < stored ? s(slot(t + 1)) : nullptr, m);
+    }
+  }
+  middle(d);
+  if (stored > 0) {
+    double yd = Dot(y(slot(stored - 1)), d, m);
+    for (int t = stored - 1; t >= 0; --t) {
+      const int i = slot(t);
+      const double b = rho[i] * yd;
+      yd = AxpyDot(d, s(i), a[i] - b, t > 0 ? y(slot(t - 1)) : nullptr, m);
+    }
+  }
+}
+
 }  // namespace jampack::vec
