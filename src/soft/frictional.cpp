@@ -930,6 +930,12 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
   const auto measure = [uniaxial](const FrictionalReport& r) { return uniaxial ? r.stress(2, 2) : r.pressure; };
   double phi_a = -1.0, p_a = 0.0;  // the previous committed point with p > 0 (for the secant)
   double cap = max_step;           // largest step still allowed (shrinks on overshoot)
+  // The smallest recent increment that went over budget: the cap grows back to half of it at
+  // most, and this limit relaxes 1.25x per accepted increment (the network stiffens as it is
+  // compressed). Without it the cap doubled back into the failing size every other increment:
+  // N = 1000, seed 1, mu = 0.3 to 1e4 Pa spent 4.8M of its 6.75M evaluations in 24 increments
+  // over budget (1021 s; 157 s with the limit, 2 over budget).
+  double failed = std::numeric_limits<double>::infinity();
   while (std::fabs(measure(cur) / target_pressure - 1.0) > pressure_tolerance) {
     const double phi = cur.phi;
     double dphi = cap;
@@ -957,6 +963,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     // strain step rearranges the whole fragile network) is undone and retaken 4 times smaller.
     if (s.termination == Termination::kEventBudget && std::fabs(dphi) > 1e-9) {
       cap = 0.25 * std::fabs(dphi);
+      failed = std::fabs(dphi);
       ++total.retries;
       if (reporter) {
         Progress pr;
@@ -992,7 +999,8 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     }
     work = std::move(trial);
     cur = s.report;
-    cap = std::min(max_step, 2.0 * cap);
+    cap = std::min({max_step, 2.0 * cap, 0.5 * failed});
+    failed *= 1.25;
     if (reporter) {
       Progress pr;
       pr.stage = "frictional";
