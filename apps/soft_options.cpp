@@ -378,7 +378,12 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
   }
   r.summary = ComputeModuliFromContacts(o, r.contacts, state.packing.size(), state.packing.box.Volume(),
                                         state.packing.PackingFraction());
-  r.verdict = StateVerdict(state.packing, law, std::nan(""), CellStrainsOf(state.meta));
+  // The verdict's stability test takes these moduli when it would have computed the same ones
+  // (its options are the defaults): one factorisation of the Hessian fewer.
+  const ModuliOptions d;
+  const bool same = o.min_contacts == d.min_contacts && o.solver == d.solver && o.regularization == d.regularization &&
+                    o.rigidity_tolerance == d.rigidity_tolerance && o.singular_pivot_ratio == d.singular_pivot_ratio;
+  r.verdict = StateVerdict(state.packing, law, std::nan(""), CellStrainsOf(state.meta), same ? &r.summary : nullptr);
   return r;
 }
 

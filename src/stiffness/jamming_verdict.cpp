@@ -60,7 +60,8 @@ std::string SoftestStrain(const Matrix6& c_relaxed) {
 
 }  // namespace
 
-JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, const JammingVerdictOptions& options) {
+JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, const JammingVerdictOptions& options,
+                             const ModuliSummary* moduli) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
   if (!packing.IsValid(&why)) throw Error("jamming verdict: " + why);
@@ -144,8 +145,9 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
       mo.require_equilibrium = false;  // balance was checked above, against the round-off floor too
       try {
         // The force-bearing contacts found above feed both the moduli and the mode count.
-        const ModuliSummary m = ComputeModuliFromContacts(mo, force_contacts, n, packing.box.Volume(),
-                                                          packing.PackingFraction());
+        const ModuliSummary m = moduli ? *moduli
+                                       : ComputeModuliFromContacts(mo, force_contacts, n, packing.box.Volume(),
+                                                                   packing.PackingFraction());
         v.stability_tested = true;
         v.hessian_positive_definite = m.positive_definite;
         v.shear_stable = m.rigid;
@@ -253,14 +255,14 @@ JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, 
 }
 
 JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law, double hard_sphere_reduced_pressure,
-                            int cell_strains) {
+                            int cell_strains, const ModuliSummary* moduli) {
   JammingVerdictOptions o;
   o.hard_sphere_reduced_pressure = hard_sphere_reduced_pressure;
   o.cell_strains = cell_strains;
   // The stiffness-matrix test (zero modes, shear stability) costs ~2 s at N = 10^4 and minutes
   // and GB at 10^5: every command runs it up to kStabilityTestMaxN grains; `moduli` beyond.
   o.test_stability = packing.size() <= kStabilityTestMaxN;
-  return AssessJamming(packing, law, o);
+  return AssessJamming(packing, law, o, moduli);
 }
 
 nlohmann::json VerdictJson(const JammingVerdict& v) {

@@ -11,7 +11,8 @@
 //  - FCC at exact contact (no overlap): a hard-sphere network with the same count, with the
 //    reduced pressure quoted; an expanded crystal has no contacts: no rigid backbone;
 //  - a Lubachevsky-Stillinger packing: the verdict's count equals FindContacts' (two routes);
-//  - the packing that LocateJammingPoint returns is JAMMED with the bisection's own excess;
+//  - the packing that LocateJammingPoint returns is JAMMED with the bisection's own excess, and
+//    its verdict given its moduli (the `moduli` command's route) is the same to the bit;
 //  - bad options and a triclinic box are rejected.
 #include "jampack/stiffness/jamming_verdict.h"
 
@@ -153,6 +154,14 @@ TEST(JammingVerdict, JammingPointPacking) {
   EXPECT_EQ(v.hessian_positive_definite, m.positive_definite);
   EXPECT_EQ(v.shear_stable, m.rigid);
   EXPECT_DOUBLE_EQ(v.c_min_eigenvalue, m.min_eigenvalue);
+  // Given those moduli (the `moduli` command's), the verdict is the same to the bit.
+  const JammingVerdict w = AssessJamming(st.packing, o.law, {}, &m);
+  EXPECT_EQ(w.line, v.line);
+  EXPECT_EQ(w.hessian_positive_definite, v.hessian_positive_definite);
+  EXPECT_EQ(w.shear_stable, v.shear_stable);
+  EXPECT_EQ(w.c_min_eigenvalue, v.c_min_eigenvalue);
+  EXPECT_EQ(w.c_max_eigenvalue, v.c_max_eigenvalue);
+  EXPECT_EQ(w.unstable_strain, v.unstable_strain);
   if (v.shear_stable)
     EXPECT_TRUE(StartsWith(v.line, "JAMMED, shear-stable: ")) << v.line;
   else

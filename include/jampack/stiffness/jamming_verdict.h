@@ -98,9 +98,13 @@ struct JammingVerdict {
 };
 
 // The verdict of a packing under a contact law (used for soft states). Orthorhombic boxes only;
-// Error for another box, an invalid packing, law or options.
+// Error for another box, an invalid packing, law or options. `moduli`: the ModuliSummary of
+// the same packing under the same law with the default ModuliOptions (but require_equilibrium),
+// when the caller has it: the stability test then takes it instead of factorising the Hessian
+// again (the `moduli` command: one factorisation fewer).
+struct ModuliSummary;
 JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law,
-                             const JammingVerdictOptions& options = {});
+                             const JammingVerdictOptions& options = {}, const ModuliSummary* moduli = nullptr);
 
 // The verdict of a frictional state (HasTangentialForces, analysis/contact_forces.h): the
 // contacts of StateContactForces with their stored tangential forces; rattlers have fewer than
@@ -114,18 +118,17 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law,
 // verdict takes their stability test (hessian_positive_definite: the symmetric part of K
 // positive definite), rigidity (shear_stable: relaxed C positive definite) and C's eigenvalues.
 // `mu` (the Coulomb coefficient, NaN if unknown) is only quoted. Error as AssessJamming.
-struct ModuliSummary;
 JammingVerdict AssessFrictionalState(const State& state, const ContactLaw& law, double mu,
                                      const JammingVerdictOptions& options = {}, const ModuliSummary* moduli = nullptr);
 
 // The one verdict of a state a command wrote or read, as every command gives it: AssessJamming
 // with the stiffness-matrix test (zero modes, shear stability) up to kStabilityTestMaxN grains
 // (it costs ~2 s at N = 10^4 and minutes and GB at 10^5; `moduli` runs it beyond).
-// cell_strains: JammingVerdictOptions::cell_strains.
+// cell_strains: JammingVerdictOptions::cell_strains; moduli: as AssessJamming's.
 inline constexpr std::size_t kStabilityTestMaxN = 20000;
 JammingVerdict StateVerdict(const Packing& packing, const ContactLaw& law,
                             double hard_sphere_reduced_pressure = std::numeric_limits<double>::quiet_NaN(),
-                            int cell_strains = 0);
+                            int cell_strains = 0, const ModuliSummary* moduli = nullptr);
 // The JSON form of a verdict, for --json and state headers: {"line", "jammed", "soft",
 // "contacts", "isostatic_excess", "z_nonrattler", "rattler_fraction", "residual_force",
 // "roundoff_floor", "stability_tested", "hessian_positive_definite", "shear_stable",
