@@ -286,12 +286,9 @@ void ValidateGenerate(GenerateArgs& a) {
   // events, from 1e6 to 1e12 (N = 1000: 2.6e6 of 5.2e6, 2 of the 4 s), only narrow gaps the soft
   // stage closes anyway. (At 1e6, a gap tolerance of 1e-4 gives about the contact network of
   // 1e-9 at 1e12: seed 1, N = 1000, excess -59 against -119; 1e-3 counts hyperstatic.)
-  if (a.jam_pressure == 0.0) {
-    const bool soft_follows = !a.hard_only;
-    a.jam_pressure = soft_follows ? 1e6 : 1e12;
-    if (a.gap_tol == 0.0) a.gap_tol = soft_follows ? 1e-4 : 1e-9;
-  }
-  if (a.gap_tol == 0.0) a.gap_tol = 1e-9;
+  const bool hand_over = a.jam_pressure == 0.0 && !a.hard_only;  // automatic, and a soft stage follows
+  if (a.jam_pressure == 0.0) a.jam_pressure = hand_over ? 1e6 : 1e12;
+  if (a.gap_tol == 0.0) a.gap_tol = hand_over ? 1e-4 : 1e-9;
   if (!std::isfinite(a.gap_tol) || !(a.gap_tol > 0.0 && a.gap_tol < 0.1))
     throw Error("--gap-tol must be in (0, 0.1) (got " + std::to_string(a.gap_tol) + ")");
   ValidateGenerateArgs(a);
