@@ -80,17 +80,6 @@ class DemReporter : public LogReporter {
   const std::ostringstream* dump_;
 };
 
-// The first key whose value differs between two option objects (for a refused --resume).
-std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now) {
-  for (auto it = now.begin(); it != now.end(); ++it)
-    if (!was.contains(it.key()) || was[it.key()] != it.value())
-      return it.key() + " (checkpoint " + (was.contains(it.key()) ? was[it.key()].dump() : "none") + ", now " +
-             it.value().dump() + ")";
-  for (auto it = was.begin(); it != was.end(); ++it)
-    if (!now.contains(it.key())) return it.key();
-  return {};
-}
-
 void RunDemCommand(const DemCmdArgs& a) {
   if (!a.protocol.empty()) {
     const nlohmann::json js = RunPaperProtocol(a);

@@ -195,6 +195,15 @@ void CheckParticleCount(const std::string& option, long long n) {
   }
 }
 
+std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now) {
+  for (auto it = now.begin(); it != now.end(); ++it)
+    if (!was.contains(it.key()) || was[it.key()] != it.value())
+      return it.key() + ": " + (was.contains(it.key()) ? was[it.key()].dump() : "(unset)") + " -> " + it.value().dump();
+  for (auto it = was.begin(); it != was.end(); ++it)
+    if (!now.contains(it.key())) return it.key() + ": " + it.value().dump() + " -> (unset)";
+  return {};
+}
+
 void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::string& unit) {
   if (option == nullptr || option->count() == 0) return;
   if (!(value > 0.0) || !std::isfinite(value)) {

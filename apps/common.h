@@ -76,6 +76,10 @@ std::string WriteFailedState(const jampack::State& state, const std::string& out
 // value has a meaning (0 is not "not given"): Error "--pressure must be > 0 [Pa] (got 0)".
 void RequirePositiveIfGiven(const CLI::Option* option, double value, const std::string& unit);
 
+// The first top-level key whose value differs between two option objects, as "key: A -> B"
+// ("(unset)" for a missing side); "" when they are equal. For the refusals of --resume.
+std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now);
+
 // --n of a generated packing: in [1, 2^31 - 1] and within 80 % of this machine's memory at
 // limits::kGenerateBytesPerParticle per sphere (checked before anything is allocated).
 void CheckParticleCount(const std::string& option, long long n);

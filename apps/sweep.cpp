@@ -340,17 +340,6 @@ bool ReusableSeed(const SweepArgs& a, const nlohmann::json& options, const nlohm
   return true;
 }
 
-// The first top-level option whose value differs between two option sets, as "key: A -> B".
-std::string FirstDifference(const nlohmann::json& was, const nlohmann::json& now) {
-  for (auto it = now.begin(); it != now.end(); ++it)
-    if (!was.contains(it.key()) || was[it.key()] != it.value())
-      return it.key() + ": " + (was.contains(it.key()) ? was[it.key()].dump() : "(unset)") + " -> " + it.value().dump();
-  for (auto it = was.begin(); it != was.end(); ++it)
-    if (!now.contains(it.key())) return it.key() + ": " + it.value().dump() + " -> (unset)";
-  return "(none)";
-}
-
-
 // sweep [INPUT] --friction MU --pressures FROM:TO:STEPS [--moduli]: the frictional quasi-static
 // stage (soft/frictional.h) up a pressure ladder from the input state, or from a random gas
 // grown as hard spheres to --friction-start-phi (DIR/start.jpk; one seed), each rung from the
