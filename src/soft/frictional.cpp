@@ -590,6 +590,13 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
   }
 }
 
+// The solver work of one increment (undone or committed) into a protocol's summary.
+void AddWork(FrictionalSummary& total, const FrictionalSummary& s) {
+  total.iterations += s.iterations;
+  total.refreezes += s.refreezes;
+  total.rereferences += s.rereferences;
+}
+
 void CheckState(const FrictionalOptions& o, const State& st) {
   std::string why;
   if (!o.IsValid(&why)) throw Error(why);
@@ -858,9 +865,7 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
     const double phi_next = k == steps ? target_phi : phi0 + (target_phi - phi0) * double(k) / double(steps);
     const Mat3 F = Mat3::Identity() * std::cbrt(phi_prev / phi_next);
     FrictionalSummary s = FrictionalIncrement(options, F, work, reporter);
-    total.iterations += s.iterations;
-    total.refreezes += s.refreezes;
-    total.rereferences += s.rereferences;
+    AddWork(total, s);
     total.increments += 1;
     total.dissipated += s.dissipated;
     total.report = s.report;
@@ -914,9 +919,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
   // Equilibrate the input first (its history may not be in balance).
   {
     FrictionalSummary s = FrictionalIncrement(o, Mat3::Identity(), work, reporter);
-    total.iterations += s.iterations;
-    total.refreezes += s.refreezes;
-    total.rereferences += s.rereferences;
+    AddWork(total, s);
     total.dissipated += s.dissipated;
     if (s.termination != Termination::kConverged) {
       total.termination = s.termination;
@@ -956,9 +959,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     Mat3 F = Mat3::Identity() * std::cbrt(phi / (phi + dphi));
     if (uniaxial) F = Vec3(1.0, 1.0, phi / (phi + dphi)).asDiagonal();
     FrictionalSummary s = FrictionalIncrement(o, F, trial, reporter);
-    total.iterations += s.iterations;
-    total.refreezes += s.refreezes;
-    total.rereferences += s.rereferences;
+    AddWork(total, s);
     // An increment that does not reach equilibrium within its budget (near jamming a large
     // strain step rearranges the whole fragile network) is undone and retaken 4 times smaller.
     if (s.termination == Termination::kEventBudget && std::fabs(dphi) > 1e-9) {
