@@ -913,6 +913,12 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
   FrictionalOptions o = options;
   const double e_star = EffectiveYoungModulus(options.material);
   o.unjammed_overlap = std::max(options.unjammed_overlap, 1e-2 * std::pow(target_pressure / e_star, 2.0 / 3.0));
+  // An increment over budget is undone and retaken smaller, so the budget here is at most 1e5
+  // evaluations: an accepted increment near jamming costs 5k-30k (creeping ones up to ~1e5), a
+  // failed one the whole budget. N = 1000, mu = 0.3 to 1e4 Pa, seeds 1-5: 2.84M evaluations with
+  // 2e5, 2.22M with 1e5 (faster on four seeds, the same on the fifth), 5e4 worse (seed 2: 889k
+  // evaluations and 7 retries against 285k and 1).
+  o.max_iterations = std::min<std::int64_t>(options.max_iterations, 100000);
   FrictionalSummary total;
   State work = state;
   FrictionalReport cur;

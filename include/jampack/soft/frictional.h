@@ -62,8 +62,9 @@ struct FrictionalOptions {
   // converged whatever the relative residual (a gas below jamming, whose last overlaps close
   // only as a power law of the FIRE time). 1e-9 R <-> F_n ~ 1e-11 E* R^2.
   double unjammed_overlap = 1e-9;
-  // Force evaluations (L-BFGS) or FIRE steps per increment before kEventBudget (the stress-target protocols then undo the
-  // increment, retake it 4 times smaller and keep later increments below half its size for a while).
+  // Force evaluations (L-BFGS) or FIRE steps per increment before kEventBudget. The stress-target protocols use at
+  // most 1e5 of them, then undo the increment, retake it 4 times smaller and keep later increments below half its
+  // size for a while.
   std::int64_t max_iterations = 200000;
   // Verlet skin [mean radii].
   double verlet_skin = 0.3;
