@@ -418,6 +418,15 @@ double Residual(const Increment& inc, const std::vector<double>& R, double unjam
   return m / inc.mean_normal_force();
 }
 
+// A progress line of the frictional stage to the caller's reporter (none: true). False when the
+// caller stops the run; `s` then ends kUserStopped.
+bool Progressed(Reporter* reporter, const std::string& line, FrictionalSummary& s, double fraction = -1.0) {
+  if (!reporter || reporter->OnProgress(Progress{"frictional", fraction, line})) return true;
+  s.termination = Termination::kUserStopped;
+  s.message = "stopped by the caller";
+  return false;
+}
+
 // The cycle watch of the outer fixed point (FrictionalOptions::rereference_after): Refrozen,
 // called with the live residual at each refreeze, is true when the increment should be
 // re-referenced: `after` refreezes in a row without the live residual falling below half the
@@ -507,14 +516,8 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
     }
     if (reporter && it >= next_report) {
       next_report = it + 10000;
-      Progress pr;
-      pr.stage = "frictional";
-      pr.line = "L-BFGS evaluation " + std::to_string(it) + ", residual " + std::to_string(residual);
-      if (!reporter->OnProgress(pr)) {
-        sum.termination = Termination::kUserStopped;
-        sum.message = "stopped by the caller";
+      if (!Progressed(reporter, "L-BFGS evaluation " + std::to_string(it) + ", residual " + std::to_string(residual), sum))
         return;
-      }
     }
     // Direction d = H g (two-loop recursion; y = g_old - g_new, the change of the gradient).
     d = g;
@@ -773,16 +776,9 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
       sum.message = "FIRE step budget exhausted at residual " + std::to_string(residual);
       break;
     }
-    if (reporter && it % 10000 == 0 && it > 0) {
-      Progress pr;
-      pr.stage = "frictional";
-      pr.line = "FIRE step " + std::to_string(it) + ", residual " + std::to_string(residual);
-      if (!reporter->OnProgress(pr)) {
-        sum.termination = Termination::kUserStopped;
-        sum.message = "stopped by the caller";
-        break;
-      }
-    }
+    if (reporter && it % 10000 == 0 && it > 0 &&
+        !Progressed(reporter, "FIRE step " + std::to_string(it) + ", residual " + std::to_string(residual), sum))
+      break;
     gen();
     double P = 0.0, vn2 = 0.0, gn2 = 0.0;
     for (std::size_t k = 0; k < 2 * n; ++k) {
@@ -876,17 +872,7 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
       break;
     }
     phi_prev = phi_next;
-    if (reporter) {
-      Progress pr;
-      pr.stage = "frictional";
-      pr.fraction = double(k) / double(steps);
-      pr.line = s.BriefReport();
-      if (!reporter->OnProgress(pr)) {
-        total.termination = Termination::kUserStopped;
-        total.message = "stopped by the caller";
-        break;
-      }
-    }
+    if (reporter && !Progressed(reporter, s.BriefReport(), total, double(k) / double(steps))) break;
   }
   state = std::move(work);  // the last committed increment (a failed one is not committed)
   total.seconds = Since(t0);
@@ -972,17 +958,10 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
       cap = 0.25 * std::fabs(dphi);
       failed = std::fabs(dphi);
       ++total.retries;
-      if (reporter) {
-        Progress pr;
-        pr.stage = "frictional";
-        pr.line = "increment of " + std::to_string(dphi) + " in phi from " + std::to_string(phi) + " over budget (" +
-                  s.message + "): undone, retaken 4x smaller";
-        if (!reporter->OnProgress(pr)) {
-          total.termination = Termination::kUserStopped;
-          total.message = "stopped by the caller";
-          break;
-        }
-      }
+      if (!Progressed(reporter, "increment of " + std::to_string(dphi) + " in phi from " + std::to_string(phi) +
+                                    " over budget (" + s.message + "): undone, retaken 4x smaller",
+                      total))
+        break;
       continue;
     }
     if (s.termination != Termination::kConverged) {
@@ -1008,16 +987,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     cur = s.report;
     cap = std::min({max_step, 2.0 * cap, 0.5 * failed});
     failed *= 1.25;
-    if (reporter) {
-      Progress pr;
-      pr.stage = "frictional";
-      pr.line = s.BriefReport();
-      if (!reporter->OnProgress(pr)) {
-        total.termination = Termination::kUserStopped;
-        total.message = "stopped by the caller";
-        break;
-      }
-    }
+    if (reporter && !Progressed(reporter, s.BriefReport(), total)) break;
   }
   total.report = cur;
   state = std::move(work);
