@@ -55,8 +55,12 @@ void PrintModes(const LowestModesSummary& m) {
               m.zero_modes_lower_bound ? ">= " : "", m.zero_modes, m.zero_threshold,
               m.mean_diagonal > 0.0 ? m.zero_threshold / m.mean_diagonal : 0.0, m.negative_modes);
   std::printf("certificate      %s\n", m.message.c_str());
-  std::printf("modes time       factorisation %.3g s, Lanczos %.3g s (%ld solves), total %.3g s\n", m.factor_seconds,
-              m.eigen_seconds, m.operations, m.wall_seconds);
+  if (m.factor_reused)
+    std::printf("modes time       the moduli's factorisation reused, Lanczos %.3g s (%ld solves), total %.3g s\n",
+                m.eigen_seconds, m.operations, m.wall_seconds);
+  else
+    std::printf("modes time       factorisation %.3g s, Lanczos %.3g s (%ld solves), total %.3g s\n", m.factor_seconds,
+                m.eigen_seconds, m.operations, m.wall_seconds);
 }
 
 void PrintText(const std::string& file, const std::string& law, const ModuliSummary& s) {
@@ -134,6 +138,7 @@ void RunModuli(const ModuliArgs& a) {
   request.force = a.force;
   request.friction_given = a.friction_given;
   request.friction = a.friction;
+  request.keep_factor = a.modes > 0;  // the modes reuse the moduli's factorisation
   {
     std::string why;  // before reading the input
     if (!request.IsValid(&why)) throw Error(why);

@@ -355,8 +355,11 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
       r.forced = true;
       r.warning = m.str();
     }
+    std::unique_ptr<PinnedFactor> factor;
     r.summary = ComputeFrictionalModuliFromContacts(o, mu, contacts, state.packing.size(), state.packing.box.Volume(),
-                                                    state.packing.PackingFraction());
+                                                    state.packing.PackingFraction(),
+                                                    request.keep_factor ? &factor : nullptr);
+    r.factor = std::move(factor);
     r.verdict = AssessFrictionalState(state, law, mu, {}, &r.summary);
     return r;
   }
@@ -376,8 +379,10 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
     r.forced = true;
     r.warning = m.str();
   }
+  std::unique_ptr<PinnedFactor> factor;
   r.summary = ComputeModuliFromContacts(o, r.contacts, state.packing.size(), state.packing.box.Volume(),
-                                        state.packing.PackingFraction());
+                                        state.packing.PackingFraction(), request.keep_factor ? &factor : nullptr);
+  r.factor = std::move(factor);
   // The verdict's stability test takes these moduli when it would have computed the same ones
   // (its options are the defaults): one factorisation of the Hessian fewer.
   const ModuliOptions d;
@@ -402,9 +407,9 @@ LowestModesOptions ModesOptions(long long k, int min_contacts) {
 LowestModesSummary StateLowestModes(const StateModuliResult& res, LowestModesOptions options, std::size_t n) {
   if (res.summary.frictional) {
     options.min_contacts = res.min_contacts;
-    return LowestFrictionalModes(options, res.friction, res.frictional_contacts, n);
+    return LowestFrictionalModes(options, res.friction, res.frictional_contacts, n, res.factor.get());
   }
-  return LowestModesFromContacts(options, res.contacts, n, "contact law (" + res.law_text + ")");
+  return LowestModesFromContacts(options, res.contacts, n, "contact law (" + res.law_text + ")", res.factor.get());
 }
 
 

@@ -166,6 +166,7 @@ struct StateModuliRequest {
   bool force = false;          // compute even out of balance (then `warning` says so)
   bool friction_given = false;
   double friction = 0.0;       // mu, with friction_given
+  bool keep_factor = false;    // keep the moduli's factorisation for StateLowestModes (`factor`)
   bool IsValid(std::string* why) const;  // the options, --min-contacts and --friction (one line)
 };
 struct StateModuliResult {
@@ -180,6 +181,9 @@ struct StateModuliResult {
   std::vector<FrictionalContact> frictional_contacts;
   double friction = 0.0;
   int min_contacts = 0;
+  // With request.keep_factor: the moduli's positive definite factorisation (null when there was
+  // none), which StateLowestModes reuses instead of factorising the same matrix again.
+  std::shared_ptr<const PinnedFactor> factor;
 };
 StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const State& state, const ContactLaw& law,
                                      const std::string& law_text, const std::string& name);

@@ -496,6 +496,7 @@ py::dict Moduli(const State& state, const py::kwargs& kwargs) {
   request.force = force;
   request.friction_given = friction.has_value();
   request.friction = friction.value_or(0.0);
+  request.keep_factor = modes > 0;  // the modes reuse the moduli's factorisation
   sp.min_contacts = o.min_contacts;
   if (dos && !sp.IsValid(&why)) throw Error("--dos: " + why);
   const bool frictional_input = friction.has_value() || HasTangentialForces(state);

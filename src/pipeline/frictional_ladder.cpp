@@ -94,12 +94,14 @@ std::vector<FrictionalRung> RunFrictionalLadder(const FrictionalLadderOptions& o
     if (r.Reached()) {
       if (options.moduli) {
         const std::vector<FrictionalContact> contacts = FrictionalContacts(options.stage, state);  // once for both
+        std::unique_ptr<PinnedFactor> factor;  // the moduli's, reused by the modes
         r.moduli = ComputeFrictionalModuliFromContacts(mod, mu, contacts, state.packing.size(),
-                                                       state.packing.box.Volume(), state.packing.PackingFraction());
+                                                       state.packing.box.Volume(), state.packing.PackingFraction(),
+                                                       &factor);
         LowestModesOptions lo;
         lo.k = options.modes;
         lo.min_contacts = mod.min_contacts;
-        r.modes = LowestFrictionalModes(lo, mu, contacts, state.packing.size());
+        r.modes = LowestFrictionalModes(lo, mu, contacts, state.packing.size(), factor.get());
         r.has_moduli = true;
       }
       r.verdict = AssessFrictionalState(state, law, mu, {}, r.has_moduli ? &r.moduli : nullptr);

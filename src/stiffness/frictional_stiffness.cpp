@@ -375,7 +375,7 @@ void PinFreeSpins(const FrictionalStiffnessSystem& sys, double k, Eigen::SparseM
 
 ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, double friction,
                                                   const std::vector<FrictionalContact>& contacts, std::size_t n,
-                                                  double volume, double phi) {
+                                                  double volume, double phi, std::unique_ptr<PinnedFactor>* keep) {
   const auto t_start = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
@@ -456,7 +456,8 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
     }
     // Stability: the symmetric part of K, positive definite (CHOLMOD).
     SparseCholesky chol;
-    const bool pd = chol.Factorize(SymmetricPartUpper(kmat), 0.0);
+    const SparseMatrix upper = SymmetricPartUpper(kmat);
+    const bool pd = chol.Factorize(upper, 0.0);
     s.positive_definite = pd && chol.info().pivot_ratio >= options.singular_pivot_ratio;
     s.factor = chol.info();
     // Solve K X = Xi: GMRES preconditioned by that factor when it is positive definite (the
@@ -508,6 +509,8 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
           s.solve_residual = std::max(s.solve_residual, res.col(c).norm() / sys.xi.col(c).norm());
     }
     correction = (sys.stress_response * x) / volume;
+    if (keep && s.positive_definite)
+      *keep = KeepPinnedFactor(std::move(chol), upper, sys.rattler, sys.pinned, sys.rotations ? 6 : 3);
   } else {
     s.positive_definite = false;
     s.solver = "none";
@@ -528,7 +531,8 @@ ModuliSummary ComputeFrictionalModuli(const ModuliOptions& options, const Fricti
 }
 
 LowestModesSummary LowestFrictionalModes(const LowestModesOptions& options, double friction,
-                                         const std::vector<FrictionalContact>& contacts, std::size_t n) {
+                                         const std::vector<FrictionalContact>& contacts, std::size_t n,
+                                         const PinnedFactor* reuse) {
   const auto t_start = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
@@ -562,7 +566,7 @@ LowestModesSummary LowestFrictionalModes(const LowestModesOptions& options, doub
   // converge in 1000 restarts; 60 converged in 0.5 s): a larger default basis.
   LowestModesOptions lo = options;
   if (lo.krylov_dimension == 0 && sys.rotations) lo.krylov_dimension = std::max(3 * lo.k, lo.k + 40);
-  LowestModesOfMatrix(lo, upper, sys.rotations ? 6 : 3, s);
+  LowestModesOfMatrix(lo, upper, sys.rotations ? 6 : 3, s, reuse);
   if (s.termination == Termination::kConverged && !s.eigenvalues.empty()) {
     std::ostringstream m;
     if (s.jammed)

@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <exception>
 #include <sstream>
+#include <type_traits>
 
 namespace jampack {
 namespace {
@@ -62,6 +63,37 @@ class ProjectedShiftInvert {
   double sigma_;
 };
 
+// The same operator from a factor of H with one grain's translations pinned (PinnedFactor):
+// y = P E (reduced H)^-1 R P x = P H^+ P x, i.e. shift-invert at sigma = 0 on the complement of
+// the translations.
+class ProjectedPinnedInverse {
+ public:
+  using Scalar = double;
+  ProjectedPinnedInverse(const PinnedFactor& f, Eigen::Index n, int stride) : f_(f), n_(n), stride_(stride) {}
+  Eigen::Index rows() const { return n_; }
+  Eigen::Index cols() const { return n_; }
+  void set_shift(const Scalar& sigma) {
+    if (sigma != 0.0) throw Error("modes: internal: Spectra's shift differs from the factorised one (0)");
+  }
+  void perform_op(const Scalar* x_in, Scalar* y_out) const {
+    const Eigen::Index p = f_.pinned_row;
+    Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(x_in, n_);
+    ProjectOutTranslations(b.data(), n_, stride_);
+    Eigen::MatrixXd r(n_ - 3, 1);
+    r.col(0) << b.head(p), b.tail(n_ - p - 3);
+    const Eigen::MatrixXd y = f_.chol.Solve(r);
+    std::copy(y.data(), y.data() + p, y_out);
+    std::fill(y_out + p, y_out + p + 3, 0.0);
+    std::copy(y.data() + p, y.data() + (n_ - 3), y_out + p + 3);
+    ProjectOutTranslations(y_out, n_, stride_);
+  }
+
+ private:
+  const PinnedFactor& f_;
+  Eigen::Index n_;
+  int stride_;
+};
+
 int KrylovDimension(const LowestModesOptions& o, int nev) {
   if (o.krylov_dimension > 0) return std::max(o.krylov_dimension, nev + 1);
   return std::max(2 * nev + 1, nev + 20);
@@ -89,8 +121,20 @@ bool LowestModesOptions::IsValid(std::string* why) const {
   return false;
 }
 
+std::unique_ptr<PinnedFactor> KeepPinnedFactor(SparseCholesky chol, const SparseMatrix& upper,
+                                               const std::vector<char>& rattler, std::size_t pinned, int stride) {
+  if (pinned >= rattler.size() || rattler[pinned]) throw Error("modes: internal: the pinned grain is not kept");
+  auto f = std::make_unique<PinnedFactor>();
+  f->chol = std::move(chol);
+  f->upper = upper;
+  std::int64_t before = 0;  // kept grains before the pinned one
+  for (std::size_t i = 0; i < pinned; ++i) before += rattler[i] ? 0 : 1;
+  f->pinned_row = before * stride;
+  return f;
+}
+
 LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, const std::vector<PairContact>& contacts,
-                                           std::size_t n, const std::string& network) {
+                                           std::size_t n, const std::string& network, const PinnedFactor* reuse) {
   const auto t_start = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
@@ -119,13 +163,13 @@ LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, co
       r << "kept (min_contacts 0): a rattler's free motions count as zero modes";
     s.rattlers = r.str();
   }
-  LowestModesOfMatrix(options, sys.hessian, 3, s);
+  LowestModesOfMatrix(options, sys.hessian, 3, s, reuse);
   s.wall_seconds = Since(t_start);
   return s;
 }
 
 void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& upper, int stride,
-                         LowestModesSummary& s) {
+                         LowestModesSummary& s, const PinnedFactor* reuse) {
   auto t0 = Clock::now();
   const Eigen::Index dofs = static_cast<Eigen::Index>(s.dofs);
   const Eigen::Index modes_available = dofs - 3;  // beyond the translations
@@ -162,61 +206,88 @@ void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& 
     s.eigen_seconds = Since(t0);
     s.sigma = 0.0;
   } else {
-    // Shift: sigma = -zero_tolerance * mean diagonal. H is positive semi-definite at a minimum, so
-    // H - sigma I is positive definite even with zero modes: they sit at -sigma, ~1e7 x above the
-    // round-off (~1e-15 of the diagonal) that could make a zero mode slightly negative. A shift
-    // this small keeps the zero modes (nu = 1/|sigma|) within 1/zero_tolerance of the soft modes
-    // (nu ~ 1/lambda), so their Lanczos round-off (~eps nu_max) stays below 1e-9 of the others.
-    // If H - sigma I is not positive definite (an eigenvalue below sigma: not a minimum), sigma
-    // moves down 100x at a time, at most to -(mean diagonal).
-    SparseCholesky chol;
-    t0 = Clock::now();
-    double sigma = -s.zero_threshold;
-    bool ok = false;
-    for (;;) {
-      ok = chol.Factorize(upper, -sigma);
-      if (ok || -sigma >= s.mean_diagonal) break;
-      sigma = std::max(100.0 * sigma, -s.mean_diagonal);
-    }
-    s.factor_seconds = Since(t0);
-    s.factor = chol.info();
-    s.sigma = sigma;
-    if (!ok) {
-      std::ostringstream m;
-      m << "modes: H - sigma I is not positive definite even at sigma = -" << s.mean_diagonal
-        << " N/m (the mean diagonal): the Hessian has eigenvalues far below zero (not an energy minimum)";
-      throw Error(m.str());
-    }
-    t0 = Clock::now();
-    ProjectedShiftInvert op(chol, dofs, stride, sigma);
     const Eigen::Index ncv = std::min<Eigen::Index>(ncv_auto, modes_available);
-    try {
-      Spectra::SymEigsShiftSolver<ProjectedShiftInvert> eigs(op, nev, ncv, sigma);
-      // A deterministic start vector (Spectra's own fixed-seed generator), projected.
-      Spectra::SimpleRandom<double> rng(0);
-      Eigen::VectorXd v0 = rng.random_vec(dofs);
-      ProjectOutTranslations(v0.data(), dofs, stride);
-      eigs.init(v0.data());
-      const Eigen::Index nconv =
-          eigs.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,
-                       Spectra::SortRule::SmallestAlge);
-      s.iterations = static_cast<long>(eigs.num_iterations());
-      s.operations = static_cast<long>(eigs.num_operations());
-      const Eigen::VectorXd ev = eigs.eigenvalues();
-      for (Eigen::Index i = 0; i < ev.size(); ++i) lambda.push_back(ev[i]);
-      if (eigs.info() != Spectra::CompInfo::Successful) {
-        std::ostringstream m;
-        m << "Lanczos did not converge: " << nconv << " of " << nev << " eigenvalues after " << s.iterations
-          << " restarts (raise max_restarts or the Krylov dimension)";
-        s.termination = Termination::kFailure;
-        s.message = m.str();
+    double sigma = 0.0;
+    auto lanczos = [&](auto& op) {
+      lambda.clear();
+      s.message.clear();
+      try {
+        Spectra::SymEigsShiftSolver<std::decay_t<decltype(op)>> eigs(op, nev, ncv, sigma);
+        // A deterministic start vector (Spectra's own fixed-seed generator), projected.
+        Spectra::SimpleRandom<double> rng(0);
+        Eigen::VectorXd v0 = rng.random_vec(dofs);
+        ProjectOutTranslations(v0.data(), dofs, stride);
+        eigs.init(v0.data());
+        const Eigen::Index nconv =
+            eigs.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,
+                         Spectra::SortRule::SmallestAlge);
+        s.iterations = static_cast<long>(eigs.num_iterations());
+        s.operations = static_cast<long>(eigs.num_operations());
+        const Eigen::VectorXd ev = eigs.eigenvalues();
+        for (Eigen::Index i = 0; i < ev.size(); ++i) lambda.push_back(ev[i]);
+        if (eigs.info() != Spectra::CompInfo::Successful) {
+          std::ostringstream m;
+          m << "Lanczos did not converge: " << nconv << " of " << nev << " eigenvalues after " << s.iterations
+            << " restarts (raise max_restarts or the Krylov dimension)";
+          s.termination = Termination::kFailure;
+          s.message = m.str();
+        }
+      } catch (const Error&) {
+        throw;
+      } catch (const std::exception& e) {
+        throw Error(std::string("modes: Spectra failed: ") + e.what());
       }
-    } catch (const Error&) {
-      throw;
-    } catch (const std::exception& e) {
-      throw Error(std::string("modes: Spectra failed: ") + e.what());
+    };
+    // A factor of this same matrix with one grain pinned (the moduli's, positive definite) gives
+    // P H^+ P: shift-invert at sigma = 0, no factorisation. Its results are kept only when every
+    // eigenvalue found is well above the shift below (10 zero thresholds) and Lanczos converged:
+    // there shift-invert at 0 and at sigma order and resolve the spectrum alike. A zero mode (or a
+    // near one) is left to the shifted factorisation, made then, which keeps it finite.
+    if (reuse && SameWithoutPinned(upper, reuse->upper, reuse->pinned_row)) {
+      t0 = Clock::now();
+      ProjectedPinnedInverse op(*reuse, dofs, stride);
+      lanczos(op);
+      const bool clear = s.message.empty() && !lambda.empty() &&
+                         *std::min_element(lambda.begin(), lambda.end()) > 10.0 * s.zero_threshold;
+      s.eigen_seconds = Since(t0);
+      if (clear) {
+        s.factor = reuse->chol.info();
+        s.factor_reused = true;
+        s.factor_seconds = 0.0;
+        s.sigma = 0.0;
+      }
     }
-    s.eigen_seconds = Since(t0);
+    if (!s.factor_reused) {
+      // Shift: sigma = -zero_tolerance * mean diagonal. H is positive semi-definite at a minimum, so
+      // H - sigma I is positive definite even with zero modes: they sit at -sigma, ~1e7 x above the
+      // round-off (~1e-15 of the diagonal) that could make a zero mode slightly negative. A shift
+      // this small keeps the zero modes (nu = 1/|sigma|) within 1/zero_tolerance of the soft modes
+      // (nu ~ 1/lambda), so their Lanczos round-off (~eps nu_max) stays below 1e-9 of the others.
+      // If H - sigma I is not positive definite (an eigenvalue below sigma: not a minimum), sigma
+      // moves down 100x at a time, at most to -(mean diagonal).
+      SparseCholesky chol;
+      t0 = Clock::now();
+      sigma = -s.zero_threshold;
+      bool ok = false;
+      for (;;) {
+        ok = chol.Factorize(upper, -sigma);
+        if (ok || -sigma >= s.mean_diagonal) break;
+        sigma = std::max(100.0 * sigma, -s.mean_diagonal);
+      }
+      s.factor_seconds = Since(t0);
+      s.factor = chol.info();
+      s.sigma = sigma;
+      if (!ok) {
+        std::ostringstream m;
+        m << "modes: H - sigma I is not positive definite even at sigma = -" << s.mean_diagonal
+          << " N/m (the mean diagonal): the Hessian has eigenvalues far below zero (not an energy minimum)";
+        throw Error(m.str());
+      }
+      t0 = Clock::now();
+      ProjectedShiftInvert op(chol, dofs, stride, sigma);
+      lanczos(op);
+      s.eigen_seconds += Since(t0);
+    }
   }
   std::sort(lambda.begin(), lambda.end());
   s.eigenvalues = lambda;
@@ -281,7 +352,8 @@ std::string LowestModesSummary::BriefReport() const {
     << "), zero modes " << (zero_modes_lower_bound ? ">= " : "") << zero_modes << ", negative " << negative_modes;
   if (!eigenvalues.empty())
     s << ", lambda = " << Fmt("%.4g", eigenvalues.front()) << " .. " << Fmt("%.4g", eigenvalues.back()) << " N/m";
-  s << ", " << operations << " solves; " << message << "; " << Fmt("%.3g", wall_seconds) << " s";
+  s << ", " << operations << " solves" << (factor_reused ? " (the moduli's factorisation)" : "") << "; " << message
+    << "; " << Fmt("%.3g", wall_seconds) << " s";
   return s.str();
 }
 
@@ -413,6 +485,7 @@ nlohmann::json ModesJson(const LowestModesSummary& m) {
   j["jammed"] = m.jammed;
   j["iterations"] = m.iterations;
   j["solves"] = m.operations;
+  j["factor_reused"] = m.factor_reused;
   j["factor_seconds"] = m.factor_seconds;
   j["eigen_seconds"] = m.eigen_seconds;
   j["wall_seconds"] = m.wall_seconds;

@@ -26,6 +26,7 @@ class Factorizer {
   virtual Eigen::MatrixXd Solve(const Eigen::MatrixXd& b) = 0;
   virtual CholeskyInfo Info() const { return {}; }
   virtual std::string Describe() const = 0;
+  virtual SparseCholesky* Cholmod() { return nullptr; }  // the CHOLMOD factor, if this is one
 };
 
 class CholmodFactorizer : public Factorizer {
@@ -41,6 +42,7 @@ class CholmodFactorizer : public Factorizer {
     const CholeskyInfo& i = chol_.info();
     return std::string("cholmod ") + (i.supernodal ? "supernodal" : "simplicial") + ", " + i.ordering;
   }
+  SparseCholesky* Cholmod() override { return &chol_; }
 
  private:
   SparseCholesky chol_;
@@ -255,7 +257,7 @@ void FinishModuliSummary(const ModuliOptions& options, double phi, const std::ve
 }
 
 ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std::vector<PairContact>& contacts,
-                                        std::size_t n, double volume, double phi) {
+                                        std::size_t n, double volume, double phi, std::unique_ptr<PinnedFactor>* keep) {
   const auto t_start = Clock::now();
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
@@ -378,6 +380,8 @@ ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std:
     s.solver = f->Describe();
     correction = (sys.xi.transpose() * x) / volume;
     correction = 0.5 * (correction + correction.transpose()).eval();
+    if (keep && ok && f->Cholmod()) *keep = KeepPinnedFactor(std::move(*f->Cholmod()), sys.hessian, sys.rattler,
+                                                             sys.pinned, 3);
   } else {
     s.positive_definite = false;
     notes.push_back("no rigid network: every particle is a rattler");

@@ -190,4 +190,30 @@ Eigen::MatrixXd SparseCholesky::Solve(const Eigen::MatrixXd& b) const {
 
 const CholeskyInfo& SparseCholesky::info() const { return impl_->info; }
 
+bool SameWithoutPinned(const SparseMatrix& full, const SparseMatrix& reduced, std::int64_t pinned_row) {
+  const std::int64_t n = full.rows(), p = pinned_row;
+  if (p < 0 || p + 3 > n || reduced.rows() != n - 3 || reduced.cols() != n - 3 || full.cols() != n) return false;
+  if (!full.isCompressed() || !reduced.isCompressed()) return false;
+  const std::int64_t* fo = full.outerIndexPtr();
+  const std::int64_t* fi = full.innerIndexPtr();
+  const double* fv = full.valuePtr();
+  const std::int64_t* ro = reduced.outerIndexPtr();
+  const std::int64_t* ri = reduced.innerIndexPtr();
+  const double* rv = reduced.valuePtr();
+  for (std::int64_t c = 0, rc = 0; c < n; ++c) {
+    if (c >= p && c < p + 3) continue;
+    std::int64_t k = ro[rc];
+    const std::int64_t k_end = ro[rc + 1];
+    for (std::int64_t e = fo[c]; e < fo[c + 1]; ++e) {
+      const std::int64_t r = fi[e];
+      if (r >= p && r < p + 3) continue;
+      if (k == k_end || ri[k] != (r < p ? r : r - 3) || rv[k] != fv[e]) return false;
+      ++k;
+    }
+    if (k != k_end) return false;
+    ++rc;
+  }
+  return true;
+}
+
 }  // namespace jampack

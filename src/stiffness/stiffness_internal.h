@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -29,7 +30,15 @@ void FinishModuliSummary(const ModuliOptions& options, double phi, const std::ve
 // translations only; 6: translations and R theta). Fills s's spectrum (mean_diagonal, sigma,
 // zero_threshold, eigenvalues, zero/negative counts, jammed), solver figures, factor and eigen
 // times, termination and message (the frictionless wording: callers may reword it).
+// With `reuse` (a factor of this same matrix with one grain pinned, checked entry for entry), the
+// shift-invert operator is P H^+ P from that factor, sigma = 0, and no factorisation is made.
 void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& upper, int stride,
-                         LowestModesSummary& s);
+                         LowestModesSummary& s, const PinnedFactor* reuse = nullptr);
+
+// The PinnedFactor of a moduli solve: `chol` (positive definite) of `upper`, whose unknowns are
+// `stride` per kept grain (the non-rattlers in index order) with the translations of grain
+// `pinned` left out.
+std::unique_ptr<PinnedFactor> KeepPinnedFactor(SparseCholesky chol, const SparseMatrix& upper,
+                                               const std::vector<char>& rattler, std::size_t pinned, int stride);
 
 }  // namespace jampack

@@ -30,7 +30,9 @@ m = d["modes"]
 ev = m["eigenvalues_n_per_m"]
 assert m["termination"] == "converged" and len(ev) == 20, m
 assert all(a <= b for a, b in zip(ev, ev[1:])) and ev[0] > m["zero_threshold_n_per_m"] > 0, ev
-assert m["zero_modes"] == 0 and m["negative_modes"] == 0 and m["jammed"] and m["sigma_n_per_m"] < 0, m
+assert m["zero_modes"] == 0 and m["negative_modes"] == 0 and m["jammed"], m
+# The modes reuse the moduli's CHOLMOD factor (one grain pinned): shift-invert at sigma = 0.
+assert m["factor_reused"] and m["sigma_n_per_m"] == 0 and m["factor_seconds"] == 0, m
 assert m["dofs"] == 3 * d["n_nonrattlers"], m["dofs"]
 print("ok   moduli --json: K = %.4g Pa (K/K_aff %.3f), G = %.4g Pa (G/G_aff %.4f), %s" % (
     d["bulk"], d["bulk"] / d["bulk_affine"], d["shear"], d["shear"] / d["shear_affine"], d["solver"]))
@@ -43,7 +45,14 @@ import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
 for k in ("bulk", "shear"):
     assert abs(a[k] / b[k] - 1) < 1e-9, (k, a[k], b[k])
-print("ok   cholmod and eigen-ldlt agree: G %.12g / %.12g" % (a["shear"], b["shear"]))
+# With the eigen solver there is no CHOLMOD factor to reuse: the modes factorise H - sigma I
+# themselves (sigma < 0), and give the same eigenvalues as the reused factor at sigma = 0.
+ma, mb = a["modes"], b["modes"]
+assert not mb["factor_reused"] and mb["sigma_n_per_m"] < 0, mb
+ea, eb = ma["eigenvalues_n_per_m"], mb["eigenvalues_n_per_m"]
+assert len(ea) == len(eb) == 20 and max(abs(x / y - 1) for x, y in zip(ea, eb)) < 1e-10, (ea, eb)
+print("ok   cholmod and eigen-ldlt agree: G %.12g / %.12g; lowest modes, reused factor and own: %.2e apart" % (
+    a["shear"], b["shear"], max(abs(x / y - 1) for x, y in zip(ea, eb))))
 PY
 
 # Out of force balance: move one particle by 1e-3 of a radius (extended XYZ keeps 17 digits).

@@ -15,6 +15,8 @@
 //  - the stability spectrum (LowestFrictionalModes): at mu = 0 the frictionless Hessian's lowest
 //    modes to 1e-10; with sliding contacts the Lanczos eigenvalues of the symmetric part equal
 //    its dense spectrum to 1e-9 of the mean diagonal, and the verdict is moduli's stability test;
+//    all sticking, the moduli's factor (one grain pinned) reused gives the same eigenvalues to
+//    1e-10, and a factor of another matrix is refused;
 //  - free spins: a grain with two contacts (a two-force member) turns about the line through its
 //    contact points (to 1e-10) at zero work, with force, stress and strain force below the
 //    pre-stress scale F_n / (k_n r): the motion the assembler pins;
@@ -323,6 +325,31 @@ TEST(FrictionalStiffness, StabilitySpectrumIsTheSymmetricPartsLowestEigenvalues)
   EXPECT_TRUE(f1.jammed) << f1.message;
   EXPECT_TRUE(m1.positive_definite) << m1.message;
   EXPECT_GT(f1.eigenvalues.front(), 0.0);
+  // The moduli's factor of that matrix (one grain pinned) reused for the spectrum: sigma = 0,
+  // no factorisation, the same eigenvalues to 1e-10 of the mean diagonal.
+  const std::vector<FrictionalContact> c1 = FrictionalContacts(Law(1.0), st0);
+  std::unique_ptr<PinnedFactor> factor;
+  const ModuliSummary m1k = ComputeFrictionalModuliFromContacts(mo, 1.0, c1, st0.packing.size(),
+                                                                st0.packing.box.Volume(), 0.0, &factor);
+  ASSERT_TRUE(factor);
+  EXPECT_EQ(m1k.c_relaxed, m1.c_relaxed);  // keeping the factor changes nothing in the moduli
+  const LowestModesSummary f1r = LowestFrictionalModes(o, 1.0, c1, st0.packing.size(), factor.get());
+  ASSERT_EQ(f1r.termination, Termination::kConverged) << f1r.message;
+  EXPECT_TRUE(f1r.factor_reused);
+  EXPECT_EQ(f1r.sigma, 0.0);
+  ASSERT_EQ(f1r.eigenvalues.size(), f1.eigenvalues.size());
+  double dr = 0.0;
+  for (std::size_t i = 0; i < f1.eigenvalues.size(); ++i)
+    dr = std::max(dr, std::abs(f1r.eigenvalues[i] - f1.eigenvalues[i]) / f1.mean_diagonal);
+  std::printf("  mu = 1, the moduli's factor reused: %ld solves (%ld with a factorisation), difference %.2e\n",
+              f1r.operations, f1.operations, dr);
+  EXPECT_LT(dr, 1e-10);
+  EXPECT_EQ(f1r.jammed, f1.jammed);
+  // A factor of another matrix (mu = 0.3's springs) is not taken: the spectrum is the one
+  // factorised anew, bit for bit.
+  const LowestModesSummary f1x = LowestFrictionalModes(o, 0.3, contacts, st.packing.size(), factor.get());
+  EXPECT_FALSE(f1x.factor_reused);
+  EXPECT_EQ(f1x.eigenvalues, f.eigenvalues);
 }
 
 TEST(FrictionalStiffness, FreeSpinsAreTurnsAboutTheLineThroughTheContactPoints) {

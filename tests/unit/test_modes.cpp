@@ -9,6 +9,9 @@
 //    large for a Lanczos basis);
 //  - unit-spring network of a hypostatic hard-sphere packing: zero modes = 3N' - 3 - rank(H) (dense
 //    rank), >= 3(N' - 1) - N_c = -(isostatic excess) - 1 (Maxwell), non-zero ones equal to dense;
+//  - the moduli's factor reused (P H^+ P at sigma = 0): the same eigenvalues as the shifted
+//    factorisation (1e-10) and the dense spectrum (1e-9); another matrix's factor refused; a
+//    near-zero mode (1e-12 of the mean diagonal) left to the shifted factorisation, bit for bit;
 //  - invalid options and a non-orthorhombic box rejected with an Error.
 #include "jampack/stiffness/modes.h"
 
@@ -66,6 +69,80 @@ TEST(Modes, SparseShiftInvertMatchesDenseOnJammedHertz) {
   EXPECT_EQ(s.negative_modes, 0u);
   EXPECT_TRUE(s.jammed);
   EXPECT_LT(s.sigma, 0.0);
+}
+
+// The moduli's factorisation (moduli.h, one particle pinned) reused by the modes: the operator
+// P H^+ P at sigma = 0 gives the same lowest eigenvalues as the shifted factorisation (1e-10
+// relative) and as the dense spectrum (1e-9); a factor of another packing's Hessian is refused
+// (the matrices differ) and the modes are then the ones factorised anew, bit for bit.
+TEST(Modes, ReusedModuliFactorGivesTheSameSpectrum) {
+  const State st = testing_support::SoftJammed(100, 11, 1e6, kR);
+  const ContactLaw law;
+  const std::vector<PairContact> contacts = ForceContacts(st.packing, law);
+  const std::size_t n = st.packing.size();
+  LowestModesOptions o;
+  const LowestModesSummary s0 = LowestModesFromContacts(o, contacts, n);
+  ASSERT_EQ(s0.termination, Termination::kConverged) << s0.message;
+  EXPECT_FALSE(s0.factor_reused);
+  ModuliOptions mo;
+  std::unique_ptr<PinnedFactor> factor;
+  const ModuliSummary m = ComputeModuliFromContacts(mo, contacts, n, st.packing.box.Volume(), 0.0, &factor);
+  ASSERT_TRUE(m.positive_definite) << m.message;
+  ASSERT_TRUE(factor);
+  EXPECT_EQ(m.c_relaxed, ComputeModuliFromContacts(mo, contacts, n, st.packing.box.Volume()).c_relaxed);
+  const LowestModesSummary s1 = LowestModesFromContacts(o, contacts, n, "contact list", factor.get());
+  ASSERT_EQ(s1.termination, Termination::kConverged) << s1.message;
+  EXPECT_TRUE(s1.factor_reused);
+  EXPECT_EQ(s1.sigma, 0.0);
+  EXPECT_EQ(s1.factor_seconds, 0.0);
+  ASSERT_EQ(s1.eigenvalues.size(), s0.eigenvalues.size());
+  const Eigen::VectorXd d = DenseSpectrum(contacts, n);
+  for (std::size_t i = 0; i < s0.eigenvalues.size(); ++i) {
+    EXPECT_NEAR(s1.eigenvalues[i] / s0.eigenvalues[i], 1.0, 1e-10) << i;
+    EXPECT_NEAR(s1.eigenvalues[i] / d[i + 3], 1.0, 1e-9) << i;
+  }
+  EXPECT_EQ(s1.zero_modes, s0.zero_modes);
+  EXPECT_EQ(s1.negative_modes, s0.negative_modes);
+  EXPECT_TRUE(s1.jammed);
+
+  const State other = testing_support::SoftJammed(100, 12, 1e6, kR);
+  const std::vector<PairContact> oc = ForceContacts(other.packing, law);
+  const LowestModesSummary s2 = LowestModesFromContacts(o, oc, n, "contact list", factor.get());
+  const LowestModesSummary s3 = LowestModesFromContacts(o, oc, n);
+  EXPECT_FALSE(s2.factor_reused);
+  EXPECT_EQ(s2.eigenvalues, s3.eigenvalues);
+  EXPECT_LT(s2.sigma, 0.0);
+}
+
+// A near-zero mode: the network unloaded (no pre-stress: H = sum k n n^T, positive
+// semi-definite) and one particle's contacts made 1e-12 as stiff. The moduli's
+// factor stays positive definite (pivot ratio ~1e-12, above the singular threshold 1e-13), but
+// its eigenvalues ~1e-12 of the mean diagonal are below the zero threshold: the reused factor's
+// spectrum is not kept, the modes factorise H - sigma I themselves and give exactly the spectrum
+// without reuse (three zero modes: the particle's free translations).
+TEST(Modes, ReusedFactorIsLeftForTheShiftWhenAModeIsNearZero) {
+  const State st = testing_support::SoftJammed(100, 11, 1e6, kR);
+  std::vector<PairContact> contacts = ForceContacts(st.packing, ContactLaw{});
+  const std::size_t n = st.packing.size(), soft = contacts.front().i;
+  for (PairContact& c : contacts) {
+    c.normal_force = 0.0;
+    if (c.i == soft || c.j == soft) c.stiffness *= 1e-12;
+  }
+  ModuliOptions mo;
+  mo.require_equilibrium = false;
+  std::unique_ptr<PinnedFactor> factor;
+  const ModuliSummary m = ComputeModuliFromContacts(mo, contacts, n, st.packing.box.Volume(), 0.0, &factor);
+  ASSERT_TRUE(m.positive_definite) << m.message;
+  ASSERT_TRUE(factor);
+  LowestModesOptions o;
+  const LowestModesSummary s0 = LowestModesFromContacts(o, contacts, n);
+  const LowestModesSummary s1 = LowestModesFromContacts(o, contacts, n, "contact list", factor.get());
+  EXPECT_FALSE(s1.factor_reused);
+  EXPECT_LT(s1.sigma, 0.0);
+  EXPECT_EQ(s1.eigenvalues, s0.eigenvalues);
+  EXPECT_EQ(s1.zero_modes, 3u);
+  EXPECT_EQ(s0.zero_modes, 3u);
+  EXPECT_FALSE(s1.jammed);
 }
 
 // FCC crystal of 3^3 cubic cells compressed affinely (delta / R = 8e-3), Hertz contacts: every

@@ -101,9 +101,12 @@ double FrictionalResidual(const std::vector<FrictionalContact>& contacts, std::s
 // dense LU (small systems), the others UMFPACK's sparse LU (SuiteSparse); the
 // stability test uses CHOLMOD on the symmetric part. Error when out of balance beyond
 // options.max_residual (unless require_equilibrium is false).
+// With `keep`, a positive definite factorisation of the symmetric part (one grain pinned) is
+// handed over there for LowestFrictionalModes of the same contacts (moduli.h's `keep`).
 ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, double friction,
                                                   const std::vector<FrictionalContact>& contacts, std::size_t n,
-                                                  double volume, double phi = 0.0);
+                                                  double volume, double phi = 0.0,
+                                                  std::unique_ptr<PinnedFactor>* keep = nullptr);
 
 // The same for a state with its stored history, under the frictional law `law` (its material
 // with friction mu).
@@ -120,8 +123,10 @@ ModuliSummary ComputeFrictionalModuli(const ModuliOptions& options, const Fricti
 // the same test as ComputeFrictionalModuli's positive_definite, with the eigenvalues that say
 // how far from it. options.min_contacts is the rattler rule (2 for mu > 0; mu = 0 gives the
 // frictionless Hessian and its rule, 4, as moduli). krylov_dimension 0 means max(3k, k + 40) here
-// (sliding contacts cluster the low spectrum). Units: N/m, as modes.h.
+// (sliding contacts cluster the low spectrum). `reuse`: the moduli's factor of the same matrix,
+// as LowestModesFromContacts (modes.h). Units: N/m, as modes.h.
 LowestModesSummary LowestFrictionalModes(const LowestModesOptions& options, double friction,
-                                         const std::vector<FrictionalContact>& contacts, std::size_t n);
+                                         const std::vector<FrictionalContact>& contacts, std::size_t n,
+                                         const PinnedFactor* reuse = nullptr);
 
 }  // namespace jampack

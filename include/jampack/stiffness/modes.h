@@ -44,6 +44,13 @@
 // round-off seeds every direction; the zero-mode count of a network with more than k zero modes
 // is only a lower bound (zero_modes_lower_bound).
 //
+// One factorisation for moduli and modes: given the moduli's CHOLMOD factor of the same matrix
+// with one particle pinned (PinnedFactor, sparse_cholesky.h; checked entry for entry), the
+// operator is P H^+ P from it, i.e. shift-invert at sigma = 0, and nothing is factorised. Those
+// eigenvalues are kept only when Lanczos converged and all of them lie above 10 zero thresholds;
+// a zero or near-zero mode sends the computation to the shifted factorisation above
+// (factor_reused says which). `jampack moduli` at N = 10^4: 4.5 s -> 3.0 s.
+//
 // Units: SI; eigenvalues and the mean diagonal in N/m (unit springs: 1 N/m per contact).
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/packing.h"
@@ -96,7 +103,8 @@ struct LowestModesSummary {
   bool jammed = false;               // converged, no zero and no negative mode, N' > 0
   std::size_t free_spins = 0;        // frictional: free spins pinned beforehand, not among the zero modes
   // Solver
-  CholeskyInfo factor;               // CHOLMOD figures of H - sigma I
+  CholeskyInfo factor;               // CHOLMOD figures of H - sigma I (or of the reused factor)
+  bool factor_reused = false;        // the moduli's factor of H with a grain pinned; sigma = 0
   long iterations = 0;               // Spectra restarts
   long operations = 0;               // solves (matrix operations)
   double assembly_seconds = 0.0, factor_seconds = 0.0, eigen_seconds = 0.0, wall_seconds = 0.0;
@@ -118,8 +126,13 @@ LowestModesSummary LowestModesUnitSprings(const LowestModesOptions& options, con
 // The core: the Hessian of a contact list of n particles (hessian.h: PairStiffnessBlock of each
 // contact's force and stiffness; force 0 and stiffness 1 N/m give unit springs). `network` only
 // labels the summary.
+// With `reuse` (ComputeModuliFromContacts' factor of the same contacts, moduli.h): when its
+// matrix is this Hessian with the pinned grain's rows and columns removed, entry for entry,
+// the shift-invert operator is P H^+ P from that factor (sigma = 0, factor_reused) and no
+// factorisation is made; otherwise it is ignored.
 LowestModesSummary LowestModesFromContacts(const LowestModesOptions& options, const std::vector<PairContact>& contacts,
-                                           std::size_t n, const std::string& network = "contact list");
+                                           std::size_t n, const std::string& network = "contact list",
+                                           const PinnedFactor* reuse = nullptr);
 
 // The vibrational density of states D(omega) of a soft packing: ALL eigenvalues of the mass-
 // weighted Hessian M^-1/2 H M^-1/2 (H as LowestModes: pre-stress included, rattlers removed

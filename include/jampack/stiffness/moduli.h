@@ -61,6 +61,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -165,8 +166,12 @@ ModuliSummary ComputeModuli(const ModuliOptions& options, const Packing& packing
 // The same from a contact list of n particles in a cell of volume [m^3] (any cell shape:
 // lattices built by hand, triclinic boxes). phi (0 = unknown) only feeds the EMT line.
 // The residual is computed from the contact list itself (sum of contact forces per particle).
+// With `keep`, a positive definite CHOLMOD factorisation of the Hessian is handed over there
+// (sparse_cholesky.h's PinnedFactor; left empty otherwise), so that LowestModesFromContacts of
+// the same contacts need not factorise again; without it the factor is freed on return.
 ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std::vector<PairContact>& contacts,
-                                        std::size_t n, double volume, double phi = 0.0);
+                                        std::size_t n, double volume, double phi = 0.0,
+                                        std::unique_ptr<PinnedFactor>* keep = nullptr);
 
 // The force-bearing contacts (delta > 0) of a packing under a law: ComputeEnergy with a fresh
 // neighbour list (orthorhombic box; Error otherwise or for an invalid packing or law).

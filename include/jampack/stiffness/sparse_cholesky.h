@@ -66,4 +66,22 @@ class SparseCholesky {
   std::unique_ptr<Impl> impl_;
 };
 
+// A factorisation kept for reuse: the positive definite CHOLMOD factor of `upper`, a stiffness
+// matrix with one grain's three translation rows and columns removed (the grain pinned, as the
+// moduli do), and where those rows were. The lowest modes (modes.h) of the same matrix take it
+// instead of factorising H - sigma I a second time: with x and y orthogonal to the rigid
+// translations, H y = x has the solution with the pinned grain at rest, so
+// P E (reduced H)^-1 R P x = H^+ x (R drops the three rows, E puts zeros back, P projects out the
+// translations). Before using it they check that their own matrix, without those rows and
+// columns, equals `upper` entry for entry.
+struct PinnedFactor {
+  SparseCholesky chol;          // of `upper`, positive definite
+  SparseMatrix upper;           // the factorised matrix (upper triangle)
+  std::int64_t pinned_row = 0;  // first of the three removed rows, in the numbering with them
+};
+
+// True when `full` (upper triangle) without rows and columns [pinned_row, pinned_row + 3) is
+// `reduced`, entry for entry (same pattern, same values).
+bool SameWithoutPinned(const SparseMatrix& full, const SparseMatrix& reduced, std::int64_t pinned_row);
+
 }  // namespace jampack
