@@ -472,9 +472,27 @@ class System {
       e->residual = std::max(e->residual, e->pressure_error * opt_.force_tolerance / opt_.pressure_tolerance);
       e->converged = e->finite && e->residual < opt_.force_tolerance && e->pressure_error < opt_.pressure_tolerance;
     }
+    if (opt_.accept_roundoff_floor && e->finite && e->floor > 0.0 && e->residual <= opt_.roundoff_factor * e->floor &&
+        e->residual < band_residual_) {
+      band_residual_ = e->residual;
+      band_q_.assign(qv, qv + dim());
+    }
+  }
+
+  // The floor rule (StallClock::Floor) stops a run whose best residual lay in the round-off band
+  // (roundoff_factor floors) for floor_patience iterations, though the current point may have
+  // wandered out of it again (N = 10^4 at 4 Pa: 150 floors, where the verdict's balance test
+  // allows 100). Evaluate keeps the point of lowest residual inside the band; this puts it back
+  // as the iterate when `current` lies outside the band (true), and does nothing otherwise.
+  bool RestoreBestInBand(const Eval& current) {
+    if (band_q_.empty() || !(current.residual > opt_.roundoff_factor * current.floor)) return false;
+    q_ = band_q_;
+    return true;
   }
 
  private:
+  double band_residual_ = std::numeric_limits<double>::infinity();
+  std::vector<double> band_q_;  // the point of band_residual_ (empty: none in the band yet)
   const MinimizerOptions& opt_;
   ContactLaw rlaw_;
   std::unique_ptr<SoftForceField> field_;
@@ -1093,6 +1111,11 @@ MinimizerSummary MinimizeNow(const MinimizerOptions& options, const ContactLaw& 
     case MinimizerOptions::Method::kFire: out = RunFire(sys, options, reporter, t0, &sum, &last); break;
     case MinimizerOptions::Method::kLbfgs: out = RunOwnLbfgs(sys, options, reporter, t0, &sum, &last); break;
     case MinimizerOptions::Method::kNlopt: out = RunNloptLbfgs(sys, options, reporter, t0, &sum, &last); break;
+  }
+
+  if (out == Outcome::kFloor && sys.RestoreBestInBand(last)) {
+    std::vector<double> f(sys.dim());
+    sys.Evaluate(sys.q(), f.data(), &last);
   }
 
   // Back to SI (exact: the length unit is a power of two).

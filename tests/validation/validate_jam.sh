@@ -16,8 +16,12 @@
 #   numpy): the same number of contacts, the same excess after recursive rattler removal
 #   (fewer than 4 contacts), and force balance max|F|/<F_n> equal to ours and below the
 #   verdict's tolerance, max(1e-6, 100 round-off floor estimates eps L k_max/<F_n>): within
-#   1e-6 of phi_c the estimate is ~5e-8 and the minimiser's floor up to ~70 times that.
-# ~45 s on the 2-core development machine (two seeds at a time).
+#   1e-6 of phi_c the estimate is ~5e-8.
+# And at fixed cell, `generate --n 2000 --jam --seed 2`: the jammed end of the bisection ends at
+# the round-off floor, and its force balance is within the minimiser's floor band (10 floor
+# estimates, plus 2 for the SI re-evaluation). Until session 22 the floor rule returned the
+# current point when the best one had been in the band: 44 floors there (1.9e-6).
+# ~70 s on the 2-core development machine (two runs at a time).
 # Usage: validate_jam.sh <jampack binary> <scratch dir>
 set -uo pipefail
 JAMPACK=$(realpath "$1")
@@ -37,6 +41,21 @@ for pair in "1 2" "3 4"; do
     if [ "$rc" -ne 0 ]; then echo "FAIL seed $seed: generate exited $rc: $(tail -1 "$DIR/j$seed.err")"; bad=1; fi
   done
 done
+rm -f "$DIR/f2.jpk" "$DIR/f2.json"
+if ! "$JAMPACK" -q generate --n 2000 --jam --seed 2 -o "$DIR/f2.jpk" --json > "$DIR/f2.json" 2> "$DIR/f2.err"; then
+  echo "FAIL fixed cell N = 2000 seed 2: generate exited: $(tail -1 "$DIR/f2.err")"; bad=1
+else
+  /usr/bin/python3 - "$DIR/f2.json" <<'PY' || bad=1
+import json, sys
+g = json.load(open(sys.argv[1]))
+f = g["final_state"]
+ratio = f["residual_force"] / f["roundoff_floor"]
+ok = g["jammed"] is True and g["verdict"].startswith("JAMMED") and ratio <= 12.0
+print("%s fixed cell N = 2000 seed 2: force balance %.3g = %.3g round-off floors (at most 12); %s" % (
+    "ok  " if ok else "FAIL", f["residual_force"], ratio, g["verdict"]))
+sys.exit(0 if ok else 1)
+PY
+fi
 for seed in 1 2 3 4; do
   [ -s "$DIR/j$seed.json" ] || continue
   /usr/bin/python3 - "$DIR/j$seed.json" "$DIR/j$seed.jpk" "$seed" "$ROOT/scripts" <<'PY' || bad=1

@@ -21,8 +21,10 @@
 // 0.3-1 times the estimate. A force_tolerance below the floor is unreachable, so with
 // accept_roundoff_floor (default) the run ends kConverged with roundoff_limited = true (the
 // message says so) as soon as the residual is below twice the floor estimate, or when it has
-// stayed within roundoff_factor * floor for floor_patience iterations without a 10 % gain, or
-// when it stalls (below) inside that band. A stall above the band (stall_iterations without a
+// stayed within roundoff_factor * floor for floor_patience iterations without a 10 % gain (the
+// positions returned are then the ones of lowest residual inside the band: at the floor the
+// residual wanders, up to 44 floors at N = 2000), or when it stalls (below) inside that band.
+// A stall above the band (stall_iterations without a
 // 10 % gain of the residual or a 1e-4 drop of the energy, FIRE's uphill limit, lbfgs_max_restarts NLopt runs without
 // progress) is kFailure.
 //
