@@ -109,8 +109,11 @@ struct MinimizerOptions {
   double roundoff_factor = 10.0;     // width of the floor band (above)
   std::int64_t floor_patience = 1000;  // iterations without a 10 % gain inside the band
   // Verlet skin [reduced length, i.e. ~mean radii]; the list is rebuilt when a particle has
-  // moved more than skin/2 (VerletList::Update before every evaluation).
-  double verlet_skin = 0.3;
+  // moved more than skin/2 (VerletList::Update before every evaluation). 0.05 (0.3 until
+  // session 22): a jammed packing moves little between rebuilds, and the thinner shell has ~1/3
+  // fewer pairs to test: the main job (N = 1000 to phi_c) 10.35 -> 9.82 s, `generate --n 5000
+  // --phi 0.66` soft stage 39.1 -> 37.7 s, the same iterations and bits (bench/ at phi 0.655: no change).
+  double verlet_skin = 0.05;
   int threads = 1;  // threads of the force loop, in [1, 256] (results do not depend on it)
   // Target pressure [Pa]. 0 (default): the box is fixed. > 0: the box is a variable too, scaled
   // isotropically about the origin (like the protocols' affine steps; the variable is
