@@ -66,8 +66,9 @@ struct FrictionalOptions {
   // most 1e5 of them, then undo the increment, retake it 4 times smaller and keep later increments below half its
   // size for a while.
   std::int64_t max_iterations = 200000;
-  // Verlet skin [mean radii].
-  double verlet_skin = 0.3;
+  // Verlet skin [mean radii]; 0.05 (0.3 until session 22), as the frictionless minimiser's:
+  // `generate --n 1000 --seed 2 --friction 0.3 --pressure 1e4` the same state, ~6 % faster.
+  double verlet_skin = 0.05;
   // Re-reference a cycling increment: after this many refreezes in a row in which the live
   // residual did not fall below half its lowest value so far, the current configuration becomes
   // the reference of the rest of the increment (every spring set to its present, capped
