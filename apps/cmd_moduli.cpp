@@ -55,12 +55,10 @@ void PrintModes(const LowestModesSummary& m) {
               m.zero_modes_lower_bound ? ">= " : "", m.zero_modes, m.zero_threshold,
               m.mean_diagonal > 0.0 ? m.zero_threshold / m.mean_diagonal : 0.0, m.negative_modes);
   std::printf("certificate      %s\n", m.message.c_str());
-  if (m.factor_reused)
-    std::printf("modes time       the moduli's factorisation reused, Lanczos %.3g s (%ld solves), total %.3g s\n",
-                m.eigen_seconds, m.operations, m.wall_seconds);
-  else
-    std::printf("modes time       factorisation %.3g s, Lanczos %.3g s (%ld solves), total %.3g s\n", m.factor_seconds,
-                m.eigen_seconds, m.operations, m.wall_seconds);
+  const std::string factor =
+      m.factor_reused ? "the moduli's factorisation reused" : Fmt("factorisation %.3g s", m.factor_seconds);
+  std::printf("modes time       %s, Lanczos %.3g s (%ld solves), total %.3g s\n", factor.c_str(), m.eigen_seconds,
+              m.operations, m.wall_seconds);
 }
 
 void PrintText(const std::string& file, const std::string& law, const ModuliSummary& s) {

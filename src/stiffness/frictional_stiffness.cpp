@@ -456,7 +456,7 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
     }
     // Stability: the symmetric part of K, positive definite (CHOLMOD).
     SparseCholesky chol;
-    const SparseMatrix upper = SymmetricPartUpper(kmat);
+    SparseMatrix upper = SymmetricPartUpper(kmat);
     const bool pd = chol.Factorize(upper, 0.0);
     s.positive_definite = pd && chol.info().pivot_ratio >= options.singular_pivot_ratio;
     s.factor = chol.info();
@@ -510,7 +510,7 @@ ModuliSummary ComputeFrictionalModuliFromContacts(const ModuliOptions& options, 
     }
     correction = (sys.stress_response * x) / volume;
     if (keep && s.positive_definite)
-      *keep = KeepPinnedFactor(std::move(chol), upper, sys.rattler, sys.pinned, sys.rotations ? 6 : 3);
+      *keep = KeepPinnedFactor(std::move(chol), std::move(upper), sys.rattler, sys.pinned, sys.rotations ? 6 : 3);
   } else {
     s.positive_definite = false;
     s.solver = "none";

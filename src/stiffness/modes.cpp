@@ -16,7 +16,6 @@
 #include <cstdio>
 #include <exception>
 #include <sstream>
-#include <type_traits>
 
 namespace jampack {
 namespace {
@@ -37,12 +36,15 @@ void ProjectOutTranslations(double* x, Eigen::Index dofs, int stride) {
 
 // Spectra's matrix operation for the shift-invert mode: y = P (H - sigma I)^-1 P x with the
 // factor of H - sigma I made beforehand by CHOLMOD (set_shift only checks that Spectra's sigma
-// is the factorised one).
+// is the factorised one). With pinned_row >= 0 the factor is of H with the three rows and
+// columns from pinned_row removed (PinnedFactor, sigma = 0): the solve drops those rows and puts
+// zeros back, y = P E (reduced H)^-1 R P x = P H^+ P x.
 class ProjectedShiftInvert {
  public:
   using Scalar = double;
-  ProjectedShiftInvert(const SparseCholesky& chol, Eigen::Index n, int stride, double sigma)
-      : chol_(chol), n_(n), stride_(stride), sigma_(sigma) {}
+  ProjectedShiftInvert(const SparseCholesky& chol, Eigen::Index n, int stride, double sigma,
+                       Eigen::Index pinned_row = -1)
+      : chol_(chol), n_(n), stride_(stride), sigma_(sigma), pinned_(pinned_row) {}
   Eigen::Index rows() const { return n_; }
   Eigen::Index cols() const { return n_; }
   void set_shift(const Scalar& sigma) {
@@ -51,8 +53,18 @@ class ProjectedShiftInvert {
   void perform_op(const Scalar* x_in, Scalar* y_out) const {
     Eigen::MatrixXd b = Eigen::Map<const Eigen::VectorXd>(x_in, n_);
     ProjectOutTranslations(b.data(), n_, stride_);
-    const Eigen::MatrixXd y = chol_.Solve(b);
-    std::copy(y.data(), y.data() + n_, y_out);
+    if (pinned_ < 0) {
+      const Eigen::MatrixXd y = chol_.Solve(b);
+      std::copy(y.data(), y.data() + n_, y_out);
+    } else {
+      const Eigen::Index p = pinned_;
+      Eigen::MatrixXd r(n_ - 3, 1);
+      r.col(0) << b.col(0).head(p), b.col(0).tail(n_ - p - 3);
+      const Eigen::MatrixXd y = chol_.Solve(r);
+      std::copy(y.data(), y.data() + p, y_out);
+      std::fill(y_out + p, y_out + p + 3, 0.0);
+      std::copy(y.data() + p, y.data() + (n_ - 3), y_out + p + 3);
+    }
     ProjectOutTranslations(y_out, n_, stride_);
   }
 
@@ -61,37 +73,7 @@ class ProjectedShiftInvert {
   Eigen::Index n_;
   int stride_;
   double sigma_;
-};
-
-// The same operator from a factor of H with one grain's translations pinned (PinnedFactor):
-// y = P E (reduced H)^-1 R P x = P H^+ P x, i.e. shift-invert at sigma = 0 on the complement of
-// the translations.
-class ProjectedPinnedInverse {
- public:
-  using Scalar = double;
-  ProjectedPinnedInverse(const PinnedFactor& f, Eigen::Index n, int stride) : f_(f), n_(n), stride_(stride) {}
-  Eigen::Index rows() const { return n_; }
-  Eigen::Index cols() const { return n_; }
-  void set_shift(const Scalar& sigma) {
-    if (sigma != 0.0) throw Error("modes: internal: Spectra's shift differs from the factorised one (0)");
-  }
-  void perform_op(const Scalar* x_in, Scalar* y_out) const {
-    const Eigen::Index p = f_.pinned_row;
-    Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(x_in, n_);
-    ProjectOutTranslations(b.data(), n_, stride_);
-    Eigen::MatrixXd r(n_ - 3, 1);
-    r.col(0) << b.head(p), b.tail(n_ - p - 3);
-    const Eigen::MatrixXd y = f_.chol.Solve(r);
-    std::copy(y.data(), y.data() + p, y_out);
-    std::fill(y_out + p, y_out + p + 3, 0.0);
-    std::copy(y.data() + p, y.data() + (n_ - 3), y_out + p + 3);
-    ProjectOutTranslations(y_out, n_, stride_);
-  }
-
- private:
-  const PinnedFactor& f_;
-  Eigen::Index n_;
-  int stride_;
+  Eigen::Index pinned_;
 };
 
 int KrylovDimension(const LowestModesOptions& o, int nev) {
@@ -121,12 +103,12 @@ bool LowestModesOptions::IsValid(std::string* why) const {
   return false;
 }
 
-std::unique_ptr<PinnedFactor> KeepPinnedFactor(SparseCholesky chol, const SparseMatrix& upper,
+std::unique_ptr<PinnedFactor> KeepPinnedFactor(SparseCholesky chol, SparseMatrix upper,
                                                const std::vector<char>& rattler, std::size_t pinned, int stride) {
   if (pinned >= rattler.size() || rattler[pinned]) throw Error("modes: internal: the pinned grain is not kept");
   auto f = std::make_unique<PinnedFactor>();
   f->chol = std::move(chol);
-  f->upper = upper;
+  f->upper = std::move(upper);
   std::int64_t before = 0;  // kept grains before the pinned one
   for (std::size_t i = 0; i < pinned; ++i) before += rattler[i] ? 0 : 1;
   f->pinned_row = before * stride;
@@ -207,12 +189,11 @@ void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& 
     s.sigma = 0.0;
   } else {
     const Eigen::Index ncv = std::min<Eigen::Index>(ncv_auto, modes_available);
-    double sigma = 0.0;
-    auto lanczos = [&](auto& op) {
+    auto lanczos = [&](ProjectedShiftInvert& op, double sigma) {
       lambda.clear();
       s.message.clear();
       try {
-        Spectra::SymEigsShiftSolver<std::decay_t<decltype(op)>> eigs(op, nev, ncv, sigma);
+        Spectra::SymEigsShiftSolver<ProjectedShiftInvert> eigs(op, nev, ncv, sigma);
         // A deterministic start vector (Spectra's own fixed-seed generator), projected.
         Spectra::SimpleRandom<double> rng(0);
         Eigen::VectorXd v0 = rng.random_vec(dofs);
@@ -245,8 +226,8 @@ void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& 
     // near one) is left to the shifted factorisation, made then, which keeps it finite.
     if (reuse && SameWithoutPinned(upper, reuse->upper, reuse->pinned_row)) {
       t0 = Clock::now();
-      ProjectedPinnedInverse op(*reuse, dofs, stride);
-      lanczos(op);
+      ProjectedShiftInvert op(reuse->chol, dofs, stride, 0.0, reuse->pinned_row);
+      lanczos(op, 0.0);
       const bool clear = s.message.empty() && !lambda.empty() &&
                          *std::min_element(lambda.begin(), lambda.end()) > 10.0 * s.zero_threshold;
       s.eigen_seconds = Since(t0);
@@ -267,7 +248,7 @@ void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& 
       // moves down 100x at a time, at most to -(mean diagonal).
       SparseCholesky chol;
       t0 = Clock::now();
-      sigma = -s.zero_threshold;
+      double sigma = -s.zero_threshold;
       bool ok = false;
       for (;;) {
         ok = chol.Factorize(upper, -sigma);
@@ -285,7 +266,7 @@ void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& 
       }
       t0 = Clock::now();
       ProjectedShiftInvert op(chol, dofs, stride, sigma);
-      lanczos(op);
+      lanczos(op, sigma);
       s.eigen_seconds += Since(t0);
     }
   }

@@ -291,7 +291,7 @@ ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std:
   StiffnessOptions so;
   so.min_contacts = options.min_contacts;
   so.pin_one_particle = true;
-  const StiffnessSystem sys = AssembleStiffness(contacts, n, so);
+  StiffnessSystem sys = AssembleStiffness(contacts, n, so);  // (its Hessian moves to `keep` at the end)
   s.assembly_seconds = Since(t0);
   s.n_rattlers = sys.n_rattlers;
   s.n_nonrattlers = n - sys.n_rattlers;
@@ -380,8 +380,8 @@ ModuliSummary ComputeModuliFromContacts(const ModuliOptions& options, const std:
     s.solver = f->Describe();
     correction = (sys.xi.transpose() * x) / volume;
     correction = 0.5 * (correction + correction.transpose()).eval();
-    if (keep && ok && f->Cholmod()) *keep = KeepPinnedFactor(std::move(*f->Cholmod()), sys.hessian, sys.rattler,
-                                                             sys.pinned, 3);
+    if (keep && ok && f->Cholmod())
+      *keep = KeepPinnedFactor(std::move(*f->Cholmod()), std::move(sys.hessian), sys.rattler, sys.pinned, 3);
   } else {
     s.positive_definite = false;
     notes.push_back("no rigid network: every particle is a rattler");

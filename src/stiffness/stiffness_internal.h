@@ -38,7 +38,7 @@ void LowestModesOfMatrix(const LowestModesOptions& options, const SparseMatrix& 
 // The PinnedFactor of a moduli solve: `chol` (positive definite) of `upper`, whose unknowns are
 // `stride` per kept grain (the non-rattlers in index order) with the translations of grain
 // `pinned` left out.
-std::unique_ptr<PinnedFactor> KeepPinnedFactor(SparseCholesky chol, const SparseMatrix& upper,
+std::unique_ptr<PinnedFactor> KeepPinnedFactor(SparseCholesky chol, SparseMatrix upper,
                                                const std::vector<char>& rattler, std::size_t pinned, int stride);
 
 }  // namespace jampack
