@@ -89,7 +89,7 @@ target_include_directories(jampack_lib PUBLIC
 set_target_properties(jampack_lib PROPERTIES EXPORT_NAME jampack)
 add_library(jampack::jampack ALIAS jampack_lib)
 target_link_libraries(jampack_lib PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE NLopt::nlopt CHOLMOD::CHOLMOD PkgConfig::FFTW3 Threads::Threads)
+  PRIVATE NLopt::nlopt CHOLMOD::CHOLMOD PkgConfig::FFTW3 Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_options(jampack_lib PRIVATE -Wall -Wextra ${JAMPACK_WERROR})
 set_target_properties(jampack_lib PROPERTIES UNITY_BUILD ${JAMPACK_UNITY})
 if(JAMPACK_PCH)

@@ -66,7 +66,7 @@ nlohmann::json Provenance() {
 }
 
 nlohmann::json WithoutTimings(nlohmann::json summary) {
-  for (const char* k : {"wall_seconds", "seconds", "events_per_second", "atom_steps_per_second", "neighbor_builds"}) summary.erase(k);
+  for (const char* k : {"wall_seconds", "minimize_seconds", "seconds", "events_per_second", "atom_steps_per_second", "neighbor_builds"}) summary.erase(k);
   if (summary.contains("soft")) summary["soft"] = WithoutTimings(summary["soft"]);
   return summary;
 }

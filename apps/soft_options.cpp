@@ -267,6 +267,7 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
   s.termination = j.termination;
   s.message = j.message;
   s.wall_seconds += j.wall_seconds;
+  s.minimize_seconds += j.minimize_seconds;
   if (jamming_point) *jamming_point = JammingPointJson(j);
   return s;
 }

@@ -8,8 +8,10 @@
 # Ours: compress cs --phi 0.655 (zero affine step: one minimisation). LAMMPS: minimize with
 # min_modify norm max and ftol = (our final residual) * (our final <F_n>), timestep = our FIRE
 # dt_start (0.1 reduced = 0.1 sqrt(m/<k>)), tmax 3 (= our dt_max/dt_start; LAMMPS default 10
-# via LMP_TMAX=10). Times: min of REPEAT runs; ours = JSON wall_seconds (whole compress), LAMMPS
-# = "Loop time" of minimize. Final states are re-analysed by one independent numpy Hertz code.
+# via LMP_TMAX=10). Times: min of REPEAT runs, two of each code: the minimisation (ours: JSON
+# minimize_seconds, inside Minimize with its neighbour lists; LAMMPS: "Loop time" of minimize) and
+# the whole process (start-up, reading, final analysis and writing; wall clock around the
+# command). Final states are re-analysed by one independent numpy Hertz code.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -81,38 +83,46 @@ $PY analyze.py cs.jpk > cs.jpk.an.json
 cmp -s <(jget cs.an.json energy) <(jget cs.jpk.an.json energy) || echo "WARNING: round trip changed the state" >&2
 
 # 2. ours (FIRE, then L-BFGS = default), min time of REPEAT
-ours() {  # minimizer -> prints "time iterations"
-  local best=1e99 it=0
+now() { date +%s.%N; }
+ours() {  # minimizer -> prints "minimise-time iterations whole-time"
+  local best=1e99 whole=1e99 it=0 t0 t1
   for _ in $(seq "$REPEAT"); do
+    t0=$(now)
     $J -q compress cs.jpk --phi $PHI1 --minimizer "$1" -o "o_$1.jpk" --json > "o_$1.json"
-    best=$($PY -c "print(min($best, $(jget o_$1.json wall_seconds)))"); it=$(jget "o_$1.json" iterations)
+    t1=$(now)
+    best=$($PY -c "print(min($best, $(jget o_$1.json minimize_seconds)))"); it=$(jget "o_$1.json" iterations)
+    whole=$($PY -c "print(min($whole, $t1 - $t0))")
   done
-  echo "$best $it"
+  echo "$best $it $whole"
 }
-read -r t_fire it_fire < <(ours fire)
-read -r t_lbfgs it_lbfgs < <(ours lbfgs)
+read -r t_fire it_fire w_fire < <(ours fire)
+read -r t_lbfgs it_lbfgs w_lbfgs < <(ours lbfgs)
 $PY analyze.py o_fire.jpk > o_fire.an.json
 $PY analyze.py o_lbfgs.jpk > o_lbfgs.an.json
 
 # 3. LAMMPS, same residual as our FIRE
 FTOL=$($PY -c "import json; d=json.load(open('o_fire.an.json')); print(repr(d['residual']*d['mean_fn']))")
 DT=$(jget cs.an.json fire_dt_si)
-t_lmp=1e99
+t_lmp=1e99 w_lmp=1e99
 for _ in $(seq "$REPEAT"); do
+  t0=$(now)
   $LMP -nocite -screen none -log lmp.log -in in.min -var data cs.data -var ftol "$FTOL" \
        -var dt "$DT" -var tmax "$LMP_TMAX" -var out lmp_final.data
+  t1=$(now)
   t=$(sed -n 's/^Loop time of \([0-9.e+-]*\) .*/\1/p' lmp.log | tail -1)
   t_lmp=$($PY -c "print(min($t_lmp, $t))")
+  w_lmp=$($PY -c "print(min($w_lmp, $t1 - $t0))")
 done
 it_lmp=$(sed -n 's/^ *Iterations, force evaluations = \([0-9]*\) .*/\1/p' lmp.log)
 stop=$(sed -n 's/^ *Stopping criterion = //p' lmp.log)
 p_lmp_log=$(grep -B1 '^Loop time' lmp.log | head -1 | awk '{print $3}')
 $PY analyze.py lmp_final.data > lmp.an.json
 
-$PY - "$N" "$t_fire" "$it_fire" "$t_lbfgs" "$it_lbfgs" "$t_lmp" "$it_lmp" "$p_lmp_log" "$stop" "$DT" "$FTOL" "$LMP_TMAX" <<'PY'
+$PY - "$N" "$t_fire" "$it_fire" "$t_lbfgs" "$it_lbfgs" "$t_lmp" "$it_lmp" "$p_lmp_log" "$stop" "$DT" "$FTOL" "$LMP_TMAX" \
+    "$w_fire" "$w_lbfgs" "$w_lmp" <<'PY'
 import json, sys
-N, tf, itf, tl, itl, tm, itm, plog, stop, dt, ftol, tmax = sys.argv[1:]
-tf, tl, tm = float(tf), float(tl), float(tm)
+N, tf, itf, tl, itl, tm, itm, plog, stop, dt, ftol, tmax, wf, wl, wm = sys.argv[1:]
+tf, tl, tm, wf, wl, wm = map(float, (tf, tl, tm, wf, wl, wm))
 c = json.load(open('c.json'))
 o = json.load(open('o_fire.an.json')); b = json.load(open('o_lbfgs.an.json')); m = json.load(open('lmp.an.json'))
 s = json.load(open('cs.an.json'))
@@ -121,9 +131,11 @@ print(f"<!-- N={N}: compress to phi 0.650: {c['iterations']} iterations, {c['wal
       f"tmax {tmax}, ftol {float(ftol):.4g} N, stop: {stop} -->")
 print(f"<!-- energies J: ours FIRE {o['energy']:.15g}, ours L-BFGS {b['energy']:.15g}, LAMMPS {m['energy']:.15g}; "
       f"LAMMPS log virial p {float(plog):.15g} Pa -->")
-print("| N | ours FIRE s | iters | ours L-BFGS s | iters | LAMMPS FIRE loop s | iters | LAMMPS/ours-FIRE time | "
-      "p ours FIRE Pa | p ours L-BFGS Pa | p LAMMPS Pa | residual ours FIRE / L-BFGS / LAMMPS |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-print(f"| {N} | {tf:.3g} | {itf} | {tl:.3g} | {itl} | {tm:.3g} | {itm} | {tm/tf:.2f} | {o['pressure']:.10g} | "
-      f"{b['pressure']:.10g} | {m['pressure']:.10g} | {o['residual']:.2g} / {b['residual']:.2g} / {m['residual']:.2g} |")
+print(f"<!-- whole processes s: ours FIRE {wf:.3g}, ours L-BFGS {wl:.3g}, LAMMPS {wm:.3g} -->")
+print("| N | ours FIRE s | iters | ours L-BFGS s | iters | LAMMPS FIRE s | iters | LAMMPS / ours FIRE | LAMMPS / ours L-BFGS | "
+      "whole runs: LAMMPS / ours FIRE, L-BFGS | p ours FIRE Pa | p ours L-BFGS Pa | p LAMMPS Pa | residual ours FIRE / L-BFGS / LAMMPS |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print(f"| {N} | {tf:.3g} | {itf} | {tl:.3g} | {itl} | {tm:.3g} | {itm} | {tm/tf:.2f} | {tm/tl:.2f} | {wm/wf:.2f}, {wm/wl:.2f} | "
+      f"{o['pressure']:.10g} | {b['pressure']:.10g} | {m['pressure']:.10g} | "
+      f"{o['residual']:.2g} / {b['residual']:.2g} / {m['residual']:.2g} |")
 PY

@@ -461,8 +461,7 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
     if (cnt == 0) return;
     Terms(bt, cnt, hertz, alpha, ce);
     double energy = acc->energy, wxx = acc->w[0], wyy = acc->w[1], wzz = acc->w[2], wyz = acc->w[3],
-           wxz = acc->w[4], wxy = acc->w[5], sum_fn = acc->fn, sum_ov = acc->ov, kmax = acc->kmax,
-           ovmax = acc->ovmax;
+           wxz = acc->w[4], wxy = acc->w[5], sum_fn = acc->fn, sum_ov = acc->ov, kmax = acc->kmax;
     Term* out = kStore ? terms + acc->contacts : nullptr;
     for (int t = 0; t < cnt; ++t) {
       const std::uint32_t i = bt.i[t], j = bt.j[t];
@@ -500,7 +499,6 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
         sum_ov += bt.del[t];
       }
       kmax = std::max(kmax, bt.k[t]);
-      ovmax = std::max(ovmax, bt.del[t] / (0.5 * bt.rs[t]));
       if (diag) {
         diag[i] += bt.k[t];
         if (!kChunked || j < jend) diag[j] += bt.k[t];
@@ -518,7 +516,6 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
       acc->ov = sum_ov;
     }
     acc->kmax = kmax;
-    acc->ovmax = ovmax;
     acc->contacts += static_cast<std::size_t>(cnt);
   };
 
@@ -645,7 +642,6 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
         sum_ov += tm[k].ov;
       }
       acc.kmax = std::max(acc.kmax, csums_[t].kmax);
-      acc.ovmax = std::max(acc.ovmax, csums_[t].ovmax);
       acc.contacts += csums_[t].contacts;
     }
     acc.energy = energy;
@@ -663,7 +659,6 @@ void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out,
   out->contacts = acc.contacts;
   out->sum_normal_force = acc.fn;
   out->max_stiffness = acc.kmax;
-  out->max_overlap = acc.ovmax;
   out->sum_overlap = acc.ov;
 }
 

@@ -84,6 +84,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     t.m = Minimize(options.minimizer, options.law, t.packing, reporter);
     ++out.minimizations;
     out.iterations += t.m.iterations;
+    out.minimize_seconds += t.m.wall_seconds;
     t.net = FindContacts(t.packing, co);
     if (t.m.termination == Termination::kConverged) {
       t.ok = true;

@@ -73,6 +73,7 @@ MinimizerSummary MinimizeHere(const MinimizerOptions& mo, const ContactLaw& law,
   pt.termination = m.termination;
   s->history.push_back(pt);
   s->iterations += m.iterations;
+  s->minimize_seconds += m.wall_seconds;
   ++s->minimizations;
   s->residual = m.residual;
   s->unjammed = m.unjammed;
@@ -736,6 +737,7 @@ nlohmann::json CompressionJson(const CompressionSummary& s) {
   j["iterations"] = s.iterations;
   j["minimizations"] = s.minimizations;
   j["wall_seconds"] = s.wall_seconds;
+  j["minimize_seconds"] = s.minimize_seconds;
   j["termination"] = TerminationName(s.termination);
   j["message"] = s.message;
   if (s.uniaxial) j["strain_zz"] = s.strain_zz;  // 1 - Lz/Lz0, compressive positive

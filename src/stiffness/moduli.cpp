@@ -40,7 +40,8 @@ class CholmodFactorizer : public Factorizer {
   CholeskyInfo Info() const override { return chol_.info(); }
   std::string Describe() const override {
     const CholeskyInfo& i = chol_.info();
-    return std::string("cholmod ") + (i.supernodal ? "supernodal" : "simplicial") + ", " + i.ordering;
+    return std::string("cholmod ") + (i.supernodal ? "supernodal" : "simplicial") + ", " + i.ordering +
+           (i.blas.empty() ? "" : ", " + i.blas);
   }
   SparseCholesky* Cholmod() override { return &chol_; }
 

@@ -4,6 +4,8 @@
 
 #include <cholmod.h>
 
+#include <dlfcn.h>
+
 #include <chrono>
 #include <sstream>
 #include <type_traits>
@@ -22,6 +24,18 @@ void RecordError(int status, const char* file, int line, const char* message) {
   s << (message ? message : "(no message)") << " (status " << status << ", " << (file ? file : "?") << ":" << line
     << ")";
   g_last_message = s.str();
+}
+
+// The BLAS under CHOLMOD, as recorded in the outputs: "OpenBLAS <kernels>" (OpenBLAS's own
+// choice for this core, or OPENBLAS_CORETYPE's), or "" when the BLAS is not OpenBLAS.
+std::string BlasName() {
+  void* handle = dlopen("libopenblas.so.0", RTLD_LAZY | RTLD_NOLOAD);  // (loaded with CHOLMOD)
+  using NameFn = char* (*)();
+  const auto name = reinterpret_cast<NameFn>(dlsym(handle ? handle : RTLD_DEFAULT, "openblas_get_corename"));
+  const char* core = name ? name() : nullptr;
+  std::string out = core ? std::string("OpenBLAS ") + core : std::string();
+  if (handle) dlclose(handle);
+  return out;
 }
 
 const char* StatusName(int status) {
@@ -130,6 +144,8 @@ void SparseCholesky::Analyze(const SparseMatrix& upper) {
   m.info.factor_nonzeros = m.common.lnz;
   m.info.flops = m.common.fl;
   m.info.ordering = OrderingName(m.factor->ordering);
+  static const std::string blas = BlasName();  // (once per process)
+  m.info.blas = blas;
   m.info.analyze_seconds = Since(t0);
 }
 

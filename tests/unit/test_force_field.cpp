@@ -278,7 +278,6 @@ TEST_P(FieldThreads, EveryResultIsBitIdenticalForOneToFourThreads) {
       for (int k = 0; k < 6; ++k) EXPECT_TRUE(SameBits(a.virial[k], b.virial[k])) << "virial " << k;
       EXPECT_TRUE(SameBits(a.sum_normal_force, b.sum_normal_force));
       EXPECT_TRUE(SameBits(a.max_stiffness, b.max_stiffness));
-      EXPECT_TRUE(SameBits(a.max_overlap, b.max_overlap));
       EXPECT_TRUE(SameBits(a.sum_overlap, b.sum_overlap));
       EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0);  // (the struct has no padding: all of it)
       ASSERT_EQ(t[pass].f.size(), one[pass].f.size());

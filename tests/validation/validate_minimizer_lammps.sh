@@ -20,10 +20,12 @@ cat "$DIR/row.md"
 /usr/bin/python3 - "$DIR/row.md" <<'PY'
 import re, sys
 text = open(sys.argv[1]).read()
-row = [l for l in text.splitlines() if l.startswith("| 1000 |")][0].split("|")[1:-1]
-row = [c.strip() for c in row]
-p_fire, p_lbfgs, p_lmp = float(row[8]), float(row[9]), float(row[10])
-res = [float(v) for v in row[11].split("/")]
+lines = text.splitlines()
+head = [c.strip() for c in [l for l in lines if l.startswith("| N |")][0].split("|")[1:-1]]
+row = dict(zip(head, [c.strip() for c in [l for l in lines if l.startswith("| 1000 |")][0].split("|")[1:-1]]))
+p_fire, p_lbfgs, p_lmp = float(row["p ours FIRE Pa"]), float(row["p ours L-BFGS Pa"]), float(row["p LAMMPS Pa"])
+resk = "residual ours FIRE / L-BFGS / LAMMPS"
+res = [float(v) for v in row[resk].split("/")]
 e = dict(re.findall(r"(ours FIRE|ours L-BFGS|LAMMPS) ([0-9.e+-]+)", text.split("energies J:")[1].split("-->")[0]))
 bad = 0
 def check(name, ok, detail):
@@ -33,6 +35,6 @@ def check(name, ok, detail):
 check("pressure ours FIRE = LAMMPS FIRE", abs(p_fire / p_lmp - 1) < 1e-9, "%.12g vs %.12g Pa" % (p_fire, p_lmp))
 ef, el = float(e["ours FIRE"]), float(e["LAMMPS"])
 check("energy ours FIRE = LAMMPS FIRE", abs(ef / el - 1) < 1e-9, "%.15g vs %.15g J" % (ef, el))
-check("residuals below 1e-11", max(res) < 1e-11, "FIRE / L-BFGS / LAMMPS = %s" % row[11])
+check("residuals below 1e-11", max(res) < 1e-11, "FIRE / L-BFGS / LAMMPS = %s" % row[resk])
 sys.exit(1 if bad else 0)
 PY

@@ -51,7 +51,6 @@ struct ForceFieldResult {
   std::size_t contacts = 0;     // pairs with delta > 0
   double sum_normal_force = 0.0;
   double max_stiffness = 0.0;   // max over contacts of k = dF/d(delta)
-  double max_overlap = 0.0;     // max over contacts of delta / ((R_i + R_j)/2)
   double sum_overlap = 0.0;     // sum over contacts of delta
   Mat3 Virial() const;          // W as a matrix
 };
@@ -117,7 +116,7 @@ class SoftForceField {
     std::uint32_t a, p;  // first grain, index into pj_
   };
   struct Sums {  // running sums (energy, virial W_xx..W_xy, sum F_n, sum delta), maxima, count
-    double energy = 0.0, w[6] = {0, 0, 0, 0, 0, 0}, fn = 0.0, ov = 0.0, kmax = 0.0, ovmax = 0.0;
+    double energy = 0.0, w[6] = {0, 0, 0, 0, 0, 0}, fn = 0.0, ov = 0.0, kmax = 0.0;
     std::size_t contacts = 0;
   };
   struct Term {  // one contact's terms of the running sums (chunks after the first)

@@ -83,6 +83,7 @@ struct JammingPointSummary {
   std::int64_t other_stalls = 0;
   std::int64_t restarts = 0;       // step 3 found phi_lo stale and re-bracketed
   double wall_seconds = 0.0;
+  double minimize_seconds = 0.0;   // of which inside Minimize
 
   std::string BriefReport() const;
 };

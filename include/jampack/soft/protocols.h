@@ -179,7 +179,8 @@ struct CompressionSummary {
   std::int64_t iterations = 0;    // minimiser iterations, all minimisations
   std::int64_t minimizations = 0;
   std::vector<CompressionPoint> history;
-  double wall_seconds = 0.0;
+  double wall_seconds = 0.0;      // the whole protocol call
+  double minimize_seconds = 0.0;  // of which inside Minimize (neighbour lists included)
 
   std::string BriefReport() const;
 };

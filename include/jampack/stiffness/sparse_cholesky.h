@@ -12,8 +12,9 @@
 //
 // CHOLMOD chooses a supernodal or simplicial factorisation and the fill-reducing ordering (AMD or
 // METIS, whichever fills less) itself; both are reported. CHOLMOD uses the system BLAS (Debian:
-// reference BLAS unless OpenBLAS is installed, which may run several threads: set
-// OPENBLAS_NUM_THREADS=1 for one core).
+// reference BLAS unless OpenBLAS is installed; the set-up installs the single-thread OpenBLAS).
+// The BLAS and its kernels are reported in CholeskyInfo::blas (OpenBLAS chooses its kernels for
+// the core, or takes OPENBLAS_CORETYPE's; they set the last bits of the results).
 #include "jampack/stiffness/block_assembler.h"
 
 #include <Eigen/Dense>
@@ -31,6 +32,7 @@ struct CholeskyInfo {
   double flops = 0.0;              // floating-point operations of the factorisation (CHOLMOD's fl)
   bool supernodal = false;
   std::string ordering;            // "amd", "metis", "nesdis", "natural", ...
+  std::string blas;                // "OpenBLAS Haswell", ...; "" if the BLAS is not OpenBLAS
   double shift = 0.0;              // the factorisation was of A + shift I
   bool positive_definite = false;  // of the last Factorize()
   std::int64_t minor = 0;          // first column where it failed (== n when positive definite)
