@@ -232,18 +232,23 @@ void SoftForceField::BuildList(const double* q) {
   c1_.reserve(reserve);
   c2_.reserve(reserve);
 
-  auto consider = [&](std::size_t i, std::size_t j) {
+  // A candidate pair (i, j): its periodic image and whether it lies within the search radius.
+  // (Orthorhombic: the image from raw / L rounded, computed as raw * (1 / L) with the cell list:
+  // for a pair within the search radius, |raw / L - integer| < 1/3 there (at least 3 cells per
+  // direction), so the two round alike and the kept pairs and their images are the same bits as
+  // with the division. The all-pairs path of small boxes, where that bound is 1/2, divides.)
+  const double inv_l[3] = {1.0 / L_[0], 1.0 / L_[1], 1.0 / L_[2]};
+  auto test = [&](std::size_t i, std::size_t j, PairImage* pi) {
     const double raw[3] = {x[j] - x[i], y[j] - y[i], z[j] - z[i]};
-    PairImage pi;
-    pi.j = static_cast<std::uint32_t>(j);
-    pi.pad = 0;
+    pi->j = static_cast<std::uint32_t>(j);
+    pi->pad = 0;
     double d2 = 0.0;
     if (!tilted) {
       for (int k = 0; k < 3; ++k) {
-        const double s = -std::nearbyint(raw[k] / L_[k]);
+        const double s = all_pairs ? -std::nearbyint(raw[k] / L_[k]) : -std::nearbyint(raw[k] * inv_l[k]);
         if (!(std::fabs(s) <= 127.0))
           throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
-        pi.s[k] = static_cast<std::int8_t>(s);
+        pi->s[k] = static_cast<std::int8_t>(s);
         const double d = raw[k] + s * L_[k];
         d2 += d * d;
       }
@@ -256,14 +261,18 @@ void SoftForceField::BuildList(const double* q) {
       for (int k = 0; k < 3; ++k) {
         if (!(std::fabs(s[k]) <= 127.0))
           throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
-        pi.s[k] = static_cast<std::int8_t>(s[k]);
+        pi->s[k] = static_cast<std::int8_t>(s[k]);
       }
       const double d[3] = {raw[0] + s[0] * L_[0] + (s[1] * xy + s[2] * xz), raw[1] + s[1] * L_[1] + s[2] * yz,
                            raw[2] + s[2] * L_[2]};
       d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
     }
     const double rc = radius_[i] + radius_[j] + skin_;
-    if (d2 >= rc * rc) return;
+    return d2 < rc * rc;
+  };
+  // Appends a kept pair with its radius sum and law prefactors.
+  auto append = [&](std::size_t i, const PairImage& pi) {
+    const std::size_t j = pi.j;
     pj_.push_back(pi);
     const double sum = radius_[i] + radius_[j];
     radsum_.push_back(sum);
@@ -279,6 +288,10 @@ void SoftForceField::BuildList(const double* q) {
       c1_.push_back(hk.cf);
       c2_.push_back(hk.ck);
     }
+  };
+  auto consider = [&](std::size_t i, std::size_t j) {
+    PairImage pi;
+    if (test(i, j, &pi)) append(i, pi);
   };
 
   if (all_pairs) {
@@ -315,22 +328,67 @@ void SoftForceField::BuildList(const double* q) {
     std::vector<std::uint32_t> fill(count.begin(), count.end() - 1);
     for (std::size_t i = 0; i < n; ++i) members[fill[cell_of[i]]++] = static_cast<std::uint32_t>(i);
   }
-  std::vector<std::uint32_t> row;
+  // Each row: every candidate of the 27 cells tested in cell order, branch-free (the outcomes,
+  // j > i and within the search radius, are too irregular to predict), the kept ones then sorted
+  // by j (each j once: the 27 cells are distinct), so the row is in ascending j.
+  std::vector<PairImage> row;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t c = cell_of[i];
     const int cx = static_cast<int>(c % nc[0]), cy = static_cast<int>((c / nc[0]) % nc[1]),
               cz = static_cast<int>(c / (std::size_t(nc[0]) * nc[1]));
-    row.clear();
+    std::size_t nbs[27], candidates = 0;
+    int k = 0;
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           const int ax = (cx + dx + nc[0]) % nc[0], ay = (cy + dy + nc[1]) % nc[1], az = (cz + dz + nc[2]) % nc[2];
-          const std::size_t nb = (std::size_t(az) * nc[1] + ay) * nc[0] + ax;
-          for (std::uint32_t m = count[nb]; m < count[nb + 1]; ++m)
-            if (members[m] > i) row.push_back(members[m]);
+          nbs[k] = (std::size_t(az) * nc[1] + ay) * nc[0] + ax;
+          candidates += count[nbs[k] + 1] - count[nbs[k]];
+          ++k;
         }
-    std::sort(row.begin(), row.end());
-    for (std::uint32_t j : row) consider(i, j);
+    if (row.size() < candidates) row.resize(candidates);
+    std::size_t kept = 0;
+    if (!tilted) {
+      // test() inlined by hand for the orthorhombic cell, with the rounding done by the 1.5 * 2^52
+      // addition (round to nearest, as nearbyint, for |v| < 2^51; a tie only at |v - integer| = 1/2,
+      // i.e. never for a pair within the search radius, see above).
+      constexpr double kRound = 6755399441055744.0;
+      const double xi = x[i], yi = y[i], zi = z[i], ri = radius_[i];
+      for (const std::size_t nb : nbs)
+        for (std::uint32_t m = count[nb]; m < count[nb + 1]; ++m) {
+          const std::uint32_t j = members[m];
+          const double rx = x[j] - xi, ry = y[j] - yi, rz = z[j] - zi;
+          const double sx = -((rx * inv_l[0] + kRound) - kRound), sy = -((ry * inv_l[1] + kRound) - kRound),
+                       sz = -((rz * inv_l[2] + kRound) - kRound);
+          if (!(std::fabs(sx) <= 127.0 && std::fabs(sy) <= 127.0 && std::fabs(sz) <= 127.0))
+            throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
+          const double dx = rx + sx * L_[0], dy = ry + sy * L_[1], dz = rz + sz * L_[2];
+          const double d2 = dx * dx + dy * dy + dz * dz;
+          const double rc = ri + radius_[j] + skin_;  // as test()
+          PairImage& pi = row[kept];
+          pi.j = j;
+          pi.s[0] = static_cast<std::int8_t>(sx);
+          pi.s[1] = static_cast<std::int8_t>(sy);
+          pi.s[2] = static_cast<std::int8_t>(sz);
+          pi.pad = 0;
+          kept += static_cast<std::size_t>((d2 < rc * rc) & (j > i));
+        }
+    } else {
+      for (const std::size_t nb : nbs)
+        for (std::uint32_t m = count[nb]; m < count[nb + 1]; ++m) {
+          const std::uint32_t j = members[m];
+          const bool in = test(i, j, &row[kept]);
+          kept += static_cast<std::size_t>(in & (j > i));
+        }
+    }
+    // Insertion sort (rows hold a few pairs).
+    for (std::size_t a = 1; a < kept; ++a) {
+      const PairImage v = row[a];
+      std::size_t b = a;
+      for (; b > 0 && row[b - 1].j > v.j; --b) row[b] = row[b - 1];
+      row[b] = v;
+    }
+    for (std::size_t a = 0; a < kept; ++a) append(i, row[a]);
     if (pj_.size() >= 0xffffffffULL) throw Error("force field: neighbour list too long");
     start_[i + 1] = static_cast<std::uint32_t>(pj_.size());
   }

@@ -181,6 +181,35 @@ TEST(ForceField, RebuildKeepsTheResultAfterMoves) {
   EXPECT_NEAR(r.energy, ref.energy, 1e-13 * ref.energy);
 }
 
+TEST(ForceField, ListHoldsEveryPairWithinTheSearchRadiusOnce) {
+  // Grains unwrapped by up to 60 box lengths (the images of the list are small integers): the
+  // list has exactly the pairs a brute-force minimum-image search finds within R_i + R_j + skin,
+  // and the forces are the reference loop's (to 1e-13 of the largest, since the differences of
+  // the unwrapped coordinates round differently).
+  for (int cells : {4, 11}) {  // 256 grains and 5324 (a cell list of 4 and of 11 cells a side)
+    Packing p = Disordered(13, cells);
+    Rng rng(17);
+    for (std::size_t i = 0; i < p.size(); i += 3)
+      for (int k = 0; k < 3; ++k) p.position[i] += std::floor(rng.Uniform(-60, 60)) * p.box.h().col(k);
+    const double skin = 0.3 * kR0;
+    std::size_t brute = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = i + 1; j < p.size(); ++j) {
+        const double rc = p.radius[i] + p.radius[j] + skin;
+        brute += p.box.MinimumImage(p.position[j] - p.position[i]).squaredNorm() < rc * rc ? 1 : 0;
+      }
+    const SoftForceField ff(p, ContactLaw{}, skin);
+    EXPECT_EQ(ff.list_size(), brute) << cells << " cells";
+    const EnergyResult ref = Reference(p, ContactLaw{});
+    const FieldEval fe = EvaluateField(p, ContactLaw{});
+    EXPECT_EQ(fe.r.contacts, ref.n_contacts);
+    double fscale = 0.0;
+    for (const Vec3& f : ref.force) fscale = std::max(fscale, f.norm());
+    for (std::size_t i = 0; i < p.size(); ++i)
+      ASSERT_LE((fe.force[i] - ref.force[i]).norm(), 1e-13 * fscale) << "grain " << i;
+  }
+}
+
 // Two grains: the normal force of the soft loop (its sum of normal forces), of HertzEvaluator
 // and of the DEM's pair loop at the start of a run (RunDem with 0 steps: forces from the state)
 // are the same double, bit for bit.
