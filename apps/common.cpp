@@ -73,7 +73,7 @@ nlohmann::json WithoutTimings(nlohmann::json summary) {
 
 bool LogReporter::OnProgress(const Progress& p) {
   const double t = Elapsed();
-  if (t - last_ >= interval_s_) {
+  if (p.milestone || t - last_ >= interval_s_) {
     last_ = t;
     Log(prefix_ + p.stage + ": " + p.line);
   }

@@ -249,7 +249,8 @@ double PositiveIfGiven(const std::optional<double>& v, const char* flag, const s
 
 // --- progress: the library's Reporter, forwarded to a Python callable ---
 // OnProgress is called from the stage (GIL released); it takes the GIL, checks for Ctrl-C and
-// calls callback({"stage", "fraction", "line"}); a return value that is not None and false
+// calls callback({"stage", "fraction", "line", "milestone"}) (milestone: a result line, e.g. one
+// jamming-point trial or protocol step, rather than a status line); a return value that is not None and false
 // (False, 0) stops the stage (Reporter: return false -> the stage ends with kUserStopped). An
 // exception in the callback (or KeyboardInterrupt) stops the stage too and is re-raised after it.
 class PyReporter : public Reporter {
@@ -273,6 +274,7 @@ class PyReporter : public Reporter {
       d["stage"] = p.stage;
       d["fraction"] = p.fraction >= 0.0 ? py::object(py::float_(p.fraction)) : py::object(py::none());
       d["line"] = p.line;
+      d["milestone"] = p.milestone;
       py::object r = callback_(d);
       if (!r.is_none() && !r.cast<bool>()) stopped_ = true;
     } catch (py::error_already_set& e) {

@@ -14,7 +14,7 @@ of ``ValueError``, with the library's one-line message (it names the command-lin
 runs. A stage that does not reach its target raises ``jampack.Error`` with the command's
 message ("soft stage did not reach its target ..."). Unknown keywords raise ``TypeError``.
 
-Progress: ``callback(progress)`` with ``progress = {"stage", "fraction" (or None), "line"}`` is
+Progress: ``callback(progress)`` with ``progress = {"stage", "fraction" (or None), "line", "milestone"}`` is
 called from the library's Reporter while a stage runs (the GIL is released during the stage and
 taken for the call). A return value that is not None and false (``False``, ``0``) stops the run:
 the stage ends (termination "user-stopped"), no further stage runs, and the call returns the

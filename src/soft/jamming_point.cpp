@@ -99,7 +99,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
       std::snprintf(line, sizeof line, "phi %.10f: %s (p %.4g Pa, z' %.3f, residual %.2g)", t.phi,
                     !t.ok ? "failed" : (t.jammed ? "jammed" : "unjammed"), t.m.pressure,
                     t.net.z_nonrattler, t.m.residual);
-      if (!reporter->OnProgress(Progress{"jamming point", -1.0, line})) {
+      if (!reporter->OnProgress(Progress{"jamming point", -1.0, line, true})) {
         t.ok = false;
         t.m.termination = Termination::kUserStopped;
         t.m.message = "stopped by the reporter";

@@ -89,7 +89,7 @@ bool Progressed(Reporter* reporter, const char* stage, double fraction, const st
 // last step: the summary then says so).
 bool StepReported(Reporter* reporter, const char* stage, int k, int n, const char* line, CompressionSummary* sum,
                   std::ostringstream& msg) {
-  if (Progressed(reporter, stage, n > 0 ? double(k) / n : 1.0, line)) return true;
+  if (!reporter || reporter->OnProgress(Progress{stage, n > 0 ? double(k) / n : 1.0, line, true})) return true;
   if (k < n) {
     sum->termination = Termination::kUserStopped;
     msg << "stopped by the reporter after step " << k << "/" << n;

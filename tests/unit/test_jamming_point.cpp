@@ -32,13 +32,29 @@ State Fcc(int cells, double R) { return testing_support::FccState(cells, testing
 
 State LsJammed(std::size_t n, std::uint64_t seed) { return testing_support::LsJammed(n, seed, kR); }
 
+// Counts the reporter's milestones (one per trial, with its verdict) and its status lines.
+struct MilestoneCounter : Reporter {
+  int milestones = 0, jammed = 0, status = 0;
+  bool OnProgress(const Progress& p) override {
+    if (!p.milestone) return ++status, true;
+    ++milestones;
+    if (p.stage == "jamming point" && p.line.find(": jammed") != std::string::npos) ++jammed;
+    return true;
+  }
+};
+
 TEST(JammingPoint, FccJamsWhereSpheresTouch) {
   State st = Fcc(3, kR);
   const double phi_touch = M_PI / (3.0 * std::sqrt(2.0));
   ScaleToPhi(st.packing, 0.745);
   JammingPointOptions o;
   o.phi_tolerance = 1e-7;
-  const JammingPointSummary s = LocateJammingPoint(o, st);
+  MilestoneCounter rep;
+  const JammingPointSummary s = LocateJammingPoint(o, st, &rep);
+  // Every trial is one milestone (the log shows each), at least one jammed (phi_hi) and one not.
+  EXPECT_EQ(rep.milestones, s.minimizations);
+  EXPECT_GE(rep.jammed, 1);
+  EXPECT_LT(rep.jammed, rep.milestones);
   std::printf("  %s\n", s.BriefReport().c_str());
   ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
   EXPECT_LE(s.phi_lo, phi_touch);

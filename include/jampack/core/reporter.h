@@ -11,6 +11,9 @@ struct Progress {
   std::string stage;       // e.g. "hard-sphere"
   double fraction = -1.0;  // 0..1 when known, else < 0
   std::string line;        // a short human-readable status line
+  // A result rather than a status: one trial of the jamming-point search, one step of a stepped
+  // protocol. A log that thins out status lines (apps/: one per 2 s) shows every milestone.
+  bool milestone = false;
 };
 
 class Reporter {
