@@ -23,6 +23,7 @@ struct Trial {
   double phi = 0.0;
   bool jammed = false;
   bool ok = false;            // the minimisation ended in a usable verdict
+  bool other_stall = false;   // stalled on a network that is not hypostatic (counted unjammed)
   MinimizerSummary m;
   ContactNetwork net;
 };
@@ -53,12 +54,12 @@ std::string JammingPointSummary::BriefReport() const {
   std::snprintf(buf, sizeof buf,
                 "jamming point: %s; phi_c = %.9f (bracket [%.9f, %.9f]), at phi_hi p = %.4g Pa, "
                 "z' = %.4f, excess %ld, rattlers %.2f %%, %lld minimisations (%lld hypostatic "
-                "stalls, %lld other stalls, %lld re-brackets), %.2f s",
+                "stalls, %lld other stalls, %lld re-brackets)%s, %.2f s",
                 TerminationName(termination), phi_c, phi_lo, phi_hi, pressure, z_nonrattler,
                 isostatic_excess, 100.0 * rattler_fraction, static_cast<long long>(minimizations),
                 static_cast<long long>(hypostatic_stalls), static_cast<long long>(other_stalls),
                 static_cast<long long>(restarts),
-                wall_seconds);
+                isostatic_narrowing_stopped ? ", narrowing for isostaticity stopped by a stall" : "", wall_seconds);
   return buf;
 }
 
@@ -70,7 +71,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   CheckProtocolInput(state, options.law, true, "jamming point");
 
   JammingPointSummary out;
-  std::ostringstream msg;
+  std::ostringstream msg, stop_note;
   ContactNetworkOptions co;
   co.gap_tolerance = 0.0;  // any overlap is a contact, as in the energy
   co.cell_strains = RelaxedCellStrains(options.minimizer);  // a relaxed cell's strains count too
@@ -92,12 +93,16 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     } else if (t.m.termination == Termination::kFailure && t.m.stalled) {
       t.ok = true;  // a stall: still relaxing critically slowly; counted unjammed (step 3 checks)
       t.jammed = false;
-      ++(t.net.isostatic_excess < 0 ? out.hypostatic_stalls : out.other_stalls);
+      t.other_stall = t.net.isostatic_excess >= 0;
+      ++(t.other_stall ? out.other_stalls : out.hypostatic_stalls);
     }
     if (reporter) {
       char line[200];
       std::snprintf(line, sizeof line, "phi %.10f: %s (p %.4g Pa, z' %.3f, residual %.2g)", t.phi,
-                    !t.ok ? "failed" : (t.jammed ? "jammed" : "unjammed"), t.m.pressure,
+                    !t.ok ? "failed"
+                    : t.m.stalled ? (t.other_stall ? "stalled, network not hypostatic" : "stalled, hypostatic (unjammed)")
+                    : (t.jammed ? "jammed" : "unjammed"),
+                    t.m.pressure,
                     t.net.z_nonrattler, t.m.residual);
       if (!reporter->OnProgress(Progress{"jamming point", -1.0, line, true})) {
         t.ok = false;
@@ -177,11 +182,18 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   //    packing, whose basin may differ: a packing that rearranged on the way down can jam again
   //    below phi_lo. Then phi_lo is stale: step down from the packing that jammed there (steps
   //    doubling from the bracket width) until one unjams, and bisect again.
+  // Below phi_tolerance the bracket narrows only towards an isostatic phi_hi. A trial there that
+  // stalls on a network that is not hypostatic ends that: it is (measured at N = 10^4, p ~ 0.2-1
+  // Pa, Z' = 6.00) a packing still jammed that the minimiser cannot balance so close to phi_c,
+  // so it proves nothing about phi_c, and every further trial would stall the same way. It
+  // leaves the bracket as it was (not counted as phi_lo: that would move phi_c up by a wrong
+  // "unjammed"); the summary says so (isostatic_narrowing_stopped).
+  bool isostatic_stop = false;
   auto Narrow = [&]() {
     const double w = hi.phi - lo.phi;
     if (w > options.phi_tolerance) return true;
-    return options.max_isostatic_excess >= 0 && hi.net.isostatic_excess > options.max_isostatic_excess &&
-           w > options.phi_tolerance / 64.0;
+    return !isostatic_stop && options.max_isostatic_excess >= 0 &&
+           hi.net.isostatic_excess > options.max_isostatic_excess && w > options.phi_tolerance / 64.0;
   };
   // Secant steps: in one basin just above phi_c, p ~ (phi - phi_c)^(alpha - 1) (Hertz 3/2), so
   // x = p^(1/(alpha - 1)) is linear in phi and the last two jammed trials extrapolate phi_c.
@@ -224,6 +236,14 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
       }
       Trial t = Run(hi.packing, next);
       if (!t.ok) return Failed(t);
+      if (t.other_stall && w <= options.phi_tolerance) {
+        isostatic_stop = true;
+        out.isostatic_narrowing_stopped = true;
+        stop_note << "; the narrowing towards an isostatic phi_hi (excess " << hi.net.isostatic_excess
+                  << ") stopped at the stalled trial at phi = " << t.phi << " (p " << t.m.pressure
+                  << " Pa, residual " << t.m.residual << ", network not hypostatic), left out of the bracket";
+        continue;
+      }
       const double new_w = t.jammed ? t.phi - lo.phi : hi.phi - t.phi;
       force_bisection = secant && new_w > 0.5 * w;
       if (t.jammed) {
@@ -272,7 +292,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
       step *= 2.0;
     }
   }
-  msg << "phi_c = " << 0.5 * (lo.phi + hi.phi) << " +- " << 0.5 * (hi.phi - lo.phi);
+  msg << "phi_c = " << 0.5 * (lo.phi + hi.phi) << " +- " << 0.5 * (hi.phi - lo.phi) << stop_note.str();
   return Finish(Termination::kConverged);
 }
 
@@ -289,7 +309,8 @@ nlohmann::json JammingPointJson(const JammingPointSummary& s) {
           {"minimizations", s.minimizations},
           {"hypostatic_stalls", s.hypostatic_stalls},
           {"other_stalls", s.other_stalls},
-          {"restarts", s.restarts}};
+          {"restarts", s.restarts},
+          {"isostatic_narrowing_stopped", s.isostatic_narrowing_stopped}};
 }
 
 }  // namespace jampack

@@ -120,6 +120,44 @@ TEST(JammingPoint, RandomPackingBisectionAgreesWithPressureFit) {
   EXPECT_NEAR(w.fit_fixed.b, 1.5, 0.1);
 }
 
+// A stall in the narrowing towards an isostatic phi_hi stops that narrowing and is left out of
+// the bracket. Stalls are made likely here by a short stall clock (the minimiser gives up after
+// 300 evaluations without progress), as they happen at N = 10^4 with the default one; with it
+// even well jammed trials stall, so this phi_c is not a physical one, only the search's logic
+// is under test.
+TEST(JammingPoint, StallWhileNarrowingForIsostaticityStopsIt) {
+  State st = LsJammed(256, 7);
+  JammingPointOptions o;
+  o.minimizer.stall_iterations = 300;
+  o.max_isostatic_excess = 0;
+  MilestoneCounter rep;
+  const JammingPointSummary s = LocateJammingPoint(o, st, &rep);
+  std::printf("  %s\n  %s\n", s.BriefReport().c_str(), s.message.c_str());
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  ASSERT_TRUE(s.isostatic_narrowing_stopped);
+  EXPECT_GE(s.other_stalls, 1);
+  EXPECT_NE(s.message.find("left out of the bracket"), std::string::npos) << s.message;
+  // The bracket is still within the tolerance, phi_hi jammed and balanced, and phi_lo a trial
+  // that unjammed: the returned packing taken to phi_lo by the default minimiser unjams there.
+  EXPECT_LE(s.phi_hi - s.phi_lo, o.phi_tolerance);
+  EXPECT_GT(s.pressure, 0.0);
+  EXPECT_GE(s.isostatic_excess, 0);
+  EXPECT_LT(s.residual, 1e-6);
+  EXPECT_EQ(rep.milestones, s.minimizations);
+  // The narrowing for isostaticity only narrows: the bracket lies within that of the same search
+  // without it (max_isostatic_excess -1), which ends where the narrowing began.
+  State st2 = LsJammed(256, 7);
+  JammingPointOptions o2 = o;
+  o2.max_isostatic_excess = -1;
+  const JammingPointSummary s2 = LocateJammingPoint(o2, st2);
+  std::printf("  without: %s\n", s2.BriefReport().c_str());
+  ASSERT_EQ(s2.termination, Termination::kConverged) << s2.message;
+  EXPECT_FALSE(s2.isostatic_narrowing_stopped);
+  EXPECT_GE(s.phi_lo, s2.phi_lo);
+  EXPECT_LE(s.phi_hi, s2.phi_hi);
+  EXPECT_LT(s.phi_hi - s.phi_lo, s2.phi_hi - s2.phi_lo);
+}
+
 TEST(JammingPoint, BadOptionsThrowClearly) {
   State st = Fcc(2, kR);
   ScaleToPhi(st.packing, 0.75);

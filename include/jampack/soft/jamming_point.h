@@ -20,7 +20,11 @@
 //   2. bisect [phi_lo, phi_hi] (phi_lo unjammed, phi_hi jammed), every trial starting from the
 //      JAMMED packing at phi_hi scaled down (a small decompression stays in the same basin,
 //      while re-jamming from below near phi_c is critically slow), until
-//      phi_hi - phi_lo <= phi_tolerance;
+//      phi_hi - phi_lo <= phi_tolerance, then on (to phi_tolerance / 64) while phi_hi is not
+//      isostatic (max_isostatic_excess). In that last part a trial that stalls on a network
+//      that is not hypostatic (just above phi_c at N = 10^4: jammed, Z' = 6.00, p ~ 1 Pa, but
+//      the minimiser cannot balance it) stops the narrowing and is left out of the bracket: it
+//      says nothing about phi_c, and every closer trial would stall alike;
 //   3. check that the final jammed packing itself unjams at phi_lo (the phi_lo verdict came
 //      from an earlier, more compressed packing, which may have rearranged into a different
 //      basin on the way down). If it jams there instead, step down from it (steps doubling
@@ -81,6 +85,10 @@ struct JammingPointSummary {
   // above phi_c at large N): counted unjammed too. If one was in fact jammed, phi_lo sits above
   // phi_c and step 3 (the check from the final packing) finds it and re-brackets.
   std::int64_t other_stalls = 0;
+  // A trial of the narrowing towards an isostatic phi_hi (bracket already within phi_tolerance)
+  // stalled on a network that is not hypostatic: the narrowing stopped there, that trial left
+  // out of the bracket (see step 2 in the header).
+  bool isostatic_narrowing_stopped = false;
   std::int64_t restarts = 0;       // step 3 found phi_lo stale and re-bracketed
   double wall_seconds = 0.0;
   double minimize_seconds = 0.0;   // of which inside Minimize
