@@ -23,7 +23,8 @@ struct Trial {
   double phi = 0.0;
   bool jammed = false;
   bool ok = false;            // the minimisation ended in a usable verdict
-  bool other_stall = false;   // stalled on a network that is not hypostatic (counted unjammed)
+  bool other_stall = false;   // stalled on a network that is not hypostatic (counted unjammed,
+                              // but left out once the bracket is within the tolerance)
   MinimizerSummary m;
   ContactNetwork net;
 };
