@@ -233,41 +233,36 @@ void SoftForceField::BuildList(const double* q) {
   c2_.reserve(reserve);
 
   // A candidate pair (i, j): its periodic image and whether it lies within the search radius.
-  // (Orthorhombic: the image from raw / L rounded, computed as raw * (1 / L) with the cell list:
-  // for a pair within the search radius, |raw / L - integer| < 1/3 there (at least 3 cells per
-  // direction), so the two round alike and the kept pairs and their images are the same bits as
-  // with the division. The all-pairs path of small boxes, where that bound is 1/2, divides.)
+  // Images are rounded by the 1.5 * 2^52 addition: round to nearest, as nearbyint, for |v| < 2^51
+  // (anything larger, infinite or NaN fails the 127 test all the same), without a library call.
+  // Orthorhombic cells with the cell list take raw / L as raw * (1 / L): for a pair within the
+  // search radius |raw / L - integer| < 1/3 there (at least 3 cells per direction), so both round
+  // alike and the kept pairs and their images are the same bits; the all-pairs path of small
+  // boxes, where that bound is 1/2, divides.
   const double inv_l[3] = {1.0 / L_[0], 1.0 / L_[1], 1.0 / L_[2]};
-  auto test = [&](std::size_t i, std::size_t j, PairImage* pi) {
+  auto round = [](double v) { return (v + 6755399441055744.0) - 6755399441055744.0; };
+  auto test = [&](std::size_t i, std::size_t j, PairImage* pi) __attribute__((always_inline)) {
     const double raw[3] = {x[j] - x[i], y[j] - y[i], z[j] - z[i]};
-    pi->j = static_cast<std::uint32_t>(j);
-    pi->pad = 0;
-    double d2 = 0.0;
+    double s[3];
     if (!tilted) {
-      for (int k = 0; k < 3; ++k) {
-        const double s = all_pairs ? -std::nearbyint(raw[k] / L_[k]) : -std::nearbyint(raw[k] * inv_l[k]);
-        if (!(std::fabs(s) <= 127.0))
-          throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
-        pi->s[k] = static_cast<std::int8_t>(s);
-        const double d = raw[k] + s * L_[k];
-        d2 += d * d;
-      }
-    } else {
-      // Fractional components rounded, d = raw + h s: the one image closer than half the
-      // smallest width, if any.
-      double s[3];
+      for (int k = 0; k < 3; ++k) s[k] = -round(all_pairs ? raw[k] / L_[k] : raw[k] * inv_l[k]);
+    } else {  // fractional components rounded: the one image closer than half the smallest width, if any
       fractional(raw[0], raw[1], raw[2], s);
-      for (double& v : s) v = -std::nearbyint(v);
-      for (int k = 0; k < 3; ++k) {
-        if (!(std::fabs(s[k]) <= 127.0))
-          throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
-        pi->s[k] = static_cast<std::int8_t>(s[k]);
-      }
-      const double d[3] = {raw[0] + s[0] * L_[0] + (s[1] * xy + s[2] * xz), raw[1] + s[1] * L_[1] + s[2] * yz,
-                           raw[2] + s[2] * L_[2]};
-      d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      for (double& v : s) v = -round(v);
     }
+    if (!(std::fabs(s[0]) <= 127.0 && std::fabs(s[1]) <= 127.0 && std::fabs(s[2]) <= 127.0))
+      throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
+    double d[3] = {raw[0] + s[0] * L_[0], raw[1] + s[1] * L_[1], raw[2] + s[2] * L_[2]};  // d = raw + h s
+    if (tilted) {
+      d[0] += (s[1] * xy + s[2] * xz);  // (this association: the bits of the reference loop)
+      d[1] += s[2] * yz;
+    }
+    const double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
     const double rc = radius_[i] + radius_[j] + skin_;
+    // (Written last and whole: its byte stores could alias anything the lines above read.)
+    *pi = PairImage{static_cast<std::uint32_t>(j),
+                    {static_cast<std::int8_t>(s[0]), static_cast<std::int8_t>(s[1]), static_cast<std::int8_t>(s[2])},
+                    0};
     return d2 < rc * rc;
   };
   // Appends a kept pair with its radius sum and law prefactors.
@@ -348,39 +343,12 @@ void SoftForceField::BuildList(const double* q) {
         }
     if (row.size() < candidates) row.resize(candidates);
     std::size_t kept = 0;
-    if (!tilted) {
-      // test() inlined by hand for the orthorhombic cell, with the rounding done by the 1.5 * 2^52
-      // addition (round to nearest, as nearbyint, for |v| < 2^51; a tie only at |v - integer| = 1/2,
-      // i.e. never for a pair within the search radius, see above).
-      constexpr double kRound = 6755399441055744.0;
-      const double xi = x[i], yi = y[i], zi = z[i], ri = radius_[i];
-      for (const std::size_t nb : nbs)
-        for (std::uint32_t m = count[nb]; m < count[nb + 1]; ++m) {
-          const std::uint32_t j = members[m];
-          const double rx = x[j] - xi, ry = y[j] - yi, rz = z[j] - zi;
-          const double sx = -((rx * inv_l[0] + kRound) - kRound), sy = -((ry * inv_l[1] + kRound) - kRound),
-                       sz = -((rz * inv_l[2] + kRound) - kRound);
-          if (!(std::fabs(sx) <= 127.0 && std::fabs(sy) <= 127.0 && std::fabs(sz) <= 127.0))
-            throw Error("force field: a particle is more than 127 box lengths from the box (positions diverged?)");
-          const double dx = rx + sx * L_[0], dy = ry + sy * L_[1], dz = rz + sz * L_[2];
-          const double d2 = dx * dx + dy * dy + dz * dz;
-          const double rc = ri + radius_[j] + skin_;  // as test()
-          PairImage& pi = row[kept];
-          pi.j = j;
-          pi.s[0] = static_cast<std::int8_t>(sx);
-          pi.s[1] = static_cast<std::int8_t>(sy);
-          pi.s[2] = static_cast<std::int8_t>(sz);
-          pi.pad = 0;
-          kept += static_cast<std::size_t>((d2 < rc * rc) & (j > i));
-        }
-    } else {
-      for (const std::size_t nb : nbs)
-        for (std::uint32_t m = count[nb]; m < count[nb + 1]; ++m) {
-          const std::uint32_t j = members[m];
-          const bool in = test(i, j, &row[kept]);
-          kept += static_cast<std::size_t>(in & (j > i));
-        }
-    }
+    for (const std::size_t nb : nbs)
+      for (std::uint32_t m = count[nb]; m < count[nb + 1]; ++m) {
+        const std::uint32_t j = members[m];
+        const bool in = test(i, j, &row[kept]);
+        kept += static_cast<std::size_t>(in & (j > i));
+      }
     // Insertion sort (rows hold a few pairs).
     for (std::size_t a = 1; a < kept; ++a) {
       const PairImage v = row[a];

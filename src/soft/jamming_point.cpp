@@ -23,10 +23,11 @@ struct Trial {
   double phi = 0.0;
   bool jammed = false;
   bool ok = false;            // the minimisation ended in a usable verdict
-  bool other_stall = false;   // stalled on a network that is not hypostatic (counted unjammed,
-                              // but left out once the bracket is within the tolerance)
   MinimizerSummary m;
   ContactNetwork net;
+  // Stalled on a network that is not hypostatic (counted unjammed, but left out once the
+  // bracket is within the tolerance).
+  bool OtherStall() const { return m.stalled && net.isostatic_excess >= 0; }
 };
 
 }  // namespace
@@ -94,17 +95,15 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     } else if (t.m.termination == Termination::kFailure && t.m.stalled) {
       t.ok = true;  // a stall: still relaxing critically slowly; counted unjammed (step 3 checks)
       t.jammed = false;
-      t.other_stall = t.net.isostatic_excess >= 0;
-      ++(t.other_stall ? out.other_stalls : out.hypostatic_stalls);
+      ++(t.OtherStall() ? out.other_stalls : out.hypostatic_stalls);
     }
     if (reporter) {
       char line[200];
-      std::snprintf(line, sizeof line, "phi %.10f: %s (p %.4g Pa, z' %.3f, residual %.2g)", t.phi,
-                    !t.ok ? "failed"
-                    : t.m.stalled ? (t.other_stall ? "stalled, network not hypostatic" : "stalled, hypostatic (unjammed)")
-                    : (t.jammed ? "jammed" : "unjammed"),
-                    t.m.pressure,
-                    t.net.z_nonrattler, t.m.residual);
+      const char* verdict = t.jammed ? "jammed" : "unjammed";
+      if (!t.ok) verdict = "failed";
+      else if (t.m.stalled) verdict = t.OtherStall() ? "stalled, network not hypostatic" : "stalled, hypostatic (unjammed)";
+      std::snprintf(line, sizeof line, "phi %.10f: %s (p %.4g Pa, z' %.3f, residual %.2g)", t.phi, verdict,
+                    t.m.pressure, t.net.z_nonrattler, t.m.residual);
       if (!reporter->OnProgress(Progress{"jamming point", -1.0, line, true})) {
         t.ok = false;
         t.m.termination = Termination::kUserStopped;
@@ -237,7 +236,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
       }
       Trial t = Run(hi.packing, next);
       if (!t.ok) return Failed(t);
-      if (t.other_stall && w <= options.phi_tolerance) {
+      if (t.OtherStall() && w <= options.phi_tolerance) {
         isostatic_stop = true;
         out.isostatic_narrowing_stopped = true;
         stop_note << "; the narrowing towards an isostatic phi_hi (excess " << hi.net.isostatic_excess

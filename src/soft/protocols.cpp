@@ -81,15 +81,16 @@ MinimizerSummary MinimizeHere(const MinimizerOptions& mo, const ContactLaw& law,
   return m;
 }
 
-bool Progressed(Reporter* reporter, const char* stage, double fraction, const std::string& line) {
-  return !reporter || reporter->OnProgress(Progress{stage, fraction, line});
+bool Progressed(Reporter* reporter, const char* stage, double fraction, const std::string& line,
+                bool milestone = false) {
+  return !reporter || reporter->OnProgress(Progress{stage, fraction, line, milestone});
 }
 
 // Step k of n of a stepped protocol reported; false if the reporter stops the run (before the
 // last step: the summary then says so).
 bool StepReported(Reporter* reporter, const char* stage, int k, int n, const char* line, CompressionSummary* sum,
                   std::ostringstream& msg) {
-  if (!reporter || reporter->OnProgress(Progress{stage, n > 0 ? double(k) / n : 1.0, line, true})) return true;
+  if (Progressed(reporter, stage, n > 0 ? double(k) / n : 1.0, line, true)) return true;
   if (k < n) {
     sum->termination = Termination::kUserStopped;
     msg << "stopped by the reporter after step " << k << "/" << n;
