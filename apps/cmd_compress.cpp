@@ -12,7 +12,7 @@ void AddCompressCommand(CLI::App& app) {
   auto args = std::make_shared<CompressArgs>();
   CLI::App* c = app.add_subcommand("compress", "Quasi-static compression of a packing (frictionless Hertz or harmonic spheres): affine steps + energy minimisation to a target phi or pressure (isotropic) or sigma_zz (uniaxial, z only)");
   c->add_option("input", args->input, "Input state (.jpk, .xyz, .data, x y z r table)")->required();
-  auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (above the input's, at most 0.9)");
+  auto* phi = c->add_option("--phi", args->phi, "Target packing fraction, at most 0.9: above the input's (compression) or below it (decompression, in the same affine steps of at most --max-step)");
   auto* p = c->add_option("--pressure", args->pressure, "Target isotropic pressure [Pa]");
   auto* szz = c->add_option("--sigma-zz", args->sigma_zz_list,
                             "Target sigma_zz [Pa]: uniaxial compression, only the box height Lz and z coordinates are "

@@ -271,17 +271,12 @@ CompressionSummary CompressToPhi(const CompressToPhiOptions& options, State& sta
   std::string why;
   if (!options.IsValid(&why)) throw Error(why);
   const double phi0 = CheckProtocolInput(state, options.law, options.refuse_large_input_overlap, "compress to phi");
-  if (options.target_phi < phi0 * (1.0 - 1e-12)) {
-    std::ostringstream s;
-    s << "compress to phi: target phi " << options.target_phi << " is below the current packing fraction "
-      << phi0 << " (decompression is not supported)";
-    throw Error(s.str());
-  }
   CompressionSummary sum;
   sum.phi_initial = phi0;
-  const double dphi = std::max(0.0, options.target_phi - phi0);
+  // Negative: a decompression, in the same affine steps (below phi_c the packing unjams).
+  const double dphi = options.target_phi - phi0;
   const int n = options.steps > 0 ? options.steps
-                                  : static_cast<int>(std::ceil(dphi / options.max_step - 1e-9));
+                                  : static_cast<int>(std::ceil(std::abs(dphi) / options.max_step - 1e-9));
   Packing& p = state.packing;
   sum.termination = Termination::kConverged;
   std::ostringstream msg;

@@ -2,7 +2,8 @@
 # The soft stage from the command line: `generate --pressure/--sigma-zz` and
 # `compress --phi/--pressure/--sigma-zz` reach their targets (pressure and sigma_zz to 1e-6
 # relative, phi exactly), write the contact network, `--sigma-zz` strains only Lz (Lx, Ly bit for
-# bit) and gives sigma_xx, sigma_yy < sigma_zz, and bad soft-stage input fails with one error
+# bit) and gives sigma_xx, sigma_yy < sigma_zz, `--phi` below the input decompresses (jammed at a
+# lower pressure, unjammed with p = 0 far below phi_c), and bad soft-stage input fails with one error
 # line and no output file.
 # Usage: soft_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
@@ -33,6 +34,20 @@ d = json.load(open(sys.argv[1]))
 assert abs(d["phi"] - 0.66) < 1e-12, d["phi"]
 assert d["pressure"] > 2e4
 print("ok   compress --phi: phi = %.12f, p = %.6g Pa" % (d["phi"], d["pressure"]))
+PY
+# decompression: back from 0.66 to 0.65 the packing stays jammed at a lower pressure; far below
+# phi_c (0.5) every contact opens: unjammed, p = 0 exactly
+"$JAMPACK" -q compress c.jpk --phi 0.65 -o d.jpk --json > d.json || fail "compress --phi (decompression) exited $?"
+"$JAMPACK" -q compress p.jpk --phi 0.5 -o g.jpk --json > g.json || fail "compress --phi 0.5 (decompression) exited $?"
+$PY - c.json d.json g.json <<'PY' || fail "compress --phi (decompression): summary"
+import json, sys
+c, d, g = (json.load(open(f)) for f in sys.argv[1:4])
+assert abs(d["phi"] - 0.65) < 1e-12, d["phi"]
+assert 0 < d["pressure"] < c["pressure"], (d["pressure"], c["pressure"])
+assert d["jammed"] is True and d["residual_force"] < 1e-9, (d["jammed"], d["residual_force"])
+assert abs(g["phi"] - 0.5) < 1e-12 and g["pressure"] == 0 and g["contacts"] == 0, (g["phi"], g["pressure"], g["contacts"])
+assert g["jammed"] is False and g["unjammed"] is True, (g["jammed"], g["unjammed"])
+print("ok   compress --phi below the input: 0.66 -> 0.65 p = %.6g Pa (from %.6g), 0.5 unjammed" % (d["pressure"], c["pressure"]))
 PY
 "$JAMPACK" -q compress p.jpk --pressure 1e3 --law harmonic --epsilon 1e-6 --minimizer fire -o h.jpk --json > h.json || fail "compress harmonic exited $?"
 $PY - h.json <<'PY' || fail "compress harmonic: summary"
@@ -90,7 +105,6 @@ print("ok   generate --sigma-zz: sigma_zz = %.9g Pa, p = %.6g Pa" % (sig[2][2], 
 PY
 expect_failure negative_pressure x1.jpk "pressure" compress p.jpk --pressure -5 -o x1.jpk
 expect_failure phi_above_09 x2.jpk "0.9" compress p.jpk --phi 0.95 -o x2.jpk
-expect_failure phi_below_input x3.jpk "phi" compress p.jpk --phi 0.5 -o x3.jpk
 expect_failure bad_law x4.jpk "--law" compress p.jpk --phi 0.66 --law foo -o x4.jpk
 expect_failure bad_modulus x5.jpk "shear modulus" compress p.jpk --phi 0.66 --shear-modulus -1 -o x5.jpk
 expect_failure no_target x6.jpk "--phi" compress p.jpk -o x6.jpk

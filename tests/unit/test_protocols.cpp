@@ -214,6 +214,48 @@ TEST(Protocols, PressureIncreasesAlongLadder) {
   }
 }
 
+// Decompression of the same crystal: from phi 0.76 down to 0.745 in affine steps the grains stay
+// on their lattice sites, so the pressure is the analytic one at 0.745 (as in the compression
+// above); below the touching phi (0.7405) every contact opens, and the packing is unjammed with
+// p = 0 exactly.
+TEST(Protocols, FccDecompressionGivesAnalyticPressureAndUnjamsBelowTouching) {
+  const double a0 = 2.0 * std::sqrt(2.0) * kR;  // touching
+  const double phi0 = M_PI / (3.0 * std::sqrt(2.0));
+  State st;
+  st.packing = Fcc(3, a0, kR);
+  CompressToPhiOptions o;
+  o.target_phi = 0.76;
+  o.max_step = 2e-3;
+  ASSERT_EQ(CompressToPhi(o, st).termination, Termination::kConverged);
+  o.target_phi = 0.745;
+  const CompressionSummary s = CompressToPhi(o, st);
+  Print(s);
+  ASSERT_EQ(s.termination, Termination::kConverged) << s.message;
+  EXPECT_EQ(s.minimizations, 8);  // ceil((0.76 - 0.745) / 2e-3) steps
+  EXPECT_NEAR(s.phi_initial, 0.76, 1e-14);
+  EXPECT_NEAR(s.phi, 0.745, 1e-14);
+  const double a = a0 * std::cbrt(phi0 / 0.745);
+  const double delta = 2.0 * kR - a / std::sqrt(2.0);
+  const double F = 4.0 / 3.0 * EffectiveYoungModulus(o.law.material) * std::sqrt(kR / 2.0) * std::pow(delta, 1.5);
+  const double p = 4.0 * std::sqrt(2.0) * F / (a * a);
+  std::printf("  p = %.12g Pa, analytic %.12g Pa, relative %.3e\n", s.pressure, p, s.pressure / p - 1.0);
+  EXPECT_NEAR(s.pressure / p, 1.0, 1e-9);
+  EXPECT_EQ(s.contacts, 6u * 108u);
+  EXPECT_FALSE(s.unjammed);
+  ASSERT_EQ(st.contacts.size(), s.contacts);
+  EXPECT_NEAR(PressureFromContacts(st) / p, 1.0, 1e-9);
+
+  o.target_phi = 0.73;
+  const CompressionSummary u = CompressToPhi(o, st);
+  Print(u);
+  ASSERT_EQ(u.termination, Termination::kConverged) << u.message;
+  EXPECT_NEAR(u.phi, 0.73, 1e-14);
+  EXPECT_TRUE(u.unjammed);
+  EXPECT_EQ(u.contacts, 0u);
+  EXPECT_EQ(u.pressure, 0.0);
+  EXPECT_TRUE(st.contacts.empty());
+}
+
 using testing_support::ExpectThrowWith;
 
 TEST(Protocols, BadInputsThrowClearly) {
@@ -222,8 +264,6 @@ TEST(Protocols, BadInputsThrowClearly) {
   const double phi = base.packing.PackingFraction();
 
   CompressToPhiOptions o;
-  o.target_phi = phi - 0.01;
-  ExpectThrowWith([&] { State s = base; CompressToPhi(o, s); }, "below the current packing fraction");
   o.target_phi = 0.95;
   ExpectThrowWith([&] { State s = base; CompressToPhi(o, s); }, "target phi must be in (0, 0.9]");
   o.target_phi = 0.75;

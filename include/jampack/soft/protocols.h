@@ -2,7 +2,9 @@
 // Quasi-static compression protocols for frictionless soft spheres: affine steps (box and
 // positions scaled together) each followed by an energy minimisation (minimizer.h).
 //
-//   CompressToPhi       affine isotropic steps from the current packing fraction to target_phi.
+//   CompressToPhi       affine isotropic steps from the current packing fraction to target_phi,
+//                       above it (compression) or below it (decompression; below phi_c the
+//                       packing unjams and ends with no contact, p = 0).
 //   CompressToPressure  the packing fraction at which the minimised virial pressure p(phi) equals
 //                       target_pressure (isotropic affine steps).
 //   CompressUniaxial    the box height Lz at which the minimised virial sigma_zz equals
@@ -35,8 +37,7 @@
 //
 // All end with State::contacts = the contact network with normal forces (ToContacts) and the
 // figures of the final packing in the summary. Velocities, rotations and meta are not touched.
-// Inputs are rejected (Error) when: options invalid (target phi below the current one or above
-// 0.9, pressure or sigma_zz <= 0 or not finite, strain step not in (0, 0.5), invalid law or
+// Inputs are rejected (Error) when: options invalid (target phi not in (0, 0.9], pressure or sigma_zz <= 0 or not finite, strain step not in (0, 0.5), invalid law or
 // minimiser options), state invalid, box not orthorhombic, or (Hertz) an input overlap
 // delta/R > 0.1, where Hertz theory no longer applies. Overlaps beyond 0.1 reached BY the
 // compression are reported (max_overlap, message), not an error.
@@ -67,7 +68,7 @@ inline MinimizerOptions ProtocolMinimizerDefaults() {
 }
 
 struct CompressToPhiOptions {
-  double target_phi = 0.0;  // required; current phi <= target_phi <= 0.9
+  double target_phi = 0.0;  // required, in (0, 0.9]; above the current phi or below it (decompression)
   // Affine steps: `steps` equal steps in phi if > 0, else as many as needed so that no step
   // exceeds max_step (absolute change of phi).
   int steps = 0;
