@@ -386,9 +386,9 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
   r.factor = std::move(factor);
   // The verdict's stability test takes these moduli when it would have computed the same ones
   // (its options are the defaults): one factorisation of the Hessian fewer.
-  const ModuliOptions d;
-  const bool same = o.min_contacts == d.min_contacts && o.solver == d.solver && o.regularization == d.regularization &&
-                    o.rigidity_tolerance == d.rigidity_tolerance && o.singular_pivot_ratio == d.singular_pivot_ratio;
+  ModuliOptions d;
+  d.law = law;
+  const bool same = SameModuliResult(o, d);
   r.verdict = StateVerdict(state.packing, law, std::nan(""), CellStrainsOf(state.meta), same ? &r.summary : nullptr);
   return r;
 }

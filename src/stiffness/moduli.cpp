@@ -133,6 +133,12 @@ ModuliOptions::Solver SolverFromName(const std::string& name) {
   throw Error("--solver '" + name + "': use cholmod, eigen, dense or umfpack (frictional states only)");
 }
 
+bool SameModuliResult(const ModuliOptions& a, const ModuliOptions& b) {
+  return a.law == b.law && a.min_contacts == b.min_contacts && a.solver == b.solver &&
+         a.regularization == b.regularization && a.rigidity_tolerance == b.rigidity_tolerance &&
+         a.singular_pivot_ratio == b.singular_pivot_ratio;
+}
+
 bool ModuliOptions::IsValid(std::string* why) const {
   std::ostringstream s;
   std::string lw;

@@ -92,6 +92,11 @@ struct ModuliOptions {
   double singular_pivot_ratio = 1e-13;
   bool IsValid(std::string* why) const;
 };
+// True when the two option sets give the same ModuliSummary for the same contacts: every field
+// that shapes the result is compared (the law, the rattler rule, the solver and its tolerances),
+// not the equilibrium check, which only refuses or warns. A field added to ModuliOptions that
+// changes results belongs here too (the verdict reuses a caller's moduli through this).
+bool SameModuliResult(const ModuliOptions& a, const ModuliOptions& b);
 const char* SolverName(ModuliOptions::Solver s);
 // "cholmod", "eigen", "dense" or "umfpack" -> the solver; Error naming the choices otherwise.
 ModuliOptions::Solver SolverFromName(const std::string& name);
