@@ -525,6 +525,28 @@ def test_dem_protocol_equals_cli(tmp_path):
 
 
 @pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
+def test_compress_decompression_equals_cli(packed, tmp_path):
+    # compress(phi=below the input) = `compress --phi` below it: the same state bit for bit. Back
+    # from phi + 0.01 to phi + 0.005 the packing stays jammed at a lower pressure; far below phi_c
+    # every contact opens (p = 0)
+    s0, _ = packed
+    s1, j1 = jampack.compress(s0, phi=s0.phi + 0.01)
+    src, cli = tmp_path / "in.jpk", tmp_path / "cli.jpk"
+    s1.write(str(src))
+    target = s0.phi + 0.005
+    out = subprocess.run([JAMPACK, "-q", "compress", str(src), "--phi", repr(target), "-o", str(cli), "--json"],
+                         check=True, capture_output=True, text=True)
+    ref = json.loads(out.stdout)
+    s, js = jampack.compress(s1, phi=target)
+    py = tmp_path / "py.jpk"
+    s.write(str(py))
+    assert body(py) == body(cli) and js["pressure"] == ref["pressure"] and js["verdict"] == ref["verdict"]
+    assert s.phi == pytest.approx(target, rel=1e-14) and 0 < js["pressure"] < j1["pressure"] and js["jammed"]
+    g, jg = jampack.compress(s1, phi=0.5)
+    assert jg["unjammed"] and jg["pressure"] == 0 and jg["contacts"] == 0 and not jg["jammed"]
+
+
+@pytest.mark.skipif(not os.path.exists(JAMPACK), reason="JAMPACK_BINARY (the command line) not given")
 def test_compress_shear_equals_cli(packed, tmp_path):
     # compress(shear="xz:GAMMA") = `compress --shear xz:GAMMA`: the same state bit for bit; the cell
     # gets the tilt gamma L_z at its volume, and the last step's stress is the virial of the state
