@@ -37,10 +37,11 @@
 //
 // All end with State::contacts = the contact network with normal forces (ToContacts) and the
 // figures of the final packing in the summary. Velocities, rotations and meta are not touched.
-// Inputs are rejected (Error) when: options invalid (target phi not in (0, 0.9], pressure or sigma_zz <= 0 or not finite, strain step not in (0, 0.5), invalid law or
-// minimiser options), state invalid, box not orthorhombic, or (Hertz) an input overlap
-// delta/R > 0.1, where Hertz theory no longer applies. Overlaps beyond 0.1 reached BY the
-// compression are reported (max_overlap, message), not an error.
+// Inputs are rejected (Error) when: options invalid (target phi not in (0, 0.9], pressure or
+// sigma_zz <= 0 or not finite, strain step not in (0, 0.5), invalid law or minimiser options),
+// state invalid, box not orthorhombic, or (Hertz) an input overlap delta/R > 0.1, where Hertz
+// theory no longer applies. Overlaps beyond 0.1 reached BY the compression are reported
+// (max_overlap, message), not an error.
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
 #include "jampack/hard/lubachevsky_stillinger.h"  // Termination
