@@ -386,9 +386,7 @@ StateModuliResult ComputeStateModuli(const StateModuliRequest& request, const St
   r.factor = std::move(factor);
   // The verdict's stability test takes these moduli when it would have computed the same ones
   // (its options are the defaults): one factorisation of the Hessian fewer.
-  ModuliOptions d;
-  d.law = law;
-  const bool same = SameModuliResult(o, d);
+  const bool same = SameModuliResult(o, VerdictModuliOptions(law));
   r.verdict = StateVerdict(state.packing, law, std::nan(""), CellStrainsOf(state.meta), same ? &r.summary : nullptr);
   return r;
 }

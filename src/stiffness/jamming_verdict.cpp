@@ -60,6 +60,13 @@ std::string SoftestStrain(const Matrix6& c_relaxed) {
 
 }  // namespace
 
+ModuliOptions VerdictModuliOptions(const ContactLaw& law) {
+  ModuliOptions mo;
+  mo.law = law;
+  mo.require_equilibrium = false;  // the verdict checks balance itself, against the round-off floor too
+  return mo;
+}
+
 JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, const JammingVerdictOptions& options,
                              const ModuliSummary* moduli) {
   std::string why;
@@ -140,9 +147,7 @@ JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law, cons
                                             : (v.isostatic_excess <= 2 ? "isostatic" : "hyperstatic");
     std::string unstable;  // why a balanced, non-hypostatic soft state is not a stable minimum
     if (v.soft && options.test_stability) {
-      ModuliOptions mo;
-      mo.law = law;
-      mo.require_equilibrium = false;  // balance was checked above, against the round-off floor too
+      const ModuliOptions mo = VerdictModuliOptions(law);
       try {
         // The force-bearing contacts found above feed both the moduli and the mode count.
         const ModuliSummary m = moduli ? *moduli

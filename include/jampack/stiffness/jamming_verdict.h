@@ -103,6 +103,10 @@ struct JammingVerdict {
 // when the caller has it: the stability test then takes it instead of factorising the Hessian
 // again (the `moduli` command: one factorisation fewer).
 struct ModuliSummary;
+struct ModuliOptions;
+// The ModuliOptions the stability test computes with (the defaults under `law`, balance checked
+// by the verdict itself): a caller's moduli can stand in when SameModuliResult with these.
+ModuliOptions VerdictModuliOptions(const ContactLaw& law);
 JammingVerdict AssessJamming(const Packing& packing, const ContactLaw& law,
                              const JammingVerdictOptions& options = {}, const ModuliSummary* moduli = nullptr);
 
