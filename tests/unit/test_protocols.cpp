@@ -261,7 +261,6 @@ using testing_support::ExpectThrowWith;
 TEST(Protocols, BadInputsThrowClearly) {
   State base;
   base.packing = Fcc(3, 2.0 * std::sqrt(2.0) * kR * 1.01, kR);  // phi = 0.7188, no contact
-  const double phi = base.packing.PackingFraction();
 
   CompressToPhiOptions o;
   o.target_phi = 0.95;
