@@ -260,12 +260,16 @@ CompressionSummary RunJammingPoint(const SoftArgs& soft, double phi_tol, State& 
   jo.minimizer = soft.Minimizer();
   opts["locate_phi_c"] = true;
   opts["phi_tolerance"] = phi_tol;
+  const double phi0 = state.packing.PackingFraction();
   const JammingPointSummary j = LocateJammingPoint(jo, state, reporter);
   Log(j.BriefReport());
   // The figures of the returned packing (just above phi_c), as for the other targets.
   CompressionSummary s = RunSoftTarget(soft, state.packing.PackingFraction(), 0.0, 0.0, state, nullptr, opts);
+  s.phi_initial = phi0;  // the input's, not the zero-step summary's (the returned packing's)
   s.termination = j.termination;
   s.message = j.message;
+  s.minimizations += j.minimizations;
+  s.iterations += j.iterations;
   s.wall_seconds += j.wall_seconds;
   s.minimize_seconds += j.minimize_seconds;
   if (jamming_point) *jamming_point = JammingPointJson(j);

@@ -716,6 +716,7 @@ CompressionSummary CompressUniaxial(const CompressUniaxialOptions& options, Stat
 
 nlohmann::json CompressionJson(const CompressionSummary& s) {
   nlohmann::json j;
+  j["phi_initial"] = s.phi_initial;  // the input's
   j["phi"] = s.phi;
   j["pressure"] = s.pressure;
   nlohmann::json sig = nlohmann::json::array();

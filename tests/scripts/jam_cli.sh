@@ -87,6 +87,10 @@ c = json.load(open(sys.argv[1]))
 assert c["jammed"] is True and c["verdict"].startswith("JAMMED"), c["verdict"]
 assert 0.62 < c["phi_c"] < 0.66, c["phi_c"]
 assert 0 <= c["final_state"]["isostatic_excess"] <= 2, c["final_state"]
+# The top-level figures describe the whole run: from the input's phi, with the bisection's
+# trials counted (plus the zero-step minimisation that measures the returned packing).
+assert abs(c["phi_initial"] - 0.3) < 1e-3 and c["phi"] == c["jamming_point"]["phi_hi"], (c["phi_initial"], c["phi"])
+assert c["minimizations"] == c["jamming_point"]["minimizations"] + 1, (c["minimizations"], c["jamming_point"])
 print("ok   compress --phi-c from phi 0.3: phi_c %.6f, %s" % (c["phi_c"], c["verdict"]))
 PY
 

@@ -202,7 +202,7 @@ void ScaleToPhi(Packing& packing, double phi);
 void ScaleZTo(Packing& packing, double lz);
 
 // The JSON form of a protocol's summary, as every soft-stage command prints it with --json
-// (phi, pressure and sigma [Pa], energy [J], contacts, Z, rattlers, isostatic excess, residual,
+// (phi_initial (the input's) and phi, pressure and sigma [Pa], energy [J], contacts, Z, rattlers, isostatic excess, residual,
 // counts, wall_seconds, termination, message; strain_zz for the uniaxial protocol).
 nlohmann::json CompressionJson(const CompressionSummary& s);
 
