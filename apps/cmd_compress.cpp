@@ -10,7 +10,7 @@ namespace jampack::app {
 
 void AddCompressCommand(CLI::App& app) {
   auto args = std::make_shared<CompressArgs>();
-  CLI::App* c = app.add_subcommand("compress", "Quasi-static compression of a packing (frictionless Hertz or harmonic spheres): affine steps + energy minimisation to a target phi or pressure (isotropic) or sigma_zz (uniaxial, z only)");
+  CLI::App* c = app.add_subcommand("compress", "Quasi-static compression or decompression of a packing (Hertz or harmonic spheres; Hertz-Mindlin with --friction): affine steps + energy minimisation to a target phi or pressure (isotropic) or sigma_zz (uniaxial, z only), to the jamming point (--phi-c), or a simple shear");
   c->add_option("input", args->input, "Input state (.jpk, .xyz, .data, x y z r table)")->required();
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction, at most 0.9: above the input's (compression) or below it (decompression, in the same affine steps of at most --max-step)");
   auto* p = c->add_option("--pressure", args->pressure, "Target isotropic pressure [Pa]");

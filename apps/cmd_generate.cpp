@@ -10,7 +10,7 @@ namespace jampack::app {
 
 void AddGenerateCommand(CLI::App& app) {
   auto args = std::make_shared<GenerateArgs>();
-  CLI::App* c = app.add_subcommand("generate", "Grow a random hard-sphere gas (Lubachevsky-Stillinger) to a target phi or to jamming");
+  CLI::App* c = app.add_subcommand("generate", "Make a packing: a random hard-sphere gas grown (Lubachevsky-Stillinger) to a target phi or, by default (--jam), to a jammed soft packing at its jamming point phi_c; or on to a target --pressure (frictionless or --friction)");
   auto* n_opt = c->add_option("--n", args->n, "Number of spheres");
   auto* phi = c->add_option("--phi", args->phi, "Target packing fraction (hard spheres: < 0.7405 for equal spheres)");
   auto* jam = c->add_flag("--jam", args->jam,
