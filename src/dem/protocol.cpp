@@ -168,7 +168,7 @@ DemProtocolSummary RunDemProtocol(const DemProtocolOptions& options, const Mater
   sum.termination = Termination::kConverged;
   while (stage < 3) {
     if (steps >= options.max_steps) {
-      sum.termination = Termination::kEventBudget;
+      sum.termination = Termination::kStepBudget;
       sum.message = "step budget of " + std::to_string(options.max_steps) + " exhausted in stage " + kStageNames[stage];
       break;
     }

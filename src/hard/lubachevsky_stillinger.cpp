@@ -36,18 +36,6 @@
 
 namespace jampack {
 
-const char* TerminationName(Termination t) {
-  switch (t) {
-    case Termination::kConverged: return "converged";
-    case Termination::kEventBudget: return "event-budget";
-    case Termination::kTimeBudget: return "time-budget";
-    case Termination::kWallBudget: return "wall-budget";
-    case Termination::kUserStopped: return "user-stopped";
-    case Termination::kFailure: return "failure";
-  }
-  return "unknown";
-}
-
 bool HardSphereOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;

@@ -510,7 +510,7 @@ void LbfgsLoop(const FrictionalOptions& options, Increment& inc, const std::vect
       if (residual < target) continue;
     }
     if (it >= options.max_iterations) {
-      sum.termination = Termination::kEventBudget;
+      sum.termination = Termination::kIterationBudget;
       sum.message = "L-BFGS evaluation budget exhausted at residual " + std::to_string(residual);
       return;
     }
@@ -772,7 +772,7 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
       if (residual < target) continue;
     }
     if (it >= options.max_iterations) {
-      sum.termination = Termination::kEventBudget;
+      sum.termination = Termination::kIterationBudget;
       sum.message = "FIRE step budget exhausted at residual " + std::to_string(residual);
       break;
     }
@@ -954,7 +954,7 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     AddWork(total, s);
     // An increment that does not reach equilibrium within its budget (near jamming a large
     // strain step rearranges the whole fragile network) is undone and retaken 4 times smaller.
-    if (s.termination == Termination::kEventBudget && std::fabs(dphi) > 1e-9) {
+    if (s.termination == Termination::kIterationBudget && std::fabs(dphi) > 1e-9) {
       cap = 0.25 * std::fabs(dphi);
       failed = std::fabs(dphi);
       ++total.retries;

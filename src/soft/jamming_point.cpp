@@ -157,7 +157,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
   while (!(have_hi && have_lo)) {
     if (Budget()) {
       msg << "minimisation budget exhausted while bracketing phi_c";
-      return Finish(Termination::kEventBudget);
+      return Finish(Termination::kMinimizationBudget);
     }
     const Trial& from = start_jammed ? hi : lo;
     const double phi = from.phi + (start_jammed ? -1.0 : 1.0) * step;
@@ -212,7 +212,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     while (Narrow()) {
       if (Budget()) {
         msg << "minimisation budget exhausted with phi_c in [" << lo.phi << ", " << hi.phi << "]";
-        return Finish(Termination::kEventBudget);
+        return Finish(Termination::kMinimizationBudget);
       }
       const double w = hi.phi - lo.phi;
       const double q = 0.25 * std::min(w, options.phi_tolerance);
@@ -261,7 +261,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     if (lo_hi_version == hi_version) break;
     if (Budget()) {
       msg << "minimisation budget exhausted while checking phi_c in [" << lo.phi << ", " << hi.phi << "]";
-      return Finish(Termination::kEventBudget);
+      return Finish(Termination::kMinimizationBudget);
     }
     Trial check = Run(hi.packing, lo.phi);
     if (!check.ok) return Failed(check);
@@ -274,7 +274,7 @@ JammingPointSummary LocateJammingPoint(const JammingPointOptions& options, State
     for (;;) {
       if (Budget()) {
         msg << "minimisation budget exhausted while re-bracketing phi_c below " << hi.phi;
-        return Finish(Termination::kEventBudget);
+        return Finish(Termination::kMinimizationBudget);
       }
       if (hi.phi - step < 0.05) {
         msg << "no unjammed packing found down to phi = 0.05";

@@ -23,8 +23,12 @@ struct Fnv {
   void I(std::int64_t x) { Bytes(&x, sizeof x); }
 };
 
-const Termination kTerminations[] = {Termination::kConverged,  Termination::kEventBudget, Termination::kTimeBudget,
-                                     Termination::kWallBudget, Termination::kUserStopped, Termination::kFailure};
+// Indexed by the stored number (the enum's order, core/termination.h: new values at the end).
+const Termination kTerminations[] = {Termination::kConverged,       Termination::kEventBudget,
+                                     Termination::kTimeBudget,      Termination::kWallBudget,
+                                     Termination::kUserStopped,     Termination::kFailure,
+                                     Termination::kIterationBudget, Termination::kMinimizationBudget,
+                                     Termination::kStepBudget};
 
 }  // namespace
 

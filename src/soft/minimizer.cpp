@@ -1182,7 +1182,7 @@ MinimizerSummary MinimizeNow(const MinimizerOptions& options, const ContactLaw& 
       }
       break;
     case Outcome::kBudget:
-      sum.termination = Termination::kEventBudget;
+      sum.termination = Termination::kIterationBudget;
       msg << "iteration budget (" << options.max_iterations << ") reached at residual " << sum.residual;
       break;
     case Outcome::kWall:

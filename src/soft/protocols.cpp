@@ -437,7 +437,7 @@ CompressionSummary SolveForTarget(const Control& c, double target, double tolera
       if (Budget()) {
         msg << "minimisation budget exhausted while bracketing the target " << c.target << " ("
             << c.where(prev.packing) << ", " << c.quantity << " = " << prev.m << " Pa)";
-        return done(Termination::kEventBudget, prev.packing);
+        return done(Termination::kMinimizationBudget, prev.packing);
       }
       const double x = prev.x + sgn * step;
       if (x > c.x_max || x < c.x_min) {
@@ -492,7 +492,7 @@ CompressionSummary SolveForTarget(const Control& c, double target, double tolera
     if (Budget()) {
       msg << "minimisation budget exhausted: " << c.quantity << " in [" << lo.m << ", " << hi.m
           << "] Pa between " << c.where(lo.packing) << " and " << c.where(hi.packing);
-      return done(Termination::kEventBudget, Closer(lo, hi));
+      return done(Termination::kMinimizationBudget, Closer(lo, hi));
     }
     const double w = hi.x - lo.x;
     if (!(w > 4e-16 * Resolution(hi.x))) {

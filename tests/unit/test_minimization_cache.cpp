@@ -110,6 +110,24 @@ TEST(MinimizationCache, SummaryJsonIsExact) {
   EXPECT_THROW(MinimizerSummaryFromJson(broken), Error);
 }
 
+// Every termination survives the checkpoint form (stored as its number: a value added to
+// core/termination.h must be added to the cache's table too), and one past the last is refused.
+TEST(MinimizationCache, EveryTerminationRoundTrips) {
+  MinimizerSummary s;
+  int count = 0;
+  for (Termination t : {Termination::kConverged, Termination::kEventBudget, Termination::kTimeBudget,
+                        Termination::kWallBudget, Termination::kUserStopped, Termination::kFailure,
+                        Termination::kIterationBudget, Termination::kMinimizationBudget, Termination::kStepBudget}) {
+    s.termination = t;
+    const nlohmann::json j = MinimizerSummaryToJson(s);
+    EXPECT_EQ(j.at("termination").get<int>(), count++);
+    EXPECT_EQ(MinimizerSummaryFromJson(j).termination, t) << TerminationName(t);
+  }
+  nlohmann::json past = MinimizerSummaryToJson(s);
+  past["termination"] = count;
+  EXPECT_THROW(MinimizerSummaryFromJson(past), Error);
+}
+
 TEST(MinimizationCache, InterruptedBisectionResumesBitForBit) {
   const State start = LsJammed(128, 9);
   JammingPointOptions jo;

@@ -327,7 +327,8 @@ TEST(Minimizer, IterationBudgetAndReporterStop) {
   MinimizerOptions o;
   o.max_iterations = 50;
   MinimizerSummary s = Minimize(o, Glass(), p);
-  EXPECT_EQ(s.termination, Termination::kEventBudget) << s.message;
+  EXPECT_EQ(s.termination, Termination::kIterationBudget) << s.message;
+  EXPECT_STREQ(TerminationName(s.termination), "iteration-budget");  // not the hard spheres' event budget
   EXPECT_EQ(s.iterations, 50);
   EXPECT_NE(s.message.find("iteration budget"), std::string::npos);
   EXPECT_GT(s.residual, 1e-6);

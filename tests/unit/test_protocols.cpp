@@ -6,6 +6,7 @@
 //    jamming) and from above (decompression);
 //  - p(phi) increases strictly along a short ladder of CompressToPhi steps;
 //  - the contact network written to State::contacts reproduces the virial pressure;
+//  - a protocol out of minimisations ends on kMinimizationBudget after exactly that many;
 //  - bad inputs throw Error with a message that names the problem.
 #include "jampack/soft/protocols.h"
 
@@ -135,6 +136,24 @@ TEST(Protocols, CompressToPressureFromBelow) {
   ASSERT_EQ(st.contacts.size(), s.contacts);
   EXPECT_NEAR(PressureFromContacts(st) / s.pressure, 1.0, 1e-12);
   EXPECT_NEAR(st.packing.PackingFraction(), s.phi, 1e-15);
+}
+
+// A protocol that runs out of minimisations says so by its own name (not a minimiser's iteration
+// budget, nor the hard spheres' event budget), after exactly max_minimizations of them, and
+// leaves the state at a point it minimised (force balance there).
+TEST(Protocols, MinimizationBudgetIsNamedAndCounted) {
+  State st = RandomUnjammed(7);
+  CompressUniaxialOptions o;
+  o.target_sigma_zz = 1e5;
+  o.max_strain_step = 1e-3;
+  o.max_minimizations = 3;  // from phi 0.55 in strain steps of at most 1e-3, jamming is far away
+  const CompressionSummary s = CompressUniaxial(o, st);
+  EXPECT_EQ(s.termination, Termination::kMinimizationBudget) << s.message;
+  EXPECT_STREQ(TerminationName(s.termination), "minimization-budget");
+  EXPECT_NE(s.message.find("minimisation budget exhausted"), std::string::npos) << s.message;
+  EXPECT_EQ(s.minimizations, 3);
+  EXPECT_LT(s.phi, 0.6);
+  EXPECT_TRUE(s.unjammed);
 }
 
 // Target reached by decompressing an over-compressed glass.

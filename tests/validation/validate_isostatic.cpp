@@ -102,7 +102,7 @@ TEST(IsostaticValidation, HertzPackingIsIsostaticAtJamming) {
   // 0 to 1.65e-12 E* at phi = 0.643347), and the root finder then ends on its budget. The
   // physics asserted here is the isostaticity of the p -> 0 limit, so such an end counts when
   // the returned state is jammed at p/E* <= 1e-11 (predicted excess < 1 there).
-  const bool jumped = s2.termination == Termination::kEventBudget && s2.pressure > 0.0 &&
+  const bool jumped = s2.termination == Termination::kMinimizationBudget && s2.pressure > 0.0 &&
                       s2.pressure <= 1e-11 * estar && s2.message.find("between phi") != std::string::npos;
   ASSERT_TRUE(s2.termination == Termination::kConverged || jumped) << s2.message;
   if (!jumped) EXPECT_LT(std::abs(s2.pressure / o.target_pressure - 1.0), 5e-2);

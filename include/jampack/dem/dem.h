@@ -119,7 +119,7 @@
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
 #include "jampack/core/types.h"
-#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/core/termination.h"
 
 #include <cstdint>
 #include <functional>

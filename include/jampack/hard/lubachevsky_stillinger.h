@@ -11,6 +11,7 @@
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
 #include "jampack/core/size_distribution.h"
+#include "jampack/core/termination.h"
 
 #include <cstdint>
 #include <limits>
@@ -18,16 +19,6 @@
 #include <vector>
 
 namespace jampack {
-
-enum class Termination {
-  kConverged,      // reached the target (phi, jamming pressure)
-  kEventBudget,    // max_events reached
-  kTimeBudget,     // max_time (reduced) reached
-  kWallBudget,     // max_wall_seconds reached
-  kUserStopped,    // the Reporter asked to stop
-  kFailure,        // numerical failure (message says what)
-};
-const char* TerminationName(Termination t);
 
 struct HardSphereOptions {
   // Growth rate of the mean diameter in units of the thermal speed (dimensionless). 0 gives

@@ -37,7 +37,7 @@
 // periodic cell (LAMMPS triclinic form).
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
-#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/core/termination.h"
 #include "jampack/contact/material.h"
 #include "jampack/soft/energy.h"
 #include "jampack/soft/minimizer.h"                // FireParameters
@@ -62,7 +62,7 @@ struct FrictionalOptions {
   // converged whatever the relative residual (a gas below jamming, whose last overlaps close
   // only as a power law of the FIRE time). 1e-9 R <-> F_n ~ 1e-11 E* R^2.
   double unjammed_overlap = 1e-9;
-  // Force evaluations (L-BFGS) or FIRE steps per increment before kEventBudget. The stress-target protocols use at
+  // Force evaluations (L-BFGS) or FIRE steps per increment before kIterationBudget. The stress-target protocols use at
   // most 1e5 of them, then undo the increment, retake it 4 times smaller and keep later increments below half its
   // size for a while.
   std::int64_t max_iterations = 200000;

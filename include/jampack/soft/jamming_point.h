@@ -40,7 +40,7 @@
 // when there is one).
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
-#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/core/termination.h"
 #include "jampack/soft/energy.h"
 #include "jampack/soft/minimizer.h"
 #include "jampack/soft/protocols.h"

@@ -56,11 +56,11 @@
 // minimizer.cpp. NLopt exceptions and result codes never escape: they become a Termination.
 //
 // Termination mapping: kConverged (converged, unjammed, or round-off limited: see the flags),
-// kEventBudget (max_iterations reached: "iteration budget"), kWallBudget, kUserStopped
+// kIterationBudget (max_iterations reached), kWallBudget, kUserStopped
 // (Reporter returned false), kFailure (stalled above the floor, non-finite energy).
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
-#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/core/termination.h"
 #include "jampack/soft/energy.h"
 
 #include <cstdint>

@@ -33,7 +33,7 @@
 // hypostatic network (still unjamming) counts as an m = 0 point. Both converge when
 // |m - target| <= relative_tolerance * target; they end kFailure when the target lies outside
 // phi in [0.05, 0.9] (last state returned) or m(x) jumps across it within round-off of x (a
-// rearrangement; the closer end returned), kEventBudget after max_minimizations.
+// rearrangement; the closer end returned), kMinimizationBudget after max_minimizations.
 //
 // All end with State::contacts = the contact network with normal forces (ToContacts) and the
 // figures of the final packing in the summary. Velocities, rotations and meta are not touched.
@@ -44,7 +44,7 @@
 // (max_overlap, message), not an error.
 #include "jampack/core/packing.h"
 #include "jampack/core/reporter.h"
-#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/core/termination.h"
 #include "jampack/soft/energy.h"
 #include "jampack/soft/minimizer.h"
 

@@ -54,7 +54,7 @@
 // Units: SI; eigenvalues and the mean diagonal in N/m (unit springs: 1 N/m per contact).
 #include "jampack/analysis/contacts.h"
 #include "jampack/core/packing.h"
-#include "jampack/hard/lubachevsky_stillinger.h"  // Termination
+#include "jampack/core/termination.h"
 #include "jampack/soft/energy.h"
 #include "jampack/stiffness/sparse_cholesky.h"
 
