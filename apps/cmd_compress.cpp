@@ -46,13 +46,18 @@ void AddCompressCommand(CLI::App& app) {
                 "tangential springs)");
   c->add_flag("--json", args->json, "Print a JSON summary on stdout");
   c->add_option("--checkpoint", args->checkpoint,
-                "Keep every finished minimisation in this directory (one .jpk each, atomic); removed when the run "
-                "completes");
+                "Keep every finished minimisation in this directory (one .jpk each, atomic); with --friction a "
+                "snapshot of the committed state (DIR/frictional.jpk, atomic) every --checkpoint-every seconds; "
+                "removed when the run completes");
+  c->add_option("--checkpoint-every", args->checkpoint_every,
+                "With --friction and --checkpoint: seconds between snapshots, taken between increments (default 60)");
   c->add_flag("--resume", args->resume,
               "Continue an interrupted run (same command line plus --resume): the minimisations in --checkpoint DIR "
-              "whose input and options match bit for bit are reused, so the output is the uninterrupted run's");
+              "whose input and options match bit for bit are reused, or with --friction the run continues from "
+              "the snapshot, so the output is the uninterrupted run's");
   c->callback([args, phi, p, szz, c] {
     args->force_tol_given = c->get_option("--force-tol")->count() > 0;
+    args->checkpoint_every_given = c->get_option("--checkpoint-every")->count() > 0;
     // Zero is not "not given": an explicit --phi 0, --pressure 0 or --sigma-zz 0 is an error.
     RequirePositiveIfGiven(phi, args->phi, "");
     RequirePositiveIfGiven(p, args->pressure, "Pa");

@@ -37,23 +37,74 @@ void FailUnlessConverged(const State& state, Termination termination, const std:
   throw Error("target not reached (" + std::string(TerminationName(termination)) + "): " + message + where);
 }
 
-// --friction MU > 0: the frictional quasi-static stage to --phi, --pressure or --sigma-zz.
+// --friction --checkpoint DIR: the frictional stage's snapshot file in DIR, checked as the
+// frictionless checkpoints are (a snapshot of an earlier run needs --resume; --resume needs one).
+std::string PrepareFrictionalCheckpoint(const std::string& dir, bool resume, const std::string& output) {
+  namespace fs = std::filesystem;
+  if (dir.empty()) {
+    if (resume) throw Error("--resume needs --checkpoint DIR (the directory of the interrupted run)");
+    return "";
+  }
+  CheckOutputDirectory("--checkpoint", dir);
+  std::error_code ec;
+  if (!output.empty() && fs::absolute(output, ec).lexically_normal() == fs::absolute(dir, ec).lexically_normal())
+    throw Error("--checkpoint " + dir + ": must differ from -o");
+  const std::string file = (fs::path(dir) / "frictional.jpk").string();
+  const bool exists = fs::exists(file, ec);
+  if (resume && !exists) throw Error("--resume: " + dir + ": no frictional checkpoint to resume from (" + file + ")");
+  if (!resume && exists)
+    throw Error("--checkpoint " + dir + ": holds the snapshot of an earlier frictional run (" + file +
+                "); add --resume to continue it, or remove the directory");
+  fs::create_directories(dir, ec);
+  if (ec) throw Error("--checkpoint " + dir + ": cannot create the directory (" + ec.message() + ")");
+  return file;
+}
+
+// Writes the frictional stage's snapshots (Reporter::OnCheckpoint) atomically to one file, with
+// the run's options and provenance in its header (what --resume checks and keeps); passes
+// progress on.
+class FrictionalCheckpointWriter : public Reporter {
+ public:
+  FrictionalCheckpointWriter(Reporter* next, std::string path, nlohmann::json args, nlohmann::json provenance)
+      : next_(next), path_(std::move(path)), args_(std::move(args)), provenance_(std::move(provenance)) {}
+  bool OnProgress(const Progress& p) override { return next_ ? next_->OnProgress(p) : true; }
+  void OnCheckpoint(const State& snapshot) override {
+    if (path_.empty()) return;
+    State s = snapshot;
+    s.meta["checkpoint_args"] = args_;
+    s.meta["checkpoint_provenance"] = provenance_;
+    WriteState(s, path_, FileFormat::kNative);
+    Log("checkpoint written to " + path_);
+  }
+
+ private:
+  Reporter* next_;
+  std::string path_;
+  nlohmann::json args_, provenance_;
+};
+
+// --friction MU > 0: the frictional stage to --phi, --pressure or --sigma-zz.
 CompressResult RunFrictional(const CompressArgs& a) {
   if (a.locate || !a.shear.empty())
     throw Error("--friction: the frictional stage takes --phi, --pressure or --sigma-zz (--phi-c and --shear are "
                 "frictionless only)");
-  if (!a.checkpoint.empty() || a.resume) throw Error("--friction: --checkpoint and --resume are frictionless only");
-  const FrictionalOptions fo = FrictionalFromArgs(a.soft, a.friction, a.force_tol_given);
+  FrictionalOptions fo = FrictionalFromArgs(a.soft, a.friction, a.force_tol_given);
   const bool ramp = a.sigma_zz_list.size() > 1;
+  if (ramp && (!a.checkpoint.empty() || a.resume))
+    throw Error("--friction with a --sigma-zz ramp: --checkpoint and --resume take one target (the ramp keeps each "
+                "target's state in -o DIR)");
+  if (!(a.checkpoint_every > 0.0) || !std::isfinite(a.checkpoint_every))
+    throw Error("--checkpoint-every must be a finite number of seconds > 0");
   if (ramp) {
     if (a.output.empty()) throw Error("--sigma-zz with several targets writes a directory: give -o DIR");
     CheckOutputDirectory("-o", a.output);
   } else if (!a.output.empty()) {
     CheckOutputFile("-o", a.output);
   }
+  const std::string checkpoint = ramp ? "" : PrepareFrictionalCheckpoint(a.checkpoint, a.resume, a.output);
   State state = a.input_state ? *a.input_state : ReadAnyState(a.input);
   const nlohmann::json input_meta = state.meta;
-  const nlohmann::json provenance = a.provenance.is_null() ? Provenance() : a.provenance;
+  nlohmann::json provenance = a.provenance.is_null() ? Provenance() : a.provenance;
   LogReporter log_reporter(2.0);
   TeeReporter tee(&log_reporter, a.reporter);
   Reporter* reporter = &tee;
@@ -75,6 +126,36 @@ CompressResult RunFrictional(const CompressArgs& a) {
   opts["input"] = a.input;
   opts["friction"] = a.friction;
   opts["friction_force_tolerance"] = fo.force_tolerance;
+  // --checkpoint: a snapshot of the committed state after an increment, at most every
+  // --checkpoint-every seconds; --resume continues from it (the same bits as the uninterrupted
+  // run: the library checks the protocol, target and options, this the command's options).
+  FrictionalCheckpointWriter writer(reporter, checkpoint, opts, provenance);
+  if (!checkpoint.empty()) {
+    fo.checkpoint_seconds = a.checkpoint_every;
+    reporter = &writer;
+  }
+  if (a.resume) {
+    State snap = ReadAnyState(checkpoint);
+    const nlohmann::json& m = snap.meta;
+    if (!m.is_object() || !m.contains("checkpoint_args") || !m.contains("checkpoint_provenance"))
+      throw Error(checkpoint + ": not a checkpoint of `jampack compress --friction` (no checkpoint_args in its header)");
+    if (m["checkpoint_args"] != opts) {
+      std::string key = "?";
+      for (auto it = opts.begin(); it != opts.end(); ++it)
+        if (!m["checkpoint_args"].contains(it.key()) || m["checkpoint_args"][it.key()] != it.value()) {
+          key = it.key();
+          break;
+        }
+      throw Error("--resume: " + checkpoint + " was written by a run with other options (first difference: " + key +
+                  "); resume with the interrupted run's command line");
+    }
+    provenance = m["checkpoint_provenance"];
+    snap.meta.erase("checkpoint_args");
+    snap.meta.erase("checkpoint_provenance");
+    state = std::move(snap);
+    fo.resume = true;
+    Log("resuming from " + checkpoint);
+  }
   if (ramp) {
     nlohmann::json failed, js;
     try {
@@ -118,6 +199,15 @@ CompressResult RunFrictional(const CompressArgs& a) {
     Log("wrote " + a.output + " (with the contacts' tangential history and the grains' rotations)");
     js["output"] = a.output;
   }
+  if (!checkpoint.empty()) {  // the run completed: the snapshot and any temporary a killed run left
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(a.checkpoint, ec))
+      if (e.path().filename().string().rfind("frictional.jpk", 0) == 0) files.push_back(e.path());
+    for (const fs::path& f : files) fs::remove(f, ec);
+    if (fs::is_empty(a.checkpoint, ec)) fs::remove(a.checkpoint, ec);
+  }
   if (a.json) std::cout << js.dump(2) << std::endl;
   return {std::move(state), js};
 }
@@ -133,6 +223,9 @@ CompressResult RunCompress(const CompressArgs& a) {
     throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
   if (!(a.friction >= 0.0) || !std::isfinite(a.friction))
     throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(a.friction) + ")");
+  if (a.checkpoint_every_given && (!(a.friction > 0.0) || a.checkpoint.empty()))
+    throw Error("--checkpoint-every goes with --friction and --checkpoint DIR (the frictionless stage keeps every "
+                "finished minimisation)");
   if (a.friction > 0.0) return RunFrictional(a);
   if (a.sigma_zz_list.size() > 1)
     throw Error("--sigma-zz with several targets (a ramp) needs --friction MU > 0 (frictionless: jampack sweep, or one "

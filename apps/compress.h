@@ -31,8 +31,10 @@ struct CompressArgs {
   SoftArgs soft;
   std::string output;
   bool json = false;
-  std::string checkpoint;  // directory of finished minimisations
+  std::string checkpoint;  // directory of finished minimisations (with --friction: of the stage's snapshot)
   bool resume = false;
+  double checkpoint_every = 60.0;  // with --friction: seconds between snapshots [s]
+  bool checkpoint_every_given = false;
   double friction = 0.0;      // Coulomb mu (0: the frictionless stage)
   std::vector<double> sigma_zz_list;  // --sigma-zz as given: one target, or a ramp (with --friction)
   bool force_tol_given = false;

@@ -651,6 +651,8 @@ bool FrictionalOptions::IsValid(std::string* why) const {
     s << "frictional stage: L-BFGS max step must be finite and > 0 (got " << lbfgs_max_step << ")";
   else if (!std::isfinite(verlet_skin) || !(verlet_skin > 0.0))
     s << "frictional stage: Verlet skin must be finite and > 0 mean radii (got " << verlet_skin << ")";
+  else if (!std::isfinite(checkpoint_seconds) || checkpoint_seconds < 0.0)
+    s << "frictional stage: checkpoint interval must be finite and >= 0 s (got " << checkpoint_seconds << ")";
   else if (rereference_after < 0)
     s << "frictional stage: re-reference after must be >= 0 refreezes (got " << rereference_after << ")";
   else if (!(fire.dt_start > 0.0) || !(fire.dt_max >= fire.dt_start) || !(fire.dt_min > 0.0) ||
@@ -844,6 +846,112 @@ FrictionalSummary FrictionalIncrement(const FrictionalOptions& options, const Ma
   return sum;
 }
 
+namespace {
+
+// ------------------------------------------------------------ protocol snapshots (checkpoints)
+// FrictionalOptions::checkpoint_seconds / resume. A snapshot is the committed state plus, under
+// meta[kSnapshotKey], {"key": what must match to resume (protocol, target, step, the options
+// that shape a result), "loop": the protocol's own variables, "counters": the summary's counts
+// so far, "report": the last report}. Doubles go through JSON exactly (shortest round-trip
+// form); an infinite one is stored as null.
+constexpr const char* kSnapshotKey = "frictional_protocol";
+
+nlohmann::json ShapingOptionsJson(const FrictionalOptions& o) {
+  const FireParameters& f = o.fire;
+  return {{"shear_modulus", o.material.shear_modulus},
+          {"poisson", o.material.poisson},
+          {"density", o.material.density},
+          {"friction", o.material.friction},
+          {"force_tolerance", o.force_tolerance},
+          {"roundoff_factor", o.roundoff_factor},
+          {"unjammed_overlap", o.unjammed_overlap},
+          {"max_iterations", o.max_iterations},
+          {"verlet_skin", o.verlet_skin},
+          {"rereference_after", o.rereference_after},
+          {"method", static_cast<int>(o.method)},
+          {"lbfgs_memory", o.lbfgs_memory},
+          {"lbfgs_max_step", o.lbfgs_max_step},
+          {"fire", {f.dt_start, f.dt_max, f.dt_min, f.n_delay, f.f_inc, f.f_dec, f.alpha_start, f.f_alpha,
+                    f.max_uphill, f.initial_delay, f.half_step_back, f.max_displacement}}};
+}
+
+nlohmann::json ExactDouble(double x) { return std::isinf(x) ? nlohmann::json() : nlohmann::json(x); }
+double ExactDouble(const nlohmann::json& j) {
+  return j.is_null() ? std::numeric_limits<double>::infinity() : j.get<double>();
+}
+
+nlohmann::json CountersJson(const FrictionalSummary& s) {
+  return {{"iterations", s.iterations}, {"increments", s.increments},     {"refreezes", s.refreezes},
+          {"rereferences", s.rereferences}, {"retries", s.retries}, {"dissipated", s.dissipated}};
+}
+void CountersFromJson(const nlohmann::json& j, FrictionalSummary& s) {
+  s.iterations = j.at("iterations").get<std::int64_t>();
+  s.increments = j.at("increments").get<std::int64_t>();
+  s.refreezes = j.at("refreezes").get<std::int64_t>();
+  s.rereferences = j.at("rereferences").get<std::int64_t>();
+  s.retries = j.at("retries").get<std::int64_t>();
+  s.dissipated = j.at("dissipated").get<double>();
+}
+
+// The inverse of FrictionalReportJson (null, for a NaN figure, back to NaN).
+FrictionalReport ReportFromJson(const nlohmann::json& j) {
+  auto d = [&](const char* k) { return j.at(k).is_null() ? std::nan("") : j.at(k).get<double>(); };
+  FrictionalReport r;
+  r.phi = d("phi");
+  r.pressure = d("pressure_pa");
+  const nlohmann::json& sig = j.at("stress_pa");
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) r.stress(a, b) = sig.at(a).at(b).is_null() ? std::nan("") : sig.at(a).at(b).get<double>();
+  r.contacts = j.at("contacts").get<std::size_t>();
+  r.sliding = j.at("sliding").get<std::size_t>();
+  r.rattlers = j.at("rattlers").get<std::size_t>();
+  r.z = d("z");
+  r.z_nonrattler = d("z_nonrattler");
+  r.mean_normal_force = d("mean_normal_force_n");
+  r.residual_force = d("residual_force");
+  r.residual_torque = d("residual_torque");
+  r.max_mobilisation = d("max_mobilisation");
+  r.mobilisation_histogram = j.at("mobilisation_histogram").get<std::vector<std::size_t>>();
+  r.elastic_normal = d("elastic_normal_j");
+  r.elastic_tangential = d("elastic_tangential_j");
+  return r;
+}
+
+// The snapshot a resumed protocol continues from (nullptr when not resuming); Error when the
+// state holds none, or one whose key differs from this run's. Removes it from the state's meta.
+nlohmann::json TakeSnapshot(const FrictionalOptions& options, State& state, const nlohmann::json& key) {
+  if (!options.resume) return nullptr;
+  if (!state.meta.is_object() || !state.meta.contains(kSnapshotKey) || !state.meta[kSnapshotKey].is_object())
+    throw Error("frictional stage: resume: the state holds no protocol snapshot (meta." + std::string(kSnapshotKey) +
+                ": not a checkpoint of the frictional stage)");
+  nlohmann::json snap = state.meta[kSnapshotKey];
+  if (!snap.contains("key") || snap["key"] != key) {
+    const nlohmann::json k = snap.value("key", nlohmann::json::object());
+    throw Error("frictional stage: resume: the checkpoint was taken by another protocol, target or set of options "
+                "(checkpoint: " + k.value("protocol", std::string("?")) + " " + k.value("target", nlohmann::json()).dump() +
+                "; this run: " + key.at("protocol").get<std::string>() + " " + key.at("target").dump() + ")");
+  }
+  state.meta.erase(kSnapshotKey);
+  return snap;
+}
+
+// Hands a snapshot of `work` to the reporter when the interval has passed since *last.
+void MaybeCheckpoint(const FrictionalOptions& options, Reporter* reporter, const State& work,
+                     const nlohmann::json& key, nlohmann::json loop, const FrictionalSummary& total,
+                     const FrictionalReport& report, Clock::time_point* last) {
+  if (!reporter || !(options.checkpoint_seconds > 0.0) || Since(*last) < options.checkpoint_seconds) return;
+  State snap = work;
+  if (!snap.meta.is_object()) snap.meta = nlohmann::json::object();
+  snap.meta[kSnapshotKey] = {{"key", key},
+                             {"loop", std::move(loop)},
+                             {"counters", CountersJson(total)},
+                             {"report", FrictionalReportJson(report)}};
+  reporter->OnCheckpoint(snap);
+  *last = Clock::now();
+}
+
+}  // namespace
+
 FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, double target_phi, double max_step,
                                           State& state, Reporter* reporter) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -852,12 +960,26 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
     throw Error("frictional compression: target phi must be in (0, 0.95] (got " + std::to_string(target_phi) + ")");
   if (!std::isfinite(max_step) || !(max_step > 0.0))
     throw Error("frictional compression: max step must be finite and > 0 (got " + std::to_string(max_step) + ")");
-  const double phi0 = state.packing.PackingFraction();
-  const long steps = std::max(1L, long(std::ceil(std::fabs(target_phi - phi0) / max_step - 1e-9)));
-  FrictionalSummary total;
+  const nlohmann::json key = {
+      {"protocol", "phi"}, {"target", target_phi}, {"max_step", max_step}, {"options", ShapingOptionsJson(options)}};
   State work = state;
+  const nlohmann::json snap = TakeSnapshot(options, work, key);
+  double phi0 = work.packing.PackingFraction();
+  long steps = std::max(1L, long(std::ceil(std::fabs(target_phi - phi0) / max_step - 1e-9)));
+  FrictionalSummary total;
   double phi_prev = phi0;
-  for (long k = 1; k <= steps; ++k) {
+  long first = 1;
+  if (!snap.is_null()) {  // continue after increment loop.k of the interrupted run
+    const nlohmann::json& l = snap.at("loop");
+    phi0 = l.at("phi0").get<double>();
+    steps = l.at("steps").get<long>();
+    first = l.at("k").get<long>() + 1;
+    phi_prev = l.at("phi_prev").get<double>();
+    CountersFromJson(snap.at("counters"), total);
+    total.report = ReportFromJson(snap.at("report"));
+  }
+  Clock::time_point last_checkpoint = Clock::now();
+  for (long k = first; k <= steps; ++k) {
     const double phi_next = k == steps ? target_phi : phi0 + (target_phi - phi0) * double(k) / double(steps);
     const Mat3 F = Mat3::Identity() * std::cbrt(phi_prev / phi_next);
     FrictionalSummary s = FrictionalIncrement(options, F, work, reporter);
@@ -872,6 +994,8 @@ FrictionalSummary FrictionalCompressToPhi(const FrictionalOptions& options, doub
       break;
     }
     phi_prev = phi_next;
+    MaybeCheckpoint(options, reporter, work, key, {{"phi0", phi0}, {"steps", steps}, {"k", k}, {"phi_prev", phi_prev}},
+                    total, total.report, &last_checkpoint);
     if (reporter && !Progressed(reporter, s.BriefReport(), total, double(k) / double(steps))) break;
   }
   state = std::move(work);  // the last committed increment (a failed one is not committed)
@@ -905,11 +1029,17 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
   // 2e5, 2.22M with 1e5 (faster on four seeds, the same on the fifth), 5e4 worse (seed 2: 889k
   // evaluations and 7 retries against 285k and 1).
   o.max_iterations = std::min<std::int64_t>(options.max_iterations, 100000);
+  const nlohmann::json key = {{"protocol", what},
+                              {"target", target_pressure},
+                              {"tolerance", pressure_tolerance},
+                              {"max_step", max_step},
+                              {"options", ShapingOptionsJson(options)}};
   FrictionalSummary total;
   State work = state;
+  const nlohmann::json snap = TakeSnapshot(options, work, key);
   FrictionalReport cur;
-  // Equilibrate the input first (its history may not be in balance).
-  {
+  // Equilibrate the input first (its history may not be in balance); a resumed run did.
+  if (snap.is_null()) {
     FrictionalSummary s = FrictionalIncrement(o, Mat3::Identity(), work, reporter);
     AddWork(total, s);
     total.dissipated += s.dissipated;
@@ -931,6 +1061,16 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
   // N = 1000, seed 1, mu = 0.3 to 1e4 Pa spent 4.8M of its 6.75M evaluations in 24 increments
   // over budget (1021 s; 157 s with the limit, 2 over budget).
   double failed = std::numeric_limits<double>::infinity();
+  if (!snap.is_null()) {  // continue after the last committed increment of the interrupted run
+    const nlohmann::json& l = snap.at("loop");
+    phi_a = l.at("phi_a").get<double>();
+    p_a = l.at("p_a").get<double>();
+    cap = l.at("cap").get<double>();
+    failed = ExactDouble(l.at("failed"));
+    CountersFromJson(snap.at("counters"), total);
+    cur = ReportFromJson(snap.at("report"));
+  }
+  Clock::time_point last_checkpoint = Clock::now();
   while (std::fabs(measure(cur) / target_pressure - 1.0) > pressure_tolerance) {
     const double phi = cur.phi;
     double dphi = cap;
@@ -987,6 +1127,9 @@ FrictionalSummary CompressToStress(const FrictionalOptions& options, double targ
     cur = s.report;
     cap = std::min({max_step, 2.0 * cap, 0.5 * failed});
     failed *= 1.25;
+    MaybeCheckpoint(options, reporter, work, key,
+                    {{"phi_a", phi_a}, {"p_a", p_a}, {"cap", cap}, {"failed", ExactDouble(failed)}}, total, cur,
+                    &last_checkpoint);
     if (reporter && !Progressed(reporter, s.BriefReport(), total)) break;
   }
   total.report = cur;

@@ -12,12 +12,15 @@
 //  - mu = 0: the same compression step as the frictionless protocol gives its pressure to 1e-10;
 //  - a barely jammed packing loaded uniaxially: the re-references of cycling increments bring
 //    every increment to balance at the first try (no retries), balance and the cap as above;
+//  - checkpoints: a protocol resumed from a snapshot (through a state file) ends in the same bits
+//    and counts as the uninterrupted run; snapshots of another target are refused;
 //  - bad input (negative mu, a negative re-reference count, history of absent or non-touching pairs) throws a clear Error.
 #include "jampack/soft/frictional.h"
 
 #include "jampack/contact/material.h"
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
+#include "jampack/io/state_file.h"
 #include "jampack/soft/protocols.h"
 
 #include "support/expect_error.h"
@@ -29,6 +32,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace jampack {
 namespace {
@@ -185,6 +192,112 @@ TEST(Frictional, CompressionToPressureIsInEquilibriumWithinTheCap) {
   // Torque balance with lever arms R_i (the DEM's --lever radius; its default is LAMMPS's R - delta/2) leaves an antisymmetric
   // stress of order (delta / R) (F_t / F_n) p: here ~2e-6 p.
   EXPECT_LT((rep.stress - rep.stress.transpose()).norm(), 1e-4 * rep.pressure);
+}
+
+// Checkpoint and resume (FrictionalOptions::checkpoint_seconds, resume). Snapshots after every
+// committed increment change nothing in the run; a run resumed from a middle snapshot, read back
+// from a state file, ends in the same bits as the uninterrupted one (positions, rotations, box,
+// every contact's spring and normal force) with the same counts; a snapshot of another target,
+// or a state without one, is refused.
+struct SnapshotRecorder : Reporter {
+  std::vector<State> snaps;
+  void OnCheckpoint(const State& s) override { snaps.push_back(s); }
+};
+
+void ExpectSameBits(const State& a, const State& b) {
+  ASSERT_EQ(a.packing.size(), b.packing.size());
+  EXPECT_TRUE(a.packing.box.h() == b.packing.box.h());
+  EXPECT_TRUE(a.packing.position == b.packing.position);
+  EXPECT_TRUE(a.rotation == b.rotation);
+  ASSERT_EQ(a.contacts.size(), b.contacts.size());
+  for (std::size_t c = 0; c < a.contacts.size(); ++c) {
+    EXPECT_EQ(a.contacts[c].i, b.contacts[c].i);
+    EXPECT_EQ(a.contacts[c].j, b.contacts[c].j);
+    EXPECT_TRUE(a.contacts[c].shift == b.contacts[c].shift);
+    EXPECT_EQ(a.contacts[c].normal_force, b.contacts[c].normal_force) << c;
+    EXPECT_TRUE(a.contacts[c].tangential == b.contacts[c].tangential) << c;
+  }
+}
+
+void ExpectSameCounts(const FrictionalSummary& a, const FrictionalSummary& b) {
+  EXPECT_EQ(a.termination, b.termination);
+  EXPECT_EQ(a.increments, b.increments);
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(a.refreezes, b.refreezes);
+  EXPECT_EQ(a.rereferences, b.rereferences);
+  EXPECT_EQ(a.retries, b.retries);
+  EXPECT_EQ(a.dissipated, b.dissipated);
+  EXPECT_EQ(a.report.pressure, b.report.pressure);
+  EXPECT_EQ(a.report.phi, b.report.phi);
+  EXPECT_EQ(a.report.contacts, b.report.contacts);
+}
+
+State ThroughFile(const State& s, const std::string& name) {
+  const std::string path = ::testing::TempDir() + name;
+  WriteStateFile(s, path);
+  State r = ReadStateFile(path);
+  std::remove(path.c_str());
+  return r;
+}
+
+TEST(Frictional, CheckpointedProtocolsResumeBitForBit) {
+  const State base = CompressedFrictional();
+  using Run = std::function<FrictionalSummary(const FrictionalOptions&, State&, Reporter*)>;
+  const std::vector<std::pair<const char*, Run>> runs = {
+      {"pressure", [](const FrictionalOptions& o, State& s, Reporter* r) {
+         return FrictionalCompressToPressure(o, 6e5, 1e-6, 0.01, s, r);
+       }},
+      {"phi", [](const FrictionalOptions& o, State& s, Reporter* r) {
+         return FrictionalCompressToPhi(o, s.packing.PackingFraction() + 0.002, 5e-4, s, r);
+       }}};
+  for (const auto& [name, run] : runs) {
+    SCOPED_TRACE(name);
+    FrictionalOptions o = Options(0.3);
+    State a = base;
+    const FrictionalSummary sa = run(o, a, nullptr);
+    ASSERT_EQ(sa.termination, Termination::kConverged) << sa.message;
+    ASSERT_GE(sa.increments, 3) << name;
+    // The same run with a snapshot after every increment: unchanged.
+    o.checkpoint_seconds = 1e-12;
+    SnapshotRecorder rec;
+    State b = base;
+    const FrictionalSummary sb = run(o, b, &rec);
+    ExpectSameBits(a, b);
+    ExpectSameCounts(sa, sb);
+    ASSERT_EQ(static_cast<std::int64_t>(rec.snaps.size()), sa.increments);
+    // Resumed from the second snapshot, read back from a file (only the target `phi` is computed
+    // from the state: the phi protocol resumes from the snapshot's own start and steps).
+    FrictionalOptions resume = Options(0.3);
+    resume.resume = true;
+    State c = ThroughFile(rec.snaps[1], "frictional_snapshot.jpk");
+    FrictionalSummary sc;
+    if (std::string(name) == "phi")
+      sc = FrictionalCompressToPhi(resume, base.packing.PackingFraction() + 0.002, 5e-4, c);
+    else
+      sc = run(resume, c, nullptr);
+    ExpectSameBits(a, c);
+    ExpectSameCounts(sa, sc);
+    EXPECT_FALSE(c.meta.contains("frictional_protocol"));  // the snapshot does not stay in the result
+  }
+  // Refused: another target, a state without a snapshot.
+  FrictionalOptions o = Options(0.3);
+  o.checkpoint_seconds = 1e-12;
+  SnapshotRecorder rec;
+  State s = base;
+  ASSERT_EQ(FrictionalCompressToPressure(o, 6e5, 1e-6, 0.002, s, &rec).termination, Termination::kConverged);
+  ASSERT_FALSE(rec.snaps.empty());
+  FrictionalOptions resume = Options(0.3);
+  resume.resume = true;
+  testing_support::ExpectThrowWith([&] { State t = rec.snaps[0]; FrictionalCompressToPressure(resume, 7e5, 1e-6, 0.002, t); },
+                                   "another protocol, target or set of options");
+  testing_support::ExpectThrowWith([&] { State t = rec.snaps[0]; FrictionalCompressToSigmaZz(resume, 6e5, 1e-6, 0.002, t); },
+                                   "another protocol");
+  testing_support::ExpectThrowWith([&] { State t = base; FrictionalCompressToPressure(resume, 6e5, 1e-6, 0.002, t); },
+                                   "holds no protocol snapshot");
+  FrictionalOptions bad = Options(0.3);
+  bad.checkpoint_seconds = -1.0;
+  testing_support::ExpectThrowWith([&] { State t = base; FrictionalCompressToPressure(bad, 6e5, 1e-6, 0.002, t); },
+                                   "checkpoint interval");
 }
 
 // The paper's protocol quasi-statically: sigma_zz raised from the compressed state by straining

@@ -90,6 +90,17 @@ struct FrictionalOptions {
   // FIRE in reduced units: lengths in mean radii, forces in <k_n> mean radii (<k_n> the mean
   // normal stiffness of the increment's first evaluation), unit masses.
   FireParameters fire;
+  // Wall-clock interval between Reporter::OnCheckpoint snapshots of the protocols
+  // (FrictionalCompressToPhi, ...ToPressure, ...ToSigmaZz) [s]; 0 = none. A snapshot is taken
+  // after the first increment committed once the interval has passed: the committed state
+  // (positions, rotations, the contacts with their springs) plus, in meta["frictional_protocol"],
+  // the protocol's target, step control, counters and last report. Neither this nor `resume`
+  // changes a result.
+  double checkpoint_seconds = 0.0;
+  // Continue a protocol from such a snapshot, given as the state: the run ends in the same bits
+  // (state and summary counts) as the uninterrupted one. Error if the state holds no protocol
+  // snapshot, or one of another protocol, target or result-shaping option.
+  bool resume = false;
   bool IsValid(std::string* why) const;
 };
 
