@@ -93,16 +93,22 @@ class GenerateReporter : public LogReporter {
 // row per mu: phi, Z and Z' at the target, i.e. phi_c(mu) and Z_c(mu) at a low target
 // pressure) and DIR/friction.json. A coefficient whose target is not reached stops the run: its
 // last state goes to OUT.failed.jpk (DIR/mu-KK.failed.jpk), the coefficients before it stay.
+// resume: `hard` is the frictional stage's snapshot from the checkpoint (one coefficient); it
+// continues from there. With --checkpoint the stage's snapshots go to the checkpoint file (stage
+// "frictional", with the hard-sphere figures).
 GenerateResult RunFrictionalStage(const GenerateArgs& a, State hard, const nlohmann::json& hard_json,
-                                  const nlohmann::json& provenance, nlohmann::json opts, Reporter* reporter) {
+                                  const nlohmann::json& provenance, nlohmann::json opts, Reporter* reporter,
+                                  bool resume) {
   namespace fs = std::filesystem;
   const bool list = a.friction.size() > 1;
   opts["soft"] = a.soft.ToJson();
   opts.erase("target_phi");  // the hard-sphere stage's: friction_start_phi
   opts["friction_start_phi"] = a.friction_start_phi;
-  hard.contacts.clear();  // hard-sphere contacts carry no spring
-  Log("hard-sphere stage done at phi " + std::to_string(hard.packing.PackingFraction()) +
-      ": the frictional stage takes it to the target");
+  if (!resume) hard.contacts.clear();  // hard-sphere contacts carry no spring
+  Log(resume ? "continuing the frictional stage from its checkpoint at phi " +
+                   std::to_string(hard.packing.PackingFraction())
+             : "hard-sphere stage done at phi " + std::to_string(hard.packing.PackingFraction()) +
+                   ": the frictional stage takes it to the target");
   const std::vector<std::string> columns = {
       "mu [1]",          "phi [1]",          "pressure [Pa]",  "sigma_zz [Pa]",        "z_mean [1]",
       "z_nonrattler [1]", "rattlers [1]",    "contacts [1]",   "sliding [1]",          "max_mobilisation [1]",
@@ -114,11 +120,15 @@ GenerateResult RunFrictionalStage(const GenerateArgs& a, State hard, const nlohm
   if (list) fs::create_directories(a.output);
   for (std::size_t k = 0; k < a.friction.size(); ++k) {
     const double mu = a.friction[k];
-    const FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
+    FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
+    fo.checkpoint_seconds = a.checkpoint.empty() ? 0.0 : a.checkpoint_every;
+    fo.resume = resume;
     char name[32];
     std::snprintf(name, sizeof name, "mu-%02zu", k);
     const std::string path = list ? (fs::path(a.output) / (std::string(name) + ".jpk")).string() : a.output;
     State state = hard;
+    state.meta["checkpoint"] = {{"stage", "frictional"}};  // (what the stage's snapshots carry)
+    state.meta["hard_sphere"] = hard_json;
     nlohmann::json o = opts;
     o["friction"] = mu;
     o["friction_force_tolerance"] = fo.force_tolerance;
@@ -248,8 +258,9 @@ void ValidateFriction(const GenerateArgs& a) {
   if (a.pressure <= 0.0 && a.sigma_zz <= 0.0 && a.phi <= 0.0)
     throw Error("--friction needs a target: --pressure, --sigma-zz or --phi (a low --pressure, e.g. 1e3 Pa, gives phi "
                 "and Z just above the frictional jamming point)");
-  if (!a.checkpoint.empty() || !a.resume.empty())
-    throw Error("--friction: --checkpoint and --resume are frictionless only");
+  if ((!a.checkpoint.empty() || !a.resume.empty()) && a.friction.size() > 1)
+    throw Error("--friction with several coefficients: --checkpoint and --resume take one coefficient (each "
+                "coefficient's state is kept in -o DIR)");
   if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
     throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
   if (a.phi > 0.0 && a.phi <= a.friction_start_phi)
@@ -301,6 +312,7 @@ GenerateResult RunGenerate(GenerateArgs a) {
   State ck;
   const bool resume = !a.resume.empty();
   bool resume_soft = false;  // the checkpoint was written after the hard-sphere stage
+  bool resume_frictional = false;  // ... by the frictional stage (a snapshot it continues from)
   if (resume) {
     ck = ReadAnyState(a.resume);
     const auto& m = ck.meta;
@@ -310,9 +322,11 @@ GenerateResult RunGenerate(GenerateArgs a) {
                   "provenance or checkpoint in its header)");
     const std::string stage = m["checkpoint"].value("stage", std::string());
     if (stage == "soft") resume_soft = true;
+    else if (stage == "frictional" && m.contains("frictional_protocol") && m.contains("hard_sphere"))
+      resume_frictional = true;
     else if (stage != "hard-sphere" || !m.contains("hard_sphere_engine"))
       throw Error(a.resume + ": checkpoint of an unknown stage '" + stage + "'");
-    if (!resume_soft && m["checkpoint"].value("events", 0LL) <= 0)
+    if (!resume_soft && !resume_frictional && m["checkpoint"].value("events", 0LL) <= 0)
       throw Error(a.resume + ": malformed checkpoint (no events)");
     try {
       a = ArgsFromCheckpoint(a, m["generate_args"]);
@@ -321,7 +335,8 @@ GenerateResult RunGenerate(GenerateArgs a) {
     }
     if (a.checkpoint.empty()) a.checkpoint = a.resume;
     Log("resuming from " + a.resume + " (" + stage + " stage" +
-        (resume_soft ? ")" : ", " + std::to_string(m["checkpoint"].value("events", 0LL)) + " events)"));
+        (resume_soft || resume_frictional ? ")"
+                                          : ", " + std::to_string(m["checkpoint"].value("events", 0LL)) + " events)"));
   }
   HardSphereOptions o;
   o.growth_rate = a.rate;
@@ -415,13 +430,14 @@ GenerateResult RunGenerate(GenerateArgs a) {
   state.meta["seed"] = a.seed;
   state.meta["options"] = opts;
   state.meta["generate_args"] = ArgsJson(a);
+  if (resume_frictional) state.meta["frictional_protocol"] = ck.meta["frictional_protocol"];
   GenerateReporter log_reporter(a.checkpoint);
   TeeReporter tee(&log_reporter, a.reporter);
   Reporter* reporter = &tee;
   auto stopped = [&] { return a.stopped && a.stopped(); };
   nlohmann::json js;
   HardSphereSummary s;
-  if (resume_soft) {
+  if (resume_soft || resume_frictional) {
     // The hard-sphere stage had finished: its figures are in the checkpoint.
     js = ck.meta.at("hard_sphere");
     s.termination = Termination::kConverged;
@@ -446,7 +462,7 @@ GenerateResult RunGenerate(GenerateArgs a) {
   const bool hard_failed = s.termination == Termination::kFailure;
   if (frictional) {
     if (hard_failed) throw Error("hard-sphere stage failed: " + s.message);
-    return RunFrictionalStage(a, std::move(state), WithoutTimings(js), provenance, opts, reporter);
+    return RunFrictionalStage(a, std::move(state), WithoutTimings(js), provenance, opts, reporter, resume_frictional);
   }
   const bool stress_target = a.pressure > 0.0 || a.sigma_zz > 0.0;
   // --jam (the default): the soft stage locates the jamming point from the hard-sphere packing

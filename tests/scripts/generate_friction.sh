@@ -114,5 +114,5 @@ expect_failure start-range bad.jpk "friction-start-phi" "${G[@]}" --friction 0.3
 expect_failure phi-below bad.jpk "friction-start-phi" "${G[@]}" --friction 0.3 --phi 0.5 -o bad.jpk
 expect_failure list-no-dir - "-o DIR" "${G[@]}" --friction 0.1,0.3 --pressure 1e5
 expect_failure harmonic bad.jpk "hertz" "${G[@]}" --friction 0.3 --law harmonic --pressure 1e5 -o bad.jpk
-expect_failure checkpoint bad.jpk "checkpoint" "${G[@]}" --friction 0.3 --pressure 1e5 --checkpoint ck.jpk -o bad.jpk
+expect_failure checkpoint-list baddir "one coefficient" "${G[@]}" --friction 0.1,0.3 --pressure 1e5 --checkpoint ck.jpk -o baddir
 finish

@@ -4,6 +4,7 @@
 #  - during the hard-sphere stage (the checkpoint holds the event-driven engine's whole state at
 #    a global synchronisation, which every run does at the same point);
 #  - during the soft stage (the checkpoint written when it starts: it is deterministic from there);
+#  - during the frictional stage (--friction: its snapshots after committed increments);
 # and a resume refuses what it cannot continue: a file without a checkpoint header, a checkpoint
 # with a damaged engine state, a --checkpoint path that is not .jpk.
 # Usage: generate_resume.sh <jampack binary> <scratch dir>
@@ -42,6 +43,27 @@ for stage in hs soft; do
     fail "$stage: no checkpoint of that stage appeared within 60 s"
   fi
 done
+
+# The frictional stage (--friction): its snapshots (stage "frictional": the committed state with
+# the springs, the protocol's step control and counts) continue bit for bit too.
+FARGS=(generate --n 300 --seed 1 --friction 0.3 --pressure 1e5 --checkpoint ck.jpk --checkpoint-every 1e-9 -o out.jpk)
+mkdir -p fref fric
+(cd fref && "$JAMPACK" -q "${FARGS[@]}") || fail "frictional: uninterrupted run exited $?"
+(cd fric && exec "$JAMPACK" -q "${FARGS[@]}") &
+pid=$!
+if wait_for fric '"stage":"frictional"'; then
+  sleep 0.2
+  kill -9 $pid 2> /dev/null
+  wait $pid 2> /dev/null
+  [ ! -e fric/out.jpk ] || fail "frictional: the killed run wrote its output before the kill (kill came too late)"
+  (cd fric && "$JAMPACK" generate --resume ck.jpk -o out.jpk 2> resume.log) || fail "frictional: resume exited $?"
+  grep -q "continuing the frictional stage from its checkpoint" fric/resume.log ||
+    fail "frictional: the resume did not continue the frictional stage"
+  cmp -s fref/out.jpk fric/out.jpk || fail "frictional: the resumed run's output differs from the uninterrupted run's"
+else
+  kill -9 $pid 2> /dev/null
+  fail "frictional: no checkpoint of the frictional stage appeared within 60 s"
+fi
 
 # Refusals: one error line, nothing written.
 "$JAMPACK" -q generate --n 100 --seed 1 --hard-sphere-only -o plain.jpk || fail "plain run exited $?"
