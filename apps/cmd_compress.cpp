@@ -50,11 +50,13 @@ void AddCompressCommand(CLI::App& app) {
                 "snapshot of the committed state (DIR/frictional.jpk, atomic) every --checkpoint-every seconds; "
                 "removed when the run completes");
   c->add_option("--checkpoint-every", args->checkpoint_every,
-                "With --friction and --checkpoint: seconds between snapshots, taken between increments (default 60)");
+                "With --friction and --checkpoint, or a --friction --sigma-zz ramp (-o DIR/checkpoint.jpk): seconds "
+                "between snapshots, taken between increments (default 60)");
   c->add_flag("--resume", args->resume,
               "Continue an interrupted run (same command line plus --resume): the minimisations in --checkpoint DIR "
               "whose input and options match bit for bit are reused, or with --friction the run continues from "
-              "the snapshot, so the output is the uninterrupted run's");
+              "the snapshot (a --sigma-zz ramp: from -o DIR/checkpoint.jpk), so the output is the uninterrupted "
+              "run's");
   c->callback([args, phi, p, szz, c] {
     args->force_tol_given = c->get_option("--force-tol")->count() > 0;
     args->checkpoint_every_given = c->get_option("--checkpoint-every")->count() > 0;

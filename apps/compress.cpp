@@ -90,9 +90,9 @@ CompressResult RunFrictional(const CompressArgs& a) {
                 "frictionless only)");
   FrictionalOptions fo = FrictionalFromArgs(a.soft, a.friction, a.force_tol_given);
   const bool ramp = a.sigma_zz_list.size() > 1;
-  if (ramp && (!a.checkpoint.empty() || a.resume))
-    throw Error("--friction with a --sigma-zz ramp: --checkpoint and --resume take one target (the ramp keeps each "
-                "target's state in -o DIR)");
+  if (ramp && !a.checkpoint.empty())
+    throw Error("--friction with a --sigma-zz ramp: no --checkpoint DIR (the ramp keeps its checkpoint in "
+                "-o DIR/checkpoint.jpk; --resume continues from it)");
   if (!(a.checkpoint_every > 0.0) || !std::isfinite(a.checkpoint_every))
     throw Error("--checkpoint-every must be a finite number of seconds > 0");
   if (ramp) {
@@ -134,7 +134,7 @@ CompressResult RunFrictional(const CompressArgs& a) {
     fo.checkpoint_seconds = a.checkpoint_every;
     reporter = &writer;
   }
-  if (a.resume) {
+  if (a.resume && !ramp) {  // (a ramp resumes from its own directory: RunFrictionalRamp)
     State snap = ReadAnyState(checkpoint);
     const nlohmann::json& m = snap.meta;
     if (!m.is_object() || !m.contains("checkpoint_args") || !m.contains("checkpoint_provenance"))
@@ -160,7 +160,7 @@ CompressResult RunFrictional(const CompressArgs& a) {
     nlohmann::json failed, js;
     try {
       js = RunFrictionalRamp(a.soft, fo, a.friction, a.sigma_zz_list, a.output, state, opts, provenance, reporter,
-                             &failed);
+                             a.checkpoint_every, a.resume, &failed);
     } catch (const Error&) {
       if (a.json && !failed.is_null()) std::cout << failed.dump(2) << std::endl;
       throw;
@@ -223,9 +223,9 @@ CompressResult RunCompress(const CompressArgs& a) {
     throw Error("give exactly one of --phi, --pressure, --sigma-zz, --phi-c and --shear");
   if (!(a.friction >= 0.0) || !std::isfinite(a.friction))
     throw Error("--friction must be a finite Coulomb coefficient >= 0 (got " + std::to_string(a.friction) + ")");
-  if (a.checkpoint_every_given && (!(a.friction > 0.0) || a.checkpoint.empty()))
-    throw Error("--checkpoint-every goes with --friction and --checkpoint DIR (the frictionless stage keeps every "
-                "finished minimisation)");
+  if (a.checkpoint_every_given && (!(a.friction > 0.0) || (a.checkpoint.empty() && a.sigma_zz_list.size() < 2)))
+    throw Error("--checkpoint-every goes with --friction and --checkpoint DIR, or a --friction --sigma-zz ramp (the "
+                "frictionless stage keeps every finished minimisation)");
   if (a.friction > 0.0) return RunFrictional(a);
   if (a.sigma_zz_list.size() > 1)
     throw Error("--sigma-zz with several targets (a ramp) needs --friction MU > 0 (frictionless: jampack sweep, or one "

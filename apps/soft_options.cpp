@@ -451,12 +451,44 @@ void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohman
 // is reached) with a row of DIR/ramp.csv (rewritten atomically after each target) and
 // DIR/ramp.json at the end. A target not reached stops the run: its last state goes to
 // DIR/target-KK.failed.jpk, the targets before it stay, exit 1.
-nlohmann::json RunFrictionalRamp(const SoftArgs& soft, const FrictionalOptions& fo, double mu,
+namespace {
+
+// The ramp's checkpoint file: its progress under meta.ramp_checkpoint (options, provenance, the
+// next target, the rows and target summaries so far, the dissipated work), and during a target
+// the frictional stage's snapshot of it (meta.frictional_protocol).
+class RampCheckpointWriter : public Reporter {
+ public:
+  RampCheckpointWriter(Reporter* next, std::string path, const nlohmann::json* progress)
+      : next_(next), path_(std::move(path)), progress_(progress) {}
+  bool OnProgress(const Progress& p) override { return next_ ? next_->OnProgress(p) : true; }
+  void OnCheckpoint(const State& snapshot) override {
+    State s = snapshot;
+    s.meta["ramp_checkpoint"] = *progress_;
+    WriteState(s, path_, FileFormat::kNative);
+    Log("checkpoint written to " + path_);
+  }
+
+ private:
+  Reporter* next_;
+  std::string path_;
+  const nlohmann::json* progress_;
+};
+
+}  // namespace
+
+nlohmann::json RunFrictionalRamp(const SoftArgs& soft, FrictionalOptions fo, double mu,
                                  const std::vector<double>& sigma_zz, const std::string& output, State& state,
-                                 nlohmann::json opts, const nlohmann::json& provenance, Reporter* reporter,
-                                 nlohmann::json* failed_json) {
+                                 nlohmann::json opts, nlohmann::json provenance, Reporter* reporter,
+                                 double checkpoint_every, bool resume, nlohmann::json* failed_json) {
   namespace fs = std::filesystem;
   const fs::path dir(output);
+  const std::string checkpoint = (dir / "checkpoint.jpk").string();
+  std::error_code ec;
+  if (resume && !fs::exists(checkpoint, ec))
+    throw Error("--resume: " + output + ": no checkpoint.jpk of an interrupted ramp to resume from");
+  if (!resume && fs::exists(checkpoint, ec))
+    throw Error("-o " + output + ": holds checkpoint.jpk of an interrupted ramp; add --resume to continue it, or "
+                "remove the file");
   fs::create_directories(dir);
   opts["target_sigma_zz_pa"] = sigma_zz;
   const nlohmann::json input_meta = state.meta;
@@ -474,12 +506,50 @@ nlohmann::json RunFrictionalRamp(const SoftArgs& soft, const FrictionalOptions& 
   std::vector<std::vector<double>> rows;
   nlohmann::json targets = nlohmann::json::array();
   double dissipated = 0.0;
-  for (std::size_t k = 0; k < sigma_zz.size(); ++k) {
+  std::size_t first = 0;
+  bool resume_target = false;  // the checkpoint is a snapshot inside target `first`
+  if (resume) {
+    State ck = ReadAnyState(checkpoint);
+    if (!ck.meta.is_object() || !ck.meta.contains("ramp_checkpoint"))
+      throw Error(checkpoint + ": not a checkpoint of a frictional --sigma-zz ramp (no ramp_checkpoint in its header)");
+    const nlohmann::json r = ck.meta["ramp_checkpoint"];
+    if (r.value("options", nlohmann::json()) != opts)
+      throw Error("--resume: " + checkpoint + " was written by a ramp with other options or targets; resume with the "
+                  "interrupted run's command line");
+    try {
+      first = r.at("next").get<std::size_t>();
+      rows = r.at("rows").get<std::vector<std::vector<double>>>();
+      targets = r.at("targets");
+      dissipated = r.at("dissipated").get<double>();
+      provenance = r.at("provenance");
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(checkpoint + ": malformed ramp checkpoint (" + std::string(e.what()) + ")");
+    }
+    if (first >= sigma_zz.size() || rows.size() != first)
+      throw Error(checkpoint + ": malformed ramp checkpoint (target " + std::to_string(first) + ")");
+    resume_target = ck.meta.contains("frictional_protocol");
+    ck.meta.erase("ramp_checkpoint");
+    ck.meta = resume_target ? nlohmann::json{{"frictional_protocol", ck.meta["frictional_protocol"]}}
+                            : nlohmann::json::object();
+    state = std::move(ck);
+    Log("resuming the ramp from " + checkpoint + " at target " + std::to_string(first) +
+        (resume_target ? " (inside it)" : ""));
+  }
+  nlohmann::json progress;
+  auto set_progress = [&](std::size_t next) {
+    progress = {{"options", opts},   {"provenance", provenance},   {"next", next},
+                {"rows", rows},      {"targets", targets},         {"dissipated", dissipated}};
+  };
+  RampCheckpointWriter writer(reporter, checkpoint, &progress);
+  fo.checkpoint_seconds = checkpoint_every;
+  for (std::size_t k = first; k < sigma_zz.size(); ++k) {
     char name[32];
     std::snprintf(name, sizeof name, "target-%02zu", k);
     const double target = sigma_zz[k];
+    set_progress(k);
+    fo.resume = resume_target && k == first;
     FrictionalSummary s =
-        FrictionalCompressToSigmaZz(fo, target, soft.pressure_tolerance, soft.max_step, state, reporter);
+        FrictionalCompressToSigmaZz(fo, target, soft.pressure_tolerance, soft.max_step, state, &writer);
     Log(std::string(name) + ": " + s.BriefReport());
     dissipated += s.dissipated;
     const JammingVerdict verdict = AssessFrictionalState(state, law, mu);
@@ -510,7 +580,18 @@ nlohmann::json RunFrictionalRamp(const SoftArgs& soft, const FrictionalOptions& 
     WriteCsvTable((dir / "ramp.csv").string(), comments, columns, rows);
     row["state"] = path;
     targets.push_back(row);
+    if (k + 1 < sigma_zz.size()) {  // the next target starts from this one's state
+      set_progress(k + 1);
+      State snap = state;
+      snap.meta = nlohmann::json::object();
+      writer.OnCheckpoint(snap);
+    }
   }
+  // The ramp completed: its checkpoint and any temporary a killed run left beside it go.
+  std::vector<fs::path> leftovers;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().filename().string().rfind("checkpoint.jpk", 0) == 0) leftovers.push_back(e.path());
+  for (const fs::path& f : leftovers) fs::remove(f, ec);
   nlohmann::json js = {{"provenance", provenance}, {"options", opts},       {"friction", mu},
                        {"n", state.packing.size()}, {"targets", targets},     {"dissipated_j", dissipated},
                        {"failed", false},           {"table", (dir / "ramp.csv").string()}};

@@ -128,11 +128,14 @@ void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohman
 // (atomically, as it is reached) with a row of OUTPUT/ramp.csv (rewritten after each target),
 // and OUTPUT/ramp.json at the end (also returned). A target not reached stops the run: its
 // last state goes to OUTPUT/target-KK.failed.jpk, the targets before it stay, *failed_json
-// gets the targets so far, and it throws Error.
-nlohmann::json RunFrictionalRamp(const SoftArgs& soft, const FrictionalOptions& fo, double mu,
+// gets the targets so far, and it throws Error. OUTPUT/checkpoint.jpk holds the ramp's progress
+// (the targets done and, every checkpoint_every seconds [s], the current target's frictional
+// snapshot); `resume` continues from it (Error without one, or with other options), to the
+// same states, bit for bit, as the uninterrupted run; it is removed when the ramp completes.
+nlohmann::json RunFrictionalRamp(const SoftArgs& soft, FrictionalOptions fo, double mu,
                                  const std::vector<double>& sigma_zz, const std::string& output, State& state,
-                                 nlohmann::json opts, const nlohmann::json& provenance, Reporter* reporter,
-                                 nlohmann::json* failed_json = nullptr);
+                                 nlohmann::json opts, nlohmann::json provenance, Reporter* reporter,
+                                 double checkpoint_every, bool resume, nlohmann::json* failed_json = nullptr);
 
 
 // compress --shear PLANE:GAMMA [--shear-steps K]: the validated options (the CLI's messages;

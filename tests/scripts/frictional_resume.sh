@@ -5,7 +5,8 @@
 # (state, springs, rotations, counts, provenance); DIR is removed when the run completes.
 # Refused up front, with nothing written: a DIR holding a snapshot without --resume, --resume
 # with another target (the snapshot is not touched), --resume without a snapshot, a --sigma-zz
-# ramp with --checkpoint, --checkpoint-every without --friction.
+# ramp with --checkpoint, --checkpoint-every without --friction. A --sigma-zz ramp resumes from
+# -o DIR/checkpoint.jpk the same way.
 # Usage: frictional_resume.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
@@ -51,7 +52,40 @@ expect_failure resume_missing r7.jpk "no frictional checkpoint to resume" -q com
   --pressure 1e7 --checkpoint none --resume -o r7.jpk
 expect_failure resume_without r4.jpk "--resume needs --checkpoint" -q compress p.jpk --friction 0.3 --pressure 1e7 \
   --resume -o r4.jpk
-expect_failure ramp r5 "take one target" -q compress p.jpk --friction 0.3 --sigma-zz 2e5,3e5 --checkpoint ck5 -o r5
+expect_failure ramp_checkpoint r5 "no --checkpoint DIR" -q compress p.jpk --friction 0.3 --sigma-zz 2e5,3e5 \
+  --checkpoint ck5 -o r5
+
+# A --sigma-zz ramp keeps its checkpoint in -o DIR/checkpoint.jpk (the targets done and the
+# current target's snapshot): killed inside a later target and resumed, every target state is
+# the uninterrupted run's, byte for byte, and the checkpoint is gone at the end.
+RARGS=(compress ../p.jpk --friction 0.3 --sigma-zz 2e5,5e5,1e6,2e6,5e6 --max-step 2e-4 --checkpoint-every 1e-9
+       -o ramp)
+mkdir -p rref rcut
+(cd rref && "$JAMPACK" -q "${RARGS[@]}") || fail "ramp: uninterrupted run exited $?"
+[ -s rref/ramp/target-04.jpk ] && [ ! -e rref/ramp/checkpoint.jpk ] || fail "ramp: the uninterrupted run's files"
+(cd rcut && exec "$JAMPACK" -q "${RARGS[@]}") &
+pid=$!
+for _ in $(seq 1500); do
+  [ -e rcut/ramp/target-01.jpk ] && break
+  sleep 0.02
+done
+kill -9 $pid 2> /dev/null
+wait $pid 2> /dev/null
+if [ -e rcut/ramp/target-01.jpk ] && [ -e rcut/ramp/checkpoint.jpk ]; then
+  [ ! -e rcut/ramp/target-04.jpk ] || fail "ramp: the killed run finished before the kill (kill came too late)"
+  mkdir -p rcopy && cp -r rcut/ramp rcopy/ && find rcopy -name '*.tmp.*' -delete
+  (cd rcopy && expect_failure ramp_without_resume - "add --resume" -q "${RARGS[@]}")
+  (cd rcut && "$JAMPACK" "${RARGS[@]}" --resume 2> resume.log) || fail "ramp: resume exited $?"
+  grep -q "resuming the ramp from ramp/checkpoint.jpk at target" rcut/resume.log || fail "ramp: no resume line"
+  for k in 00 01 02 03 04; do
+    cmp -s rref/ramp/target-$k.jpk rcut/ramp/target-$k.jpk || fail "ramp: target-$k.jpk differs after the resume"
+  done
+  [ -z "$(ls rcut/ramp | grep checkpoint)" ] || fail "ramp: the completed run left its checkpoint (or a temporary) behind"
+else
+  fail "ramp: no first target and checkpoint within 30 s"
+fi
+expect_failure ramp_resume_missing - "no checkpoint.jpk" -q compress p.jpk --friction 0.3 --sigma-zz 2e5,3e5 \
+  -o noramp --resume
 expect_failure every_frictionless r6.jpk "--checkpoint-every goes with --friction" -q compress p.jpk --pressure 2e5 \
   --checkpoint ck6 --checkpoint-every 5 -o r6.jpk
 finish
