@@ -93,9 +93,12 @@ class GenerateReporter : public LogReporter {
 // row per mu: phi, Z and Z' at the target, i.e. phi_c(mu) and Z_c(mu) at a low target
 // pressure) and DIR/friction.json. A coefficient whose target is not reached stops the run: its
 // last state goes to OUT.failed.jpk (DIR/mu-KK.failed.jpk), the coefficients before it stay.
-// resume: `hard` is the frictional stage's snapshot from the checkpoint (one coefficient); it
-// continues from there. With --checkpoint the stage's snapshots go to the checkpoint file (stage
-// "frictional", with the hard-sphere figures).
+// resume: `hard` is the checkpoint's state, stage "frictional": a coefficient's snapshot (with
+// meta.frictional_protocol: it continues from there) or, in a list, the start of coefficient
+// meta.checkpoint.friction_index; a list's shared hard-sphere packing is then read from
+// CHECKPOINT.hard.jpk and the rows done from meta.friction_list. With --checkpoint the stage's
+// snapshots go to the checkpoint file, with the hard-sphere figures, and a list writes the
+// hard-sphere packing to CHECKPOINT.hard.jpk and a checkpoint at the start of each coefficient.
 GenerateResult RunFrictionalStage(const GenerateArgs& a, State hard, const nlohmann::json& hard_json,
                                   const nlohmann::json& provenance, nlohmann::json opts, Reporter* reporter,
                                   bool resume) {
@@ -104,31 +107,65 @@ GenerateResult RunFrictionalStage(const GenerateArgs& a, State hard, const nlohm
   opts["soft"] = a.soft.ToJson();
   opts.erase("target_phi");  // the hard-sphere stage's: friction_start_phi
   opts["friction_start_phi"] = a.friction_start_phi;
-  if (!resume) hard.contacts.clear();  // hard-sphere contacts carry no spring
-  Log(resume ? "continuing the frictional stage from its checkpoint at phi " +
-                   std::to_string(hard.packing.PackingFraction())
-             : "hard-sphere stage done at phi " + std::to_string(hard.packing.PackingFraction()) +
-                   ": the frictional stage takes it to the target");
+  const std::string hard_file = a.checkpoint.empty() ? "" : a.checkpoint + ".hard.jpk";
+  std::size_t first = 0;  // the first coefficient to run
+  State snapshot;         // resume: the checkpoint's state
+  std::vector<std::vector<double>> rows;
+  nlohmann::json runs = nlohmann::json::array();
+  if (resume) {
+    snapshot = std::move(hard);
+    try {
+      first = snapshot.meta.at("checkpoint").value("friction_index", std::size_t(0));
+      if (list) {
+        rows = snapshot.meta.at("friction_list").at("rows").get<std::vector<std::vector<double>>>();
+        runs = snapshot.meta.at("friction_list").at("runs");
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(a.resume + ": malformed frictional checkpoint (" + std::string(e.what()) + ")");
+    }
+    if (first >= a.friction.size() || (list && rows.size() != first))
+      throw Error(a.resume + ": malformed frictional checkpoint (coefficient " + std::to_string(first) + ")");
+    if (list) {
+      std::error_code ec;
+      if (!fs::exists(hard_file, ec))
+        throw Error("--resume: " + hard_file + " (the hard-sphere packing every coefficient starts from) is missing");
+      hard = ReadAnyState(hard_file);
+    } else {
+      hard = snapshot;
+    }
+    Log("continuing the frictional stage from its checkpoint at phi " +
+        std::to_string(snapshot.packing.PackingFraction()) + (list ? ", coefficient " + std::to_string(first) : ""));
+  } else {
+    hard.contacts.clear();  // hard-sphere contacts carry no spring
+    Log("hard-sphere stage done at phi " + std::to_string(hard.packing.PackingFraction()) +
+        ": the frictional stage takes it to the target");
+    if (list && !hard_file.empty()) WriteState(hard, hard_file, FileFormat::kNative);
+  }
   const std::vector<std::string> columns = {
       "mu [1]",          "phi [1]",          "pressure [Pa]",  "sigma_zz [Pa]",        "z_mean [1]",
       "z_nonrattler [1]", "rattlers [1]",    "contacts [1]",   "sliding [1]",          "max_mobilisation [1]",
       "residual_force [1]", "residual_torque [1]", "dissipated [J]", "increments [1]", "fire_steps [1]",
       "seconds [s]"};
-  std::vector<std::vector<double>> rows;
-  nlohmann::json runs = nlohmann::json::array();
   State last;  // the last coefficient's state
   if (list) fs::create_directories(a.output);
-  for (std::size_t k = 0; k < a.friction.size(); ++k) {
+  // What the stage's snapshots carry (GenerateReporter writes them to the checkpoint file).
+  auto checkpoint_meta = [&](State& st, std::size_t k) {
+    st.meta["checkpoint"] = {{"stage", "frictional"}, {"friction_index", k}};
+    st.meta["hard_sphere"] = hard_json;
+    if (list) st.meta["friction_list"] = {{"rows", rows}, {"runs", runs}};
+  };
+  for (std::size_t k = first; k < a.friction.size(); ++k) {
     const double mu = a.friction[k];
     FrictionalOptions fo = FrictionalFromArgs(a.soft, mu, a.force_tol_given);
     fo.checkpoint_seconds = a.checkpoint.empty() ? 0.0 : a.checkpoint_every;
-    fo.resume = resume;
+    const bool from_snapshot = resume && k == first;
+    fo.resume = from_snapshot && snapshot.meta.contains("frictional_protocol");
     char name[32];
     std::snprintf(name, sizeof name, "mu-%02zu", k);
     const std::string path = list ? (fs::path(a.output) / (std::string(name) + ".jpk")).string() : a.output;
-    State state = hard;
-    state.meta["checkpoint"] = {{"stage", "frictional"}};  // (what the stage's snapshots carry)
-    state.meta["hard_sphere"] = hard_json;
+    State state = from_snapshot ? snapshot : hard;
+    if (from_snapshot && !fo.resume) state.meta.erase("frictional_protocol");
+    checkpoint_meta(state, k);
     nlohmann::json o = opts;
     o["friction"] = mu;
     o["friction_force_tolerance"] = fo.force_tolerance;
@@ -195,6 +232,11 @@ GenerateResult RunFrictionalStage(const GenerateArgs& a, State hard, const nlohm
     WriteCsvTable((fs::path(a.output) / "friction.csv").string(), comments, columns, rows);
     runs.push_back(out);
     last = std::move(state);
+    if (!a.checkpoint.empty() && k + 1 < a.friction.size()) {  // the next coefficient starts from `hard`
+      State next = hard;
+      checkpoint_meta(next, k + 1);
+      reporter->OnCheckpoint(next);
+    }
   }
   const nlohmann::json js = {{"provenance", provenance}, {"options", opts},   {"friction", a.friction},
                              {"n", hard.packing.size()}, {"seed", a.seed},   {"hard_sphere", hard_json},
@@ -237,7 +279,9 @@ void ValidateGenerateArgs(const GenerateArgs& a) {
                   limits::kMaxJamPressure, a.jam_pressure);
     throw Error(buf);
   }
-  if (!a.output.empty() && a.friction.size() <= 1) CheckOutputFile("-o", a.output);
+  // (With --resume the options, and so whether -o is a file or a directory, come from the
+  // checkpoint: RunGenerate checks it then.)
+  if (!a.output.empty() && a.friction.size() <= 1 && a.resume.empty()) CheckOutputFile("-o", a.output);
   if (!a.checkpoint.empty()) {
     if (FormatFromPath(a.checkpoint) != FileFormat::kNative)
       throw Error("--checkpoint " + a.checkpoint + ": must be a .jpk file (the native format keeps every bit, "
@@ -258,9 +302,6 @@ void ValidateFriction(const GenerateArgs& a) {
   if (a.pressure <= 0.0 && a.sigma_zz <= 0.0 && a.phi <= 0.0)
     throw Error("--friction needs a target: --pressure, --sigma-zz or --phi (a low --pressure, e.g. 1e3 Pa, gives phi "
                 "and Z just above the frictional jamming point)");
-  if ((!a.checkpoint.empty() || !a.resume.empty()) && a.friction.size() > 1)
-    throw Error("--friction with several coefficients: --checkpoint and --resume take one coefficient (each "
-                "coefficient's state is kept in -o DIR)");
   if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
     throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
   if (a.phi > 0.0 && a.phi <= a.friction_start_phi)
@@ -322,7 +363,7 @@ GenerateResult RunGenerate(GenerateArgs a) {
                   "provenance or checkpoint in its header)");
     const std::string stage = m["checkpoint"].value("stage", std::string());
     if (stage == "soft") resume_soft = true;
-    else if (stage == "frictional" && m.contains("frictional_protocol") && m.contains("hard_sphere"))
+    else if (stage == "frictional" && m.contains("hard_sphere"))
       resume_frictional = true;
     else if (stage != "hard-sphere" || !m.contains("hard_sphere_engine"))
       throw Error(a.resume + ": checkpoint of an unknown stage '" + stage + "'");
@@ -334,6 +375,10 @@ GenerateResult RunGenerate(GenerateArgs a) {
       throw Error(a.resume + ": malformed generate_args in the checkpoint header (" + std::string(e.what()) + ")");
     }
     if (a.checkpoint.empty()) a.checkpoint = a.resume;
+    if (!a.output.empty()) {
+      if (a.friction.size() > 1) CheckOutputDirectory("-o", a.output);
+      else CheckOutputFile("-o", a.output);
+    }
     Log("resuming from " + a.resume + " (" + stage + " stage" +
         (resume_soft || resume_frictional ? ")"
                                           : ", " + std::to_string(m["checkpoint"].value("events", 0LL)) + " events)"));
@@ -430,7 +475,9 @@ GenerateResult RunGenerate(GenerateArgs a) {
   state.meta["seed"] = a.seed;
   state.meta["options"] = opts;
   state.meta["generate_args"] = ArgsJson(a);
-  if (resume_frictional) state.meta["frictional_protocol"] = ck.meta["frictional_protocol"];
+  if (resume_frictional)  // the frictional stage's own records (RunFrictionalStage)
+    for (const char* key : {"frictional_protocol", "checkpoint", "friction_list"})
+      if (ck.meta.contains(key)) state.meta[key] = ck.meta[key];
   GenerateReporter log_reporter(a.checkpoint);
   TeeReporter tee(&log_reporter, a.reporter);
   Reporter* reporter = &tee;

@@ -14,7 +14,7 @@
 #    1e-9 <F_n> and the virial pressure of analysis.json to 1e-10;
 #  - bad input (negative mu, no target, --hard-sphere-only, --friction-start-phi without
 #    --friction or out of range, --phi below the start, a list without -o DIR, the harmonic
-#    law, --checkpoint) fails with one line before anything runs and writes nothing.
+#    law) fails with one line before anything runs and writes nothing.
 # Usage: generate_friction.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure
@@ -114,5 +114,4 @@ expect_failure start-range bad.jpk "friction-start-phi" "${G[@]}" --friction 0.3
 expect_failure phi-below bad.jpk "friction-start-phi" "${G[@]}" --friction 0.3 --phi 0.5 -o bad.jpk
 expect_failure list-no-dir - "-o DIR" "${G[@]}" --friction 0.1,0.3 --pressure 1e5
 expect_failure harmonic bad.jpk "hertz" "${G[@]}" --friction 0.3 --law harmonic --pressure 1e5 -o bad.jpk
-expect_failure checkpoint-list baddir "one coefficient" "${G[@]}" --friction 0.1,0.3 --pressure 1e5 --checkpoint ck.jpk -o baddir
 finish

@@ -4,7 +4,8 @@
 #  - during the hard-sphere stage (the checkpoint holds the event-driven engine's whole state at
 #    a global synchronisation, which every run does at the same point);
 #  - during the soft stage (the checkpoint written when it starts: it is deterministic from there);
-#  - during the frictional stage (--friction: its snapshots after committed increments);
+#  - during the frictional stage (--friction: its snapshots after committed increments; with a
+#    list of coefficients, inside a later coefficient);
 # and a resume refuses what it cannot continue: a file without a checkpoint header, a checkpoint
 # with a damaged engine state, a --checkpoint path that is not .jpk.
 # Usage: generate_resume.sh <jampack binary> <scratch dir>
@@ -63,6 +64,31 @@ if wait_for fric '"stage":"frictional"'; then
 else
   kill -9 $pid 2> /dev/null
   fail "frictional: no checkpoint of the frictional stage appeared within 60 s"
+fi
+
+# A list of coefficients: each starts from the same hard-sphere packing (ck.jpk.hard.jpk); killed
+# inside the second one, the resume keeps the first's file and ends in the same bytes.
+LARGS=(generate --n 300 --seed 1 --friction 0.1,0.3 --pressure 1e5 --checkpoint ck.jpk --checkpoint-every 1e-9 -o mus)
+mkdir -p lref list
+(cd lref && "$JAMPACK" -q "${LARGS[@]}") || fail "list: uninterrupted run exited $?"
+(cd list && exec "$JAMPACK" -q "${LARGS[@]}") &
+pid=$!
+if wait_for list '"friction_index":1'; then
+  sleep 0.2
+  kill -9 $pid 2> /dev/null
+  wait $pid 2> /dev/null
+  [ ! -e list/mus/mu-01.jpk ] || fail "list: the killed run wrote its last output before the kill (kill came too late)"
+  mkdir -p nohard && cp list/ck.jpk nohard/ && find nohard -name '*.tmp.*' -delete
+  (cd list && "$JAMPACK" generate --resume ck.jpk -o mus 2> resume.log) || fail "list: resume exited $?"
+  grep -q "coefficient 1" list/resume.log || fail "list: the resume did not continue at the second coefficient"
+  for k in 00 01; do
+    cmp -s lref/mus/mu-$k.jpk list/mus/mu-$k.jpk || fail "list: mu-$k.jpk differs after the resume"
+  done
+  (cd nohard && expect_failure resume_no_hard mus "hard-sphere packing every coefficient starts from" -q generate \
+    --resume ck.jpk -o mus)
+else
+  kill -9 $pid 2> /dev/null
+  fail "list: no checkpoint of the second coefficient appeared within 60 s"
 fi
 
 # Refusals: one error line, nothing written.
