@@ -42,6 +42,9 @@ void AddSweepCommand(CLI::App& app) {
   c->add_option("--friction-start-phi", args->friction_start_phi,
                 "With --friction and no input: hard spheres grow to this phi, then the frictional stage takes them "
                 "through jamming on the first rung (default 0.55)");
+  c->add_option("--checkpoint-every", args->checkpoint_every,
+                "With --friction: seconds between snapshots of the rung in progress (DIR/rung-checkpoint.jpk, atomic; "
+                "--resume continues inside that rung); default 60");
   c->callback([args, c] {
     args->friction_given = c->get_option("--friction")->count() > 0;
     args->force_tol_given = c->get_option("--force-tol")->count() > 0;

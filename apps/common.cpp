@@ -302,6 +302,19 @@ void DirectoryMinimizationCache::Remove() const {
   if (fs::is_empty(dir_, ec)) fs::remove(dir_, ec);
 }
 
+void RemoveWithTemporaries(const std::string& path) {
+  std::error_code ec;
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  const std::string name = p.filename().string(), tmp = name + ".tmp.";
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string f = e.path().filename().string();
+    if (f == name || f.rfind(tmp, 0) == 0) files.push_back(e.path());
+  }
+  for (const fs::path& f : files) fs::remove(f, ec);
+}
+
 void PrepareMinimizationCheckpoint(const std::string& dir, bool resume, const std::string& output) {
   if (dir.empty()) {
     if (resume) throw Error("--resume needs --checkpoint DIR (the directory of the interrupted run)");

@@ -146,6 +146,10 @@ class DirectoryMinimizationCache : public MinimizationCache {
   std::size_t hits_ = 0, stores_ = 0;
 };
 
+// Removes `path` and the temporaries a killed atomic write of it left beside it (PATH.tmp.*);
+// errors are ignored (a checkpoint that is already gone).
+void RemoveWithTemporaries(const std::string& path);
+
 // --checkpoint DIR / --resume of such a command, checked up front: DIR must be a directory (or
 // creatable); without --resume it must hold no entries (an earlier run's are kept, not mixed in
 // silently); with --resume it must exist. Creates DIR.

@@ -202,10 +202,7 @@ CompressResult RunFrictional(const CompressArgs& a) {
   if (!checkpoint.empty()) {  // the run completed: the snapshot and any temporary a killed run left
     namespace fs = std::filesystem;
     std::error_code ec;
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(a.checkpoint, ec))
-      if (e.path().filename().string().rfind("frictional.jpk", 0) == 0) files.push_back(e.path());
-    for (const fs::path& f : files) fs::remove(f, ec);
+    RemoveWithTemporaries(checkpoint);
     if (fs::is_empty(a.checkpoint, ec)) fs::remove(a.checkpoint, ec);
   }
   if (a.json) std::cout << js.dump(2) << std::endl;

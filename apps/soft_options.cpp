@@ -587,11 +587,7 @@ nlohmann::json RunFrictionalRamp(const SoftArgs& soft, FrictionalOptions fo, dou
       writer.OnCheckpoint(snap);
     }
   }
-  // The ramp completed: its checkpoint and any temporary a killed run left beside it go.
-  std::vector<fs::path> leftovers;
-  for (const auto& e : fs::directory_iterator(dir, ec))
-    if (e.path().filename().string().rfind("checkpoint.jpk", 0) == 0) leftovers.push_back(e.path());
-  for (const fs::path& f : leftovers) fs::remove(f, ec);
+  RemoveWithTemporaries(checkpoint);  // the ramp completed
   nlohmann::json js = {{"provenance", provenance}, {"options", opts},       {"friction", mu},
                        {"n", state.packing.size()}, {"targets", targets},     {"dissipated_j", dissipated},
                        {"failed", false},           {"table", (dir / "ramp.csv").string()}};

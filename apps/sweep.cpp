@@ -485,6 +485,49 @@ nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std:
   // --resume, names the files and writes the log lines.
   FrictionalLadderOptions lo;
   lo.stage = fo;
+  lo.stage.checkpoint_seconds = a.no_states ? 0.0 : a.checkpoint_every;
+  // --resume inside a rung: the frictional stage's snapshot of rung `done`, if the interrupted
+  // run of these options left one (DIR/rung-checkpoint.jpk, meta.rung_checkpoint).
+  const fs::path rung_checkpoint = dir / "rung-checkpoint.jpk";
+  if (a.resume && done < ladder.size() && fs::exists(rung_checkpoint)) {
+    State snap;
+    try {
+      snap = ReadStateFile(rung_checkpoint.string());
+    } catch (const std::exception& e) {
+      Log("resume: " + rung_checkpoint.string() + " unreadable (" + e.what() + "): the rung starts again");
+    }
+    const nlohmann::json rc = snap.meta.value("rung_checkpoint", nlohmann::json::object());
+    if (rc.value("rung", -1LL) == static_cast<long long>(done) && rc.contains("options") &&
+        ResumeKey(rc["options"]) == ResumeKey(options) && snap.meta.contains("frictional_protocol")) {
+      snap.meta.erase("rung_checkpoint");
+      state = std::move(snap);
+      lo.stage.resume = true;
+      Log("resume: continuing step " + std::to_string(done) + " from " + rung_checkpoint.string());
+    } else if (snap.packing.size() > 0) {
+      Log("resume: " + rung_checkpoint.string() + " is of another step or run: step " + std::to_string(done) +
+          " starts again");
+    }
+  }
+  // Snapshots of the rung in progress (its index: `current`) to DIR/rung-checkpoint.jpk.
+  std::size_t current = done;
+  class RungCheckpointWriter : public Reporter {
+   public:
+    RungCheckpointWriter(Reporter* next, std::string path, const std::size_t* rung, const nlohmann::json* options)
+        : next_(next), path_(std::move(path)), rung_(rung), options_(options) {}
+    bool OnProgress(const Progress& p) override { return next_->OnProgress(p); }
+    void OnCheckpoint(const State& snapshot) override {
+      State s = snapshot;
+      s.meta["rung_checkpoint"] = {{"rung", *rung_}, {"options", *options_}};
+      WriteState(s, path_, FileFormat::kNative);
+      Log("checkpoint written to " + path_);
+    }
+
+   private:
+    Reporter* next_;
+    std::string path_;
+    const std::size_t* rung_;
+    const nlohmann::json* options_;
+  } writer(&reporter, rung_checkpoint.string(), &current, &options);
   lo.target_pressures = ladder;
   lo.pressure_tolerance = a.soft.pressure_tolerance;
   lo.max_step = a.soft.max_step;
@@ -572,8 +615,10 @@ nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std:
     out["steps"] = steps;
     out["termination"] = "incomplete";
     WriteFileAtomic((dir / "sweep.json").string(), [&](std::ostream& os) { os << out.dump(2) << "\n"; });
+    current = k + 1;
+    RemoveWithTemporaries(rung_checkpoint);  // the finished rung's state supersedes its snapshot
   };
-  if (done < ladder.size()) RunFrictionalLadder(lo, state, done, on_rung, &reporter);
+  if (done < ladder.size()) RunFrictionalLadder(lo, state, done, on_rung, &writer);
   out["steps"] = steps;
   out["termination"] = "converged";
   AddVerdict(out, verdict);
@@ -601,6 +646,8 @@ nlohmann::json RunFrictionalSweep(const SweepArgs& a, const State* input, const 
   if (a.resume && a.no_states) throw Error("--friction --resume continues from the step states: leave out --no-states");
   if (!(a.friction_start_phi > 0.0 && a.friction_start_phi <= 0.6))
     throw Error("--friction-start-phi must be in (0, 0.6] (got " + std::to_string(a.friction_start_phi) + ")");
+  if (!(a.checkpoint_every > 0.0) || !std::isfinite(a.checkpoint_every))
+    throw Error("--checkpoint-every must be a finite number of seconds > 0");
   if (seeds.size() == 1) {
     return RunFrictionalPacking(a, input, seeds[0]);
   }

@@ -43,6 +43,7 @@ struct SweepArgs {
   bool friction_given = false;
   bool force_tol_given = false;
   double friction_start_phi = 0.55;  // generated frictional sweeps: hard spheres grow to this phi
+  double checkpoint_every = 60.0;    // --friction: seconds between snapshots of the current rung [s]
   // Not flags (the Python module): a second reporter the stages also report to (it can stop
   // the run), and the provenance to record (null: the command line's).
   Reporter* reporter = nullptr;

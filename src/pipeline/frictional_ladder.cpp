@@ -89,8 +89,10 @@ std::vector<FrictionalRung> RunFrictionalLadder(const FrictionalLadderOptions& o
     FrictionalRung r;
     r.step = k;
     r.target_pressure = options.target_pressures[k];
-    r.stage = FrictionalCompressToPressure(options.stage, r.target_pressure, options.pressure_tolerance,
-                                           options.max_step, state, reporter);
+    FrictionalOptions stage = options.stage;
+    stage.resume = options.stage.resume && k == first;  // (a snapshot continues the first rung only)
+    r.stage = FrictionalCompressToPressure(stage, r.target_pressure, options.pressure_tolerance, options.max_step,
+                                           state, reporter);
     if (r.Reached()) {
       if (options.moduli) {
         const std::vector<FrictionalContact> contacts = FrictionalContacts(options.stage, state);  // once for both

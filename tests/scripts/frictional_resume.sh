@@ -6,7 +6,7 @@
 # Refused up front, with nothing written: a DIR holding a snapshot without --resume, --resume
 # with another target (the snapshot is not touched), --resume without a snapshot, a --sigma-zz
 # ramp with --checkpoint, --checkpoint-every without --friction. A --sigma-zz ramp resumes from
-# -o DIR/checkpoint.jpk the same way.
+# -o DIR/checkpoint.jpk the same way, and sweep --friction from DIR/rung-checkpoint.jpk.
 # Usage: frictional_resume.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
@@ -83,6 +83,46 @@ if [ -e rcut/ramp/target-01.jpk ] && [ -e rcut/ramp/checkpoint.jpk ]; then
   [ -z "$(ls rcut/ramp | grep checkpoint)" ] || fail "ramp: the completed run left its checkpoint (or a temporary) behind"
 else
   fail "ramp: no first target and checkpoint within 30 s"
+fi
+# sweep --friction keeps a snapshot of the rung in progress (DIR/rung-checkpoint.jpk): killed
+# inside a later rung, --resume keeps the finished rungs, continues inside the rung, and every
+# step state (data and header but the command line in its provenance) and sweep.csv equal the
+# uninterrupted run's; the snapshot is gone at the end.
+SARGS=(sweep ../p.jpk --friction 0.3 --pressures 2e5:5e6:4 --max-step 2e-4 --checkpoint-every 1e-9 -o run)
+mkdir -p sref scut
+(cd sref && "$JAMPACK" -q "${SARGS[@]}") || fail "sweep: uninterrupted run exited $?"
+(cd scut && exec "$JAMPACK" -q "${SARGS[@]}") &
+pid=$!
+for _ in $(seq 3000); do
+  [ -e scut/run/step-01.jpk ] && [ -e scut/run/rung-checkpoint.jpk ] && break
+  sleep 0.01
+done
+sleep 0.05
+kill -9 $pid 2> /dev/null
+wait $pid 2> /dev/null
+if [ -e scut/run/step-01.jpk ]; then
+  [ ! -e scut/run/step-03.jpk ] || fail "sweep: the killed run finished before the kill (kill came too late)"
+  (cd scut && "$JAMPACK" "${SARGS[@]}" --resume 2> resume.log) || fail "sweep: resume exited $?"
+  grep -q "resume: continuing step [12] from run/rung-checkpoint.jpk" scut/resume.log ||
+    fail "sweep: the resume did not continue inside a rung: $(grep resume: scut/resume.log)"
+  $PY - sref/run scut/run <<'PY' || fail "sweep: the resumed run differs"
+import json, os, sys
+a, b = sys.argv[1:]
+def state(f):
+    lines = open(f).read().split("\n")
+    m = next(i for i, l in enumerate(lines) if l.startswith("meta "))
+    meta = json.loads(lines[m][5:])
+    meta.pop("provenance")
+    return lines[:m] + lines[m + 1:], meta
+for k in range(4):
+    f = "step-%02d.jpk" % k
+    assert state(os.path.join(a, f)) == state(os.path.join(b, f)), f
+assert open(os.path.join(a, "sweep.csv")).read() == open(os.path.join(b, "sweep.csv")).read()
+assert not [f for f in os.listdir(b) if f.startswith("rung-checkpoint")], os.listdir(b)
+print("ok   sweep --friction --resume inside a rung: the four step states and sweep.csv as uninterrupted")
+PY
+else
+  fail "sweep: no second step within 30 s"
 fi
 expect_failure ramp_resume_missing - "no checkpoint.jpk" -q compress p.jpk --friction 0.3 --sigma-zz 2e5,3e5 \
   -o noramp --resume

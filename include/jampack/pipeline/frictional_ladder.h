@@ -54,7 +54,9 @@ extern const std::vector<std::string> kFrictionalRungColumns;   // with units, e
 extern const std::vector<std::string> kFrictionalModuliColumns;
 
 // Runs the rungs first..target_pressures.size()-1 from `state` (the previous rung's state when
-// resuming), calling on_rung after each with its state. Stops at the first rung not reached
+// resuming; with stage.resume, the frictional stage's snapshot inside rung `first`, which then
+// continues from it: stage.checkpoint_seconds makes the stage hand such snapshots to the
+// reporter), calling on_rung after each with its state. Stops at the first rung not reached
 // (the last entry of the result, Reached() false). Throws Error for invalid options.
 std::vector<FrictionalRung> RunFrictionalLadder(const FrictionalLadderOptions& options, State& state,
                                                 std::size_t first = 0,
