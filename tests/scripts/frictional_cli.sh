@@ -41,6 +41,7 @@
 #    one line, writes nothing, and an existing output is left as it was.
 # Usage: frictional_cli.sh <jampack binary> <scratch dir>
 set -uo pipefail
+SUPPORT="$(cd "$(dirname "$0")/../support" && pwd)"
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure
 
 "$JAMPACK" -q generate --n 300 --seed 2 --pressure 1e5 -o p.jpk || fail "generate exited $?"
@@ -295,20 +296,11 @@ PY
 "$JAMPACK" sweep f.jpk --friction 0.3 --pressures 1e6:4e6:3 --moduli -o rsb --resume > /dev/null 2> rsb.log ||
   fail "sweep --friction --resume exited $?"
 grep -q "resume: rungs 0..0 kept" rsb.log || fail "sweep --friction --resume did not keep rung 0: $(cat rsb.log)"
+"$PY" "$SUPPORT/same_states.py" rsa rsb step-00.jpk step-01.jpk step-02.jpk sweep.csv moduli.csv ||
+  fail "sweep --friction --resume: the states or tables differ from the uninterrupted run's"
 $PY - rsa rsb <<'PY' || fail "sweep --friction --resume"
 import json, os, sys
 a, b = sys.argv[1:]
-def state(f):
-    lines = open(f).read().split("\n")
-    m = next(i for i, l in enumerate(lines) if l.startswith("meta "))
-    meta = json.loads(lines[m][5:])
-    meta.pop("provenance")
-    return lines[:m] + lines[m + 1:], meta
-for k in range(3):
-    f = "step-%02d.jpk" % k
-    assert state(os.path.join(a, f)) == state(os.path.join(b, f)), f
-for t in ("sweep.csv", "moduli.csv"):
-    assert open(os.path.join(a, t)).read() == open(os.path.join(b, t)).read(), t
 ja, jb = [json.load(open(os.path.join(d, "sweep.json"))) for d in (a, b)]
 assert jb["resumed_rungs"] == 1 and jb["termination"] == "converged", (jb.get("resumed_rungs"), jb["termination"])
 assert ja["rigidity"] == jb["rigidity"] and ja["verdict"] == jb["verdict"], (ja["rigidity"], jb["rigidity"])

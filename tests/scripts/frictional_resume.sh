@@ -9,6 +9,7 @@
 # -o DIR/checkpoint.jpk the same way, and sweep --friction from DIR/rung-checkpoint.jpk.
 # Usage: frictional_resume.sh <jampack binary> <scratch dir>
 set -uo pipefail
+SUPPORT="$(cd "$(dirname "$0")/../support" && pwd)"
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
 
 "$JAMPACK" -q generate --n 600 --seed 1 --pressure 1e5 -o p.jpk || fail "generate exited $?"
@@ -105,22 +106,10 @@ if [ -e scut/run/step-01.jpk ]; then
   (cd scut && "$JAMPACK" "${SARGS[@]}" --resume 2> resume.log) || fail "sweep: resume exited $?"
   grep -q "resume: continuing step [12] from run/rung-checkpoint.jpk" scut/resume.log ||
     fail "sweep: the resume did not continue inside a rung: $(grep resume: scut/resume.log)"
-  $PY - sref/run scut/run <<'PY' || fail "sweep: the resumed run differs"
-import json, os, sys
-a, b = sys.argv[1:]
-def state(f):
-    lines = open(f).read().split("\n")
-    m = next(i for i, l in enumerate(lines) if l.startswith("meta "))
-    meta = json.loads(lines[m][5:])
-    meta.pop("provenance")
-    return lines[:m] + lines[m + 1:], meta
-for k in range(4):
-    f = "step-%02d.jpk" % k
-    assert state(os.path.join(a, f)) == state(os.path.join(b, f)), f
-assert open(os.path.join(a, "sweep.csv")).read() == open(os.path.join(b, "sweep.csv")).read()
-assert not [f for f in os.listdir(b) if f.startswith("rung-checkpoint")], os.listdir(b)
-print("ok   sweep --friction --resume inside a rung: the four step states and sweep.csv as uninterrupted")
-PY
+  "$PY" "$SUPPORT/same_states.py" sref/run scut/run step-00.jpk step-01.jpk step-02.jpk step-03.jpk sweep.csv ||
+    fail "sweep: the resumed run differs from the uninterrupted one"
+  [ -z "$(ls scut/run | grep rung-checkpoint)" ] || fail "sweep: the completed run left its rung snapshot behind"
+  echo "ok   sweep --friction --resume inside a rung: the four step states and sweep.csv as uninterrupted"
 else
   fail "sweep: no second step within 30 s"
 fi
