@@ -436,6 +436,11 @@ py::tuple Compress(const State& input, const py::kwargs& kwargs) {
   a.shear = kw.Str("shear", "");
   a.shear_steps = static_cast<int>(kw.Int("shear_steps", 1));
   a.soft = SoftFromKw(kw, &a.force_tol_given);
+  // --checkpoint DIR, --checkpoint-every S, --resume
+  a.checkpoint = kw.Str("checkpoint", "");
+  a.checkpoint_every_given = kw.Has("checkpoint_every");
+  a.checkpoint_every = kw.Double("checkpoint_every", a.checkpoint_every);
+  a.resume = kw.Bool("resume", false);
   py::object callback = kw.Get("callback");
   kw.CheckAllUsed();
   if (!callback.is_none() && !PyCallable_Check(callback.ptr())) throw py::type_error("compress(): callback must be callable");

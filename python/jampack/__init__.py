@@ -88,13 +88,17 @@ def compress(state, **options):
     sigma_zz=[S1, S2, ...] [Pa] and out=DIR, the paper's uniaxial ramp of `compress --friction MU
     --sigma-zz S1,S2,... -o DIR` (DIR/target-KK.jpk, ramp.csv, ramp.json; the summary is ramp.json
     plus tables["ramp"], the state the last target's). out=FILE for one target writes the state
-    as `-o FILE` does. callback= as in generate.
-    Not available: --checkpoint/--resume.
+    as `-o FILE` does. callback= as in generate. checkpoint=DIR, checkpoint_every=S [s],
+    resume=False: `--checkpoint DIR --checkpoint-every S --resume` (the frictionless stage keeps
+    every finished minimisation in DIR; with friction a snapshot of the committed state; a
+    sigma_zz ramp keeps its own in out/checkpoint.jpk): a run stopped by the callback or killed
+    continues with the same call plus resume=True, to the uninterrupted run's state bit for bit.
     Returns (State, summary): apps/compress.cpp RunCompress, the function behind the command.
     """
-    if options.get("out") is not None:
-        import os
-        options["out"] = os.fspath(options["out"])
+    import os
+    for key in ("out", "checkpoint"):
+        if options.get(key) is not None:
+            options[key] = os.fspath(options[key])
     state, summary = _jampack.compress(state, **options)
     if "table" in summary:  # a sigma_zz ramp: its ramp.csv as arrays
         summary["tables"] = {"ramp": read_table(summary["table"])}

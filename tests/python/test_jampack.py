@@ -675,3 +675,39 @@ def test_generate_friction_list_equals_cli(tmp_path):
     assert np.all(jampack.read(str(py / "mu-00.jpk")).contacts["tangential"] == 0)
     with pytest.raises(ValueError, match="--friction with several coefficients writes a directory: give -o DIR"):
         jampack.generate(n=64, seed=3, friction=[0, 0.5], pressure=1e4)
+
+
+def test_compress_friction_checkpoint_resume(tmp_path):
+    # compress(friction=..., checkpoint=DIR): a run stopped by the callback leaves the stage's
+    # snapshot in DIR; the same call plus resume=True continues from it to the uninterrupted
+    # run's state bit for bit (positions, rotations, springs: the file's body) and counts, and
+    # DIR is removed at the end. A DIR holding a snapshot without resume is refused.
+    s0, _ = jampack.generate(n=300, pressure=1e5, seed=1)
+    kw = dict(friction=0.3, pressure=1e7, max_step=2e-4)
+    counted = {"ref": 0, "resumed": 0}
+
+    def count(key):
+        return lambda progress: counted.__setitem__(key, counted[key] + 1)
+
+    ref, rs = jampack.compress(s0, callback=count("ref"), **kw)
+    ck = tmp_path / "ck"
+    calls = {"n": 0}
+
+    def stop(progress):
+        calls["n"] += 1
+        return calls["n"] < 15
+
+    part, ps = jampack.compress(s0, checkpoint=ck, checkpoint_every=1e-9, callback=stop, **kw)
+    assert ps["stopped"] and (ck / "frictional.jpk").exists()
+    with pytest.raises(jampack.Error, match="add --resume"):
+        jampack.compress(s0, checkpoint=ck, checkpoint_every=1e-9, **kw)
+    res, js = jampack.compress(s0, checkpoint=ck, checkpoint_every=1e-9, resume=True, callback=count("resumed"),
+                               **kw)
+    assert not ck.exists()
+    assert 0 < counted["resumed"] < counted["ref"] - 10  # it continued: the increments done were not redone
+    a, b = tmp_path / "ref.jpk", tmp_path / "res.jpk"
+    ref.write(str(a))
+    res.write(str(b))
+    assert body(a) == body(b)
+    assert (js["increments"], js["fire_steps"], js["retries"]) == (rs["increments"], rs["fire_steps"], rs["retries"])
+    assert js["increments"] > 20
