@@ -315,23 +315,42 @@ void RemoveWithTemporaries(const std::string& path) {
   for (const fs::path& f : files) fs::remove(f, ec);
 }
 
-void PrepareMinimizationCheckpoint(const std::string& dir, bool resume, const std::string& output) {
+bool CheckCheckpointDirectory(const std::string& dir, bool resume, const std::string& output) {
   if (dir.empty()) {
     if (resume) throw Error("--resume needs --checkpoint DIR (the directory of the interrupted run)");
-    return;
+    return false;
   }
   CheckOutputDirectory("--checkpoint", dir);
   std::error_code ec;
   if (!output.empty() && fs::absolute(output, ec).lexically_normal() == fs::absolute(dir, ec).lexically_normal())
     throw Error("--checkpoint " + dir + ": must differ from -o");
+  return true;
+}
+
+void CreateCheckpointDirectory(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw Error("--checkpoint " + dir + ": cannot create the directory (" + ec.message() + ")");
+}
+
+void CheckpointFileWriter::OnCheckpoint(const State& snapshot) {
+  if (path_.empty()) return;
+  State s = snapshot;
+  if (annotate_) annotate_(s.meta);
+  WriteState(s, path_, FileFormat::kNative);
+  Log("checkpoint written to " + path_);
+}
+
+void PrepareMinimizationCheckpoint(const std::string& dir, bool resume, const std::string& output) {
+  if (!CheckCheckpointDirectory(dir, resume, output)) return;
+  std::error_code ec;
   const std::size_t n = DirectoryMinimizationCache(dir).Entries();
   if (resume && !fs::is_directory(dir, ec)) throw Error("--resume: " + dir + ": no checkpoint to resume from");
   if (!resume && n > 0)
     throw Error("--checkpoint " + dir + ": holds " + std::to_string(n) +
                 " finished minimisations of an earlier run; add --resume to continue it (they are reused only where "
                 "the input and the options match bit for bit), or remove the directory");
-  fs::create_directories(dir, ec);
-  if (ec) throw Error("--checkpoint " + dir + ": cannot create the directory (" + ec.message() + ")");
+  CreateCheckpointDirectory(dir);
 }
 
 void WriteDosTable(const std::string& path, const jampack::VibrationalSpectrum& v,

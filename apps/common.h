@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -149,6 +150,28 @@ class DirectoryMinimizationCache : public MinimizationCache {
 // Removes `path` and the temporaries a killed atomic write of it left beside it (PATH.tmp.*);
 // errors are ignored (a checkpoint that is already gone).
 void RemoveWithTemporaries(const std::string& path);
+
+// --checkpoint DIR as every command takes it: --resume needs one, and DIR is a directory the
+// command may create or fill that is not the output -o. False when no DIR was given.
+bool CheckCheckpointDirectory(const std::string& dir, bool resume, const std::string& output);
+// Creates DIR (Error naming the reason).
+void CreateCheckpointDirectory(const std::string& dir);
+
+// Passes progress on to `next` and writes every Reporter::OnCheckpoint snapshot atomically to
+// `path` (native format, every bit kept) after `annotate` has added the command's own header keys
+// (what its --resume checks and keeps). An empty path writes nothing.
+class CheckpointFileWriter : public Reporter {
+ public:
+  CheckpointFileWriter(Reporter* next, std::string path, std::function<void(nlohmann::json& meta)> annotate)
+      : next_(next), path_(std::move(path)), annotate_(std::move(annotate)) {}
+  bool OnProgress(const Progress& p) override { return next_ ? next_->OnProgress(p) : true; }
+  void OnCheckpoint(const State& snapshot) override;
+
+ private:
+  Reporter* next_;
+  std::string path_;
+  std::function<void(nlohmann::json& meta)> annotate_;
+};
 
 // --checkpoint DIR / --resume of such a command, checked up front: DIR must be a directory (or
 // creatable); without --resume it must hold no entries (an earlier run's are kept, not mixed in

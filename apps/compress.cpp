@@ -41,47 +41,17 @@ void FailUnlessConverged(const State& state, Termination termination, const std:
 // frictionless checkpoints are (a snapshot of an earlier run needs --resume; --resume needs one).
 std::string PrepareFrictionalCheckpoint(const std::string& dir, bool resume, const std::string& output) {
   namespace fs = std::filesystem;
-  if (dir.empty()) {
-    if (resume) throw Error("--resume needs --checkpoint DIR (the directory of the interrupted run)");
-    return "";
-  }
-  CheckOutputDirectory("--checkpoint", dir);
+  if (!CheckCheckpointDirectory(dir, resume, output)) return "";
   std::error_code ec;
-  if (!output.empty() && fs::absolute(output, ec).lexically_normal() == fs::absolute(dir, ec).lexically_normal())
-    throw Error("--checkpoint " + dir + ": must differ from -o");
   const std::string file = (fs::path(dir) / "frictional.jpk").string();
   const bool exists = fs::exists(file, ec);
   if (resume && !exists) throw Error("--resume: " + dir + ": no frictional checkpoint to resume from (" + file + ")");
   if (!resume && exists)
     throw Error("--checkpoint " + dir + ": holds the snapshot of an earlier frictional run (" + file +
                 "); add --resume to continue it, or remove the directory");
-  fs::create_directories(dir, ec);
-  if (ec) throw Error("--checkpoint " + dir + ": cannot create the directory (" + ec.message() + ")");
+  CreateCheckpointDirectory(dir);
   return file;
 }
-
-// Writes the frictional stage's snapshots (Reporter::OnCheckpoint) atomically to one file, with
-// the run's options and provenance in its header (what --resume checks and keeps); passes
-// progress on.
-class FrictionalCheckpointWriter : public Reporter {
- public:
-  FrictionalCheckpointWriter(Reporter* next, std::string path, nlohmann::json args, nlohmann::json provenance)
-      : next_(next), path_(std::move(path)), args_(std::move(args)), provenance_(std::move(provenance)) {}
-  bool OnProgress(const Progress& p) override { return next_ ? next_->OnProgress(p) : true; }
-  void OnCheckpoint(const State& snapshot) override {
-    if (path_.empty()) return;
-    State s = snapshot;
-    s.meta["checkpoint_args"] = args_;
-    s.meta["checkpoint_provenance"] = provenance_;
-    WriteState(s, path_, FileFormat::kNative);
-    Log("checkpoint written to " + path_);
-  }
-
- private:
-  Reporter* next_;
-  std::string path_;
-  nlohmann::json args_, provenance_;
-};
 
 // --friction MU > 0: the frictional stage to --phi, --pressure or --sigma-zz.
 CompressResult RunFrictional(const CompressArgs& a) {
@@ -129,7 +99,11 @@ CompressResult RunFrictional(const CompressArgs& a) {
   // --checkpoint: a snapshot of the committed state after an increment, at most every
   // --checkpoint-every seconds; --resume continues from it (the same bits as the uninterrupted
   // run: the library checks the protocol, target and options, this the command's options).
-  FrictionalCheckpointWriter writer(reporter, checkpoint, opts, provenance);
+  // (the run's options and provenance in its header: what --resume checks and keeps)
+  CheckpointFileWriter writer(reporter, checkpoint, [args = opts, provenance](nlohmann::json& meta) {
+    meta["checkpoint_args"] = args;
+    meta["checkpoint_provenance"] = provenance;
+  });
   if (!checkpoint.empty()) {
     fo.checkpoint_seconds = a.checkpoint_every;
     reporter = &writer;

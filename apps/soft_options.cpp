@@ -451,31 +451,6 @@ void SetOutputMeta(State& state, const nlohmann::json& input_meta, const nlohman
 // is reached) with a row of DIR/ramp.csv (rewritten atomically after each target) and
 // DIR/ramp.json at the end. A target not reached stops the run: its last state goes to
 // DIR/target-KK.failed.jpk, the targets before it stay, exit 1.
-namespace {
-
-// The ramp's checkpoint file: its progress under meta.ramp_checkpoint (options, provenance, the
-// next target, the rows and target summaries so far, the dissipated work), and during a target
-// the frictional stage's snapshot of it (meta.frictional_protocol).
-class RampCheckpointWriter : public Reporter {
- public:
-  RampCheckpointWriter(Reporter* next, std::string path, const nlohmann::json* progress)
-      : next_(next), path_(std::move(path)), progress_(progress) {}
-  bool OnProgress(const Progress& p) override { return next_ ? next_->OnProgress(p) : true; }
-  void OnCheckpoint(const State& snapshot) override {
-    State s = snapshot;
-    s.meta["ramp_checkpoint"] = *progress_;
-    WriteState(s, path_, FileFormat::kNative);
-    Log("checkpoint written to " + path_);
-  }
-
- private:
-  Reporter* next_;
-  std::string path_;
-  const nlohmann::json* progress_;
-};
-
-}  // namespace
-
 nlohmann::json RunFrictionalRamp(const SoftArgs& soft, FrictionalOptions fo, double mu,
                                  const std::vector<double>& sigma_zz, const std::string& output, State& state,
                                  nlohmann::json opts, nlohmann::json provenance, Reporter* reporter,
@@ -540,7 +515,10 @@ nlohmann::json RunFrictionalRamp(const SoftArgs& soft, FrictionalOptions fo, dou
     progress = {{"options", opts},   {"provenance", provenance},   {"next", next},
                 {"rows", rows},      {"targets", targets},         {"dissipated", dissipated}};
   };
-  RampCheckpointWriter writer(reporter, checkpoint, &progress);
+  // The checkpoint file: the ramp's progress under meta.ramp_checkpoint (options, provenance, the
+  // next target, the rows and target summaries so far, the dissipated work), and during a target
+  // the frictional stage's snapshot of it (meta.frictional_protocol).
+  CheckpointFileWriter writer(reporter, checkpoint, [&progress](nlohmann::json& meta) { meta["ramp_checkpoint"] = progress; });
   fo.checkpoint_seconds = checkpoint_every;
   for (std::size_t k = first; k < sigma_zz.size(); ++k) {
     char name[32];

@@ -510,24 +510,9 @@ nlohmann::json RunFrictionalPacking(const SweepArgs& a, const State* input, std:
   }
   // Snapshots of the rung in progress (its index: `current`) to DIR/rung-checkpoint.jpk.
   std::size_t current = done;
-  class RungCheckpointWriter : public Reporter {
-   public:
-    RungCheckpointWriter(Reporter* next, std::string path, const std::size_t* rung, const nlohmann::json* options)
-        : next_(next), path_(std::move(path)), rung_(rung), options_(options) {}
-    bool OnProgress(const Progress& p) override { return next_->OnProgress(p); }
-    void OnCheckpoint(const State& snapshot) override {
-      State s = snapshot;
-      s.meta["rung_checkpoint"] = {{"rung", *rung_}, {"options", *options_}};
-      WriteState(s, path_, FileFormat::kNative);
-      Log("checkpoint written to " + path_);
-    }
-
-   private:
-    Reporter* next_;
-    std::string path_;
-    const std::size_t* rung_;
-    const nlohmann::json* options_;
-  } writer(&reporter, rung_checkpoint.string(), &current, &options);
+  CheckpointFileWriter writer(&reporter, rung_checkpoint.string(), [&current, &options](nlohmann::json& meta) {
+    meta["rung_checkpoint"] = {{"rung", current}, {"options", options}};
+  });
   lo.target_pressures = ladder;
   lo.pressure_tolerance = a.soft.pressure_tolerance;
   lo.max_step = a.soft.max_step;
