@@ -54,7 +54,7 @@ void AddGenerateCommand(CLI::App& app) {
   auto* fs_opt = c->add_option("--friction-start-phi", args->friction_start_phi,
                                "With --friction: the packing fraction the hard-sphere stage grows to before the "
                                "frictional stage, below any frictional jamming point (default 0.55)");
-  c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot (.jpk) to this file during the run (atomic; also when the soft stage starts; the soft stage's finished minimisations go to FILE.d; with --friction, the frictional stage's snapshots between increments, and for a list the shared hard-sphere packing in FILE.hard.jpk)");
+  c->add_option("--checkpoint", args->checkpoint, "Write a restartable snapshot (.jpk) to this file during the run (atomic; also when the soft stage starts; the soft stage's finished minimisations go to FILE.d; with --friction, the frictional stage's snapshots between increments, and for a list the shared hard-sphere packing in FILE.hard.jpk; all removed when the run completes; must differ from -o)");
   c->add_option("--checkpoint-every", args->checkpoint_every, "Seconds between checkpoints (default 300)");
   c->add_option("--resume", args->resume, "Continue an interrupted run from its checkpoint file (options are read from it; the output is the uninterrupted run's, bit for bit)");
   c->callback([args, n_opt, phi, p_opt, szz_opt, fr_opt, fs_opt, c] {

@@ -71,6 +71,15 @@ GenerateArgs ArgsFromCheckpoint(const GenerateArgs& now, const nlohmann::json& j
   return a;
 }
 
+// A completed run's checkpoint is of no further use (as for compress and dem): the file, the
+// shared hard-sphere packing of a list of coefficients (FILE.hard.jpk) and any temporaries a
+// kill left (the soft stage's FILE.d goes with its cache). Nothing when no checkpoint was asked for.
+void RemoveGenerateCheckpoint(const std::string& checkpoint) {
+  if (checkpoint.empty()) return;
+  RemoveWithTemporaries(checkpoint);
+  RemoveWithTemporaries(checkpoint + ".hard.jpk");
+}
+
 // Log lines, plus atomic checkpoint files when asked for.
 class GenerateReporter : public LogReporter {
  public:
@@ -216,6 +225,7 @@ GenerateResult RunFrictionalStage(const GenerateArgs& a, State hard, const nlohm
       out["output"] = path;
     }
     if (!list) {
+      RemoveGenerateCheckpoint(a.checkpoint);
       if (a.json) std::cout << out.dump(2) << std::endl;
       return {std::move(state), out};
     }
@@ -245,6 +255,7 @@ GenerateResult RunFrictionalStage(const GenerateArgs& a, State hard, const nlohm
   WriteFileAtomic((fs::path(a.output) / "friction.json").string(), [&](std::ostream& o) { o << js.dump(2) << "\n"; });
   Log("wrote " + (fs::path(a.output) / "friction.csv").string() + ", " +
       (fs::path(a.output) / "friction.json").string());
+  RemoveGenerateCheckpoint(a.checkpoint);
   if (a.json) std::cout << js.dump(2) << std::endl;
   return {std::move(last), js};
 }
@@ -287,6 +298,9 @@ void ValidateGenerateArgs(const GenerateArgs& a) {
       throw Error("--checkpoint " + a.checkpoint + ": must be a .jpk file (the native format keeps every bit, "
                   "which a bit-exact --resume needs)");
     CheckOutputFile("--checkpoint", a.checkpoint);
+    // The checkpoint is removed when the run completes: it must not be the output.
+    if (!a.output.empty() && fs::absolute(a.output).lexically_normal() == fs::absolute(a.checkpoint).lexically_normal())
+      throw Error("--checkpoint " + a.checkpoint + ": must differ from -o");
   }
 }
 
@@ -605,6 +619,7 @@ GenerateResult RunGenerate(GenerateArgs a) {
     out["output"] = a.output;
   }
   if (cache) cache->Remove();  // the soft stage completed
+  RemoveGenerateCheckpoint(a.checkpoint);
   if (a.json) std::cout << out.dump(2) << std::endl;
   return {std::move(state), out};
 }

@@ -6,8 +6,9 @@
 #  - during the soft stage (the checkpoint written when it starts: it is deterministic from there);
 #  - during the frictional stage (--friction: its snapshots after committed increments; with a
 #    list of coefficients, inside a later coefficient);
+# a completed run (uninterrupted or resumed) removes its checkpoint (FILE, FILE.d, FILE.hard.jpk);
 # and a resume refuses what it cannot continue: a file without a checkpoint header, a checkpoint
-# with a damaged engine state, a --checkpoint path that is not .jpk.
+# with a damaged engine state, a --checkpoint path that is not .jpk or is the output.
 # Usage: generate_resume.sh <jampack binary> <scratch dir>
 set -uo pipefail
 source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$DIR"; fail, expect_failure, finish
@@ -17,6 +18,14 @@ source "$(dirname "$0")/../support/cli.sh" "$1" "$2"  # JAMPACK, DIR, PY, cd "$D
 ARGS=(generate --n 2000 --seed 5 --pressure 1e5 --checkpoint ck.jpk --checkpoint-every 0.2 -o out.jpk)
 mkdir -p ref hs soft
 (cd ref && "$JAMPACK" -q "${ARGS[@]}") || fail "uninterrupted run exited $?"
+
+# no_checkpoint DIR WHAT: a completed run left no checkpoint file, directory or temporary behind.
+no_checkpoint() {
+  local left
+  left=$(cd "$1" && ls -d ck.jpk* 2> /dev/null)
+  [ -z "$left" ] || fail "$2: the completed run left its checkpoint behind: $left"
+}
+no_checkpoint ref "uninterrupted run"
 
 # wait_for DIR PATTERN: until the checkpoint in DIR has PATTERN in its header (at most 60 s).
 wait_for() {
@@ -39,6 +48,7 @@ for stage in hs soft; do
     cp $stage/ck.jpk $stage-checkpoint.jpk  # the resumed run goes on writing ck.jpk
     (cd $stage && "$JAMPACK" -q generate --resume ck.jpk -o out.jpk) || fail "$stage: resume exited $?"
     cmp -s ref/out.jpk $stage/out.jpk || fail "$stage: the resumed run's output differs from the uninterrupted run's"
+    no_checkpoint $stage "$stage: resumed run"
   else
     kill -9 $pid 2> /dev/null
     fail "$stage: no checkpoint of that stage appeared within 60 s"
@@ -61,6 +71,7 @@ if wait_for fric '"stage":"frictional"'; then
   grep -q "continuing the frictional stage from its checkpoint" fric/resume.log ||
     fail "frictional: the resume did not continue the frictional stage"
   cmp -s fref/out.jpk fric/out.jpk || fail "frictional: the resumed run's output differs from the uninterrupted run's"
+  no_checkpoint fric "frictional: resumed run"
 else
   kill -9 $pid 2> /dev/null
   fail "frictional: no checkpoint of the frictional stage appeared within 60 s"
@@ -84,6 +95,8 @@ if wait_for list '"friction_index":1'; then
   for k in 00 01; do
     cmp -s lref/mus/mu-$k.jpk list/mus/mu-$k.jpk || fail "list: mu-$k.jpk differs after the resume"
   done
+  no_checkpoint lref "list: uninterrupted run"
+  no_checkpoint list "list: resumed run"
   (cd nohard && expect_failure resume_no_hard mus "hard-sphere packing every coefficient starts from" -q generate \
     --resume ck.jpk -o mus)
 else
@@ -107,4 +120,7 @@ PY
   expect_failure resume_damaged r2.jpk "hard-sphere checkpoint" -q generate --resume damaged.jpk -o r2.jpk
 fi
 expect_failure checkpoint_not_jpk r3.jpk ".jpk" generate --n 100 --checkpoint ck.xyz -o r3.jpk
+cp plain.jpk same.jpk
+expect_failure checkpoint_is_output - "must differ from -o" generate --n 100 --checkpoint same.jpk -o ./same.jpk
+cmp -s plain.jpk same.jpk || fail "checkpoint_is_output: the refused run changed the existing file"
 finish
