@@ -647,7 +647,11 @@ class Engine {
       const std::size_t p = it.p;
       const PairConst& pc = pc_[p];
       const std::size_t i = pc.i, j = pc.j;
+      // Only the fields that `what` flags are read (ApplyI/ApplyJ); the three that gcc cannot
+      // follow through the flags (-Wmaybe-uninitialized) start at zero.
       PairOut local;
+      local.dis = local.stf = 0.0;
+      local.evd.setZero();
       PairOut& o = kScatter ? local : *it.out;
       o.i_ = pc.i;
       o.j_ = pc.j;
