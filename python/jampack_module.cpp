@@ -351,9 +351,19 @@ py::tuple Result(State state, nlohmann::json summary, const PyReporter& reporter
 // ---------------------------------------------------------------- generate
 py::tuple Generate(const py::kwargs& kwargs) {
   // apps/generate.cpp RunGenerate, the function behind `jampack generate`: the keywords fill its
-  // GenerateArgs as the flags do; checkpoints and --resume are the command line's only.
+  // GenerateArgs as the flags do (checkpoint=FILE, checkpoint_every=S, resume=FILE included).
   Kw kw("generate", kwargs);
-  if (!kw.Has("n") && !kw.Has("from_state")) throw Error("generate(): give n (the number of spheres) or from_state");
+  if (kw.Has("resume")) {
+    // As --resume: the options (and the provenance) come from the checkpoint.
+    for (const auto& item : kwargs) {
+      const std::string key = py::str(item.first);
+      if (key != "resume" && key != "out" && key != "checkpoint" && key != "checkpoint_every" && key != "callback")
+        throw Error("generate(resume=...): the options come from the checkpoint: " + key +
+                    " cannot be given (only out, checkpoint, checkpoint_every, callback)");
+    }
+  } else if (!kw.Has("n") && !kw.Has("from_state")) {
+    throw Error("generate(): give n (the number of spheres), from_state, or resume (a checkpoint file)");
+  }
   app::GenerateArgs a;
   const bool from = kw.Has("from_state");
   a.n_given = kw.Has("n");
@@ -393,6 +403,10 @@ py::tuple Generate(const py::kwargs& kwargs) {
   a.friction_start_phi = kw.Double("friction_start_phi", 0.55);
   a.soft = SoftFromKw(kw, &a.force_tol_given);
   a.output = kw.Str("out", "");
+  // --checkpoint FILE, --checkpoint-every S, --resume FILE
+  a.checkpoint = kw.Str("checkpoint", "");
+  a.checkpoint_every = kw.Double("checkpoint_every", a.checkpoint_every);
+  a.resume = kw.Str("resume", "");
   py::object callback = kw.Get("callback");
   if (from) {
     a.from_state = &kw.Get("from_state").cast<const State&>();

@@ -44,7 +44,7 @@ def generate(**options):
     """A random packing: `jampack generate` (Lubachevsky-Stillinger hard spheres, then the soft stage).
 
     Keywords (the flags of `jampack generate`, SI units; defaults as the CLI's):
-      n                 number of spheres (required unless from_state)
+      n                 number of spheres (required unless from_state or resume)
       seed=1            random seed (sizes, positions, velocities)
       phi=None          target packing fraction
       pressure=None     soft (Hertz) stage to this isotropic pressure [Pa]
@@ -70,9 +70,22 @@ def generate(**options):
       from_state=None   a State to grow from instead of a random gas (CLI --from)
       callback=None     progress callable (see the module docstring)
 
+      checkpoint=None   the CLI's --checkpoint FILE (.jpk): restartable snapshots every
+                        checkpoint_every=300 [s] (the soft stage's minimisations in FILE.d);
+                        removed when the run completes, kept when it fails or the callback
+                        stops it
+      resume=None       the CLI's --resume FILE: continue a run stopped by the callback or
+                        killed, to the uninterrupted run's state bit for bit; the options come
+                        from the checkpoint (only out, checkpoint, checkpoint_every, callback
+                        may be given with it)
+
     Returns (State, summary): apps/generate.cpp RunGenerate, the function behind the command.
-    Not available: --checkpoint/--resume, --json (the summary is returned).
+    Not available: --json (the summary is returned).
     """
+    import os
+    for key in ("out", "checkpoint", "resume"):
+        if options.get(key) is not None:
+            options[key] = os.fspath(options[key])
     return _jampack.generate(**options)
 
 

@@ -677,6 +677,33 @@ def test_generate_friction_list_equals_cli(tmp_path):
         jampack.generate(n=64, seed=3, friction=[0, 0.5], pressure=1e4)
 
 
+def test_generate_checkpoint_resume(tmp_path):
+    # generate(checkpoint=FILE): a run stopped by the callback inside the hard-sphere stage keeps
+    # the engine's snapshot in FILE; generate(resume=FILE) continues from it (the options from
+    # the checkpoint) to the uninterrupted run's state bit for bit, and removes FILE at the end.
+    kw = dict(n=500, seed=2, pressure=1e5)
+    ref, rs = jampack.generate(**kw)
+    ck = tmp_path / "ck.jpk"
+    calls = {"n": 0}
+
+    def stop(progress):
+        calls["n"] += 1
+        return calls["n"] < 40
+
+    part, ps = jampack.generate(checkpoint=ck, checkpoint_every=1e-9, callback=stop, **kw)
+    assert ps["stopped"] and ck.exists()
+    assert '"stage":"hard-sphere"' in open(ck).read().split("\n")[1]
+    with pytest.raises(jampack.Error, match="options come from the checkpoint: n cannot be given"):
+        jampack.generate(resume=ck, n=500)
+    res, js = jampack.generate(resume=ck)
+    assert not ck.exists() and not (tmp_path / "ck.jpk.d").exists()
+    a, b = tmp_path / "ref.jpk", tmp_path / "res.jpk"
+    ref.write(str(a))
+    res.write(str(b))
+    assert body(a) == body(b)
+    assert js["pressure"] == rs["pressure"] and js["hard_sphere"]["events"] == rs["hard_sphere"]["events"]
+
+
 def test_compress_friction_checkpoint_resume(tmp_path):
     # compress(friction=..., checkpoint=DIR): a run stopped by the callback leaves the stage's
     # snapshot in DIR; the same call plus resume=True continues from it to the uninterrupted
