@@ -715,6 +715,8 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
   };
 
   const double c1 = 1e-4;
+  double newest_yhy = 0.0;         // y.P^-1.y of the newest pair under the current P ...
+  bool newest_yhy_valid = false;   // ... when the pair was stored after P was last set
   double cap_factor = o.lbfgs_max_step_overlaps;
   std::int64_t grown_at = 0;
   int failures = 0;
@@ -730,15 +732,19 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
         [&](double* dd) {
           double gamma = 1.0;
           if (stored > 0) {
-            const double* yi = &Y[std::size_t(newest) * m];
-            double yhy = 0.0;
-            for (int c = 0; c < 3; ++c)
-              for (std::size_t k = 0; k < n; ++k) yhy += yi[c * n + k] * yi[c * n + k] * invp[k];
-            for (std::size_t k = 3 * n; k < m; ++k) yhy += yi[k] * yi[k] * invp[n];
+            double yhy = newest_yhy;  // computed with the pair under the same P (below)
+            if (!newest_yhy_valid) {
+              const double* yi = &Y[std::size_t(newest) * m];
+              yhy = 0.0;
+              for (int c = 0; c < 3; ++c)
+                for (std::size_t k = 0; k < n; ++k) yhy += yi[c * n + k] * yi[c * n + k] * invp[k];
+              for (std::size_t k = 3 * n; k < m; ++k) yhy += yi[k] * yi[k] * invp[n];
+            }
             if (yhy > 0.0) gamma = 1.0 / (rho[newest] * yhy);  // s.y / y.P^-1.y
           }
           apply_invp(dd, gamma);
         });
+    newest_yhy_valid = false;
     double g0 = -Dot(F.data(), d.data(), m);
     if (!(g0 < 0.0)) {  // not a descent direction: forget the memory, preconditioned steepest descent
       stored = 0;
@@ -809,28 +815,42 @@ Outcome RunOwnLbfgs(System& sys, const MinimizerOptions& o, Reporter* reporter, 
       continue;
     }
     failures = 0;
-    // Store the pair (s, y) = (alpha d, F - Fn) when s.y > 0.
+    // The preconditioner of the accepted point (from its evaluation, the last into diag), then the pair (s, y) =
+    // (alpha d, F - Fn), stored when s.y > 0. The same pass sums the next direction's scaling
+    // y.P^-1.y in the order the middle step would (element by element: the same bits); the two
+    // sums are single chains, latency-bound, and run side by side here.
+    set_preconditioner();
     {
       const int slot = (newest + 1) % mem;
       double* si = &S[std::size_t(slot) * m];
       double* yi = &Y[std::size_t(slot) * m];
-      double sy = 0.0;
-      for (std::size_t k = 0; k < m; ++k) {
-        si[k] = xn[k] - x[k];
-        yi[k] = F[k] - Fn[k];
-        sy += si[k] * yi[k];
+      double sy = 0.0, yhy = 0.0;
+      for (int c = 0; c < 3; ++c)
+        for (std::size_t k = 0; k < n; ++k) {
+          const std::size_t K = c * n + k;
+          si[K] = xn[K] - x[K];
+          yi[K] = F[K] - Fn[K];
+          sy += si[K] * yi[K];
+          yhy += yi[K] * yi[K] * invp[k];
+        }
+      for (std::size_t K = 3 * n; K < m; ++K) {
+        si[K] = xn[K] - x[K];
+        yi[K] = F[K] - Fn[K];
+        sy += si[K] * yi[K];
+        yhy += yi[K] * yi[K] * invp[n];
       }
       if (sy > 0.0 && std::isfinite(sy)) {
         rho[slot] = 1.0 / sy;
         newest = slot;
         stored = std::min(stored + 1, mem);
+        newest_yhy = yhy;
+        newest_yhy_valid = true;
       }
     }
     std::copy(xn.begin(), xn.end(), x);
     std::swap(F, Fn);
     e = en;
     *last = e;
-    set_preconditioner();
     if (CheckStop(e, it, o, stall, reporter, "L-BFGS", t0, &out)) break;
   }
   sum->iterations = it;
