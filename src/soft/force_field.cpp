@@ -15,6 +15,12 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define JAMPACK_HAVE_WIDE_TERMS 1  // HertzTermsWide below
+#endif
+
+#include "vector_ops.h"  // vec::detail::wide: the CPU has AVX2
 
 namespace jampack {
 
@@ -371,10 +377,10 @@ constexpr int kBatch = 64;
 // between N = 3000 (1.1e4 pairs: 6.5 ns per pair with the branch, 7.8 without) and 10^4 (5e4
 // pairs: 13.2 against 8.0 ns), bench/force_field.cpp; both loops give the same bits).
 constexpr std::size_t kBranchFreePairs = 20000;
-struct Batch {
-  alignas(16) double dx[kBatch + 1], dy[kBatch + 1], dz[kBatch + 1], r2[kBatch + 1];
-  alignas(16) double rs[kBatch + 1], c0[kBatch + 1], c1[kBatch + 1], c2[kBatch + 1];
-  alignas(16) double fr[kBatch + 1], U[kBatch + 1], k[kBatch + 1], F[kBatch + 1], del[kBatch + 1];
+struct Batch {  // (3 slots beyond kBatch: Terms pads the contacts to a multiple of 2 or 4)
+  alignas(32) double dx[kBatch + 3], dy[kBatch + 3], dz[kBatch + 3], r2[kBatch + 3];
+  alignas(32) double rs[kBatch + 3], c0[kBatch + 3], c1[kBatch + 3], c2[kBatch + 3];
+  alignas(32) double fr[kBatch + 3], U[kBatch + 3], k[kBatch + 3], F[kBatch + 3], del[kBatch + 3];
   std::uint32_t i[kBatch], j[kBatch];
   // Stages pair p of the list, a grain at (xa, ya, za) to grain j (image s), as slot cnt when
   // the two overlap: branch vector d = x_j - x_a + s L, its square and the pair's constants.
@@ -411,10 +417,44 @@ struct Batch {
   }
 };
 
+#ifdef JAMPACK_HAVE_WIDE_TERMS
+// The Hertz terms four contacts at a time (AVX2; chosen with the minimisers' wide vector loops,
+// vec::detail::wide): the same operations per contact as below, so the same bits. The law is
+// contact/kernels.h's HertzForce (c43 delta) sd, HertzEnergy ((c815 delta) delta) sd and
+// HertzStiffness c2 sd, written out in AVX2 operations in the same order: a 256-bit vector cannot
+// pass through the baseline-ISA kernel templates (their ABI), and a test compares the two forms.
+__attribute__((target("avx2"))) void HertzTermsWide(Batch& b, int cnt) {
+  for (int t = cnt; t & 3; ++t) {  // pad to a multiple of 4 with copies of the last contact (unused)
+    b.r2[t] = b.r2[cnt - 1];
+    b.rs[t] = b.rs[cnt - 1];
+    b.c0[t] = b.c0[cnt - 1];
+    b.c1[t] = b.c1[cnt - 1];
+    b.c2[t] = b.c2[cnt - 1];
+  }
+  for (int t = 0; t < cnt; t += 4) {
+    const __m256d r = _mm256_sqrt_pd(_mm256_load_pd(b.r2 + t));
+    const __m256d delta = _mm256_sub_pd(_mm256_load_pd(b.rs + t), r);
+    const __m256d sd = _mm256_sqrt_pd(delta);
+    const __m256d F = _mm256_mul_pd(_mm256_mul_pd(_mm256_load_pd(b.c0 + t), delta), sd);
+    _mm256_store_pd(b.F + t, F);
+    _mm256_store_pd(b.U + t, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_load_pd(b.c1 + t), delta), delta), sd));
+    _mm256_store_pd(b.k + t, _mm256_mul_pd(_mm256_load_pd(b.c2 + t), sd));
+    _mm256_store_pd(b.fr + t, _mm256_div_pd(F, r));
+    _mm256_store_pd(b.del + t, delta);
+  }
+}
+#endif
+
 // The law's terms of the batch's contacts: F, U, k, F / r and delta. Hertz two contacts at a
-// time with SSE2 (packed sqrt and division are the same correctly rounded operations as the
-// scalar ones, so the bits equal a straight scalar evaluation).
+// time with SSE2, or four with AVX2 (packed sqrt and division are the same correctly rounded
+// operations as the scalar ones, so the bits equal a straight scalar evaluation).
 [[gnu::always_inline]] inline void Terms(Batch& b, int cnt, bool hertz, double alpha, double ce) {
+#ifdef JAMPACK_HAVE_WIDE_TERMS
+  if (hertz && cnt > 0 && vec::detail::wide) {
+    HertzTermsWide(b, cnt);
+    return;
+  }
+#endif
   if (hertz) {
     if (cnt & 1) {  // pad to an even count with a copy of the last contact (result unused)
       b.r2[cnt] = b.r2[cnt - 1];

@@ -12,9 +12,22 @@
 
 namespace jampack::vec {
 
+// Dot and AxpyDot also come in AVX2 form (src/soft/vector_ops.cpp), used when the CPU has AVX2:
+// the four partial sums are the four lanes of one 256-bit register, each element gets the same
+// multiply and add (no FMA), so the results are the same bits as the SSE2 and scalar forms.
+namespace detail {
+extern bool wide;  // set at start-up from the CPU (AVX2)
+double DotWide(const double* a, const double* b, std::size_t m);
+double AxpyDotWide(double* d, const double* x, double c, const double* w, std::size_t m);
+}  // namespace detail
+// Selects the AVX2 forms (when the CPU has AVX2) or the SSE2 ones; returns the previous choice.
+// For tests that compare the two.
+bool SetWide(bool on);
+
 // a.b with four independent partial sums (a fixed order: the same bits on every run; the
 // chains of one accumulator would make the dot products latency-bound).
 inline double Dot(const double* a, const double* b, std::size_t m) {
+  if (detail::wide) return detail::DotWide(a, b, m);
   double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
   std::size_t k = 0;
 #if defined(__SSE2__)
@@ -52,6 +65,7 @@ inline void ScaleTo(double* y, double a, const double* x, std::size_t m) {
 // One pass instead of two in the L-BFGS recursion. This and Dot are half of an L-BFGS
 // evaluation at N = 10^4 (the memory is 2 x 10 vectors of 3N doubles), hence the packed code.
 inline double AxpyDot(double* d, const double* x, double c, const double* w, std::size_t m) {
+  if (detail::wide) return detail::AxpyDotWide(d, x, c, w, m);
   std::size_t k = 0;
   double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
 #if defined(__SSE2__)

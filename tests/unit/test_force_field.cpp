@@ -1,7 +1,8 @@
 // The lean force loop (soft/force_field.h) against the reference loop of energy.h (forces and
 // virial to 1e-13 relative), the energy gradient by finite differences, Newton's third law, the
 // FCC crystal's analytic pressure, the shared Hertz kernel bit for bit against the DEM's
-// pair loop and HertzEvaluator, and every output bit for bit the same for 1-4 threads.
+// pair loop and HertzEvaluator, and every output bit for bit the same for 1-4 threads and for the
+// AVX2 and SSE2 forms of the Hertz terms.
 #include "jampack/contact/kernels.h"
 #include "jampack/core/error.h"
 #include "jampack/core/rng.h"
@@ -10,6 +11,7 @@
 #include "jampack/soft/force_field.h"
 
 #include "support/lattice.h"
+#include "../../src/soft/vector_ops.h"  // internal: vec::SetWide (the AVX2 or SSE2 form)
 
 #include <gtest/gtest.h>
 
@@ -339,6 +341,35 @@ TEST(ForceField, ThreadsOnATinyPackingAndValidation) {
       EXPECT_NE(std::string(e.what()).find("threads must be in [1, 256]"), std::string::npos) << e.what();
     }
   }
+}
+
+// The Hertz terms four contacts at a time (AVX2) and two at a time (SSE2): every result the
+// same bits, on 32 and 5324 grains (the short-list and the branch-free staging loops), before
+// and after a rebuild, with 1 and 2 threads (the chunks' incoming pairs have their own batches).
+TEST(ForceField, WideHertzTermsGiveTheSameBits) {
+  const bool before = vec::SetWide(true);
+  if (!vec::SetWide(true)) {
+    vec::SetWide(before);
+    GTEST_SKIP() << "no AVX2 on this CPU: only the SSE2 form runs";
+  }
+  for (int cells : {2, 11})
+    for (int threads : {1, 2}) {
+      SCOPED_TRACE("cells " + std::to_string(cells) + ", threads " + std::to_string(threads));
+      const Packing p = Disordered(9, cells);
+      std::vector<ThreadedEval> e[2];
+      for (int wide = 0; wide < 2; ++wide) {
+        vec::SetWide(wide == 1);
+        e[wide] = EvaluateWithThreads(p, ContactLaw{}, threads);
+      }
+      for (int pass = 0; pass < 2; ++pass) {
+        ASSERT_GT(e[0][pass].r.contacts, 0u);
+        EXPECT_EQ(std::memcmp(&e[0][pass].r, &e[1][pass].r, sizeof e[0][pass].r), 0)
+            << "energy " << e[0][pass].r.energy << " vs " << e[1][pass].r.energy;
+        EXPECT_TRUE(e[0][pass].f == e[1][pass].f) << "forces, pass " << pass;
+        EXPECT_TRUE(e[0][pass].diag == e[1][pass].diag) << "diag, pass " << pass;
+      }
+    }
+  vec::SetWide(before);
 }
 
 }  // namespace

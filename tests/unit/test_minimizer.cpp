@@ -7,6 +7,8 @@
 //  - a dilute random packing (phi = 0.3) relaxes to zero energy and is reported unjammed;
 //  - budgets, the reporter and option validation;
 //  - the force loop's threads change no bit of a minimisation (positions, energy, counts);
+//  - the AVX2 and SSE2 forms of the L-BFGS vector loops (src/soft/vector_ops.h) and of the force
+//    loop's Hertz terms give the same bits, loop by loop and for whole L-BFGS and FIRE runs;
 //  - with a target pressure (box a variable): a perturbed FCC crystal reaches the analytic
 //    lattice constant for that pressure with every method; a glass ends at a minimum of U + p V.
 #include "jampack/soft/minimizer.h"
@@ -16,6 +18,10 @@
 #include "jampack/core/rng.h"
 
 #include "support/lattice.h"
+#include "../../src/soft/vector_ops.h"  // internal: the two forms of the vector loops
+
+#include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -486,6 +492,78 @@ TEST_P(ThreadedMethods, TwoThreadsGiveTheSameBitsAsOne) {
 INSTANTIATE_TEST_SUITE_P(Minimizer, ThreadedMethods,
                          AllMethods(),
                          [](const auto& info) { return MethodTag(info.param); });
+
+// Restores the start-up choice of the vector loops' form at the end of a test.
+struct WideGuard {
+  bool before = vec::SetWide(true);
+  ~WideGuard() { vec::SetWide(before); }
+};
+
+// Dot and AxpyDot (with and without the next dot product) in AVX2 and in SSE2 form, on random
+// vectors of every length 0..67 (each tail length) and 3001, with entries spread over 24
+// decades: the same bits.
+TEST(VectorOps, WideAndNarrowFormsGiveTheSameBits) {
+  WideGuard guard;
+  if (!vec::SetWide(true)) GTEST_SKIP() << "no AVX2 on this CPU: only the SSE2 form runs";
+  std::mt19937_64 g(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), e(-12.0, 12.0);
+  auto draw = [&](std::size_t m) {
+    std::vector<double> v(m);
+    for (double& x : v) x = u(g) * std::pow(10.0, e(g));
+    return v;
+  };
+  std::vector<std::size_t> lengths;
+  for (std::size_t m = 0; m < 68; ++m) lengths.push_back(m);
+  lengths.push_back(3001);
+  for (std::size_t m : lengths) {
+    const std::vector<double> a = draw(m), b = draw(m), w = draw(m), d0 = draw(m);
+    const double c = u(g) * 1e3;
+    double dot[2], axd[2];
+    std::vector<double> d[2], d_nw[2];
+    for (int wide = 0; wide < 2; ++wide) {
+      vec::SetWide(wide == 1);
+      dot[wide] = vec::Dot(a.data(), b.data(), m);
+      d[wide] = d0;
+      axd[wide] = vec::AxpyDot(d[wide].data(), a.data(), c, w.data(), m);
+      d_nw[wide] = d0;
+      EXPECT_EQ(vec::AxpyDot(d_nw[wide].data(), b.data(), -c, nullptr, m), 0.0);
+    }
+    EXPECT_EQ(std::memcmp(&dot[0], &dot[1], sizeof(double)), 0) << "Dot, m = " << m << ": " << dot[0] << " vs " << dot[1];
+    EXPECT_EQ(std::memcmp(&axd[0], &axd[1], sizeof(double)), 0) << "AxpyDot, m = " << m;
+    EXPECT_TRUE(d[0] == d[1]) << "AxpyDot's d, m = " << m;
+    EXPECT_TRUE(d_nw[0] == d_nw[1]) << "AxpyDot's d without w, m = " << m;
+  }
+  // The two forms are not trivially equal: the sums are not those of one sequential chain.
+  const std::vector<double> a = draw(3001), b = draw(3001);
+  double chain = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) chain += a[k] * b[k];
+  const double four = vec::Dot(a.data(), b.data(), a.size());
+  EXPECT_NE(std::memcmp(&chain, &four, sizeof(double)), 0) << chain;
+}
+
+// Our L-BFGS and FIRE on a random glass of N = 300, with the vector loops and the force loop's
+// Hertz terms (src/soft/force_field.cpp, HertzTermsWide) in either form: the same positions,
+// energy and counts.
+TEST(VectorOps, MinimisationsAreTheSameWithEitherForm) {
+  WideGuard guard;
+  if (!vec::SetWide(true)) GTEST_SKIP() << "no AVX2 on this CPU: only the SSE2 form runs";
+  for (const auto method : {MinimizerOptions::Method::kLbfgs, MinimizerOptions::Method::kFire}) {
+  SCOPED_TRACE(MethodName(method));
+  const Packing start = RandomPacking(300, 0.7, 23);
+  Packing p[2] = {start, start};
+  MinimizerSummary s[2];
+  for (int wide = 0; wide < 2; ++wide) {
+    vec::SetWide(wide == 1);
+    s[wide] = Minimize(Method(method), Glass(), p[wide]);
+    ASSERT_EQ(s[wide].termination, Termination::kConverged) << s[wide].message;
+  }
+  EXPECT_GT(s[0].evaluations, 100);
+  EXPECT_EQ(s[0].evaluations, s[1].evaluations);
+  EXPECT_EQ(std::memcmp(&s[0].energy, &s[1].energy, sizeof(double)), 0) << s[0].energy << " vs " << s[1].energy;
+  for (std::size_t i = 0; i < start.size(); ++i)
+    ASSERT_EQ(std::memcmp(p[0].position[i].data(), p[1].position[i].data(), 3 * sizeof(double)), 0) << "grain " << i;
+  }
+}
 
 }  // namespace
 }  // namespace jampack
