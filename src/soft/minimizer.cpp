@@ -153,11 +153,13 @@ ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
 }
 
 
-// The element-wise loops of the minimisers, packed two doubles at a time. Each element gets
+// The element-wise loops of the minimisers, packed two doubles at a time (four with AVX2:
+// vector_ops.cpp, the same bits). Each element gets
 // the same operations as in a scalar loop, and a maximum does not depend on the order, so the
 // results are the same bits as the plain loops (which the compiler at -O2 leaves scalar).
 // y = x + a d (y may be x).
 void AddScaled(double* y, const double* x, double a, const double* d, std::size_t m) {
+  if (vec::detail::wide) return vec::detail::AddScaledWide(y, x, a, d, m);
   std::size_t k = 0;
 #if defined(__SSE2__)
   const __m128d aa = _mm_set1_pd(a);
@@ -170,6 +172,7 @@ void AddScaled(double* y, const double* x, double a, const double* d, std::size_
 
 // max(start, max_k |x_k|), with std::max's rule (a NaN element is passed over).
 double MaxAbs(const double* x, std::size_t m, double start) {
+  if (vec::detail::wide) return vec::detail::MaxAbsWide(x, m, start);
   std::size_t k = 0;
   double r = start;
 #if defined(__SSE2__)
@@ -184,6 +187,7 @@ double MaxAbs(const double* x, std::size_t m, double start) {
 
 // max over k of x_k^2 + y_k^2 + z_k^2 (0 for n = 0; a NaN passed over as by std::max).
 double MaxNorm2(const double* x, const double* y, const double* z, std::size_t n) {
+  if (vec::detail::wide) return vec::detail::MaxNorm2Wide(x, y, z, n);
   std::size_t k = 0;
   double r = 0.0;
 #if defined(__SSE2__)
@@ -201,6 +205,7 @@ double MaxNorm2(const double* x, const double* y, const double* z, std::size_t n
 
 // FIRE's mixing: v = b v + c F, dx = dt v.
 void FireMix(double* v, double* dx, const double* F, double b, double c, double dt, std::size_t m) {
+  if (vec::detail::wide) return vec::detail::FireMixWide(v, dx, F, b, c, dt, m);
   std::size_t k = 0;
 #if defined(__SSE2__)
   const __m128d bb = _mm_set1_pd(b), cc = _mm_set1_pd(c), tt = _mm_set1_pd(dt);

@@ -19,6 +19,13 @@ namespace detail {
 extern bool wide;  // set at start-up from the CPU (AVX2)
 double DotWide(const double* a, const double* b, std::size_t m);
 double AxpyDotWide(double* d, const double* x, double c, const double* w, std::size_t m);
+// The minimisers' element-wise loops (src/soft/minimizer.cpp: AddScaled, MaxAbs, MaxNorm2,
+// FireMix), four doubles at a time: element by element the same operations, and maxima that do
+// not depend on the order, so the same bits as the SSE2 and scalar loops.
+void AddScaledWide(double* y, const double* x, double a, const double* d, std::size_t m);
+double MaxAbsWide(const double* x, std::size_t m, double start);
+double MaxNorm2Wide(const double* x, const double* y, const double* z, std::size_t n);
+void FireMixWide(double* v, double* dx, const double* F, double b, double c, double dt, std::size_t m);
 }  // namespace detail
 // Selects the AVX2 forms (when the CPU has AVX2) or the SSE2 ones; returns the previous choice.
 // For tests that compare the two.
