@@ -95,13 +95,8 @@ void RunDemCommand(const DemCmdArgs& a) {
   if (a.resume && a.checkpoint.empty())
     throw Error("--resume needs --checkpoint FILE (the snapshot of the interrupted run), or --protocol paper");
   if (!a.checkpoint.empty()) {
-    if (FormatFromPath(a.checkpoint) != FileFormat::kNative)
-      throw Error("--checkpoint " + a.checkpoint + ": must be a .jpk file (the native format keeps every bit, "
-                  "which a bit-exact --resume needs)");
-    CheckOutputFile("--checkpoint", a.checkpoint);
+    CheckCheckpointFile(a.checkpoint, a.output);
     if (!(a.checkpoint_every > 0.0)) throw Error("--checkpoint-every must be > 0 s with --checkpoint");
-    if (!a.output.empty() && fs::absolute(a.output) == fs::absolute(a.checkpoint))
-      throw Error("--checkpoint " + a.checkpoint + ": must differ from -o");
   }
   if (!a.output.empty()) CheckOutputFile("-o", a.output);
   if (!a.dump.empty()) CheckOutputFile("--dump", a.dump, /*state_format=*/false);

@@ -321,10 +321,22 @@ bool CheckCheckpointDirectory(const std::string& dir, bool resume, const std::st
     return false;
   }
   CheckOutputDirectory("--checkpoint", dir);
-  std::error_code ec;
-  if (!output.empty() && fs::absolute(output, ec).lexically_normal() == fs::absolute(dir, ec).lexically_normal())
-    throw Error("--checkpoint " + dir + ": must differ from -o");
+  CheckCheckpointIsNotOutput(dir, output);
   return true;
+}
+
+void CheckCheckpointIsNotOutput(const std::string& checkpoint, const std::string& output) {
+  std::error_code ec;
+  if (!output.empty() && fs::absolute(output, ec).lexically_normal() == fs::absolute(checkpoint, ec).lexically_normal())
+    throw Error("--checkpoint " + checkpoint + ": must differ from -o");
+}
+
+void CheckCheckpointFile(const std::string& path, const std::string& output) {
+  if (FormatFromPath(path) != FileFormat::kNative)
+    throw Error("--checkpoint " + path + ": must be a .jpk file (the native format keeps every bit, "
+                "which a bit-exact --resume needs)");
+  CheckOutputFile("--checkpoint", path);
+  CheckCheckpointIsNotOutput(path, output);
 }
 
 void CreateCheckpointDirectory(const std::string& dir) {

@@ -154,6 +154,11 @@ void RemoveWithTemporaries(const std::string& path);
 // --checkpoint DIR as every command takes it: --resume needs one, and DIR is a directory the
 // command may create or fill that is not the output -o. False when no DIR was given.
 bool CheckCheckpointDirectory(const std::string& dir, bool resume, const std::string& output);
+// --checkpoint FILE (a snapshot that is removed when the run completes): a writable .jpk file
+// (the native format keeps every bit, which a bit-exact --resume needs) that is not -o.
+void CheckCheckpointFile(const std::string& path, const std::string& output);
+// Error unless the checkpoint (file or directory) and the output -o are different paths.
+void CheckCheckpointIsNotOutput(const std::string& checkpoint, const std::string& output);
 // Creates DIR (Error naming the reason).
 void CreateCheckpointDirectory(const std::string& dir);
 

@@ -294,13 +294,7 @@ void ValidateGenerateArgs(const GenerateArgs& a) {
   // checkpoint: RunGenerate checks it then.)
   if (!a.output.empty() && a.friction.size() <= 1 && a.resume.empty()) CheckOutputFile("-o", a.output);
   if (!a.checkpoint.empty()) {
-    if (FormatFromPath(a.checkpoint) != FileFormat::kNative)
-      throw Error("--checkpoint " + a.checkpoint + ": must be a .jpk file (the native format keeps every bit, "
-                  "which a bit-exact --resume needs)");
-    CheckOutputFile("--checkpoint", a.checkpoint);
-    // The checkpoint is removed when the run completes: it must not be the output.
-    if (!a.output.empty() && fs::absolute(a.output).lexically_normal() == fs::absolute(a.checkpoint).lexically_normal())
-      throw Error("--checkpoint " + a.checkpoint + ": must differ from -o");
+    CheckCheckpointFile(a.checkpoint, a.output);  // removed when the run completes: not -o
   }
 }
 

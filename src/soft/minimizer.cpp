@@ -28,10 +28,6 @@
 
 #include <nlopt.hpp>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -137,7 +133,11 @@ std::string MinimizerSummary::BriefReport() const {
 
 namespace {
 
+using vec::AddScaled;
 using vec::Dot;
+using vec::FireMix;
+using vec::MaxAbs;
+using vec::MaxNorm2;
 using vec::ScaleTo;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
@@ -150,75 +150,6 @@ ContactLaw ReducedLaw(const ContactLaw& law, double l, double f0) {
   else
     r.epsilon = law.epsilon / (f0 * l);
   return r;
-}
-
-
-// The element-wise loops of the minimisers, packed two doubles at a time (four with AVX2:
-// vector_ops.cpp, the same bits). Each element gets
-// the same operations as in a scalar loop, and a maximum does not depend on the order, so the
-// results are the same bits as the plain loops (which the compiler at -O2 leaves scalar).
-// y = x + a d (y may be x).
-void AddScaled(double* y, const double* x, double a, const double* d, std::size_t m) {
-  if (vec::detail::wide) return vec::detail::AddScaledWide(y, x, a, d, m);
-  std::size_t k = 0;
-#if defined(__SSE2__)
-  const __m128d aa = _mm_set1_pd(a);
-  for (; k + 2 <= m; k += 2)
-    _mm_storeu_pd(y + k, _mm_add_pd(_mm_loadu_pd(x + k), _mm_mul_pd(aa, _mm_loadu_pd(d + k))));
-#endif
-  for (; k < m; ++k) y[k] = x[k] + a * d[k];
-}
-
-
-// max(start, max_k |x_k|), with std::max's rule (a NaN element is passed over).
-double MaxAbs(const double* x, std::size_t m, double start) {
-  if (vec::detail::wide) return vec::detail::MaxAbsWide(x, m, start);
-  std::size_t k = 0;
-  double r = start;
-#if defined(__SSE2__)
-  const __m128d sign = _mm_set1_pd(-0.0);
-  __m128d acc = _mm_set1_pd(start);
-  for (; k + 2 <= m; k += 2) acc = _mm_max_pd(_mm_andnot_pd(sign, _mm_loadu_pd(x + k)), acc);
-  r = std::max(_mm_cvtsd_f64(acc), _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc)));
-#endif
-  for (; k < m; ++k) r = std::max(r, std::fabs(x[k]));
-  return r;
-}
-
-// max over k of x_k^2 + y_k^2 + z_k^2 (0 for n = 0; a NaN passed over as by std::max).
-double MaxNorm2(const double* x, const double* y, const double* z, std::size_t n) {
-  if (vec::detail::wide) return vec::detail::MaxNorm2Wide(x, y, z, n);
-  std::size_t k = 0;
-  double r = 0.0;
-#if defined(__SSE2__)
-  __m128d acc = _mm_setzero_pd();
-  for (; k + 2 <= n; k += 2) {
-    const __m128d a = _mm_loadu_pd(x + k), b = _mm_loadu_pd(y + k), c = _mm_loadu_pd(z + k);
-    const __m128d v = _mm_add_pd(_mm_add_pd(_mm_mul_pd(a, a), _mm_mul_pd(b, b)), _mm_mul_pd(c, c));
-    acc = _mm_max_pd(v, acc);
-  }
-  r = std::max(_mm_cvtsd_f64(acc), _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc)));
-#endif
-  for (; k < n; ++k) r = std::max(r, x[k] * x[k] + y[k] * y[k] + z[k] * z[k]);
-  return r;
-}
-
-// FIRE's mixing: v = b v + c F, dx = dt v.
-void FireMix(double* v, double* dx, const double* F, double b, double c, double dt, std::size_t m) {
-  if (vec::detail::wide) return vec::detail::FireMixWide(v, dx, F, b, c, dt, m);
-  std::size_t k = 0;
-#if defined(__SSE2__)
-  const __m128d bb = _mm_set1_pd(b), cc = _mm_set1_pd(c), tt = _mm_set1_pd(dt);
-  for (; k + 2 <= m; k += 2) {
-    const __m128d vv = _mm_add_pd(_mm_mul_pd(bb, _mm_loadu_pd(v + k)), _mm_mul_pd(cc, _mm_loadu_pd(F + k)));
-    _mm_storeu_pd(v + k, vv);
-    _mm_storeu_pd(dx + k, _mm_mul_pd(tt, vv));
-  }
-#endif
-  for (; k < m; ++k) {
-    v[k] = b * v[k] + c * F[k];
-    dx[k] = dt * v[k];
-  }
 }
 
 

@@ -133,7 +133,7 @@ void FireMixWide(double*, double*, const double*, double, double, double, std::s
 bool SetWide(bool on) {
   const bool before = detail::wide;
 #ifdef JAMPACK_HAVE_WIDE
-  static const bool have = __builtin_cpu_supports("avx2");
+  static const bool have = detail::CpuHasAvx2();
   detail::wide = on && have;
 #else
   (void)on;

@@ -4,6 +4,8 @@
 // do not depend on the compiler's vectorisation. Internal to the library.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 
 #if defined(__SSE2__)
@@ -19,8 +21,8 @@ namespace detail {
 extern bool wide;  // set at start-up from the CPU (AVX2)
 double DotWide(const double* a, const double* b, std::size_t m);
 double AxpyDotWide(double* d, const double* x, double c, const double* w, std::size_t m);
-// The minimisers' element-wise loops (src/soft/minimizer.cpp: AddScaled, MaxAbs, MaxNorm2,
-// FireMix), four doubles at a time: element by element the same operations, and maxima that do
+// The minimisers' element-wise loops (AddScaled, MaxAbs, MaxNorm2, FireMix, below), four
+// doubles at a time: element by element the same operations, and maxima that do
 // not depend on the order, so the same bits as the SSE2 and scalar loops.
 void AddScaledWide(double* y, const double* x, double a, const double* d, std::size_t m);
 double MaxAbsWide(const double* x, std::size_t m, double start);
@@ -115,6 +117,73 @@ inline double AxpyDot(double* d, const double* x, double c, const double* w, std
     s0 += w[k] * d[k];
   }
   return (s0 + s1) + (s2 + s3);
+}
+
+// The element-wise loops of the minimisers (src/soft/minimizer.cpp), packed two doubles at a
+// time (four with AVX2: vector_ops.cpp, the same bits). Each element gets the same operations
+// as in a scalar loop, and a maximum does not depend on the order, so the
+// results are the same bits as the plain loops (which the compiler at -O2 leaves scalar).
+// y = x + a d (y may be x).
+inline void AddScaled(double* y, const double* x, double a, const double* d, std::size_t m) {
+  if (detail::wide) return detail::AddScaledWide(y, x, a, d, m);
+  std::size_t k = 0;
+#if defined(__SSE2__)
+  const __m128d aa = _mm_set1_pd(a);
+  for (; k + 2 <= m; k += 2)
+    _mm_storeu_pd(y + k, _mm_add_pd(_mm_loadu_pd(x + k), _mm_mul_pd(aa, _mm_loadu_pd(d + k))));
+#endif
+  for (; k < m; ++k) y[k] = x[k] + a * d[k];
+}
+
+// max(start, max_k |x_k|), with std::max's rule (a NaN element is passed over).
+inline double MaxAbs(const double* x, std::size_t m, double start) {
+  if (detail::wide) return detail::MaxAbsWide(x, m, start);
+  std::size_t k = 0;
+  double r = start;
+#if defined(__SSE2__)
+  const __m128d sign = _mm_set1_pd(-0.0);
+  __m128d acc = _mm_set1_pd(start);
+  for (; k + 2 <= m; k += 2) acc = _mm_max_pd(_mm_andnot_pd(sign, _mm_loadu_pd(x + k)), acc);
+  r = std::max(_mm_cvtsd_f64(acc), _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc)));
+#endif
+  for (; k < m; ++k) r = std::max(r, std::fabs(x[k]));
+  return r;
+}
+
+// max over k of x_k^2 + y_k^2 + z_k^2 (0 for n = 0; a NaN passed over as by std::max).
+inline double MaxNorm2(const double* x, const double* y, const double* z, std::size_t n) {
+  if (detail::wide) return detail::MaxNorm2Wide(x, y, z, n);
+  std::size_t k = 0;
+  double r = 0.0;
+#if defined(__SSE2__)
+  __m128d acc = _mm_setzero_pd();
+  for (; k + 2 <= n; k += 2) {
+    const __m128d a = _mm_loadu_pd(x + k), b = _mm_loadu_pd(y + k), c = _mm_loadu_pd(z + k);
+    const __m128d v = _mm_add_pd(_mm_add_pd(_mm_mul_pd(a, a), _mm_mul_pd(b, b)), _mm_mul_pd(c, c));
+    acc = _mm_max_pd(v, acc);
+  }
+  r = std::max(_mm_cvtsd_f64(acc), _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc)));
+#endif
+  for (; k < n; ++k) r = std::max(r, x[k] * x[k] + y[k] * y[k] + z[k] * z[k]);
+  return r;
+}
+
+// FIRE's mixing: v = b v + c F, dx = dt v.
+inline void FireMix(double* v, double* dx, const double* F, double b, double c, double dt, std::size_t m) {
+  if (detail::wide) return detail::FireMixWide(v, dx, F, b, c, dt, m);
+  std::size_t k = 0;
+#if defined(__SSE2__)
+  const __m128d bb = _mm_set1_pd(b), cc = _mm_set1_pd(c), tt = _mm_set1_pd(dt);
+  for (; k + 2 <= m; k += 2) {
+    const __m128d vv = _mm_add_pd(_mm_mul_pd(bb, _mm_loadu_pd(v + k)), _mm_mul_pd(cc, _mm_loadu_pd(F + k)));
+    _mm_storeu_pd(v + k, vv);
+    _mm_storeu_pd(dx + k, _mm_mul_pd(tt, vv));
+  }
+#endif
+  for (; k < m; ++k) {
+    v[k] = b * v[k] + c * F[k];
+    dx[k] = dt * v[k];
+  }
 }
 
 // The L-BFGS two-loop recursion: d <- H d, H the inverse-Hessian estimate from the `stored`

@@ -532,10 +532,8 @@ TEST(VectorOps, WideAndNarrowFormsGiveTheSameBits) {
     EXPECT_EQ(std::memcmp(&axd[0], &axd[1], sizeof(double)), 0) << "AxpyDot, m = " << m;
     EXPECT_TRUE(d[0] == d[1]) << "AxpyDot's d, m = " << m;
     EXPECT_TRUE(d_nw[0] == d_nw[1]) << "AxpyDot's d without w, m = " << m;
-    // The element-wise loops against plain scalar loops (which their SSE2 forms equal too).
-    std::vector<double> y(m), v = w, dx(m), y_ref(m), v_ref = w, dx_ref(m);
-    vec::detail::AddScaledWide(y.data(), a.data(), c, b.data(), m);
-    vec::detail::FireMixWide(v.data(), dx.data(), b.data(), 0.9, c, 0.1, m);
+    // The element-wise loops: each form against plain scalar loops.
+    std::vector<double> y_ref(m), v_ref = w, dx_ref(m);
     double mabs = 0.5, mn2 = 0.0;
     for (std::size_t k = 0; k < m; ++k) {
       y_ref[k] = a[k] + c * b[k];
@@ -543,16 +541,22 @@ TEST(VectorOps, WideAndNarrowFormsGiveTheSameBits) {
       dx_ref[k] = 0.1 * v_ref[k];
       mabs = std::max(mabs, std::fabs(a[k]));
     }
-    for (std::size_t k = 0; k < m / 3; ++k)
-      mn2 = std::max(mn2, a[k] * a[k] + b[k] * b[k] + w[k] * w[k]);
-    EXPECT_TRUE(y == y_ref && v == v_ref && dx == dx_ref) << "AddScaled or FireMix, m = " << m;
-    EXPECT_EQ(vec::detail::MaxAbsWide(a.data(), m, 0.5), mabs) << "MaxAbs, m = " << m;
-    EXPECT_EQ(vec::detail::MaxNorm2Wide(a.data(), b.data(), w.data(), m / 3), mn2) << "MaxNorm2, m = " << m;
+    for (std::size_t k = 0; k < m / 3; ++k) mn2 = std::max(mn2, a[k] * a[k] + b[k] * b[k] + w[k] * w[k]);
+    for (int wide = 0; wide < 2; ++wide) {
+      vec::SetWide(wide == 1);
+      std::vector<double> y(m), v = w, dx(m);
+      vec::AddScaled(y.data(), a.data(), c, b.data(), m);
+      vec::FireMix(v.data(), dx.data(), b.data(), 0.9, c, 0.1, m);
+      EXPECT_TRUE(y == y_ref && v == v_ref && dx == dx_ref) << "AddScaled or FireMix, m = " << m << ", wide " << wide;
+      EXPECT_EQ(vec::MaxAbs(a.data(), m, 0.5), mabs) << "MaxAbs, m = " << m << ", wide " << wide;
+      EXPECT_EQ(vec::MaxNorm2(a.data(), b.data(), w.data(), m / 3), mn2) << "MaxNorm2, m = " << m << ", wide " << wide;
+    }
   }
-  {  // a NaN element is passed over, as by std::max
+  for (int wide = 0; wide < 2; ++wide) {  // a NaN element is passed over, as by std::max
+    vec::SetWide(wide == 1);
     std::vector<double> x = {1.0, -7.0, std::nan(""), 2.0, 3.0, -4.0, 0.5};
-    EXPECT_EQ(vec::detail::MaxAbsWide(x.data(), x.size(), 0.0), 7.0);
-    EXPECT_EQ(vec::detail::MaxNorm2Wide(x.data(), x.data(), x.data(), x.size()), 147.0);
+    EXPECT_EQ(vec::MaxAbs(x.data(), x.size(), 0.0), 7.0) << "wide " << wide;
+    EXPECT_EQ(vec::MaxNorm2(x.data(), x.data(), x.data(), x.size()), 147.0) << "wide " << wide;
   }
   // The two forms are not trivially equal: the sums are not those of one sequential chain.
   const std::vector<double> a = draw(3001), b = draw(3001);
