@@ -7,6 +7,7 @@
 #include "jampack/core/team.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <numeric>
 #include <type_traits>
@@ -43,6 +44,12 @@ double WrapCoord(double x, double L) {
 }  // namespace
 
 SoftForceField::~SoftForceField() = default;
+
+namespace {
+std::atomic<bool> allow_pair_classes{true};
+}  // namespace
+
+bool SoftForceField::AllowPairClasses(bool on) { return allow_pair_classes.exchange(on); }
 SoftForceField::SoftForceField(SoftForceField&&) noexcept = default;
 SoftForceField& SoftForceField::operator=(SoftForceField&&) noexcept = default;
 
@@ -65,7 +72,7 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   }
   n_ = packing.size();
   if (n_ >= (std::size_t(1) << 32) - 1) throw Error("force field: too many particles (at most 2^32 - 2)");
-  skin_ = skin;
+  skin_ = base_skin_ = skin;
   const Mat3& h = packing.box.h();
   L_ = Vec3(h(0, 0), h(1, 1), h(2, 2));
   tilt_ = Vec3(h(0, 1), h(0, 2), h(1, 2));
@@ -91,6 +98,21 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   std::stable_sort(order_.begin(), order_.end(), [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });
   radius_.resize(n_);
   for (std::size_t k = 0; k < n_; ++k) radius_[k] = packing.radius[order_[k]];
+  {  // pair classes when the radii take at most kMaxRadii values
+    std::vector<double> distinct = radius_;
+    std::sort(distinct.begin(), distinct.end());
+    distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+    classes_ = allow_pair_classes && !distinct.empty() && distinct.size() <= kMaxRadii;
+    if (classes_) {
+      radii_ = distinct.size();
+      species_.resize(n_);
+      for (std::size_t k = 0; k < n_; ++k)
+        species_[k] = static_cast<std::uint8_t>(std::lower_bound(distinct.begin(), distinct.end(), radius_[k]) -
+                                                distinct.begin());
+      for (std::size_t a = 0; a < radii_; ++a)
+        for (std::size_t b = 0; b < radii_; ++b) AppendPairConstants(distinct[a], distinct[b]);
+    }
+  }
   threads_ = threads;
   if (threads > 1) {
     team_ = std::make_unique<Team>(threads);
@@ -117,7 +139,8 @@ void SoftForceField::Scatter(const double* q, std::vector<Vec3>* position) const
 }
 
 bool SoftForceField::NeedsRebuild(const double* q) const {
-  if (ref_.size() != 3 * n_) return true;
+  if (ref_.size() != 3 * n_ || stale_) return true;
+  if (skin_ > base_skin_ && evals_since_build_ >= kShrinkAfter) return true;  // to shrink the skin
   // A pair's separation changes by at most |dx_i| + |dx_j| + |dh s| <= ... + |dL| + |d tilts|_1
   // (its image shift s has components in {-1, 0, 1} for any pair that can touch): the list
   // stays complete while 2 max |dx| + |dL| + |d tilts|_1 <= skin.
@@ -142,7 +165,7 @@ Vec3 SoftForceField::Widths(const Vec3& L, const Vec3& tilt) {
 void SoftForceField::CheckBox(const Vec3& L, const Vec3& tilt) const {
   if (!L.allFinite() || !(L.minCoeff() > 0.0)) throw Error("force field: box lengths must be finite and > 0");
   if (!tilt.allFinite()) throw Error("force field: box tilts must be finite");
-  const double cutoff = 2.0 * max_radius_ + skin_;
+  const double cutoff = 2.0 * max_radius_ + base_skin_;
   const Vec3 w = Widths(L, tilt);
   if (!(cutoff <= 0.5 * w.minCoeff())) {
     std::ostringstream s;
@@ -156,6 +179,15 @@ void SoftForceField::CheckBox(const Vec3& L, const Vec3& tilt) const {
 void SoftForceField::SetBoxLengths(const Vec3& L) {
   CheckBox(L, tilt_);
   L_ = L;
+  FitSkin();
+}
+
+void SoftForceField::FitSkin() {
+  const double fit = 0.5 * Widths(L_, tilt_).minCoeff() - 2.0 * max_radius_;  // the widest the box allows
+  if (skin_ > fit) {
+    skin_ = std::max(base_skin_, fit);
+    stale_ = true;  // the list's search radius no longer fits the box: rebuild before evaluating
+  }
 }
 
 void SoftForceField::SetBox(const Mat3& h) {
@@ -165,12 +197,20 @@ void SoftForceField::SetBox(const Mat3& h) {
   CheckBox(L, tilt);
   L_ = L;
   tilt_ = tilt;
+  FitSkin();
 }
 
 
 void SoftForceField::Rebuild(const double* q) {
   for (std::size_t k = 0; k < 3 * n_; ++k)
     if (!std::isfinite(q[k])) throw Error("force field: non-finite position");
+  if (builds_ > 0) {  // the skin from the evaluations since the last build
+    if (evals_since_build_ < kGrowBelow) skin_ = std::min(2.0 * skin_, kMaxSkinFactor * base_skin_);
+    else if (evals_since_build_ >= kShrinkAfter) skin_ = std::max(0.5 * skin_, base_skin_);
+    FitSkin();
+  }
+  evals_since_build_ = 0;
+  stale_ = false;
   ref_.assign(q, q + 3 * n_);
   ref_L_ = L_;
   ref_tilt_ = tilt_;
@@ -227,16 +267,18 @@ void SoftForceField::BuildList(const double* q) {
   }
   start_.assign(n + 1, 0);
   pj_.clear();
-  radsum_.clear();
-  c0_.clear();
-  c1_.clear();
-  c2_.clear();
   const std::size_t reserve = n * 8;
   pj_.reserve(reserve);
-  radsum_.reserve(reserve);
-  c0_.reserve(reserve);
-  c1_.reserve(reserve);
-  c2_.reserve(reserve);
+  if (!classes_) {
+    radsum_.clear();
+    c0_.clear();
+    c1_.clear();
+    c2_.clear();
+    radsum_.reserve(reserve);
+    c0_.reserve(reserve);
+    c1_.reserve(reserve);
+    c2_.reserve(reserve);
+  }
 
   // A candidate pair (i, j): its periodic image and whether it lies within the search radius.
   // Images are rounded by the 1.5 * 2^52 addition: round to nearest, as nearbyint, for |v| < 2^51
@@ -271,23 +313,15 @@ void SoftForceField::BuildList(const double* q) {
                     0};
     return d2 < rc * rc;
   };
-  // Appends a kept pair with its radius sum and law prefactors.
-  auto append = [&](std::size_t i, const PairImage& pi) {
+  // Appends a kept pair with its class, or its radius sum and law prefactors.
+  auto append = [&](std::size_t i, PairImage pi) {
     const std::size_t j = pi.j;
-    pj_.push_back(pi);
-    const double sum = radius_[i] + radius_[j];
-    radsum_.push_back(sum);
-    if (hertz_) {
-      const double rstar = radius_[i] * radius_[j] / sum;  // EffectiveRadius
-      const kernel::HertzPairConstants hk = kernel::MakeHertzConstants(e_star_, std::sqrt(rstar));
-      c0_.push_back(hk.c43);
-      c1_.push_back(hk.c815);
-      c2_.push_back(hk.c2);
+    if (classes_) {
+      pi.cls = static_cast<std::uint8_t>(species_[i] * radii_ + species_[j]);
+      pj_.push_back(pi);
     } else {
-      const kernel::HarmonicPairConstants hk = kernel::MakeHarmonicConstants(law_.epsilon, sum, law_.alpha);
-      c0_.push_back(hk.inv_sigma);
-      c1_.push_back(hk.cf);
-      c2_.push_back(hk.ck);
+      pj_.push_back(pi);
+      AppendPairConstants(radius_[i], radius_[j]);
     }
   };
   auto consider = [&](std::size_t i, std::size_t j) {
@@ -368,6 +402,23 @@ void SoftForceField::BuildList(const double* q) {
   }
 }
 
+void SoftForceField::AppendPairConstants(double ri, double rj) {
+  const double sum = ri + rj;
+  radsum_.push_back(sum);
+  if (hertz_) {
+    const double rstar = ri * rj / sum;  // EffectiveRadius
+    const kernel::HertzPairConstants hk = kernel::MakeHertzConstants(e_star_, std::sqrt(rstar));
+    c0_.push_back(hk.c43);
+    c1_.push_back(hk.c815);
+    c2_.push_back(hk.c2);
+  } else {
+    const kernel::HarmonicPairConstants hk = kernel::MakeHarmonicConstants(law_.epsilon, sum, law_.alpha);
+    c0_.push_back(hk.inv_sigma);
+    c1_.push_back(hk.cf);
+    c2_.push_back(hk.ck);
+  }
+}
+
 namespace {
 
 // A batch of contacts: inputs (branch vector, squared distance, radius sum, law prefactors,
@@ -392,7 +443,7 @@ struct Batch {  // (3 slots beyond kBatch: Terms pads the contacts to a multiple
   [[gnu::always_inline]] bool Stage(int cnt, const double* x, const double* y, const double* z, double xa,
                                     double ya, double za, std::uint32_t j, const std::int8_t* s, const double* sh,
                                     std::uint32_t p, const double* radsum, const double* k0, const double* k1,
-                                    const double* k2) {
+                                    const double* k2) {  // p: the row of the pair's constants
     double ddx = x[j] - xa + s[0] * sh[0];
     double ddy = y[j] - ya + s[1] * sh[1];
     const double ddz = z[j] - za + s[2] * sh[2];
@@ -516,7 +567,7 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
   const double sh[6] = {L_[0], L_[1], L_[2], tilt_[0], tilt_[1], tilt_[2]};
   const PairImage* pj = pj_.data();
   const double *rs = radsum_.data(), *c0 = c0_.data(), *c1 = c1_.data(), *c2 = c2_.data();
-  const bool hertz = hertz_;
+  const bool hertz = hertz_, classes = classes_;
   const double alpha = law_.alpha, ce = law_.epsilon / law_.alpha;
   Batch bt;
   int cnt = 0;  // (a register: not in bt, whose int stores could alias it, nor captured)
@@ -596,8 +647,9 @@ void SoftForceField::Rows(const double* q, double* f, double* diag, std::size_t 
       for (std::uint32_t p = start_[i]; p < p1; ++p) {
         const PairImage im = pj[p];
         bt.i[cnt] = static_cast<std::uint32_t>(i);
+        const std::uint32_t c = classes ? im.cls : p;  // the row of the pair's constants
         const bool contact =
-            bt.Stage<decltype(tilt)::value>(cnt, x, y, z, xi, yi, zi, im.j, im.s, sh, p, rs, c0, c1, c2);
+            bt.Stage<decltype(tilt)::value>(cnt, x, y, z, xi, yi, zi, im.j, im.s, sh, c, rs, c0, c1, c2);
         if constexpr (decltype(branch_free)::value) {
           cnt += contact;
         } else {
@@ -649,12 +701,12 @@ void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size
   };
   for (std::size_t j = g0; j < g1; ++j)
     for (std::uint32_t e = xstart_[j]; e < xstart_[j + 1]; ++e) {
-      const std::uint32_t a = xin_[e].a, p = xin_[e].p;
+      const std::uint32_t a = xin_[e].a, p = xin_[e].p, c = classes_ ? pj[p].cls : p;
       // The branch vector exactly as Rows computes it for this pair.
       const bool contact =
-          tilted ? bt.Stage<true>(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, sh, p, rs,
+          tilted ? bt.Stage<true>(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, sh, c, rs,
                                   c0, c1, c2)
-                 : bt.Stage<false>(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, sh, p, rs,
+                 : bt.Stage<false>(cnt, x, y, z, x[a], y[a], z[a], static_cast<std::uint32_t>(j), pj[p].s, sh, c, rs,
                                    c0, c1, c2);
       if (!contact) continue;
       if (++cnt == kBatch) flush();
@@ -664,6 +716,7 @@ void SoftForceField::CrossIn(const double* q, double* f, double* diag, std::size
 
 void SoftForceField::Evaluate(const double* q, double* f, ForceFieldResult* out, double* diag) const {
   const std::size_t n = n_;
+  ++evals_since_build_;
   Sums acc;
   if (!team_) {
     std::fill(f, f + 3 * n, 0.0);

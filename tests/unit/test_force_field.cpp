@@ -372,5 +372,85 @@ TEST(ForceField, WideHertzTermsGiveTheSameBits) {
   vec::SetWide(before);
 }
 
+// Pair classes (the constants of a pair looked up by the radii of its two grains when the radii
+// take at most 15 values) against the per-pair constants: bidisperse (the paper's 1.4 ratio) and
+// twelve radii, Hertz and harmonic, 1 and 2 threads, before and after a rebuild, on 32 and 5324
+// grains: every result the same bits.
+TEST(ForceField, PairClassesGiveTheSameBits) {
+  for (int radii : {2, 12})
+    for (int law : {0, 1})
+      for (int cells : {2, 11})
+        for (int threads : {1, 2}) {
+          SCOPED_TRACE("radii " + std::to_string(radii) + ", law " + std::to_string(law) + ", cells " +
+                       std::to_string(cells) + ", threads " + std::to_string(threads));
+          Packing p = Disordered(5, cells);
+          for (std::size_t i = 0; i < p.size(); ++i)
+            p.radius[i] = kR0 * (radii == 2 ? (i % 3 == 0 ? 1.0 : 1.0 / 1.4) : 1.0 - 2e-3 * double(i % radii));
+          std::vector<ThreadedEval> e[2];
+          for (int classes = 0; classes < 2; ++classes) {
+            const bool before = SoftForceField::AllowPairClasses(classes == 1);
+            e[classes] = EvaluateWithThreads(p, Law(law), threads);
+            SoftForceField::AllowPairClasses(before);
+          }
+          for (int pass = 0; pass < 2; ++pass) {
+            ASSERT_GT(e[0][pass].r.contacts, 0u);
+            EXPECT_EQ(std::memcmp(&e[0][pass].r, &e[1][pass].r, sizeof e[0][pass].r), 0)
+                << "energy " << e[0][pass].r.energy << " vs " << e[1][pass].r.energy;
+            EXPECT_TRUE(e[0][pass].f == e[1][pass].f) << "forces, pass " << pass;
+            EXPECT_TRUE(e[0][pass].diag == e[1][pass].diag) << "diag, pass " << pass;
+          }
+        }
+}
+
+// The adaptive skin: two fields of the same grains, built with skins 0.02 R and 0.5 R, follow the
+// same trajectory (every grain moved each evaluation, so the thin list is rebuilt often; then
+// still, so a widened skin narrows again): every result is the same bits, the skins grow up to
+// 8 times the constructor's and come back to it, and in a box that is too small for the widest
+// skin the skin stops at what the box allows (and narrows when the box shrinks).
+TEST(ForceField, TheAdaptiveSkinChangesNoResult) {
+  for (int cells : {2, 6}) {
+    SCOPED_TRACE("cells " + std::to_string(cells));
+    Packing p = Disordered(11, cells);
+    const std::size_t n = p.size();
+    const double base[2] = {0.02 * kR0, 0.5 * kR0};
+    SoftForceField ff[2] = {SoftForceField(p, ContactLaw{}, base[0]), SoftForceField(p, ContactLaw{}, base[1])};
+    const double fit = 0.5 * p.box.PerpendicularWidths().minCoeff() - 2.0 * p.MaxRadius();
+    std::vector<double> q(3 * n), f[2] = {std::vector<double>(3 * n), std::vector<double>(3 * n)};
+    ff[0].Gather(p.position, q.data());
+    double widest[2] = {0.0, 0.0};
+    Rng rng(5);
+    auto step = [&](double move, const Vec3* box) {
+      for (double& v : q) v += move * rng.Normal();
+      ForceFieldResult r[2];
+      for (int k = 0; k < 2; ++k) {
+        if (box) ff[k].SetBoxLengths(*box);
+        ff[k].Update(q.data());
+        ff[k].Evaluate(q.data(), f[k].data(), &r[k]);
+        widest[k] = std::max(widest[k], ff[k].skin());
+        ASSERT_LE(ff[k].skin(), std::max(base[k], fit) * (1 + 1e-12));
+      }
+      ASSERT_GT(r[0].contacts, 0u);
+      ASSERT_EQ(std::memcmp(&r[0], &r[1], sizeof r[0]), 0) << r[0].energy << " vs " << r[1].energy;
+      ASSERT_TRUE(f[0] == f[1]);
+    };
+    for (int t = 0; t < 300; ++t) step(0.02 * kR0, nullptr);  // the thin list lasts a step or two
+    EXPECT_GT(ff[0].builds(), ff[1].builds());
+    EXPECT_GE(widest[0], 4.0 * base[0]);
+    EXPECT_LE(widest[0], 8.0 * base[0] * (1 + 1e-12));
+    if (cells == 2) {  // 2.83 R half width: the 0.5 R skin may grow to 0.83 R, not to 1 R
+      EXPECT_LE(fit, 0.9 * kR0);
+      EXPECT_EQ(widest[1], fit);
+      const Vec3 smaller = p.box.Lengths() * 0.995;  // fit 0.81 R: the skin narrows to it
+      const double fit2 = 0.5 * smaller.minCoeff() - 2.0 * p.MaxRadius();
+      ASSERT_GT(ff[1].skin(), fit2);
+      step(0.0, &smaller);
+      EXPECT_LE(ff[1].skin(), fit2 * (1 + 1e-12));
+    }
+    for (int t = 0; t < 3000; ++t) step(0.0, nullptr);  // still: every skin back to its constructor's
+    EXPECT_EQ(ff[0].skin(), base[0]);
+    EXPECT_EQ(ff[1].skin(), base[1]);
+  }
+}
+
 }  // namespace
 }  // namespace jampack

@@ -21,7 +21,12 @@
 // Periodic cells: orthorhombic, or triclinic with h upper triangular (LAMMPS's convention; the
 // images of the list then add the tilts, d = q_j - q_i + h s). The list stays complete while no grain has moved more than
 // skin/2 since the last build (NeedsRebuild); positions are never wrapped, so a minimiser's
-// vectors stay continuous across rebuilds.
+// vectors stay continuous across rebuilds. The skin adapts at each rebuild: it doubles (up to
+// kMaxSkinFactor times the constructor's) when the list lasted fewer than kGrowBelow
+// evaluations, and halves (down to the constructor's) when it lasted kShrinkAfter, a rebuild
+// being forced then while the skin is above the constructor's. Every result is the same bits
+// for any skin (a grain's pairs are evaluated in ascending order whatever the list holds beyond
+// its contacts); only the time changes.
 //
 // Threads (optional): every result is bit-identical for any thread count, and to the serial
 // loop. The rows are split into T chunks of consecutive grains (about equal numbers of listed
@@ -97,6 +102,10 @@ class SoftForceField {
     return true;
   }
   std::int64_t builds() const { return builds_; }
+  double skin() const { return skin_; }  // the current (adaptive) skin
+  // Whether fields constructed from now on may use pair classes (below; default true); returns
+  // the previous setting. For tests that compare the two storages (the same bits).
+  static bool AllowPairClasses(bool on);
   std::size_t list_size() const { return pj_.size(); }
   int threads() const { return threads_; }
 
@@ -110,7 +119,7 @@ class SoftForceField {
   struct PairImage {
     std::uint32_t j;
     std::int8_t s[3];  // periodic image of j: d = q_j - q_i + s * L
-    std::uint8_t pad;
+    std::uint8_t cls;  // with classes_: the pair's class (its row of radsum_, c0_, c1_, c2_)
   };
   struct CrossPair {  // a pair (a, j) whose second grain j is in a later chunk than a
     std::uint32_t a, p;  // first grain, index into pj_
@@ -126,6 +135,8 @@ class SoftForceField {
   void CheckBox(const Vec3& L, const Vec3& tilt) const;
   static Vec3 Widths(const Vec3& L, const Vec3& tilt);  // perpendicular widths
   void BuildList(const double* q);
+  // Appends the radius sum and law prefactors of grains of radii ri and rj to radsum_, c0_..c2_.
+  void AppendPairConstants(double ri, double rj);
   void BuildChunks();
   // Rows [g0, g1): forces, diag, and the sums into *acc (kStore: the running sums' terms into
   // terms, in pair order, and only the maxima and the count into *acc); with kChunked no
@@ -141,6 +152,17 @@ class SoftForceField {
   bool hertz_ = true;
   double e_star_ = 0.0;
   double skin_ = 0.0, max_radius_ = 0.0;
+  // The adaptive skin (above): the constructor's skin, the evaluations since the last build, and
+  // whether the box changed so that the list's search radius no longer fits it.
+  // (A build costs about 4 evaluations at N = 10^4, and a doubled skin about 7 % more per
+  // evaluation: below 30 evaluations a build costs more than the wider shell; the band up to
+  // 240 keeps a doubled skin from halving again at once.)
+  static constexpr std::int64_t kGrowBelow = 30, kShrinkAfter = 240;
+  static constexpr double kMaxSkinFactor = 8.0;
+  double base_skin_ = 0.0;
+  mutable std::int64_t evals_since_build_ = 0;
+  bool stale_ = false;
+  void FitSkin();  // the skin narrowed to what the box allows (not below the constructor's), stale_ if it was
   Vec3 L_ = Vec3::Ones();
   Vec3 tilt_ = Vec3::Zero();         // xy, xz, yz
   std::vector<std::size_t> order_;
@@ -150,8 +172,17 @@ class SoftForceField {
   Vec3 ref_tilt_ = Vec3::Zero();     // and tilts
   std::vector<std::uint32_t> start_;  // CSR offsets, n + 1
   std::vector<PairImage> pj_;
-  std::vector<double> radsum_;       // R_i + R_j
-  std::vector<double> c0_, c1_, c2_;  // law prefactors: Hertz c43, c815, c2; harmonic inv_sigma, cf, ck
+  // Each listed pair's radius sum R_i + R_j and law prefactors (Hertz c43, c815, c2; harmonic
+  // inv_sigma, cf, ck): indexed by the pair's position in the list, or, with classes_ (at most
+  // kMaxRadii distinct radii, as in mono- and bidisperse packings), by its class
+  // species_[i] * radii_ + species_[j], the same values from the same radii in a table that
+  // stays in the cache (the list's pairs are then 8 bytes instead of 40).
+  static constexpr std::size_t kMaxRadii = 15;
+  bool classes_ = false;
+  std::size_t radii_ = 0;              // distinct radii (with classes_)
+  std::vector<std::uint8_t> species_;  // (with classes_) each grain's index among them
+  std::vector<double> radsum_;
+  std::vector<double> c0_, c1_, c2_;
   std::int64_t builds_ = 0;
   // Threads (empty with one): the team, chunk t = grains [cgrain_[t], cgrain_[t+1]); the
   // crossing pairs by second grain j (CSR, ascending pair order); scratch: per chunk its sums

@@ -109,7 +109,10 @@ struct MinimizerOptions {
   double roundoff_factor = 10.0;     // width of the floor band (above)
   std::int64_t floor_patience = 1000;  // iterations without a 10 % gain inside the band
   // Verlet skin [reduced length, i.e. ~mean radii]; the list is rebuilt when a particle has
-  // moved more than skin/2 (VerletList::Update before every evaluation). 0.05 (0.3 until
+  // moved more than skin/2 (VerletList::Update before every evaluation). This is the smallest
+  // and first skin: the force field widens it up to 8 times while its lists last fewer than 30
+  // evaluations, and narrows it back when they last 240 (soft/force_field.h; no result changes,
+  // only the time: N = 10^4 at phi 0.665, L-BFGS 6.2 -> 4.9 s, FIRE 7.0 -> 6.4 s). 0.05 (0.3 until
   // session 22): a jammed packing moves little between rebuilds, and the thinner shell has ~1/3
   // fewer pairs to test: the main job (N = 1000 to phi_c) 10.35 -> 9.82 s, `generate --n 5000
   // --phi 0.66` soft stage 39.1 -> 37.7 s, the same iterations and bits (bench/ at phi 0.655: no change).
