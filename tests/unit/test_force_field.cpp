@@ -286,6 +286,17 @@ std::vector<ThreadedEval> EvaluateWithThreads(const Packing& p, const ContactLaw
   return out;
 }
 
+// Both passes of two EvaluateWithThreads runs: the same bits (result struct, forces, diag).
+void ExpectSameBits(const std::vector<ThreadedEval>& a, const std::vector<ThreadedEval>& b) {
+  for (int pass = 0; pass < 2; ++pass) {
+    ASSERT_GT(a[pass].r.contacts, 0u);
+    EXPECT_EQ(std::memcmp(&a[pass].r, &b[pass].r, sizeof a[pass].r), 0)
+        << "energy " << a[pass].r.energy << " vs " << b[pass].r.energy;
+    EXPECT_TRUE(a[pass].f == b[pass].f) << "forces, pass " << pass;
+    EXPECT_TRUE(a[pass].diag == b[pass].diag) << "diag, pass " << pass;
+  }
+}
+
 class FieldThreads : public ::testing::TestWithParam<int> {};
 
 TEST_P(FieldThreads, EveryResultIsBitIdenticalForOneToFourThreads) {
@@ -361,13 +372,7 @@ TEST(ForceField, WideHertzTermsGiveTheSameBits) {
         vec::SetWide(wide == 1);
         e[wide] = EvaluateWithThreads(p, ContactLaw{}, threads);
       }
-      for (int pass = 0; pass < 2; ++pass) {
-        ASSERT_GT(e[0][pass].r.contacts, 0u);
-        EXPECT_EQ(std::memcmp(&e[0][pass].r, &e[1][pass].r, sizeof e[0][pass].r), 0)
-            << "energy " << e[0][pass].r.energy << " vs " << e[1][pass].r.energy;
-        EXPECT_TRUE(e[0][pass].f == e[1][pass].f) << "forces, pass " << pass;
-        EXPECT_TRUE(e[0][pass].diag == e[1][pass].diag) << "diag, pass " << pass;
-      }
+      ExpectSameBits(e[0], e[1]);
     }
   vec::SetWide(before);
 }
@@ -392,13 +397,7 @@ TEST(ForceField, PairClassesGiveTheSameBits) {
             e[classes] = EvaluateWithThreads(p, Law(law), threads);
             SoftForceField::AllowPairClasses(before);
           }
-          for (int pass = 0; pass < 2; ++pass) {
-            ASSERT_GT(e[0][pass].r.contacts, 0u);
-            EXPECT_EQ(std::memcmp(&e[0][pass].r, &e[1][pass].r, sizeof e[0][pass].r), 0)
-                << "energy " << e[0][pass].r.energy << " vs " << e[1][pass].r.energy;
-            EXPECT_TRUE(e[0][pass].f == e[1][pass].f) << "forces, pass " << pass;
-            EXPECT_TRUE(e[0][pass].diag == e[1][pass].diag) << "diag, pass " << pass;
-          }
+          ExpectSameBits(e[0], e[1]);
         }
 }
 
