@@ -98,10 +98,11 @@ SoftForceField::SoftForceField(const Packing& packing, const ContactLaw& law, do
   std::stable_sort(order_.begin(), order_.end(), [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });
   radius_.resize(n_);
   for (std::size_t k = 0; k < n_; ++k) radius_[k] = packing.radius[order_[k]];
-  {  // pair classes when the radii take at most kMaxRadii values
-    std::vector<double> distinct = radius_;
+  {  // pair classes when the radii take at most kMaxRadii values (a scan that stops at one more)
+    std::vector<double> distinct;
+    for (std::size_t k = 0; k < n_ && distinct.size() <= kMaxRadii; ++k)
+      if (std::find(distinct.begin(), distinct.end(), radius_[k]) == distinct.end()) distinct.push_back(radius_[k]);
     std::sort(distinct.begin(), distinct.end());
-    distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
     classes_ = allow_pair_classes && !distinct.empty() && distinct.size() <= kMaxRadii;
     if (classes_) {
       radii_ = distinct.size();
@@ -162,7 +163,7 @@ Vec3 SoftForceField::Widths(const Vec3& L, const Vec3& tilt) {
   return Box::Triclinic(L[0], L[1], L[2], tilt[0], tilt[1], tilt[2]).PerpendicularWidths();
 }
 
-void SoftForceField::CheckBox(const Vec3& L, const Vec3& tilt) const {
+double SoftForceField::CheckBox(const Vec3& L, const Vec3& tilt) const {
   if (!L.allFinite() || !(L.minCoeff() > 0.0)) throw Error("force field: box lengths must be finite and > 0");
   if (!tilt.allFinite()) throw Error("force field: box tilts must be finite");
   const double cutoff = 2.0 * max_radius_ + base_skin_;
@@ -174,16 +175,17 @@ void SoftForceField::CheckBox(const Vec3& L, const Vec3& tilt) const {
       << (tilt.isZero(0.0) ? "" : " or too tilted") << ")";
     throw Error(s.str());
   }
+  return w.minCoeff();
 }
 
 void SoftForceField::SetBoxLengths(const Vec3& L) {
-  CheckBox(L, tilt_);
+  const double width = CheckBox(L, tilt_);
   L_ = L;
-  FitSkin();
+  FitSkin(width);
 }
 
-void SoftForceField::FitSkin() {
-  const double fit = 0.5 * Widths(L_, tilt_).minCoeff() - 2.0 * max_radius_;  // the widest the box allows
+void SoftForceField::FitSkin(double width) {
+  const double fit = 0.5 * width - 2.0 * max_radius_;  // the widest the box allows
   if (skin_ > fit) {
     skin_ = std::max(base_skin_, fit);
     stale_ = true;  // the list's search radius no longer fits the box: rebuild before evaluating
@@ -194,10 +196,10 @@ void SoftForceField::SetBox(const Mat3& h) {
   if (!(h(1, 0) == 0.0 && h(2, 0) == 0.0 && h(2, 1) == 0.0))
     throw Error("force field: the cell matrix must be upper triangular (LAMMPS's triclinic convention)");
   const Vec3 L(h(0, 0), h(1, 1), h(2, 2)), tilt(h(0, 1), h(0, 2), h(1, 2));
-  CheckBox(L, tilt);
+  const double width = CheckBox(L, tilt);
   L_ = L;
   tilt_ = tilt;
-  FitSkin();
+  FitSkin(width);
 }
 
 
@@ -207,7 +209,7 @@ void SoftForceField::Rebuild(const double* q) {
   if (builds_ > 0) {  // the skin from the evaluations since the last build
     if (evals_since_build_ < kGrowBelow) skin_ = std::min(2.0 * skin_, kMaxSkinFactor * base_skin_);
     else if (evals_since_build_ >= kShrinkAfter) skin_ = std::max(0.5 * skin_, base_skin_);
-    FitSkin();
+    FitSkin(Widths(L_, tilt_).minCoeff());
   }
   evals_since_build_ = 0;
   stale_ = false;

@@ -1,7 +1,8 @@
-// The AVX2 forms of vec::Dot and vec::AxpyDot (src/soft/vector_ops.h): one 256-bit register holds
-// the four partial sums s0..s3 of the SSE2 form (lane j sums the elements k with k % 4 == j, in
-// the same order), every element gets the same multiply and add, the tail goes to s0 and the
-// sums combine as (s0 + s1) + (s2 + s3): the same bits. Compiled for AVX2 by attribute only (the
+// The AVX2 forms of the vector loops of src/soft/vector_ops.h. Dot and AxpyDot: one 256-bit
+// register holds the four partial sums s0..s3 of the SSE2 form (lane j sums the elements k with
+// k % 4 == j, in the same order), every element gets the same multiply and add, the tail goes to
+// s0 and the sums combine as (s0 + s1) + (s2 + s3): the same bits. AddScaled, MaxAbs, MaxNorm2
+// and FireMix: the same operations per element, and maxima that do not depend on the order. Compiled for AVX2 by attribute only (the
 // rest of the library stays baseline x86-64); chosen at start-up when the CPU has AVX2.
 #include "vector_ops.h"
 
@@ -24,6 +25,8 @@ bool CpuHasAvx2() {
 }
 // (s0 + s1) + (s2 + s3) of the lanes, s0 with the tail already added.
 inline double WideLanesSum(const double* l, double s0) { return (s0 + l[1]) + (l[2] + l[3]); }
+// The largest of the four lanes (std::max's rule).
+inline double WideLanesMax(const double* l) { return std::max(std::max(l[0], l[1]), std::max(l[2], l[3])); }
 }  // namespace
 
 bool wide = CpuHasAvx2();
@@ -82,7 +85,7 @@ __attribute__((target("avx2"))) double MaxAbsWide(const double* x, std::size_t m
   for (; k + 4 <= m; k += 4) acc = _mm256_max_pd(_mm256_andnot_pd(sign, _mm256_loadu_pd(x + k)), acc);
   alignas(32) double l[4];
   _mm256_store_pd(l, acc);
-  double r = std::max(std::max(l[0], l[1]), std::max(l[2], l[3]));
+  double r = WideLanesMax(l);
   for (; k < m; ++k) r = std::max(r, std::fabs(x[k]));
   return r;
 }
@@ -98,7 +101,7 @@ __attribute__((target("avx2"))) double MaxNorm2Wide(const double* x, const doubl
   }
   alignas(32) double l[4];
   _mm256_store_pd(l, acc);
-  double r = std::max(std::max(l[0], l[1]), std::max(l[2], l[3]));
+  double r = WideLanesMax(l);
   for (; k < n; ++k) r = std::max(r, x[k] * x[k] + y[k] * y[k] + z[k] * z[k]);
   return r;
 }

@@ -132,7 +132,8 @@ class SoftForceField {
     double energy, w[6], fn, ov;
   };
   // Error unless finite, > 0, and the perpendicular widths >= twice the search radius.
-  void CheckBox(const Vec3& L, const Vec3& tilt) const;
+  // Returns the shortest perpendicular width.
+  double CheckBox(const Vec3& L, const Vec3& tilt) const;
   static Vec3 Widths(const Vec3& L, const Vec3& tilt);  // perpendicular widths
   void BuildList(const double* q);
   // Appends the radius sum and law prefactors of grains of radii ri and rj to radsum_, c0_..c2_.
@@ -162,7 +163,9 @@ class SoftForceField {
   double base_skin_ = 0.0;
   mutable std::int64_t evals_since_build_ = 0;
   bool stale_ = false;
-  void FitSkin();  // the skin narrowed to what the box allows (not below the constructor's), stale_ if it was
+  // The skin narrowed to what a box of this shortest width allows (not below the constructor's),
+  // stale_ if it was.
+  void FitSkin(double width);
   Vec3 L_ = Vec3::Ones();
   Vec3 tilt_ = Vec3::Zero();         // xy, xz, yz
   std::vector<std::size_t> order_;
